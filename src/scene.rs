@@ -394,11 +394,23 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
         return Err(SceneError::BadSet(set.into()));
     }
     let raw = raw.trim();
+    let parts: Vec<&str> = key.split('.').collect();
+    if raw.is_empty() {
+        // `key=` removes the key, so its default (or an alternative) applies.
+        let mut cur = &mut *table;
+        for p in &parts[..parts.len() - 1] {
+            match cur.get_mut(*p) {
+                Some(toml::Value::Table(t)) => cur = t,
+                _ => return Ok(()),
+            }
+        }
+        cur.remove(parts[parts.len() - 1]);
+        return Ok(());
+    }
     let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
         Err(_) => toml::Value::String(raw.into()),
     };
-    let parts: Vec<&str> = key.split('.').collect();
     let mut cur = table;
     for p in &parts[..parts.len() - 1] {
         let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));

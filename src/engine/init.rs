@@ -1,0 +1,201 @@
+//! Initial states: random non-overlapping positions (random sequential addition) or a
+//! triangular lattice, and Gaussian velocities, all drawn from a ChaCha8 stream seeded by the
+//! scene's seed.
+
+use crate::math::{Real, Vec2};
+use crate::scene::{Placement, Scene, Walls};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// Placement failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InitError {
+    #[error("{count} disks of diameter {diameter} m do not fit in the {width} × {height} m region (a triangular lattice with spacing ≥ d does not exist); lower particles.count/layers or enlarge the box")]
+    DoesNotFit { count: usize, diameter: Real, width: Real, height: Real },
+    #[error("random placement jammed after {placed} of {count} disks; use particles.placement = \"lattice\" or \"auto\"")]
+    Jammed { placed: usize, count: usize },
+}
+
+/// The region disk centres may occupy at t = 0: x ∈ [0, width), y ∈ [y_lo, y_hi].
+struct Region {
+    width: Real,
+    y_lo: Real,
+    y_hi: Real,
+    periodic_y: bool,
+}
+
+fn region(scene: &Scene) -> Region {
+    let r = 0.5 * scene.diameter;
+    let pad = scene.diameter * 1e-6;
+    match scene.walls {
+        // At t = 0 the piston is at its lowest point y = −A.
+        Walls::Vibrated { lid, drive } => Region {
+            width: scene.width,
+            y_lo: -drive.amplitude + r + pad,
+            y_hi: lid - r - pad,
+            periodic_y: false,
+        },
+        Walls::Periodic { height } => Region { width: scene.width, y_lo: 0.0, y_hi: height, periodic_y: true },
+    }
+}
+
+/// Random sequential addition with a grid for overlap checks; `None` if it jams.
+fn random_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Result<Vec<Vec2>, usize> {
+    let d = scene.diameter;
+    let d2 = d * d * (1.0 + 1e-9);
+    let h = reg.y_hi - reg.y_lo;
+    let nx = ((reg.width / d).floor() as i64).max(1);
+    let ny = ((h / d).floor() as i64).max(1);
+    let cw = reg.width / nx as Real;
+    let ch = h / ny as Real;
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); (nx * ny) as usize];
+    let mut pos: Vec<Vec2> = Vec::with_capacity(scene.count);
+    let attempts = 2000;
+    for _ in 0..scene.count {
+        let mut placed = false;
+        for _ in 0..attempts {
+            let x = rng.random::<Real>() * reg.width;
+            let y = reg.y_lo + rng.random::<Real>() * h;
+            let cx = ((x / cw) as i64).min(nx - 1);
+            let cy = (((y - reg.y_lo) / ch) as i64).min(ny - 1);
+            let mut ok = true;
+            'scan: for dy in -1..=1 {
+                let yy = cy + dy;
+                let yy = if reg.periodic_y { yy.rem_euclid(ny) } else if yy < 0 || yy >= ny { continue } else { yy };
+                for dx in -1..=1 {
+                    let xx = (cx + dx).rem_euclid(nx);
+                    for &j in &grid[(yy * nx + xx) as usize] {
+                        let p = pos[j as usize];
+                        let mut ddx = x - p.x;
+                        ddx -= reg.width * (ddx / reg.width).round();
+                        let mut ddy = y - p.y;
+                        if reg.periodic_y {
+                            ddy -= h * (ddy / h).round();
+                        }
+                        if ddx * ddx + ddy * ddy < d2 {
+                            ok = false;
+                            break 'scan;
+                        }
+                    }
+                }
+            }
+            if ok {
+                grid[(cy * nx + cx) as usize].push(pos.len() as u32);
+                pos.push(Vec2::new(x, y));
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(pos.len());
+        }
+    }
+    Ok(pos)
+}
+
+/// A triangular lattice of `nx × ny` sites filling the region; the first `count` sites (in a
+/// seed-shuffled order) are used.
+fn lattice_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Result<Vec<Vec2>, InitError> {
+    let d = scene.diameter;
+    let n = scene.count;
+    let h = reg.y_hi - reg.y_lo;
+    let fail = InitError::DoesNotFit { count: n, diameter: d, width: reg.width, height: h + if reg.periodic_y { 0.0 } else { d } };
+    // Choose the row count maximising the smallest neighbour distance.
+    let mut best: Option<(Real, usize, usize)> = None;
+    let max_rows = ((h / (0.5 * d)).floor() as usize + 2).min(n.max(1) * 2);
+    for ny in 1..=max_rows {
+        let nx = n.div_ceil(ny);
+        // Periodic y needs an even row count for the shifted rows to tile.
+        if reg.periodic_y && ny % 2 == 1 && ny > 1 {
+            continue;
+        }
+        let ax = reg.width / nx as Real;
+        let ay = if reg.periodic_y { h / ny as Real } else if ny > 1 { h / (ny - 1) as Real } else { Real::INFINITY };
+        let diag = if ny > 1 { ((0.5 * ax).powi(2) + ay * ay).sqrt() } else { Real::INFINITY };
+        let mut spacing = ax.min(diag);
+        if reg.periodic_y && ny == 1 {
+            spacing = spacing.min(h);
+        }
+        if !reg.periodic_y && ny == 1 && h < 0.0 {
+            continue;
+        }
+        if best.is_none_or(|b| spacing > b.0) {
+            best = Some((spacing, nx, ny));
+        }
+    }
+    let (spacing, nx, ny) = best.ok_or(fail.clone())?;
+    if spacing < d * (1.0 + 1e-9) {
+        return Err(fail);
+    }
+    let ax = reg.width / nx as Real;
+    let ay = if reg.periodic_y { h / ny as Real } else if ny > 1 { h / (ny - 1) as Real } else { 0.0 };
+    let mut sites = Vec::with_capacity(nx * ny);
+    for row in 0..ny {
+        let shift = if row % 2 == 1 { 0.5 * ax } else { 0.0 };
+        let y = if !reg.periodic_y && ny == 1 { 0.5 * (reg.y_lo + reg.y_hi) } else { reg.y_lo + row as Real * ay + if reg.periodic_y { 0.5 * ay } else { 0.0 } };
+        for col in 0..nx {
+            sites.push(Vec2::new((col as Real + 0.25) * ax + shift, y));
+        }
+    }
+    // Fisher–Yates with the scene's generator, so partial lattices are not all bottom-heavy.
+    for k in (1..sites.len()).rev() {
+        let j = rng.random_range(0..=k);
+        sites.swap(k, j);
+    }
+    sites.truncate(n);
+    for p in &mut sites {
+        p.x = crate::math::wrap(p.x, reg.width);
+    }
+    Ok(sites)
+}
+
+/// Initial positions and velocities for a scene.
+pub fn initial_state(scene: &Scene) -> Result<(Vec<Vec2>, Vec<Vec2>), InitError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
+    let reg = region(scene);
+    let pos = match scene.placement {
+        Placement::Lattice => lattice_positions(scene, &reg, &mut rng)?,
+        Placement::Random => random_positions(scene, &reg, &mut rng)
+            .map_err(|placed| InitError::Jammed { placed, count: scene.count })?,
+        Placement::Auto => {
+            // Random placement jams near area fraction 0.55 and slows long before: above 0.4
+            // go straight to the lattice.
+            if scene.area_fraction_at_start() > 0.4 {
+                lattice_positions(scene, &reg, &mut rng)?
+            } else {
+                match random_positions(scene, &reg, &mut rng) {
+                    Ok(p) => p,
+                    Err(_) => lattice_positions(scene, &reg, &mut rng)?,
+                }
+            }
+        }
+    };
+    let n = scene.count;
+    let mut vel: Vec<Vec2> = (0..n)
+        .map(|_| Vec2::new(rng.sample::<Real, _>(StandardNormal), rng.sample::<Real, _>(StandardNormal)))
+        .collect();
+    if n >= 2 {
+        let mean = vel.iter().fold(Vec2::zeros(), |a, b| a + b) / n as Real;
+        for v in &mut vel {
+            *v -= mean;
+        }
+    }
+    let ms = vel.iter().map(|v| v.norm_squared()).sum::<Real>() / n as Real;
+    let scale = if ms > 0.0 { scene.init_speed / ms.sqrt() } else { 0.0 };
+    for v in &mut vel {
+        *v *= scale;
+    }
+    Ok((pos, vel))
+}
+
+impl Scene {
+    /// Area fraction of the region open to disk centres at t = 0 (piston at its lowest).
+    pub fn area_fraction_at_start(&self) -> Real {
+        let area = match self.walls {
+            Walls::Vibrated { lid, drive } => self.width * (lid + drive.amplitude),
+            Walls::Periodic { height } => self.width * height,
+        };
+        self.count as Real * std::f64::consts::PI * self.diameter * self.diameter / 4.0 / area
+    }
+}

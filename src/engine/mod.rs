@@ -1,0 +1,734 @@
+//! The event-driven core. **No I/O**: it yields physical events and samples to a [`Sink`].
+//!
+//! Method (the habits of Smallenburg's EDMD and DynamO):
+//! - local particle times ([`State`]); nothing sweeps all particles per event;
+//! - one pending event per particle (its earliest prediction) in an indexed 4-ary heap with a
+//!   total order (time, id);
+//! - stale predictions detected by collision counters: a prediction remembers its partner's
+//!   counter, and a mismatch when it pops means "recompute", never "delete";
+//! - every popped collision is re-checked (the pair must be approaching) before it runs;
+//! - cell lists periodic in x; cell crossings move a disk between lists and never touch its
+//!   state, so the physical event sequence does not depend on the grid;
+//! - predictions are pure functions of the stored states (made from the later of the two local
+//!   times, clamped to `now`), so they do not depend on when they were made;
+//! - disk–piston contacts are roots of quadratics, solved piece by parabola piece
+//!   ([`crate::drive`]); all roots use [`first_contact`].
+
+pub mod cells;
+pub mod init;
+pub mod queue;
+
+use crate::drive::Drive;
+use crate::event::{Collision, CollisionKind, Sample, WALL};
+use crate::math::{first_contact, Real, Vec2};
+use crate::restitution::Restitution;
+use crate::scene::{Guard, Scene, Walls};
+use crate::sink::{Flow, Sink};
+use crate::state::{Geometry, State};
+use cells::Cells;
+use queue::{Calendar, EventQueue};
+
+pub use init::InitError;
+
+/// What stopped a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// Reached the requested time.
+    Completed,
+    /// A sink asked to stop.
+    Stopped,
+}
+
+/// Engine failures. None of these can come from a valid scene except [`EngineError::Stalled`],
+/// which is the inelastic collapse the collapse guard exists to prevent.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    #[error(
+        "the simulation stalled at t = {time:.9e} s: {events} events advanced simulated time by less than {progress:.3e} s \
+         (inelastic collapse: collisions accumulate in finite time). Enable the collapse guard \
+         (collapse_guard.enabled = true) or raise the restitution coefficient"
+    )]
+    Stalled { time: Real, events: u64, progress: Real },
+    #[error("internal error: cell {cell} overflowed at t = {time:e} s (disks overlap)")]
+    CellOverflow { cell: u32, time: Real },
+    #[error("non-finite state for disk {particle} at t = {time:e} s")]
+    NonFinite { particle: u32, time: Real },
+}
+
+/// How collision partners are searched for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NeighbourSearch {
+    /// The cell grid (the default).
+    Cells,
+    /// Every other disk: the slow reference for differential tests.
+    AllPairs,
+}
+
+/// Counters of the engine's own work (not physics).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EngineStats {
+    /// Events popped from the calendar.
+    pub popped: u64,
+    /// Physical collisions of each kind (disk, lid, piston).
+    pub collisions: [u64; 3],
+    /// Collisions made elastic by the collapse guard.
+    pub guarded: u64,
+    /// Cell crossings.
+    pub crossings: u64,
+    /// Predictions found stale by their counter.
+    pub stale: u64,
+    /// Popped collisions rejected by the re-check (not approaching).
+    pub rejected: u64,
+    /// Piston searches that gave up and asked to look again later.
+    pub rechecks: u64,
+}
+
+impl EngineStats {
+    pub fn total_collisions(&self) -> u64 {
+        self.collisions.iter().sum()
+    }
+}
+
+// Pending event kinds.
+const K_NONE: u8 = 0;
+const K_DISK: u8 = 1;
+const K_XP: u8 = 2;
+const K_XM: u8 = 3;
+const K_YP: u8 = 4;
+const K_YM: u8 = 5;
+const K_LID: u8 = 6;
+const K_PISTON: u8 = 7;
+const K_RECHECK: u8 = 8;
+
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    t: Real,
+    kind: u8,
+    partner: u32,
+    pcount: u32,
+}
+
+/// Piston pieces a prediction scans before it schedules a re-check instead.
+const PISTON_PIECES: usize = 6;
+
+/// The engine.
+pub struct Engine {
+    scene: Scene,
+    state: State,
+    counter: Vec<u32>,
+    last_collision: Vec<Real>,
+    cx: Vec<i32>,
+    cy: Vec<i32>,
+    cells: Cells,
+    pending: Vec<Pending>,
+    queue: EventQueue,
+    now: Real,
+    next_index: u64,
+    next_sample: u64,
+    search: NeighbourSearch,
+    // Parameters, copied out of the scene for the hot loop.
+    sigma: Real,
+    sigma2: Real,
+    mass: Real,
+    gravity: Real,
+    law: Restitution,
+    contact_time: Option<Real>,
+    lid: Option<Real>,
+    drive: Option<Drive>,
+    // Stall (collapse) detection.
+    stall_anchor: Real,
+    stall_events: u64,
+    stall_window: u64,
+    stall_progress: Real,
+    stats: EngineStats,
+}
+
+impl Engine {
+    /// Build an engine from a scene: draw the initial state and predict every event.
+    pub fn new(scene: &Scene) -> Result<Engine, InitError> {
+        Self::with_search(scene, NeighbourSearch::Cells)
+    }
+
+    /// Build an engine with a chosen neighbour search (the all-pairs search is for tests).
+    pub fn with_search(scene: &Scene, search: NeighbourSearch) -> Result<Engine, InitError> {
+        let (pos, vel) = init::initial_state(scene)?;
+        Ok(Self::from_state(scene, pos, vel, search))
+    }
+
+    /// Build an engine from explicit positions and velocities at t = 0 (for tests and
+    /// restarts). Positions must not overlap and must lie inside the box.
+    pub fn from_state(scene: &Scene, pos: Vec<Vec2>, vel: Vec<Vec2>, search: NeighbourSearch) -> Engine {
+        let n = pos.len();
+        let periodic_height = match scene.walls {
+            Walls::Periodic { height } => Some(height),
+            Walls::Vibrated { .. } => None,
+        };
+        let geometry = Geometry {
+            width: scene.width,
+            periodic_height,
+            diameter: scene.diameter,
+            mass: scene.mass,
+            gravity: scene.gravity,
+        };
+        let (lid, drive, y0, gh) = match scene.walls {
+            Walls::Vibrated { lid, drive } => (Some(lid), Some(drive), -drive.amplitude, lid + drive.amplitude),
+            Walls::Periodic { height } => (None, None, 0.0, height),
+        };
+        let cells = Cells::new(scene.width, y0, gh, scene.diameter, periodic_height.is_some(), n);
+        let mut state = State { geometry, pos, vel, time: vec![0.0; n] };
+        for i in 0..n {
+            state.advance(i, 0.0);
+        }
+        let time_unit = scene.time_unit();
+        let mut e = Engine {
+            scene: scene.clone(),
+            state,
+            counter: vec![0; n],
+            last_collision: vec![Real::NEG_INFINITY; n],
+            cx: vec![0; n],
+            cy: vec![0; n],
+            cells,
+            pending: vec![Pending { t: Real::INFINITY, kind: K_NONE, partner: 0, pcount: 0 }; n],
+            queue: EventQueue::with_len(n),
+            now: 0.0,
+            next_index: 0,
+            next_sample: 0,
+            search,
+            sigma: scene.diameter,
+            sigma2: scene.diameter * scene.diameter,
+            mass: scene.mass,
+            gravity: scene.gravity,
+            law: scene.restitution,
+            contact_time: match scene.guard {
+                Guard::Off => None,
+                Guard::Tc { contact_time } => Some(contact_time),
+            },
+            lid,
+            drive,
+            stall_anchor: 0.0,
+            stall_events: 0,
+            stall_window: (50 * n as u64).max(200_000),
+            stall_progress: 1e-9 * time_unit,
+            stats: EngineStats::default(),
+        };
+        for i in 0..n {
+            let p = e.state.pos[i];
+            let (cx, cy) = e.cells.coords(p.x, p.y);
+            e.cx[i] = cx;
+            e.cy[i] = cy;
+            let c = e.cells.index(cx, cy);
+            e.cells.insert(i as u32, c).expect("initial placement does not overlap");
+        }
+        for i in 0..n {
+            e.predict(i);
+        }
+        e
+    }
+
+    /// The scene this engine runs.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The particle state (positions at local times).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Current simulated time (s).
+    pub fn now(&self) -> Real {
+        self.now
+    }
+
+    /// Work counters.
+    pub fn stats(&self) -> &EngineStats {
+        &self.stats
+    }
+
+    /// Bytes of heap memory the engine holds, per particle (cells included).
+    pub fn bytes_per_particle(&self) -> f64 {
+        let n = self.state.len().max(1);
+        let per = std::mem::size_of::<Vec2>() * 2
+            + std::mem::size_of::<Real>() * 2
+            + 4
+            + 8
+            + std::mem::size_of::<Pending>()
+            + 12
+            + 5;
+        let cells = (self.cells.nx as usize * self.cells.ny as usize) * (cells::CELL_CAP * 4 + 1);
+        (per * n + cells) as f64 / n as f64
+    }
+
+    /// Time between samples (s).
+    pub fn sample_interval(&self) -> Real {
+        self.scene.sample_interval
+    }
+
+    fn sample_time(&self, k: u64) -> Real {
+        k as Real * self.scene.sample_interval
+    }
+
+    /// Bring every disk to time `t` (the canonical update), so the stored state is
+    /// synchronised. Pending predictions stay valid: they do not depend on when they were made.
+    fn synchronise(&mut self, t: Real) {
+        for i in 0..self.state.len() {
+            let (kx, ky) = self.state.advance(i, t);
+            self.cx[i] -= kx * self.cells.nx;
+            self.cy[i] -= ky * self.cells.ny;
+        }
+    }
+
+    fn sample_view(&self, k: u64, t: Real) -> Sample<'_> {
+        Sample {
+            index: k,
+            time: t,
+            state: &self.state,
+            piston: self.drive.map(|d| d.state(t)),
+            phase: self.drive.map(|d| d.phase(t)),
+        }
+    }
+
+    /// Run until simulated time `until`, feeding `sink`. Samples fall at k·Δt for every k with
+    /// k·Δt ≤ `until`; at each one every disk is synchronised first.
+    pub fn run<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
+        let dt = self.scene.sample_interval;
+        let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
+        loop {
+            let (i, t_ev) = self.queue.peek();
+            let t_sample = if self.next_sample <= last_k { self.sample_time(self.next_sample) } else { Real::INFINITY };
+            if t_sample <= t_ev && t_sample.is_finite() {
+                let k = self.next_sample;
+                self.next_sample += 1;
+                self.now = t_sample.max(self.now);
+                self.synchronise(self.now);
+                if sink.sample(&self.sample_view(k, self.now)) == Flow::Stop {
+                    return Ok(RunEnd::Stopped);
+                }
+                continue;
+            }
+            if t_ev > until {
+                self.now = self.now.max(until);
+                return Ok(RunEnd::Completed);
+            }
+            self.now = t_ev;
+            // Collapse detection: simulated time must advance by `stall_progress` within
+            // `stall_window` events; an inelastic collapse piles up collisions at one instant.
+            self.stall_events += 1;
+            if t_ev - self.stall_anchor > self.stall_progress {
+                self.stall_anchor = t_ev;
+                self.stall_events = 0;
+            } else if self.stall_events > self.stall_window {
+                return Err(EngineError::Stalled { time: t_ev, events: self.stall_events, progress: self.stall_progress });
+            }
+            if self.process(i as usize, sink)? == Flow::Stop {
+                return Ok(RunEnd::Stopped);
+            }
+        }
+    }
+
+    /// Synchronise at the current time and hand the final state to `sink.end`.
+    pub fn finish<S: Sink>(&mut self, sink: &mut S) {
+        let t = self.now;
+        self.synchronise(t);
+        let k = self.next_sample;
+        sink.end(&self.sample_view(k, t));
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Prediction.
+
+    /// Recompute and schedule the earliest event of disk `i`.
+    fn predict(&mut self, i: usize) {
+        let now = self.now;
+        let (mut best_t, mut best_kind) = self.predict_crossing(i);
+        let mut partner = 0u32;
+        let mut pcount = 0u32;
+        let ti = self.state.time[i];
+        match self.search {
+            NeighbourSearch::Cells => {
+                let (cx, cy) = (self.cx[i], self.cy[i]);
+                let cells = &self.cells;
+                let state = &self.state;
+                let sigma2 = self.sigma2;
+                cells.for_block(cx, cy, |c| {
+                    for &j in cells.members(c) {
+                        let j = j as usize;
+                        if j == i {
+                            continue;
+                        }
+                        if let Some(t) = predict_disk_disk(state, sigma2, i, ti, j) {
+                            let t = t.max(now);
+                            if t < best_t {
+                                best_t = t;
+                                best_kind = K_DISK;
+                                partner = j as u32;
+                            }
+                        }
+                    }
+                });
+            }
+            NeighbourSearch::AllPairs => {
+                for j in 0..self.state.len() {
+                    if j == i {
+                        continue;
+                    }
+                    if let Some(t) = predict_disk_disk(&self.state, self.sigma2, i, ti, j) {
+                        let t = t.max(now);
+                        if t < best_t {
+                            best_t = t;
+                            best_kind = K_DISK;
+                            partner = j as u32;
+                        }
+                    }
+                }
+            }
+        }
+        if best_kind == K_DISK {
+            pcount = self.counter[partner as usize];
+        }
+        if let Some(lid) = self.lid {
+            if let Some(t) = predict_disk_lid(&self.state, i, lid, self.sigma) {
+                let t = t.max(now);
+                if t < best_t {
+                    best_t = t;
+                    best_kind = K_LID;
+                }
+            }
+        }
+        if let Some(drive) = self.drive {
+            if let Some((t, recheck)) = predict_disk_piston(&self.state, i, &drive, self.sigma, now, best_t) {
+                let t = t.max(now);
+                if t < best_t {
+                    best_t = t;
+                    best_kind = if recheck { K_RECHECK } else { K_PISTON };
+                }
+            }
+        }
+        self.pending[i] = Pending { t: best_t, kind: best_kind, partner, pcount };
+        self.queue.set(i as u32, best_t);
+    }
+
+    /// Next cell crossing of disk `i` (time, kind), or (∞, none).
+    fn predict_crossing(&self, i: usize) -> (Real, u8) {
+        if self.search == NeighbourSearch::AllPairs {
+            return (Real::INFINITY, K_NONE);
+        }
+        let now = self.now;
+        let p = self.state.pos[i];
+        let v = self.state.vel[i];
+        let ti = self.state.time[i];
+        let c = &self.cells;
+        let mut best = (Real::INFINITY, K_NONE);
+        if v.x > 0.0 {
+            let t = ti + ((self.cx[i] + 1) as Real * c.cw - p.x) / v.x;
+            best = (t.max(now), K_XP);
+        } else if v.x < 0.0 {
+            let t = ti + (self.cx[i] as Real * c.cw - p.x) / v.x;
+            best = (t.max(now), K_XM);
+        }
+        let cy = self.cy[i];
+        let up = c.periodic_y || cy + 1 < c.ny;
+        let down = c.periodic_y || cy > 0;
+        let y_lo = c.y0 + cy as Real * c.ch;
+        let y_hi = y_lo + c.ch;
+        if self.gravity == 0.0 {
+            if v.y > 0.0 && up {
+                let t = (ti + (y_hi - p.y) / v.y).max(now);
+                if t < best.0 {
+                    best = (t, K_YP);
+                }
+            } else if v.y < 0.0 && down {
+                let t = (ti + (y_lo - p.y) / v.y).max(now);
+                if t < best.0 {
+                    best = (t, K_YM);
+                }
+            }
+        } else {
+            let g = self.gravity;
+            if up {
+                if let Some(s) = first_contact(y_hi - p.y, -v.y, 0.5 * g) {
+                    let t = (ti + s).max(now);
+                    if t < best.0 {
+                        best = (t, K_YP);
+                    }
+                }
+            }
+            if down {
+                if let Some(s) = first_contact(p.y - y_lo, v.y, -0.5 * g) {
+                    let t = (ti + s).max(now);
+                    if t < best.0 {
+                        best = (t, K_YM);
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    // -----------------------------------------------------------------------------------------
+    // Processing.
+
+    fn process<S: Sink>(&mut self, i: usize, sink: &mut S) -> Result<Flow, EngineError> {
+        self.stats.popped += 1;
+        let ev = self.pending[i];
+        let t = ev.t;
+        match ev.kind {
+            K_DISK => {
+                let j = ev.partner as usize;
+                if self.counter[j] != ev.pcount {
+                    self.stats.stale += 1;
+                    self.predict(i);
+                    return Ok(Flow::Continue);
+                }
+                // Re-check before running it: the pair must be approaching at t. A prediction
+                // is exact, so this only fails through round-off at grazing contacts; the
+                // prediction is then simply remade (and a receding pair never collides).
+                let (pi, vi) = self.state.at(i, t);
+                let (pj, vj) = self.state.at(j, t);
+                let d = self.state.geometry.separation(pi, pj);
+                if d.dot(&(vi - vj)) >= 0.0 {
+                    self.stats.rejected += 1;
+                    self.predict(i);
+                    return Ok(Flow::Continue);
+                }
+                let c = self.collide_disks(i, j, t)?;
+                self.predict(i);
+                self.predict(j);
+                Ok(sink.collision(&c))
+            }
+            K_XP | K_XM | K_YP | K_YM => {
+                self.stats.crossings += 1;
+                match ev.kind {
+                    K_XP => self.cx[i] += 1,
+                    K_XM => self.cx[i] -= 1,
+                    K_YP => self.cy[i] += 1,
+                    _ => self.cy[i] -= 1,
+                }
+                let c = self.cells.index(self.cx[i], self.cy[i]);
+                self.cells
+                    .relocate(i as u32, c)
+                    .map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })?;
+                self.predict(i);
+                Ok(Flow::Continue)
+            }
+            K_LID | K_PISTON => {
+                let (_, v) = self.state.at(i, t);
+                let (wall_y, wall_v, kind) = if ev.kind == K_LID {
+                    (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
+                } else {
+                    let (y, v) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
+                    (y, v, CollisionKind::Piston)
+                };
+                // Normal approach speed: lid, w = v_y; piston, w = v_wall − v_y.
+                let w = if kind == CollisionKind::Lid { v.y } else { wall_v - v.y };
+                if w <= 0.0 {
+                    self.stats.rejected += 1;
+                    self.predict(i);
+                    return Ok(Flow::Continue);
+                }
+                let c = self.collide_wall(i, t, kind, wall_y, wall_v, w)?;
+                self.predict(i);
+                Ok(sink.collision(&c))
+            }
+            K_RECHECK => {
+                self.stats.rechecks += 1;
+                self.predict(i);
+                Ok(Flow::Continue)
+            }
+            _ => {
+                // K_NONE at finite time cannot happen; re-predict defensively.
+                self.predict(i);
+                Ok(Flow::Continue)
+            }
+        }
+    }
+
+    /// Advance disk `i` to `t` with the canonical update, keeping its cell coordinates in the
+    /// same image as its position.
+    #[inline]
+    fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
+        let (kx, ky) = self.state.advance(i, t);
+        self.cx[i] -= kx * self.cells.nx;
+        self.cy[i] -= ky * self.cells.ny;
+        let p = self.state.pos[i];
+        let v = self.state.vel[i];
+        if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
+            return Err(EngineError::NonFinite { particle: i as u32, time: t });
+        }
+        Ok(())
+    }
+
+    /// Restitution for an impact of speed `v`, with the TC collapse guard.
+    #[inline]
+    fn restitution(&self, v: Real, t: Real, i: usize, j: Option<usize>) -> (Real, bool) {
+        if let Some(tc) = self.contact_time {
+            let recent = t - self.last_collision[i] < tc || j.is_some_and(|j| t - self.last_collision[j] < tc);
+            if recent {
+                return (1.0, !self.law.is_elastic());
+            }
+        }
+        (self.law.coefficient(v), false)
+    }
+
+    fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
+        self.commit(i, t)?;
+        self.commit(j, t)?;
+        let pi = self.state.pos[i];
+        let pj = self.state.pos[j];
+        let d = self.state.geometry.separation(pi, pj);
+        let n = d / d.norm();
+        let vi = self.state.vel[i];
+        let vj = self.state.vel[j];
+        let gn = (vi - vj).dot(&n);
+        let (r, guarded) = self.restitution(-gn, t, i, Some(j));
+        let delta = 0.5 * (1.0 + r) * gn;
+        let vi2 = vi - n * delta;
+        let vj2 = vj + n * delta;
+        self.state.vel[i] = vi2;
+        self.state.vel[j] = vj2;
+        self.counter[i] = self.counter[i].wrapping_add(1);
+        self.counter[j] = self.counter[j].wrapping_add(1);
+        self.last_collision[i] = t;
+        self.last_collision[j] = t;
+        self.stats.collisions[0] += 1;
+        self.stats.guarded += guarded as u64;
+        let index = self.next_index;
+        self.next_index += 1;
+        Ok(Collision {
+            index,
+            time: t,
+            kind: CollisionKind::Disk,
+            i: i as u32,
+            j: j as u32,
+            impact_speed: -gn,
+            restitution: r,
+            guarded,
+            pos_i: pi,
+            vel_i: vi2,
+            pos_j: pj,
+            vel_j: vj2,
+            delta_ke: -0.25 * self.mass * (1.0 - r * r) * gn * gn,
+            impulse: (vi2 - vi) * self.mass,
+        })
+    }
+
+    fn collide_wall(
+        &mut self,
+        i: usize,
+        t: Real,
+        kind: CollisionKind,
+        wall_y: Real,
+        wall_v: Real,
+        w: Real,
+    ) -> Result<Collision, EngineError> {
+        self.commit(i, t)?;
+        let p = self.state.pos[i];
+        let v = self.state.vel[i];
+        let (r, guarded) = self.restitution(w, t, i, None);
+        // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
+        let vy2 = if kind == CollisionKind::Lid { -r * w } else { wall_v + r * w };
+        let v2 = Vec2::new(v.x, vy2);
+        self.state.vel[i] = v2;
+        self.counter[i] = self.counter[i].wrapping_add(1);
+        self.last_collision[i] = t;
+        self.stats.collisions[kind as usize] += 1;
+        self.stats.guarded += guarded as u64;
+        let index = self.next_index;
+        self.next_index += 1;
+        Ok(Collision {
+            index,
+            time: t,
+            kind,
+            i: i as u32,
+            j: WALL,
+            impact_speed: w,
+            restitution: r,
+            guarded,
+            pos_i: p,
+            vel_i: v2,
+            pos_j: Vec2::new(p.x, wall_y),
+            vel_j: Vec2::new(0.0, wall_v),
+            delta_ke: 0.5 * self.mass * (vy2 * vy2 - v.y * v.y),
+            impulse: Vec2::new(0.0, self.mass * (vy2 - v.y)),
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pure prediction functions (parry's naming: predict_<shape>_<shape>).
+
+/// Contact time of disks `i` and `j` (absolute, s), from the later of their local times; `None`
+/// if they never touch on their current flights. `ti` is disk i's local time.
+#[inline(always)]
+pub fn predict_disk_disk(state: &State, sigma2: Real, i: usize, ti: Real, j: usize) -> Option<Real> {
+    let tj = state.time[j];
+    let t0 = if ti > tj { ti } else { tj };
+    let (pi, vi) = state.at(i, t0);
+    let (pj, vj) = state.at(j, t0);
+    let d = state.geometry.separation(pi, pj);
+    let v = vi - vj;
+    let b = d.dot(&v);
+    if b >= 0.0 {
+        return None;
+    }
+    first_contact(d.norm_squared() - sigma2, 2.0 * b, v.norm_squared()).map(|s| t0 + s)
+}
+
+/// Contact time of disk `i` with the lid at height `lid` (absolute, s).
+#[inline]
+pub fn predict_disk_lid(state: &State, i: usize, lid: Real, sigma: Real) -> Option<Real> {
+    let p = state.pos[i];
+    let v = state.vel[i];
+    let g = state.geometry.gravity;
+    // Gap h − (y + d/2) ≥ 0: c0 = gap, c1 = −v_y, c2 = g/2.
+    first_contact(lid - (p.y + 0.5 * sigma), -v.y, 0.5 * g).map(|s| state.time[i] + s)
+}
+
+/// Contact time of disk `i` with the piston: the first root, piece by parabola piece, of the gap
+/// between the disk's lower edge and the piston. Scans at most [`PISTON_PIECES`] pieces and
+/// stops at `limit` (the disk's earliest other event). Returns `(t, true)` when it gave up and
+/// asks to be called again at `t` (never in practice: a falling disk meets the piston within
+/// one period).
+#[inline]
+pub fn predict_disk_piston(state: &State, i: usize, drive: &Drive, sigma: Real, now: Real, limit: Real) -> Option<(Real, bool)> {
+    let ti = state.time[i];
+    let p = state.pos[i];
+    let v = state.vel[i];
+    let g = state.geometry.gravity;
+    let yb = p.y - 0.5 * sigma;
+    // The piston never rises above y = 0: skip to when the lower edge gets there.
+    let mut start = ti;
+    if yb > 0.0 {
+        // yb + v_y s − g s²/2 = 0, falling through 0.
+        let s = first_contact(yb, v.y, -0.5 * g)?;
+        start = ti + s;
+    }
+    if start >= limit {
+        return None;
+    }
+    let mut m = drive.piece_index(start.max(now));
+    for _ in 0..PISTON_PIECES {
+        let piece = drive.piece(m);
+        if piece.start >= limit {
+            return None;
+        }
+        let s0 = if piece.start > start { piece.start } else { start };
+        let dt = s0 - ti;
+        let y = yb + v.y * dt - 0.5 * g * dt * dt;
+        let vy = v.y - g * dt;
+        let (yw, vw) = piece.state(s0);
+        if let Some(s) = first_contact(y - yw, vy - vw, 0.5 * (-g - piece.accel)) {
+            let t = s0 + s;
+            if t <= piece.end {
+                return Some((t, false));
+            }
+        }
+        m += 1;
+    }
+    let t = drive.piece(m).start;
+    if t >= limit {
+        None
+    } else {
+        Some((t, true))
+    }
+}

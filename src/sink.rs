@@ -1,0 +1,142 @@
+//! The push-model consumer interface (after ripgrep's `Sink`): defaulted methods, an early-stop
+//! return, a no-op sink, fan-out, and a digest sink for determinism tests.
+
+use crate::event::{Collision, Sample};
+
+/// Whether the producer should go on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+/// A consumer of the event stream. Every method has a default, so a sink implements only what
+/// it needs.
+pub trait Sink {
+    /// A physical collision.
+    #[inline]
+    fn collision(&mut self, _c: &Collision) -> Flow {
+        Flow::Continue
+    }
+    /// A state sample (all disks synchronised at `s.time`).
+    #[inline]
+    fn sample(&mut self, _s: &Sample) -> Flow {
+        Flow::Continue
+    }
+    /// The end of the run, with the final state.
+    #[inline]
+    fn end(&mut self, _s: &Sample) {}
+}
+
+impl Sink for () {}
+
+impl<S: Sink + ?Sized> Sink for &mut S {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        (**self).collision(c)
+    }
+    #[inline]
+    fn sample(&mut self, s: &Sample) -> Flow {
+        (**self).sample(s)
+    }
+    fn end(&mut self, s: &Sample) {
+        (**self).end(s)
+    }
+}
+
+impl<S: Sink + ?Sized> Sink for Box<S> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        (**self).collision(c)
+    }
+    #[inline]
+    fn sample(&mut self, s: &Sample) -> Flow {
+        (**self).sample(s)
+    }
+    fn end(&mut self, s: &Sample) {
+        (**self).end(s)
+    }
+}
+
+/// Two sinks fed the same stream; stops when either asks to.
+pub struct Fanout<A, B>(pub A, pub B);
+
+impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        let a = self.0.collision(c);
+        let b = self.1.collision(c);
+        if a == Flow::Stop || b == Flow::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+    #[inline]
+    fn sample(&mut self, s: &Sample) -> Flow {
+        let a = self.0.sample(s);
+        let b = self.1.sample(s);
+        if a == Flow::Stop || b == Flow::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+    fn end(&mut self, s: &Sample) {
+        self.0.end(s);
+        self.1.end(s);
+    }
+}
+
+/// FNV-1a digest of every bit of every collision and sample: two runs are identical exactly
+/// when their digests are (up to a 2⁻⁶⁴ accident).
+#[derive(Debug, Clone)]
+pub struct Digest {
+    pub hash: u64,
+    pub collisions: u64,
+    pub samples: u64,
+}
+
+impl Default for Digest {
+    fn default() -> Self {
+        Digest { hash: 0xcbf2_9ce4_8422_2325, collisions: 0, samples: 0 }
+    }
+}
+
+impl Digest {
+    #[inline]
+    fn eat(&mut self, x: u64) {
+        for b in x.to_le_bytes() {
+            self.hash ^= b as u64;
+            self.hash = self.hash.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+impl Sink for Digest {
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.collisions += 1;
+        self.eat(c.index);
+        self.eat(c.time.to_bits());
+        self.eat(c.kind as u64);
+        self.eat(((c.i as u64) << 32) | c.j as u64);
+        for v in [c.pos_i, c.vel_i, c.pos_j, c.vel_j, c.impulse] {
+            self.eat(v.x.to_bits());
+            self.eat(v.y.to_bits());
+        }
+        self.eat(c.restitution.to_bits());
+        self.eat(c.delta_ke.to_bits());
+        Flow::Continue
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        self.samples += 1;
+        self.eat(s.time.to_bits());
+        for i in 0..s.state.len() {
+            self.eat(s.state.pos[i].x.to_bits());
+            self.eat(s.state.pos[i].y.to_bits());
+            self.eat(s.state.vel[i].x.to_bits());
+            self.eat(s.state.vel[i].y.to_bits());
+        }
+        Flow::Continue
+    }
+}

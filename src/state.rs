@@ -1,0 +1,131 @@
+//! Particle state with local times, and the one ballistic flight law everything shares.
+//!
+//! Each disk stores its position and velocity at its own last event (its local time).
+//! [`State::advance`] is the canonical update: the engine applies it at every physical event
+//! and at every sample, and a replay applies it at the same instants, so a replay rebuilds
+//! positions **bit for bit**.
+
+use crate::math::{min_image, wrap, Real, Vec2};
+
+/// Box geometry needed to move and compare disks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    /// Box width L (periodic in x).
+    pub width: Real,
+    /// Height of a periodic-in-y box; `None` for a box with walls.
+    pub periodic_height: Option<Real>,
+    /// Disk diameter d.
+    pub diameter: Real,
+    /// Disk mass m.
+    pub mass: Real,
+    /// Gravity g along −y (m/s²).
+    pub gravity: Real,
+}
+
+impl Geometry {
+    /// Separation of disk `a` from disk `b` under the minimum-image convention.
+    #[inline(always)]
+    pub fn separation(&self, a: Vec2, b: Vec2) -> Vec2 {
+        let mut d = a - b;
+        d.x = min_image(d.x, self.width, 0.5 * self.width);
+        if let Some(h) = self.periodic_height {
+            d.y = min_image(d.y, h, 0.5 * h);
+        }
+        d
+    }
+}
+
+/// Positions, velocities and local times of every disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub geometry: Geometry,
+    pub pos: Vec<Vec2>,
+    pub vel: Vec<Vec2>,
+    pub time: Vec<Real>,
+}
+
+impl State {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Position (not wrapped) and velocity of disk `i` at time `t`, without changing anything.
+    #[inline(always)]
+    pub fn at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
+        let dt = t - self.time[i];
+        let p = self.pos[i];
+        let v = self.vel[i];
+        let g = self.geometry.gravity;
+        if g == 0.0 {
+            (p + v * dt, v)
+        } else {
+            (
+                Vec2::new(p.x + v.x * dt, p.y + v.y * dt - 0.5 * g * dt * dt),
+                Vec2::new(v.x, v.y - g * dt),
+            )
+        }
+    }
+
+    /// Position wrapped into the box, and velocity, of disk `i` at time `t`.
+    #[inline]
+    pub fn wrapped_at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
+        let (mut p, v) = self.at(i, t);
+        p.x = wrap(p.x, self.geometry.width);
+        if let Some(h) = self.geometry.periodic_height {
+            p.y = wrap(p.y, h);
+        }
+        (p, v)
+    }
+
+    /// The canonical update: move disk `i` to time `t` (ballistic flight, then wrap into the
+    /// box) and make `t` its local time. Returns the number of box widths and heights the
+    /// wrap removed.
+    #[inline]
+    pub fn advance(&mut self, i: usize, t: Real) -> (i32, i32) {
+        let (p, v) = self.at(i, t);
+        let w = self.geometry.width;
+        let x = wrap(p.x, w);
+        let kx = if x == p.x { 0 } else { ((p.x - x) / w).round() as i32 };
+        let (y, ky) = match self.geometry.periodic_height {
+            Some(h) => {
+                let y = wrap(p.y, h);
+                (y, if y == p.y { 0 } else { ((p.y - y) / h).round() as i32 })
+            }
+            None => (p.y, 0),
+        };
+        self.pos[i] = Vec2::new(x, y);
+        self.vel[i] = v;
+        self.time[i] = t;
+        (kx, ky)
+    }
+
+    /// Total kinetic energy at time `t` (J).
+    pub fn kinetic_energy_at(&self, t: Real) -> Real {
+        let m = self.geometry.mass;
+        if self.geometry.gravity == 0.0 {
+            0.5 * m * self.vel.iter().map(|v| v.norm_squared()).sum::<Real>()
+        } else {
+            0.5 * m * (0..self.len()).map(|i| self.at(i, t).1.norm_squared()).sum::<Real>()
+        }
+    }
+
+    /// Total momentum at time `t` (kg·m/s).
+    pub fn momentum_at(&self, t: Real) -> Vec2 {
+        let m = self.geometry.mass;
+        (0..self.len()).map(|i| self.at(i, t).1).fold(Vec2::zeros(), |a, b| a + b) * m
+    }
+
+    /// Potential energy m·g·y summed over disks at time `t` (J).
+    pub fn potential_energy_at(&self, t: Real) -> Real {
+        let g = self.geometry.gravity;
+        if g == 0.0 {
+            return 0.0;
+        }
+        let m = self.geometry.mass;
+        (0..self.len()).map(|i| m * g * self.at(i, t).0.y).sum()
+    }
+}
