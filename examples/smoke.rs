@@ -5,7 +5,7 @@ fn main() {
     let mut e = Engine::new(&scene).unwrap();
     let mut d = Digest::default();
     let t0 = std::time::Instant::now();
-    let r = e.run(scene.duration, &mut d);
+    let r = if std::env::var("NOSINK").is_ok() { e.run(scene.duration, &mut ()) } else { e.run(scene.duration, &mut d) };
     let el = t0.elapsed().as_secs_f64();
     println!("{:?} t={} {:?} digest={:x} wall={:.3}s rate={:.3e}/s ke={}", r, e.now(), e.stats(), d.hash, el, e.stats().total_collisions() as f64/el, e.state().kinetic_energy_at(e.now()));
 }

@@ -104,12 +104,12 @@ impl Default for Digest {
 }
 
 impl Digest {
+    /// FNV-1a over 64-bit words (not bytes): the same strength for this use, 8× fewer steps.
     #[inline]
     fn eat(&mut self, x: u64) {
-        for b in x.to_le_bytes() {
-            self.hash ^= b as u64;
-            self.hash = self.hash.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        self.hash ^= x;
+        self.hash = self.hash.wrapping_mul(0x0000_0100_0000_01b3);
+        self.hash ^= self.hash >> 29;
     }
 }
 
@@ -131,11 +131,10 @@ impl Sink for Digest {
     fn sample(&mut self, s: &Sample) -> Flow {
         self.samples += 1;
         self.eat(s.time.to_bits());
-        for i in 0..s.state.len() {
-            self.eat(s.state.pos[i].x.to_bits());
-            self.eat(s.state.pos[i].y.to_bits());
-            self.eat(s.state.vel[i].x.to_bits());
-            self.eat(s.state.vel[i].y.to_bits());
+        for d in &s.state.disks {
+            for x in [d.pos.x, d.pos.y, d.vel.x, d.vel.y, d.t] {
+                self.eat(x.to_bits());
+            }
         }
         Flow::Continue
     }

@@ -35,31 +35,21 @@ impl Geometry {
     }
 }
 
-/// Positions, velocities and local times of every disk.
-#[derive(Debug, Clone, PartialEq)]
-pub struct State {
-    pub geometry: Geometry,
-    pub pos: Vec<Vec2>,
-    pub vel: Vec<Vec2>,
-    pub time: Vec<Real>,
+/// One disk: position and velocity at its local time `t`. 40 bytes, read together.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disk {
+    pub pos: Vec2,
+    pub vel: Vec2,
+    pub t: Real,
 }
 
-impl State {
-    pub fn len(&self) -> usize {
-        self.pos.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
-    }
-
-    /// Position (not wrapped) and velocity of disk `i` at time `t`, without changing anything.
+impl Disk {
+    /// Position (not wrapped) and velocity at time `t` under gravity `g` along −y.
     #[inline(always)]
-    pub fn at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
-        let dt = t - self.time[i];
-        let p = self.pos[i];
-        let v = self.vel[i];
-        let g = self.geometry.gravity;
+    pub fn at(&self, t: Real, g: Real) -> (Vec2, Vec2) {
+        let dt = t - self.t;
+        let p = self.pos;
+        let v = self.vel;
         if g == 0.0 {
             (p + v * dt, v)
         } else {
@@ -68,6 +58,34 @@ impl State {
                 Vec2::new(v.x, v.y - g * dt),
             )
         }
+    }
+}
+
+/// Positions, velocities and local times of every disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub geometry: Geometry,
+    pub disks: Vec<Disk>,
+}
+
+impl State {
+    /// A state with every disk at local time `t`.
+    pub fn new(geometry: Geometry, pos: &[Vec2], vel: &[Vec2], t: Real) -> State {
+        State { geometry, disks: pos.iter().zip(vel).map(|(&pos, &vel)| Disk { pos, vel, t }).collect() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.disks.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.disks.is_empty()
+    }
+
+    /// Position (not wrapped) and velocity of disk `i` at time `t`, without changing anything.
+    #[inline(always)]
+    pub fn at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
+        self.disks[i].at(t, self.geometry.gravity)
     }
 
     /// Position wrapped into the box, and velocity, of disk `i` at time `t`.
@@ -97,9 +115,7 @@ impl State {
             }
             None => (p.y, 0),
         };
-        self.pos[i] = Vec2::new(x, y);
-        self.vel[i] = v;
-        self.time[i] = t;
+        self.disks[i] = Disk { pos: Vec2::new(x, y), vel: v, t };
         (kx, ky)
     }
 
@@ -107,7 +123,7 @@ impl State {
     pub fn kinetic_energy_at(&self, t: Real) -> Real {
         let m = self.geometry.mass;
         if self.geometry.gravity == 0.0 {
-            0.5 * m * self.vel.iter().map(|v| v.norm_squared()).sum::<Real>()
+            0.5 * m * self.disks.iter().map(|d| d.vel.norm_squared()).sum::<Real>()
         } else {
             0.5 * m * (0..self.len()).map(|i| self.at(i, t).1.norm_squared()).sum::<Real>()
         }

@@ -24,7 +24,7 @@ use crate::math::{first_contact, Real, Vec2};
 use crate::restitution::Restitution;
 use crate::scene::{Guard, Scene, Walls};
 use crate::sink::{Flow, Sink};
-use crate::state::{Geometry, State};
+use crate::state::{Disk, Geometry, State};
 use cells::Cells;
 use queue::{Calendar, EventQueue};
 
@@ -108,6 +108,29 @@ struct Pending {
     pcount: u32,
 }
 
+const NO_EVENT: Pending = Pending { t: Real::INFINITY, kind: K_NONE, partner: 0, pcount: 0 };
+
+/// Wrap a cell coordinate into `0..n` (cheap when it is at most one grid away, as it always is
+/// between commits except after very long flights).
+#[inline(always)]
+fn wrap_cell(c: i32, n: i32) -> i32 {
+    if c < 0 {
+        if c >= -n {
+            c + n
+        } else {
+            c.rem_euclid(n)
+        }
+    } else if c >= n {
+        if c < 2 * n {
+            c - n
+        } else {
+            c.rem_euclid(n)
+        }
+    } else {
+        c
+    }
+}
+
 /// Piston pieces a prediction scans before it schedules a re-check instead.
 const PISTON_PIECES: usize = 6;
 
@@ -120,7 +143,11 @@ pub struct Engine {
     cx: Vec<i32>,
     cy: Vec<i32>,
     cells: Cells,
+    /// The pending event of each disk (its candidate or its next cell crossing).
     pending: Vec<Pending>,
+    /// The earliest collision (disk or wall) found at the disk's last full prediction; kept so a
+    /// cell crossing only has to scan the cells it enters.
+    candidate: Vec<Pending>,
     queue: EventQueue,
     now: Real,
     next_index: u64,
@@ -175,7 +202,7 @@ impl Engine {
             Walls::Periodic { height } => (None, None, 0.0, height),
         };
         let cells = Cells::new(scene.width, y0, gh, scene.diameter, periodic_height.is_some(), n);
-        let mut state = State { geometry, pos, vel, time: vec![0.0; n] };
+        let mut state = State::new(geometry, &pos, &vel, 0.0);
         for i in 0..n {
             state.advance(i, 0.0);
         }
@@ -188,7 +215,8 @@ impl Engine {
             cx: vec![0; n],
             cy: vec![0; n],
             cells,
-            pending: vec![Pending { t: Real::INFINITY, kind: K_NONE, partner: 0, pcount: 0 }; n],
+            pending: vec![NO_EVENT; n],
+            candidate: vec![NO_EVENT; n],
             queue: EventQueue::with_len(n),
             now: 0.0,
             next_index: 0,
@@ -212,7 +240,7 @@ impl Engine {
             stats: EngineStats::default(),
         };
         for i in 0..n {
-            let p = e.state.pos[i];
+            let p = e.state.disks[i].pos;
             let (cx, cy) = e.cells.coords(p.x, p.y);
             e.cx[i] = cx;
             e.cy[i] = cy;
@@ -337,75 +365,141 @@ impl Engine {
     // -----------------------------------------------------------------------------------------
     // Prediction.
 
-    /// Recompute and schedule the earliest event of disk `i`.
+    /// Earliest collision of disk `i` with a disk in cell `c` that beats `best`.
+    #[inline(always)]
+    fn scan_cell(&self, i: usize, di: &Disk, c: u32, best: &mut Pending) {
+        let now = self.now;
+        for &j in self.cells.members(c) {
+            let j = j as usize;
+            if j == i {
+                continue;
+            }
+            if let Some(t) = predict_disk_disk(&self.state, self.sigma2, di, j) {
+                let t = t.max(now);
+                if t < best.t {
+                    *best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
+                }
+            }
+        }
+    }
+
+    /// Column indices around `cx` (periodic) and row indices around `cy` (periodic, or cut at
+    /// the walls: `-1` marks a row outside the grid).
+    #[inline(always)]
+    fn block(&self, cx: i32, cy: i32) -> ([i32; 3], [i32; 3]) {
+        let (nx, ny) = (self.cells.nx, self.cells.ny);
+        let x = wrap_cell(cx, nx);
+        let xs = [if x == 0 { nx - 1 } else { x - 1 }, x, if x + 1 == nx { 0 } else { x + 1 }];
+        let ys = if self.cells.periodic_y {
+            let y = wrap_cell(cy, ny);
+            [if y == 0 { ny - 1 } else { y - 1 }, y, if y + 1 == ny { 0 } else { y + 1 }]
+        } else {
+            [if cy >= 1 { cy - 1 } else { -1 }, cy, if cy + 1 < ny { cy + 1 } else { -1 }]
+        };
+        (xs, ys)
+    }
+
+    /// Full prediction: the earliest collision of disk `i` (disks in its 3×3 block, lid,
+    /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
     fn predict(&mut self, i: usize) {
         let now = self.now;
-        let (mut best_t, mut best_kind) = self.predict_crossing(i);
-        let mut partner = 0u32;
-        let mut pcount = 0u32;
-        let ti = self.state.time[i];
+        let di = self.state.disks[i];
+        let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells => {
-                let (cx, cy) = (self.cx[i], self.cy[i]);
-                let cells = &self.cells;
-                let state = &self.state;
-                let sigma2 = self.sigma2;
-                cells.for_block(cx, cy, |c| {
-                    for &j in cells.members(c) {
-                        let j = j as usize;
-                        if j == i {
-                            continue;
-                        }
-                        if let Some(t) = predict_disk_disk(state, sigma2, i, ti, j) {
-                            let t = t.max(now);
-                            if t < best_t {
-                                best_t = t;
-                                best_kind = K_DISK;
-                                partner = j as u32;
-                            }
-                        }
+                let (xs, ys) = self.block(self.cx[i], self.cy[i]);
+                let nx = self.cells.nx;
+                for y in ys {
+                    if y < 0 {
+                        continue;
                     }
-                });
+                    for x in xs {
+                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
+                    }
+                }
             }
             NeighbourSearch::AllPairs => {
                 for j in 0..self.state.len() {
                     if j == i {
                         continue;
                     }
-                    if let Some(t) = predict_disk_disk(&self.state, self.sigma2, i, ti, j) {
+                    if let Some(t) = predict_disk_disk(&self.state, self.sigma2, &di, j) {
                         let t = t.max(now);
-                        if t < best_t {
-                            best_t = t;
-                            best_kind = K_DISK;
-                            partner = j as u32;
+                        if t < best.t {
+                            best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
                         }
                     }
                 }
             }
         }
-        if best_kind == K_DISK {
-            pcount = self.counter[partner as usize];
+        if best.kind == K_DISK {
+            best.pcount = self.counter[best.partner as usize];
         }
         if let Some(lid) = self.lid {
-            if let Some(t) = predict_disk_lid(&self.state, i, lid, self.sigma) {
+            if let Some(t) = predict_disk_lid(&di, self.gravity, lid, self.sigma) {
                 let t = t.max(now);
-                if t < best_t {
-                    best_t = t;
-                    best_kind = K_LID;
+                if t < best.t {
+                    best = Pending { t, kind: K_LID, partner: WALL, pcount: 0 };
                 }
             }
         }
         if let Some(drive) = self.drive {
-            if let Some((t, recheck)) = predict_disk_piston(&self.state, i, &drive, self.sigma, now, best_t) {
+            if let Some((t, recheck)) = predict_disk_piston(&di, self.gravity, &drive, self.sigma, now, best.t) {
                 let t = t.max(now);
-                if t < best_t {
-                    best_t = t;
-                    best_kind = if recheck { K_RECHECK } else { K_PISTON };
+                if t < best.t {
+                    best = Pending { t, kind: if recheck { K_RECHECK } else { K_PISTON }, partner: WALL, pcount: 0 };
                 }
             }
         }
-        self.pending[i] = Pending { t: best_t, kind: best_kind, partner, pcount };
-        self.queue.set(i as u32, best_t);
+        self.candidate[i] = best;
+        self.schedule(i, best);
+    }
+
+    /// Schedule the earlier of `candidate` and the next cell crossing.
+    #[inline(always)]
+    fn schedule(&mut self, i: usize, candidate: Pending) {
+        let (tc, kc) = self.predict_crossing(i);
+        let ev = if tc < candidate.t { Pending { t: tc, kind: kc, partner: 0, pcount: 0 } } else { candidate };
+        self.pending[i] = ev;
+        self.queue.set(i as u32, ev.t);
+    }
+
+    /// After disk `i` entered a new cell moving along `kind`: scan only the three cells that
+    /// came into its block, against its kept candidate. A kept candidate whose partner has
+    /// changed since means a full prediction.
+    fn predict_after_crossing(&mut self, i: usize, kind: u8) {
+        let mut best = self.candidate[i];
+        if best.kind == K_DISK && self.counter[best.partner as usize] != best.pcount {
+            self.predict(i);
+            return;
+        }
+        let di = self.state.disks[i];
+        let (xs, ys) = self.block(self.cx[i], self.cy[i]);
+        let nx = self.cells.nx;
+        let before = best;
+        match kind {
+            K_XP | K_XM => {
+                let x = if kind == K_XP { xs[2] } else { xs[0] };
+                for y in ys {
+                    if y >= 0 {
+                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
+                    }
+                }
+            }
+            _ => {
+                let y = if kind == K_YP { ys[2] } else { ys[0] };
+                if y >= 0 {
+                    for x in xs {
+                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
+                    }
+                }
+            }
+        }
+        if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
+            best.pcount = self.counter[best.partner as usize];
+        }
+        self.candidate[i] = best;
+        self.schedule(i, best);
     }
 
     /// Next cell crossing of disk `i` (time, kind), or (∞, none).
@@ -414,9 +508,7 @@ impl Engine {
             return (Real::INFINITY, K_NONE);
         }
         let now = self.now;
-        let p = self.state.pos[i];
-        let v = self.state.vel[i];
-        let ti = self.state.time[i];
+        let Disk { pos: p, vel: v, t: ti } = self.state.disks[i];
         let c = &self.cells;
         let mut best = (Real::INFINITY, K_NONE);
         if v.x > 0.0 {
@@ -508,7 +600,11 @@ impl Engine {
                 self.cells
                     .relocate(i as u32, c)
                     .map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })?;
-                self.predict(i);
+                if self.search == NeighbourSearch::Cells {
+                    self.predict_after_crossing(i, ev.kind);
+                } else {
+                    self.predict(i);
+                }
                 Ok(Flow::Continue)
             }
             K_LID | K_PISTON => {
@@ -550,8 +646,7 @@ impl Engine {
         let (kx, ky) = self.state.advance(i, t);
         self.cx[i] -= kx * self.cells.nx;
         self.cy[i] -= ky * self.cells.ny;
-        let p = self.state.pos[i];
-        let v = self.state.vel[i];
+        let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite { particle: i as u32, time: t });
         }
@@ -573,19 +668,17 @@ impl Engine {
     fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
         self.commit(i, t)?;
         self.commit(j, t)?;
-        let pi = self.state.pos[i];
-        let pj = self.state.pos[j];
+        let Disk { pos: pi, vel: vi, .. } = self.state.disks[i];
+        let Disk { pos: pj, vel: vj, .. } = self.state.disks[j];
         let d = self.state.geometry.separation(pi, pj);
         let n = d / d.norm();
-        let vi = self.state.vel[i];
-        let vj = self.state.vel[j];
         let gn = (vi - vj).dot(&n);
         let (r, guarded) = self.restitution(-gn, t, i, Some(j));
         let delta = 0.5 * (1.0 + r) * gn;
         let vi2 = vi - n * delta;
         let vj2 = vj + n * delta;
-        self.state.vel[i] = vi2;
-        self.state.vel[j] = vj2;
+        self.state.disks[i].vel = vi2;
+        self.state.disks[j].vel = vj2;
         self.counter[i] = self.counter[i].wrapping_add(1);
         self.counter[j] = self.counter[j].wrapping_add(1);
         self.last_collision[i] = t;
@@ -622,13 +715,12 @@ impl Engine {
         w: Real,
     ) -> Result<Collision, EngineError> {
         self.commit(i, t)?;
-        let p = self.state.pos[i];
-        let v = self.state.vel[i];
+        let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         let (r, guarded) = self.restitution(w, t, i, None);
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
         let vy2 = if kind == CollisionKind::Lid { -r * w } else { wall_v + r * w };
         let v2 = Vec2::new(v.x, vy2);
-        self.state.vel[i] = v2;
+        self.state.disks[i].vel = v2;
         self.counter[i] = self.counter[i].wrapping_add(1);
         self.last_collision[i] = t;
         self.stats.collisions[kind as usize] += 1;
@@ -657,14 +749,19 @@ impl Engine {
 // ---------------------------------------------------------------------------------------------
 // Pure prediction functions (parry's naming: predict_<shape>_<shape>).
 
-/// Contact time of disks `i` and `j` (absolute, s), from the later of their local times; `None`
-/// if they never touch on their current flights. `ti` is disk i's local time.
+/// Contact time of disk `di` (a copy of disk i) and disk `j` (absolute, s), from the later of
+/// their local times; `None` if they never touch on their current flights.
 #[inline(always)]
-pub fn predict_disk_disk(state: &State, sigma2: Real, i: usize, ti: Real, j: usize) -> Option<Real> {
-    let tj = state.time[j];
-    let t0 = if ti > tj { ti } else { tj };
-    let (pi, vi) = state.at(i, t0);
-    let (pj, vj) = state.at(j, t0);
+pub fn predict_disk_disk(state: &State, sigma2: Real, di: &Disk, j: usize) -> Option<Real> {
+    let dj = &state.disks[j];
+    let g = state.geometry.gravity;
+    let (t0, pi, vi, pj, vj) = if di.t >= dj.t {
+        let (pj, vj) = dj.at(di.t, g);
+        (di.t, di.pos, di.vel, pj, vj)
+    } else {
+        let (pi, vi) = di.at(dj.t, g);
+        (dj.t, pi, vi, dj.pos, dj.vel)
+    };
     let d = state.geometry.separation(pi, pj);
     let v = vi - vj;
     let b = d.dot(&v);
@@ -674,27 +771,21 @@ pub fn predict_disk_disk(state: &State, sigma2: Real, i: usize, ti: Real, j: usi
     first_contact(d.norm_squared() - sigma2, 2.0 * b, v.norm_squared()).map(|s| t0 + s)
 }
 
-/// Contact time of disk `i` with the lid at height `lid` (absolute, s).
+/// Contact time of a disk with the lid at height `lid` (absolute, s).
 #[inline]
-pub fn predict_disk_lid(state: &State, i: usize, lid: Real, sigma: Real) -> Option<Real> {
-    let p = state.pos[i];
-    let v = state.vel[i];
-    let g = state.geometry.gravity;
+pub fn predict_disk_lid(di: &Disk, g: Real, lid: Real, sigma: Real) -> Option<Real> {
     // Gap h − (y + d/2) ≥ 0: c0 = gap, c1 = −v_y, c2 = g/2.
-    first_contact(lid - (p.y + 0.5 * sigma), -v.y, 0.5 * g).map(|s| state.time[i] + s)
+    first_contact(lid - (di.pos.y + 0.5 * sigma), -di.vel.y, 0.5 * g).map(|s| di.t + s)
 }
 
-/// Contact time of disk `i` with the piston: the first root, piece by parabola piece, of the gap
+/// Contact time of a disk with the piston: the first root, piece by parabola piece, of the gap
 /// between the disk's lower edge and the piston. Scans at most [`PISTON_PIECES`] pieces and
 /// stops at `limit` (the disk's earliest other event). Returns `(t, true)` when it gave up and
 /// asks to be called again at `t` (never in practice: a falling disk meets the piston within
 /// one period).
 #[inline]
-pub fn predict_disk_piston(state: &State, i: usize, drive: &Drive, sigma: Real, now: Real, limit: Real) -> Option<(Real, bool)> {
-    let ti = state.time[i];
-    let p = state.pos[i];
-    let v = state.vel[i];
-    let g = state.geometry.gravity;
+pub fn predict_disk_piston(di: &Disk, g: Real, drive: &Drive, sigma: Real, now: Real, limit: Real) -> Option<(Real, bool)> {
+    let Disk { pos: p, vel: v, t: ti } = *di;
     let yb = p.y - 0.5 * sigma;
     // The piston never rises above y = 0: skip to when the lower edge gets there.
     let mut start = ti;

@@ -31,43 +31,53 @@ pub trait Calendar {
 
 const ARITY: usize = 4;
 
+/// Heap entry: the time's bits and the particle id. Event times are never negative (they are
+/// at or after `now ≥ 0`), and for non-negative floats (and +∞) the IEEE bit patterns order
+/// exactly as `total_cmp` does, so one integer comparison of (bits, id) is the total order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Entry {
+    key: u64,
+    id: u32,
+}
+
+#[inline(always)]
+fn key_of(t: Real) -> u64 {
+    debug_assert!(!(t < 0.0), "event times are never negative");
+    // `+ 0.0` turns a −0 into +0.
+    (t + 0.0).to_bits()
+}
+
 /// Indexed 4-ary min-heap over particles.
 #[derive(Debug, Clone)]
 pub struct EventQueue {
-    heap: Vec<(Real, u32)>,
+    heap: Vec<Entry>,
     slot: Vec<u32>,
 }
 
 impl EventQueue {
     #[inline(always)]
-    fn less(&self, a: usize, b: usize) -> bool {
-        let (ta, ia) = self.heap[a];
-        let (tb, ib) = self.heap[b];
-        before(ta, ia, tb, ib)
-    }
-
-    #[inline(always)]
-    fn swap(&mut self, a: usize, b: usize) {
-        self.heap.swap(a, b);
-        self.slot[self.heap[a].1 as usize] = a as u32;
-        self.slot[self.heap[b].1 as usize] = b as u32;
+    fn place(&mut self, k: usize, e: Entry) {
+        self.heap[k] = e;
+        self.slot[e.id as usize] = k as u32;
     }
 
     #[inline]
-    fn sift_up(&mut self, mut k: usize) {
+    fn sift_up(&mut self, mut k: usize, e: Entry) {
         while k > 0 {
             let parent = (k - 1) / ARITY;
-            if self.less(k, parent) {
-                self.swap(k, parent);
+            let p = self.heap[parent];
+            if e < p {
+                self.place(k, p);
                 k = parent;
             } else {
                 break;
             }
         }
+        self.place(k, e);
     }
 
     #[inline]
-    fn sift_down(&mut self, mut k: usize) {
+    fn sift_down(&mut self, mut k: usize, e: Entry) {
         let n = self.heap.len();
         loop {
             let first = ARITY * k + 1;
@@ -76,18 +86,22 @@ impl EventQueue {
             }
             let last = (first + ARITY).min(n);
             let mut best = first;
+            let mut be = self.heap[first];
             for c in first + 1..last {
-                if self.less(c, best) {
+                let ce = self.heap[c];
+                if ce < be {
                     best = c;
+                    be = ce;
                 }
             }
-            if self.less(best, k) {
-                self.swap(best, k);
+            if be < e {
+                self.place(k, be);
                 k = best;
             } else {
                 break;
             }
         }
+        self.place(k, e);
     }
 
     pub fn len(&self) -> usize {
@@ -100,31 +114,33 @@ impl EventQueue {
 
     /// Time currently stored for particle `i`.
     pub fn time_of(&self, i: u32) -> Real {
-        self.heap[self.slot[i as usize] as usize].0
+        Real::from_bits(self.heap[self.slot[i as usize] as usize].key)
     }
 }
 
 impl Calendar for EventQueue {
     fn with_len(n: usize) -> Self {
-        EventQueue { heap: (0..n as u32).map(|i| (Real::INFINITY, i)).collect(), slot: (0..n as u32).collect() }
+        EventQueue {
+            heap: (0..n as u32).map(|id| Entry { key: key_of(Real::INFINITY), id }).collect(),
+            slot: (0..n as u32).collect(),
+        }
     }
 
     #[inline]
     fn set(&mut self, i: u32, t: Real) {
         let k = self.slot[i as usize] as usize;
-        let old = self.heap[k].0;
-        self.heap[k].0 = t;
-        if before(t, i, old, i) {
-            self.sift_up(k);
+        let e = Entry { key: key_of(t), id: i };
+        if e < self.heap[k] {
+            self.sift_up(k, e);
         } else {
-            self.sift_down(k);
+            self.sift_down(k, e);
         }
     }
 
     #[inline(always)]
     fn peek(&self) -> (u32, Real) {
-        let (t, i) = self.heap[0];
-        (i, t)
+        let e = self.heap[0];
+        (e.id, Real::from_bits(e.key))
     }
 }
 
@@ -168,9 +184,10 @@ mod tests {
             let mut slow = ReferenceQueue::with_len(n);
             for _ in 0..20_000 {
                 let i = rng.random_range(0..n) as u32;
-                let t = match rng.random_range(0..4) {
+                let t = match rng.random_range(0..5) {
                     0 => Real::INFINITY,
-                    1 => rng.random_range(0..8) as Real, // many ties
+                    1 => 0.0,
+                    2 => rng.random_range(0..8) as Real, // many ties
                     _ => rng.random::<Real>() * 100.0,
                 };
                 fast.set(i, t);
