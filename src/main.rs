@@ -1,1 +1,430 @@
-fn main(){}
+//! The `vibrobox` command line.
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use serde::Serialize;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use vibrobox::engine::{Engine, EngineStats, RunEnd};
+use vibrobox::observe::{CycleStats, Measurements, Observer};
+use vibrobox::restitution::Restitution;
+use vibrobox::scene::{Guard, Scene, SceneFile, Walls, DEFAULT_SCENE_TOML};
+use vibrobox::{Collision, Flow, Sample, Sink};
+
+#[derive(Parser)]
+#[command(name = "vibrobox", version, about = "Event-driven simulation of vibrated granular gases (McNamara & Falcon)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the paper's scene when none is given) and print what it measured.
+    Simulate(SimulateArgs),
+    /// Print the default scene as commented TOML, or a scene file resolved and validated.
+    Scene(SceneArgs),
+    /// Run the standard workloads and print collisions per second.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct SceneInput {
+    /// Scene file (TOML). Without it, the built-in paper scene.
+    scene: Option<PathBuf>,
+    /// Override a scene key, e.g. --set drive.velocity=2.5 (repeatable; `key=` removes a key).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    #[command(flatten)]
+    input: SceneInput,
+    /// Drive cycles to run (vibrated boxes).
+    #[arg(long, conflicts_with = "time")]
+    cycles: Option<f64>,
+    /// Simulated time to run (s).
+    #[arg(long)]
+    time: Option<f64>,
+    /// Transient cycles left out of the averages.
+    #[arg(long)]
+    skip_cycles: Option<f64>,
+    /// Seed of the initial state.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Print the results as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Include per-cycle accumulators in the JSON.
+    #[arg(long, requires = "json")]
+    per_cycle: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// Print the built-in default scene, with comments.
+    #[arg(long, conflicts_with = "scene")]
+    default: bool,
+    #[command(flatten)]
+    input: SceneInput,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Shorter runs and no N = 262144 workload.
+    #[arg(long)]
+    quick: bool,
+    /// Also run N = 1048576.
+    #[arg(long)]
+    large: bool,
+    /// Print the results as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn load_scene(input: &SceneInput, extra: &[String]) -> Result<Scene> {
+    let text = match &input.scene {
+        Some(p) => std::fs::read_to_string(p).with_context(|| format!("cannot read scene file {}", p.display()))?,
+        None => DEFAULT_SCENE_TOML.to_string(),
+    };
+    let mut sets = input.sets.clone();
+    sets.extend_from_slice(extra);
+    let scene = Scene::from_toml_with(&text, &sets).map_err(|e| match &input.scene {
+        Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
+        None => anyhow::anyhow!("{e}"),
+    })?;
+    Ok(scene)
+}
+
+/// Stops on Ctrl-C / SIGTERM and draws a progress bar on a terminal.
+struct Control<'a, S> {
+    inner: S,
+    stop: &'a AtomicBool,
+    progress: Option<Progress>,
+    collisions: u64,
+}
+
+struct Progress {
+    start: Instant,
+    last: Instant,
+    duration: f64,
+    period: Option<f64>,
+}
+
+impl Progress {
+    fn draw(&mut self, t: f64, collisions: u64, force: bool) {
+        let now = Instant::now();
+        if !force && now.duration_since(self.last).as_secs_f64() < 0.1 {
+            return;
+        }
+        self.last = now;
+        let frac = (t / self.duration).clamp(0.0, 1.0);
+        let width = 30;
+        let filled = (frac * width as f64).round() as usize;
+        let wall = now.duration_since(self.start).as_secs_f64().max(1e-9);
+        let when = match self.period {
+            Some(p) => format!("cycle {:.0}/{:.0}", t / p, self.duration / p),
+            None => format!("t = {t:.3e}/{:.3e} s", self.duration),
+        };
+        eprint!(
+            "\r[{}{}] {:5.1}%  {}  {:.2} M collisions/s   ",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            100.0 * frac,
+            when,
+            collisions as f64 / wall / 1e6
+        );
+        let _ = std::io::stderr().flush();
+    }
+}
+
+impl<S: Sink> Sink for Control<'_, S> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.collisions += 1;
+        if self.collisions & 0xffff == 0 {
+            if self.stop.load(Ordering::Relaxed) {
+                return Flow::Stop;
+            }
+            if let Some(p) = &mut self.progress {
+                p.draw(c.time, self.collisions, false);
+            }
+        }
+        self.inner.collision(c)
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        if self.stop.load(Ordering::Relaxed) {
+            return Flow::Stop;
+        }
+        if let Some(p) = &mut self.progress {
+            p.draw(s.time, self.collisions, false);
+        }
+        self.inner.sample(s)
+    }
+    fn end(&mut self, s: &Sample) {
+        self.inner.end(s)
+    }
+}
+
+#[derive(Serialize)]
+struct EngineJson {
+    events_popped: u64,
+    cell_crossings: u64,
+    stale_predictions: u64,
+    rejected_predictions: u64,
+    collisions_total: u64,
+    bytes_per_particle: f64,
+}
+
+#[derive(Serialize)]
+struct SimulateJson {
+    #[serde(flatten)]
+    measured: Measurements,
+    wall_seconds: f64,
+    collisions_per_second: f64,
+    simulated_time: f64,
+    stopped: bool,
+    seed: u64,
+    particles: usize,
+    layers: f64,
+    engine: EngineJson,
+    scene: SceneFile,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycles: Option<Vec<CycleStats>>,
+}
+
+fn simulate(args: SimulateArgs) -> Result<()> {
+    let mut extra = Vec::new();
+    if let Some(c) = args.cycles {
+        extra.push(format!("run.cycles={c}"));
+    }
+    if let Some(t) = args.time {
+        extra.push(format!("run.time={t}"));
+    }
+    if let Some(k) = args.skip_cycles {
+        extra.push(format!("run.skip_cycles={k}"));
+    }
+    if let Some(s) = args.seed {
+        extra.push(format!("seed={s}"));
+    }
+    let scene = load_scene(&args.input, &extra)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let mut engine = Engine::new(&scene).map_err(|e| anyhow::anyhow!("initial state: {e}"))?;
+    let show = !args.quiet && std::io::stderr().is_terminal();
+    let progress = show.then(|| Progress {
+        start: Instant::now(),
+        last: Instant::now(),
+        duration: scene.duration,
+        period: scene.drive().map(|d| d.period()),
+    });
+    let mut control = Control { inner: Observer::new(&scene), stop: &stop, progress, collisions: 0 };
+    let start = Instant::now();
+    let end = engine.run(scene.duration, &mut control);
+    let wall = start.elapsed().as_secs_f64();
+    engine.finish(&mut control);
+    if let Some(p) = &mut control.progress {
+        p.draw(engine.now(), control.collisions, true);
+        eprintln!();
+    }
+    let end = end.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let stopped = end == RunEnd::Stopped;
+    let observer = control.inner;
+    let measured = observer.measurements();
+    let stats = *engine.stats();
+    if args.json {
+        let out = SimulateJson {
+            measured,
+            wall_seconds: wall,
+            collisions_per_second: stats.total_collisions() as f64 / wall.max(1e-12),
+            simulated_time: engine.now(),
+            stopped,
+            seed: scene.seed,
+            particles: scene.count,
+            layers: scene.layers(),
+            engine: engine_json(&stats, engine.bytes_per_particle()),
+            scene: scene.to_file(),
+            cycles: args.per_cycle.then(|| observer.cycles().to_vec()),
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print_table(&scene, &measured, &stats, wall, engine.now(), stopped);
+    }
+    Ok(())
+}
+
+fn engine_json(s: &EngineStats, bytes: f64) -> EngineJson {
+    EngineJson {
+        events_popped: s.popped,
+        cell_crossings: s.crossings,
+        stale_predictions: s.stale,
+        rejected_predictions: s.rejected,
+        collisions_total: s.total_collisions(),
+        bytes_per_particle: bytes,
+    }
+}
+
+fn describe(scene: &Scene) -> String {
+    let law = match scene.restitution {
+        Restitution::Elastic => "elastic".to_string(),
+        Restitution::Constant(r) => format!("constant r = {r}"),
+        Restitution::Velocity { r0, v0 } => format!("r(v), r0 = {r0}, v0 = {v0} m/s"),
+    };
+    let guard = match scene.guard {
+        Guard::Off => "off".to_string(),
+        Guard::Tc { contact_time } => format!("TC, t_c = {contact_time:e} s"),
+    };
+    let walls = match scene.walls {
+        Walls::Vibrated { lid, drive } => format!(
+            "vibrated box L = {} m, h = {:.4} m (h − h0 = {:.4} m); piston A = {} m, f = {:.4} Hz, V = {:.4} m/s",
+            scene.width,
+            lid,
+            lid - scene.layers() * scene.diameter,
+            drive.amplitude,
+            drive.frequency,
+            drive.top_speed()
+        ),
+        Walls::Periodic { height } => {
+            format!("periodic box {} × {} m, area fraction {:.4}", scene.width, height, scene.area_fraction())
+        }
+    };
+    format!(
+        "{walls}\nN = {} disks (n = {:.3} layers), d = {} m, m = {} kg; restitution {law}; collapse guard {guard}; g = {} m/s²; seed {}",
+        scene.count,
+        scene.layers(),
+        scene.diameter,
+        scene.mass,
+        scene.gravity,
+        scene.seed
+    )
+}
+
+fn pm(v: f64, e: f64) -> String {
+    if e.is_finite() {
+        format!("{v:>12.5e} ± {e:.2e}")
+    } else {
+        format!("{v:>12.5e}")
+    }
+}
+
+fn print_table(scene: &Scene, m: &Measurements, s: &EngineStats, wall: f64, now: f64, stopped: bool) {
+    println!("vibrobox simulate\n{}", describe(scene));
+    let span = match scene.drive() {
+        Some(_) => format!(
+            "{:.2} cycles ({:.4} s) measured after skipping {:.4} s",
+            m.measured_cycles,
+            m.measured_time,
+            scene.skip.min(now)
+        ),
+        None => format!("{:.4e} s measured after skipping {:.4e} s", m.measured_time, scene.skip.min(now)),
+    };
+    println!("{span}{}\n", if stopped { " — STOPPED EARLY" } else { "" });
+    let row = |name: &str, key: &str, val: String, unit: &str| println!("  {name:<34} {key:<18} {val} {unit}");
+    if scene.drive().is_some() {
+        row("pressure on lid", "pressure_lid", pm(m.pressure_lid, m.pressure_lid_err), "N/m");
+        row("pressure on piston", "pressure_piston", pm(m.pressure_piston, m.pressure_piston_err), "N/m");
+        row("lid collision rate C_up", "rate_lid", pm(m.rate_lid, m.rate_lid_err), "1/s");
+        row("piston collision rate C_low", "rate_piston", pm(m.rate_piston, m.rate_piston_err), "1/s");
+        row("mean impulse per lid hit", "mean_impulse_lid", pm(m.mean_impulse_lid, f64::NAN), "kg·m/s");
+    } else {
+        row("pressure (collision virial)", "pressure_virial", pm(m.pressure_virial, f64::NAN), "N/m");
+    }
+    row("granular temperature T", "temperature", pm(m.temperature, m.temperature_err), "J");
+    row("energy injected by piston", "energy_injected", pm(m.energy_injected, f64::NAN), "J");
+    row("energy dissipated", "energy_dissipated", pm(m.energy_dissipated, f64::NAN), "J");
+    row("energy balance residual", "energy_balance_error", pm(m.energy_balance_error, f64::NAN), "J");
+    row("largest overlap", "max_overlap", pm(m.max_overlap, f64::NAN), "m");
+    let c = &m.collisions;
+    println!(
+        "\n  collisions (measured)   disk–disk {}   disk–lid {}   disk–piston {}   total {}   (guarded elastic {})",
+        c.disk_disk, c.disk_lid, c.disk_piston, c.total, m.guarded_collisions
+    );
+    println!(
+        "  whole run               {} collisions in {:.3} s wall: {:.3} M collisions/s",
+        s.total_collisions(),
+        wall,
+        s.total_collisions() as f64 / wall.max(1e-12) / 1e6
+    );
+}
+
+fn scene_cmd(args: SceneArgs) -> Result<()> {
+    if args.default || (args.input.scene.is_none() && args.input.sets.is_empty()) {
+        print!("{DEFAULT_SCENE_TOML}");
+        return Ok(());
+    }
+    let scene = load_scene(&args.input, &[])?;
+    println!("# resolved scene: {}", describe(&scene).replace('\n', "\n# "));
+    print!("{}", scene.to_toml());
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    use vibrobox::bench::*;
+    let (warm, timed): (f64, f64) = if args.quick { (5.0, 10.0) } else { (20.0, 60.0) };
+    let mut results = Vec::new();
+    let mut sizes = vec![4096usize, 16384];
+    if !args.quick {
+        sizes.push(262_144);
+    }
+    if args.large {
+        sizes.push(1_048_576);
+    }
+    for n in sizes {
+        let (w, t) = if n > 100_000 { (warm.min(10.0), timed.min(20.0)) } else { (warm, timed) };
+        let r = bench_periodic(n, w, t);
+        if !args.json {
+            print_bench(&r);
+        }
+        results.push(r);
+    }
+    for layers in [5.0, 10.0] {
+        let r = bench_paper(layers, if args.quick { 10.0 } else { 50.0 });
+        if !args.json {
+            print_bench(&r);
+        }
+        results.push(r);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&results)?);
+    }
+    Ok(())
+}
+
+fn print_bench(r: &vibrobox::bench::BenchResult) {
+    let vs = |x: Option<f64>, who: &str| x.map(|v| format!("  {v:.2}× {who}")).unwrap_or_default();
+    println!(
+        "{:<34} {:>11} collisions {:>7.3} s  {:>6.3} M/s  {:>6.0} ns/collision  {:>5.0} B/particle{}{}",
+        r.name,
+        r.collisions,
+        r.wall_seconds,
+        r.collisions_per_second / 1e6,
+        r.ns_per_collision,
+        r.bytes_per_particle,
+        vs(r.vs_smallenburg, "Smallenburg-2D"),
+        vs(r.vs_dynamo, "DynamO"),
+    );
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(a) => simulate(a),
+        Command::Scene(a) => scene_cmd(a),
+        Command::Bench(a) => bench(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,1 +1,317 @@
-pub struct Observer;
+//! Observables as sinks: the live quantities of a run (pressure on lid and piston, wall
+//! collision rates, granular temperature, energy bookkeeping), computed from the event stream
+//! alone, so a replay of a recording computes the same numbers bit for bit.
+//!
+//! Definitions (SI; 2-D, so pressures are forces per unit length, N/m):
+//! - pressure on the lid: Σ over lid hits after the transient of the momentum the lid receives,
+//!   m·(v_y − v_y'), divided by (measured time × L); on the piston, the momentum it gives,
+//!   m·(v_y' − v_y), likewise. In steady state without gravity they are equal (momentum balance).
+//! - rates C_up, C_low: lid and piston hits per second (whole box, 1/s).
+//! - temperature T: mean kinetic energy per disk, averaged over the samples (20 per cycle by
+//!   default) taken at or after the transient and before the end.
+//! - energy injected: Σ of the disks' kinetic-energy change at piston hits; dissipated:
+//!   Σ of the losses at disk–disk and lid hits. E(end) − E(start) = injected − dissipated,
+//!   E = kinetic (+ potential m·g·y with gravity).
+//! - errors: standard errors from block averages over cycles (20 blocks when there are at least
+//!   20 measured cycles, one block per cycle otherwise).
+
+use crate::event::{Collision, CollisionKind, Sample};
+use crate::math::Real;
+use crate::scene::{Scene, Walls};
+use crate::sink::{Flow, Sink};
+use crate::state::Geometry;
+use serde::Serialize;
+
+/// Accumulators for one block of time (a drive cycle, or a sample interval in periodic boxes).
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct CycleStats {
+    /// Block number (cycle index for vibrated boxes).
+    pub cycle: u64,
+    /// Momentum received by the lid (kg·m/s).
+    pub lid_momentum: Real,
+    /// Momentum given by the piston (kg·m/s).
+    pub piston_momentum: Real,
+    pub lid_hits: u64,
+    pub piston_hits: u64,
+    pub disk_collisions: u64,
+    /// Σ r_ij·Δp_i over disk–disk collisions (kg·m²/s), for the virial pressure.
+    pub virial: Real,
+    pub energy_injected: Real,
+    pub energy_dissipated: Real,
+    /// Sum of the samples' kinetic energy per disk, and their number.
+    pub temperature_sum: Real,
+    pub samples: u64,
+}
+
+/// Mean and standard error.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct Estimate {
+    pub value: Real,
+    pub error: Real,
+}
+
+/// Collision counts by kind.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq, Eq)]
+pub struct Counts {
+    pub disk_disk: u64,
+    pub disk_lid: u64,
+    pub disk_piston: u64,
+    pub total: u64,
+}
+
+/// What a run measured (after the transient).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Measurements {
+    /// Pressure on the lid and on the piston (N/m).
+    pub pressure_lid: Real,
+    pub pressure_lid_err: Real,
+    pub pressure_piston: Real,
+    pub pressure_piston_err: Real,
+    /// Lid and piston collision rates C_up, C_low (1/s).
+    pub rate_lid: Real,
+    pub rate_lid_err: Real,
+    pub rate_piston: Real,
+    pub rate_piston_err: Real,
+    /// Mean impulse per lid hit ΔI = P·L/C_up (kg·m/s).
+    pub mean_impulse_lid: Real,
+    /// Granular temperature: mean kinetic energy per disk (J).
+    pub temperature: Real,
+    pub temperature_err: Real,
+    /// Bulk pressure from the collision virial, P = (N·T + Σ r·Δp / (2τ)) / A (N/m); meaningful
+    /// for periodic boxes.
+    pub pressure_virial: Real,
+    /// Collisions after the transient, by kind.
+    pub collisions: Counts,
+    /// Collisions made elastic by the collapse guard (after the transient).
+    pub guarded_collisions: u64,
+    /// Energy given by the piston and lost in disk–disk and lid collisions (J).
+    pub energy_injected: Real,
+    pub energy_dissipated: Real,
+    /// Mechanical energy at the start of the measurement and at the end (J).
+    pub energy_start: Real,
+    pub energy_end: Real,
+    /// (E_end − E_start) − (injected − dissipated) (J): round-off only.
+    pub energy_balance_error: Real,
+    /// Largest overlap seen at any contact, whole run (m); positive means overlap.
+    pub max_overlap: Real,
+    /// Measured time span (s) and drive cycles in it.
+    pub measured_time: Real,
+    pub measured_cycles: Real,
+    /// Samples averaged into the temperature.
+    pub samples: u64,
+}
+
+/// The live-quantities observer.
+#[derive(Debug, Clone)]
+pub struct Observer {
+    geometry: Geometry,
+    lid: Option<Real>,
+    frequency: Option<Real>,
+    n: usize,
+    skip: Real,
+    duration: Real,
+    sample_interval: Real,
+    /// Block length (s): one drive period, or one sample interval.
+    block: Real,
+    first_block: u64,
+    blocks: Vec<CycleStats>,
+    max_overlap: Real,
+    guarded: u64,
+    energy_start: Option<Real>,
+    energy_end: Option<Real>,
+    t_start: Option<Real>,
+    t_end: Real,
+}
+
+impl Observer {
+    pub fn new(scene: &Scene) -> Observer {
+        let (lid, frequency, height) = match scene.walls {
+            Walls::Vibrated { lid, drive } => (Some(lid), Some(drive.frequency), None),
+            Walls::Periodic { height } => (None, None, Some(height)),
+        };
+        let block = frequency.map_or(scene.sample_interval, |f| 1.0 / f);
+        Observer {
+            geometry: Geometry {
+                width: scene.width,
+                periodic_height: height,
+                diameter: scene.diameter,
+                mass: scene.mass,
+                gravity: scene.gravity,
+            },
+            lid,
+            frequency,
+            n: scene.count,
+            skip: scene.skip,
+            duration: scene.duration,
+            sample_interval: scene.sample_interval,
+            block,
+            first_block: (scene.skip / block + 1e-9).floor() as u64,
+            blocks: Vec::new(),
+            max_overlap: Real::NEG_INFINITY,
+            guarded: 0,
+            energy_start: None,
+            energy_end: None,
+            t_start: None,
+            t_end: 0.0,
+        }
+    }
+
+    fn block_mut(&mut self, t: Real) -> &mut CycleStats {
+        let b = ((t / self.block).floor() as u64).max(self.first_block);
+        let k = (b - self.first_block) as usize;
+        while self.blocks.len() <= k {
+            let cycle = self.first_block + self.blocks.len() as u64;
+            self.blocks.push(CycleStats { cycle, ..Default::default() });
+        }
+        &mut self.blocks[k]
+    }
+
+    /// Per-block accumulators (one per cycle for vibrated boxes).
+    pub fn cycles(&self) -> &[CycleStats] {
+        &self.blocks
+    }
+
+    fn overlap(&self, c: &Collision) -> Real {
+        let r = 0.5 * self.geometry.diameter;
+        match c.kind {
+            CollisionKind::Disk => self.geometry.diameter - self.geometry.separation(c.pos_i, c.pos_j).norm(),
+            CollisionKind::Lid => c.pos_i.y + r - self.lid.unwrap_or(Real::INFINITY),
+            CollisionKind::Piston => c.pos_j.y - (c.pos_i.y - r),
+        }
+    }
+
+    /// The measured quantities so far.
+    pub fn measurements(&self) -> Measurements {
+        let t0 = self.t_start.unwrap_or(self.skip);
+        let tau = (self.t_end - t0).max(0.0);
+        let l = self.geometry.width;
+        let sum = |f: &dyn Fn(&CycleStats) -> Real| self.blocks.iter().map(f).sum::<Real>();
+        let lid_p = sum(&|b| b.lid_momentum);
+        let pis_p = sum(&|b| b.piston_momentum);
+        let lid_n = self.blocks.iter().map(|b| b.lid_hits).sum::<u64>();
+        let pis_n = self.blocks.iter().map(|b| b.piston_hits).sum::<u64>();
+        let dd_n = self.blocks.iter().map(|b| b.disk_collisions).sum::<u64>();
+        let t_sum = sum(&|b| b.temperature_sum);
+        let samples = self.blocks.iter().map(|b| b.samples).sum::<u64>();
+        let per = |x: Real| if tau > 0.0 { x / tau } else { 0.0 };
+        let temperature = if samples > 0 { t_sum / samples as Real } else { 0.0 };
+        let area = l * self.geometry.periodic_height.unwrap_or(Real::NAN);
+        let virial = sum(&|b| b.virial);
+        let pressure_virial = if tau > 0.0 && area.is_finite() {
+            (self.n as Real * temperature + virial / (2.0 * tau)) / area
+        } else {
+            0.0
+        };
+        let injected = sum(&|b| b.energy_injected);
+        let dissipated = sum(&|b| b.energy_dissipated);
+        let e0 = self.energy_start.unwrap_or(0.0);
+        let e1 = self.energy_end.unwrap_or(e0);
+        Measurements {
+            pressure_lid: per(lid_p) / l,
+            pressure_lid_err: self.block_error(|b| b.lid_momentum / (self.block * l)),
+            pressure_piston: per(pis_p) / l,
+            pressure_piston_err: self.block_error(|b| b.piston_momentum / (self.block * l)),
+            rate_lid: per(lid_n as Real),
+            rate_lid_err: self.block_error(|b| b.lid_hits as Real / self.block),
+            rate_piston: per(pis_n as Real),
+            rate_piston_err: self.block_error(|b| b.piston_hits as Real / self.block),
+            mean_impulse_lid: if lid_n > 0 { lid_p / lid_n as Real } else { 0.0 },
+            temperature,
+            temperature_err: self.block_error(|b| if b.samples > 0 { b.temperature_sum / b.samples as Real } else { Real::NAN }),
+            pressure_virial,
+            collisions: Counts { disk_disk: dd_n, disk_lid: lid_n, disk_piston: pis_n, total: dd_n + lid_n + pis_n },
+            guarded_collisions: self.guarded,
+            energy_injected: injected,
+            energy_dissipated: dissipated,
+            energy_start: e0,
+            energy_end: e1,
+            energy_balance_error: (e1 - e0) - (injected - dissipated),
+            max_overlap: if self.max_overlap.is_finite() { self.max_overlap } else { 0.0 },
+            measured_time: tau,
+            measured_cycles: self.frequency.map_or(0.0, |f| tau * f),
+            samples,
+        }
+    }
+
+    /// Standard error of the mean of a per-block quantity, from block averages: complete
+    /// blocks only, grouped into 20 super-blocks when there are at least 20 of them.
+    fn block_error(&self, f: impl Fn(&CycleStats) -> Real) -> Real {
+        let complete = ((self.t_end / self.block + 1e-9).floor() as u64).saturating_sub(self.first_block) as usize;
+        let vals: Vec<Real> = self.blocks.iter().take(complete).map(&f).filter(|v| v.is_finite()).collect();
+        let nb = if vals.len() >= 20 { 20 } else { vals.len() };
+        if nb < 2 {
+            return Real::NAN;
+        }
+        let per = vals.len() / nb;
+        let means: Vec<Real> =
+            (0..nb).map(|k| vals[k * per..(k + 1) * per].iter().sum::<Real>() / per as Real).collect();
+        let mean = means.iter().sum::<Real>() / nb as Real;
+        let var = means.iter().map(|m| (m - mean).powi(2)).sum::<Real>() / (nb - 1) as Real;
+        (var / nb as Real).sqrt()
+    }
+}
+
+impl Sink for Observer {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        let ov = self.overlap(c);
+        if ov > self.max_overlap {
+            self.max_overlap = ov;
+        }
+        if c.time < self.skip {
+            return Flow::Continue;
+        }
+        self.guarded += c.guarded as u64;
+        let geometry = self.geometry;
+        let b = self.block_mut(c.time);
+        match c.kind {
+            CollisionKind::Disk => {
+                b.disk_collisions += 1;
+                b.energy_dissipated -= c.delta_ke;
+                b.virial += geometry.separation(c.pos_i, c.pos_j).dot(&c.impulse);
+            }
+            CollisionKind::Lid => {
+                b.lid_hits += 1;
+                b.lid_momentum -= c.impulse.y;
+                b.energy_dissipated -= c.delta_ke;
+            }
+            CollisionKind::Piston => {
+                b.piston_hits += 1;
+                b.piston_momentum += c.impulse.y;
+                b.energy_injected += c.delta_ke;
+            }
+        }
+        Flow::Continue
+    }
+
+    fn sample(&mut self, s: &Sample) -> Flow {
+        let half = 0.5 * self.sample_interval;
+        if s.time + half < self.skip {
+            return Flow::Continue;
+        }
+        if self.t_start.is_none() {
+            self.t_start = Some(s.time);
+            self.energy_start = Some(s.kinetic_energy() + s.state.potential_energy_at(s.time));
+        }
+        self.t_end = s.time;
+        if s.time < self.duration - half {
+            let t = s.kinetic_energy() / self.n as Real;
+            let b = self.block_mut(s.time);
+            b.temperature_sum += t;
+            b.samples += 1;
+        }
+        Flow::Continue
+    }
+
+    fn end(&mut self, s: &Sample) {
+        if s.time + 0.5 * self.sample_interval < self.skip {
+            return;
+        }
+        if self.t_start.is_none() {
+            self.t_start = Some(s.time);
+            self.energy_start = Some(s.kinetic_energy() + s.state.potential_energy_at(s.time));
+        }
+        self.t_end = s.time;
+        self.energy_end = Some(s.kinetic_energy() + s.state.potential_energy_at(s.time));
+    }
+}

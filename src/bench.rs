@@ -1,0 +1,97 @@
+//! Standard benchmark workloads (`vibrobox bench`): timings live here, never in tests.
+
+use crate::engine::Engine;
+use crate::observe::Observer;
+use crate::scene::{Scene, DEFAULT_SCENE_TOML};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Published single-core rates on these 2-core machines (collisions per second), for ratios:
+/// a 2-D port of Smallenburg's cell-list EDMD and DynamO, elastic disks at area fraction 0.5
+/// (figures quoted in the project's engine issue).
+pub const SMALLENBURG_2D: [(usize, f64); 2] = [(4096, 1.9e6), (16384, 1.4e6)];
+pub const DYNAMO: f64 = 0.16e6;
+
+/// One workload's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchResult {
+    pub name: String,
+    pub particles: usize,
+    pub collisions: u64,
+    pub wall_seconds: f64,
+    pub collisions_per_second: f64,
+    pub ns_per_collision: f64,
+    pub bytes_per_particle: f64,
+    /// Rate divided by the published Smallenburg-2D rate at this N, where there is one.
+    pub vs_smallenburg: Option<f64>,
+    pub vs_dynamo: Option<f64>,
+}
+
+/// An elastic periodic square box at area fraction `phi` with `n` disks.
+pub fn periodic_scene(n: usize, phi: f64, seed: u64) -> Scene {
+    let text = format!(
+        "seed = {seed}\n[particles]\ncount = {n}\ninit_speed = 1.0\n[box]\nkind = \"periodic\"\narea_fraction = {phi}\n\
+         [restitution]\nlaw = \"elastic\"\n[collapse_guard]\nenabled = false\n[run]\ntime = 1.0\nsample_interval = 1.0\n"
+    );
+    Scene::from_toml(&text).expect("benchmark scene is valid")
+}
+
+/// Enskog collision rate per disk, ω = 2√π·n·d·g2·√(T/m), with Henderson's g2.
+pub fn enskog_rate(scene: &Scene, temperature: f64) -> f64 {
+    let phi = scene.area_fraction();
+    let g2 = (1.0 - 7.0 * phi / 16.0) / (1.0 - phi).powi(2);
+    let density = phi * 4.0 / (std::f64::consts::PI * scene.diameter * scene.diameter);
+    2.0 * std::f64::consts::PI.sqrt() * density * scene.diameter * g2 * (temperature / scene.mass).sqrt()
+}
+
+/// Elastic periodic disks: melt the lattice for `warm` collisions per disk, then time `timed`
+/// collisions per disk with a no-op sink.
+pub fn bench_periodic(n: usize, warm: f64, timed: f64) -> BenchResult {
+    let scene = periodic_scene(n, 0.5, 7);
+    let mut engine = Engine::new(&scene).expect("placement");
+    let temperature = 0.5 * scene.mass * scene.init_speed * scene.init_speed;
+    let omega = enskog_rate(&scene, temperature);
+    let t_warm = 2.0 * warm / omega;
+    engine.run(t_warm, &mut ()).expect("elastic run cannot stall");
+    let c0 = engine.stats().total_collisions();
+    let start = Instant::now();
+    engine.run(t_warm + 2.0 * timed / omega, &mut ()).expect("elastic run cannot stall");
+    let wall = start.elapsed().as_secs_f64();
+    let collisions = engine.stats().total_collisions() - c0;
+    finish(format!("periodic elastic φ=0.5 N={n}"), n, collisions, wall, engine.bytes_per_particle())
+}
+
+/// The paper's scene at `layers` layers and V = 2 m/s, with the live observer attached, as
+/// `vibrobox simulate` runs it.
+pub fn bench_paper(layers: f64, cycles: f64) -> BenchResult {
+    let sets = [format!("particles.layers={layers}"), format!("run.cycles={}", cycles + 10.0)];
+    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).expect("valid");
+    let mut engine = Engine::new(&scene).expect("placement");
+    let mut obs = Observer::new(&scene);
+    let period = scene.drive().map(|d| d.period()).unwrap_or(1.0);
+    engine.run(10.0 * period, &mut obs).expect("guarded run");
+    let c0 = engine.stats().total_collisions();
+    let start = Instant::now();
+    engine.run(scene.duration, &mut obs).expect("guarded run");
+    let wall = start.elapsed().as_secs_f64();
+    let collisions = engine.stats().total_collisions() - c0;
+    let mut r = finish(format!("paper scene n={layers} V=2 m/s"), scene.count, collisions, wall, engine.bytes_per_particle());
+    r.vs_smallenburg = None;
+    r.vs_dynamo = None;
+    r
+}
+
+fn finish(name: String, n: usize, collisions: u64, wall: f64, bytes: f64) -> BenchResult {
+    let rate = collisions as f64 / wall;
+    BenchResult {
+        name,
+        particles: n,
+        collisions,
+        wall_seconds: wall,
+        collisions_per_second: rate,
+        ns_per_collision: 1e9 / rate,
+        bytes_per_particle: bytes,
+        vs_smallenburg: SMALLENBURG_2D.iter().find(|(m, _)| *m == n).map(|(_, r)| rate / r),
+        vs_dynamo: Some(rate / DYNAMO),
+    }
+}
