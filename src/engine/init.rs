@@ -114,6 +114,14 @@ fn lattice_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Resul
         let ay = if reg.periodic_y { h / ny as Real } else if ny > 1 { h / (ny - 1) as Real } else { Real::INFINITY };
         let diag = if ny > 1 { ((0.5 * ax).powi(2) + ay * ay).sqrt() } else { Real::INFINITY };
         let mut spacing = ax.min(diag);
+        // Rows r and r + 2 share their x offsets, so they are 2·a_y apart (in a periodic box
+        // row ny − 2 and row 0 too, even for ny = 2). A row count with 2·a_y < d would put
+        // disks on top of each other (seen at N = 16384, φ = 0.5: the run stalled at t = 0), so
+        // it is skipped. (Skipped rather than folded into `spacing`, so every lattice that was
+        // valid before this check is still chosen, bit for bit.)
+        if (ny > 2 || (reg.periodic_y && ny == 2)) && 2.0 * ay < d * (1.0 + 1e-9) {
+            continue;
+        }
         if reg.periodic_y && ny == 1 {
             spacing = spacing.min(h);
         }
@@ -197,5 +205,46 @@ impl Scene {
             Walls::Periodic { height } => self.width * height,
         };
         self.count as Real * std::f64::consts::PI * self.diameter * self.diameter / 4.0 / area
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Smallest centre distance (minimum image in x, and in y for periodic boxes), all pairs.
+    fn min_distance(pos: &[Vec2], width: Real, height: Option<Real>) -> Real {
+        let mut best = Real::INFINITY;
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let mut dx = pos[i].x - pos[j].x;
+                dx -= width * (dx / width).round();
+                let mut dy = pos[i].y - pos[j].y;
+                if let Some(h) = height {
+                    dy -= h * (dy / h).round();
+                }
+                best = best.min((dx * dx + dy * dy).sqrt());
+            }
+        }
+        best
+    }
+
+    /// The lattice once ignored that rows r and r + 2 are only 2·a_y apart: N = 16384 disks
+    /// at φ = 0.5 started with vertically overlapping pairs and the run stalled at t = 0.
+    #[test]
+    fn periodic_lattices_never_overlap() {
+        for &(count, phi) in &[(60usize, 0.5), (4096, 0.5), (16384, 0.5), (1000, 0.7), (2000, 0.3)] {
+            let toml = format!(
+                "[particles]\ncount = {count}\nplacement = \"lattice\"\n[box]\nkind = \"periodic\"\narea_fraction = {phi}\n[restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.1\n"
+            );
+            let scene = Scene::from_toml(&toml).unwrap();
+            let (pos, _) = initial_state(&scene).unwrap();
+            let h = match scene.walls {
+                Walls::Periodic { height } => height,
+                _ => unreachable!(),
+            };
+            let dmin = min_distance(&pos, scene.width, Some(h));
+            assert!(dmin >= scene.diameter, "N = {count}, φ = {phi}: disks {dmin} apart, diameter {}", scene.diameter);
+        }
     }
 }
