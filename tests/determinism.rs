@@ -1,0 +1,73 @@
+//! Determinism: the same scene and seed give a bit-identical event stream (Digest over every
+//! bit of every collision and sample, `src/sink.rs`); another seed gives another stream; and
+//! the event sequence does not depend on the neighbour search (the engine's module docs:
+//! "cell crossings ... never touch its state, so the physical event sequence does not depend
+//! on the grid"), checked against the all-pairs reference search.
+
+use vibrobox::engine::NeighbourSearch;
+use vibrobox::scene::DEFAULT_SCENE_TOML;
+use vibrobox::sink::Digest;
+use vibrobox::{Engine, RunEnd, Scene};
+
+/// The paper's default scene (500 disks, r(v), TC guard), shortened to `cycles` cycles.
+fn default_scene(seed: u64, cycles: f64) -> Scene {
+    Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[format!("seed={seed}"), format!("run.cycles={cycles}"), "run.skip_cycles=0".into()],
+    )
+    .unwrap()
+}
+
+fn digest(scene: &Scene, search: NeighbourSearch) -> Digest {
+    let mut e = Engine::with_search(scene, search).unwrap();
+    let mut d = Digest::default();
+    assert_eq!(e.run(scene.duration, &mut d).unwrap(), RunEnd::Completed);
+    e.finish(&mut d);
+    d
+}
+
+#[test]
+fn same_seed_same_digest_other_seed_other_digest() {
+    let a = digest(&default_scene(1, 5.0), NeighbourSearch::Cells);
+    let b = digest(&default_scene(1, 5.0), NeighbourSearch::Cells);
+    let c = digest(&default_scene(2, 5.0), NeighbourSearch::Cells);
+    eprintln!("seed 1: {:016x} ({} collisions, {} samples); seed 2: {:016x}", a.hash, a.collisions, a.samples, c.hash);
+    assert!(a.collisions > 10_000, "a real run: {} collisions", a.collisions);
+    assert_eq!(a.samples, 101, "20 samples per cycle over 5 cycles, both ends included");
+    assert_eq!((a.hash, a.collisions, a.samples), (b.hash, b.collisions, b.samples), "same seed, different runs");
+    assert_ne!(a.hash, c.hash, "a different seed gives a different run");
+}
+
+#[test]
+fn periodic_elastic_is_deterministic() {
+    let toml = "seed = 9\n[particles]\ncount = 300\n[box]\nkind = \"periodic\"\narea_fraction = 0.45\n\
+                [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.2\n";
+    let s = Scene::from_toml(toml).unwrap();
+    let a = digest(&s, NeighbourSearch::Cells);
+    let b = digest(&s, NeighbourSearch::Cells);
+    assert!(a.collisions > 50_000);
+    assert_eq!(a.hash, b.hash);
+}
+
+/// Cells against all pairs: the same physical events, bit for bit. Small scenes so the
+/// O(N) all-pairs prediction stays cheap.
+#[test]
+fn event_stream_does_not_depend_on_neighbour_search() {
+    let vib = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &["particles.count=120".into(), "box.width=0.06".into(), "run.cycles=5".into(), "run.skip_cycles=0".into()],
+    )
+    .unwrap();
+    let per = Scene::from_toml(
+        "seed = 4\n[particles]\ncount = 150\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+         [restitution]\nlaw = \"constant\"\nr = 0.97\n[run]\ntime = 0.2\n",
+    )
+    .unwrap();
+    for s in [vib, per] {
+        let a = digest(&s, NeighbourSearch::Cells);
+        let b = digest(&s, NeighbourSearch::AllPairs);
+        eprintln!("cells {:016x} / all-pairs {:016x}, {} / {} collisions", a.hash, b.hash, a.collisions, b.collisions);
+        assert!(a.collisions > 5_000);
+        assert_eq!((a.collisions, a.hash), (b.collisions, b.hash), "cells and all-pairs runs differ");
+    }
+}
