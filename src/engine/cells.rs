@@ -2,11 +2,18 @@
 //!
 //! Cells are at least one diameter (times 1 + 10⁻⁶) on a side, so a disk can only touch disks
 //! in the 3×3 block of cells around its own. Each cell keeps its members in a small fixed array
-//! (cache-friendly, no linked lists): a cell of side < 2d can hold at most 9 non-overlapping
-//! centres, and cells are sized below 2d whenever the box allows.
+//! (cache-friendly, no linked lists), sized from the geometry: a square of side s split into
+//! sub-squares of side d/√2 holds at most one non-overlapping centre per sub-square, so
+//! `(⌊√2·s/d⌋ + 1)²` members always fit. Cells are as small as allowed, so from 3 cells a side
+//! on their side is below √2·d and the capacity is 4: 16 bytes a cell instead of the 64 of the
+//! former fixed capacity of 16 (cells outnumber disks 1.6 to 1 at φ = 0.5, so that was half
+//! the engine's memory).
 
-/// Members a cell can hold.
-pub const CELL_CAP: usize = 16;
+/// Members a cell of side `s` can hold for disks of diameter `d` (see the module docs).
+pub fn cell_capacity(s: f64, d: f64) -> usize {
+    let k = (std::f64::consts::SQRT_2 * s / d).floor() as usize + 1;
+    (k * k).clamp(4, 255)
+}
 
 /// The grid.
 #[derive(Debug, Clone)]
@@ -18,6 +25,8 @@ pub struct Cells {
     pub ch: f64,
     pub y0: f64,
     pub periodic_y: bool,
+    /// Members a cell can hold.
+    pub cap: usize,
     members: Vec<u32>,
     count: Vec<u8>,
     /// Per particle: its cell and its slot in that cell.
@@ -38,14 +47,17 @@ impl Cells {
         let nx = ((width / min).floor() as i32).max(1);
         let ny = ((height / min).floor() as i32).max(1);
         let ncell = (nx as usize) * (ny as usize);
+        let (cw, ch) = (width / nx as f64, height / ny as f64);
+        let cap = cell_capacity(cw.max(ch), d);
         Cells {
             nx,
             ny,
-            cw: width / nx as f64,
-            ch: height / ny as f64,
+            cw,
+            ch,
             y0,
             periodic_y,
-            members: vec![u32::MAX; ncell * CELL_CAP],
+            cap,
+            members: vec![u32::MAX; ncell * cap],
             count: vec![0; ncell],
             cell_of: vec![u32::MAX; n],
             slot_of: vec![0; n],
@@ -72,10 +84,10 @@ impl Cells {
     #[inline]
     pub fn insert(&mut self, i: u32, c: u32) -> Result<(), CellOverflow> {
         let n = self.count[c as usize] as usize;
-        if n >= CELL_CAP {
+        if n >= self.cap {
             return Err(CellOverflow { cell: c });
         }
-        self.members[c as usize * CELL_CAP + n] = i;
+        self.members[c as usize * self.cap + n] = i;
         self.count[c as usize] = n as u8 + 1;
         self.cell_of[i as usize] = c;
         self.slot_of[i as usize] = n as u8;
@@ -88,10 +100,10 @@ impl Cells {
         let c = self.cell_of[i as usize] as usize;
         let s = self.slot_of[i as usize] as usize;
         let last = self.count[c] as usize - 1;
-        let moved = self.members[c * CELL_CAP + last];
-        self.members[c * CELL_CAP + s] = moved;
+        let moved = self.members[c * self.cap + last];
+        self.members[c * self.cap + s] = moved;
         self.slot_of[moved as usize] = s as u8;
-        self.members[c * CELL_CAP + last] = u32::MAX;
+        self.members[c * self.cap + last] = u32::MAX;
         self.count[c] = last as u8;
         self.cell_of[i as usize] = u32::MAX;
     }
@@ -106,6 +118,11 @@ impl Cells {
         Ok(())
     }
 
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.members.capacity() * 4 + self.count.capacity() + self.cell_of.capacity() * 4 + self.slot_of.capacity()
+    }
+
     /// The cell particle `i` is listed in.
     #[inline(always)]
     pub fn cell_of(&self, i: u32) -> u32 {
@@ -116,7 +133,7 @@ impl Cells {
     #[inline(always)]
     pub fn members(&self, c: u32) -> &[u32] {
         let n = self.count[c as usize] as usize;
-        &self.members[c as usize * CELL_CAP..c as usize * CELL_CAP + n]
+        &self.members[c as usize * self.cap..c as usize * self.cap + n]
     }
 
     /// Call `f` with every cell of the 3×3 block around (cx, cy), each cell once (boxes with

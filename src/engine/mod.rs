@@ -2,15 +2,21 @@
 //!
 //! Method (the habits of Smallenburg's EDMD and DynamO):
 //! - local particle times ([`State`]); nothing sweeps all particles per event;
-//! - one pending event per particle (its earliest prediction) in an indexed 4-ary heap with a
-//!   total order (time, id);
+//! - one pending event per particle (its earliest prediction) in a calendar queue
+//!   ([`queue::EventQueue`]) with a total order (time, id);
 //! - stale predictions detected by collision counters: a prediction remembers its partner's
 //!   counter, and a mismatch when it pops means "recompute", never "delete";
 //! - every popped collision is re-checked (the pair must be approaching) before it runs;
 //! - cell lists periodic in x; cell crossings move a disk between lists and never touch its
 //!   state, so the physical event sequence does not depend on the grid;
-//! - predictions are pure functions of the stored states (made from the later of the two local
-//!   times, clamped to `now`), so they do not depend on when they were made;
+//! - predictions are pure functions of each disk's *flight origin* (its state just after its
+//!   last collision; made from the later of the two origin times, clamped to `now`), so they do
+//!   not depend on when they were made. The public [`State`] is also advanced at every sample
+//!   (the canonical update a replay repeats), which re-rounds positions; predicting from that
+//!   state made a prediction's last bits depend on whether it was made before or after a
+//!   sample, and so on the neighbour search (found by the all-pairs differential test). Flight
+//!   origins are never touched by samples;
+//! - a disk–disk collision is reported with the lower id first, whichever disk held the event;
 //! - disk–piston contacts are roots of quadratics, solved piece by parabola piece
 //!   ([`crate::drive`]); all roots use [`first_contact`].
 
@@ -100,6 +106,7 @@ const K_LID: u8 = 6;
 const K_PISTON: u8 = 7;
 const K_RECHECK: u8 = 8;
 
+/// A kept collision candidate (24 bytes).
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     t: Real,
@@ -138,13 +145,19 @@ const PISTON_PIECES: usize = 6;
 pub struct Engine {
     scene: Scene,
     state: State,
+    /// Each disk's state just after its last collision (what predictions read; see the module
+    /// docs). The public `state` equals it except after samples, which re-round positions.
+    origin: Vec<Disk>,
     counter: Vec<u32>,
+    /// Time of each disk's last collision (only with the collapse guard; empty otherwise).
     last_collision: Vec<Real>,
+    /// Cell coordinates of each disk in its origin's image (not wrapped between collisions).
     cx: Vec<i32>,
     cy: Vec<i32>,
     cells: Cells,
-    /// The pending event of each disk (its candidate or its next cell crossing).
-    pending: Vec<Pending>,
+    /// The kind of each disk's pending event (its candidate's, or a cell crossing); its time is
+    /// the queue's.
+    pending: Vec<u8>,
     /// The earliest collision (disk or wall) found at the disk's last full prediction; kept so a
     /// cell crossing only has to scan the cells it enters.
     candidate: Vec<Pending>,
@@ -207,15 +220,21 @@ impl Engine {
             state.advance(i, 0.0);
         }
         let time_unit = scene.time_unit();
+        let guard = match scene.guard {
+            Guard::Off => None,
+            Guard::Tc { contact_time } => Some(contact_time),
+        };
+        let origin = state.disks.clone();
         let mut e = Engine {
             scene: scene.clone(),
             state,
+            origin,
             counter: vec![0; n],
-            last_collision: vec![Real::NEG_INFINITY; n],
+            last_collision: if guard.is_some() { vec![Real::NEG_INFINITY; n] } else { Vec::new() },
             cx: vec![0; n],
             cy: vec![0; n],
             cells,
-            pending: vec![NO_EVENT; n],
+            pending: vec![K_NONE; n],
             candidate: vec![NO_EVENT; n],
             queue: EventQueue::with_len(n),
             now: 0.0,
@@ -227,10 +246,7 @@ impl Engine {
             mass: scene.mass,
             gravity: scene.gravity,
             law: scene.restitution,
-            contact_time: match scene.guard {
-                Guard::Off => None,
-                Guard::Tc { contact_time } => Some(contact_time),
-            },
+            contact_time: guard,
             lid,
             drive,
             stall_anchor: 0.0,
@@ -250,6 +266,7 @@ impl Engine {
         for i in 0..n {
             e.predict(i);
         }
+        e.queue.tune(0.0);
         e
     }
 
@@ -276,15 +293,20 @@ impl Engine {
     /// Bytes of heap memory the engine holds, per particle (cells included).
     pub fn bytes_per_particle(&self) -> f64 {
         let n = self.state.len().max(1);
-        let per = std::mem::size_of::<Vec2>() * 2
-            + std::mem::size_of::<Real>() * 2
-            + 4
-            + 8
-            + std::mem::size_of::<Pending>()
-            + 12
-            + 5;
-        let cells = (self.cells.nx as usize * self.cells.ny as usize) * (cells::CELL_CAP * 4 + 1);
-        (per * n + cells) as f64 / n as f64
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let total = b(&self.state.disks)
+            + b(&self.origin)
+            + b(&self.counter)
+            + b(&self.last_collision)
+            + b(&self.cx)
+            + b(&self.cy)
+            + b(&self.pending)
+            + b(&self.candidate)
+            + self.queue.bytes()
+            + self.cells.bytes();
+        total as f64 / n as f64
     }
 
     /// Time between samples (s).
@@ -297,12 +319,11 @@ impl Engine {
     }
 
     /// Bring every disk to time `t` (the canonical update), so the stored state is
-    /// synchronised. Pending predictions stay valid: they do not depend on when they were made.
+    /// synchronised. Flight origins, and so every prediction and cell coordinate, stay as they
+    /// are.
     fn synchronise(&mut self, t: Real) {
         for i in 0..self.state.len() {
-            let (kx, ky) = self.state.advance(i, t);
-            self.cx[i] -= kx * self.cells.nx;
-            self.cy[i] -= ky * self.cells.ny;
+            self.state.advance(i, t);
         }
     }
 
@@ -348,7 +369,8 @@ impl Engine {
             } else if self.stall_events > self.stall_window {
                 return Err(EngineError::Stalled { time: t_ev, events: self.stall_events, progress: self.stall_progress });
             }
-            if self.process(i as usize, sink)? == Flow::Stop {
+            self.queue.popped();
+            if self.process(i as usize, t_ev, sink)? == Flow::Stop {
                 return Ok(RunEnd::Stopped);
             }
         }
@@ -374,7 +396,7 @@ impl Engine {
             if j == i {
                 continue;
             }
-            if let Some(t) = predict_disk_disk(&self.state, self.sigma2, di, j) {
+            if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, di) {
                 let t = t.max(now);
                 if t < best.t {
                     *best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
@@ -403,7 +425,7 @@ impl Engine {
     /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
     fn predict(&mut self, i: usize) {
         let now = self.now;
-        let di = self.state.disks[i];
+        let di = self.origin[i];
         let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells => {
@@ -423,7 +445,7 @@ impl Engine {
                     if j == i {
                         continue;
                     }
-                    if let Some(t) = predict_disk_disk(&self.state, self.sigma2, &di, j) {
+                    if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, &di) {
                         let t = t.max(now);
                         if t < best.t {
                             best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
@@ -459,9 +481,9 @@ impl Engine {
     #[inline(always)]
     fn schedule(&mut self, i: usize, candidate: Pending) {
         let (tc, kc) = self.predict_crossing(i);
-        let ev = if tc < candidate.t { Pending { t: tc, kind: kc, partner: 0, pcount: 0 } } else { candidate };
-        self.pending[i] = ev;
-        self.queue.set(i as u32, ev.t);
+        let (t, kind) = if tc < candidate.t { (tc, kc) } else { (candidate.t, candidate.kind) };
+        self.pending[i] = kind;
+        self.queue.set(i as u32, t);
     }
 
     /// After disk `i` entered a new cell moving along `kind`: scan only the three cells that
@@ -473,7 +495,7 @@ impl Engine {
             self.predict(i);
             return;
         }
-        let di = self.state.disks[i];
+        let di = self.origin[i];
         let (xs, ys) = self.block(self.cx[i], self.cy[i]);
         let nx = self.cells.nx;
         let before = best;
@@ -508,7 +530,7 @@ impl Engine {
             return (Real::INFINITY, K_NONE);
         }
         let now = self.now;
-        let Disk { pos: p, vel: v, t: ti } = self.state.disks[i];
+        let Disk { pos: p, vel: v, t: ti } = self.origin[i];
         let c = &self.cells;
         let mut best = (Real::INFINITY, K_NONE);
         if v.x > 0.0 {
@@ -536,7 +558,13 @@ impl Engine {
                 }
             }
         } else {
+            // A parabola crosses a row boundary twice: solving from the flight origin finds the
+            // first crossing, which may be long past (an origin just above the boundary, a disk
+            // falling back through it later swaps cells forever at one instant). Crossings do
+            // not touch the physics, so they are solved from the disk's state *now*.
             let g = self.gravity;
+            let (p, v) = self.origin[i].at(now, g);
+            let ti = now;
             if up {
                 if let Some(s) = first_contact(y_hi - p.y, -v.y, 0.5 * g) {
                     let t = (ti + s).max(now);
@@ -560,12 +588,12 @@ impl Engine {
     // -----------------------------------------------------------------------------------------
     // Processing.
 
-    fn process<S: Sink>(&mut self, i: usize, sink: &mut S) -> Result<Flow, EngineError> {
+    fn process<S: Sink>(&mut self, i: usize, t: Real, sink: &mut S) -> Result<Flow, EngineError> {
         self.stats.popped += 1;
-        let ev = self.pending[i];
-        let t = ev.t;
-        match ev.kind {
+        let kind = self.pending[i];
+        match kind {
             K_DISK => {
+                let ev = self.candidate[i];
                 let j = ev.partner as usize;
                 if self.counter[j] != ev.pcount {
                     self.stats.stale += 1;
@@ -583,14 +611,21 @@ impl Engine {
                     self.predict(i);
                     return Ok(Flow::Continue);
                 }
-                let c = self.collide_disks(i, j, t)?;
+                // Report the pair in a canonical order (lower id first): which of the two
+                // disks held the event depends on when each was last predicted, which depends
+                // on the neighbour search (a far candidate going stale in the all-pairs search
+                // re-predicts a disk that the cell search leaves alone). The resolution is
+                // symmetric bit for bit (swapping the disks negates d and n exactly), so only
+                // the report changes.
+                let (a, b) = if i < j { (i, j) } else { (j, i) };
+                let c = self.collide_disks(a, b, t)?;
                 self.predict(i);
                 self.predict(j);
                 Ok(sink.collision(&c))
             }
             K_XP | K_XM | K_YP | K_YM => {
                 self.stats.crossings += 1;
-                match ev.kind {
+                match kind {
                     K_XP => self.cx[i] += 1,
                     K_XM => self.cx[i] -= 1,
                     K_YP => self.cy[i] += 1,
@@ -601,15 +636,16 @@ impl Engine {
                     .relocate(i as u32, c)
                     .map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })?;
                 if self.search == NeighbourSearch::Cells {
-                    self.predict_after_crossing(i, ev.kind);
+                    self.predict_after_crossing(i, kind);
                 } else {
                     self.predict(i);
                 }
                 Ok(Flow::Continue)
             }
             K_LID | K_PISTON => {
+                let kind = kind;
                 let (_, v) = self.state.at(i, t);
-                let (wall_y, wall_v, kind) = if ev.kind == K_LID {
+                let (wall_y, wall_v, kind) = if kind == K_LID {
                     (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
                 } else {
                     let (y, v) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
@@ -639,18 +675,28 @@ impl Engine {
         }
     }
 
-    /// Advance disk `i` to `t` with the canonical update, keeping its cell coordinates in the
-    /// same image as its position.
+    /// Advance disk `i` to `t` with the canonical update.
     #[inline]
     fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
-        let (kx, ky) = self.state.advance(i, t);
-        self.cx[i] -= kx * self.cells.nx;
-        self.cy[i] -= ky * self.cells.ny;
+        self.state.advance(i, t);
         let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite { particle: i as u32, time: t });
         }
         Ok(())
+    }
+
+    /// After a collision changed disk `i`'s velocity: its new flight origin, and its cell from
+    /// its (wrapped) position.
+    #[inline]
+    fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
+        let d = self.state.disks[i];
+        self.origin[i] = d;
+        let (cx, cy) = self.cells.coords(d.pos.x, d.pos.y);
+        self.cx[i] = cx;
+        self.cy[i] = cy;
+        let c = self.cells.index(cx, cy);
+        self.cells.relocate(i as u32, c).map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })
     }
 
     /// Restitution for an impact of speed `v`, with the TC collapse guard.
@@ -679,10 +725,14 @@ impl Engine {
         let vj2 = vj + n * delta;
         self.state.disks[i].vel = vi2;
         self.state.disks[j].vel = vj2;
+        self.new_flight(i, t)?;
+        self.new_flight(j, t)?;
         self.counter[i] = self.counter[i].wrapping_add(1);
         self.counter[j] = self.counter[j].wrapping_add(1);
-        self.last_collision[i] = t;
-        self.last_collision[j] = t;
+        if self.contact_time.is_some() {
+            self.last_collision[i] = t;
+            self.last_collision[j] = t;
+        }
         self.stats.collisions[0] += 1;
         self.stats.guarded += guarded as u64;
         let index = self.next_index;
@@ -721,8 +771,11 @@ impl Engine {
         let vy2 = if kind == CollisionKind::Lid { -r * w } else { wall_v + r * w };
         let v2 = Vec2::new(v.x, vy2);
         self.state.disks[i].vel = v2;
+        self.new_flight(i, t)?;
         self.counter[i] = self.counter[i].wrapping_add(1);
-        self.last_collision[i] = t;
+        if self.contact_time.is_some() {
+            self.last_collision[i] = t;
+        }
         self.stats.collisions[kind as usize] += 1;
         self.stats.guarded += guarded as u64;
         let index = self.next_index;
@@ -751,10 +804,20 @@ impl Engine {
 
 /// Contact time of disk `di` (a copy of disk i) and disk `j` (absolute, s), from the later of
 /// their local times; `None` if they never touch on their current flights.
-#[inline(always)]
+#[inline]
 pub fn predict_disk_disk(state: &State, sigma2: Real, di: &Disk, j: usize) -> Option<Real> {
-    let dj = &state.disks[j];
-    let g = state.geometry.gravity;
+    predict_origins(&state.geometry, &state.disks[j], sigma2, di)
+}
+
+/// [`predict_disk_disk`] on two disk records: the hot loop of the engine.
+///
+/// Bit for bit the generic [`first_contact`] with `c0 = |d|² − σ²`, `c1 = 2b`, `c2 = |v|²`
+/// (the factors 2 and 4 are exact in binary), with the rejections ordered cheapest first:
+/// a receding pair (`b ≥ 0`, half the pairs) needs no norm, and a miss (negative
+/// discriminant) no square root or division.
+#[inline(always)]
+fn predict_origins(geometry: &Geometry, dj: &Disk, sigma2: Real, di: &Disk) -> Option<Real> {
+    let g = geometry.gravity;
     let (t0, pi, vi, pj, vj) = if di.t >= dj.t {
         let (pj, vj) = dj.at(di.t, g);
         (di.t, di.pos, di.vel, pj, vj)
@@ -762,13 +825,23 @@ pub fn predict_disk_disk(state: &State, sigma2: Real, di: &Disk, j: usize) -> Op
         let (pi, vi) = di.at(dj.t, g);
         (dj.t, pi, vi, dj.pos, dj.vel)
     };
-    let d = state.geometry.separation(pi, pj);
+    let d = geometry.separation(pi, pj);
     let v = vi - vj;
-    let b = d.dot(&v);
-    if b >= 0.0 {
+    let b = d.x * v.x + d.y * v.y;
+    if !(b < 0.0) {
         return None;
     }
-    first_contact(d.norm_squared() - sigma2, 2.0 * b, v.norm_squared()).map(|s| t0 + s)
+    let c0 = (d.x * d.x + d.y * d.y) - sigma2;
+    if c0 <= 0.0 {
+        // Overlapped (by round-off) and approaching: now.
+        return Some(t0);
+    }
+    let v2 = v.x * v.x + v.y * v.y;
+    let disc = b * b - v2 * c0;
+    if disc < 0.0 {
+        return None;
+    }
+    Some(t0 + c0 / (disc.sqrt() - b))
 }
 
 /// Contact time of a disk with the lid at height `lid` (absolute, s).
@@ -821,5 +894,85 @@ pub fn predict_disk_piston(di: &Disk, g: Real, drive: &Drive, sigma: Real, now: 
         None
     } else {
         Some((t, true))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sink::Digest;
+
+    fn digest_of(scene: &Scene, search: NeighbourSearch) -> (Digest, EngineStats) {
+        let mut e = Engine::with_search(scene, search).unwrap();
+        let mut d = Digest::default();
+        e.run(scene.duration, &mut d).unwrap();
+        e.finish(&mut d);
+        (d, *e.stats())
+    }
+
+    /// Predictions are pure functions of the stored states: the cell grid (with its crossing
+    /// events and partial rescans) and the calendar must not change a single physical event.
+    /// The all-pairs search has no cells and no crossings, so equal digests (every collision's
+    /// time, ids, positions, velocities, and every sample) prove the physical sequence does not
+    /// depend on the grid, on the queue's internal layout, or on when predictions were made.
+    fn assert_cells_match_all_pairs(scene: &Scene, min_collisions: u64) {
+        let (a, sa) = digest_of(scene, NeighbourSearch::AllPairs);
+        let (c, sc) = digest_of(scene, NeighbourSearch::Cells);
+        assert!(a.collisions >= min_collisions, "only {} collisions", a.collisions);
+        assert_eq!(a.collisions, c.collisions);
+        assert_eq!(a.samples, c.samples);
+        assert_eq!(a.hash, c.hash, "all pairs {sa:?} vs cells {sc:?}");
+        assert_eq!(sa.collisions, sc.collisions);
+        assert!(sc.crossings > 0);
+    }
+
+    #[test]
+    fn cells_match_all_pairs_periodic_elastic() {
+        let scene = Scene::from_toml(
+            "seed = 7\n[particles]\ncount = 60\n[box]\nkind = \"periodic\"\narea_fraction = 0.5\n\
+             [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.1\nsample_interval = 0.01\n",
+        )
+        .unwrap();
+        assert_cells_match_all_pairs(&scene, 3000);
+    }
+
+    #[test]
+    fn cells_match_all_pairs_periodic_dilute_random() {
+        let scene = Scene::from_toml(
+            "seed = 11\n[particles]\ncount = 60\nplacement = \"random\"\n[box]\nkind = \"periodic\"\narea_fraction = 0.1\n\
+             [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.5\nsample_interval = 0.05\n",
+        )
+        .unwrap();
+        assert_cells_match_all_pairs(&scene, 1000);
+    }
+
+    #[test]
+    fn cells_match_all_pairs_vibrated_default_scene() {
+        let scene = Scene::from_toml_with(
+            crate::scene::DEFAULT_SCENE_TOML,
+            &["particles.count=60".to_string(), "run.cycles=20".to_string()],
+        )
+        .unwrap();
+        assert_cells_match_all_pairs(&scene, 3000);
+    }
+
+    #[test]
+    fn cells_match_all_pairs_vibrated_with_gravity() {
+        let scene = Scene::from_toml_with(
+            crate::scene::DEFAULT_SCENE_TOML,
+            &["particles.count=60".to_string(), "run.cycles=20".to_string(), "gravity.g=9.81".to_string()],
+        )
+        .unwrap();
+        assert_cells_match_all_pairs(&scene, 3000);
+    }
+
+    /// The same scene gives the same bytes, run after run.
+    #[test]
+    fn same_scene_same_digest() {
+        let scene = Scene::from_toml_with(crate::scene::DEFAULT_SCENE_TOML, &["particles.count=200".to_string(), "run.cycles=5".to_string(), "run.skip_cycles=1".to_string()]).unwrap();
+        let (a, _) = digest_of(&scene, NeighbourSearch::Cells);
+        let (b, _) = digest_of(&scene, NeighbourSearch::Cells);
+        assert_eq!(a.hash, b.hash);
+        assert!(a.collisions > 1000);
     }
 }

@@ -2,9 +2,18 @@
 //! order (`f64::total_cmp`, then the id), so the pop sequence is the same for every
 //! implementation and every run.
 //!
-//! [`EventQueue`] is an indexed 4-ary min-heap: a particle's entry moves in place when its
-//! prediction changes (no stale entries, no deletions). [`ReferenceQueue`] is the slow, obviously
-//! correct version (a linear scan) that the differential tests compare it against.
+//! [`EventQueue`] is a calendar (bucket) queue after Paul (2007, "A complexity O(1) priority
+//! queue for event driven molecular dynamics simulations", J. Comput. Phys. 221, 615), as in
+//! Smallenburg's EDMD: time is cut into buckets of width `w`; an event in a future bucket sits
+//! unsorted in that bucket's doubly linked list (O(1) insert and delete), events beyond the
+//! calendar's window wait in an overflow list, and only the events of the *current* bucket are
+//! kept sorted, in a small indexed binary heap. Buckets are ordered by time and the heap orders
+//! exactly by (time bits, id), so the pop sequence is the same total order as the reference's:
+//! the bucket width only changes the work, never the order. It replaced an indexed 4-ary heap
+//! over all particles (O(log N) per update, ~25% of the run time at N = 4096 and growing with N).
+//!
+//! [`ReferenceQueue`] is the slow, obviously correct version (a linear scan) that the
+//! differential tests compare it against.
 
 use crate::math::Real;
 use std::cmp::Ordering;
@@ -23,23 +32,16 @@ pub fn before(ta: Real, ia: u32, tb: Real, ib: u32) -> bool {
 pub trait Calendar {
     /// A calendar holding particles `0..n`, all at time +∞.
     fn with_len(n: usize) -> Self;
-    /// Set the time of particle `i`.
+    /// Set the time of particle `i` (never negative).
     fn set(&mut self, i: u32, t: Real);
-    /// The earliest (particle, time).
-    fn peek(&self) -> (u32, Real);
+    /// The earliest (particle, time). Takes `&mut self`: the calendar may advance its current
+    /// bucket (which changes no order).
+    fn peek(&mut self) -> (u32, Real);
 }
 
-const ARITY: usize = 4;
-
-/// Heap entry: the time's bits and the particle id. Event times are never negative (they are
-/// at or after `now ≥ 0`), and for non-negative floats (and +∞) the IEEE bit patterns order
-/// exactly as `total_cmp` does, so one integer comparison of (bits, id) is the total order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-struct Entry {
-    key: u64,
-    id: u32,
-}
-
+/// Time key: event times are never negative (they are at or after `now ≥ 0`), and for
+/// non-negative floats (and +∞) the IEEE bit patterns order exactly as `total_cmp` does, so one
+/// integer comparison of (bits, id) is the total order.
 #[inline(always)]
 fn key_of(t: Real) -> u64 {
     debug_assert!(!(t < 0.0), "event times are never negative");
@@ -47,100 +49,375 @@ fn key_of(t: Real) -> u64 {
     (t + 0.0).to_bits()
 }
 
-/// Indexed 4-ary min-heap over particles.
+const NIL: u32 = u32::MAX;
+/// `loc` of a particle in the current-bucket heap, in the overflow list, or at +∞.
+const LOC_HEAP: u32 = u32::MAX;
+const LOC_OVERFLOW: u32 = u32::MAX - 1;
+const LOC_NEVER: u32 = u32::MAX - 2;
+
+/// Target mean number of events per bucket popped; the width is re-tuned towards it.
+const TARGET_PER_BUCKET: f64 = 2.0;
+
+/// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
 pub struct EventQueue {
-    heap: Vec<Entry>,
-    slot: Vec<u32>,
+    /// Per particle: time key, list links, and where it is (`loc`: a bucket slot or `LOC_*`).
+    key: Vec<u64>,
+    next: Vec<u32>,
+    /// In a list: the previous particle (`NIL` at the head). In the heap: the heap slot.
+    prev: Vec<u32>,
+    loc: Vec<u32>,
+    /// First particle of each bucket's list.
+    head: Vec<u32>,
+    overflow: u32,
+    /// Particles at +∞ (never popped unless nothing else is left).
+    never: usize,
+    /// Current bucket's events, a binary min-heap of (key, id).
+    heap: Vec<(u64, u32)>,
+    /// Absolute index of the current bucket, and the end of the calendar's window (events with
+    /// bucket index ≥ `end` wait in the overflow list; `end` moves by `nb` at each revolution).
+    cur: u64,
+    end: u64,
+    inv_w: f64,
+    mask: u64,
+    /// Events in bucket lists and in the overflow list.
+    in_buckets: usize,
+    in_overflow: usize,
+    /// Pops since the last re-tune (and the bucket where that revolution started).
+    pops: u64,
+    rev_start: u64,
 }
 
 impl EventQueue {
+    /// Absolute bucket index of a time key (+∞ and huge times saturate).
     #[inline(always)]
-    fn place(&mut self, k: usize, e: Entry) {
+    fn bucket(&self, key: u64) -> u64 {
+        (Real::from_bits(key) * self.inv_w) as u64
+    }
+
+    #[inline(always)]
+    fn heap_place(&mut self, k: usize, e: (u64, u32)) {
         self.heap[k] = e;
-        self.slot[e.id as usize] = k as u32;
+        self.prev[e.1 as usize] = k as u32;
     }
 
     #[inline]
-    fn sift_up(&mut self, mut k: usize, e: Entry) {
+    fn sift_up(&mut self, mut k: usize, e: (u64, u32)) {
         while k > 0 {
-            let parent = (k - 1) / ARITY;
+            let parent = (k - 1) / 2;
             let p = self.heap[parent];
             if e < p {
-                self.place(k, p);
+                self.heap_place(k, p);
                 k = parent;
             } else {
                 break;
             }
         }
-        self.place(k, e);
+        self.heap_place(k, e);
     }
 
     #[inline]
-    fn sift_down(&mut self, mut k: usize, e: Entry) {
+    fn sift_down(&mut self, mut k: usize, e: (u64, u32)) {
         let n = self.heap.len();
         loop {
-            let first = ARITY * k + 1;
-            if first >= n {
+            let l = 2 * k + 1;
+            if l >= n {
                 break;
             }
-            let last = (first + ARITY).min(n);
-            let mut best = first;
-            let mut be = self.heap[first];
-            for c in first + 1..last {
-                let ce = self.heap[c];
-                if ce < be {
-                    best = c;
-                    be = ce;
-                }
+            let mut c = l;
+            if l + 1 < n && self.heap[l + 1] < self.heap[l] {
+                c = l + 1;
             }
-            if be < e {
-                self.place(k, be);
-                k = best;
+            let ce = self.heap[c];
+            if ce < e {
+                self.heap_place(k, ce);
+                k = c;
             } else {
                 break;
             }
         }
-        self.place(k, e);
+        self.heap_place(k, e);
+    }
+
+    #[inline]
+    fn heap_push(&mut self, e: (u64, u32)) {
+        self.heap.push(e);
+        let k = self.heap.len() - 1;
+        self.sift_up(k, e);
+    }
+
+    #[inline]
+    fn heap_remove(&mut self, k: usize) {
+        let last = self.heap.pop().expect("heap entry exists");
+        if k < self.heap.len() {
+            if last < self.heap[k] {
+                self.sift_up(k, last);
+            } else {
+                self.sift_down(k, last);
+            }
+        }
+    }
+
+    /// Push particle `i` on the list starting at `*head`.
+    #[inline(always)]
+    fn list_push(next: &mut [u32], prev: &mut [u32], head: &mut u32, i: u32) {
+        let h = *head;
+        next[i as usize] = h;
+        prev[i as usize] = NIL;
+        if h != NIL {
+            prev[h as usize] = i;
+        }
+        *head = i;
+    }
+
+    /// Take particle `i` out of wherever it is.
+    #[inline]
+    fn unlink(&mut self, i: u32) {
+        let loc = self.loc[i as usize];
+        match loc {
+            LOC_HEAP => {
+                let k = self.prev[i as usize] as usize;
+                self.heap_remove(k);
+            }
+            LOC_NEVER => self.never -= 1,
+            _ => {
+                let (n, p) = (self.next[i as usize], self.prev[i as usize]);
+                if p != NIL {
+                    self.next[p as usize] = n;
+                } else if loc == LOC_OVERFLOW {
+                    self.overflow = n;
+                } else {
+                    self.head[loc as usize] = n;
+                }
+                if n != NIL {
+                    self.prev[n as usize] = p;
+                }
+                if loc == LOC_OVERFLOW {
+                    self.in_overflow -= 1;
+                } else {
+                    self.in_buckets -= 1;
+                }
+            }
+        }
+    }
+
+    /// File particle `i` (whose key is set) by its bucket.
+    #[inline]
+    fn file(&mut self, i: u32) {
+        let key = self.key[i as usize];
+        if key == Real::INFINITY.to_bits() {
+            self.loc[i as usize] = LOC_NEVER;
+            self.never += 1;
+            return;
+        }
+        let a = self.bucket(key);
+        if a <= self.cur {
+            self.loc[i as usize] = LOC_HEAP;
+            self.heap_push((key, i));
+        } else if a < self.end {
+            let s = (a & self.mask) as usize;
+            self.loc[i as usize] = s as u32;
+            Self::list_push(&mut self.next, &mut self.prev, &mut self.head[s], i);
+            self.in_buckets += 1;
+        } else {
+            self.loc[i as usize] = LOC_OVERFLOW;
+            Self::list_push(&mut self.next, &mut self.prev, &mut self.overflow, i);
+            self.in_overflow += 1;
+        }
+    }
+
+    /// Move the overflow events that now fall inside the window into their buckets.
+    fn drain_overflow(&mut self) {
+        let mut i = std::mem::replace(&mut self.overflow, NIL);
+        self.in_overflow = 0;
+        while i != NIL {
+            let n = self.next[i as usize];
+            self.file(i);
+            i = n;
+        }
+    }
+
+    /// Re-file every particle with bucket width `w` (changes no order, only the work).
+    fn rebuild(&mut self, w: f64, cur_time: f64) {
+        let n = self.key.len();
+        self.inv_w = 1.0 / w;
+        let nb = self.head.len() as u64;
+        self.head.iter_mut().for_each(|h| *h = NIL);
+        self.heap.clear();
+        self.overflow = NIL;
+        self.never = 0;
+        self.in_buckets = 0;
+        self.in_overflow = 0;
+        self.cur = (cur_time * self.inv_w) as u64;
+        self.end = (self.cur / nb + 1) * nb;
+        self.pops = 0;
+        self.rev_start = self.cur;
+        for i in 0..n as u32 {
+            self.file(i);
+        }
+    }
+
+    /// Advance to the next bucket holding events and load it into the heap. Called with an
+    /// empty heap and at least one finite event.
+    fn advance(&mut self) {
+        let nb = self.head.len() as u64;
+        loop {
+            if self.in_buckets == 0 {
+                // Nothing in the window: jump straight to the earliest overflow event's bucket.
+                let mut a_min = u64::MAX;
+                let mut i = self.overflow;
+                while i != NIL {
+                    a_min = a_min.min(self.bucket(self.key[i as usize]));
+                    i = self.next[i as usize];
+                }
+                self.cur = a_min;
+                self.end = (a_min / nb + 1) * nb;
+                self.pops = 0;
+                self.rev_start = a_min;
+                self.drain_overflow();
+                if !self.heap.is_empty() {
+                    return;
+                }
+                continue;
+            }
+            self.cur += 1;
+            if self.cur >= self.end {
+                self.end += nb;
+                self.retune();
+                self.drain_overflow();
+            }
+            let s = (self.cur & self.mask) as usize;
+            let mut i = std::mem::replace(&mut self.head[s], NIL);
+            while i != NIL {
+                let n = self.next[i as usize];
+                self.in_buckets -= 1;
+                self.loc[i as usize] = LOC_HEAP;
+                let key = self.key[i as usize];
+                self.heap_push((key, i));
+                i = n;
+            }
+            if !self.heap.is_empty() {
+                return;
+            }
+        }
+    }
+
+    /// At the end of a revolution: if the buckets served held far more or far fewer events than
+    /// the target, change the width (a full re-file, O(N), at most once per revolution).
+    fn retune(&mut self) {
+        let buckets = (self.cur - self.rev_start).max(1) as f64;
+        let per = self.pops as f64 / buckets;
+        let w = 1.0 / self.inv_w;
+        if self.pops > 64 && !(0.25 * TARGET_PER_BUCKET..=4.0 * TARGET_PER_BUCKET).contains(&per) {
+            let t = self.cur as f64 * w;
+            let new_w = w * TARGET_PER_BUCKET / per.max(1e-3);
+            if new_w.is_finite() && new_w > 0.0 && (t / new_w) < 1e15 {
+                self.rebuild(new_w, t);
+                return;
+            }
+        }
+        self.pops = 0;
+        self.rev_start = self.cur;
+    }
+
+    /// Choose the bucket width from the pending events (mean time ahead of `now` over the
+    /// number of particles, times the target), then re-file everything.
+    pub fn tune(&mut self, now: Real) {
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        for &k in &self.key {
+            let t = Real::from_bits(k);
+            if t.is_finite() {
+                sum += (t - now).max(0.0);
+                count += 1;
+            }
+        }
+        let n = self.key.len().max(1) as f64;
+        let mean = if count > 0 { sum / count as f64 } else { 0.0 };
+        let mut w = TARGET_PER_BUCKET * mean / n;
+        if !(w.is_finite() && w > 0.0) || now / w > 1e15 {
+            w = 1.0;
+        }
+        self.rebuild(w, now);
     }
 
     pub fn len(&self) -> usize {
-        self.heap.len()
+        self.key.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.heap.is_empty()
+        self.key.is_empty()
     }
 
     /// Time currently stored for particle `i`.
     pub fn time_of(&self, i: u32) -> Real {
-        Real::from_bits(self.heap[self.slot[i as usize] as usize].key)
+        Real::from_bits(self.key[i as usize])
+    }
+
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.key.capacity() * 8
+            + (self.next.capacity() + self.prev.capacity() + self.loc.capacity() + self.head.capacity()) * 4
+            + self.heap.capacity() * 16
     }
 }
 
 impl Calendar for EventQueue {
     fn with_len(n: usize) -> Self {
-        EventQueue {
-            heap: (0..n as u32).map(|id| Entry { key: key_of(Real::INFINITY), id }).collect(),
-            slot: (0..n as u32).collect(),
-        }
+        let nb = n.next_power_of_two().max(64);
+        let mut q = EventQueue {
+            key: vec![key_of(Real::INFINITY); n],
+            next: vec![NIL; n],
+            prev: vec![NIL; n],
+            loc: vec![LOC_NEVER; n],
+            head: vec![NIL; nb],
+            overflow: NIL,
+            never: n,
+            heap: Vec::with_capacity(64),
+            cur: 0,
+            end: nb as u64,
+            inv_w: 1.0,
+            mask: nb as u64 - 1,
+            in_buckets: 0,
+            in_overflow: 0,
+            pops: 0,
+            rev_start: 0,
+        };
+        q.rebuild(1.0, 0.0);
+        q
     }
 
     #[inline]
     fn set(&mut self, i: u32, t: Real) {
-        let k = self.slot[i as usize] as usize;
-        let e = Entry { key: key_of(t), id: i };
-        if e < self.heap[k] {
-            self.sift_up(k, e);
-        } else {
-            self.sift_down(k, e);
-        }
+        self.unlink(i);
+        self.key[i as usize] = key_of(t);
+        self.file(i);
     }
 
+    #[inline]
+    fn peek(&mut self) -> (u32, Real) {
+        if self.heap.is_empty() {
+            if self.in_buckets + self.in_overflow == 0 {
+                // Everything at +∞: the lowest id, as the total order says.
+                return (if self.key.is_empty() { 0 } else { self.lowest_never() }, Real::INFINITY);
+            }
+            self.advance();
+        }
+        let (k, i) = self.heap[0];
+        (i, Real::from_bits(k))
+    }
+}
+
+impl EventQueue {
+    /// Lowest id at +∞ (only asked when nothing finite is left).
+    fn lowest_never(&self) -> u32 {
+        self.loc.iter().position(|&l| l == LOC_NEVER).unwrap_or(0) as u32
+    }
+
+    /// Count one pop (for the width tuning). The engine calls it once per processed event.
     #[inline(always)]
-    fn peek(&self) -> (u32, Real) {
-        let e = self.heap[0];
-        (e.id, Real::from_bits(e.key))
+    pub fn popped(&mut self) {
+        self.pops += 1;
     }
 }
 
@@ -157,7 +434,7 @@ impl Calendar for ReferenceQueue {
     fn set(&mut self, i: u32, t: Real) {
         self.times[i as usize] = t;
     }
-    fn peek(&self) -> (u32, Real) {
+    fn peek(&mut self) -> (u32, Real) {
         let mut best = 0u32;
         for (i, &t) in self.times.iter().enumerate() {
             if before(t, i as u32, self.times[best as usize], best) {
@@ -174,28 +451,69 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Differential test: random updates (including ties, +∞ and repeated times) give the same
-    /// minimum in the heap and in the linear-scan reference after every operation.
+    /// Differential test: random updates (including ties, +∞, zero and repeated times, times
+    /// before the current minimum, times far beyond the calendar's window) give the same minimum
+    /// in the calendar and in the linear-scan reference after every operation.
     #[test]
-    fn heap_agrees_with_reference_on_random_updates() {
+    fn calendar_agrees_with_reference_on_random_updates() {
         for &n in &[1usize, 2, 5, 17, 300] {
             let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
             let mut fast = EventQueue::with_len(n);
             let mut slow = ReferenceQueue::with_len(n);
-            for _ in 0..20_000 {
+            for step in 0..20_000 {
                 let i = rng.random_range(0..n) as u32;
-                let t = match rng.random_range(0..5) {
+                let t = match rng.random_range(0..7) {
                     0 => Real::INFINITY,
                     1 => 0.0,
                     2 => rng.random_range(0..8) as Real, // many ties
+                    3 => rng.random::<Real>() * 1e6,     // far beyond the window
                     _ => rng.random::<Real>() * 100.0,
                 };
                 fast.set(i, t);
                 slow.set(i, t);
+                if step % 3000 == 0 {
+                    fast.tune(rng.random::<Real>() * 10.0);
+                }
                 let (a, ta) = fast.peek();
                 let (b, tb) = slow.peek();
                 assert_eq!((a, ta.to_bits()), (b, tb.to_bits()));
                 assert_eq!(fast.time_of(i).to_bits(), t.to_bits());
+            }
+        }
+    }
+
+    /// The engine's use: pop the minimum and push it later (a monotone simulation clock), with
+    /// widths far too small and far too large, so the re-tuning and overflow paths run.
+    #[test]
+    fn calendar_agrees_with_reference_as_a_clock() {
+        for &(n, w) in &[(1usize, 1.0), (7, 1e-9), (100, 1e3), (1000, 0.01)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(n as u64 + 99);
+            let mut fast = EventQueue::with_len(n);
+            let mut slow = ReferenceQueue::with_len(n);
+            for i in 0..n as u32 {
+                let t = rng.random::<Real>();
+                fast.set(i, t);
+                slow.set(i, t);
+            }
+            fast.rebuild(w, 0.0);
+            for _ in 0..50_000 {
+                let (a, ta) = fast.peek();
+                let (b, tb) = slow.peek();
+                assert_eq!((a, ta.to_bits()), (b, tb.to_bits()));
+                fast.popped();
+                let t = match rng.random_range(0..10) {
+                    0 => Real::INFINITY,
+                    1 => ta, // a tie with now
+                    2 => ta + rng.random::<Real>() * 100.0,
+                    _ => ta + rng.random::<Real>() * 0.01,
+                };
+                // Sometimes move another particle too (a partner's re-prediction).
+                let j = rng.random_range(0..n) as u32;
+                let tj = ta + rng.random::<Real>() * 0.1;
+                fast.set(a, t);
+                slow.set(a, t);
+                fast.set(j, tj);
+                slow.set(j, tj);
             }
         }
     }
