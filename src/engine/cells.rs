@@ -27,6 +27,8 @@ pub struct Cells {
     pub periodic_y: bool,
     /// Members a cell can hold.
     pub cap: usize,
+    inv_cw: f64,
+    inv_ch: f64,
     members: Vec<u32>,
     count: Vec<u8>,
     /// Per particle: its cell and its slot in that cell.
@@ -57,11 +59,22 @@ impl Cells {
             y0,
             periodic_y,
             cap,
+            inv_cw: 1.0 / cw,
+            inv_ch: 1.0 / ch,
             members: vec![u32::MAX; ncell * cap],
             count: vec![0; ncell],
             cell_of: vec![u32::MAX; n],
             slot_of: vec![0; n],
         }
+    }
+
+    /// Linear index of a point's cell (clamped into the grid), without divisions: a point on a
+    /// boundary may land on either side, which the grid tolerates (cells are wider than d).
+    #[inline(always)]
+    pub fn cell_at(&self, x: f64, y: f64) -> (i32, i32, u32) {
+        let cx = ((x * self.inv_cw) as i32).clamp(0, self.nx - 1);
+        let cy = (((y - self.y0) * self.inv_ch) as i32).clamp(0, self.ny - 1);
+        (cx, cy, (cy * self.nx + cx) as u32)
     }
 
     /// Cell coordinates of a point (clamped into the grid).

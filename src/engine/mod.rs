@@ -692,10 +692,9 @@ impl Engine {
     fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
         let d = self.state.disks[i];
         self.origin[i] = d;
-        let (cx, cy) = self.cells.coords(d.pos.x, d.pos.y);
+        let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.cx[i] = cx;
         self.cy[i] = cy;
-        let c = self.cells.index(cx, cy);
         self.cells.relocate(i as u32, c).map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })
     }
 

@@ -56,7 +56,7 @@ const LOC_OVERFLOW: u32 = u32::MAX - 1;
 const LOC_NEVER: u32 = u32::MAX - 2;
 
 /// Target mean number of events per bucket popped; the width is re-tuned towards it.
-const TARGET_PER_BUCKET: f64 = 2.0;
+const TARGET_PER_BUCKET: f64 = 4.0;
 
 /// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
