@@ -72,10 +72,14 @@ samples_per_cycle = 20  # state samples per cycle (temperature, kinetic energy)
 /// Errors in a scene, each naming the field.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SceneError {
-    #[error("scene is not valid TOML: {0}")]
+    #[error("scene: {0}")]
     Syntax(String),
     #[error("scene field `{field}`: expected {expected}, found {found}")]
-    Invalid { field: String, expected: String, found: String },
+    Invalid {
+        field: String,
+        expected: String,
+        found: String,
+    },
     #[error("scene fields `{a}` and `{b}` cannot both be given ({why})")]
     Conflict { a: String, b: String, why: String },
     #[error("scene field `{field}` is required: {why}")]
@@ -85,7 +89,11 @@ pub enum SceneError {
 }
 
 fn invalid(field: &str, expected: &str, found: impl std::fmt::Display) -> SceneError {
-    SceneError::Invalid { field: field.into(), expected: expected.into(), found: found.to_string() }
+    SceneError::Invalid {
+        field: field.into(),
+        expected: expected.into(),
+        found: found.to_string(),
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -96,6 +104,7 @@ fn invalid(field: &str, expected: &str, found: impl std::fmt::Display) -> SceneE
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     #[serde(default)]
     pub particles: ParticlesFile,
@@ -116,63 +125,91 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ParticlesFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub layers: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub count: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub diameter: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mass: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub init_speed: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub placement: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BoxFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub width: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gap: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lid_height: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub height: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_fraction: Option<Real>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DriveFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub amplitude: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency: Option<Real>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RestitutionFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub law: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub r0: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub v0: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub r: Option<Real>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GuardFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub enabled: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_time: Option<Real>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GravityFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub g: Option<Real>,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cycles: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub time: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub skip_cycles: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub skip_time: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub samples_per_cycle: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub sample_interval: Option<Real>,
 }
 
@@ -201,7 +238,9 @@ pub enum Walls {
 pub enum Guard {
     Off,
     /// TC model: elastic when a participant collided less than `contact_time` ago.
-    Tc { contact_time: Real },
+    Tc {
+        contact_time: Real,
+    },
 }
 
 /// A validated scene.
@@ -250,7 +289,11 @@ fn non_negative(field: &str, v: Real) -> Result<Real, SceneError> {
 
 fn one_of<T>(a: (&str, Option<T>), b: (&str, Option<T>), why: &str) -> Result<(), SceneError> {
     if a.1.is_some() && b.1.is_some() {
-        return Err(SceneError::Conflict { a: a.0.into(), b: b.0.into(), why: why.into() });
+        return Err(SceneError::Conflict {
+            a: a.0.into(),
+            b: b.0.into(),
+            why: why.into(),
+        });
     }
     Ok(())
 }
@@ -372,9 +415,19 @@ impl Scene {
             },
             box_,
             drive,
-            restitution: RestitutionFile { law: Some(law.into()), r0, v0, r },
-            collapse_guard: GuardFile { enabled: Some(enabled), contact_time: tc },
-            gravity: GravityFile { g: Some(self.gravity) },
+            restitution: RestitutionFile {
+                law: Some(law.into()),
+                r0,
+                v0,
+                r,
+            },
+            collapse_guard: GuardFile {
+                enabled: Some(enabled),
+                contact_time: tc,
+            },
+            gravity: GravityFile {
+                g: Some(self.gravity),
+            },
             run,
         }
     }
@@ -388,7 +441,9 @@ impl Scene {
 /// Apply one `key=value` override to a TOML table; the value is parsed as TOML (number, bool,
 /// string; a bare word is taken as a string).
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
-    let (key, raw) = set.split_once('=').ok_or_else(|| SceneError::BadSet(set.into()))?;
+    let (key, raw) = set
+        .split_once('=')
+        .ok_or_else(|| SceneError::BadSet(set.into()))?;
     let key = key.trim();
     if key.is_empty() {
         return Err(SceneError::BadSet(set.into()));
@@ -413,10 +468,18 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
     };
     let mut cur = table;
     for p in &parts[..parts.len() - 1] {
-        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(Default::default()));
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default()));
         cur = match entry {
             toml::Value::Table(t) => t,
-            _ => return Err(invalid(key, "a key inside a table", format!("`{p}` is not a table"))),
+            _ => {
+                return Err(invalid(
+                    key,
+                    "a key inside a table",
+                    format!("`{p}` is not a table"),
+                ))
+            }
         };
     }
     let last = parts[parts.len() - 1].to_string();
@@ -437,6 +500,18 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
             cur.remove(a);
         }
     }
+    // Choosing a restitution law drops the parameters of the other laws.
+    if key == "restitution.law" {
+        let drop: &[&str] = match value.as_str() {
+            Some("constant") => &["r0", "v0"],
+            Some("elastic") => &["r0", "v0", "r"],
+            Some("velocity") => &["r"],
+            _ => &[],
+        };
+        for d in drop {
+            cur.remove(*d);
+        }
+    }
     cur.insert(last, value);
     Ok(())
 }
@@ -453,10 +528,18 @@ impl SceneFile {
             "random" => Placement::Random,
             "lattice" => Placement::Lattice,
             other => {
-                return Err(invalid("particles.placement", "\"auto\", \"random\" or \"lattice\"", format!("{other:?}")))
+                return Err(invalid(
+                    "particles.placement",
+                    "\"auto\", \"random\" or \"lattice\"",
+                    format!("{other:?}"),
+                ))
             }
         };
-        one_of(("particles.layers", p.layers), ("particles.count", p.count.map(|c| c as Real)), "give one")?;
+        one_of(
+            ("particles.layers", p.layers),
+            ("particles.count", p.count.map(|c| c as Real)),
+            "give one",
+        )?;
 
         let b = &self.box_;
         let kind = b.kind.as_deref().unwrap_or("vibrated");
@@ -474,7 +557,11 @@ impl SceneFile {
                 let n = positive("particles.layers", n)?;
                 let c = (n * width / diameter).round();
                 if !(1.0..=5e7).contains(&c) {
-                    return Err(invalid("particles.layers", "a value giving 1..=50000000 disks (N = n·L/d)", n));
+                    return Err(invalid(
+                        "particles.layers",
+                        "a value giving 1..=50000000 disks (N = n·L/d)",
+                        n,
+                    ));
                 }
                 Ok(c as usize)
             }
@@ -482,15 +569,26 @@ impl SceneFile {
 
         let (width, count, walls) = match kind {
             "vibrated" => {
-                for (f, v) in [("box.height", b.height), ("box.area_fraction", b.area_fraction)] {
+                for (f, v) in [
+                    ("box.height", b.height),
+                    ("box.area_fraction", b.area_fraction),
+                ] {
                     if v.is_some() {
-                        return Err(invalid(f, "no value in a vibrated box (use box.gap or box.lid_height)", v.unwrap()));
+                        return Err(invalid(
+                            f,
+                            "no value in a vibrated box (use box.gap or box.lid_height)",
+                            v.unwrap(),
+                        ));
                     }
                 }
                 let width = positive("box.width", b.width.unwrap_or(0.2))?;
                 let count = count_from(width)?;
                 let h0 = count as Real * diameter * diameter / width;
-                one_of(("box.gap", b.gap), ("box.lid_height", b.lid_height), "the lid height is h = h0 + gap")?;
+                one_of(
+                    ("box.gap", b.gap),
+                    ("box.lid_height", b.lid_height),
+                    "the lid height is h = h0 + gap",
+                )?;
                 let lid = match (b.gap, b.lid_height) {
                     (_, Some(h)) => {
                         if !(h.is_finite() && h > h0 && h >= diameter) {
@@ -509,7 +607,11 @@ impl SceneFile {
                 };
                 let d = &self.drive;
                 let amplitude = non_negative("drive.amplitude", d.amplitude.unwrap_or(0.025))?;
-                one_of(("drive.velocity", d.velocity), ("drive.frequency", d.frequency), "V = 4·A·f")?;
+                one_of(
+                    ("drive.velocity", d.velocity),
+                    ("drive.frequency", d.frequency),
+                    "V = 4·A·f",
+                )?;
                 let frequency = match (d.velocity, d.frequency) {
                     (_, Some(f)) => positive("drive.frequency", f)?,
                     (v, None) => {
@@ -517,22 +619,42 @@ impl SceneFile {
                         if amplitude == 0.0 {
                             return Err(SceneError::Missing {
                                 field: "drive.frequency".into(),
-                                why: "with drive.amplitude = 0 the velocity cannot set the frequency".into(),
+                                why:
+                                    "with drive.amplitude = 0 the velocity cannot set the frequency"
+                                        .into(),
                             });
                         }
                         v / (4.0 * amplitude)
                     }
                 };
-                (width, count, Walls::Vibrated { lid, drive: Drive { amplitude, frequency } })
+                (
+                    width,
+                    count,
+                    Walls::Vibrated {
+                        lid,
+                        drive: Drive {
+                            amplitude,
+                            frequency,
+                        },
+                    },
+                )
             }
             "periodic" => {
                 for (f, v) in [("box.gap", b.gap), ("box.lid_height", b.lid_height)] {
                     if let Some(v) = v {
-                        return Err(invalid(f, "no value in a periodic box (use box.height or box.area_fraction)", v));
+                        return Err(invalid(
+                            f,
+                            "no value in a periodic box (use box.height or box.area_fraction)",
+                            v,
+                        ));
                     }
                 }
                 if gravity != 0.0 {
-                    return Err(invalid("gravity.g", "0 in a periodic box (gravity needs walls)", gravity));
+                    return Err(invalid(
+                        "gravity.g",
+                        "0 in a periodic box (gravity needs walls)",
+                        gravity,
+                    ));
                 }
                 let disk_area = PI * diameter * diameter / 4.0;
                 let (width, height, count) = match (b.width, b.height, b.area_fraction) {
@@ -593,21 +715,39 @@ impl SceneFile {
                 };
                 let margin = 3.0 * diameter * (1.0 + 1e-6);
                 if width < margin || height < margin {
-                    return Err(invalid("box.width", "a periodic box at least 3 diameters wide and high", format!("{width} × {height} m")));
+                    return Err(invalid(
+                        "box.width",
+                        "a periodic box at least 3 diameters wide and high",
+                        format!("{width} × {height} m"),
+                    ));
                 }
                 (width, count, Walls::Periodic { height })
             }
-            other => return Err(invalid("box.kind", "\"vibrated\" or \"periodic\"", format!("{other:?}"))),
+            other => {
+                return Err(invalid(
+                    "box.kind",
+                    "\"vibrated\" or \"periodic\"",
+                    format!("{other:?}"),
+                ))
+            }
         };
         if width < 3.0 * diameter * (1.0 + 1e-6) {
-            return Err(invalid("box.width", &format!("at least 3 diameters ({} m)", 3.0 * diameter), width));
+            return Err(invalid(
+                "box.width",
+                &format!("at least 3 diameters ({} m)", 3.0 * diameter),
+                width,
+            ));
         }
 
         let r = &self.restitution;
         let restitution = match r.law.as_deref().unwrap_or("velocity") {
             "velocity" => {
                 if let Some(v) = r.r {
-                    return Err(invalid("restitution.r", "no value with law = \"velocity\" (use r0, v0)", v));
+                    return Err(invalid(
+                        "restitution.r",
+                        "no value with law = \"velocity\" (use r0, v0)",
+                        v,
+                    ));
                 }
                 let r0 = r.r0.unwrap_or(0.95);
                 if !(r0 > 0.0 && r0 <= 1.0) {
@@ -632,7 +772,11 @@ impl SceneFile {
                 Restitution::Constant(c)
             }
             "elastic" => {
-                for (f, v) in [("restitution.r", r.r), ("restitution.r0", r.r0), ("restitution.v0", r.v0)] {
+                for (f, v) in [
+                    ("restitution.r", r.r),
+                    ("restitution.r0", r.r0),
+                    ("restitution.v0", r.v0),
+                ] {
                     if let Some(v) = v {
                         return Err(invalid(f, "no value with law = \"elastic\"", v));
                     }
@@ -640,13 +784,22 @@ impl SceneFile {
                 Restitution::Elastic
             }
             other => {
-                return Err(invalid("restitution.law", "\"velocity\", \"constant\" or \"elastic\"", format!("{other:?}")))
+                return Err(invalid(
+                    "restitution.law",
+                    "\"velocity\", \"constant\" or \"elastic\"",
+                    format!("{other:?}"),
+                ))
             }
         };
 
         let g = &self.collapse_guard;
         let guard = if g.enabled.unwrap_or(true) {
-            Guard::Tc { contact_time: positive("collapse_guard.contact_time", g.contact_time.unwrap_or(1e-5))? }
+            Guard::Tc {
+                contact_time: positive(
+                    "collapse_guard.contact_time",
+                    g.contact_time.unwrap_or(1e-5),
+                )?,
+            }
         } else {
             Guard::Off
         };
@@ -656,10 +809,21 @@ impl SceneFile {
             Walls::Vibrated { drive, .. } => Some(drive),
             Walls::Periodic { .. } => None,
         };
-        one_of(("run.cycles", run.cycles), ("run.time", run.time), "give one duration")?;
-        one_of(("run.skip_cycles", run.skip_cycles), ("run.skip_time", run.skip_time), "give one")?;
         one_of(
-            ("run.samples_per_cycle", run.samples_per_cycle.map(|s| s as Real)),
+            ("run.cycles", run.cycles),
+            ("run.time", run.time),
+            "give one duration",
+        )?;
+        one_of(
+            ("run.skip_cycles", run.skip_cycles),
+            ("run.skip_time", run.skip_time),
+            "give one",
+        )?;
+        one_of(
+            (
+                "run.samples_per_cycle",
+                run.samples_per_cycle.map(|s| s as Real),
+            ),
             ("run.sample_interval", run.sample_interval),
             "give one",
         )?;
@@ -688,23 +852,52 @@ impl SceneFile {
             }
             None => {
                 if let Some(c) = run.cycles {
-                    return Err(invalid("run.cycles", "no value in a periodic box (use run.time)", c));
+                    return Err(invalid(
+                        "run.cycles",
+                        "no value in a periodic box (use run.time)",
+                        c,
+                    ));
                 }
                 if let Some(c) = run.skip_cycles {
-                    return Err(invalid("run.skip_cycles", "no value in a periodic box (use run.skip_time)", c));
+                    return Err(invalid(
+                        "run.skip_cycles",
+                        "no value in a periodic box (use run.skip_time)",
+                        c,
+                    ));
                 }
                 if let Some(s) = run.samples_per_cycle {
-                    return Err(invalid("run.samples_per_cycle", "no value in a periodic box (use run.sample_interval)", s));
+                    return Err(invalid(
+                        "run.samples_per_cycle",
+                        "no value in a periodic box (use run.sample_interval)",
+                        s,
+                    ));
                 }
                 let unit = diameter / init_speed;
                 let duration = positive("run.time", run.time.unwrap_or(1000.0 * unit))?;
                 let skip = non_negative("run.skip_time", run.skip_time.unwrap_or(0.0))?;
-                let dt = positive("run.sample_interval", run.sample_interval.unwrap_or(duration / 100.0))?;
+                let dt = positive(
+                    "run.sample_interval",
+                    run.sample_interval.unwrap_or(duration / 100.0),
+                )?;
                 (duration, skip, dt)
             }
         };
         if skip >= duration {
-            return Err(invalid("run.skip_cycles", &format!("less than the run's duration ({duration} s)"), format!("{skip} s")));
+            return Err(match drive {
+                Some(d) => invalid(
+                    "run.skip_cycles",
+                    &format!(
+                        "fewer skipped cycles than run cycles ({:.6})",
+                        duration * d.frequency
+                    ),
+                    format!("{:.6}", skip * d.frequency),
+                ),
+                None => invalid(
+                    "run.skip_time",
+                    &format!("less than run.time ({duration} s)"),
+                    format!("{skip} s"),
+                ),
+            });
         }
 
         let scene = Scene {
@@ -726,7 +919,11 @@ impl SceneFile {
         // More disks than fit: the tightest the box gets (piston at its top).
         let phi = scene.area_fraction();
         if phi > MAX_AREA_FRACTION {
-            let field = if p.count.is_some() { "particles.count" } else { "particles.layers" };
+            let field = if p.count.is_some() {
+                "particles.count"
+            } else {
+                "particles.layers"
+            };
             return Err(invalid(
                 field,
                 &format!("disks covering at most {MAX_AREA_FRACTION} of the box"),
@@ -746,8 +943,13 @@ mod tests {
         let s = Scene::default();
         assert_eq!(s.count, 500);
         assert_eq!(s.diameter, 0.002);
-        let Walls::Vibrated { lid, drive } = s.walls else { panic!() };
-        assert!((lid - 0.025).abs() < 1e-15, "n = 5 gives h = 2.5 cm (paper, Fig. 2)");
+        let Walls::Vibrated { lid, drive } = s.walls else {
+            panic!()
+        };
+        assert!(
+            (lid - 0.025).abs() < 1e-15,
+            "n = 5 gives h = 2.5 cm (paper, Fig. 2)"
+        );
         assert!((drive.frequency - 20.0).abs() < 1e-12 && (drive.top_speed() - 2.0).abs() < 1e-12);
         assert_eq!(s.restitution, Restitution::Velocity { r0: 0.95, v0: 0.3 });
     }
@@ -763,11 +965,22 @@ mod tests {
     fn sets_override_and_replace_alternatives() {
         let s = Scene::from_toml_with(
             DEFAULT_SCENE_TOML,
-            &["particles.count=250".into(), "drive.frequency=10".into(), "restitution.law=elastic".into(), "restitution.r0=0.95".into()],
+            &[
+                "particles.count=250".into(),
+                "drive.frequency=10".into(),
+                "restitution.law=elastic".into(),
+                "restitution.r0=0.95".into(),
+            ],
         );
         // r0 with an elastic law is an error naming the field.
-        assert!(matches!(s, Err(SceneError::Invalid { ref field, .. }) if field == "restitution.r0"));
-        let s = Scene::from_toml_with(DEFAULT_SCENE_TOML, &["particles.count=250".into(), "drive.frequency=10".into()]).unwrap();
+        assert!(
+            matches!(s, Err(SceneError::Invalid { ref field, .. }) if field == "restitution.r0")
+        );
+        let s = Scene::from_toml_with(
+            DEFAULT_SCENE_TOML,
+            &["particles.count=250".into(), "drive.frequency=10".into()],
+        )
+        .unwrap();
         assert_eq!(s.count, 250);
         assert_eq!(s.drive().unwrap().frequency, 10.0);
     }

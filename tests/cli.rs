@@ -1,0 +1,228 @@
+//! The `vibrobox` command as a user runs it: JSON keys scripts rely on, errors that name the
+//! field, the default scene round trip, and a clean stop on SIGINT.
+
+use std::process::{Command, Stdio};
+
+fn vibrobox() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vibrobox"))
+}
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = vibrobox().args(args).output().expect("runs");
+    assert!(
+        out.status.success(),
+        "vibrobox {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+/// The keys documented in the README as stable for scripts.
+#[test]
+fn simulate_json_has_the_documented_keys_and_balances_momentum_and_energy() {
+    let v = json_of(&["simulate", "--cycles", "30", "--skip-cycles", "5", "--json"]);
+    for key in [
+        "pressure_lid",
+        "pressure_piston",
+        "rate_lid",
+        "rate_piston",
+        "temperature",
+        "collisions",
+        "energy_injected",
+        "energy_dissipated",
+        "max_overlap",
+        "wall_seconds",
+        "collisions_per_second",
+        "scene",
+        "seed",
+    ] {
+        assert!(v.get(key).is_some(), "missing JSON key {key}");
+    }
+    let c = &v["collisions"];
+    let total = c["total"].as_u64().unwrap();
+    let sum = c["disk_disk"].as_u64().unwrap()
+        + c["disk_lid"].as_u64().unwrap()
+        + c["disk_piston"].as_u64().unwrap();
+    assert_eq!(total, sum);
+    assert!(total > 10_000);
+    // Momentum balance (no gravity): lid and piston pressures agree within 4 combined standard
+    // errors over 25 cycles.
+    let (pl, pp) = (
+        v["pressure_lid"].as_f64().unwrap(),
+        v["pressure_piston"].as_f64().unwrap(),
+    );
+    let err = (v["pressure_lid_err"].as_f64().unwrap().powi(2)
+        + v["pressure_piston_err"].as_f64().unwrap().powi(2))
+    .sqrt();
+    assert!(
+        (pl - pp).abs() < 4.0 * err,
+        "P_lid = {pl}, P_piston = {pp}, err = {err}"
+    );
+    // Energy bookkeeping closes to round-off (relative to the energy injected).
+    let inj = v["energy_injected"].as_f64().unwrap();
+    let bal = v["energy_balance_error"].as_f64().unwrap();
+    assert!(bal.abs() < 1e-9 * inj, "balance {bal} vs injected {inj}");
+    // Overlaps stay at round-off: below 1e-9 of a diameter.
+    assert!(v["max_overlap"].as_f64().unwrap() < 2e-12);
+    assert_eq!(v["seed"].as_u64(), Some(1));
+    assert_eq!(v["scene"]["particles"]["count"].as_u64(), Some(500));
+}
+
+#[test]
+fn same_seed_same_numbers_different_seed_different_numbers() {
+    let a = json_of(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "1",
+        "--json",
+        "--seed",
+        "5",
+    ]);
+    let b = json_of(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "1",
+        "--json",
+        "--seed",
+        "5",
+    ]);
+    let c = json_of(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "1",
+        "--json",
+        "--seed",
+        "6",
+    ]);
+    for key in ["pressure_lid", "temperature", "energy_injected"] {
+        assert_eq!(a[key], b[key], "{key} differs between identical runs");
+    }
+    assert_ne!(a["pressure_lid"], c["pressure_lid"]);
+}
+
+#[test]
+fn bad_scene_values_are_refused_naming_the_field() {
+    for (set, field) in [
+        ("particles.diameter=-0.002", "particles.diameter"),
+        ("restitution.r0=1.5", "restitution.r0"),
+        ("box.gap=0", "box.gap"),
+        ("particles.layers=0", "particles.layers"),
+        ("box.lid_height=0.005", "box.lid_height"),
+        ("box.colour=3", "colour"),
+    ] {
+        let out = vibrobox()
+            .args(["simulate", "--set", set])
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "--set {set} should fail with exit code 2"
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(field),
+            "error for {set} should name {field}: {err}"
+        );
+        assert!(!err.contains("panicked"), "no panic on user input: {err}");
+    }
+    // More disks than fit: a periodic box asked for area fraction 0.95 (close packing is 0.9069).
+    let dir = std::env::temp_dir().join(format!("vibrobox-cli-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("crowded.toml");
+    std::fs::write(&path, "[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.95\n[run]\ntime = 0.1\n").unwrap();
+    let out = vibrobox()
+        .args(["simulate", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("box.area_fraction"));
+    std::fs::remove_dir_all(&dir).ok();
+    let out = vibrobox()
+        .args(["simulate", "/nonexistent/scene.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/scene.toml"));
+}
+
+#[test]
+fn default_scene_prints_as_toml_that_reads_back() {
+    let out = vibrobox().args(["scene", "--default"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("layers = 5"));
+    let dir = std::env::temp_dir().join(format!("vibrobox-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("default.toml");
+    std::fs::write(&path, &text).unwrap();
+    let a = json_of(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--cycles",
+        "4",
+        "--skip-cycles",
+        "1",
+        "--json",
+    ]);
+    let b = json_of(&["simulate", "--cycles", "4", "--skip-cycles", "1", "--json"]);
+    assert_eq!(a["pressure_lid"], b["pressure_lid"]);
+    // The resolved scene printed by `scene FILE` reads back to the same run too.
+    let out = vibrobox()
+        .args(["scene", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let resolved = dir.join("resolved.toml");
+    std::fs::write(&resolved, &out.stdout).unwrap();
+    let c = json_of(&[
+        "simulate",
+        resolved.to_str().unwrap(),
+        "--cycles",
+        "4",
+        "--skip-cycles",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(a["pressure_lid"], c["pressure_lid"]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Ctrl-C (SIGINT) stops a long run cleanly and still prints what it measured.
+#[cfg(unix)]
+#[test]
+fn sigint_stops_cleanly_and_prints_results() {
+    let child = vibrobox()
+        .args([
+            "simulate",
+            "--cycles",
+            "100000",
+            "--skip-cycles",
+            "1",
+            "--json",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["stopped"], serde_json::Value::Bool(true));
+    assert!(v["collisions"]["total"].as_u64().unwrap() > 0);
+}
