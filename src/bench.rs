@@ -41,7 +41,11 @@ pub fn enskog_rate(scene: &Scene, temperature: f64) -> f64 {
     let phi = scene.area_fraction();
     let g2 = (1.0 - 7.0 * phi / 16.0) / (1.0 - phi).powi(2);
     let density = phi * 4.0 / (std::f64::consts::PI * scene.diameter * scene.diameter);
-    2.0 * std::f64::consts::PI.sqrt() * density * scene.diameter * g2 * (temperature / scene.mass).sqrt()
+    2.0 * std::f64::consts::PI.sqrt()
+        * density
+        * scene.diameter
+        * g2
+        * (temperature / scene.mass).sqrt()
 }
 
 /// Elastic periodic disks: melt the lattice for `warm` collisions per disk, then time `timed`
@@ -52,19 +56,32 @@ pub fn bench_periodic(n: usize, warm: f64, timed: f64) -> BenchResult {
     let temperature = 0.5 * scene.mass * scene.init_speed * scene.init_speed;
     let omega = enskog_rate(&scene, temperature);
     let t_warm = 2.0 * warm / omega;
-    engine.run(t_warm, &mut ()).expect("elastic run cannot stall");
+    engine
+        .run(t_warm, &mut ())
+        .expect("elastic run cannot stall");
     let c0 = engine.stats().total_collisions();
     let start = Instant::now();
-    engine.run(t_warm + 2.0 * timed / omega, &mut ()).expect("elastic run cannot stall");
+    engine
+        .run(t_warm + 2.0 * timed / omega, &mut ())
+        .expect("elastic run cannot stall");
     let wall = start.elapsed().as_secs_f64();
     let collisions = engine.stats().total_collisions() - c0;
-    finish(format!("periodic elastic φ=0.5 N={n}"), n, collisions, wall, engine.bytes_per_particle())
+    finish(
+        format!("periodic elastic φ=0.5 N={n}"),
+        n,
+        collisions,
+        wall,
+        engine.bytes_per_particle(),
+    )
 }
 
 /// The paper's scene at `layers` layers and V = 2 m/s, with the live observer attached, as
 /// `vibrobox simulate` runs it.
 pub fn bench_paper(layers: f64, cycles: f64) -> BenchResult {
-    let sets = [format!("particles.layers={layers}"), format!("run.cycles={}", cycles + 10.0)];
+    let sets = [
+        format!("particles.layers={layers}"),
+        format!("run.cycles={}", cycles + 10.0),
+    ];
     let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).expect("valid");
     let mut engine = Engine::new(&scene).expect("placement");
     let mut obs = Observer::new(&scene);
@@ -75,7 +92,13 @@ pub fn bench_paper(layers: f64, cycles: f64) -> BenchResult {
     engine.run(scene.duration, &mut obs).expect("guarded run");
     let wall = start.elapsed().as_secs_f64();
     let collisions = engine.stats().total_collisions() - c0;
-    let mut r = finish(format!("paper scene n={layers} V=2 m/s"), scene.count, collisions, wall, engine.bytes_per_particle());
+    let mut r = finish(
+        format!("paper scene n={layers} V=2 m/s"),
+        scene.count,
+        collisions,
+        wall,
+        engine.bytes_per_particle(),
+    );
     r.vs_smallenburg = None;
     r.vs_dynamo = None;
     r
@@ -91,7 +114,10 @@ fn finish(name: String, n: usize, collisions: u64, wall: f64, bytes: f64) -> Ben
         collisions_per_second: rate,
         ns_per_collision: 1e9 / rate,
         bytes_per_particle: bytes,
-        vs_smallenburg: SMALLENBURG_2D.iter().find(|(m, _)| *m == n).map(|(_, r)| rate / r),
+        vs_smallenburg: SMALLENBURG_2D
+            .iter()
+            .find(|(m, _)| *m == n)
+            .map(|(_, r)| rate / r),
         vs_dynamo: Some(rate / DYNAMO),
     }
 }

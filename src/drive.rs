@@ -37,7 +37,10 @@ impl Piece {
     #[inline]
     pub fn state(&self, t: Real) -> (Real, Real) {
         let tau = t - self.centre;
-        (self.y_centre + 0.5 * self.accel * tau * tau, self.accel * tau)
+        (
+            self.y_centre + 0.5 * self.accel * tau * tau,
+            self.accel * tau,
+        )
     }
 }
 
@@ -102,7 +105,10 @@ mod tests {
     use super::*;
 
     fn paper() -> Drive {
-        Drive { amplitude: 0.025, frequency: 20.0 }
+        Drive {
+            amplitude: 0.025,
+            frequency: 20.0,
+        }
     }
 
     /// Reference: `physics-reference.md` §2 (y range [−A, 0], V = 4Af at φ = 1/4, ±16Af²).
@@ -125,7 +131,10 @@ mod tests {
             let b = d.piece(m + 1);
             let (ya, va) = a.state(a.end);
             let (yb, vb) = b.state(b.start);
-            assert!((ya - yb).abs() < 1e-14 && (va - vb).abs() < 1e-12, "piece {m}");
+            assert!(
+                (ya - yb).abs() < 1e-14 && (va - vb).abs() < 1e-12,
+                "piece {m}"
+            );
         }
         // The waveform stays within [−A, 0] and its acceleration is ±16Af².
         for k in 0..1000 {

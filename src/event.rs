@@ -19,7 +19,11 @@ pub enum CollisionKind {
 }
 
 impl CollisionKind {
-    pub const ALL: [CollisionKind; 3] = [CollisionKind::Disk, CollisionKind::Lid, CollisionKind::Piston];
+    pub const ALL: [CollisionKind; 3] = [
+        CollisionKind::Disk,
+        CollisionKind::Lid,
+        CollisionKind::Piston,
+    ];
 
     /// Stable lower-case name, used as a JSON key.
     pub fn name(self) -> &'static str {

@@ -15,7 +15,11 @@ use vibrobox::scene::{Guard, Scene, SceneFile, Walls, DEFAULT_SCENE_TOML};
 use vibrobox::{Collision, Flow, Sample, Sink};
 
 #[derive(Parser)]
-#[command(name = "vibrobox", version, about = "Event-driven simulation of vibrated granular gases (McNamara & Falcon)")]
+#[command(
+    name = "vibrobox",
+    version,
+    about = "Event-driven simulation of vibrated granular gases (McNamara & Falcon)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -91,7 +95,8 @@ struct BenchArgs {
 
 fn load_scene(input: &SceneInput, extra: &[String]) -> Result<Scene> {
     let text = match &input.scene {
-        Some(p) => std::fs::read_to_string(p).with_context(|| format!("cannot read scene file {}", p.display()))?,
+        Some(p) => std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read scene file {}", p.display()))?,
         None => DEFAULT_SCENE_TOML.to_string(),
     };
     let mut sets = input.sets.clone();
@@ -229,7 +234,12 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         duration: scene.duration,
         period: scene.drive().map(|d| d.period()),
     });
-    let mut control = Control { inner: Observer::new(&scene), stop: &stop, progress, collisions: 0 };
+    let mut control = Control {
+        inner: Observer::new(&scene),
+        stop: &stop,
+        progress,
+        collisions: 0,
+    };
     let start = Instant::now();
     let end = engine.run(scene.duration, &mut control);
     let wall = start.elapsed().as_secs_f64();
@@ -318,7 +328,14 @@ fn pm(v: f64, e: f64) -> String {
     }
 }
 
-fn print_table(scene: &Scene, m: &Measurements, s: &EngineStats, wall: f64, now: f64, stopped: bool) {
+fn print_table(
+    scene: &Scene,
+    m: &Measurements,
+    s: &EngineStats,
+    wall: f64,
+    now: f64,
+    stopped: bool,
+) {
     println!("vibrobox simulate\n{}", describe(scene));
     let span = match scene.drive() {
         Some(_) => format!(
@@ -327,24 +344,85 @@ fn print_table(scene: &Scene, m: &Measurements, s: &EngineStats, wall: f64, now:
             m.measured_time,
             scene.skip.min(now)
         ),
-        None => format!("{:.4e} s measured after skipping {:.4e} s", m.measured_time, scene.skip.min(now)),
+        None => format!(
+            "{:.4e} s measured after skipping {:.4e} s",
+            m.measured_time,
+            scene.skip.min(now)
+        ),
     };
     println!("{span}{}\n", if stopped { " — STOPPED EARLY" } else { "" });
-    let row = |name: &str, key: &str, val: String, unit: &str| println!("  {name:<34} {key:<18} {val} {unit}");
+    let row = |name: &str, key: &str, val: String, unit: &str| {
+        println!("  {name:<34} {key:<18} {val} {unit}")
+    };
     if scene.drive().is_some() {
-        row("pressure on lid", "pressure_lid", pm(m.pressure_lid, m.pressure_lid_err), "N/m");
-        row("pressure on piston", "pressure_piston", pm(m.pressure_piston, m.pressure_piston_err), "N/m");
-        row("lid collision rate C_up", "rate_lid", pm(m.rate_lid, m.rate_lid_err), "1/s");
-        row("piston collision rate C_low", "rate_piston", pm(m.rate_piston, m.rate_piston_err), "1/s");
-        row("mean impulse per lid hit", "mean_impulse_lid", pm(m.mean_impulse_lid, f64::NAN), "kg·m/s");
+        row(
+            "pressure on lid",
+            "pressure_lid",
+            pm(m.pressure_lid, m.pressure_lid_err),
+            "N/m",
+        );
+        row(
+            "pressure on piston",
+            "pressure_piston",
+            pm(m.pressure_piston, m.pressure_piston_err),
+            "N/m",
+        );
+        row(
+            "lid collision rate C_up",
+            "rate_lid",
+            pm(m.rate_lid, m.rate_lid_err),
+            "1/s",
+        );
+        row(
+            "piston collision rate C_low",
+            "rate_piston",
+            pm(m.rate_piston, m.rate_piston_err),
+            "1/s",
+        );
+        row(
+            "mean impulse per lid hit",
+            "mean_impulse_lid",
+            pm(m.mean_impulse_lid, f64::NAN),
+            "kg·m/s",
+        );
     } else {
-        row("pressure (collision virial)", "pressure_virial", pm(m.pressure_virial, f64::NAN), "N/m");
+        row(
+            "pressure (collision virial)",
+            "pressure_virial",
+            pm(m.pressure_virial, f64::NAN),
+            "N/m",
+        );
     }
-    row("granular temperature T", "temperature", pm(m.temperature, m.temperature_err), "J");
-    row("energy injected by piston", "energy_injected", pm(m.energy_injected, f64::NAN), "J");
-    row("energy dissipated", "energy_dissipated", pm(m.energy_dissipated, f64::NAN), "J");
-    row("energy balance residual", "energy_balance_error", pm(m.energy_balance_error, f64::NAN), "J");
-    row("largest overlap", "max_overlap", pm(m.max_overlap, f64::NAN), "m");
+    row(
+        "granular temperature T",
+        "temperature",
+        pm(m.temperature, m.temperature_err),
+        "J",
+    );
+    row(
+        "energy injected by piston",
+        "energy_injected",
+        pm(m.energy_injected, f64::NAN),
+        "J",
+    );
+    row(
+        "energy dissipated",
+        "energy_dissipated",
+        pm(m.energy_dissipated, f64::NAN),
+        "J",
+    );
+    row(
+        "energy balance residual",
+        "energy_balance_error",
+        pm(m.energy_balance_error, f64::NAN),
+        "J",
+    );
+    row(
+        "largest overlap",
+        "max_overlap",
+        pm(m.max_overlap, f64::NAN),
+        "m",
+    );
     let c = &m.collisions;
     println!(
         "\n  collisions (measured)   disk–disk {}   disk–lid {}   disk–piston {}   total {}   (guarded elastic {})",
@@ -364,14 +442,21 @@ fn scene_cmd(args: SceneArgs) -> Result<()> {
         return Ok(());
     }
     let scene = load_scene(&args.input, &[])?;
-    println!("# resolved scene: {}", describe(&scene).replace('\n', "\n# "));
+    println!(
+        "# resolved scene: {}",
+        describe(&scene).replace('\n', "\n# ")
+    );
     print!("{}", scene.to_toml());
     Ok(())
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
     use vibrobox::bench::*;
-    let (warm, timed): (f64, f64) = if args.quick { (5.0, 10.0) } else { (20.0, 60.0) };
+    let (warm, timed): (f64, f64) = if args.quick {
+        (5.0, 10.0)
+    } else {
+        (20.0, 60.0)
+    };
     let mut results = Vec::new();
     let mut sizes = vec![4096usize, 16384];
     if !args.quick {
@@ -381,7 +466,11 @@ fn bench(args: BenchArgs) -> Result<()> {
         sizes.push(1_048_576);
     }
     for n in sizes {
-        let (w, t) = if n > 100_000 { (warm.min(10.0), timed.min(20.0)) } else { (warm, timed) };
+        let (w, t) = if n > 100_000 {
+            (warm.min(10.0), timed.min(20.0))
+        } else {
+            (warm, timed)
+        };
         let r = bench_periodic(n, w, t);
         if !args.json {
             print_bench(&r);

@@ -161,7 +161,10 @@ impl Observer {
         let k = (b - self.first_block) as usize;
         while self.blocks.len() <= k {
             let cycle = self.first_block + self.blocks.len() as u64;
-            self.blocks.push(CycleStats { cycle, ..Default::default() });
+            self.blocks.push(CycleStats {
+                cycle,
+                ..Default::default()
+            });
         }
         &mut self.blocks[k]
     }
@@ -174,7 +177,9 @@ impl Observer {
     fn overlap(&self, c: &Collision) -> Real {
         let r = 0.5 * self.geometry.diameter;
         match c.kind {
-            CollisionKind::Disk => self.geometry.diameter - self.geometry.separation(c.pos_i, c.pos_j).norm(),
+            CollisionKind::Disk => {
+                self.geometry.diameter - self.geometry.separation(c.pos_i, c.pos_j).norm()
+            }
             CollisionKind::Lid => c.pos_i.y + r - self.lid.unwrap_or(Real::INFINITY),
             CollisionKind::Piston => c.pos_j.y - (c.pos_i.y - r),
         }
@@ -194,7 +199,11 @@ impl Observer {
         let t_sum = sum(&|b| b.temperature_sum);
         let samples = self.blocks.iter().map(|b| b.samples).sum::<u64>();
         let per = |x: Real| if tau > 0.0 { x / tau } else { 0.0 };
-        let temperature = if samples > 0 { t_sum / samples as Real } else { 0.0 };
+        let temperature = if samples > 0 {
+            t_sum / samples as Real
+        } else {
+            0.0
+        };
         let area = l * self.geometry.periodic_height.unwrap_or(Real::NAN);
         let virial = sum(&|b| b.virial);
         let pressure_virial = if tau > 0.0 && area.is_finite() {
@@ -215,18 +224,37 @@ impl Observer {
             rate_lid_err: self.block_error(|b| b.lid_hits as Real / self.block),
             rate_piston: per(pis_n as Real),
             rate_piston_err: self.block_error(|b| b.piston_hits as Real / self.block),
-            mean_impulse_lid: if lid_n > 0 { lid_p / lid_n as Real } else { 0.0 },
+            mean_impulse_lid: if lid_n > 0 {
+                lid_p / lid_n as Real
+            } else {
+                0.0
+            },
             temperature,
-            temperature_err: self.block_error(|b| if b.samples > 0 { b.temperature_sum / b.samples as Real } else { Real::NAN }),
+            temperature_err: self.block_error(|b| {
+                if b.samples > 0 {
+                    b.temperature_sum / b.samples as Real
+                } else {
+                    Real::NAN
+                }
+            }),
             pressure_virial,
-            collisions: Counts { disk_disk: dd_n, disk_lid: lid_n, disk_piston: pis_n, total: dd_n + lid_n + pis_n },
+            collisions: Counts {
+                disk_disk: dd_n,
+                disk_lid: lid_n,
+                disk_piston: pis_n,
+                total: dd_n + lid_n + pis_n,
+            },
             guarded_collisions: self.guarded,
             energy_injected: injected,
             energy_dissipated: dissipated,
             energy_start: e0,
             energy_end: e1,
             energy_balance_error: (e1 - e0) - (injected - dissipated),
-            max_overlap: if self.max_overlap.is_finite() { self.max_overlap } else { 0.0 },
+            max_overlap: if self.max_overlap.is_finite() {
+                self.max_overlap
+            } else {
+                0.0
+            },
             measured_time: tau,
             measured_cycles: self.frequency.map_or(0.0, |f| tau * f),
             samples,
@@ -236,15 +264,23 @@ impl Observer {
     /// Standard error of the mean of a per-block quantity, from block averages: complete
     /// blocks only, grouped into 20 super-blocks when there are at least 20 of them.
     fn block_error(&self, f: impl Fn(&CycleStats) -> Real) -> Real {
-        let complete = ((self.t_end / self.block + 1e-9).floor() as u64).saturating_sub(self.first_block) as usize;
-        let vals: Vec<Real> = self.blocks.iter().take(complete).map(&f).filter(|v| v.is_finite()).collect();
+        let complete = ((self.t_end / self.block + 1e-9).floor() as u64)
+            .saturating_sub(self.first_block) as usize;
+        let vals: Vec<Real> = self
+            .blocks
+            .iter()
+            .take(complete)
+            .map(&f)
+            .filter(|v| v.is_finite())
+            .collect();
         let nb = if vals.len() >= 20 { 20 } else { vals.len() };
         if nb < 2 {
             return Real::NAN;
         }
         let per = vals.len() / nb;
-        let means: Vec<Real> =
-            (0..nb).map(|k| vals[k * per..(k + 1) * per].iter().sum::<Real>() / per as Real).collect();
+        let means: Vec<Real> = (0..nb)
+            .map(|k| vals[k * per..(k + 1) * per].iter().sum::<Real>() / per as Real)
+            .collect();
         let mean = means.iter().sum::<Real>() / nb as Real;
         let var = means.iter().map(|m| (m - mean).powi(2)).sum::<Real>() / (nb - 1) as Real;
         (var / nb as Real).sqrt()

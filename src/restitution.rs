@@ -36,7 +36,8 @@ impl Restitution {
 
     /// True when every impact is elastic.
     pub fn is_elastic(&self) -> bool {
-        matches!(self, Restitution::Elastic) || matches!(self, Restitution::Constant(r) if *r == 1.0)
+        matches!(self, Restitution::Elastic)
+            || matches!(self, Restitution::Constant(r) if *r == 1.0)
     }
 }
 

@@ -99,7 +99,11 @@ pub struct Digest {
 
 impl Default for Digest {
     fn default() -> Self {
-        Digest { hash: 0xcbf2_9ce4_8422_2325, collisions: 0, samples: 0 }
+        Digest {
+            hash: 0xcbf2_9ce4_8422_2325,
+            collisions: 0,
+            samples: 0,
+        }
     }
 }
 

@@ -71,7 +71,14 @@ pub struct State {
 impl State {
     /// A state with every disk at local time `t`.
     pub fn new(geometry: Geometry, pos: &[Vec2], vel: &[Vec2], t: Real) -> State {
-        State { geometry, disks: pos.iter().zip(vel).map(|(&pos, &vel)| Disk { pos, vel, t }).collect() }
+        State {
+            geometry,
+            disks: pos
+                .iter()
+                .zip(vel)
+                .map(|(&pos, &vel)| Disk { pos, vel, t })
+                .collect(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -107,15 +114,30 @@ impl State {
         let (p, v) = self.at(i, t);
         let w = self.geometry.width;
         let x = wrap(p.x, w);
-        let kx = if x == p.x { 0 } else { ((p.x - x) / w).round() as i32 };
+        let kx = if x == p.x {
+            0
+        } else {
+            ((p.x - x) / w).round() as i32
+        };
         let (y, ky) = match self.geometry.periodic_height {
             Some(h) => {
                 let y = wrap(p.y, h);
-                (y, if y == p.y { 0 } else { ((p.y - y) / h).round() as i32 })
+                (
+                    y,
+                    if y == p.y {
+                        0
+                    } else {
+                        ((p.y - y) / h).round() as i32
+                    },
+                )
             }
             None => (p.y, 0),
         };
-        self.disks[i] = Disk { pos: Vec2::new(x, y), vel: v, t };
+        self.disks[i] = Disk {
+            pos: Vec2::new(x, y),
+            vel: v,
+            t,
+        };
         (kx, ky)
     }
 
@@ -123,16 +145,27 @@ impl State {
     pub fn kinetic_energy_at(&self, t: Real) -> Real {
         let m = self.geometry.mass;
         if self.geometry.gravity == 0.0 {
-            0.5 * m * self.disks.iter().map(|d| d.vel.norm_squared()).sum::<Real>()
+            0.5 * m
+                * self
+                    .disks
+                    .iter()
+                    .map(|d| d.vel.norm_squared())
+                    .sum::<Real>()
         } else {
-            0.5 * m * (0..self.len()).map(|i| self.at(i, t).1.norm_squared()).sum::<Real>()
+            0.5 * m
+                * (0..self.len())
+                    .map(|i| self.at(i, t).1.norm_squared())
+                    .sum::<Real>()
         }
     }
 
     /// Total momentum at time `t` (kg·m/s).
     pub fn momentum_at(&self, t: Real) -> Vec2 {
         let m = self.geometry.mass;
-        (0..self.len()).map(|i| self.at(i, t).1).fold(Vec2::zeros(), |a, b| a + b) * m
+        (0..self.len())
+            .map(|i| self.at(i, t).1)
+            .fold(Vec2::zeros(), |a, b| a + b)
+            * m
     }
 
     /// Potential energy m·g·y summed over disks at time `t` (J).

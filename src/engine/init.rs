@@ -12,7 +12,12 @@ use rand_distr::StandardNormal;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InitError {
     #[error("{count} disks of diameter {diameter} m do not fit in the {width} × {height} m region (a triangular lattice with spacing ≥ d does not exist); lower particles.count/layers or enlarge the box")]
-    DoesNotFit { count: usize, diameter: Real, width: Real, height: Real },
+    DoesNotFit {
+        count: usize,
+        diameter: Real,
+        width: Real,
+        height: Real,
+    },
     #[error("random placement jammed after {placed} of {count} disks; use particles.placement = \"lattice\" or \"auto\"")]
     Jammed { placed: usize, count: usize },
 }
@@ -36,7 +41,12 @@ fn region(scene: &Scene) -> Region {
             y_hi: lid - r - pad,
             periodic_y: false,
         },
-        Walls::Periodic { height } => Region { width: scene.width, y_lo: 0.0, y_hi: height, periodic_y: true },
+        Walls::Periodic { height } => Region {
+            width: scene.width,
+            y_lo: 0.0,
+            y_hi: height,
+            periodic_y: true,
+        },
     }
 }
 
@@ -62,7 +72,13 @@ fn random_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Result
             let mut ok = true;
             'scan: for dy in -1..=1 {
                 let yy = cy + dy;
-                let yy = if reg.periodic_y { yy.rem_euclid(ny) } else if yy < 0 || yy >= ny { continue } else { yy };
+                let yy = if reg.periodic_y {
+                    yy.rem_euclid(ny)
+                } else if yy < 0 || yy >= ny {
+                    continue;
+                } else {
+                    yy
+                };
                 for dx in -1..=1 {
                     let xx = (cx + dx).rem_euclid(nx);
                     for &j in &grid[(yy * nx + xx) as usize] {
@@ -96,11 +112,20 @@ fn random_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Result
 
 /// A triangular lattice of `nx × ny` sites filling the region; the first `count` sites (in a
 /// seed-shuffled order) are used.
-fn lattice_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Result<Vec<Vec2>, InitError> {
+fn lattice_positions(
+    scene: &Scene,
+    reg: &Region,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<Vec2>, InitError> {
     let d = scene.diameter;
     let n = scene.count;
     let h = reg.y_hi - reg.y_lo;
-    let fail = InitError::DoesNotFit { count: n, diameter: d, width: reg.width, height: h + if reg.periodic_y { 0.0 } else { d } };
+    let fail = InitError::DoesNotFit {
+        count: n,
+        diameter: d,
+        width: reg.width,
+        height: h + if reg.periodic_y { 0.0 } else { d },
+    };
     // Choose the row count maximising the smallest neighbour distance.
     let mut best: Option<(Real, usize, usize)> = None;
     let max_rows = ((h / (0.5 * d)).floor() as usize + 2).min(n.max(1) * 2);
@@ -111,8 +136,18 @@ fn lattice_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Resul
             continue;
         }
         let ax = reg.width / nx as Real;
-        let ay = if reg.periodic_y { h / ny as Real } else if ny > 1 { h / (ny - 1) as Real } else { Real::INFINITY };
-        let diag = if ny > 1 { ((0.5 * ax).powi(2) + ay * ay).sqrt() } else { Real::INFINITY };
+        let ay = if reg.periodic_y {
+            h / ny as Real
+        } else if ny > 1 {
+            h / (ny - 1) as Real
+        } else {
+            Real::INFINITY
+        };
+        let diag = if ny > 1 {
+            ((0.5 * ax).powi(2) + ay * ay).sqrt()
+        } else {
+            Real::INFINITY
+        };
         let mut spacing = ax.min(diag);
         // Rows r and r + 2 share their x offsets, so they are 2·a_y apart (in a periodic box
         // row ny − 2 and row 0 too, even for ny = 2). A row count with 2·a_y < d would put
@@ -137,11 +172,21 @@ fn lattice_positions(scene: &Scene, reg: &Region, rng: &mut ChaCha8Rng) -> Resul
         return Err(fail);
     }
     let ax = reg.width / nx as Real;
-    let ay = if reg.periodic_y { h / ny as Real } else if ny > 1 { h / (ny - 1) as Real } else { 0.0 };
+    let ay = if reg.periodic_y {
+        h / ny as Real
+    } else if ny > 1 {
+        h / (ny - 1) as Real
+    } else {
+        0.0
+    };
     let mut sites = Vec::with_capacity(nx * ny);
     for row in 0..ny {
         let shift = if row % 2 == 1 { 0.5 * ax } else { 0.0 };
-        let y = if !reg.periodic_y && ny == 1 { 0.5 * (reg.y_lo + reg.y_hi) } else { reg.y_lo + row as Real * ay + if reg.periodic_y { 0.5 * ay } else { 0.0 } };
+        let y = if !reg.periodic_y && ny == 1 {
+            0.5 * (reg.y_lo + reg.y_hi)
+        } else {
+            reg.y_lo + row as Real * ay + if reg.periodic_y { 0.5 * ay } else { 0.0 }
+        };
         for col in 0..nx {
             sites.push(Vec2::new((col as Real + 0.25) * ax + shift, y));
         }
@@ -164,8 +209,12 @@ pub fn initial_state(scene: &Scene) -> Result<(Vec<Vec2>, Vec<Vec2>), InitError>
     let reg = region(scene);
     let pos = match scene.placement {
         Placement::Lattice => lattice_positions(scene, &reg, &mut rng)?,
-        Placement::Random => random_positions(scene, &reg, &mut rng)
-            .map_err(|placed| InitError::Jammed { placed, count: scene.count })?,
+        Placement::Random => {
+            random_positions(scene, &reg, &mut rng).map_err(|placed| InitError::Jammed {
+                placed,
+                count: scene.count,
+            })?
+        }
         Placement::Auto => {
             // Random placement jams near area fraction 0.55 and slows long before: above 0.4
             // go straight to the lattice.
@@ -181,7 +230,12 @@ pub fn initial_state(scene: &Scene) -> Result<(Vec<Vec2>, Vec<Vec2>), InitError>
     };
     let n = scene.count;
     let mut vel: Vec<Vec2> = (0..n)
-        .map(|_| Vec2::new(rng.sample::<Real, _>(StandardNormal), rng.sample::<Real, _>(StandardNormal)))
+        .map(|_| {
+            Vec2::new(
+                rng.sample::<Real, _>(StandardNormal),
+                rng.sample::<Real, _>(StandardNormal),
+            )
+        })
         .collect();
     if n >= 2 {
         let mean = vel.iter().fold(Vec2::zeros(), |a, b| a + b) / n as Real;
@@ -190,7 +244,11 @@ pub fn initial_state(scene: &Scene) -> Result<(Vec<Vec2>, Vec<Vec2>), InitError>
         }
     }
     let ms = vel.iter().map(|v| v.norm_squared()).sum::<Real>() / n as Real;
-    let scale = if ms > 0.0 { scene.init_speed / ms.sqrt() } else { 0.0 };
+    let scale = if ms > 0.0 {
+        scene.init_speed / ms.sqrt()
+    } else {
+        0.0
+    };
     for v in &mut vel {
         *v *= scale;
     }
@@ -233,7 +291,13 @@ mod tests {
     /// at φ = 0.5 started with vertically overlapping pairs and the run stalled at t = 0.
     #[test]
     fn periodic_lattices_never_overlap() {
-        for &(count, phi) in &[(60usize, 0.5), (4096, 0.5), (16384, 0.5), (1000, 0.7), (2000, 0.3)] {
+        for &(count, phi) in &[
+            (60usize, 0.5),
+            (4096, 0.5),
+            (16384, 0.5),
+            (1000, 0.7),
+            (2000, 0.3),
+        ] {
             let toml = format!(
                 "[particles]\ncount = {count}\nplacement = \"lattice\"\n[box]\nkind = \"periodic\"\narea_fraction = {phi}\n[restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.1\n"
             );
@@ -244,7 +308,11 @@ mod tests {
                 _ => unreachable!(),
             };
             let dmin = min_distance(&pos, scene.width, Some(h));
-            assert!(dmin >= scene.diameter, "N = {count}, φ = {phi}: disks {dmin} apart, diameter {}", scene.diameter);
+            assert!(
+                dmin >= scene.diameter,
+                "N = {count}, φ = {phi}: disks {dmin} apart, diameter {}",
+                scene.diameter
+            );
         }
     }
 }
