@@ -89,7 +89,11 @@ impl Cells {
     #[inline(always)]
     pub fn index(&self, cx: i32, cy: i32) -> u32 {
         let x = cx.rem_euclid(self.nx);
-        let y = if self.periodic_y { cy.rem_euclid(self.ny) } else { cy };
+        let y = if self.periodic_y {
+            cy.rem_euclid(self.ny)
+        } else {
+            cy
+        };
         (y * self.nx + x) as u32
     }
 
@@ -133,7 +137,10 @@ impl Cells {
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.members.capacity() * 4 + self.count.capacity() + self.cell_of.capacity() * 4 + self.slot_of.capacity()
+        self.members.capacity() * 4
+            + self.count.capacity()
+            + self.cell_of.capacity() * 4
+            + self.slot_of.capacity()
     }
 
     /// The cell particle `i` is listed in.
@@ -146,7 +153,10 @@ impl Cells {
     #[inline(always)]
     pub fn members(&self, c: u32) -> &[u32] {
         let n = self.count[c as usize] as usize;
-        &self.members[c as usize * self.cap..c as usize * self.cap + n]
+        let base = c as usize * self.cap;
+        // One bounds check for the whole cell (`n ≤ cap` always).
+        let cell = &self.members[base..base + self.cap];
+        &cell[..n.min(self.cap)]
     }
 
     /// Call `f` with every cell of the 3×3 block around (cx, cy), each cell once (boxes with
@@ -158,11 +168,18 @@ impl Cells {
             if !self.periodic_y && (y < 0 || y >= self.ny) {
                 continue;
             }
-            if self.periodic_y && self.ny < 3 && dy != -1 && (cy + dy).rem_euclid(self.ny) == (cy - 1).rem_euclid(self.ny) {
+            if self.periodic_y
+                && self.ny < 3
+                && dy != -1
+                && (cy + dy).rem_euclid(self.ny) == (cy - 1).rem_euclid(self.ny)
+            {
                 continue;
             }
             for dx in -1..=1 {
-                if self.nx < 3 && dx != -1 && (cx + dx).rem_euclid(self.nx) == (cx - 1).rem_euclid(self.nx) {
+                if self.nx < 3
+                    && dx != -1
+                    && (cx + dx).rem_euclid(self.nx) == (cx - 1).rem_euclid(self.nx)
+                {
                     continue;
                 }
                 f(self.index(cx + dx, y));

@@ -54,7 +54,11 @@ pub enum EngineError {
          (inelastic collapse: collisions accumulate in finite time). Enable the collapse guard \
          (collapse_guard.enabled = true) or raise the restitution coefficient"
     )]
-    Stalled { time: Real, events: u64, progress: Real },
+    Stalled {
+        time: Real,
+        events: u64,
+        progress: Real,
+    },
     #[error("internal error: cell {cell} overflowed at t = {time:e} s (disks overlap)")]
     CellOverflow { cell: u32, time: Real },
     #[error("non-finite state for disk {particle} at t = {time:e} s")]
@@ -115,7 +119,12 @@ struct Pending {
     pcount: u32,
 }
 
-const NO_EVENT: Pending = Pending { t: Real::INFINITY, kind: K_NONE, partner: 0, pcount: 0 };
+const NO_EVENT: Pending = Pending {
+    t: Real::INFINITY,
+    kind: K_NONE,
+    partner: 0,
+    pcount: 0,
+};
 
 /// Wrap a cell coordinate into `0..n` (cheap when it is at most one grid away, as it always is
 /// between commits except after very long flights).
@@ -197,7 +206,12 @@ impl Engine {
 
     /// Build an engine from explicit positions and velocities at t = 0 (for tests and
     /// restarts). Positions must not overlap and must lie inside the box.
-    pub fn from_state(scene: &Scene, pos: Vec<Vec2>, vel: Vec<Vec2>, search: NeighbourSearch) -> Engine {
+    pub fn from_state(
+        scene: &Scene,
+        pos: Vec<Vec2>,
+        vel: Vec<Vec2>,
+        search: NeighbourSearch,
+    ) -> Engine {
         let n = pos.len();
         let periodic_height = match scene.walls {
             Walls::Periodic { height } => Some(height),
@@ -211,10 +225,22 @@ impl Engine {
             gravity: scene.gravity,
         };
         let (lid, drive, y0, gh) = match scene.walls {
-            Walls::Vibrated { lid, drive } => (Some(lid), Some(drive), -drive.amplitude, lid + drive.amplitude),
+            Walls::Vibrated { lid, drive } => (
+                Some(lid),
+                Some(drive),
+                -drive.amplitude,
+                lid + drive.amplitude,
+            ),
             Walls::Periodic { height } => (None, None, 0.0, height),
         };
-        let cells = Cells::new(scene.width, y0, gh, scene.diameter, periodic_height.is_some(), n);
+        let cells = Cells::new(
+            scene.width,
+            y0,
+            gh,
+            scene.diameter,
+            periodic_height.is_some(),
+            n,
+        );
         let mut state = State::new(geometry, &pos, &vel, 0.0);
         for i in 0..n {
             state.advance(i, 0.0);
@@ -230,7 +256,11 @@ impl Engine {
             state,
             origin,
             counter: vec![0; n],
-            last_collision: if guard.is_some() { vec![Real::NEG_INFINITY; n] } else { Vec::new() },
+            last_collision: if guard.is_some() {
+                vec![Real::NEG_INFINITY; n]
+            } else {
+                Vec::new()
+            },
             cx: vec![0; n],
             cy: vec![0; n],
             cells,
@@ -261,7 +291,9 @@ impl Engine {
             e.cx[i] = cx;
             e.cy[i] = cy;
             let c = e.cells.index(cx, cy);
-            e.cells.insert(i as u32, c).expect("initial placement does not overlap");
+            e.cells
+                .insert(i as u32, c)
+                .expect("initial placement does not overlap");
         }
         for i in 0..n {
             e.predict(i);
@@ -344,7 +376,11 @@ impl Engine {
         let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
         loop {
             let (i, t_ev) = self.queue.peek();
-            let t_sample = if self.next_sample <= last_k { self.sample_time(self.next_sample) } else { Real::INFINITY };
+            let t_sample = if self.next_sample <= last_k {
+                self.sample_time(self.next_sample)
+            } else {
+                Real::INFINITY
+            };
             if t_sample <= t_ev && t_sample.is_finite() {
                 let k = self.next_sample;
                 self.next_sample += 1;
@@ -367,7 +403,11 @@ impl Engine {
                 self.stall_anchor = t_ev;
                 self.stall_events = 0;
             } else if self.stall_events > self.stall_window {
-                return Err(EngineError::Stalled { time: t_ev, events: self.stall_events, progress: self.stall_progress });
+                return Err(EngineError::Stalled {
+                    time: t_ev,
+                    events: self.stall_events,
+                    progress: self.stall_progress,
+                });
             }
             self.queue.popped();
             if self.process(i as usize, t_ev, sink)? == Flow::Stop {
@@ -396,10 +436,16 @@ impl Engine {
             if j == i {
                 continue;
             }
-            if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, di) {
+            if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, di)
+            {
                 let t = t.max(now);
                 if t < best.t {
-                    *best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
+                    *best = Pending {
+                        t,
+                        kind: K_DISK,
+                        partner: j as u32,
+                        pcount: 0,
+                    };
                 }
             }
         }
@@ -411,12 +457,24 @@ impl Engine {
     fn block(&self, cx: i32, cy: i32) -> ([i32; 3], [i32; 3]) {
         let (nx, ny) = (self.cells.nx, self.cells.ny);
         let x = wrap_cell(cx, nx);
-        let xs = [if x == 0 { nx - 1 } else { x - 1 }, x, if x + 1 == nx { 0 } else { x + 1 }];
+        let xs = [
+            if x == 0 { nx - 1 } else { x - 1 },
+            x,
+            if x + 1 == nx { 0 } else { x + 1 },
+        ];
         let ys = if self.cells.periodic_y {
             let y = wrap_cell(cy, ny);
-            [if y == 0 { ny - 1 } else { y - 1 }, y, if y + 1 == ny { 0 } else { y + 1 }]
+            [
+                if y == 0 { ny - 1 } else { y - 1 },
+                y,
+                if y + 1 == ny { 0 } else { y + 1 },
+            ]
         } else {
-            [if cy >= 1 { cy - 1 } else { -1 }, cy, if cy + 1 < ny { cy + 1 } else { -1 }]
+            [
+                if cy >= 1 { cy - 1 } else { -1 },
+                cy,
+                if cy + 1 < ny { cy + 1 } else { -1 },
+            ]
         };
         (xs, ys)
     }
@@ -431,11 +489,11 @@ impl Engine {
             NeighbourSearch::Cells => {
                 let (xs, ys) = self.block(self.cx[i], self.cy[i]);
                 let nx = self.cells.nx;
-                for y in ys {
+                for &y in &ys {
                     if y < 0 {
                         continue;
                     }
-                    for x in xs {
+                    for &x in &xs {
                         self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
                     }
                 }
@@ -445,10 +503,17 @@ impl Engine {
                     if j == i {
                         continue;
                     }
-                    if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, &di) {
+                    if let Some(t) =
+                        predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, &di)
+                    {
                         let t = t.max(now);
                         if t < best.t {
-                            best = Pending { t, kind: K_DISK, partner: j as u32, pcount: 0 };
+                            best = Pending {
+                                t,
+                                kind: K_DISK,
+                                partner: j as u32,
+                                pcount: 0,
+                            };
                         }
                     }
                 }
@@ -461,15 +526,27 @@ impl Engine {
             if let Some(t) = predict_disk_lid(&di, self.gravity, lid, self.sigma) {
                 let t = t.max(now);
                 if t < best.t {
-                    best = Pending { t, kind: K_LID, partner: WALL, pcount: 0 };
+                    best = Pending {
+                        t,
+                        kind: K_LID,
+                        partner: WALL,
+                        pcount: 0,
+                    };
                 }
             }
         }
         if let Some(drive) = self.drive {
-            if let Some((t, recheck)) = predict_disk_piston(&di, self.gravity, &drive, self.sigma, now, best.t) {
+            if let Some((t, recheck)) =
+                predict_disk_piston(&di, self.gravity, &drive, self.sigma, now, best.t)
+            {
                 let t = t.max(now);
                 if t < best.t {
-                    best = Pending { t, kind: if recheck { K_RECHECK } else { K_PISTON }, partner: WALL, pcount: 0 };
+                    best = Pending {
+                        t,
+                        kind: if recheck { K_RECHECK } else { K_PISTON },
+                        partner: WALL,
+                        pcount: 0,
+                    };
                 }
             }
         }
@@ -481,7 +558,11 @@ impl Engine {
     #[inline(always)]
     fn schedule(&mut self, i: usize, candidate: Pending) {
         let (tc, kc) = self.predict_crossing(i);
-        let (t, kind) = if tc < candidate.t { (tc, kc) } else { (candidate.t, candidate.kind) };
+        let (t, kind) = if tc < candidate.t {
+            (tc, kc)
+        } else {
+            (candidate.t, candidate.kind)
+        };
         self.pending[i] = kind;
         self.queue.set(i as u32, t);
     }
@@ -502,7 +583,7 @@ impl Engine {
         match kind {
             K_XP | K_XM => {
                 let x = if kind == K_XP { xs[2] } else { xs[0] };
-                for y in ys {
+                for &y in &ys {
                     if y >= 0 {
                         self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
                     }
@@ -511,7 +592,7 @@ impl Engine {
             _ => {
                 let y = if kind == K_YP { ys[2] } else { ys[0] };
                 if y >= 0 {
-                    for x in xs {
+                    for &x in &xs {
                         self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
                     }
                 }
@@ -530,7 +611,11 @@ impl Engine {
             return (Real::INFINITY, K_NONE);
         }
         let now = self.now;
-        let Disk { pos: p, vel: v, t: ti } = self.origin[i];
+        let Disk {
+            pos: p,
+            vel: v,
+            t: ti,
+        } = self.origin[i];
         let c = &self.cells;
         let mut best = (Real::INFINITY, K_NONE);
         if v.x > 0.0 {
@@ -634,7 +719,10 @@ impl Engine {
                 let c = self.cells.index(self.cx[i], self.cy[i]);
                 self.cells
                     .relocate(i as u32, c)
-                    .map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })?;
+                    .map_err(|e| EngineError::CellOverflow {
+                        cell: e.cell,
+                        time: t,
+                    })?;
                 if self.search == NeighbourSearch::Cells {
                     self.predict_after_crossing(i, kind);
                 } else {
@@ -652,7 +740,11 @@ impl Engine {
                     (y, v, CollisionKind::Piston)
                 };
                 // Normal approach speed: lid, w = v_y; piston, w = v_wall − v_y.
-                let w = if kind == CollisionKind::Lid { v.y } else { wall_v - v.y };
+                let w = if kind == CollisionKind::Lid {
+                    v.y
+                } else {
+                    wall_v - v.y
+                };
                 if w <= 0.0 {
                     self.stats.rejected += 1;
                     self.predict(i);
@@ -681,7 +773,10 @@ impl Engine {
         self.state.advance(i, t);
         let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
-            return Err(EngineError::NonFinite { particle: i as u32, time: t });
+            return Err(EngineError::NonFinite {
+                particle: i as u32,
+                time: t,
+            });
         }
         Ok(())
     }
@@ -695,14 +790,20 @@ impl Engine {
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.cx[i] = cx;
         self.cy[i] = cy;
-        self.cells.relocate(i as u32, c).map_err(|e| EngineError::CellOverflow { cell: e.cell, time: t })
+        self.cells
+            .relocate(i as u32, c)
+            .map_err(|e| EngineError::CellOverflow {
+                cell: e.cell,
+                time: t,
+            })
     }
 
     /// Restitution for an impact of speed `v`, with the TC collapse guard.
     #[inline]
     fn restitution(&self, v: Real, t: Real, i: usize, j: Option<usize>) -> (Real, bool) {
         if let Some(tc) = self.contact_time {
-            let recent = t - self.last_collision[i] < tc || j.is_some_and(|j| t - self.last_collision[j] < tc);
+            let recent = t - self.last_collision[i] < tc
+                || j.is_some_and(|j| t - self.last_collision[j] < tc);
             if recent {
                 return (1.0, !self.law.is_elastic());
             }
@@ -713,8 +814,12 @@ impl Engine {
     fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
         self.commit(i, t)?;
         self.commit(j, t)?;
-        let Disk { pos: pi, vel: vi, .. } = self.state.disks[i];
-        let Disk { pos: pj, vel: vj, .. } = self.state.disks[j];
+        let Disk {
+            pos: pi, vel: vi, ..
+        } = self.state.disks[i];
+        let Disk {
+            pos: pj, vel: vj, ..
+        } = self.state.disks[j];
         let d = self.state.geometry.separation(pi, pj);
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
@@ -767,7 +872,11 @@ impl Engine {
         let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         let (r, guarded) = self.restitution(w, t, i, None);
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
-        let vy2 = if kind == CollisionKind::Lid { -r * w } else { wall_v + r * w };
+        let vy2 = if kind == CollisionKind::Lid {
+            -r * w
+        } else {
+            wall_v + r * w
+        };
         let v2 = Vec2::new(v.x, vy2);
         self.state.disks[i].vel = v2;
         self.new_flight(i, t)?;
@@ -856,8 +965,19 @@ pub fn predict_disk_lid(di: &Disk, g: Real, lid: Real, sigma: Real) -> Option<Re
 /// asks to be called again at `t` (never in practice: a falling disk meets the piston within
 /// one period).
 #[inline]
-pub fn predict_disk_piston(di: &Disk, g: Real, drive: &Drive, sigma: Real, now: Real, limit: Real) -> Option<(Real, bool)> {
-    let Disk { pos: p, vel: v, t: ti } = *di;
+pub fn predict_disk_piston(
+    di: &Disk,
+    g: Real,
+    drive: &Drive,
+    sigma: Real,
+    now: Real,
+    limit: Real,
+) -> Option<(Real, bool)> {
+    let Disk {
+        pos: p,
+        vel: v,
+        t: ti,
+    } = *di;
     let yb = p.y - 0.5 * sigma;
     // The piston never rises above y = 0: skip to when the lower edge gets there.
     let mut start = ti;
@@ -875,7 +995,11 @@ pub fn predict_disk_piston(di: &Disk, g: Real, drive: &Drive, sigma: Real, now: 
         if piece.start >= limit {
             return None;
         }
-        let s0 = if piece.start > start { piece.start } else { start };
+        let s0 = if piece.start > start {
+            piece.start
+        } else {
+            start
+        };
         let dt = s0 - ti;
         let y = yb + v.y * dt - 0.5 * g * dt * dt;
         let vy = v.y - g * dt;
@@ -917,7 +1041,11 @@ mod tests {
     fn assert_cells_match_all_pairs(scene: &Scene, min_collisions: u64) {
         let (a, sa) = digest_of(scene, NeighbourSearch::AllPairs);
         let (c, sc) = digest_of(scene, NeighbourSearch::Cells);
-        assert!(a.collisions >= min_collisions, "only {} collisions", a.collisions);
+        assert!(
+            a.collisions >= min_collisions,
+            "only {} collisions",
+            a.collisions
+        );
         assert_eq!(a.collisions, c.collisions);
         assert_eq!(a.samples, c.samples);
         assert_eq!(a.hash, c.hash, "all pairs {sa:?} vs cells {sc:?}");
@@ -949,7 +1077,10 @@ mod tests {
     fn cells_match_all_pairs_vibrated_default_scene() {
         let scene = Scene::from_toml_with(
             crate::scene::DEFAULT_SCENE_TOML,
-            &["particles.count=60".to_string(), "run.cycles=20".to_string()],
+            &[
+                "particles.count=60".to_string(),
+                "run.cycles=20".to_string(),
+            ],
         )
         .unwrap();
         assert_cells_match_all_pairs(&scene, 3000);
@@ -959,7 +1090,11 @@ mod tests {
     fn cells_match_all_pairs_vibrated_with_gravity() {
         let scene = Scene::from_toml_with(
             crate::scene::DEFAULT_SCENE_TOML,
-            &["particles.count=60".to_string(), "run.cycles=20".to_string(), "gravity.g=9.81".to_string()],
+            &[
+                "particles.count=60".to_string(),
+                "run.cycles=20".to_string(),
+                "gravity.g=9.81".to_string(),
+            ],
         )
         .unwrap();
         assert_cells_match_all_pairs(&scene, 3000);
@@ -968,7 +1103,15 @@ mod tests {
     /// The same scene gives the same bytes, run after run.
     #[test]
     fn same_scene_same_digest() {
-        let scene = Scene::from_toml_with(crate::scene::DEFAULT_SCENE_TOML, &["particles.count=200".to_string(), "run.cycles=5".to_string(), "run.skip_cycles=1".to_string()]).unwrap();
+        let scene = Scene::from_toml_with(
+            crate::scene::DEFAULT_SCENE_TOML,
+            &[
+                "particles.count=200".to_string(),
+                "run.cycles=5".to_string(),
+                "run.skip_cycles=1".to_string(),
+            ],
+        )
+        .unwrap();
         let (a, _) = digest_of(&scene, NeighbourSearch::Cells);
         let (b, _) = digest_of(&scene, NeighbourSearch::Cells);
         assert_eq!(a.hash, b.hash);

@@ -357,7 +357,11 @@ impl EventQueue {
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.key.capacity() * 8
-            + (self.next.capacity() + self.prev.capacity() + self.loc.capacity() + self.head.capacity()) * 4
+            + (self.next.capacity()
+                + self.prev.capacity()
+                + self.loc.capacity()
+                + self.head.capacity())
+                * 4
             + self.heap.capacity() * 16
     }
 }
@@ -399,7 +403,14 @@ impl Calendar for EventQueue {
         if self.heap.is_empty() {
             if self.in_buckets + self.in_overflow == 0 {
                 // Everything at +∞: the lowest id, as the total order says.
-                return (if self.key.is_empty() { 0 } else { self.lowest_never() }, Real::INFINITY);
+                return (
+                    if self.key.is_empty() {
+                        0
+                    } else {
+                        self.lowest_never()
+                    },
+                    Real::INFINITY,
+                );
             }
             self.advance();
         }
@@ -429,7 +440,9 @@ pub struct ReferenceQueue {
 
 impl Calendar for ReferenceQueue {
     fn with_len(n: usize) -> Self {
-        ReferenceQueue { times: vec![Real::INFINITY; n] }
+        ReferenceQueue {
+            times: vec![Real::INFINITY; n],
+        }
     }
     fn set(&mut self, i: u32, t: Real) {
         self.times[i as usize] = t;
