@@ -39,10 +39,17 @@ fn piston(a: f64, f: f64, t: f64) -> (f64, f64) {
 fn first_root(gap: &dyn Fn(f64) -> f64, k: f64, t0: f64, t_max: f64, h_max: f64) -> Option<f64> {
     let mut t = t0;
     let mut g = gap(t);
-    assert!(g > 0.0, "brute force must start from an open gap ({g:e} at {t0})");
+    assert!(
+        g > 0.0,
+        "brute force must start from an open gap ({g:e} at {t0})"
+    );
     let mut steps = 0u64;
     while t < t_max {
-        let mut h = if k > 0.0 { (4.0 * g / k).sqrt().min(h_max) } else { h_max };
+        let mut h = if k > 0.0 {
+            (4.0 * g / k).sqrt().min(h_max)
+        } else {
+            h_max
+        };
         loop {
             steps += 1;
             assert!(steps < 50_000_000, "brute force did not converge");
@@ -143,7 +150,11 @@ impl Sink for Checker {
                 return t0;
             }
             assert!(rate > 0.0, "disk leaves the wall it hit (rate {rate})");
-            let s0 = if k > 0.0 { (2e-3 * rate / k).min(h_max) } else { h_max.min(1e-6) };
+            let s0 = if k > 0.0 {
+                (2e-3 * rate / k).min(h_max)
+            } else {
+                h_max.min(1e-6)
+            };
             t0 + s0
         };
         let wp = vc(t0) - piston(a, f, t0).1;
@@ -152,16 +163,27 @@ impl Sink for Checker {
         let rp = if gap_p(sp) > 0.0 {
             first_root(&gap_p, kp, sp, horizon, h_max)
         } else {
-            self.failures.push(format!("piston gap not open after leaving at t = {t0}: w = {wp:e}"));
+            self.failures.push(format!(
+                "piston gap not open after leaving at t = {t0}: w = {wp:e}"
+            ));
             Some(t0)
         };
         let rl = first_root(&gap_l, kl, sl, horizon, h_max);
         let (t_ref, kind_ref) = match (rp, rl) {
-            (Some(p), Some(l)) => if p <= l { (p, CollisionKind::Piston) } else { (l, CollisionKind::Lid) },
+            (Some(p), Some(l)) => {
+                if p <= l {
+                    (p, CollisionKind::Piston)
+                } else {
+                    (l, CollisionKind::Lid)
+                }
+            }
             (Some(p), None) => (p, CollisionKind::Piston),
             (None, Some(l)) => (l, CollisionKind::Lid),
             (None, None) => {
-                self.failures.push(format!("event {} at t = {}: brute force finds no contact", c.index, c.time));
+                self.failures.push(format!(
+                    "event {} at t = {}: brute force finds no contact",
+                    c.index, c.time
+                ));
                 return Flow::Stop;
             }
         };
@@ -183,7 +205,8 @@ impl Sink for Checker {
         };
         self.max_contact_gap = self.max_contact_gap.max(contact_gap.abs());
         if !(contact_gap.abs() < 1e-12) {
-            self.failures.push(format!("event {}: gap {contact_gap:e} at contact", c.index));
+            self.failures
+                .push(format!("event {}: gap {contact_gap:e} at contact", c.index));
         }
         self.kinds[c.kind as usize] += 1;
         self.checked += 1;
@@ -202,17 +225,31 @@ impl Sink for Checker {
 fn run_orbit(toml: &str, y0: f64, v0: Vec2, min_events: u64) {
     let scene = Scene::from_toml(toml).unwrap();
     assert_eq!(scene.count, 1);
-    let mut e = Engine::from_state(&scene, vec![Vec2::new(0.5 * scene.width, y0)], vec![v0], NeighbourSearch::Cells);
+    let mut e = Engine::from_state(
+        &scene,
+        vec![Vec2::new(0.5 * scene.width, y0)],
+        vec![v0],
+        NeighbourSearch::Cells,
+    );
     let mut ck = Checker::new(&scene, y0, v0.y);
     let end = e.run(scene.duration, &mut ck).expect("no engine error");
     eprintln!(
         "{} events checked (disk {}, lid {}, piston {}), max |t_engine - t_brute| = {:e} s, max contact gap = {:e} m, guarded = {}",
         ck.checked, ck.kinds[0], ck.kinds[1], ck.kinds[2], ck.max_dt, ck.max_contact_gap, e.stats().guarded
     );
-    assert!(ck.failures.is_empty(), "{} disagreements:\n{}", ck.failures.len(), ck.failures.join("\n"));
+    assert!(
+        ck.failures.is_empty(),
+        "{} disagreements:\n{}",
+        ck.failures.len(),
+        ck.failures.join("\n")
+    );
     assert_eq!(end, RunEnd::Completed);
     assert!(ck.checked >= min_events, "only {} events", ck.checked);
-    assert!(ck.kinds[1] > 100 && ck.kinds[2] > 100, "both walls visited: {:?}", ck.kinds);
+    assert!(
+        ck.kinds[1] > 100 && ck.kinds[2] > 100,
+        "both walls visited: {:?}",
+        ck.kinds
+    );
 }
 
 /// The paper's drive (A = 2.5 cm, f = 20 Hz, V = 2 m/s), no gravity, the paper's r(v).
@@ -234,17 +271,18 @@ fn single_disk_with_gravity_matches_brute_force() {
         [box]\nkind = \"vibrated\"\nwidth = 0.01\nlid_height = 0.012\n\
         [drive]\namplitude = 0.005\nfrequency = 25.0\n\
         [restitution]\nlaw = \"constant\"\nr = 0.9\n\
-        [gravity]\ng = 9.81\n[run]\ntime = 40.0\nsample_interval = 1.0\n";
+        [gravity]\ng = 9.81\n[run]\ntime = 60.0\nsample_interval = 1.0\n";
     run_orbit(toml, 0.005, Vec2::new(-0.2, 0.3), 2000);
 }
 
 /// Gravity again, in a box lower than two diameters (lid 2.5 mm above the piston's top,
 /// A = 1 mm, f = 40 Hz, Γ ≈ 2.6), so the cell grid has a single row and no horizontal cell
-/// boundary is ever crossed. This isolates the wall predictions from the cell-crossing bug
-/// that `single_disk_with_gravity_matches_brute_force` runs into (see the report / README of
-/// this suite: under gravity a disk that rises through a row boundary and falls back through
-/// it without any collision ping-pongs between the two rows at one instant and the engine
-/// reports `Stalled`).
+/// boundary is ever crossed. This isolates the wall predictions from cell crossings. (History:
+/// up to commit 661bdad, under gravity a disk that rose through a row boundary and fell back
+/// through it with no collision in between ping-ponged between the two rows at one instant —
+/// the crossing time was the first root from the disk's local time, already in the past, then
+/// clamped to `now` — and `single_disk_with_gravity_matches_brute_force` stalled at
+/// t = 0.0499 s; 8d7783c solves crossings from `now`.)
 #[test]
 fn single_disk_with_gravity_single_row_matches_brute_force() {
     let toml = "[particles]\ncount = 1\ndiameter = 0.002\nmass = 3e-5\n\
