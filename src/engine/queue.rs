@@ -339,6 +339,9 @@ impl EventQueue {
             w = 1.0;
         }
         self.rebuild(w, now);
+        // Before the first tuning every event may have sat in the current bucket's heap;
+        // give that memory back (the heap holds a few events per bucket from now on).
+        self.heap.shrink_to((4 * self.heap.len()).max(64));
     }
 
     pub fn len(&self) -> usize {
