@@ -81,7 +81,8 @@ impl Virial {
         }
     }
     fn block(&self, t: f64) -> usize {
-        (((t - self.skip) / (self.end - self.skip) * self.nblocks as f64) as usize).min(self.nblocks - 1)
+        (((t - self.skip) / (self.end - self.skip) * self.nblocks as f64) as usize)
+            .min(self.nblocks - 1)
     }
 }
 
@@ -112,8 +113,20 @@ impl Sink for Virial {
         self.max_dp = self.max_dp.max((p.x - p0.0).abs()).max((p.y - p0.1).abs());
         if s.time >= self.skip {
             let n = s.state.len() as f64;
-            let v2: f64 = s.state.disks.iter().map(|d| d.vel.norm_squared()).sum::<f64>() / n;
-            let v4: f64 = s.state.disks.iter().map(|d| d.vel.norm_squared().powi(2)).sum::<f64>() / n;
+            let v2: f64 = s
+                .state
+                .disks
+                .iter()
+                .map(|d| d.vel.norm_squared())
+                .sum::<f64>()
+                / n;
+            let v4: f64 = s
+                .state
+                .disks
+                .iter()
+                .map(|d| d.vel.norm_squared().powi(2))
+                .sum::<f64>()
+                / n;
             self.v2_sum += v2;
             self.v4_sum += v4 / (v2 * v2);
             self.samples_used += 1;
@@ -148,17 +161,30 @@ fn measure(phi: f64, count: usize, time: f64, skip: f64, seed: u64) -> Measured 
     let z = 1.0 + total_virial / (2.0 * tau * n * t_kin);
     // Block-average standard error of Z.
     let nb = v.nblocks as f64;
-    let zb: Vec<f64> = v.block_virial.iter().map(|w| 1.0 + w / (2.0 * (tau / nb) * n * t_kin)).collect();
+    let zb: Vec<f64> = v
+        .block_virial
+        .iter()
+        .map(|w| 1.0 + w / (2.0 * (tau / nb) * n * t_kin))
+        .collect();
     let mean = zb.iter().sum::<f64>() / nb;
     let var = zb.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (nb - 1.0);
     let z_err = (var / nb).sqrt();
     // ω = 2 (disk–disk collisions)/(N t) per disk; Z − 1 = (√π/4) d ω √(m/T).
     let omega = 2.0 * collisions as f64 / (n * tau);
-    let z_from_rate = 1.0 + std::f64::consts::PI.sqrt() / 4.0 * scene.diameter * omega * (m / t_kin).sqrt();
+    let z_from_rate =
+        1.0 + std::f64::consts::PI.sqrt() / 4.0 * scene.diameter * omega * (m / t_kin).sqrt();
     // Conservation on the same run (elastic, no walls): §5.3.
-    assert!(v.max_rel_ke < 1e-10, "kinetic energy drifted by {:e} (relative)", v.max_rel_ke);
+    assert!(
+        v.max_rel_ke < 1e-10,
+        "kinetic energy drifted by {:e} (relative)",
+        v.max_rel_ke
+    );
     let p_scale = n * m * scene.init_speed;
-    assert!(v.max_dp < 1e-10 * p_scale, "momentum drifted by {:e} kg m/s", v.max_dp);
+    assert!(
+        v.max_dp < 1e-10 * p_scale,
+        "momentum drifted by {:e} kg m/s",
+        v.max_dp
+    );
     let kurtosis = v.v4_sum / v.samples_used as f64;
     eprintln!(
         "phi = {phi}: N = {count}, {collisions} disk collisions after skip, Z = {z:.5} ± {z_err:.5} (Henderson {:.5}), \
@@ -166,7 +192,13 @@ fn measure(phi: f64, count: usize, time: f64, skip: f64, seed: u64) -> Measured 
         henderson(phi),
         v.max_rel_ke
     );
-    Measured { z, z_err, z_from_rate, collisions, kurtosis }
+    Measured {
+        z,
+        z_err,
+        z_from_rate,
+        collisions,
+        kurtosis,
+    }
 }
 
 /// Henderson (1975) EOS for hard disks, Z_H = (1 + φ²/8)/(1 − φ)², against the collision-virial
@@ -179,15 +211,35 @@ fn check_henderson(phi: f64, time: f64, skip: f64, seed: u64) {
     let m = measure(phi, 1000, time, skip, seed);
     let zh = henderson(phi);
     let tol = 0.005 * zh;
-    assert!(m.collisions > 2_000_000, "too few collisions for the statistics: {}", m.collisions);
-    assert!(m.z_err < tol / 5.0, "statistical error {} not well below the tolerance {}", m.z_err, tol);
-    assert!((m.z - zh).abs() < tol, "phi = {phi}: Z = {} vs Henderson {zh} (tolerance {tol})", m.z);
+    assert!(
+        m.collisions > 2_000_000,
+        "too few collisions for the statistics: {}",
+        m.collisions
+    );
+    assert!(
+        m.z_err < tol / 5.0,
+        "statistical error {} not well below the tolerance {}",
+        m.z_err,
+        tol
+    );
+    assert!(
+        (m.z - zh).abs() < tol,
+        "phi = {phi}: Z = {} vs Henderson {zh} (tolerance {tol})",
+        m.z
+    );
     // The exact identity Z − 1 = (√π/4)·d·ω·√(m/T) (Enskog form of the virial, exact with the
     // true contact value; §5.4). Both sides from the same collisions: 0.5% of Z − 1.
     let rel = (m.z_from_rate - 1.0) / (m.z - 1.0) - 1.0;
-    assert!(rel.abs() < 0.005, "phi = {phi}: (Z-1) from rate / (Z-1) from virial - 1 = {rel}");
+    assert!(
+        rel.abs() < 0.005,
+        "phi = {phi}: (Z-1) from rate / (Z-1) from virial - 1 = {rel}"
+    );
     // Maxwellian: ⟨v⁴⟩/⟨v²⟩² = 2 in 2-D (§5.4), 2% (microcanonical correction ~1/N).
-    assert!((m.kurtosis - 2.0).abs() < 0.04, "phi = {phi}: <v^4>/<v^2>^2 = {}", m.kurtosis);
+    assert!(
+        (m.kurtosis - 2.0).abs() < 0.04,
+        "phi = {phi}: <v^4>/<v^2>^2 = {}",
+        m.kurtosis
+    );
 }
 
 #[test]
@@ -216,6 +268,52 @@ fn elastic_conservation_over_a_million_collisions() {
     assert!(collisions >= 1_000_000, "only {collisions} collisions");
     let n = scene.count as f64;
     assert!(v.max_rel_ke < 1e-10, "KE drift {:e}", v.max_rel_ke);
-    assert!(v.max_dp < 1e-10 * n * scene.mass * scene.init_speed, "momentum drift {:e}", v.max_dp);
-    eprintln!("{collisions} collisions: max |dKE|/KE = {:.2e}, max |dP| = {:.2e} kg m/s", v.max_rel_ke, v.max_dp);
+    assert!(
+        v.max_dp < 1e-10 * n * scene.mass * scene.init_speed,
+        "momentum drift {:e}",
+        v.max_dp
+    );
+    eprintln!(
+        "{collisions} collisions: max |dKE|/KE = {:.2e}, max |dP| = {:.2e} kg m/s",
+        v.max_rel_ke, v.max_dp
+    );
+}
+
+/// §5.4, walls at equilibrium: for an elastic flat wall the mean impulse per wall collision is
+/// ΔI = √(2π m T) exactly (the flux-weighted normal speed has density ∝ v·exp(−m v²/2T), so
+/// ⟨2 m v⟩ = 2m·√(πT/2m)), whatever the density. Elastic disks between a resting piston
+/// (A = 0) and the lid, T = KE/N (constant). About 40 000 wall collisions after 0.5 s of
+/// equilibration: the relative standard error is ≈ 0.52/√40000 ≈ 0.3%; tolerance 1.5%.
+#[test]
+fn wall_impulse_equals_sqrt_2_pi_m_t() {
+    let toml = "seed = 8\n[particles]\ncount = 200\ndiameter = 0.002\nmass = 3e-5\ninit_speed = 1.0\n\
+                [box]\nkind = \"vibrated\"\nwidth = 0.1\ngap = 0.015\n[drive]\namplitude = 0.0\nfrequency = 10.0\n\
+                [restitution]\nlaw = \"elastic\"\n[run]\ntime = 8.0\nskip_time = 0.5\nsample_interval = 1.0\n";
+    let scene = Scene::from_toml(toml).unwrap();
+    struct Walls {
+        skip: f64,
+        impulse: [f64; 2],
+        count: [u64; 2],
+    }
+    impl Sink for Walls {
+        fn collision(&mut self, c: &Collision) -> Flow {
+            if c.time >= self.skip && c.kind != CollisionKind::Disk {
+                let k = (c.kind == CollisionKind::Piston) as usize;
+                self.impulse[k] += c.impulse.y.abs();
+                self.count[k] += 1;
+            }
+            Flow::Continue
+        }
+    }
+    let mut e = Engine::new(&scene).unwrap();
+    let mut w = Walls { skip: scene.skip, impulse: [0.0; 2], count: [0; 2] };
+    e.run(scene.duration, &mut w).unwrap();
+    let t_kin = e.state().kinetic_energy_at(e.now()) / scene.count as f64;
+    let expected = (2.0 * std::f64::consts::PI * scene.mass * t_kin).sqrt();
+    for (k, name) in ["lid", "piston"].iter().enumerate() {
+        let mean = w.impulse[k] / w.count[k] as f64;
+        eprintln!("{name}: {} collisions, mean impulse / sqrt(2 pi m T) = {:.4}", w.count[k], mean / expected);
+        assert!(w.count[k] > 15_000);
+        assert!((mean / expected - 1.0).abs() < 0.015, "{name}: mean impulse {mean} vs sqrt(2 pi m T) = {expected}");
+    }
 }
