@@ -22,6 +22,7 @@ pub mod engine;
 pub mod event;
 pub mod math;
 pub mod observe;
+pub mod record;
 pub mod restitution;
 pub mod scene;
 pub mod sink;

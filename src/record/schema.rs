@@ -1,0 +1,231 @@
+//! Payload layouts of the binary channels, in bincode's legacy wire format (fixed-width
+//! little-endian; `Vec<T>` = u64 count + elements), encoded with `wincode`. The layouts are
+//! specified in `schemas/*.md`, whose text each channel's MCAP schema record carries; the
+//! golden-bytes tests below pin them so an encoder upgrade can never change a byte.
+
+use wincode::{SchemaRead, SchemaWrite};
+
+/// Layout version of [`CollisionBatch`].
+pub const COLLISIONS_VERSION: u16 = 1;
+/// Layout version of [`Snapshot`].
+pub const SNAPSHOT_VERSION: u16 = 1;
+
+/// Kind byte: low 7 bits the kind, bit 7 the collapse-guard flag.
+pub const KIND_GUARDED: u8 = 0x80;
+
+/// A batch of consecutive collisions, as columns.
+#[derive(Debug, Clone, Default, PartialEq, SchemaWrite, SchemaRead)]
+pub struct CollisionBatch {
+    pub version: u16,
+    pub first_index: u64,
+    pub time: Vec<f64>,
+    pub kind: Vec<u8>,
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    pub impact_speed: Vec<f64>,
+    pub restitution: Vec<f64>,
+}
+
+impl CollisionBatch {
+    pub fn len(&self) -> usize {
+        self.time.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.time.is_empty()
+    }
+    pub fn clear(&mut self) {
+        self.time.clear();
+        self.kind.clear();
+        self.i.clear();
+        self.j.clear();
+        self.impact_speed.clear();
+        self.restitution.clear();
+    }
+    /// True when every column has the same length.
+    pub fn is_consistent(&self) -> bool {
+        let n = self.time.len();
+        self.kind.len() == n
+            && self.i.len() == n
+            && self.j.len() == n
+            && self.impact_speed.len() == n
+            && self.restitution.len() == n
+    }
+}
+
+/// Every disk at one instant.
+#[derive(Debug, Clone, Default, PartialEq, SchemaWrite, SchemaRead)]
+pub struct Snapshot {
+    pub version: u16,
+    pub sample: u64,
+    pub is_final: u8,
+    pub time: f64,
+    pub collisions_before: u64,
+    pub piston_y: f64,
+    pub piston_v: f64,
+    pub phase: f64,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+}
+
+/// Largest sequence the decoder preallocates for (bytes). A corrupted length prefix can never
+/// make the reader allocate more than this before the decode fails at the end of the message.
+pub const PREALLOCATION_LIMIT: usize = 1 << 30;
+
+fn config() -> impl wincode::config::Config {
+    wincode::config::Configuration::default().with_preallocation_size_limit::<PREALLOCATION_LIMIT>()
+}
+
+/// Encoding or decoding failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CodecError {
+    #[error("cannot encode payload: {0}")]
+    Encode(String),
+    #[error("cannot decode {what}: {why}")]
+    Decode { what: &'static str, why: String },
+}
+
+/// Encode a payload.
+pub fn encode<T: SchemaWrite<wincode::config::DefaultConfig, Src = T>>(value: &T) -> Result<Vec<u8>, CodecError> {
+    wincode::serialize(value).map_err(|e| CodecError::Encode(e.to_string()))
+}
+
+/// Decode a collision batch, checking its columns and that the message is used exactly.
+pub fn decode_collisions(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
+    // A length prefix larger than the message is corruption: refuse before allocating.
+    check_lengths(bytes, &[2, 8], &[8, 1, 4, 4, 8, 8], "collision batch")?;
+    let b: CollisionBatch = wincode::config::deserialize(bytes, config())
+        .map_err(|e| CodecError::Decode { what: "collision batch", why: e.to_string() })?;
+    if !b.is_consistent() {
+        return Err(CodecError::Decode { what: "collision batch", why: "columns of different lengths".into() });
+    }
+    Ok(b)
+}
+
+/// Decode a snapshot.
+pub fn decode_snapshot(bytes: &[u8]) -> Result<Snapshot, CodecError> {
+    check_lengths(bytes, &[2, 8, 1, 8, 8, 8, 8, 8], &[8, 8, 8, 8], "snapshot")?;
+    let s: Snapshot = wincode::config::deserialize(bytes, config())
+        .map_err(|e| CodecError::Decode { what: "snapshot", why: e.to_string() })?;
+    let n = s.x.len();
+    if s.y.len() != n || s.vx.len() != n || s.vy.len() != n {
+        return Err(CodecError::Decode { what: "snapshot", why: "columns of different lengths".into() });
+    }
+    Ok(s)
+}
+
+/// Walk the fixed header fields and the length-prefixed columns without allocating, and refuse
+/// any column whose declared length runs past the end of the message.
+fn check_lengths(bytes: &[u8], fixed: &[usize], columns: &[usize], what: &'static str) -> Result<(), CodecError> {
+    let mut at: usize = fixed.iter().sum();
+    for (k, &width) in columns.iter().enumerate() {
+        let Some(len) = bytes.get(at..at + 8) else {
+            return Err(CodecError::Decode { what, why: format!("message ends inside column {k}'s length") });
+        };
+        let n = u64::from_le_bytes(len.try_into().expect("8 bytes"));
+        at += 8;
+        let need = (n as u128) * width as u128;
+        if need > (bytes.len() - at) as u128 {
+            return Err(CodecError::Decode {
+                what,
+                why: format!("column {k} claims {n} elements but only {} bytes remain", bytes.len() - at),
+            });
+        }
+        at += need as usize;
+    }
+    if at != bytes.len() {
+        return Err(CodecError::Decode { what, why: format!("{} trailing bytes", bytes.len() - at) });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Golden bytes: the layout of `schemas/collisions.md`, written out by hand. If this fails,
+    /// the on-disk format changed: never fix the expected bytes, fix the encoder (or add a new
+    /// version).
+    #[test]
+    fn collision_batch_golden_bytes() {
+        let b = CollisionBatch {
+            version: 1,
+            first_index: 0x0102_0304_0506_0708,
+            time: vec![1.5],
+            kind: vec![0x81],
+            i: vec![7],
+            j: vec![u32::MAX],
+            impact_speed: vec![0.25],
+            restitution: vec![-2.0],
+        };
+        let mut want = vec![0x01, 0x00];
+        want.extend_from_slice(&[0x08, 0x07, 0x06, 0x05, 0x04, 0x03, 0x02, 0x01]);
+        let one = [1u8, 0, 0, 0, 0, 0, 0, 0];
+        want.extend_from_slice(&one);
+        want.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xf8, 0x3f]); // 1.5
+        want.extend_from_slice(&one);
+        want.push(0x81);
+        want.extend_from_slice(&one);
+        want.extend_from_slice(&[7, 0, 0, 0]);
+        want.extend_from_slice(&one);
+        want.extend_from_slice(&[0xff, 0xff, 0xff, 0xff]);
+        want.extend_from_slice(&one);
+        want.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xd0, 0x3f]); // 0.25
+        want.extend_from_slice(&one);
+        want.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0, 0xc0]); // -2.0
+        let got = encode(&b).unwrap();
+        assert_eq!(got, want);
+        assert_eq!(decode_collisions(&got).unwrap(), b);
+    }
+
+    #[test]
+    fn snapshot_golden_bytes() {
+        let s = Snapshot {
+            version: 1,
+            sample: 3,
+            is_final: 1,
+            time: 0.5,
+            collisions_before: 9,
+            piston_y: -1.0,
+            piston_v: 2.0,
+            phase: 0.25,
+            x: vec![0.125],
+            y: vec![0.25],
+            vx: vec![0.5],
+            vy: vec![-0.5],
+        };
+        let mut want = vec![0x01, 0x00];
+        want.extend_from_slice(&3u64.to_le_bytes());
+        want.push(1);
+        want.extend_from_slice(&0.5f64.to_le_bytes());
+        want.extend_from_slice(&9u64.to_le_bytes());
+        for v in [-1.0f64, 2.0, 0.25] {
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [0.125f64, 0.25, 0.5, -0.5] {
+            want.extend_from_slice(&1u64.to_le_bytes());
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        assert_eq!(encode(&s).unwrap(), want);
+        assert_eq!(decode_snapshot(&want).unwrap(), s);
+    }
+
+    #[test]
+    fn corrupted_lengths_are_refused_without_allocating() {
+        let b = CollisionBatch { version: 1, first_index: 0, time: vec![1.0, 2.0], kind: vec![0, 0], i: vec![0, 1], j: vec![1, 0], impact_speed: vec![0.1, 0.2], restitution: vec![0.9, 0.9] };
+        let good = encode(&b).unwrap();
+        // Blow up the first column's length to 2^60.
+        let mut bad = good.clone();
+        bad[10..18].copy_from_slice(&(1u64 << 60).to_le_bytes());
+        assert!(decode_collisions(&bad).is_err());
+        // Every truncation fails cleanly.
+        for cut in 0..good.len() {
+            assert!(decode_collisions(&good[..cut]).is_err(), "cut at {cut}");
+        }
+        // Mismatched columns.
+        let mut odd = b.clone();
+        odd.kind.pop();
+        assert!(decode_collisions(&encode(&odd).unwrap()).is_err());
+    }
+}
