@@ -60,9 +60,17 @@ fn min_image(d: f64, l: f64) -> f64 {
 /// Run a two-disk engine from the given state to its first collision and check every rule of
 /// §5.2 against the pre-collision velocities (free flight, g = 0, so they are the initial
 /// ones). `r_expected` maps the impact speed to the coefficient the law should give.
-fn check_binary(scene: &Scene, pos: [Vec2; 2], vel: [Vec2; 2], r_expected: impl Fn(f64) -> f64) -> Collision {
+fn check_binary(
+    scene: &Scene,
+    pos: [Vec2; 2],
+    vel: [Vec2; 2],
+    r_expected: impl Fn(f64) -> f64,
+) -> Collision {
     let mut e = Engine::from_state(scene, pos.to_vec(), vel.to_vec(), NeighbourSearch::AllPairs);
-    let mut s = First { limit: 1, got: vec![] };
+    let mut s = First {
+        limit: 1,
+        got: vec![],
+    };
     e.run(scene.duration, &mut s).unwrap();
     let c = *s.got.first().expect("the pair collides");
     assert_eq!(c.kind, CollisionKind::Disk);
@@ -71,13 +79,23 @@ fn check_binary(scene: &Scene, pos: [Vec2; 2], vel: [Vec2; 2], r_expected: impl 
         vibrobox::scene::Walls::Periodic { height } => height,
         _ => unreachable!(),
     };
-    let rij = Vec2::new(min_image(c.pos_i.x - c.pos_j.x, scene.width), min_image(c.pos_i.y - c.pos_j.y, height));
+    let rij = Vec2::new(
+        min_image(c.pos_i.x - c.pos_j.x, scene.width),
+        min_image(c.pos_i.y - c.pos_j.y, height),
+    );
     // Contact at distance d.
-    assert!((rij.norm() / D - 1.0).abs() < 1e-9, "contact distance {} vs d = {D}", rij.norm());
+    assert!(
+        (rij.norm() / D - 1.0).abs() < 1e-9,
+        "contact distance {} vs d = {D}",
+        rij.norm()
+    );
     // Positions at contact follow from free flight from t = 0.
     for (k, p) in [(i, c.pos_i), (j, c.pos_j)] {
         let q = pos[k] + vel[k] * c.time;
-        assert!(min_image(q.x - p.x, scene.width).abs() < 1e-15 && min_image(q.y - p.y, height).abs() < 1e-15);
+        assert!(
+            min_image(q.x - p.x, scene.width).abs() < 1e-15
+                && min_image(q.y - p.y, height).abs() < 1e-15
+        );
     }
     let n = rij / rij.norm();
     let (vi, vj) = (vel[i], vel[j]);
@@ -86,23 +104,48 @@ fn check_binary(scene: &Scene, pos: [Vec2; 2], vel: [Vec2; 2], r_expected: impl 
     assert!(gn < 0.0, "approaching at contact");
     let r = r_expected(-gn);
     let scale = vi.norm() + vj.norm();
-    assert!((c.impact_speed + gn).abs() < 1e-12 * scale, "impact speed {} vs |g_n| = {}", c.impact_speed, -gn);
-    assert!((c.restitution - r).abs() < 1e-12, "r = {} vs expected {r}", c.restitution);
+    assert!(
+        (c.impact_speed + gn).abs() < 1e-12 * scale,
+        "impact speed {} vs |g_n| = {}",
+        c.impact_speed,
+        -gn
+    );
+    assert!(
+        (c.restitution - r).abs() < 1e-12,
+        "r = {} vs expected {r}",
+        c.restitution
+    );
     // Momentum: exact up to round-off.
     let dp = (c.vel_i + c.vel_j) - (vi + vj);
     assert!(dp.norm() < 1e-15 * scale, "momentum changed by {dp:?}");
     // Normal relative velocity → −r g_n; tangential unchanged.
     let g2 = c.vel_i - c.vel_j;
-    assert!((g2.dot(&n) + r * gn).abs() < 1e-12 * scale, "g_n' = {} vs −r g_n = {}", g2.dot(&n), -r * gn);
+    assert!(
+        (g2.dot(&n) + r * gn).abs() < 1e-12 * scale,
+        "g_n' = {} vs −r g_n = {}",
+        g2.dot(&n),
+        -r * gn
+    );
     let t = Vec2::new(-n.y, n.x);
-    assert!((g2.dot(&t) - g.dot(&t)).abs() < 1e-12 * scale, "tangential relative velocity changed");
+    assert!(
+        (g2.dot(&t) - g.dot(&t)).abs() < 1e-12 * scale,
+        "tangential relative velocity changed"
+    );
     // Energy loss (m/4)(1 − r²) g_n², also the reported delta_ke.
     let ke_before = 0.5 * M * (vi.norm_squared() + vj.norm_squared());
     let ke_after = 0.5 * M * (c.vel_i.norm_squared() + c.vel_j.norm_squared());
     let loss = 0.25 * M * (1.0 - r * r) * gn * gn;
     let tol = 1e-12 * ke_before;
-    assert!(((ke_before - ke_after) - loss).abs() < tol, "loss {} vs (m/4)(1-r^2)g_n^2 = {loss}", ke_before - ke_after);
-    assert!((c.delta_ke + loss).abs() < tol, "delta_ke {} vs -{loss}", c.delta_ke);
+    assert!(
+        ((ke_before - ke_after) - loss).abs() < tol,
+        "loss {} vs (m/4)(1-r^2)g_n^2 = {loss}",
+        ke_before - ke_after
+    );
+    assert!(
+        (c.delta_ke + loss).abs() < tol,
+        "delta_ke {} vs -{loss}",
+        c.delta_ke
+    );
     // Impulse on i.
     let imp = (c.vel_i - vi) * M;
     assert!((c.impulse - imp).norm() < 1e-12 * M * scale);
@@ -133,15 +176,26 @@ fn binary_collision_elastic_conserves_energy() {
         [Vec2::new(0.3, 0.7), Vec2::new(-0.6, 0.1)],
         |_| 1.0,
     );
-    assert_eq!(c.delta_ke, 0.0, "r = 1: no loss (exactly, since 1 − r² = 0)");
+    assert_eq!(
+        c.delta_ke, 0.0,
+        "r = 1: no loss (exactly, since 1 − r² = 0)"
+    );
 }
 
 #[test]
 fn binary_collision_paper_law_both_branches() {
     // Eq. (1) of the paper; impact speeds below and above v0 = 0.3 m/s.
     let s = pair_scene("law = \"velocity\"\nr0 = 0.95\nv0 = 0.3");
-    for (vi, vj) in [(Vec2::new(0.1, 0.0), Vec2::new(-0.05, 0.01)), (Vec2::new(1.5, 0.2), Vec2::new(-1.0, 0.0))] {
-        let c = check_binary(&s, [Vec2::new(0.010, 0.010), Vec2::new(0.016, 0.0103)], [vi, vj], |v| paper_r(v, 0.95, 0.3));
+    for (vi, vj) in [
+        (Vec2::new(0.1, 0.0), Vec2::new(-0.05, 0.01)),
+        (Vec2::new(1.5, 0.2), Vec2::new(-1.0, 0.0)),
+    ] {
+        let c = check_binary(
+            &s,
+            [Vec2::new(0.010, 0.010), Vec2::new(0.016, 0.0103)],
+            [vi, vj],
+            |v| paper_r(v, 0.95, 0.3),
+        );
         assert!(c.restitution < 1.0);
     }
 }
@@ -164,14 +218,29 @@ fn lid_impulse_is_m_one_plus_r_v() {
     let r = 0.8;
     let s = one_disk_vibrated(&format!("law = \"constant\"\nr = {r}"), "");
     let (v, vx) = (0.7, 0.3);
-    let mut e = Engine::from_state(&s, vec![Vec2::new(0.005, 0.008)], vec![Vec2::new(vx, v)], NeighbourSearch::Cells);
-    let mut sink = First { limit: 1, got: vec![] };
+    let mut e = Engine::from_state(
+        &s,
+        vec![Vec2::new(0.005, 0.008)],
+        vec![Vec2::new(vx, v)],
+        NeighbourSearch::Cells,
+    );
+    let mut sink = First {
+        limit: 1,
+        got: vec![],
+    };
     e.run(1.0, &mut sink).unwrap();
     let c = sink.got[0];
     assert_eq!(c.kind, CollisionKind::Lid);
-    assert!((c.time - (0.01 - 0.001 - 0.008) / v).abs() < 1e-15, "contact when the top edge reaches the lid");
+    assert!(
+        (c.time - (0.01 - 0.001 - 0.008) / v).abs() < 1e-15,
+        "contact when the top edge reaches the lid"
+    );
     assert!((c.pos_i.y + 0.5 * D - 0.01).abs() < 1e-15);
-    assert!((c.impulse.y + M * (1.0 + r) * v).abs() < 1e-15 * M * v, "impulse {} vs -m(1+r)v", c.impulse.y);
+    assert!(
+        (c.impulse.y + M * (1.0 + r) * v).abs() < 1e-15 * M * v,
+        "impulse {} vs -m(1+r)v",
+        c.impulse.y
+    );
     assert_eq!(c.impulse.x, 0.0);
     assert!((c.vel_i.y + r * v).abs() < 1e-15 && c.vel_i.x == vx);
     assert!((c.delta_ke + 0.5 * M * (1.0 - r * r) * v * v).abs() < 1e-15 * M);
@@ -201,17 +270,33 @@ fn piston_rule_is_v_wall_plus_r_w() {
     let r = 0.6;
     let s = one_disk_vibrated(&format!("law = \"constant\"\nr = {r}"), "");
     let vy0 = -0.8;
-    let mut e = Engine::from_state(&s, vec![Vec2::new(0.005, 0.0)], vec![Vec2::new(0.1, vy0)], NeighbourSearch::Cells);
-    let mut sink = First { limit: 1, got: vec![] };
+    let mut e = Engine::from_state(
+        &s,
+        vec![Vec2::new(0.005, 0.0)],
+        vec![Vec2::new(0.1, vy0)],
+        NeighbourSearch::Cells,
+    );
+    let mut sink = First {
+        limit: 1,
+        got: vec![],
+    };
     e.run(1.0, &mut sink).unwrap();
     let c = sink.got[0];
     assert_eq!(c.kind, CollisionKind::Piston);
     let (yp, vp) = piston(0.0025, 20.0, c.time);
-    assert!((c.pos_i.y - 0.5 * D - yp).abs() < 1e-14, "contact: lower edge on the piston");
+    assert!(
+        (c.pos_i.y - 0.5 * D - yp).abs() < 1e-14,
+        "contact: lower edge on the piston"
+    );
     assert!((c.pos_j.y - yp).abs() < 1e-14 && (c.vel_j.y - vp).abs() < 1e-12);
     let w = vp - vy0;
     assert!((c.impact_speed - w).abs() < 1e-12);
-    assert!((c.vel_i.y - (vp + r * w)).abs() < 1e-12, "v' = {} vs v_p + r w = {}", c.vel_i.y, vp + r * w);
+    assert!(
+        (c.vel_i.y - (vp + r * w)).abs() < 1e-12,
+        "v' = {} vs v_p + r w = {}",
+        c.vel_i.y,
+        vp + r * w
+    );
     let dke = 0.5 * M * (c.vel_i.y * c.vel_i.y - vy0 * vy0);
     assert!((c.delta_ke - dke).abs() < 1e-12 * M);
 }
@@ -220,7 +305,13 @@ fn piston_rule_is_v_wall_plus_r_w() {
 // Property tests.
 
 fn geometry(width: f64, g: f64) -> Geometry {
-    Geometry { width, periodic_height: Some(width), diameter: D, mass: M, gravity: g }
+    Geometry {
+        width,
+        periodic_height: Some(width),
+        diameter: D,
+        mass: M,
+        gravity: g,
+    }
 }
 
 /// Closest approach of a pair in its current image, over s ≥ 0 of straight-line relative motion.
@@ -261,12 +352,13 @@ proptest! {
         let r = ai - aj;
         prop_assume!(r.norm() > D * (1.0 + 1e-6));
         let di = state.disks[0];
-        match predict_disk_disk(&state, D * D, &di, 1) {
+        match predict_disk_disk(&state, D * D, &di, 1, now) {
             Some(t) => {
                 prop_assert!(t >= now, "predicted {t} before now {now}");
                 let (bi, _) = state.at(0, t);
                 let (bj, _) = state.at(1, t);
-                let sep = bi - bj;
+                // Minimum image at contact: the prediction may meet a periodic copy.
+                let sep = geo.separation(bi, bj);
                 prop_assert!((sep.norm() / D - 1.0).abs() < 1e-9, "distance {} at contact", sep.norm());
                 // It is the first contact: the relative motion is linear (same gravity), so
                 // the pair is approaching at t.

@@ -157,6 +157,8 @@ pub struct Engine {
     /// Each disk's state just after its last collision (what predictions read; see the module
     /// docs). The public `state` equals it except after samples, which re-round positions.
     origin: Vec<Disk>,
+    /// Periodic images a pair prediction tries (see [`Images`]).
+    images: Images,
     counter: Vec<u32>,
     /// Time of each disk's last collision (only with the collapse guard; empty otherwise).
     last_collision: Vec<Real>,
@@ -255,6 +257,11 @@ impl Engine {
             scene: scene.clone(),
             state,
             origin,
+            images: if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
+                Images::Nearest
+            } else {
+                Images::Three
+            },
             counter: vec![0; n],
             last_collision: if guard.is_some() {
                 vec![Real::NEG_INFINITY; n]
@@ -431,14 +438,14 @@ impl Engine {
     #[inline(always)]
     fn scan_cell(&self, i: usize, di: &Disk, c: u32, best: &mut Pending) {
         let now = self.now;
+        let geometry = &self.state.geometry;
+        let images = self.images;
         for &j in self.cells.members(c) {
             let j = j as usize;
             if j == i {
                 continue;
             }
-            if let Some(t) = predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, di)
-            {
-                let t = t.max(now);
+            if let Some(t) = pair_contact(geometry, images, di, &self.origin[j], self.sigma2, now) {
                 if t < best.t {
                     *best = Pending {
                         t,
@@ -503,10 +510,14 @@ impl Engine {
                     if j == i {
                         continue;
                     }
-                    if let Some(t) =
-                        predict_origins(&self.state.geometry, &self.origin[j], self.sigma2, &di)
-                    {
-                        let t = t.max(now);
+                    if let Some(t) = pair_contact(
+                        &self.state.geometry,
+                        Images::Three,
+                        &di,
+                        &self.origin[j],
+                        self.sigma2,
+                        now,
+                    ) {
                         if t < best.t {
                             best = Pending {
                                 t,
@@ -913,43 +924,134 @@ impl Engine {
 /// Contact time of disk `di` (a copy of disk i) and disk `j` (absolute, s), from the later of
 /// their local times; `None` if they never touch on their current flights.
 #[inline]
-pub fn predict_disk_disk(state: &State, sigma2: Real, di: &Disk, j: usize) -> Option<Real> {
-    predict_origins(&state.geometry, &state.disks[j], sigma2, di)
+pub fn predict_disk_disk(
+    state: &State,
+    sigma2: Real,
+    di: &Disk,
+    j: usize,
+    now: Real,
+) -> Option<Real> {
+    pair_contact(
+        &state.geometry,
+        Images::Three,
+        di,
+        &state.disks[j],
+        sigma2,
+        now,
+    )
 }
 
-/// [`predict_disk_disk`] on two disk records: the hot loop of the engine.
+/// Which periodic images of a partner a pair prediction tries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Images {
+    /// The image nearest at `now` only: enough when partners come from the 3×3 cell block of
+    /// a grid at least 5 cells across (their separation is then below half the box).
+    Nearest,
+    /// The nearest image and its two neighbours along each periodic axis, earliest contact
+    /// wins: small grids and the all-pairs reference search.
+    Three,
+}
+
+/// Contact time (absolute, s, ≥ `now`) of disk `di` with partner `dj`, both given by their
+/// flight origins, or `None`.
 ///
-/// Bit for bit the generic [`first_contact`] with `c0 = |d|² − σ²`, `c1 = 2b`, `c2 = |v|²`
-/// (the factors 2 and 4 are exact in binary), with the rejections ordered cheapest first:
-/// a receding pair (`b ≥ 0`, half the pairs) needs no norm, and a miss (negative
-/// discriminant) no square root or division.
+/// The relative motion is solved from `t0 = max(t_i, t_j)` (a real instant of both flights,
+/// never a virtual past of one), so the answer depends on the two flights only, not on when it
+/// is asked. The periodic image is the one nearest at `now` (a pair that can touch soon is
+/// then unambiguous), offset by an exact multiple of the box. Bit for bit the generic
+/// [`first_contact`] with `c0 = |d|² − σ²`, `c1 = 2b`, `c2 = |v|²` (the factors 2 and 4 are
+/// exact in binary), rejections ordered cheapest first: a receding pair (`b ≥ 0`) needs no
+/// norm, a miss (negative discriminant) no square root or division.
 #[inline(always)]
-fn predict_origins(geometry: &Geometry, dj: &Disk, sigma2: Real, di: &Disk) -> Option<Real> {
+pub fn pair_contact(
+    geometry: &Geometry,
+    images: Images,
+    di: &Disk,
+    dj: &Disk,
+    sigma2: Real,
+    now: Real,
+) -> Option<Real> {
     let g = geometry.gravity;
-    let (t0, pi, vi, pj, vj) = if di.t >= dj.t {
-        let (pj, vj) = dj.at(di.t, g);
-        (di.t, di.pos, di.vel, pj, vj)
+    let t0 = if di.t >= dj.t { di.t } else { dj.t };
+    let (pi, vi) = if di.t == t0 {
+        (di.pos, di.vel)
     } else {
-        let (pi, vi) = di.at(dj.t, g);
-        (dj.t, pi, vi, dj.pos, dj.vel)
+        di.at(t0, g)
     };
-    let d = geometry.separation(pi, pj);
+    let (pj, vj) = if dj.t == t0 {
+        (dj.pos, dj.vel)
+    } else {
+        dj.at(t0, g)
+    };
     let v = vi - vj;
-    let b = d.x * v.x + d.y * v.y;
-    if !(b < 0.0) {
-        return None;
+    let raw = pi - pj;
+    // Nearest image at `now` (relative motion is straight even under gravity).
+    let s = now - t0;
+    let w = geometry.width;
+    let sx = nearest_shift(raw.x + v.x * s, w);
+    let (h, sy) = match geometry.periodic_height {
+        Some(h) => (h, nearest_shift(raw.y + v.y * s, h)),
+        None => (0.0, 0.0),
+    };
+    let solve = |dx: Real, dy: Real| -> Option<Real> {
+        let b = dx * v.x + dy * v.y;
+        if !(b < 0.0) {
+            return None;
+        }
+        let c0 = (dx * dx + dy * dy) - sigma2;
+        if c0 <= 0.0 {
+            // Overlapped (by round-off) and approaching: now.
+            return Some(t0.max(now));
+        }
+        let v2 = v.x * v.x + v.y * v.y;
+        let disc = b * b - v2 * c0;
+        if disc < 0.0 {
+            return None;
+        }
+        Some((t0 + c0 / (disc.sqrt() - b)).max(now))
+    };
+    match images {
+        Images::Nearest => solve(raw.x - sx, raw.y - sy),
+        Images::Three => {
+            let mut best: Option<Real> = None;
+            let ys: &[Real] = if geometry.periodic_height.is_some() {
+                &[-1.0, 0.0, 1.0]
+            } else {
+                &[0.0]
+            };
+            for kx in [-1.0, 0.0, 1.0] {
+                for &ky in ys {
+                    if let Some(t) = solve(raw.x - (sx + kx * w), raw.y - (sy + ky * h)) {
+                        if best.is_none_or(|b| t < b) {
+                            best = Some(t);
+                        }
+                    }
+                }
+            }
+            best
+        }
     }
-    let c0 = (d.x * d.x + d.y * d.y) - sigma2;
-    if c0 <= 0.0 {
-        // Overlapped (by round-off) and approaching: now.
-        return Some(t0);
+}
+
+/// The multiple of `l` to subtract from `d` to bring it nearest to zero.
+#[inline(always)]
+fn nearest_shift(d: Real, l: Real) -> Real {
+    let half = 0.5 * l;
+    if d > half {
+        if d - l > half {
+            l * (d / l).round()
+        } else {
+            l
+        }
+    } else if d < -half {
+        if d + l < -half {
+            l * (d / l).round()
+        } else {
+            -l
+        }
+    } else {
+        0.0
     }
-    let v2 = v.x * v.x + v.y * v.y;
-    let disc = b * b - v2 * c0;
-    if disc < 0.0 {
-        return None;
-    }
-    Some(t0 + c0 / (disc.sqrt() - b))
 }
 
 /// Contact time of a disk with the lid at height `lid` (absolute, s).
