@@ -23,7 +23,10 @@ fn main() {
         impl vibrobox::sink::Sink for P {
             fn collision(&mut self, c: &vibrobox::event::Collision) -> vibrobox::sink::Flow {
                 if self.0 < 20 {
-                    println!("{} t={:e} {} {} pi={:?} pj={:?} vi={:?} vj={:?}", c.index, c.time, c.i, c.j, c.pos_i, c.pos_j, c.vel_i, c.vel_j);
+                    println!(
+                        "{} t={:e} {} {} pi={:?} pj={:?} vi={:?} vj={:?}",
+                        c.index, c.time, c.i, c.j, c.pos_i, c.pos_j, c.vel_i, c.vel_j
+                    );
                 }
                 self.0 += 1;
                 vibrobox::sink::Flow::Continue
@@ -33,11 +36,17 @@ fn main() {
         let p: Vec<_> = e.state().disks.iter().map(|d| d.pos).collect();
         let mut dmin = f64::INFINITY;
         let l = scene.width;
-        for i in 0..p.len().min(2000) { for j in 0..p.len() { if i != j {
-            let mut dx = p[i].x - p[j].x; dx -= l * (dx / l).round();
-            let mut dy = p[i].y - p[j].y; dy -= l * (dy / l).round();
-            dmin = dmin.min((dx * dx + dy * dy).sqrt());
-        }}}
+        for i in 0..p.len().min(2000) {
+            for j in 0..p.len() {
+                if i != j {
+                    let mut dx = p[i].x - p[j].x;
+                    dx -= l * (dx / l).round();
+                    let mut dy = p[i].y - p[j].y;
+                    dy -= l * (dy / l).round();
+                    dmin = dmin.min((dx * dx + dy * dy).sqrt());
+                }
+            }
+        }
         println!("d={} dmin={} width={}", scene.diameter, dmin, l);
         let r = e.run(scene.duration, &mut P(0));
         println!("{r:?} {:?}", e.stats());
@@ -50,7 +59,11 @@ fn main() {
         let init = t_init.elapsed().as_secs_f64();
         let mut d = Digest::default();
         let t0 = std::time::Instant::now();
-        let r = if digest { e.run(scene.duration, &mut d) } else { e.run(scene.duration, &mut ()) };
+        let r = if digest {
+            e.run(scene.duration, &mut d)
+        } else {
+            e.run(scene.duration, &mut ())
+        };
         let el = t0.elapsed().as_secs_f64();
         let s = e.stats();
         let rate = s.total_collisions() as f64 / el;

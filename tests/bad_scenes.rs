@@ -27,7 +27,10 @@ fn rejects(toml: &str, field: &str) {
         Ok(_) => panic!("accepted a scene that should fail on `{field}`:\n{toml}"),
         Err(e) => {
             let msg = e.to_string();
-            assert!(msg.contains(field), "error for `{field}` does not name it: {msg}\nscene:\n{toml}");
+            assert!(
+                msg.contains(field),
+                "error for `{field}` does not name it: {msg}\nscene:\n{toml}"
+            );
         }
     }
 }
@@ -41,58 +44,150 @@ fn bases_are_valid() {
 #[test]
 fn non_positive_sizes() {
     for v in ["0.0", "-0.002", "nan", "inf"] {
-        rejects(&VIBRATED.replace("diameter = 0.002", &format!("diameter = {v}")), "particles.diameter");
-        rejects(&VIBRATED.replace("mass = 3e-5", &format!("mass = {v}")), "particles.mass");
-        rejects(&VIBRATED.replace("width = 0.2", &format!("width = {v}")), "box.width");
+        rejects(
+            &VIBRATED.replace("diameter = 0.002", &format!("diameter = {v}")),
+            "particles.diameter",
+        );
+        rejects(
+            &VIBRATED.replace("mass = 3e-5", &format!("mass = {v}")),
+            "particles.mass",
+        );
+        rejects(
+            &VIBRATED.replace("width = 0.2", &format!("width = {v}")),
+            "box.width",
+        );
     }
-    rejects(&with(VIBRATED, "particles", "init_speed = 0.0"), "particles.init_speed");
-    rejects(&VIBRATED.replace("layers = 5", "layers = -1"), "particles.layers");
-    rejects(&PERIODIC.replace("count = 100", "count = 0"), "particles.count");
+    rejects(
+        &with(VIBRATED, "particles", "init_speed = 0.0"),
+        "particles.init_speed",
+    );
+    rejects(
+        &VIBRATED.replace("layers = 5", "layers = -1"),
+        "particles.layers",
+    );
+    rejects(
+        &PERIODIC.replace("count = 100", "count = 0"),
+        "particles.count",
+    );
     rejects(&with(VIBRATED, "box", "gap = -0.01"), "box.gap");
     rejects(&with(VIBRATED, "box", "gap = 0.0"), "box.gap");
-    rejects(&with(VIBRATED, "drive", "amplitude = -0.01"), "drive.amplitude");
-    rejects(&with(VIBRATED, "drive", "frequency = 0.0"), "drive.frequency");
-    rejects(&with(VIBRATED, "drive", "velocity = -2.0"), "drive.velocity");
+    rejects(
+        &with(VIBRATED, "drive", "amplitude = -0.01"),
+        "drive.amplitude",
+    );
+    rejects(
+        &with(VIBRATED, "drive", "frequency = 0.0"),
+        "drive.frequency",
+    );
+    rejects(
+        &with(VIBRATED, "drive", "velocity = -2.0"),
+        "drive.velocity",
+    );
     rejects(&with(VIBRATED, "gravity", "g = -9.81"), "gravity.g");
-    rejects(&with(VIBRATED, "collapse_guard", "contact_time = 0.0"), "collapse_guard.contact_time");
+    rejects(
+        &with(VIBRATED, "collapse_guard", "contact_time = 0.0"),
+        "collapse_guard.contact_time",
+    );
     rejects(&with(VIBRATED, "run", "cycles = 0"), "run.cycles");
-    rejects(&with(VIBRATED, "run", "samples_per_cycle = 0"), "run.samples_per_cycle");
+    rejects(
+        &with(VIBRATED, "run", "samples_per_cycle = 0"),
+        "run.samples_per_cycle",
+    );
     rejects(&with(PERIODIC, "run", "time = -1.0"), "run.time");
-    rejects(&with(PERIODIC, "run", "sample_interval = 0.0"), "run.sample_interval");
+    rejects(
+        &with(PERIODIC, "run", "sample_interval = 0.0"),
+        "run.sample_interval",
+    );
     // A box narrower than 3 diameters.
-    rejects(&VIBRATED.replace("width = 0.2", "width = 0.005").replace("layers = 5", "layers = 1"), "box.width");
+    rejects(
+        &VIBRATED
+            .replace("width = 0.2", "width = 0.005")
+            .replace("layers = 5", "layers = 1"),
+        "box.width",
+    );
 }
 
 #[test]
 fn more_disks_than_fit() {
     // Periodic: φ above the placement limit 0.85, or too many disks for a given box.
-    rejects(&PERIODIC.replace("area_fraction = 0.3", "area_fraction = 0.9"), "box.area_fraction");
-    rejects(&PERIODIC.replace("area_fraction = 0.3", "width = 0.02\nheight = 0.02").replace("count = 100", "count = 200"), "particles.count");
+    rejects(
+        &PERIODIC.replace("area_fraction = 0.3", "area_fraction = 0.9"),
+        "box.area_fraction",
+    );
+    rejects(
+        &PERIODIC
+            .replace("area_fraction = 0.3", "width = 0.02\nheight = 0.02")
+            .replace("count = 100", "count = 200"),
+        "particles.count",
+    );
     // Vibrated: lid height below the bed height h0 = n·d means more disks than fit.
-    rejects(&with(VIBRATED, "box", "lid_height = 0.009"), "box.lid_height");
-    rejects(&with(VIBRATED, "box", "lid_height = 0.01"), "box.lid_height"); // h = h0 exactly
+    rejects(
+        &with(VIBRATED, "box", "lid_height = 0.009"),
+        "box.lid_height",
+    );
+    rejects(
+        &with(VIBRATED, "box", "lid_height = 0.01"),
+        "box.lid_height",
+    ); // h = h0 exactly
     Scene::from_toml(&with(VIBRATED, "box", "lid_height = 0.0101")).unwrap();
 }
 
 #[test]
 fn restitution_outside_zero_one() {
     for r in ["0.0", "-0.5", "1.0000001", "2.0", "nan"] {
-        rejects(&with(VIBRATED, "restitution", &format!("law = \"constant\"\nr = {r}")), "restitution.r");
-        rejects(&with(VIBRATED, "restitution", &format!("law = \"velocity\"\nr0 = {r}")), "restitution.r0");
+        rejects(
+            &with(
+                VIBRATED,
+                "restitution",
+                &format!("law = \"constant\"\nr = {r}"),
+            ),
+            "restitution.r",
+        );
+        rejects(
+            &with(
+                VIBRATED,
+                "restitution",
+                &format!("law = \"velocity\"\nr0 = {r}"),
+            ),
+            "restitution.r0",
+        );
     }
-    Scene::from_toml(&with(VIBRATED, "restitution", "law = \"constant\"\nr = 1.0")).unwrap();
-    rejects(&with(VIBRATED, "restitution", "law = \"velocity\"\nv0 = 0.0"), "restitution.v0");
+    Scene::from_toml(&with(
+        VIBRATED,
+        "restitution",
+        "law = \"constant\"\nr = 1.0",
+    ))
+    .unwrap();
+    rejects(
+        &with(VIBRATED, "restitution", "law = \"velocity\"\nv0 = 0.0"),
+        "restitution.v0",
+    );
     // Constant law without r.
-    rejects(&with(VIBRATED, "restitution", "law = \"constant\""), "restitution.r");
+    rejects(
+        &with(VIBRATED, "restitution", "law = \"constant\""),
+        "restitution.r",
+    );
     // Parameters of another law.
-    rejects(&with(VIBRATED, "restitution", "law = \"elastic\"\nr0 = 0.9"), "restitution.r0");
+    rejects(
+        &with(VIBRATED, "restitution", "law = \"elastic\"\nr0 = 0.9"),
+        "restitution.r0",
+    );
 }
 
 #[test]
 fn unknown_law_and_kinds() {
-    rejects(&with(VIBRATED, "restitution", "law = \"plastic\""), "restitution.law");
-    rejects(&VIBRATED.replace("kind = \"vibrated\"", "kind = \"cylinder\""), "box.kind");
-    rejects(&with(VIBRATED, "particles", "placement = \"hexagonal\""), "particles.placement");
+    rejects(
+        &with(VIBRATED, "restitution", "law = \"plastic\""),
+        "restitution.law",
+    );
+    rejects(
+        &VIBRATED.replace("kind = \"vibrated\"", "kind = \"cylinder\""),
+        "box.kind",
+    );
+    rejects(
+        &with(VIBRATED, "particles", "placement = \"hexagonal\""),
+        "particles.placement",
+    );
 }
 
 #[test]
@@ -108,7 +203,10 @@ fn unknown_keys() {
 fn unknown_keys_name_their_table() {
     // The dotted path of an unknown key (e.g. `particles.colour`): the key alone is ambiguous
     // when several tables could hold it.
-    rejects(&with(VIBRATED, "particles", "colour = \"red\""), "particles");
+    rejects(
+        &with(VIBRATED, "particles", "colour = \"red\""),
+        "particles",
+    );
     rejects(&with(VIBRATED, "box", "depth = 0.1"), "box");
 }
 
@@ -117,7 +215,10 @@ fn wrong_kind_specific_keys() {
     rejects(&with(PERIODIC, "box", "gap = 0.01"), "box.gap");
     rejects(&with(PERIODIC, "gravity", "g = 9.81"), "gravity.g");
     rejects(&with(PERIODIC, "run", "cycles = 10"), "run.cycles");
-    rejects(&with(VIBRATED, "box", "area_fraction = 0.3"), "box.area_fraction");
+    rejects(
+        &with(VIBRATED, "box", "area_fraction = 0.3"),
+        "box.area_fraction",
+    );
 }
 
 #[test]
@@ -125,7 +226,11 @@ fn conflicting_alternatives_name_both() {
     let s = with(VIBRATED, "particles", "count = 100");
     rejects(&s, "particles.layers");
     rejects(&s, "particles.count");
-    let s = with(&with(VIBRATED, "drive", "velocity = 2.0"), "drive", "frequency = 20.0");
+    let s = with(
+        &with(VIBRATED, "drive", "velocity = 2.0"),
+        "drive",
+        "frequency = 20.0",
+    );
     rejects(&s, "drive.velocity");
     rejects(&s, "drive.frequency");
 }
@@ -133,6 +238,12 @@ fn conflicting_alternatives_name_both() {
 #[test]
 fn skip_not_shorter_than_run() {
     // The message must name the key the user gave.
-    rejects(&with(VIBRATED, "run", "cycles = 10\nskip_cycles = 10"), "run.skip_cycles");
-    rejects(&with(PERIODIC, "run", "time = 1.0\nskip_time = 2.0"), "run.skip_time");
+    rejects(
+        &with(VIBRATED, "run", "cycles = 10\nskip_cycles = 10"),
+        "run.skip_cycles",
+    );
+    rejects(
+        &with(PERIODIC, "run", "time = 1.0\nskip_time = 2.0"),
+        "run.skip_time",
+    );
 }

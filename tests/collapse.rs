@@ -46,7 +46,10 @@ impl Sink for Guarded {
 }
 
 /// Run in a worker thread; fail the test if it takes longer than `limit` of wall time.
-fn run_bounded(scene: Scene, limit: Duration) -> (Result<RunEnd, EngineError>, Guarded, f64, Duration) {
+fn run_bounded(
+    scene: Scene,
+    limit: Duration,
+) -> (Result<RunEnd, EngineError>, Guarded, f64, Duration) {
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
         let start = Instant::now();
@@ -57,7 +60,9 @@ fn run_bounded(scene: Scene, limit: Duration) -> (Result<RunEnd, EngineError>, G
     });
     match rx.recv_timeout(limit) {
         Ok(x) => x,
-        Err(_) => panic!("Engine::run did not return within {limit:?} (it must stop on a collapse, not loop)"),
+        Err(_) => panic!(
+            "Engine::run did not return within {limit:?} (it must stop on a collapse, not loop)"
+        ),
     }
 }
 
@@ -70,8 +75,14 @@ fn threshold_value() {
 #[test]
 fn periodic_collapse_stalls_without_guard_and_runs_with_it() {
     let t_end = 0.2; // 100 time units d/v0
-    let (r, g, now, wall) = run_bounded(scene("enabled = false", "periodic", t_end), Duration::from_secs(60));
-    eprintln!("guard off: {r:?} after {} collisions, t = {now:.3e} s, wall {wall:?}", g.total);
+    let (r, g, now, wall) = run_bounded(
+        scene("enabled = false", "periodic", t_end),
+        Duration::from_secs(60),
+    );
+    eprintln!(
+        "guard off: {r:?} after {} collisions, t = {now:.3e} s, wall {wall:?}",
+        g.total
+    );
     match r {
         Err(EngineError::Stalled { time, events, .. }) => {
             assert!(time < t_end && events > 0);
@@ -79,7 +90,10 @@ fn periodic_collapse_stalls_without_guard_and_runs_with_it() {
         }
         other => panic!("expected Err(Stalled), got {other:?}"),
     }
-    let (r, g, now, wall) = run_bounded(scene("enabled = true\ncontact_time = 1e-6", "periodic", t_end), Duration::from_secs(60));
+    let (r, g, now, wall) = run_bounded(
+        scene("enabled = true\ncontact_time = 1e-6", "periodic", t_end),
+        Duration::from_secs(60),
+    );
     eprintln!("guard on (t_c = 1e-6 s): {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
     assert_eq!(r, Ok(RunEnd::Completed));
     assert!(g.guarded > 0, "the guard did act");
@@ -93,10 +107,22 @@ fn periodic_collapse_stalls_without_guard_and_runs_with_it() {
 #[test]
 fn vibrated_collapse_stalls_without_guard_and_runs_with_it() {
     let t_end = 1.0; // 20 cycles of the paper's drive
-    let (r, g, now, wall) = run_bounded(scene("enabled = false", "vibrated", t_end), Duration::from_secs(60));
-    eprintln!("vibrated, guard off: {r:?} after {} collisions, t = {now:.3e} s, wall {wall:?}", g.total);
-    assert!(matches!(r, Err(EngineError::Stalled { .. })), "expected Err(Stalled), got {r:?}");
-    let (r, g, now, wall) = run_bounded(scene("enabled = true\ncontact_time = 1e-6", "vibrated", t_end), Duration::from_secs(60));
+    let (r, g, now, wall) = run_bounded(
+        scene("enabled = false", "vibrated", t_end),
+        Duration::from_secs(60),
+    );
+    eprintln!(
+        "vibrated, guard off: {r:?} after {} collisions, t = {now:.3e} s, wall {wall:?}",
+        g.total
+    );
+    assert!(
+        matches!(r, Err(EngineError::Stalled { .. })),
+        "expected Err(Stalled), got {r:?}"
+    );
+    let (r, g, now, wall) = run_bounded(
+        scene("enabled = true\ncontact_time = 1e-6", "vibrated", t_end),
+        Duration::from_secs(60),
+    );
     eprintln!("vibrated, guard on: {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
     assert_eq!(r, Ok(RunEnd::Completed));
 }

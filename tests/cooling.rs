@@ -80,9 +80,16 @@ fn one_run(seed: u64, t_cool: f64, dt: f64) -> Run {
     let cool = scene(&format!("law = \"constant\"\nr = {R}"), t_cool, dt, seed);
     assert_eq!((cool.width, cool.walls), (eq.width, eq.walls), "same box");
     let mut c = Engine::from_state(&cool, pos, vel, NeighbourSearch::Cells);
-    let mut sink = Cooling { collisions: 0, rows: vec![] };
+    let mut sink = Cooling {
+        collisions: 0,
+        rows: vec![],
+    };
     c.run(cool.duration, &mut sink).unwrap();
-    Run { omega0, t_kin0: sink.rows[0].1, rows: sink.rows }
+    Run {
+        omega0,
+        t_kin0: sink.rows[0].1,
+        rows: sink.rows,
+    }
 }
 
 #[test]
@@ -101,7 +108,16 @@ fn haff_law_and_collision_count_law() {
     let dt = t_end / 40.0;
     let seeds = [21u64, 22, 23, 24];
     let runs: Vec<Run> = std::thread::scope(|s| {
-        let hs: Vec<_> = seeds.chunks(2).map(|ch| s.spawn(move || ch.iter().map(|&sd| one_run(sd, t_end, dt)).collect::<Vec<_>>())).collect();
+        let hs: Vec<_> = seeds
+            .chunks(2)
+            .map(|ch| {
+                s.spawn(move || {
+                    ch.iter()
+                        .map(|&sd| one_run(sd, t_end, dt))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
         hs.into_iter().flat_map(|h| h.join().unwrap()).collect()
     });
     let k = runs.len() as f64;
@@ -110,7 +126,10 @@ fn haff_law_and_collision_count_law() {
     // The measured equilibrium rate agrees with Enskog–Henderson (Henderson's g2 is within
     // 0.1% of the virial series at φ = 0.1, §5.4; 2% leaves room for the sampling noise).
     eprintln!("omega0 measured {omega0:.2} /s, Enskog-Henderson {omega_enskog:.2} /s, T0 = {t0_kin:.4e} J");
-    assert!((omega0 / omega_enskog - 1.0).abs() < 0.02, "omega0 {omega0} vs Enskog {omega_enskog}");
+    assert!(
+        (omega0 / omega_enskog - 1.0).abs() < 0.02,
+        "omega0 {omega0} vs Enskog {omega_enskog}"
+    );
     let t0 = 4.0 / ((1.0 - R * R) * omega0);
     let mut worst_haff: f64 = 0.0;
     let mut worst_count: f64 = 0.0;

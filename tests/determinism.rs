@@ -13,7 +13,11 @@ use vibrobox::{Engine, RunEnd, Scene};
 fn default_scene(seed: u64, cycles: f64) -> Scene {
     Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
-        &[format!("seed={seed}"), format!("run.cycles={cycles}"), "run.skip_cycles=0".into()],
+        &[
+            format!("seed={seed}"),
+            format!("run.cycles={cycles}"),
+            "run.skip_cycles=0".into(),
+        ],
     )
     .unwrap()
 }
@@ -31,16 +35,31 @@ fn same_seed_same_digest_other_seed_other_digest() {
     let a = digest(&default_scene(1, 5.0), NeighbourSearch::Cells);
     let b = digest(&default_scene(1, 5.0), NeighbourSearch::Cells);
     let c = digest(&default_scene(2, 5.0), NeighbourSearch::Cells);
-    eprintln!("seed 1: {:016x} ({} collisions, {} samples); seed 2: {:016x}", a.hash, a.collisions, a.samples, c.hash);
-    assert!(a.collisions > 10_000, "a real run: {} collisions", a.collisions);
-    assert_eq!(a.samples, 101, "20 samples per cycle over 5 cycles, both ends included");
-    assert_eq!((a.hash, a.collisions, a.samples), (b.hash, b.collisions, b.samples), "same seed, different runs");
+    eprintln!(
+        "seed 1: {:016x} ({} collisions, {} samples); seed 2: {:016x}",
+        a.hash, a.collisions, a.samples, c.hash
+    );
+    assert!(
+        a.collisions > 10_000,
+        "a real run: {} collisions",
+        a.collisions
+    );
+    assert_eq!(
+        a.samples, 101,
+        "20 samples per cycle over 5 cycles, both ends included"
+    );
+    assert_eq!(
+        (a.hash, a.collisions, a.samples),
+        (b.hash, b.collisions, b.samples),
+        "same seed, different runs"
+    );
     assert_ne!(a.hash, c.hash, "a different seed gives a different run");
 }
 
 #[test]
 fn periodic_elastic_is_deterministic() {
-    let toml = "seed = 9\n[particles]\ncount = 300\n[box]\nkind = \"periodic\"\narea_fraction = 0.45\n\
+    let toml =
+        "seed = 9\n[particles]\ncount = 300\n[box]\nkind = \"periodic\"\narea_fraction = 0.45\n\
                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.2\n";
     let s = Scene::from_toml(toml).unwrap();
     let a = digest(&s, NeighbourSearch::Cells);
@@ -55,7 +74,12 @@ fn periodic_elastic_is_deterministic() {
 fn event_stream_does_not_depend_on_neighbour_search() {
     let vib = Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
-        &["particles.count=120".into(), "box.width=0.06".into(), "run.cycles=5".into(), "run.skip_cycles=0".into()],
+        &[
+            "particles.count=120".into(),
+            "box.width=0.06".into(),
+            "run.cycles=5".into(),
+            "run.skip_cycles=0".into(),
+        ],
     )
     .unwrap();
     let per = Scene::from_toml(
@@ -66,8 +90,15 @@ fn event_stream_does_not_depend_on_neighbour_search() {
     for s in [vib, per] {
         let a = digest(&s, NeighbourSearch::Cells);
         let b = digest(&s, NeighbourSearch::AllPairs);
-        eprintln!("cells {:016x} / all-pairs {:016x}, {} / {} collisions", a.hash, b.hash, a.collisions, b.collisions);
+        eprintln!(
+            "cells {:016x} / all-pairs {:016x}, {} / {} collisions",
+            a.hash, b.hash, a.collisions, b.collisions
+        );
         assert!(a.collisions > 5_000);
-        assert_eq!((a.collisions, a.hash), (b.collisions, b.hash), "cells and all-pairs runs differ");
+        assert_eq!(
+            (a.collisions, a.hash),
+            (b.collisions, b.hash),
+            "cells and all-pairs runs differ"
+        );
     }
 }

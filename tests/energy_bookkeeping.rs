@@ -101,7 +101,11 @@ impl Sink for Books {
         }
         self.guarded += c.guarded as u64;
         if let Some((r0, v0)) = self.law {
-            let r = if c.guarded { 1.0 } else { paper_r(c.impact_speed, r0, v0) };
+            let r = if c.guarded {
+                1.0
+            } else {
+                paper_r(c.impact_speed, r0, v0)
+            };
             self.worst_law = self.worst_law.max((c.restitution - r).abs());
         }
         let r = c.restitution;
@@ -119,7 +123,9 @@ impl Sink for Books {
                 self.worst_event = self.worst_event.max((de + loss).abs() / sc);
                 // Pair momentum.
                 let dp = (c.vel_i + c.vel_j - vi - vj).norm() * self.m;
-                self.worst_event = self.worst_event.max(dp / (self.m * (vi.norm() + vj.norm())));
+                self.worst_event = self
+                    .worst_event
+                    .max(dp / (self.m * (vi.norm() + vj.norm())));
                 self.vel[j] = c.vel_j;
                 self.last[j] = t;
                 self.lost += loss;
@@ -140,7 +146,9 @@ impl Sink for Books {
             }
         };
         // The engine's own delta_ke agrees with the recomputation.
-        self.worst_event = self.worst_event.max((c.delta_ke - de).abs() / scale.max(de.abs()));
+        self.worst_event = self
+            .worst_event
+            .max((c.delta_ke - de).abs() / scale.max(de.abs()));
         self.vel[i] = c.vel_i;
         self.last[i] = t;
         Flow::Continue
@@ -158,13 +166,23 @@ impl Sink for Books {
         }
         // Velocities reconstructed from the stream match the engine's (g = 0: constant in flight).
         for (k, d) in s.state.disks.iter().enumerate() {
-            assert_eq!(d.vel, self.vel[k], "disk {k}: velocity at t = {} differs from the stream's", s.time);
+            assert_eq!(
+                d.vel, self.vel[k],
+                "disk {k}: velocity at t = {} differs from the stream's",
+                s.time
+            );
         }
         let scale = self.injected_abs.max(self.ke0);
-        self.worst_energy = self.worst_energy.max(((ke - self.ke0) - (self.injected - self.lost)).abs() / scale);
-        let pscale = self.m * self.vel.len() as f64 * (2.0 * self.ke0 / (self.m * self.vel.len() as f64)).sqrt();
+        self.worst_energy = self
+            .worst_energy
+            .max(((ke - self.ke0) - (self.injected - self.lost)).abs() / scale);
+        let pscale = self.m
+            * self.vel.len() as f64
+            * (2.0 * self.ke0 / (self.m * self.vel.len() as f64)).sqrt();
         self.worst_px = self.worst_px.max((p.x - self.p0.x).abs() / pscale);
-        self.worst_py = self.worst_py.max(((p.y - self.p0.y) - self.wall_impulse_y).abs() / pscale);
+        self.worst_py = self
+            .worst_py
+            .max(((p.y - self.p0.y) - self.wall_impulse_y).abs() / pscale);
         Flow::Continue
     }
 }
@@ -204,14 +222,41 @@ fn vibrated_energy_and_momentum_bookkeeping() {
         b.counts, b.guarded, b.injected, b.injected_abs, b.lost, b.ke0, b.worst_energy, b.worst_event, b.worst_law, b.worst_px, b.worst_py
     );
     assert_eq!(e.stats().collisions, b.counts);
-    assert!(b.counts.iter().all(|&c| c > 1000), "every kind of collision occurs: {:?}", b.counts);
+    assert!(
+        b.counts.iter().all(|&c| c > 1000),
+        "every kind of collision occurs: {:?}",
+        b.counts
+    );
     assert!(b.injected_abs > 10.0 * b.ke0, "the piston did real work");
-    assert!(b.worst_energy < 1e-9, "energy identity off by {:e} of the injected energy", b.worst_energy);
-    assert!(b.worst_event < 1e-10, "a collision's energy/momentum off by {:e}", b.worst_event);
-    assert!(b.worst_law < 1e-12, "restitution differs from Eq. (1) by {:e}", b.worst_law);
-    assert_eq!(b.guard_mismatch, 0, "TC guard applied where it should not be (or missed)");
-    assert!(b.worst_px < 1e-10, "horizontal momentum drifted by {:e}", b.worst_px);
-    assert!(b.worst_py < 1e-10, "vertical momentum balance off by {:e}", b.worst_py);
+    assert!(
+        b.worst_energy < 1e-9,
+        "energy identity off by {:e} of the injected energy",
+        b.worst_energy
+    );
+    assert!(
+        b.worst_event < 1e-10,
+        "a collision's energy/momentum off by {:e}",
+        b.worst_event
+    );
+    assert!(
+        b.worst_law < 1e-12,
+        "restitution differs from Eq. (1) by {:e}",
+        b.worst_law
+    );
+    assert_eq!(
+        b.guard_mismatch, 0,
+        "TC guard applied where it should not be (or missed)"
+    );
+    assert!(
+        b.worst_px < 1e-10,
+        "horizontal momentum drifted by {:e}",
+        b.worst_px
+    );
+    assert!(
+        b.worst_py < 1e-10,
+        "vertical momentum balance off by {:e}",
+        b.worst_py
+    );
 }
 
 /// §5.3 #4: r = 1 and a piston at rest (A = 0, f = 10 Hz): KE constant to round-off
@@ -225,13 +270,20 @@ fn elastic_static_piston_conserves_energy() {
     );
     let (b, e) = run_books(&scene);
     let total: u64 = b.counts.iter().sum();
-    eprintln!("static piston: {:?} collisions, worst energy {:.2e}, injected {:e}", b.counts, b.worst_energy, b.injected_abs);
+    eprintln!(
+        "static piston: {:?} collisions, worst energy {:.2e}, injected {:e}",
+        b.counts, b.worst_energy, b.injected_abs
+    );
     assert!(total > 100_000, "{total} collisions");
     assert!(b.counts[2] > 1000);
     assert_eq!(b.injected_abs, 0.0, "a resting elastic wall does no work");
     assert_eq!(b.lost, 0.0);
     let ke = e.state().kinetic_energy_at(e.now());
-    assert!(((ke - b.ke0) / b.ke0).abs() < 1e-12, "KE changed by {:e}", (ke - b.ke0) / b.ke0);
+    assert!(
+        ((ke - b.ke0) / b.ke0).abs() < 1e-12,
+        "KE changed by {:e}",
+        (ke - b.ke0) / b.ke0
+    );
     assert!(b.worst_energy < 1e-12);
     assert!(b.worst_px < 1e-10);
 }

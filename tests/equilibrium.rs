@@ -306,14 +306,25 @@ fn wall_impulse_equals_sqrt_2_pi_m_t() {
         }
     }
     let mut e = Engine::new(&scene).unwrap();
-    let mut w = Walls { skip: scene.skip, impulse: [0.0; 2], count: [0; 2] };
+    let mut w = Walls {
+        skip: scene.skip,
+        impulse: [0.0; 2],
+        count: [0; 2],
+    };
     e.run(scene.duration, &mut w).unwrap();
     let t_kin = e.state().kinetic_energy_at(e.now()) / scene.count as f64;
     let expected = (2.0 * std::f64::consts::PI * scene.mass * t_kin).sqrt();
     for (k, name) in ["lid", "piston"].iter().enumerate() {
         let mean = w.impulse[k] / w.count[k] as f64;
-        eprintln!("{name}: {} collisions, mean impulse / sqrt(2 pi m T) = {:.4}", w.count[k], mean / expected);
+        eprintln!(
+            "{name}: {} collisions, mean impulse / sqrt(2 pi m T) = {:.4}",
+            w.count[k],
+            mean / expected
+        );
         assert!(w.count[k] > 15_000);
-        assert!((mean / expected - 1.0).abs() < 0.015, "{name}: mean impulse {mean} vs sqrt(2 pi m T) = {expected}");
+        assert!(
+            (mean / expected - 1.0).abs() < 0.015,
+            "{name}: mean impulse {mean} vs sqrt(2 pi m T) = {expected}"
+        );
     }
 }

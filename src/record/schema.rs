@@ -87,7 +87,9 @@ pub enum CodecError {
 }
 
 /// Encode a payload.
-pub fn encode<T: SchemaWrite<wincode::config::DefaultConfig, Src = T>>(value: &T) -> Result<Vec<u8>, CodecError> {
+pub fn encode<T: SchemaWrite<wincode::config::DefaultConfig, Src = T>>(
+    value: &T,
+) -> Result<Vec<u8>, CodecError> {
     wincode::serialize(value).map_err(|e| CodecError::Encode(e.to_string()))
 }
 
@@ -95,10 +97,16 @@ pub fn encode<T: SchemaWrite<wincode::config::DefaultConfig, Src = T>>(value: &T
 pub fn decode_collisions(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
     // A length prefix larger than the message is corruption: refuse before allocating.
     check_lengths(bytes, &[2, 8], &[8, 1, 4, 4, 8, 8], "collision batch")?;
-    let b: CollisionBatch = wincode::config::deserialize(bytes, config())
-        .map_err(|e| CodecError::Decode { what: "collision batch", why: e.to_string() })?;
+    let b: CollisionBatch =
+        wincode::config::deserialize(bytes, config()).map_err(|e| CodecError::Decode {
+            what: "collision batch",
+            why: e.to_string(),
+        })?;
     if !b.is_consistent() {
-        return Err(CodecError::Decode { what: "collision batch", why: "columns of different lengths".into() });
+        return Err(CodecError::Decode {
+            what: "collision batch",
+            why: "columns of different lengths".into(),
+        });
     }
     Ok(b)
 }
@@ -106,22 +114,36 @@ pub fn decode_collisions(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
 /// Decode a snapshot.
 pub fn decode_snapshot(bytes: &[u8]) -> Result<Snapshot, CodecError> {
     check_lengths(bytes, &[2, 8, 1, 8, 8, 8, 8, 8], &[8, 8, 8, 8], "snapshot")?;
-    let s: Snapshot = wincode::config::deserialize(bytes, config())
-        .map_err(|e| CodecError::Decode { what: "snapshot", why: e.to_string() })?;
+    let s: Snapshot =
+        wincode::config::deserialize(bytes, config()).map_err(|e| CodecError::Decode {
+            what: "snapshot",
+            why: e.to_string(),
+        })?;
     let n = s.x.len();
     if s.y.len() != n || s.vx.len() != n || s.vy.len() != n {
-        return Err(CodecError::Decode { what: "snapshot", why: "columns of different lengths".into() });
+        return Err(CodecError::Decode {
+            what: "snapshot",
+            why: "columns of different lengths".into(),
+        });
     }
     Ok(s)
 }
 
 /// Walk the fixed header fields and the length-prefixed columns without allocating, and refuse
 /// any column whose declared length runs past the end of the message.
-fn check_lengths(bytes: &[u8], fixed: &[usize], columns: &[usize], what: &'static str) -> Result<(), CodecError> {
+fn check_lengths(
+    bytes: &[u8],
+    fixed: &[usize],
+    columns: &[usize],
+    what: &'static str,
+) -> Result<(), CodecError> {
     let mut at: usize = fixed.iter().sum();
     for (k, &width) in columns.iter().enumerate() {
         let Some(len) = bytes.get(at..at + 8) else {
-            return Err(CodecError::Decode { what, why: format!("message ends inside column {k}'s length") });
+            return Err(CodecError::Decode {
+                what,
+                why: format!("message ends inside column {k}'s length"),
+            });
         };
         let n = u64::from_le_bytes(len.try_into().expect("8 bytes"));
         at += 8;
@@ -129,13 +151,19 @@ fn check_lengths(bytes: &[u8], fixed: &[usize], columns: &[usize], what: &'stati
         if need > (bytes.len() - at) as u128 {
             return Err(CodecError::Decode {
                 what,
-                why: format!("column {k} claims {n} elements but only {} bytes remain", bytes.len() - at),
+                why: format!(
+                    "column {k} claims {n} elements but only {} bytes remain",
+                    bytes.len() - at
+                ),
             });
         }
         at += need as usize;
     }
     if at != bytes.len() {
-        return Err(CodecError::Decode { what, why: format!("{} trailing bytes", bytes.len() - at) });
+        return Err(CodecError::Decode {
+            what,
+            why: format!("{} trailing bytes", bytes.len() - at),
+        });
     }
     Ok(())
 }
@@ -213,7 +241,16 @@ mod tests {
 
     #[test]
     fn corrupted_lengths_are_refused_without_allocating() {
-        let b = CollisionBatch { version: 1, first_index: 0, time: vec![1.0, 2.0], kind: vec![0, 0], i: vec![0, 1], j: vec![1, 0], impact_speed: vec![0.1, 0.2], restitution: vec![0.9, 0.9] };
+        let b = CollisionBatch {
+            version: 1,
+            first_index: 0,
+            time: vec![1.0, 2.0],
+            kind: vec![0, 0],
+            i: vec![0, 1],
+            j: vec![1, 0],
+            impact_speed: vec![0.1, 0.2],
+            restitution: vec![0.9, 0.9],
+        };
         let good = encode(&b).unwrap();
         // Blow up the first column's length to 2^60.
         let mut bad = good.clone();
