@@ -16,7 +16,22 @@ fn main() {
         "seed = 3\n[particles]\ncount = {count}\ninit_speed = 1.0\n[box]\nkind = \"periodic\"\narea_fraction = {phi}\n\
          [restitution]\nlaw = \"elastic\"\n[run]\ntime = {time}\n"
     );
-    let scene = Scene::from_toml(&toml).unwrap();
+    // `SCENE=vibrated` (optionally `G=9.81`): the default vibrated scene with `count` disks run
+    // for `time` s instead, so digests also cover walls, the piston, gravity and restitution.
+    let scene = match std::env::var("SCENE").as_deref() {
+        Ok("vibrated") => {
+            let mut set = vec![
+                format!("particles.count={count}"),
+                format!("run.time={time}"),
+                "run.skip_time=0".to_string(),
+            ];
+            if let Ok(g) = std::env::var("G") {
+                set.push(format!("gravity.g={g}"));
+            }
+            Scene::from_toml_with(vibrobox::scene::DEFAULT_SCENE_TOML, &set).unwrap()
+        }
+        _ => Scene::from_toml(&toml).unwrap(),
+    };
     let digest = std::env::var("DIGEST").is_ok();
     if std::env::var("DEBUG").is_ok() {
         struct P(u32);
