@@ -1,4 +1,171 @@
 //! MCAP recordings: every collision in columnar batches, every sample as a snapshot, per-cycle
-//! statistics as JSON, and the provenance to rerun it. See `schemas/` for the layouts.
+//! statistics as JSON, and the provenance to rerun it. The layouts are in `schemas/`; each
+//! channel's schema record carries that text, so a file explains itself.
+//!
+//! | channel | message encoding | schema | rate |
+//! |---|---|---|---|
+//! | `/run` | json | `vibrobox.Run` (jsonschema) | once, first |
+//! | `/collisions` | bincode-legacy | `vibrobox.CollisionBatch` | one message per 8192 collisions (and before each snapshot) |
+//! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | every sample (20 per cycle by default) and the end |
+//! | `/stats` | json | `vibrobox.CycleStats` (jsonschema) | one per completed cycle |
+//!
+//! **Why collisions carry impact speed and restitution rather than post-collision velocities.**
+//! Those two numbers are required in every record anyway, and with the positions rebuilt from
+//! the previous snapshot they determine the outgoing velocities exactly (the rule is in
+//! `schemas/collisions.md`): storing velocities too would add 32 bytes of nearly
+//! incompressible mantissas per collision for nothing a reader cannot compute in a few flops.
+//! The Rust reader applies the same arithmetic as the engine, so replays are bit for bit.
 
+pub mod reader;
 pub mod schema;
+pub mod writer;
+
+use crate::scene::{Scene, Walls};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+pub use reader::{replay, Item, Reader, Replay};
+pub use writer::{default_path, RecordSummary, Recorder};
+
+/// Message encoding of the binary channels: bincode's legacy wire format.
+pub const MESSAGE_ENCODING: &str = "bincode-legacy";
+/// Schema encoding of the binary channels: a text layout specification (`schemas/*.md`).
+pub const SCHEMA_ENCODING: &str = "vibrobox-layout";
+/// Target uncompressed chunk size.
+pub const CHUNK_SIZE: u64 = 2 << 20;
+/// Recording format version (the `/run` message).
+pub const FORMAT_VERSION: u32 = 1;
+
+pub const COLLISIONS_SCHEMA: &str = include_str!("../../schemas/collisions.md");
+pub const SNAPSHOT_SCHEMA: &str = include_str!("../../schemas/snapshots.md");
+pub const RUN_SCHEMA_TEXT: &str = include_str!("../../schemas/run.md");
+pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
+
+/// JSON Schema of the `/run` message.
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"time_unit":{"type":"string"}}}"#;
+
+/// JSON Schema of the `/stats` messages.
+pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
+
+/// What to store.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RecordMode {
+    /// Every collision and every snapshot.
+    All,
+    /// Snapshots (and statistics) only.
+    Snapshots,
+}
+
+/// Recording errors.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{path}: {why}")]
+    Io { path: PathBuf, why: String },
+    #[error("{path}: not a vibrobox recording: {why}")]
+    NotARecording { path: PathBuf, why: String },
+    #[error("{path}: damaged at byte {offset} of {size}: {why} ({messages} messages read intact before it)")]
+    Damaged {
+        path: PathBuf,
+        offset: u64,
+        size: u64,
+        messages: u64,
+        why: String,
+    },
+    #[error("{path}: inconsistent recording: {why}")]
+    Inconsistent { path: PathBuf, why: String },
+}
+
+/// The `/run` message: provenance and static data.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunInfo {
+    pub format: String,
+    pub format_version: u32,
+    pub program_version: String,
+    pub git_revision: String,
+    pub schemas: BTreeMap<String, u32>,
+    pub record: RecordMode,
+    pub scene_toml: String,
+    pub seed: u64,
+    pub count: usize,
+    pub diameter: f64,
+    pub mass: f64,
+    pub width: f64,
+    pub periodic_height: Option<f64>,
+    pub lid: Option<f64>,
+    pub amplitude: Option<f64>,
+    pub frequency: Option<f64>,
+    pub gravity: f64,
+    pub sample_interval: f64,
+    pub time_unit: String,
+}
+
+impl RunInfo {
+    pub fn new(scene: &Scene, record: RecordMode) -> RunInfo {
+        let (periodic_height, lid, amplitude, frequency) = match scene.walls {
+            Walls::Periodic { height } => (Some(height), None, None, None),
+            Walls::Vibrated { lid, drive } => (
+                None,
+                Some(lid),
+                Some(drive.amplitude),
+                Some(drive.frequency),
+            ),
+        };
+        RunInfo {
+            format: "vibrobox-recording".into(),
+            format_version: FORMAT_VERSION,
+            program_version: env!("CARGO_PKG_VERSION").into(),
+            git_revision: env!("VIBROBOX_GIT_REV").into(),
+            schemas: BTreeMap::from([
+                (
+                    "vibrobox.CollisionBatch".to_string(),
+                    schema::COLLISIONS_VERSION as u32,
+                ),
+                (
+                    "vibrobox.Snapshot".to_string(),
+                    schema::SNAPSHOT_VERSION as u32,
+                ),
+                ("vibrobox.CycleStats".to_string(), 1),
+                ("vibrobox.Run".to_string(), 1),
+            ]),
+            record,
+            scene_toml: scene.to_toml(),
+            seed: scene.seed,
+            count: scene.count,
+            diameter: scene.diameter,
+            mass: scene.mass,
+            width: scene.width,
+            periodic_height,
+            lid,
+            amplitude,
+            frequency,
+            gravity: scene.gravity,
+            sample_interval: scene.sample_interval,
+            time_unit: "log_time is simulated time in nanoseconds".into(),
+        }
+    }
+
+    /// The same facts as MCAP metadata (string map).
+    pub fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("format".into(), self.format.clone());
+        m.insert("format_version".into(), self.format_version.to_string());
+        m.insert("program_version".into(), self.program_version.clone());
+        m.insert("git_revision".into(), self.git_revision.clone());
+        m.insert("seed".into(), self.seed.to_string());
+        m.insert("record".into(), format!("{:?}", self.record).to_lowercase());
+        m.insert(
+            "schemas".into(),
+            serde_json::to_string(&self.schemas).unwrap_or_default(),
+        );
+        m.insert("scene_toml".into(), self.scene_toml.clone());
+        m.insert("time_unit".into(), self.time_unit.clone());
+        m
+    }
+
+    /// The scene this recording was made from.
+    pub fn scene(&self) -> Result<Scene, crate::scene::SceneError> {
+        Scene::from_toml(&self.scene_toml)
+    }
+}

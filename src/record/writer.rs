@@ -1,0 +1,534 @@
+//! The recorder: a [`Sink`] that writes an MCAP file. The engine thread only appends to columnar
+//! batches; encoding, compression and I/O run on a writer thread (the second core).
+//!
+//! Lifecycle (after the mcap crate's writer): [`Recorder::finish`] writes the summary and
+//! returns what was written; it is the only way to a complete file. If the process dies first,
+//! every chunk already written stays readable (see [`super::reader`]). A failed write stops the
+//! writer: the sink then asks the engine to stop, and `finish` reports the first error without
+//! writing a summary over a damaged file.
+
+use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
+use super::{RecordError, RecordMode, RunInfo, CHUNK_SIZE, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use crate::event::{Collision, CollisionKind, Sample};
+use crate::scene::{Scene, Walls};
+use crate::sink::{Flow, Sink};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+/// Collisions per `/collisions` message.
+pub const BATCH: usize = 8192;
+
+/// Simulated seconds to MCAP nanoseconds.
+#[inline]
+pub fn to_ns(t: f64) -> u64 {
+    if t <= 0.0 {
+        0
+    } else {
+        (t * 1e9).round() as u64
+    }
+}
+
+enum Msg {
+    Collisions(CollisionBatch),
+    Snapshot(Box<Snapshot>),
+    Stats { log_time: u64, json: String },
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct RecordSummary {
+    pub path: PathBuf,
+    pub collisions: u64,
+    pub collision_messages: u64,
+    pub snapshots: u64,
+    pub stats: u64,
+    pub bytes: u64,
+}
+
+/// Per-cycle accumulators for the `/stats` channel.
+#[derive(Debug, Clone, Copy, Default)]
+struct CycleAcc {
+    lid_momentum: f64,
+    piston_momentum: f64,
+    lid_hits: u64,
+    piston_hits: u64,
+    disk_collisions: u64,
+    ke_sum: f64,
+    samples: u64,
+    injected: f64,
+    dissipated: f64,
+}
+
+#[derive(Serialize)]
+struct CycleJson {
+    cycle: u64,
+    time: f64,
+    pressure_lid: f64,
+    pressure_piston: f64,
+    rate_lid: f64,
+    rate_piston: f64,
+    disk_collisions: u64,
+    kinetic_energy: f64,
+    energy_injected: f64,
+    energy_dissipated: f64,
+}
+
+/// The MCAP recorder.
+pub struct Recorder {
+    mode: RecordMode,
+    path: PathBuf,
+    batch: CollisionBatch,
+    next_index: u64,
+    tx: Option<SyncSender<Msg>>,
+    thread: Option<JoinHandle<Result<RecordSummary, RecordError>>>,
+    failed: Arc<Mutex<Option<String>>>,
+    // Per-cycle statistics.
+    block: f64,
+    width: f64,
+    cycle: u64,
+    acc: CycleAcc,
+    finished: bool,
+    counts: RecordSummary,
+}
+
+impl Recorder {
+    /// Create `path` (and its folder) and write the header, schemas, channels and provenance.
+    pub fn create(path: &Path, scene: &Scene, mode: RecordMode) -> Result<Recorder, RecordError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| RecordError::Io {
+                path: dir.to_path_buf(),
+                why: e.to_string(),
+            })?;
+        }
+        let file = std::fs::File::create(path).map_err(|e| RecordError::Io {
+            path: path.to_path_buf(),
+            why: e.to_string(),
+        })?;
+        let info = RunInfo::new(scene, mode);
+        let (tx, rx) = sync_channel::<Msg>(8);
+        let failed = Arc::new(Mutex::new(None));
+        let writer = open_writer(BufWriter::with_capacity(1 << 20, file), &info).map_err(|e| {
+            RecordError::Io {
+                path: path.to_path_buf(),
+                why: e.to_string(),
+            }
+        })?;
+        let thread_failed = failed.clone();
+        let thread_path = path.to_path_buf();
+        let thread = std::thread::Builder::new()
+            .name("vibrobox-recorder".into())
+            .spawn(move || writer_thread(writer, rx, thread_failed, thread_path))
+            .map_err(|e| RecordError::Io {
+                path: path.to_path_buf(),
+                why: e.to_string(),
+            })?;
+        let block = scene.drive().map_or(scene.sample_interval, |d| d.period());
+        Ok(Recorder {
+            mode,
+            path: path.to_path_buf(),
+            batch: CollisionBatch {
+                version: schema::COLLISIONS_VERSION,
+                ..Default::default()
+            },
+            next_index: 0,
+            tx: Some(tx),
+            thread: Some(thread),
+            failed,
+            block,
+            width: scene.width,
+            cycle: 0,
+            acc: CycleAcc::default(),
+            finished: false,
+            counts: RecordSummary {
+                path: path.to_path_buf(),
+                ..Default::default()
+            },
+        })
+    }
+
+    /// The first write error, if any.
+    pub fn error(&self) -> Option<String> {
+        self.failed.lock().ok().and_then(|g| g.clone())
+    }
+
+    fn send(&mut self, msg: Msg) -> Flow {
+        if self.error().is_some() {
+            return Flow::Stop;
+        }
+        match &self.tx {
+            Some(tx) => {
+                if tx.send(msg).is_err() {
+                    return Flow::Stop;
+                }
+                Flow::Continue
+            }
+            None => Flow::Stop,
+        }
+    }
+
+    fn flush_batch(&mut self) -> Flow {
+        if self.batch.is_empty() {
+            return Flow::Continue;
+        }
+        let first = self.batch.first_index + self.batch.len() as u64;
+        let mut next = CollisionBatch {
+            version: schema::COLLISIONS_VERSION,
+            first_index: first,
+            ..Default::default()
+        };
+        let cap = self.batch.len();
+        next.time.reserve(cap);
+        std::mem::swap(&mut next, &mut self.batch);
+        self.counts.collision_messages += 1;
+        self.send(Msg::Collisions(next))
+    }
+
+    fn close_cycle(&mut self, end_time: f64) -> Flow {
+        let a = self.acc;
+        let dt = self.block;
+        let json = CycleJson {
+            cycle: self.cycle,
+            time: end_time,
+            pressure_lid: a.lid_momentum / (dt * self.width),
+            pressure_piston: a.piston_momentum / (dt * self.width),
+            rate_lid: a.lid_hits as f64 / dt,
+            rate_piston: a.piston_hits as f64 / dt,
+            disk_collisions: a.disk_collisions,
+            kinetic_energy: if a.samples > 0 {
+                a.ke_sum / a.samples as f64
+            } else {
+                0.0
+            },
+            energy_injected: a.injected,
+            energy_dissipated: a.dissipated,
+        };
+        self.acc = CycleAcc::default();
+        self.cycle += 1;
+        self.counts.stats += 1;
+        let json = serde_json::to_string(&json).unwrap_or_default();
+        self.send(Msg::Stats {
+            log_time: to_ns(end_time),
+            json,
+        })
+    }
+
+    /// Write the summary and close the file. Idempotent; the first error wins.
+    pub fn finish(&mut self) -> Result<RecordSummary, RecordError> {
+        if !self.finished {
+            self.finished = true;
+            let _ = self.flush_batch();
+            self.tx = None; // closes the channel: the writer thread finishes the file
+        }
+        match self.thread.take() {
+            Some(h) => match h.join() {
+                Ok(Ok(mut s)) => {
+                    s.collisions = self.counts.collisions;
+                    s.collision_messages = self.counts.collision_messages;
+                    s.snapshots = self.counts.snapshots;
+                    s.stats = self.counts.stats;
+                    self.counts = s.clone();
+                    Ok(s)
+                }
+                Ok(Err(e)) => Err(e),
+                Err(_) => Err(RecordError::Io {
+                    path: self.path.clone(),
+                    why: "the recorder thread panicked".into(),
+                }),
+            },
+            None => match self.error() {
+                Some(why) => Err(RecordError::Io {
+                    path: self.path.clone(),
+                    why,
+                }),
+                None => Ok(self.counts.clone()),
+            },
+        }
+    }
+
+    fn snapshot(&mut self, s: &Sample, is_final: bool) -> Flow {
+        if self.flush_batch() == Flow::Stop {
+            return Flow::Stop;
+        }
+        let n = s.state.len();
+        let mut snap = Snapshot {
+            version: schema::SNAPSHOT_VERSION,
+            sample: s.index,
+            is_final: is_final as u8,
+            time: s.time,
+            collisions_before: self.next_index,
+            piston_y: s.piston.map_or(f64::NAN, |p| p.0),
+            piston_v: s.piston.map_or(f64::NAN, |p| p.1),
+            phase: s.phase.unwrap_or(f64::NAN),
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            vx: Vec::with_capacity(n),
+            vy: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            // Every disk is synchronised at a sample: its stored state is the state at s.time.
+            let (p, v) = s.state.wrapped_at(i, s.time);
+            snap.x.push(p.x);
+            snap.y.push(p.y);
+            snap.vx.push(v.x);
+            snap.vy.push(v.y);
+        }
+        self.counts.snapshots += 1;
+        self.send(Msg::Snapshot(Box::new(snap)))
+    }
+}
+
+impl Drop for Recorder {
+    /// Best effort: a recorder dropped without `finish` (an error path) still closes its file.
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            let _ = self.finish();
+        }
+    }
+}
+
+impl Sink for Recorder {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        debug_assert_eq!(c.index, self.next_index);
+        self.next_index += 1;
+        self.counts.collisions += 1;
+        let a = &mut self.acc;
+        match c.kind {
+            CollisionKind::Disk => {
+                a.disk_collisions += 1;
+                a.dissipated -= c.delta_ke;
+            }
+            CollisionKind::Lid => {
+                a.lid_hits += 1;
+                a.lid_momentum -= c.impulse.y;
+                a.dissipated -= c.delta_ke;
+            }
+            CollisionKind::Piston => {
+                a.piston_hits += 1;
+                a.piston_momentum += c.impulse.y;
+                a.injected += c.delta_ke;
+            }
+        }
+        if self.mode != RecordMode::All {
+            return Flow::Continue;
+        }
+        let b = &mut self.batch;
+        b.time.push(c.time);
+        b.kind
+            .push(c.kind as u8 | if c.guarded { KIND_GUARDED } else { 0 });
+        b.i.push(c.i);
+        b.j.push(c.j);
+        b.impact_speed.push(c.impact_speed);
+        b.restitution.push(c.restitution);
+        if b.len() >= BATCH {
+            return self.flush_batch();
+        }
+        Flow::Continue
+    }
+
+    fn sample(&mut self, s: &Sample) -> Flow {
+        // A sample at a cycle boundary closes the cycle before it.
+        let b = (s.time / self.block + 1e-9).floor() as u64;
+        while self.cycle < b {
+            let end = (self.cycle + 1) as f64 * self.block;
+            if self.close_cycle(end) == Flow::Stop {
+                return Flow::Stop;
+            }
+        }
+        self.acc.ke_sum += s.kinetic_energy();
+        self.acc.samples += 1;
+        self.snapshot(s, false)
+    }
+
+    fn end(&mut self, s: &Sample) {
+        let _ = self.snapshot(s, true);
+        let _ = self.flush_batch();
+    }
+}
+
+fn open_writer<W: Write + Seek>(w: W, info: &RunInfo) -> mcap::McapResult<Writers<W>> {
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        // Single-threaded zstd inside the writer thread: output bytes must not depend on the
+        // machine's core count (determinism), and the engine already has the other core.
+        .compression_threads(0)
+        .chunk_size(Some(CHUNK_SIZE))
+        .profile("vibrobox")
+        .library(format!(
+            "vibrobox/{} mcap-rust/0.26.0",
+            env!("CARGO_PKG_VERSION")
+        ))
+        .create(w)?;
+    let run_schema = writer.add_schema(
+        "vibrobox.Run",
+        "jsonschema",
+        super::RUN_JSON_SCHEMA.as_bytes(),
+    )?;
+    let run = writer.add_channel(run_schema, "/run", "json", &BTreeMap::new())?;
+    let coll_schema = writer.add_schema(
+        "vibrobox.CollisionBatch",
+        SCHEMA_ENCODING,
+        super::COLLISIONS_SCHEMA.as_bytes(),
+    )?;
+    let collisions = writer.add_channel(
+        coll_schema,
+        "/collisions",
+        MESSAGE_ENCODING,
+        &BTreeMap::new(),
+    )?;
+    let snap_schema = writer.add_schema(
+        "vibrobox.Snapshot",
+        SCHEMA_ENCODING,
+        super::SNAPSHOT_SCHEMA.as_bytes(),
+    )?;
+    let snapshots = writer.add_channel(
+        snap_schema,
+        "/snapshots",
+        MESSAGE_ENCODING,
+        &BTreeMap::new(),
+    )?;
+    let stats_schema = writer.add_schema(
+        "vibrobox.CycleStats",
+        "jsonschema",
+        super::STATS_JSON_SCHEMA.as_bytes(),
+    )?;
+    let stats = writer.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
+    let json = serde_json::to_vec(info).unwrap_or_default();
+    writer.write_to_known_channel(
+        &mcap::records::MessageHeader {
+            channel_id: run,
+            sequence: 0,
+            log_time: 0,
+            publish_time: 0,
+        },
+        &json,
+    )?;
+    writer.write_metadata(&mcap::records::Metadata {
+        name: "vibrobox.run".into(),
+        metadata: info.metadata(),
+    })?;
+    writer.attach(&mcap::Attachment {
+        log_time: 0,
+        create_time: 0,
+        name: "scene.toml".into(),
+        media_type: "application/toml".into(),
+        data: std::borrow::Cow::Borrowed(info.scene_toml.as_bytes()),
+    })?;
+    Ok(Writers {
+        writer,
+        collisions,
+        snapshots,
+        stats,
+        seq: [0; 3],
+    })
+}
+
+struct Writers<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    collisions: u16,
+    snapshots: u16,
+    stats: u16,
+    seq: [u32; 3],
+}
+
+impl<W: Write + Seek> Writers<W> {
+    fn put(&mut self, k: usize, channel: u16, log_time: u64, data: &[u8]) -> mcap::McapResult<()> {
+        let sequence = self.seq[k];
+        self.seq[k] = sequence.wrapping_add(1);
+        self.writer.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence,
+                log_time,
+                publish_time: log_time,
+            },
+            data,
+        )
+    }
+}
+
+fn writer_thread<W: Write + Seek>(
+    mut w: Writers<W>,
+    rx: Receiver<Msg>,
+    failed: Arc<Mutex<Option<String>>>,
+    path: PathBuf,
+) -> Result<RecordSummary, RecordError> {
+    let fail = |why: String| {
+        if let Ok(mut g) = failed.lock() {
+            if g.is_none() {
+                *g = Some(why.clone());
+            }
+        }
+        RecordError::Io {
+            path: path.clone(),
+            why,
+        }
+    };
+    let mut first_error: Option<RecordError> = None;
+    for msg in rx {
+        if first_error.is_some() {
+            continue; // drain, so the engine never blocks on a dead writer
+        }
+        let r = match msg {
+            Msg::Collisions(b) => {
+                let t = b.time.first().copied().unwrap_or(0.0);
+                schema::encode(&b)
+                    .map_err(|e| e.to_string())
+                    .and_then(|bytes| {
+                        w.put(0, w.collisions, to_ns(t), &bytes)
+                            .map_err(|e| e.to_string())
+                    })
+            }
+            Msg::Snapshot(s) => schema::encode(&*s)
+                .map_err(|e| e.to_string())
+                .and_then(|bytes| {
+                    w.put(1, w.snapshots, to_ns(s.time), &bytes)
+                        .map_err(|e| e.to_string())
+                }),
+            Msg::Stats { log_time, json } => w
+                .put(2, w.stats, log_time, json.as_bytes())
+                .map_err(|e| e.to_string()),
+        };
+        if let Err(why) = r {
+            first_error = Some(fail(why));
+        }
+    }
+    if let Some(e) = first_error {
+        // No summary over a damaged file: the chunks already written stay readable.
+        return Err(e);
+    }
+    w.writer.finish().map_err(|e| fail(e.to_string()))?;
+    let mut inner = w.writer.into_inner();
+    inner.flush().map_err(|e| fail(e.to_string()))?;
+    drop(inner);
+    let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    Ok(RecordSummary {
+        path,
+        bytes,
+        ..Default::default()
+    })
+}
+
+/// Where `vibrobox simulate` writes by default: `recordings/<kind>-N<count>-<hash>-seed<seed>.mcap`,
+/// the hash being of the resolved scene.
+pub fn default_path(scene: &Scene) -> PathBuf {
+    let toml = scene.to_toml();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in toml.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    let kind = match scene.walls {
+        Walls::Vibrated { .. } => "vibrated",
+        Walls::Periodic { .. } => "periodic",
+    };
+    PathBuf::from("recordings").join(format!(
+        "{kind}-N{}-{:08x}-seed{}.mcap",
+        scene.count, h as u32, scene.seed
+    ))
+}

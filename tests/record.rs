@@ -1,0 +1,176 @@
+//! Recordings: exact replay, live == replay observables, determinism of the bytes, damaged
+//! files read up to the damage, write failures reported.
+
+use std::path::PathBuf;
+use vibrobox::engine::Engine;
+use vibrobox::observe::Observer;
+use vibrobox::record::{self, RecordMode, Recorder};
+use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::sink::Fanout;
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vibrobox-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn vibrated(count: usize, cycles: u32) -> Scene {
+    Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            format!("particles.count={count}"),
+            format!("run.cycles={cycles}"),
+            "run.skip_cycles=2".into(),
+        ],
+    )
+    .unwrap()
+}
+
+fn periodic() -> Scene {
+    Scene::from_toml(
+        "seed = 4\n[particles]\ncount = 200\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+         [restitution]\nlaw = \"constant\"\nr = 0.95\n[run]\ntime = 0.2\nskip_time = 0.01\nsample_interval = 0.002\n",
+    )
+    .unwrap()
+}
+
+/// Record a run with a live observer attached; return the live measurements.
+fn record(scene: &Scene, path: &PathBuf, mode: RecordMode) -> vibrobox::observe::Measurements {
+    let mut engine = Engine::new(scene).unwrap();
+    let rec = Recorder::create(path, scene, mode).unwrap();
+    let mut sink = Fanout(Observer::new(scene), rec);
+    engine.run(scene.duration, &mut sink).unwrap();
+    engine.finish(&mut sink);
+    let summary = sink.1.finish().unwrap();
+    assert!(summary.bytes > 0);
+    sink.0.measurements()
+}
+
+/// The central property: every snapshot is rebuilt bit for bit from the previous one and the
+/// collisions in between, and the observer fed by the replay reports exactly the numbers the
+/// live observer did (same code, same stream).
+#[test]
+fn replay_rebuilds_every_snapshot_bit_for_bit_and_matches_live_observables() {
+    for (name, scene) in [("vibrated", vibrated(120, 12)), ("periodic", periodic())] {
+        let path = tmp(&format!("{name}.mcap"));
+        let live = record(&scene, &path, RecordMode::All);
+        let mut obs = Observer::new(&scene);
+        let r = record::replay(&path, &mut obs).unwrap();
+        assert!(r.damage.is_none(), "{name}: {:?}", r.damage);
+        assert!(r.complete, "{name}: final snapshot missing");
+        assert!(
+            r.collisions > 5_000,
+            "{name}: only {} collisions",
+            r.collisions
+        );
+        assert_eq!(
+            r.verified + 1,
+            r.snapshots,
+            "{name}: every snapshot after the first is checked"
+        );
+        assert!(
+            r.mismatches.is_empty(),
+            "{name}: snapshots differ: {:?}",
+            r.mismatches
+        );
+        assert_eq!(
+            obs.measurements(),
+            live,
+            "{name}: replay and live observables differ"
+        );
+    }
+}
+
+/// The state at an arbitrary instant between snapshots equals the engine's state there.
+#[test]
+fn state_at_any_instant_equals_the_engine() {
+    let scene = vibrated(100, 6);
+    let path = tmp("instant.mcap");
+    record(&scene, &path, RecordMode::All);
+    let period = scene.drive().unwrap().period();
+    for t in [0.0, 0.37 * period, 2.513 * period, 5.999 * period] {
+        let (state, from) = record::reader::state_at(&path, t).unwrap();
+        assert!(from <= t);
+        let mut engine = Engine::new(&scene).unwrap();
+        engine.run(t, &mut ()).unwrap();
+        for i in 0..scene.count {
+            let (p, v) = state.wrapped_at(i, t);
+            let (q, w) = engine.state().wrapped_at(i, t);
+            assert!(
+                (p - q).norm() < 1e-12 && (v - w).norm() < 1e-12,
+                "disk {i} at t = {t}: {p:?} {v:?} vs {q:?} {w:?}"
+            );
+        }
+    }
+}
+
+/// Same scene and seed: the same bytes (no wall-clock time, no thread-count dependence).
+#[test]
+fn same_scene_and_seed_give_byte_identical_files() {
+    let scene = vibrated(80, 5);
+    let (a, b) = (tmp("det-a.mcap"), tmp("det-b.mcap"));
+    record(&scene, &a, RecordMode::All);
+    record(&scene, &b, RecordMode::All);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+/// A file cut anywhere is read up to its last complete chunk: never a panic, the damage
+/// reported with its byte offset, and everything before it replayed exactly.
+#[test]
+fn truncated_recordings_are_read_up_to_the_damage() {
+    let scene = vibrated(150, 40);
+    let path = tmp("full.mcap");
+    record(&scene, &path, RecordMode::All);
+    let bytes = std::fs::read(&path).unwrap();
+    let full = record::replay(&path, &mut ()).unwrap();
+    let mut last = 0;
+    let cuts = 60;
+    for k in 1..cuts {
+        let cut = bytes.len() * k / cuts;
+        let p = tmp("cut.mcap");
+        std::fs::write(&p, &bytes[..cut]).unwrap();
+        match record::replay(&p, &mut ()) {
+            Ok(r) => {
+                assert!(
+                    r.damage.is_some(),
+                    "cut at {cut} of {} not reported",
+                    bytes.len()
+                );
+                assert!(r.mismatches.is_empty());
+                assert!(r.collisions <= full.collisions);
+                assert!(r.collisions >= last, "a longer prefix never recovers less");
+                last = r.collisions;
+            }
+            // Cut inside the header or the /run message: refused, with a reason.
+            Err(e) => assert!(cut < 4096, "cut at {cut}: {e}"),
+        }
+    }
+    assert!(
+        last > full.collisions / 2,
+        "most of the run is recovered from a 98% prefix"
+    );
+    // Flipped bytes in the middle: a CRC or decode error, reported, no panic.
+    let mut bad = bytes.clone();
+    let mid = bad.len() / 2;
+    for b in &mut bad[mid..mid + 64] {
+        *b ^= 0x5a;
+    }
+    let p = tmp("flipped.mcap");
+    std::fs::write(&p, &bad).unwrap();
+    if let Ok(r) = record::replay(&p, &mut ()) {
+        assert!(r.damage.is_some() || !r.mismatches.is_empty());
+    }
+}
+
+#[test]
+fn unwritable_path_fails_clearly() {
+    let scene = vibrated(20, 3);
+    let err = Recorder::create(
+        std::path::Path::new("/proc/vibrobox/nope.mcap"),
+        &scene,
+        RecordMode::All,
+    )
+    .err()
+    .expect("cannot create under /proc");
+    assert!(err.to_string().contains("/proc/vibrobox"), "{err}");
+}
