@@ -10,8 +10,10 @@ use std::sync::Arc;
 use std::time::Instant;
 use vibrobox::engine::{Engine, EngineStats, RunEnd};
 use vibrobox::observe::{CycleStats, Measurements, Observer};
+use vibrobox::record::{self, Reader, RecordMode, RecordSummary, Recorder, Replay};
 use vibrobox::restitution::Restitution;
 use vibrobox::scene::{Guard, Scene, SceneFile, Walls, DEFAULT_SCENE_TOML};
+use vibrobox::sink::Fanout;
 use vibrobox::{Collision, Flow, Sample, Sink};
 
 #[derive(Parser)]
@@ -33,6 +35,45 @@ enum Command {
     Scene(SceneArgs),
     /// Run the standard workloads and print collisions per second.
     Bench(BenchArgs),
+    /// Describe and check a recording: scene, channels, counts, time span, bytes per event;
+    /// every snapshot rebuilt from its predecessor; where a damaged file breaks.
+    Inspect(InspectArgs),
+    /// Print every disk at time T, rebuilt from a recording.
+    State(StateArgs),
+}
+
+#[derive(Args)]
+struct InspectArgs {
+    /// The recording (.mcap).
+    file: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct StateArgs {
+    /// The recording (.mcap).
+    file: PathBuf,
+    /// Simulated time (s).
+    #[arg(long)]
+    at: f64,
+    /// JSON output.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// CSV output (id,x,y,vx,vy).
+    #[arg(long)]
+    csv: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum RecordArg {
+    /// Every collision and every snapshot.
+    All,
+    /// Snapshots and statistics only.
+    Snapshots,
+    /// No recording.
+    None,
 }
 
 #[derive(Args)]
@@ -69,6 +110,12 @@ struct SimulateArgs {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+    /// What to record.
+    #[arg(long, value_enum, default_value = "all")]
+    record: RecordArg,
+    /// Recording path (default: recordings/<kind>-N<count>-<scene hash>-seed<seed>.mcap).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -203,6 +250,7 @@ struct SimulateJson {
     scene: SceneFile,
     #[serde(skip_serializing_if = "Option::is_none")]
     cycles: Option<Vec<CycleStats>>,
+    recording: Option<RecordSummary>,
 }
 
 fn simulate(args: SimulateArgs) -> Result<()> {
@@ -234,8 +282,23 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         duration: scene.duration,
         period: scene.drive().map(|d| d.period()),
     });
+    let recorder = match args.record {
+        RecordArg::None => None,
+        mode => {
+            let path = args
+                .out
+                .clone()
+                .unwrap_or_else(|| record::default_path(&scene));
+            let mode = if mode == RecordArg::All {
+                RecordMode::All
+            } else {
+                RecordMode::Snapshots
+            };
+            Some(Recorder::create(&path, &scene, mode).map_err(|e| anyhow::anyhow!("{e}"))?)
+        }
+    };
     let mut control = Control {
-        inner: Observer::new(&scene),
+        inner: Fanout(Observer::new(&scene), recorder),
         stop: &stop,
         progress,
         collisions: 0,
@@ -248,9 +311,15 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         p.draw(engine.now(), control.collisions, true);
         eprintln!();
     }
+    let Fanout(observer, mut recorder) = control.inner;
+    let recorded = recorder.as_mut().map(|r| r.finish());
     let end = end.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let recorded = match recorded {
+        Some(Ok(s)) => Some(s),
+        Some(Err(e)) => anyhow::bail!("recording failed, run stopped: {e}"),
+        None => None,
+    };
     let stopped = end == RunEnd::Stopped;
-    let observer = control.inner;
     let measured = observer.measurements();
     let stats = *engine.stats();
     if args.json {
@@ -266,10 +335,198 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             engine: engine_json(&stats, engine.bytes_per_particle()),
             scene: scene.to_file(),
             cycles: args.per_cycle.then(|| observer.cycles().to_vec()),
+            recording: recorded.clone(),
         };
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print_table(&scene, &measured, &stats, wall, engine.now(), stopped);
+        if let Some(r) = &recorded {
+            println!(
+                "  recording               {} ({} bytes, {} collisions, {} snapshots: {:.1} bytes per collision)",
+                r.path.display(),
+                r.bytes,
+                r.collisions,
+                r.snapshots,
+                r.bytes as f64 / r.collisions.max(1) as f64
+            );
+        }
+    }
+    Ok(())
+}
+
+#[derive(Default, Serialize)]
+struct KindCounts {
+    disk_disk: u64,
+    disk_lid: u64,
+    disk_piston: u64,
+    guarded: u64,
+}
+
+impl Sink for KindCounts {
+    fn collision(&mut self, c: &Collision) -> Flow {
+        match c.kind {
+            vibrobox::CollisionKind::Disk => self.disk_disk += 1,
+            vibrobox::CollisionKind::Lid => self.disk_lid += 1,
+            vibrobox::CollisionKind::Piston => self.disk_piston += 1,
+        }
+        self.guarded += c.guarded as u64;
+        Flow::Continue
+    }
+}
+
+#[derive(Serialize)]
+struct InspectJson {
+    file: PathBuf,
+    bytes: u64,
+    program_version: String,
+    git_revision: String,
+    record: RecordMode,
+    seed: u64,
+    scene_toml: String,
+    replay: Replay,
+    kinds: KindCounts,
+    bytes_per_collision: f64,
+    read_seconds: f64,
+    ok: bool,
+}
+
+fn inspect(args: InspectArgs) -> Result<()> {
+    let mut reader = Reader::open(&args.file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = reader
+        .info
+        .scene()
+        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", args.file.display()))?;
+    let bytes = reader.size();
+    let mut kinds = KindCounts::default();
+    let start = Instant::now();
+    let r = record::reader::replay_reader(&mut reader, &mut kinds)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let read_seconds = start.elapsed().as_secs_f64();
+    let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
+    let info = &reader.info;
+    if args.json {
+        let out = InspectJson {
+            file: args.file.clone(),
+            bytes,
+            program_version: info.program_version.clone(),
+            git_revision: info.git_revision.clone(),
+            record: info.record,
+            seed: info.seed,
+            scene_toml: info.scene_toml.clone(),
+            bytes_per_collision: bytes as f64 / r.collisions.max(1) as f64,
+            replay: r.clone(),
+            kinds,
+            read_seconds,
+            ok,
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: vibrobox recording, format {} (vibrobox {}, git {})",
+            args.file.display(),
+            info.format_version,
+            info.program_version,
+            info.git_revision
+        );
+        println!("{}", describe(&scene));
+        println!(
+            "record: {:?}; {} bytes; simulated time {:.6} – {:.6} s",
+            info.record, bytes, r.start, r.end
+        );
+        println!(
+            "channels: /run 1, /collisions {} messages, /snapshots {}, /stats {}",
+            r.collision_messages, r.snapshots, r.stats
+        );
+        println!(
+            "collisions: {} (disk–disk {}, disk–lid {}, disk–piston {}; guarded {}); {:.2} bytes per collision on disk (whole file)",
+            r.collisions,
+            kinds.disk_disk,
+            kinds.disk_lid,
+            kinds.disk_piston,
+            kinds.guarded,
+            bytes as f64 / r.collisions.max(1) as f64
+        );
+        println!(
+            "read and rebuilt in {:.3} s ({:.1} M collisions/s)",
+            read_seconds,
+            r.collisions as f64 / read_seconds.max(1e-9) / 1e6
+        );
+        if info.record == RecordMode::All {
+            println!(
+                "check: {} snapshots rebuilt from their predecessor, {} differ",
+                r.verified,
+                r.mismatches.len()
+            );
+        }
+        match &r.damage {
+            Some(d) => println!(
+                "DAMAGED: {d}
+  intact: {} collisions and {} snapshots up to t = {:.6} s",
+                r.collisions, r.snapshots, r.end
+            ),
+            None if !r.complete => println!("INCOMPLETE: the end-of-run snapshot is missing"),
+            None if r.mismatches.is_empty() => println!("OK"),
+            None => println!("MISMATCH: snapshots {:?}", r.mismatches),
+        }
+    }
+    if !ok {
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
+fn state_cmd(args: StateArgs) -> Result<()> {
+    let (state, from) =
+        record::reader::state_at(&args.file, args.at).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let t = args.at;
+    if args.csv {
+        println!("id,x,y,vx,vy");
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            println!("{i},{:e},{:e},{:e},{:e}", p.x, p.y, v.x, v.y);
+        }
+    } else if args.json {
+        #[derive(Serialize)]
+        struct Out {
+            time: f64,
+            from_snapshot: f64,
+            x: Vec<f64>,
+            y: Vec<f64>,
+            vx: Vec<f64>,
+            vy: Vec<f64>,
+        }
+        let mut o = Out {
+            time: t,
+            from_snapshot: from,
+            x: vec![],
+            y: vec![],
+            vx: vec![],
+            vy: vec![],
+        };
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            o.x.push(p.x);
+            o.y.push(p.y);
+            o.vx.push(v.x);
+            o.vy.push(v.y);
+        }
+        println!("{}", serde_json::to_string(&o)?);
+    } else {
+        println!(
+            "# {} disks at t = {t} s (rebuilt from the snapshot at {from} s)",
+            state.len()
+        );
+        println!(
+            "{:>6} {:>24} {:>24} {:>24} {:>24}",
+            "id", "x [m]", "y [m]", "vx [m/s]", "vy [m/s]"
+        );
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            println!(
+                "{i:>6} {:>24.17e} {:>24.17e} {:>24.17e} {:>24.17e}",
+                p.x, p.y, v.x, v.y
+            );
+        }
     }
     Ok(())
 }
@@ -511,6 +768,8 @@ fn main() {
         Command::Simulate(a) => simulate(a),
         Command::Scene(a) => scene_cmd(a),
         Command::Bench(a) => bench(a),
+        Command::Inspect(a) => inspect(a),
+        Command::State(a) => state_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

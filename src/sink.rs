@@ -143,3 +143,26 @@ impl Sink for Digest {
         Flow::Continue
     }
 }
+
+/// An optional sink: `None` consumes nothing.
+impl<S: Sink> Sink for Option<S> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        match self {
+            Some(s) => s.collision(c),
+            None => Flow::Continue,
+        }
+    }
+    #[inline]
+    fn sample(&mut self, s: &Sample) -> Flow {
+        match self {
+            Some(k) => k.sample(s),
+            None => Flow::Continue,
+        }
+    }
+    fn end(&mut self, s: &Sample) {
+        if let Some(k) = self {
+            k.end(s)
+        }
+    }
+}
