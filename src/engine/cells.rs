@@ -61,8 +61,10 @@ impl Cells {
             cap,
             inv_cw: 1.0 / cw,
             inv_ch: 1.0 / ch,
-            members: vec![u32::MAX; ncell * cap],
-            count: vec![0; ncell],
+            // One extra, always empty cell (`empty()`): the hot loop scans it for block rows
+            // outside a walled grid instead of branching on them.
+            members: vec![u32::MAX; (ncell + 1) * cap],
+            count: vec![0; ncell + 1],
             cell_of: vec![u32::MAX; n],
             slot_of: vec![0; n],
         }
@@ -135,6 +137,12 @@ impl Cells {
         Ok(())
     }
 
+    /// A cell index that is never filled (lies outside the grid).
+    #[inline(always)]
+    pub fn empty(&self) -> u32 {
+        (self.nx * self.ny) as u32
+    }
+
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.members.capacity() * 4
@@ -147,6 +155,13 @@ impl Cells {
     #[inline(always)]
     pub fn cell_of(&self, i: u32) -> u32 {
         self.cell_of[i as usize]
+    }
+
+    /// The raw store for the hot loop: (members, counts, capacity); cell `c` lists
+    /// `members[c·cap .. c·cap + counts[c]]`.
+    #[inline(always)]
+    pub fn raw(&self) -> (&[u32], &[u8], usize) {
+        (&self.members, &self.count, self.cap)
     }
 
     /// Members of cell `c`.

@@ -22,6 +22,7 @@
 
 pub mod cells;
 pub mod init;
+mod lean;
 pub mod queue;
 
 use crate::drive::Drive;
@@ -159,6 +160,9 @@ pub struct Engine {
     origin: Vec<Disk>,
     /// Periodic images a pair prediction tries (see [`Images`]).
     images: Images,
+    /// Cells search, gravity 0 and `Images::Nearest`: predictions use the lean pair check
+    /// ([`lean::Lean`]), bit for bit `pair_contact`.
+    lean: bool,
     counter: Vec<u32>,
     /// Time of each disk's last collision (only with the collapse guard; empty otherwise).
     last_collision: Vec<Real>,
@@ -253,15 +257,19 @@ impl Engine {
             Guard::Tc { contact_time } => Some(contact_time),
         };
         let origin = state.disks.clone();
+        let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
+            Images::Nearest
+        } else {
+            Images::Three
+        };
         let mut e = Engine {
             scene: scene.clone(),
             state,
             origin,
-            images: if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
-                Images::Nearest
-            } else {
-                Images::Three
-            },
+            images,
+            lean: search == NeighbourSearch::Cells
+                && images == Images::Nearest
+                && scene.gravity == 0.0,
             counter: vec![0; n],
             last_collision: if guard.is_some() {
                 vec![Real::NEG_INFINITY; n]
@@ -486,6 +494,86 @@ impl Engine {
         (xs, ys)
     }
 
+    /// The 9 cells of the block around (cx, cy) in scan order (rows, then columns), rows
+    /// outside a walled grid replaced by the empty cell. Only for grids ≥ 3 cells a side
+    /// (the lean path: ≥ 5), where the 9 are distinct.
+    #[inline(always)]
+    fn block_cells(&self, cx: i32, cy: i32) -> [u32; 9] {
+        let (xs, ys) = self.block(cx, cy);
+        let nx = self.cells.nx;
+        let empty = self.cells.empty();
+        let mut out = [empty; 9];
+        for (r, &y) in ys.iter().enumerate() {
+            if y >= 0 {
+                for (k, &x) in xs.iter().enumerate() {
+                    out[3 * r + k] = (y * nx + x) as u32;
+                }
+            }
+        }
+        out
+    }
+
+    /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
+    /// first found, as the generic scan does).
+    #[inline(always)]
+    fn scan_lean(&self, i: usize, di: &Disk, cells: &[u32], best: Pending) -> Pending {
+        let k = lean::Lean {
+            now: self.now,
+            sigma2: self.sigma2,
+            w: self.state.geometry.width,
+            h: self.state.geometry.periodic_height.unwrap_or(0.0),
+        };
+        let (bt, bj) = if self.cells.periodic_y {
+            self.scan_lean_in::<true>(&k, i, di, cells, best.t)
+        } else {
+            self.scan_lean_in::<false>(&k, i, di, cells, best.t)
+        };
+        if bt < best.t {
+            Pending {
+                t: bt,
+                kind: K_DISK,
+                partner: bj,
+                pcount: 0,
+            }
+        } else {
+            best
+        }
+    }
+
+    #[inline(always)]
+    fn scan_lean_in<const PY: bool>(
+        &self,
+        k: &lean::Lean,
+        i: usize,
+        di: &Disk,
+        cells: &[u32],
+        mut bt: Real,
+    ) -> (Real, u32) {
+        let mut bj = u32::MAX;
+        let origin = &self.origin[..];
+        let (members, counts, cap) = self.cells.raw();
+        for &c in cells {
+            let n = counts[c as usize] as usize;
+            if n == 0 {
+                continue;
+            }
+            let base = c as usize * cap;
+            for &j in &members[base..base + n] {
+                // Skipping self costs a compare; letting it through (it is rejected at b = 0)
+                // costs half a pair check.
+                if j as usize == i {
+                    continue;
+                }
+                let t = k.contact::<PY>(di, &origin[j as usize]);
+                if t < bt {
+                    bt = t;
+                    bj = j;
+                }
+            }
+        }
+        (bt, bj)
+    }
+
     /// Full prediction: the earliest collision of disk `i` (disks in its 3×3 block, lid,
     /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
     fn predict(&mut self, i: usize) {
@@ -493,6 +581,10 @@ impl Engine {
         let di = self.origin[i];
         let mut best = NO_EVENT;
         match self.search {
+            NeighbourSearch::Cells if self.lean => {
+                let cells = self.block_cells(self.cx[i], self.cy[i]);
+                best = self.scan_lean(i, &di, &cells, best);
+            }
             NeighbourSearch::Cells => {
                 let (xs, ys) = self.block(self.cx[i], self.cy[i]);
                 let nx = self.cells.nx;
@@ -588,15 +680,38 @@ impl Engine {
             return;
         }
         let di = self.origin[i];
+        let before = best;
+        if self.lean {
+            let cells = self.block_cells(self.cx[i], self.cy[i]);
+            // The entered column (x: cells 2, 5, 8 or 0, 3, 6) or row (y: 6..9 or 0..3), in the
+            // generic scan's order.
+            let entered: [u32; 3] = match kind {
+                K_XP => [cells[2], cells[5], cells[8]],
+                K_XM => [cells[0], cells[3], cells[6]],
+                K_YP => [cells[6], cells[7], cells[8]],
+                _ => [cells[0], cells[1], cells[2]],
+            };
+            best = self.scan_lean(i, &di, &entered, best);
+        } else {
+            self.scan_entered(i, &di, kind, &mut best);
+        }
+        if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
+            best.pcount = self.counter[best.partner as usize];
+        }
+        self.candidate[i] = best;
+        self.schedule(i, best);
+    }
+
+    /// The generic partial scan after a crossing: the three cells that entered the block.
+    fn scan_entered(&self, i: usize, di: &Disk, kind: u8, best: &mut Pending) {
         let (xs, ys) = self.block(self.cx[i], self.cy[i]);
         let nx = self.cells.nx;
-        let before = best;
         match kind {
             K_XP | K_XM => {
                 let x = if kind == K_XP { xs[2] } else { xs[0] };
                 for &y in &ys {
                     if y >= 0 {
-                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
+                        self.scan_cell(i, di, (y * nx + x) as u32, best);
                     }
                 }
             }
@@ -604,16 +719,11 @@ impl Engine {
                 let y = if kind == K_YP { ys[2] } else { ys[0] };
                 if y >= 0 {
                     for &x in &xs {
-                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
+                        self.scan_cell(i, di, (y * nx + x) as u32, best);
                     }
                 }
             }
         }
-        if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
-            best.pcount = self.counter[best.partner as usize];
-        }
-        self.candidate[i] = best;
-        self.schedule(i, best);
     }
 
     /// Next cell crossing of disk `i` (time, kind), or (∞, none).
