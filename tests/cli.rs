@@ -7,8 +7,13 @@ fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))
 }
 
+/// Run with `--record none` added to `simulate` (tests that record say so explicitly).
 fn json_of(args: &[&str]) -> serde_json::Value {
-    let out = vibrobox().args(args).output().expect("runs");
+    let mut args: Vec<&str> = args.to_vec();
+    if args[0] == "simulate" && !args.contains(&"--out") {
+        args.extend(["--record", "none"]);
+    }
+    let out = vibrobox().args(&args).output().expect("runs");
     assert!(
         out.status.success(),
         "vibrobox {args:?} failed: {}",
@@ -117,7 +122,7 @@ fn bad_scene_values_are_refused_naming_the_field() {
         ("box.colour=3", "colour"),
     ] {
         let out = vibrobox()
-            .args(["simulate", "--set", set])
+            .args(["simulate", "--record", "none", "--set", set])
             .output()
             .unwrap();
         assert_eq!(
@@ -138,7 +143,7 @@ fn bad_scene_values_are_refused_naming_the_field() {
     let path = dir.join("crowded.toml");
     std::fs::write(&path, "[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.95\n[run]\ntime = 0.1\n").unwrap();
     let out = vibrobox()
-        .args(["simulate", path.to_str().unwrap()])
+        .args(["simulate", "--record", "none", path.to_str().unwrap()])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -193,10 +198,14 @@ fn default_scene_prints_as_toml_that_reads_back() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Ctrl-C (SIGINT) stops a long run cleanly and still prints what it measured.
+/// Ctrl-C (SIGINT) stops a long run cleanly, still prints what it measured, and leaves a
+/// complete recording that `vibrobox inspect` verifies.
 #[cfg(unix)]
 #[test]
-fn sigint_stops_cleanly_and_prints_results() {
+fn sigint_stops_cleanly_prints_results_and_finishes_the_recording() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-cli-int-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("interrupted.mcap");
     let child = vibrobox()
         .args([
             "simulate",
@@ -205,7 +214,9 @@ fn sigint_stops_cleanly_and_prints_results() {
             "--skip-cycles",
             "1",
             "--json",
+            "--out",
         ])
+        .arg(&rec)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -225,4 +236,9 @@ fn sigint_stops_cleanly_and_prints_results() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["stopped"], serde_json::Value::Bool(true));
     assert!(v["collisions"]["total"].as_u64().unwrap() > 0);
+    let check = vibrobox().arg("inspect").arg(&rec).output().unwrap();
+    let text = String::from_utf8_lossy(&check.stdout);
+    assert!(check.status.success(), "inspect: {text}");
+    assert!(text.contains("OK"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
 }
