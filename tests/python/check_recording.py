@@ -1,0 +1,189 @@
+"""An independent reader of vibrobox recordings, written from schemas/*.md alone.
+
+Reads a recording with the Python `mcap` package (1.6.0), decodes the binary channels with
+`struct` from the layouts in schemas/, counts each kind of collision, rebuilds every disk at one
+instant from the last snapshot before it and the collisions after that snapshot, and prints a
+JSON report. Usage: check_recording.py FILE.mcap T
+"""
+
+import json
+import math
+import struct
+import sys
+
+from mcap.reader import make_reader
+
+WALL = 4294967295
+
+
+def vec(buf, off, code, size):
+    (n,) = struct.unpack_from("<Q", buf, off)
+    off += 8
+    if n * size > len(buf) - off:
+        raise ValueError("column longer than the message")
+    return list(struct.unpack_from("<%d%s" % (n, code), buf, off)), off + n * size
+
+
+def decode_collisions(b):
+    version, first = struct.unpack_from("<HQ", b, 0)
+    off = 10
+    cols = {}
+    for name, code, size in [("time", "d", 8), ("kind", "B", 1), ("i", "I", 4), ("j", "I", 4),
+                             ("impact_speed", "d", 8), ("restitution", "d", 8)]:
+        cols[name], off = vec(b, off, code, size)
+    assert off == len(b), "trailing bytes"
+    return version, first, cols
+
+
+def decode_snapshot(b):
+    version, sample, final, time, before, py, pv, phase = struct.unpack_from("<HQBdQddd", b, 0)
+    off = struct.calcsize("<HQBdQddd")
+    cols = {}
+    for name in ["x", "y", "vx", "vy"]:
+        cols[name], off = vec(b, off, "d", 8)
+    assert off == len(b), "trailing bytes"
+    return {"version": version, "sample": sample, "final": final, "time": time,
+            "collisions_before": before, **cols}
+
+
+def rem_euclid(x, l):
+    r = math.fmod(x, l)
+    return r + l if r < 0 else r
+
+
+def wrap(x, l):
+    if 0.0 <= x < l:
+        return x
+    r = rem_euclid(x, l)
+    return 0.0 if r >= l else r
+
+
+def min_image(d, l):
+    half = 0.5 * l
+    if d > half:
+        d = d - l
+        return d - l * round(d / l) if d > half else d
+    if d < -half:
+        d = d + l
+        return d - l * round(d / l) if d < -half else d
+    return d
+
+
+class Rebuild:
+    """Disks at their local times, moved with the flight law of schemas/collisions.md."""
+
+    def __init__(self, run, snap):
+        self.L = run["width"]
+        self.H = run["periodic_height"]
+        self.g = run["gravity"]
+        self.A = run["amplitude"]
+        self.f = run["frequency"]
+        n = len(snap["x"])
+        self.x, self.y = list(snap["x"]), list(snap["y"])
+        self.vx, self.vy = list(snap["vx"]), list(snap["vy"])
+        self.t = [snap["time"]] * n
+
+    def advance(self, i, t):
+        dt = t - self.t[i]
+        x = self.x[i] + self.vx[i] * dt
+        if self.g == 0.0:
+            y = self.y[i] + self.vy[i] * dt
+        else:
+            y = self.y[i] + self.vy[i] * dt - 0.5 * self.g * dt * dt
+            self.vy[i] = self.vy[i] - self.g * dt
+        self.x[i] = wrap(x, self.L)
+        self.y[i] = wrap(y, self.H) if self.H is not None else y
+        self.t[i] = t
+
+    def piston_velocity(self, t):
+        m = math.floor(2.0 * self.f * t + 0.5)
+        centre = m * (0.5 / self.f)
+        a = 16.0 * self.A * self.f * self.f
+        if m % 2 != 0:
+            a = -a
+        return a * (t - centre)
+
+    def apply(self, t, kind, i, j, w, r):
+        k = kind & 0x7F
+        if k == 0:
+            self.advance(i, t)
+            self.advance(j, t)
+            dx = min_image(self.x[i] - self.x[j], self.L)
+            dy = self.y[i] - self.y[j]
+            if self.H is not None:
+                dy = min_image(dy, self.H)
+            norm = math.sqrt(dx * dx + dy * dy)
+            nx, ny = dx / norm, dy / norm
+            gn = -w
+            delta = 0.5 * (1.0 + r) * gn
+            self.vx[i], self.vy[i] = self.vx[i] - nx * delta, self.vy[i] - ny * delta
+            self.vx[j], self.vy[j] = self.vx[j] + nx * delta, self.vy[j] + ny * delta
+        elif k == 1:
+            self.advance(i, t)
+            self.vy[i] = -r * w
+        elif k == 2:
+            self.advance(i, t)
+            self.vy[i] = self.piston_velocity(t) + r * w
+        else:
+            raise ValueError("unknown kind %d" % k)
+
+
+def main():
+    path, at = sys.argv[1], float(sys.argv[2])
+    kinds = {"disk_disk": 0, "disk_lid": 0, "disk_piston": 0, "guarded": 0}
+    run = None
+    snapshots = 0
+    rebuild = None
+    started_from = None
+    done = False
+    channels = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            channels[channel.topic] = channels.get(channel.topic, 0) + 1
+            if channel.topic == "/run":
+                run = json.loads(message.data)
+                assert schema.encoding == "jsonschema"
+            elif channel.topic == "/snapshots":
+                assert channel.message_encoding == "bincode-legacy"
+                snap = decode_snapshot(message.data)
+                snapshots += 1
+                if snap["time"] <= at and not done:
+                    rebuild = Rebuild(run, snap)
+                    started_from = snap["time"]
+                elif snap["time"] > at:
+                    done = True
+            elif channel.topic == "/collisions":
+                _, first, c = decode_collisions(message.data)
+                for k in range(len(c["time"])):
+                    kind = c["kind"][k]
+                    kinds[["disk_disk", "disk_lid", "disk_piston"][kind & 0x7F]] += 1
+                    kinds["guarded"] += 1 if kind & 0x80 else 0
+                    if rebuild is not None and not done and c["time"][k] <= at:
+                        rebuild.apply(c["time"][k], kind, c["i"][k], c["j"][k],
+                                      c["impact_speed"][k], c["restitution"][k])
+                    elif c["time"][k] > at:
+                        done = True
+    state = {"x": [], "y": [], "vx": [], "vy": []}
+    for i in range(len(rebuild.x)):
+        rebuild.advance(i, at)
+        state["x"].append(rebuild.x[i])
+        state["y"].append(rebuild.y[i])
+        state["vx"].append(rebuild.vx[i])
+        state["vy"].append(rebuild.vy[i])
+    report = {
+        "channels": channels,
+        "schemas": sorted(s.name for s in summary.schemas.values()) if summary else [],
+        "message_count": summary.statistics.message_count if summary and summary.statistics else None,
+        "kinds": kinds,
+        "snapshots": snapshots,
+        "from_snapshot": started_from,
+        "time": at,
+        "state": state,
+    }
+    json.dump(report, sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
