@@ -174,3 +174,27 @@ fn unwritable_path_fails_clearly() {
     .expect("cannot create under /proc");
     assert!(err.to_string().contains("/proc/vibrobox"), "{err}");
 }
+
+/// Disk full: the writer fails, the run is asked to stop, and `finish` reports the error
+/// instead of writing a summary.
+#[cfg(target_os = "linux")]
+#[test]
+fn disk_full_stops_the_run_and_reports_the_error() {
+    let scene = vibrated(300, 400);
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = match Recorder::create(std::path::Path::new("/dev/full"), &scene, RecordMode::All)
+    {
+        Ok(r) => r,
+        // The header may already fail: also a clear error.
+        Err(e) => return assert!(e.to_string().contains("space"), "{e}"),
+    };
+    let end = engine.run(scene.duration, &mut rec).unwrap();
+    assert_eq!(
+        end,
+        vibrobox::engine::RunEnd::Stopped,
+        "the recorder must stop the engine"
+    );
+    assert!(engine.now() < scene.duration);
+    let err = rec.finish().expect_err("a full disk is an error");
+    assert!(err.to_string().contains("space"), "{err}");
+}

@@ -15,8 +15,9 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
-/// Largest MCAP record the reader accepts (a corrupted length never allocates more).
-const RECORD_LIMIT: usize = 1 << 30;
+/// Largest MCAP record the reader accepts; a record can never be longer than the file either,
+/// so a corrupted length never makes the reader allocate more than the file's size.
+const RECORD_LIMIT: u64 = 256 << 20;
 
 /// One decoded message.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,7 +63,7 @@ impl Reader {
         let size = file.metadata().map(|m| m.len()).unwrap_or(0);
         let consumed = Rc::new(Cell::new(0));
         let options = mcap::sans_io::LinearReaderOptions::default()
-            .with_record_length_limit(RECORD_LIMIT)
+            .with_record_length_limit(RECORD_LIMIT.min(size.max(1024)) as usize)
             .with_validate_chunk_crcs(true);
         let inner = mcap::io::MessageReader::new_with_options(
             Counting {

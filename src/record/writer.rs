@@ -115,7 +115,7 @@ impl Recorder {
         let writer = open_writer(BufWriter::with_capacity(1 << 20, file), &info).map_err(|e| {
             RecordError::Io {
                 path: path.to_path_buf(),
-                why: e.to_string(),
+                why: chain(&e),
             }
         })?;
         let thread_failed = failed.clone();
@@ -481,18 +481,18 @@ fn writer_thread<W: Write + Seek>(
                     .map_err(|e| e.to_string())
                     .and_then(|bytes| {
                         w.put(0, w.collisions, to_ns(t), &bytes)
-                            .map_err(|e| e.to_string())
+                            .map_err(|e| chain(&e))
                     })
             }
             Msg::Snapshot(s) => schema::encode(&*s)
                 .map_err(|e| e.to_string())
                 .and_then(|bytes| {
                     w.put(1, w.snapshots, to_ns(s.time), &bytes)
-                        .map_err(|e| e.to_string())
+                        .map_err(|e| chain(&e))
                 }),
             Msg::Stats { log_time, json } => w
                 .put(2, w.stats, log_time, json.as_bytes())
-                .map_err(|e| e.to_string()),
+                .map_err(|e| chain(&e)),
         };
         if let Err(why) = r {
             first_error = Some(fail(why));
@@ -502,7 +502,7 @@ fn writer_thread<W: Write + Seek>(
         // No summary over a damaged file: the chunks already written stay readable.
         return Err(e);
     }
-    w.writer.finish().map_err(|e| fail(e.to_string()))?;
+    w.writer.finish().map_err(|e| fail(chain(&e)))?;
     let mut inner = w.writer.into_inner();
     inner.flush().map_err(|e| fail(e.to_string()))?;
     drop(inner);
@@ -531,4 +531,19 @@ pub fn default_path(scene: &Scene) -> PathBuf {
         "{kind}-N{}-{:08x}-seed{}.mcap",
         scene.count, h as u32, scene.seed
     ))
+}
+
+/// An error with its sources ("I/O error …: No space left on device (os error 28)").
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut src = e.source();
+    while let Some(c) = src {
+        let t = c.to_string();
+        if !s.contains(&t) {
+            s.push_str(": ");
+            s.push_str(&t);
+        }
+        src = c.source();
+    }
+    s
 }
