@@ -121,3 +121,111 @@ fn finish(name: String, n: usize, collisions: u64, wall: f64, bytes: f64) -> Ben
         vs_dynamo: Some(rate / DYNAMO),
     }
 }
+
+/// Recording costs at one scene, measured in one go (see `vibrobox bench`).
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordBench {
+    pub name: String,
+    pub collisions: u64,
+    /// Wall time of the run with the live observer only, and with the recorder too.
+    pub wall_none: f64,
+    pub wall_all: f64,
+    pub wall_snapshots: f64,
+    /// wall_all / wall_none − 1.
+    pub overhead_all: f64,
+    pub file_bytes_all: u64,
+    pub file_bytes_snapshots: u64,
+    /// (bytes with collisions − bytes without) / collisions: what the collision stream costs.
+    pub bytes_per_collision: f64,
+    /// Whole file / collisions.
+    pub file_bytes_per_collision: f64,
+    /// Collisions decoded per second (decompress + decode, no rebuild).
+    pub decode_per_second: f64,
+    /// Collisions replayed per second (decode + rebuild every disk + check every snapshot).
+    pub replay_per_second: f64,
+}
+
+/// Time `simulate` at `layers` layers for `cycles` cycles without a recording, with
+/// everything recorded, and with snapshots only; then read the full recording back.
+pub fn bench_recording(
+    layers: f64,
+    cycles: f64,
+    dir: &std::path::Path,
+) -> Result<RecordBench, crate::record::RecordError> {
+    use crate::record::{reader::Reader, Item, RecordMode, Recorder};
+    use crate::sink::Fanout;
+    let sets = [
+        format!("particles.layers={layers}"),
+        format!("run.cycles={cycles}"),
+        "run.skip_cycles=1".to_string(),
+    ];
+    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).expect("valid");
+    let run = |mode: Option<RecordMode>,
+               path: &std::path::Path|
+     -> Result<(f64, u64, u64), crate::record::RecordError> {
+        let mut engine = Engine::new(&scene).expect("placement");
+        let start = Instant::now();
+        let rec = match mode {
+            Some(m) => Some(Recorder::create(path, &scene, m)?),
+            None => None,
+        };
+        let mut sink = Fanout(Observer::new(&scene), rec);
+        engine.run(scene.duration, &mut sink).expect("guarded run");
+        engine.finish(&mut sink);
+        let bytes = match sink.1.as_mut() {
+            Some(r) => r.finish()?.bytes,
+            None => 0,
+        };
+        Ok((
+            start.elapsed().as_secs_f64(),
+            engine.stats().total_collisions(),
+            bytes,
+        ))
+    };
+    let all_path = dir.join(format!("bench-n{layers}-all.mcap"));
+    let snap_path = dir.join(format!("bench-n{layers}-snapshots.mcap"));
+    // Interleave and keep the best of two, so a noisy neighbour hurts both alike.
+    let mut best = [f64::INFINITY; 3];
+    let mut collisions = 0;
+    let mut bytes = [0u64; 2];
+    for _ in 0..2 {
+        let (t, c, _) = run(None, &all_path)?;
+        best[0] = best[0].min(t);
+        collisions = c;
+        let (t, _, b) = run(Some(RecordMode::All), &all_path)?;
+        best[1] = best[1].min(t);
+        bytes[0] = b;
+        let (t, _, b) = run(Some(RecordMode::Snapshots), &snap_path)?;
+        best[2] = best[2].min(t);
+        bytes[1] = b;
+    }
+    // Decode only.
+    let start = Instant::now();
+    let mut reader = Reader::open(&all_path)?;
+    let mut decoded = 0u64;
+    while let Some(item) = reader.next_item() {
+        if let Item::Collisions(b) = item? {
+            decoded += b.len() as u64;
+        }
+    }
+    let decode = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let replay = crate::record::replay(&all_path, &mut ())?;
+    let replay_t = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(&snap_path);
+    let _ = std::fs::remove_file(&all_path);
+    Ok(RecordBench {
+        name: format!("paper scene n={layers} V=2 m/s, {cycles} cycles"),
+        collisions,
+        wall_none: best[0],
+        wall_all: best[1],
+        wall_snapshots: best[2],
+        overhead_all: best[1] / best[0] - 1.0,
+        file_bytes_all: bytes[0],
+        file_bytes_snapshots: bytes[1],
+        bytes_per_collision: (bytes[0] as f64 - bytes[1] as f64) / collisions as f64,
+        file_bytes_per_collision: bytes[0] as f64 / collisions as f64,
+        decode_per_second: decoded as f64 / decode,
+        replay_per_second: replay.collisions as f64 / replay_t,
+    })
+}

@@ -741,8 +741,42 @@ fn bench(args: BenchArgs) -> Result<()> {
         }
         results.push(r);
     }
+    let dir = std::env::temp_dir().join(format!("vibrobox-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut recs = Vec::new();
+    for layers in [5.0, 10.0] {
+        let r = bench_recording(layers, if args.quick { 10.0 } else { 100.0 }, &dir)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        if !args.json {
+            println!(
+                "{:<34} record all {:+.0}% wall ({:.3} s vs {:.3} s; snapshots only {:.3} s); {:.1} B/collision for collisions ({:.1} B/collision whole file); decode {:.1} M collisions/s, replay {:.1} M/s",
+                r.name,
+                100.0 * r.overhead_all,
+                r.wall_all,
+                r.wall_none,
+                r.wall_snapshots,
+                r.bytes_per_collision,
+                r.file_bytes_per_collision,
+                r.decode_per_second / 1e6,
+                r.replay_per_second / 1e6
+            );
+        }
+        recs.push(r);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&results)?);
+        #[derive(Serialize)]
+        struct Out<'a> {
+            engine: &'a [vibrobox::bench::BenchResult],
+            recording: &'a [vibrobox::bench::RecordBench],
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Out {
+                engine: &results,
+                recording: &recs
+            })?
+        );
     }
     Ok(())
 }
