@@ -30,7 +30,9 @@ impl Lean {
     #[inline(always)]
     pub fn contact<const PY: bool>(&self, di: &Disk, dj: &Disk) -> Real {
         let (ti, tj) = (di.t, dj.t);
-        let t0 = if ti >= tj { ti } else { tj };
+        // `ti >= tj ? ti : tj` of `pair_contact`, written so it compiles to one `maxsd`
+        // (equal for every non-NaN pair of times; local times are never NaN).
+        let t0 = if tj > ti { tj } else { ti };
         let (dti, dtj) = (t0 - ti, t0 - tj);
         let vx = di.vel.x - dj.vel.x;
         let vy = di.vel.y - dj.vel.y;
