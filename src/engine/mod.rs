@@ -127,6 +127,57 @@ const NO_EVENT: Pending = Pending {
     pcount: 0,
 };
 
+/// Per-disk bookkeeping read together: the kept candidate ([`Pending`], unpacked so its
+/// padding holds the rest), the collision counter, the cell coordinates in the origin's image
+/// (not wrapped between collisions), and the kind of the pending event (the candidate's, or a
+/// cell crossing; its time is the queue's). 32 bytes instead of 37 in five arrays.
+#[derive(Debug, Clone, Copy)]
+struct Hot {
+    cand_t: Real,
+    cand_partner: u32,
+    cand_pcount: u32,
+    counter: u32,
+    cx: i32,
+    cy: i32,
+    cand_kind: u8,
+    pending: u8,
+}
+
+impl Default for Hot {
+    fn default() -> Hot {
+        Hot {
+            cand_t: NO_EVENT.t,
+            cand_partner: NO_EVENT.partner,
+            cand_pcount: NO_EVENT.pcount,
+            counter: 0,
+            cx: 0,
+            cy: 0,
+            cand_kind: NO_EVENT.kind,
+            pending: K_NONE,
+        }
+    }
+}
+
+impl Hot {
+    #[inline(always)]
+    fn candidate(&self) -> Pending {
+        Pending {
+            t: self.cand_t,
+            kind: self.cand_kind,
+            partner: self.cand_partner,
+            pcount: self.cand_pcount,
+        }
+    }
+
+    #[inline(always)]
+    fn set_candidate(&mut self, p: Pending) {
+        self.cand_t = p.t;
+        self.cand_kind = p.kind;
+        self.cand_partner = p.partner;
+        self.cand_pcount = p.pcount;
+    }
+}
+
 /// Wrap a cell coordinate into `0..n` (cheap when it is at most one grid away, as it always is
 /// between commits except after very long flights).
 #[inline(always)]
@@ -163,19 +214,12 @@ pub struct Engine {
     /// Cells search, gravity 0 and `Images::Nearest`: predictions use the lean pair check
     /// ([`lean::Lean`]), bit for bit `pair_contact`.
     lean: bool,
-    counter: Vec<u32>,
+    /// Per disk: counter, cell coordinates, pending kind and candidate, in one 32-byte record
+    /// (one cache line touched per disk instead of five arrays; see [`Hot`]).
+    hot: Vec<Hot>,
     /// Time of each disk's last collision (only with the collapse guard; empty otherwise).
     last_collision: Vec<Real>,
-    /// Cell coordinates of each disk in its origin's image (not wrapped between collisions).
-    cx: Vec<i32>,
-    cy: Vec<i32>,
     cells: Cells,
-    /// The kind of each disk's pending event (its candidate's, or a cell crossing); its time is
-    /// the queue's.
-    pending: Vec<u8>,
-    /// The earliest collision (disk or wall) found at the disk's last full prediction; kept so a
-    /// cell crossing only has to scan the cells it enters.
-    candidate: Vec<Pending>,
     queue: EventQueue,
     now: Real,
     next_index: u64,
@@ -270,17 +314,13 @@ impl Engine {
             lean: search == NeighbourSearch::Cells
                 && images == Images::Nearest
                 && scene.gravity == 0.0,
-            counter: vec![0; n],
+            hot: vec![Hot::default(); n],
             last_collision: if guard.is_some() {
                 vec![Real::NEG_INFINITY; n]
             } else {
                 Vec::new()
             },
-            cx: vec![0; n],
-            cy: vec![0; n],
             cells,
-            pending: vec![K_NONE; n],
-            candidate: vec![NO_EVENT; n],
             queue: EventQueue::with_len(n),
             now: 0.0,
             next_index: 0,
@@ -303,8 +343,8 @@ impl Engine {
         for i in 0..n {
             let p = e.state.disks[i].pos;
             let (cx, cy) = e.cells.coords(p.x, p.y);
-            e.cx[i] = cx;
-            e.cy[i] = cy;
+            e.hot[i].cx = cx;
+            e.hot[i].cy = cy;
             let c = e.cells.index(cx, cy);
             e.cells
                 .insert(i as u32, c)
@@ -345,12 +385,8 @@ impl Engine {
         }
         let total = b(&self.state.disks)
             + b(&self.origin)
-            + b(&self.counter)
+            + b(&self.hot)
             + b(&self.last_collision)
-            + b(&self.cx)
-            + b(&self.cy)
-            + b(&self.pending)
-            + b(&self.candidate)
             + self.queue.bytes()
             + self.cells.bytes();
         total as f64 / n as f64
@@ -582,11 +618,11 @@ impl Engine {
         let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells if self.lean => {
-                let cells = self.block_cells(self.cx[i], self.cy[i]);
+                let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
                 best = self.scan_lean(i, &di, &cells, best);
             }
             NeighbourSearch::Cells => {
-                let (xs, ys) = self.block(self.cx[i], self.cy[i]);
+                let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
                 let nx = self.cells.nx;
                 for &y in &ys {
                     if y < 0 {
@@ -623,7 +659,7 @@ impl Engine {
             }
         }
         if best.kind == K_DISK {
-            best.pcount = self.counter[best.partner as usize];
+            best.pcount = self.hot[best.partner as usize].counter;
         }
         if let Some(lid) = self.lid {
             if let Some(t) = predict_disk_lid(&di, self.gravity, lid, self.sigma) {
@@ -653,7 +689,7 @@ impl Engine {
                 }
             }
         }
-        self.candidate[i] = best;
+        self.hot[i].set_candidate(best);
         self.schedule(i, best);
     }
 
@@ -666,7 +702,7 @@ impl Engine {
         } else {
             (candidate.t, candidate.kind)
         };
-        self.pending[i] = kind;
+        self.hot[i].pending = kind;
         self.queue.set(i as u32, t);
     }
 
@@ -674,15 +710,15 @@ impl Engine {
     /// came into its block, against its kept candidate. A kept candidate whose partner has
     /// changed since means a full prediction.
     fn predict_after_crossing(&mut self, i: usize, kind: u8) {
-        let mut best = self.candidate[i];
-        if best.kind == K_DISK && self.counter[best.partner as usize] != best.pcount {
+        let mut best = self.hot[i].candidate();
+        if best.kind == K_DISK && self.hot[best.partner as usize].counter != best.pcount {
             self.predict(i);
             return;
         }
         let di = self.origin[i];
         let before = best;
         if self.lean {
-            let cells = self.block_cells(self.cx[i], self.cy[i]);
+            let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
             // The entered column (x: cells 2, 5, 8 or 0, 3, 6) or row (y: 6..9 or 0..3), in the
             // generic scan's order.
             let entered: [u32; 3] = match kind {
@@ -696,15 +732,15 @@ impl Engine {
             self.scan_entered(i, &di, kind, &mut best);
         }
         if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
-            best.pcount = self.counter[best.partner as usize];
+            best.pcount = self.hot[best.partner as usize].counter;
         }
-        self.candidate[i] = best;
+        self.hot[i].set_candidate(best);
         self.schedule(i, best);
     }
 
     /// The generic partial scan after a crossing: the three cells that entered the block.
     fn scan_entered(&self, i: usize, di: &Disk, kind: u8, best: &mut Pending) {
-        let (xs, ys) = self.block(self.cx[i], self.cy[i]);
+        let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
         let nx = self.cells.nx;
         match kind {
             K_XP | K_XM => {
@@ -740,13 +776,13 @@ impl Engine {
         let c = &self.cells;
         let mut best = (Real::INFINITY, K_NONE);
         if v.x > 0.0 {
-            let t = ti + ((self.cx[i] + 1) as Real * c.cw - p.x) / v.x;
+            let t = ti + ((self.hot[i].cx + 1) as Real * c.cw - p.x) / v.x;
             best = (t.max(now), K_XP);
         } else if v.x < 0.0 {
-            let t = ti + (self.cx[i] as Real * c.cw - p.x) / v.x;
+            let t = ti + (self.hot[i].cx as Real * c.cw - p.x) / v.x;
             best = (t.max(now), K_XM);
         }
-        let cy = self.cy[i];
+        let cy = self.hot[i].cy;
         let up = c.periodic_y || cy + 1 < c.ny;
         let down = c.periodic_y || cy > 0;
         let y_lo = c.y0 + cy as Real * c.ch;
@@ -796,12 +832,12 @@ impl Engine {
 
     fn process<S: Sink>(&mut self, i: usize, t: Real, sink: &mut S) -> Result<Flow, EngineError> {
         self.stats.popped += 1;
-        let kind = self.pending[i];
+        let kind = self.hot[i].pending;
         match kind {
             K_DISK => {
-                let ev = self.candidate[i];
+                let ev = self.hot[i].candidate();
                 let j = ev.partner as usize;
-                if self.counter[j] != ev.pcount {
+                if self.hot[j].counter != ev.pcount {
                     self.stats.stale += 1;
                     self.predict(i);
                     return Ok(Flow::Continue);
@@ -832,12 +868,12 @@ impl Engine {
             K_XP | K_XM | K_YP | K_YM => {
                 self.stats.crossings += 1;
                 match kind {
-                    K_XP => self.cx[i] += 1,
-                    K_XM => self.cx[i] -= 1,
-                    K_YP => self.cy[i] += 1,
-                    _ => self.cy[i] -= 1,
+                    K_XP => self.hot[i].cx += 1,
+                    K_XM => self.hot[i].cx -= 1,
+                    K_YP => self.hot[i].cy += 1,
+                    _ => self.hot[i].cy -= 1,
                 }
-                let c = self.cells.index(self.cx[i], self.cy[i]);
+                let c = self.cells.index(self.hot[i].cx, self.hot[i].cy);
                 self.cells
                     .relocate(i as u32, c)
                     .map_err(|e| EngineError::CellOverflow {
@@ -909,8 +945,8 @@ impl Engine {
         let d = self.state.disks[i];
         self.origin[i] = d;
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
-        self.cx[i] = cx;
-        self.cy[i] = cy;
+        self.hot[i].cx = cx;
+        self.hot[i].cy = cy;
         self.cells
             .relocate(i as u32, c)
             .map_err(|e| EngineError::CellOverflow {
@@ -952,8 +988,8 @@ impl Engine {
         self.state.disks[j].vel = vj2;
         self.new_flight(i, t)?;
         self.new_flight(j, t)?;
-        self.counter[i] = self.counter[i].wrapping_add(1);
-        self.counter[j] = self.counter[j].wrapping_add(1);
+        self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
+        self.hot[j].counter = self.hot[j].counter.wrapping_add(1);
         if self.contact_time.is_some() {
             self.last_collision[i] = t;
             self.last_collision[j] = t;
@@ -1001,7 +1037,7 @@ impl Engine {
         let v2 = Vec2::new(v.x, vy2);
         self.state.disks[i].vel = v2;
         self.new_flight(i, t)?;
-        self.counter[i] = self.counter[i].wrapping_add(1);
+        self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         if self.contact_time.is_some() {
             self.last_collision[i] = t;
         }
