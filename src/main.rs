@@ -116,6 +116,9 @@ struct SimulateArgs {
     /// Recording path (default: recordings/<kind>-N<count>-<scene hash>-seed<seed>.mcap).
     #[arg(long, short)]
     out: Option<PathBuf>,
+    /// Store a snapshot at every K-th sample only (readers rebuild the others exactly).
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    snapshot_every: u64,
 }
 
 #[derive(Args)]
@@ -294,7 +297,10 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             } else {
                 RecordMode::Snapshots
             };
-            Some(Recorder::create(&path, &scene, mode).map_err(|e| anyhow::anyhow!("{e}"))?)
+            Some(
+                Recorder::create_with(&path, &scene, mode, args.snapshot_every)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?,
+            )
         }
     };
     let mut control = Control {

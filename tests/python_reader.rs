@@ -45,7 +45,7 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
     };
     let dir = std::env::temp_dir().join(format!("vibrobox-py-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for (name, g) in [("flat", 0.0), ("gravity", 9.81)] {
+    for (name, g, every) in [("flat", 0.0, 1), ("gravity", 9.81, 1), ("sparse", 0.0, 20)] {
         let scene = Scene::from_toml_with(
             DEFAULT_SCENE_TOML,
             &[
@@ -58,7 +58,7 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         .unwrap();
         let path = dir.join(format!("{name}.mcap"));
         let mut engine = Engine::new(&scene).unwrap();
-        let mut rec = Recorder::create(&path, &scene, RecordMode::All).unwrap();
+        let mut rec = Recorder::create_with(&path, &scene, RecordMode::All, every).unwrap();
         engine.run(scene.duration, &mut rec).unwrap();
         engine.finish(&mut rec);
         rec.finish().unwrap();

@@ -198,3 +198,41 @@ fn disk_full_stops_the_run_and_reports_the_error() {
     let err = rec.finish().expect_err("a full disk is an error");
     assert!(err.to_string().contains("space"), "{err}");
 }
+
+/// Sparse snapshots (one per cycle instead of twenty): the replay rebuilds the nineteen samples
+/// in between exactly (the engine synchronises at every sample instant, and so does the
+/// reader), so the observables still match the live run bit for bit.
+#[test]
+fn sparse_snapshots_still_replay_every_sample_exactly() {
+    let scene = vibrated(120, 10);
+    let path = tmp("sparse.mcap");
+    let mut engine = Engine::new(&scene).unwrap();
+    let rec = Recorder::create_with(&path, &scene, RecordMode::All, 20).unwrap();
+    let mut sink = Fanout(Observer::new(&scene), rec);
+    engine.run(scene.duration, &mut sink).unwrap();
+    engine.finish(&mut sink);
+    let summary = sink.1.finish().unwrap();
+    assert_eq!(
+        summary.snapshots,
+        10 + 1 + 1,
+        "one per cycle, plus t = end and the final"
+    );
+    let live = sink.0.measurements();
+    let mut obs = Observer::new(&scene);
+    let r = record::replay(&path, &mut obs).unwrap();
+    assert!(r.mismatches.is_empty(), "{:?}", r.mismatches);
+    assert_eq!(r.verified + 1, r.snapshots);
+    assert_eq!(obs.measurements(), live);
+    assert_eq!(live.samples, 8 * 20, "8 measured cycles of 20 samples");
+    // And the state between snapshots is the engine's.
+    let t = 0.3377;
+    let (state, from) = record::reader::state_at(&path, t).unwrap();
+    assert!(t - from <= 0.05 + 1e-12);
+    let mut e2 = Engine::new(&scene).unwrap();
+    e2.run(t, &mut ()).unwrap();
+    for i in 0..scene.count {
+        let (p, v) = state.wrapped_at(i, t);
+        let (q, w) = e2.state().wrapped_at(i, t);
+        assert!((p - q).norm() < 1e-12 && (v - w).norm() < 1e-12, "disk {i}");
+    }
+}

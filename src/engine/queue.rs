@@ -58,15 +58,23 @@ const LOC_NEVER: u32 = u32::MAX - 2;
 /// Target mean number of events per bucket popped; the width is re-tuned towards it.
 const TARGET_PER_BUCKET: f64 = 4.0;
 
+/// One particle's entry: time key, list links, and where it is (`loc`: a bucket slot or
+/// `LOC_*`). One record (24 bytes) instead of four arrays: a set or a list step touches one
+/// cache line per particle, which matters once N outgrows the caches (list neighbours are
+/// random particles).
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    key: u64,
+    next: u32,
+    /// In a list: the previous particle (`NIL` at the head). In the heap: the heap slot.
+    prev: u32,
+    loc: u32,
+}
+
 /// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
 pub struct EventQueue {
-    /// Per particle: time key, list links, and where it is (`loc`: a bucket slot or `LOC_*`).
-    key: Vec<u64>,
-    next: Vec<u32>,
-    /// In a list: the previous particle (`NIL` at the head). In the heap: the heap slot.
-    prev: Vec<u32>,
-    loc: Vec<u32>,
+    node: Vec<Node>,
     /// First particle of each bucket's list.
     head: Vec<u32>,
     overflow: u32,
@@ -98,7 +106,7 @@ impl EventQueue {
     #[inline(always)]
     fn heap_place(&mut self, k: usize, e: (u64, u32)) {
         self.heap[k] = e;
-        self.prev[e.1 as usize] = k as u32;
+        self.node[e.1 as usize].prev = k as u32;
     }
 
     #[inline]
@@ -160,12 +168,12 @@ impl EventQueue {
 
     /// Push particle `i` on the list starting at `*head`.
     #[inline(always)]
-    fn list_push(next: &mut [u32], prev: &mut [u32], head: &mut u32, i: u32) {
+    fn list_push(node: &mut [Node], head: &mut u32, i: u32) {
         let h = *head;
-        next[i as usize] = h;
-        prev[i as usize] = NIL;
+        node[i as usize].next = h;
+        node[i as usize].prev = NIL;
         if h != NIL {
-            prev[h as usize] = i;
+            node[h as usize].prev = i;
         }
         *head = i;
     }
@@ -173,24 +181,24 @@ impl EventQueue {
     /// Take particle `i` out of wherever it is.
     #[inline]
     fn unlink(&mut self, i: u32) {
-        let loc = self.loc[i as usize];
+        let loc = self.node[i as usize].loc;
         match loc {
             LOC_HEAP => {
-                let k = self.prev[i as usize] as usize;
+                let k = self.node[i as usize].prev as usize;
                 self.heap_remove(k);
             }
             LOC_NEVER => self.never -= 1,
             _ => {
-                let (n, p) = (self.next[i as usize], self.prev[i as usize]);
+                let (n, p) = (self.node[i as usize].next, self.node[i as usize].prev);
                 if p != NIL {
-                    self.next[p as usize] = n;
+                    self.node[p as usize].next = n;
                 } else if loc == LOC_OVERFLOW {
                     self.overflow = n;
                 } else {
                     self.head[loc as usize] = n;
                 }
                 if n != NIL {
-                    self.prev[n as usize] = p;
+                    self.node[n as usize].prev = p;
                 }
                 if loc == LOC_OVERFLOW {
                     self.in_overflow -= 1;
@@ -204,24 +212,24 @@ impl EventQueue {
     /// File particle `i` (whose key is set) by its bucket.
     #[inline]
     fn file(&mut self, i: u32) {
-        let key = self.key[i as usize];
+        let key = self.node[i as usize].key;
         if key == Real::INFINITY.to_bits() {
-            self.loc[i as usize] = LOC_NEVER;
+            self.node[i as usize].loc = LOC_NEVER;
             self.never += 1;
             return;
         }
         let a = self.bucket(key);
         if a <= self.cur {
-            self.loc[i as usize] = LOC_HEAP;
+            self.node[i as usize].loc = LOC_HEAP;
             self.heap_push((key, i));
         } else if a < self.end {
             let s = (a & self.mask) as usize;
-            self.loc[i as usize] = s as u32;
-            Self::list_push(&mut self.next, &mut self.prev, &mut self.head[s], i);
+            self.node[i as usize].loc = s as u32;
+            Self::list_push(&mut self.node, &mut self.head[s], i);
             self.in_buckets += 1;
         } else {
-            self.loc[i as usize] = LOC_OVERFLOW;
-            Self::list_push(&mut self.next, &mut self.prev, &mut self.overflow, i);
+            self.node[i as usize].loc = LOC_OVERFLOW;
+            Self::list_push(&mut self.node, &mut self.overflow, i);
             self.in_overflow += 1;
         }
     }
@@ -231,7 +239,7 @@ impl EventQueue {
         let mut i = std::mem::replace(&mut self.overflow, NIL);
         self.in_overflow = 0;
         while i != NIL {
-            let n = self.next[i as usize];
+            let n = self.node[i as usize].next;
             self.file(i);
             i = n;
         }
@@ -239,7 +247,7 @@ impl EventQueue {
 
     /// Re-file every particle with bucket width `w` (changes no order, only the work).
     fn rebuild(&mut self, w: f64, cur_time: f64) {
-        let n = self.key.len();
+        let n = self.node.len();
         self.inv_w = 1.0 / w;
         let nb = self.head.len() as u64;
         self.head.iter_mut().for_each(|h| *h = NIL);
@@ -267,8 +275,8 @@ impl EventQueue {
                 let mut a_min = u64::MAX;
                 let mut i = self.overflow;
                 while i != NIL {
-                    a_min = a_min.min(self.bucket(self.key[i as usize]));
-                    i = self.next[i as usize];
+                    a_min = a_min.min(self.bucket(self.node[i as usize].key));
+                    i = self.node[i as usize].next;
                 }
                 self.cur = a_min;
                 self.end = (a_min / nb + 1) * nb;
@@ -289,10 +297,10 @@ impl EventQueue {
             let s = (self.cur & self.mask) as usize;
             let mut i = std::mem::replace(&mut self.head[s], NIL);
             while i != NIL {
-                let n = self.next[i as usize];
+                let n = self.node[i as usize].next;
                 self.in_buckets -= 1;
-                self.loc[i as usize] = LOC_HEAP;
-                let key = self.key[i as usize];
+                self.node[i as usize].loc = LOC_HEAP;
+                let key = self.node[i as usize].key;
                 self.heap_push((key, i));
                 i = n;
             }
@@ -325,14 +333,14 @@ impl EventQueue {
     pub fn tune(&mut self, now: Real) {
         let mut sum = 0.0;
         let mut count = 0usize;
-        for &k in &self.key {
-            let t = Real::from_bits(k);
+        for nd in &self.node {
+            let t = Real::from_bits(nd.key);
             if t.is_finite() {
                 sum += (t - now).max(0.0);
                 count += 1;
             }
         }
-        let n = self.key.len().max(1) as f64;
+        let n = self.node.len().max(1) as f64;
         let mean = if count > 0 { sum / count as f64 } else { 0.0 };
         let mut w = TARGET_PER_BUCKET * mean / n;
         if !(w.is_finite() && w > 0.0) || now / w > 1e15 {
@@ -345,26 +353,22 @@ impl EventQueue {
     }
 
     pub fn len(&self) -> usize {
-        self.key.len()
+        self.node.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.key.is_empty()
+        self.node.is_empty()
     }
 
     /// Time currently stored for particle `i`.
     pub fn time_of(&self, i: u32) -> Real {
-        Real::from_bits(self.key[i as usize])
+        Real::from_bits(self.node[i as usize].key)
     }
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.key.capacity() * 8
-            + (self.next.capacity()
-                + self.prev.capacity()
-                + self.loc.capacity()
-                + self.head.capacity())
-                * 4
+        self.node.capacity() * std::mem::size_of::<Node>()
+            + self.head.capacity() * 4
             + self.heap.capacity() * 16
     }
 }
@@ -373,10 +377,15 @@ impl Calendar for EventQueue {
     fn with_len(n: usize) -> Self {
         let nb = n.next_power_of_two().max(64);
         let mut q = EventQueue {
-            key: vec![key_of(Real::INFINITY); n],
-            next: vec![NIL; n],
-            prev: vec![NIL; n],
-            loc: vec![LOC_NEVER; n],
+            node: vec![
+                Node {
+                    key: key_of(Real::INFINITY),
+                    next: NIL,
+                    prev: NIL,
+                    loc: LOC_NEVER,
+                };
+                n
+            ],
             head: vec![NIL; nb],
             overflow: NIL,
             never: n,
@@ -397,7 +406,7 @@ impl Calendar for EventQueue {
     #[inline]
     fn set(&mut self, i: u32, t: Real) {
         self.unlink(i);
-        self.key[i as usize] = key_of(t);
+        self.node[i as usize].key = key_of(t);
         self.file(i);
     }
 
@@ -407,7 +416,7 @@ impl Calendar for EventQueue {
             if self.in_buckets + self.in_overflow == 0 {
                 // Everything at +∞: the lowest id, as the total order says.
                 return (
-                    if self.key.is_empty() {
+                    if self.node.is_empty() {
                         0
                     } else {
                         self.lowest_never()
@@ -425,7 +434,10 @@ impl Calendar for EventQueue {
 impl EventQueue {
     /// Lowest id at +∞ (only asked when nothing finite is left).
     fn lowest_never(&self) -> u32 {
-        self.loc.iter().position(|&l| l == LOC_NEVER).unwrap_or(0) as u32
+        self.node
+            .iter()
+            .position(|nd| nd.loc == LOC_NEVER)
+            .unwrap_or(0) as u32
     }
 
     /// Count one pop (for the width tuning). The engine calls it once per processed event.

@@ -43,7 +43,7 @@ pub const RUN_SCHEMA_TEXT: &str = include_str!("../../schemas/run.md");
 pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
 
 /// JSON Schema of the `/run` message.
-pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"time_unit":{"type":"string"}}}"#;
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
 
 /// JSON Schema of the `/stats` messages.
 pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
@@ -98,7 +98,15 @@ pub struct RunInfo {
     pub frequency: Option<f64>,
     pub gravity: f64,
     pub sample_interval: f64,
+    /// A snapshot is stored at every `snapshot_every`-th sample (and at the end); the samples
+    /// in between are rebuilt exactly by the reader.
+    #[serde(default = "one")]
+    pub snapshot_every: u64,
     pub time_unit: String,
+}
+
+fn one() -> u64 {
+    1
 }
 
 impl RunInfo {
@@ -142,6 +150,7 @@ impl RunInfo {
             frequency,
             gravity: scene.gravity,
             sample_interval: scene.sample_interval,
+            snapshot_every: 1,
             time_unit: "log_time is simulated time in nanoseconds".into(),
         }
     }
@@ -160,6 +169,7 @@ impl RunInfo {
             serde_json::to_string(&self.schemas).unwrap_or_default(),
         );
         m.insert("scene_toml".into(), self.scene_toml.clone());
+        m.insert("snapshot_every".into(), self.snapshot_every.to_string());
         m.insert("time_unit".into(), self.time_unit.clone());
         m
     }

@@ -376,14 +376,49 @@ pub fn replay<S: Sink>(path: &Path, sink: &mut S) -> Result<Replay, RecordError>
 pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Replay, RecordError> {
     let (geometry, drive) = geometry_of(&reader.info);
     let lid = reader.info.lid;
+    let dt = reader.info.sample_interval;
     let with_collisions = reader.info.record == RecordMode::All;
     let mut out = Replay::default();
     let mut rebuild: Option<Rebuild> = None;
+    // The next sample the engine emitted (samples fall at k·Δt; the engine synchronised every
+    // disk at each, so the replay does the same at the same instants, snapshot or not).
+    let mut next_k: u64 = 0;
     let path = reader.path.clone();
     let inconsistent = |why: String| RecordError::Inconsistent {
         path: path.clone(),
         why,
     };
+    let emit = |rb: &Rebuild, k: u64, t: f64, sink: &mut S| -> Flow {
+        let sample = Sample {
+            index: k,
+            time: t,
+            state: &rb.state,
+            piston: drive.map(|d| d.state(t)),
+            phase: drive.map(|d| d.phase(t)),
+        };
+        sink.sample(&sample)
+    };
+    // Emit the samples without a snapshot up to (and including) time `upto`, or those with
+    // index < `below`.
+    macro_rules! catch_up {
+        ($rb:expr, $cond:expr) => {{
+            let mut stop = false;
+            while with_collisions {
+                let k = next_k;
+                let t = k as f64 * dt;
+                if !$cond(k, t) {
+                    break;
+                }
+                $rb.synchronise(t);
+                next_k += 1;
+                if emit($rb, k, t, sink) == Flow::Stop {
+                    stop = true;
+                    break;
+                }
+            }
+            stop
+        }};
+    }
     while let Some(item) = reader.next_item() {
         let item = match item {
             Ok(i) => i,
@@ -402,6 +437,7 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                         reader.info.count
                     )));
                 }
+                let last_k = (s.time / dt * (1.0 + 1e-12)).floor() as u64;
                 match &mut rebuild {
                     Some(rb) if with_collisions => {
                         if rb.next_index != s.collisions_before {
@@ -409,6 +445,15 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                                 "snapshot {} follows collision {} but expects {}",
                                 s.sample, rb.next_index, s.collisions_before
                             )));
+                        }
+                        let below = if s.is_final == 1 {
+                            last_k + 1
+                        } else {
+                            s.sample
+                        };
+                        if catch_up!(rb, |k: u64, _t: f64| k < below) {
+                            out.stopped = true;
+                            break;
                         }
                         rb.synchronise(s.time);
                         let bad = rb.compare(&s);
@@ -428,19 +473,22 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                 out.snapshots += 1;
                 out.end = s.time;
                 let rb = rebuild.as_ref().expect("set above");
-                let sample = Sample {
-                    index: s.sample,
-                    time: s.time,
-                    state: &rb.state,
-                    piston: drive.map(|d| d.state(s.time)),
-                    phase: drive.map(|d| d.phase(s.time)),
-                };
                 if s.is_final == 1 {
                     out.complete = true;
+                    let sample = Sample {
+                        index: s.sample,
+                        time: s.time,
+                        state: &rb.state,
+                        piston: drive.map(|d| d.state(s.time)),
+                        phase: drive.map(|d| d.phase(s.time)),
+                    };
                     sink.end(&sample);
-                } else if sink.sample(&sample) == Flow::Stop {
-                    out.stopped = true;
-                    break;
+                } else {
+                    next_k = s.sample + 1;
+                    if emit(rb, s.sample, s.time, sink) == Flow::Stop {
+                        out.stopped = true;
+                        break;
+                    }
                 }
             }
             Item::Collisions(b) => {
@@ -455,6 +503,11 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                     )));
                 }
                 for k in 0..b.len() {
+                    let te = b.time[k];
+                    if catch_up!(rb, |_k: u64, t: f64| t <= te) {
+                        out.stopped = true;
+                        return Ok(out);
+                    }
                     let c = rb.apply(&b, k).map_err(inconsistent)?;
                     out.collisions += 1;
                     if sink.collision(&c) == Flow::Stop {
@@ -477,6 +530,8 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
     let lid = reader.info.lid;
     let mut rebuild: Option<Rebuild> = None;
     let mut from = f64::NAN;
+    let dt = reader.info.sample_interval;
+    let mut next_k: u64 = 0;
     let inconsistent = |why: String| RecordError::Inconsistent {
         path: path.into(),
         why,
@@ -489,12 +544,19 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
                 }
                 rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
                 from = s.time;
+                next_k = s.sample + 1;
             }
             Item::Collisions(b) => {
                 if let Some(rb) = rebuild.as_mut() {
                     for k in 0..b.len() {
-                        if b.time[k] > t {
+                        let te = b.time[k];
+                        if te > t {
                             break 'outer;
+                        }
+                        // The engine synchronised every disk at each sample instant.
+                        while (next_k as f64) * dt <= te {
+                            rb.synchronise(next_k as f64 * dt);
+                            next_k += 1;
                         }
                         rb.apply(&b, k).map_err(inconsistent)?;
                     }

@@ -94,11 +94,24 @@ pub struct Recorder {
     acc: CycleAcc,
     finished: bool,
     counts: RecordSummary,
+    snapshot_every: u64,
 }
 
 impl Recorder {
     /// Create `path` (and its folder) and write the header, schemas, channels and provenance.
     pub fn create(path: &Path, scene: &Scene, mode: RecordMode) -> Result<Recorder, RecordError> {
+        Self::create_with(path, scene, mode, 1)
+    }
+
+    /// [`Recorder::create`], storing a snapshot at every `snapshot_every`-th sample only (and
+    /// at the start and end); readers rebuild the samples in between exactly.
+    pub fn create_with(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+    ) -> Result<Recorder, RecordError> {
+        let snapshot_every = snapshot_every.max(1);
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| RecordError::Io {
                 path: dir.to_path_buf(),
@@ -109,7 +122,8 @@ impl Recorder {
             path: path.to_path_buf(),
             why: e.to_string(),
         })?;
-        let info = RunInfo::new(scene, mode);
+        let mut info = RunInfo::new(scene, mode);
+        info.snapshot_every = snapshot_every;
         let (tx, rx) = sync_channel::<Msg>(8);
         let failed = Arc::new(Mutex::new(None));
         let writer = open_writer(BufWriter::with_capacity(1 << 20, file), &info).map_err(|e| {
@@ -144,6 +158,7 @@ impl Recorder {
             cycle: 0,
             acc: CycleAcc::default(),
             finished: false,
+            snapshot_every,
             counts: RecordSummary {
                 path: path.to_path_buf(),
                 ..Default::default()
@@ -342,6 +357,9 @@ impl Sink for Recorder {
         }
         self.acc.ke_sum += s.kinetic_energy();
         self.acc.samples += 1;
+        if s.index % self.snapshot_every != 0 {
+            return Flow::Continue;
+        }
         self.snapshot(s, false)
     }
 

@@ -83,6 +83,10 @@ class Rebuild:
         self.vx, self.vy = list(snap["vx"]), list(snap["vy"])
         self.t = [snap["time"]] * n
 
+    def synchronise(self, t):
+        for i in range(len(self.x)):
+            self.advance(i, t)
+
     def advance(self, i, t):
         dt = t - self.t[i]
         x = self.x[i] + self.vx[i] * dt
@@ -137,6 +141,7 @@ def main():
     started_from = None
     done = False
     channels = {}
+    next_k, dt = 0, None
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -144,6 +149,7 @@ def main():
             channels[channel.topic] = channels.get(channel.topic, 0) + 1
             if channel.topic == "/run":
                 run = json.loads(message.data)
+                dt = run["sample_interval"]
                 assert schema.encoding == "jsonschema"
             elif channel.topic == "/snapshots":
                 assert channel.message_encoding == "bincode-legacy"
@@ -152,6 +158,7 @@ def main():
                 if snap["time"] <= at and not done:
                     rebuild = Rebuild(run, snap)
                     started_from = snap["time"]
+                    next_k = snap["sample"] + 1
                 elif snap["time"] > at:
                     done = True
             elif channel.topic == "/collisions":
@@ -161,10 +168,17 @@ def main():
                     kinds[["disk_disk", "disk_lid", "disk_piston"][kind & 0x7F]] += 1
                     kinds["guarded"] += 1 if kind & 0x80 else 0
                     if rebuild is not None and not done and c["time"][k] <= at:
+                        # The engine synchronised every disk at each sample instant k*dt.
+                        while next_k * dt <= c["time"][k]:
+                            rebuild.synchronise(next_k * dt)
+                            next_k += 1
                         rebuild.apply(c["time"][k], kind, c["i"][k], c["j"][k],
                                       c["impact_speed"][k], c["restitution"][k])
                     elif c["time"][k] > at:
                         done = True
+    while next_k * dt <= at:
+        rebuild.synchronise(next_k * dt)
+        next_k += 1
     state = {"x": [], "y": [], "vx": [], "vy": []}
     for i in range(len(rebuild.x)):
         rebuild.advance(i, at)
