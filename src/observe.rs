@@ -43,6 +43,30 @@ pub struct CycleStats {
     pub samples: u64,
 }
 
+impl CycleStats {
+    /// Account one collision: wall momenta and hits, disk–disk count and virial, energies.
+    #[inline]
+    pub fn add(&mut self, c: &Collision, geometry: &Geometry) {
+        match c.kind {
+            CollisionKind::Disk => {
+                self.disk_collisions += 1;
+                self.energy_dissipated -= c.delta_ke;
+                self.virial += geometry.separation(c.pos_i, c.pos_j).dot(&c.impulse);
+            }
+            CollisionKind::Lid => {
+                self.lid_hits += 1;
+                self.lid_momentum -= c.impulse.y;
+                self.energy_dissipated -= c.delta_ke;
+            }
+            CollisionKind::Piston => {
+                self.piston_hits += 1;
+                self.piston_momentum += c.impulse.y;
+                self.energy_injected += c.delta_ke;
+            }
+        }
+    }
+}
+
 /// Mean and standard error.
 #[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
 pub struct Estimate {
@@ -125,19 +149,13 @@ pub struct Observer {
 
 impl Observer {
     pub fn new(scene: &Scene) -> Observer {
-        let (lid, frequency, height) = match scene.walls {
-            Walls::Vibrated { lid, drive } => (Some(lid), Some(drive.frequency), None),
-            Walls::Periodic { height } => (None, None, Some(height)),
+        let (lid, frequency) = match scene.walls {
+            Walls::Vibrated { lid, drive } => (Some(lid), Some(drive.frequency)),
+            Walls::Periodic { .. } => (None, None),
         };
         let block = frequency.map_or(scene.sample_interval, |f| 1.0 / f);
         Observer {
-            geometry: Geometry {
-                width: scene.width,
-                periodic_height: height,
-                diameter: scene.diameter,
-                mass: scene.mass,
-                gravity: scene.gravity,
-            },
+            geometry: scene.geometry(),
             lid,
             frequency,
             n: scene.count,
@@ -299,24 +317,7 @@ impl Sink for Observer {
         }
         self.guarded += c.guarded as u64;
         let geometry = self.geometry;
-        let b = self.block_mut(c.time);
-        match c.kind {
-            CollisionKind::Disk => {
-                b.disk_collisions += 1;
-                b.energy_dissipated -= c.delta_ke;
-                b.virial += geometry.separation(c.pos_i, c.pos_j).dot(&c.impulse);
-            }
-            CollisionKind::Lid => {
-                b.lid_hits += 1;
-                b.lid_momentum -= c.impulse.y;
-                b.energy_dissipated -= c.delta_ke;
-            }
-            CollisionKind::Piston => {
-                b.piston_hits += 1;
-                b.piston_momentum += c.impulse.y;
-                b.energy_injected += c.delta_ke;
-            }
-        }
+        self.block_mut(c.time).add(c, &geometry);
         Flow::Continue
     }
 

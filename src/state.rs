@@ -178,3 +178,19 @@ impl State {
         (0..self.len()).map(|i| m * g * self.at(i, t).0.y).sum()
     }
 }
+
+impl crate::scene::Scene {
+    /// The geometry disks move in.
+    pub fn geometry(&self) -> Geometry {
+        Geometry {
+            width: self.width,
+            periodic_height: match self.walls {
+                crate::scene::Walls::Periodic { height } => Some(height),
+                crate::scene::Walls::Vibrated { .. } => None,
+            },
+            diameter: self.diameter,
+            mass: self.mass,
+            gravity: self.gravity,
+        }
+    }
+}

@@ -9,9 +9,11 @@
 
 use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
 use super::{RecordError, RecordMode, RunInfo, CHUNK_SIZE, MESSAGE_ENCODING, SCHEMA_ENCODING};
-use crate::event::{Collision, CollisionKind, Sample};
+use crate::event::{Collision, Sample};
+use crate::observe::CycleStats;
 use crate::scene::{Scene, Walls};
 use crate::sink::{Flow, Sink};
+use crate::state::Geometry;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
@@ -50,20 +52,6 @@ pub struct RecordSummary {
     pub bytes: u64,
 }
 
-/// Per-cycle accumulators for the `/stats` channel.
-#[derive(Debug, Clone, Copy, Default)]
-struct CycleAcc {
-    lid_momentum: f64,
-    piston_momentum: f64,
-    lid_hits: u64,
-    piston_hits: u64,
-    disk_collisions: u64,
-    ke_sum: f64,
-    samples: u64,
-    injected: f64,
-    dissipated: f64,
-}
-
 #[derive(Serialize)]
 struct CycleJson {
     cycle: u64,
@@ -91,7 +79,8 @@ pub struct Recorder {
     block: f64,
     width: f64,
     cycle: u64,
-    acc: CycleAcc,
+    acc: CycleStats,
+    geometry: Geometry,
     finished: bool,
     counts: RecordSummary,
     snapshot_every: u64,
@@ -156,7 +145,8 @@ impl Recorder {
             block,
             width: scene.width,
             cycle: 0,
-            acc: CycleAcc::default(),
+            acc: CycleStats::default(),
+            geometry: scene.geometry(),
             finished: false,
             snapshot_every,
             counts: RecordSummary {
@@ -215,14 +205,14 @@ impl Recorder {
             rate_piston: a.piston_hits as f64 / dt,
             disk_collisions: a.disk_collisions,
             kinetic_energy: if a.samples > 0 {
-                a.ke_sum / a.samples as f64
+                a.temperature_sum / a.samples as f64
             } else {
                 0.0
             },
-            energy_injected: a.injected,
-            energy_dissipated: a.dissipated,
+            energy_injected: a.energy_injected,
+            energy_dissipated: a.energy_dissipated,
         };
-        self.acc = CycleAcc::default();
+        self.acc = CycleStats::default();
         self.cycle += 1;
         self.counts.stats += 1;
         let json = serde_json::to_string(&json).unwrap_or_default();
@@ -312,23 +302,7 @@ impl Sink for Recorder {
         debug_assert_eq!(c.index, self.next_index);
         self.next_index += 1;
         self.counts.collisions += 1;
-        let a = &mut self.acc;
-        match c.kind {
-            CollisionKind::Disk => {
-                a.disk_collisions += 1;
-                a.dissipated -= c.delta_ke;
-            }
-            CollisionKind::Lid => {
-                a.lid_hits += 1;
-                a.lid_momentum -= c.impulse.y;
-                a.dissipated -= c.delta_ke;
-            }
-            CollisionKind::Piston => {
-                a.piston_hits += 1;
-                a.piston_momentum += c.impulse.y;
-                a.injected += c.delta_ke;
-            }
-        }
+        self.acc.add(c, &self.geometry);
         if self.mode != RecordMode::All {
             return Flow::Continue;
         }
@@ -355,7 +329,7 @@ impl Sink for Recorder {
                 return Flow::Stop;
             }
         }
-        self.acc.ke_sum += s.kinetic_energy();
+        self.acc.temperature_sum += s.kinetic_energy();
         self.acc.samples += 1;
         if s.index % self.snapshot_every != 0 {
             return Flow::Continue;
