@@ -22,11 +22,20 @@ pub(super) struct Lean {
     pub w: Real,
     /// Height of a periodic-in-y box (unused without periodic y).
     pub h: Real,
+    /// `0.5·w` and `0.5·h`, as `nearest_shift` computes them.
+    pub hw: Real,
+    pub hh: Real,
 }
 
 impl Lean {
     /// Contact time of `di` and `dj` (absolute, s), or +∞: `pair_contact(.., Nearest, ..)` with
     /// gravity 0 and `None` mapped to +∞. `PY`: the box is periodic in y.
+    ///
+    /// The hot path covers partners whose nearest image is the stored one (separation at
+    /// `now` within half a box on each periodic axis: every pair except those straddling a
+    /// periodic edge), where `pair_contact`'s shift is 0 and `r − 0 = r` exactly. The rest
+    /// take [`Lean::contact_shifted`], out of line: its `round` is a libm call, which made the
+    /// compiler spill the hot path's registers around it (~70 → ~45 instructions a pair).
     #[inline(always)]
     pub fn contact<const PY: bool>(&self, di: &Disk, dj: &Disk) -> Real {
         let (ti, tj) = (di.t, dj.t);
@@ -39,12 +48,22 @@ impl Lean {
         let rx = (di.pos.x + di.vel.x * dti) - (dj.pos.x + dj.vel.x * dtj);
         let ry = (di.pos.y + di.vel.y * dti) - (dj.pos.y + dj.vel.y * dtj);
         let s = self.now - t0;
-        let dx = rx - nearest_shift(rx + vx * s, self.w);
-        let dy = if PY {
-            ry - nearest_shift(ry + vy * s, self.h)
-        } else {
-            ry - 0.0
+        let ex = rx + vx * s;
+        // `nearest_shift` is 0 exactly when neither `ex > half` nor `ex < −half`.
+        let shifted_x = ex > self.hw || ex < -self.hw;
+        let shifted_y = PY && {
+            let ey = ry + vy * s;
+            ey > self.hh || ey < -self.hh
         };
+        if shifted_x || shifted_y {
+            return self.contact_shifted::<PY>(t0, rx, ry, vx, vy);
+        }
+        self.solve(t0, rx, ry, vx, vy)
+    }
+
+    /// The end of `pair_contact`'s `solve` for the chosen image (dx, dy).
+    #[inline(always)]
+    fn solve(&self, t0: Real, dx: Real, dy: Real, vx: Real, vy: Real) -> Real {
         let b = dx * vx + dy * vy;
         if !(b < 0.0) {
             return Real::INFINITY;
@@ -59,6 +78,27 @@ impl Lean {
             return Real::INFINITY;
         }
         (t0 + c0 / (disc.sqrt() - b)).max(self.now)
+    }
+
+    /// A pair straddling a periodic edge: `pair_contact`'s shifts, then `solve`.
+    #[cold]
+    #[inline(never)]
+    fn contact_shifted<const PY: bool>(
+        &self,
+        t0: Real,
+        rx: Real,
+        ry: Real,
+        vx: Real,
+        vy: Real,
+    ) -> Real {
+        let s = self.now - t0;
+        let dx = rx - nearest_shift(rx + vx * s, self.w);
+        let dy = if PY {
+            ry - nearest_shift(ry + vy * s, self.h)
+        } else {
+            ry - 0.0
+        };
+        self.solve(t0, dx, dy, vx, vy)
     }
 }
 
@@ -155,6 +195,8 @@ mod tests {
                 sigma2: sigma * sigma,
                 w: g.width,
                 h,
+                hw: 0.5 * g.width,
+                hh: 0.5 * h,
             };
             let want = pair_contact(&g, Images::Nearest, &di, &dj, sigma * sigma, now)
                 .unwrap_or(Real::INFINITY);

@@ -553,11 +553,15 @@ impl Engine {
     /// first found, as the generic scan does).
     #[inline(always)]
     fn scan_lean(&self, i: usize, di: &Disk, cells: &[u32], best: Pending) -> Pending {
+        let w = self.state.geometry.width;
+        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
         let k = lean::Lean {
             now: self.now,
             sigma2: self.sigma2,
-            w: self.state.geometry.width,
-            h: self.state.geometry.periodic_height.unwrap_or(0.0),
+            w,
+            h,
+            hw: 0.5 * w,
+            hh: 0.5 * h,
         };
         let (bt, bj) = if self.cells.periodic_y {
             self.scan_lean_in::<true>(&k, i, di, cells, best.t)
