@@ -198,47 +198,49 @@ fn default_scene_prints_as_toml_that_reads_back() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Ctrl-C (SIGINT) stops a long run cleanly, still prints what it measured, and leaves a
+/// Ctrl-C (SIGINT) or SIGTERM stops a long run cleanly, still prints what it measured, and leaves a
 /// complete recording that `vibrobox inspect` verifies.
 #[cfg(unix)]
 #[test]
-fn sigint_stops_cleanly_prints_results_and_finishes_the_recording() {
-    let dir = std::env::temp_dir().join(format!("vibrobox-cli-int-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let rec = dir.join("interrupted.mcap");
-    let child = vibrobox()
-        .args([
-            "simulate",
-            "--cycles",
-            "100000",
-            "--skip-cycles",
-            "1",
-            "--json",
-            "--out",
-        ])
-        .arg(&rec)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["stopped"], serde_json::Value::Bool(true));
-    assert!(v["collisions"]["total"].as_u64().unwrap() > 0);
-    let check = vibrobox().arg("inspect").arg(&rec).output().unwrap();
-    let text = String::from_utf8_lossy(&check.stdout);
-    assert!(check.status.success(), "inspect: {text}");
-    assert!(text.contains("OK"), "{text}");
-    std::fs::remove_dir_all(&dir).ok();
+fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = std::env::temp_dir().join(format!("vibrobox-cli-int-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rec = dir.join("interrupted.mcap");
+        let child = vibrobox()
+            .args([
+                "simulate",
+                "--cycles",
+                "100000",
+                "--skip-cycles",
+                "1",
+                "--json",
+                "--out",
+            ])
+            .arg(&rec)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let status = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["stopped"], serde_json::Value::Bool(true));
+        assert!(v["collisions"]["total"].as_u64().unwrap() > 0);
+        let check = vibrobox().arg("inspect").arg(&rec).output().unwrap();
+        let text = String::from_utf8_lossy(&check.stdout);
+        assert!(check.status.success(), "inspect: {text}");
+        assert!(text.contains("OK"), "{text}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -115,40 +115,72 @@ fn same_scene_and_seed_give_byte_identical_files() {
 }
 
 /// A file cut anywhere is read up to its last complete chunk: never a panic, the damage
-/// reported with its byte offset, and everything before it replayed exactly.
+/// reported with its byte offset, and at least every collision of every chunk that ends before
+/// the cut replayed (counted independently from the full file's chunk index); the reader
+/// streams a chunk as it decompresses, so part of the cut chunk is recovered too.
 #[test]
-fn truncated_recordings_are_read_up_to_the_damage() {
+fn truncated_recordings_recover_every_complete_chunk() {
     let scene = vibrated(150, 40);
     let path = tmp("full.mcap");
     record(&scene, &path, RecordMode::All);
     let bytes = std::fs::read(&path).unwrap();
     let full = record::replay(&path, &mut ()).unwrap();
-    let mut last = 0;
+    // Collisions per chunk, from the summary of the intact file.
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    let mut chunks: Vec<(u64, u64, u64)> = Vec::new(); // (start, end offset, collisions)
+    for ci in &summary.chunk_indexes {
+        let mut n = 0;
+        for m in summary.stream_chunk(&bytes, ci).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic == "/collisions" {
+                n += record::schema::decode_collisions(&m.data).unwrap().len() as u64;
+            }
+        }
+        chunks.push((
+            ci.chunk_start_offset,
+            ci.chunk_start_offset + ci.chunk_length,
+            n,
+        ));
+    }
+    assert!(
+        chunks.len() >= 4,
+        "the test needs several chunks, got {}",
+        chunks.len()
+    );
+    assert_eq!(chunks.iter().map(|c| c.2).sum::<u64>(), full.collisions);
     let cuts = 60;
     for k in 1..cuts {
         let cut = bytes.len() * k / cuts;
+        let complete: u64 = chunks
+            .iter()
+            .filter(|c| c.1 <= cut as u64)
+            .map(|c| c.2)
+            .sum();
+        let begun: u64 = chunks
+            .iter()
+            .filter(|c| c.0 < cut as u64)
+            .map(|c| c.2)
+            .sum();
         let p = tmp("cut.mcap");
         std::fs::write(&p, &bytes[..cut]).unwrap();
         match record::replay(&p, &mut ()) {
             Ok(r) => {
-                assert!(
-                    r.damage.is_some(),
-                    "cut at {cut} of {} not reported",
-                    bytes.len()
-                );
+                let damage = r
+                    .damage
+                    .as_deref()
+                    .unwrap_or_else(|| panic!("cut at {cut} of {} not reported", bytes.len()));
+                assert!(damage.contains("damaged at byte"), "{damage}");
                 assert!(r.mismatches.is_empty());
-                assert!(r.collisions <= full.collisions);
-                assert!(r.collisions >= last, "a longer prefix never recovers less");
-                last = r.collisions;
+                assert!(
+                    (complete..=begun).contains(&r.collisions),
+                    "cut at {cut}: recovered {} collisions, complete chunks hold {complete}, begun ones {begun}",
+                    r.collisions
+                );
             }
-            // Cut inside the header or the /run message: refused, with a reason.
-            Err(e) => assert!(cut < 4096, "cut at {cut}: {e}"),
+            // Cut inside the first chunk (the one holding /run): refused, with a reason.
+            Err(e) => assert!((cut as u64) < chunks[0].1, "cut at {cut}: {e}"),
         }
     }
-    assert!(
-        last > full.collisions / 2,
-        "most of the run is recovered from a 98% prefix"
-    );
     // Flipped bytes in the middle: a CRC or decode error, reported, no panic.
     let mut bad = bytes.clone();
     let mid = bad.len() / 2;
