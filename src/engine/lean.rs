@@ -61,23 +61,31 @@ impl Lean {
         self.solve(t0, rx, ry, vx, vy)
     }
 
-    /// The end of `pair_contact`'s `solve` for the chosen image (dx, dy).
+    /// The end of `pair_contact`'s `solve` for the chosen image (dx, dy), without branches:
+    /// whether a pair approaches (`b < 0`) and whether it meets (`disc ≥ 0`) are coin flips the
+    /// branch predictor loses, while the square root and division of a rejected pair cost
+    /// little next to a misprediction. The selects pick exactly what the branches picked
+    /// (values computed for a rejected pair, NaN included, are discarded).
     #[inline(always)]
     fn solve(&self, t0: Real, dx: Real, dy: Real, vx: Real, vy: Real) -> Real {
         let b = dx * vx + dy * vy;
-        if !(b < 0.0) {
-            return Real::INFINITY;
-        }
         let c0 = (dx * dx + dy * dy) - self.sigma2;
-        if c0 <= 0.0 {
-            return t0.max(self.now);
-        }
         let v2 = vx * vx + vy * vy;
         let disc = b * b - v2 * c0;
-        if disc < 0.0 {
-            return Real::INFINITY;
+        let t = (t0 + c0 / (disc.sqrt() - b)).max(self.now);
+        let overlapped = t0.max(self.now);
+        let hit = if c0 <= 0.0 {
+            overlapped
+        } else if disc < 0.0 {
+            Real::INFINITY
+        } else {
+            t
+        };
+        if b < 0.0 {
+            hit
+        } else {
+            Real::INFINITY
         }
-        (t0 + c0 / (disc.sqrt() - b)).max(self.now)
     }
 
     /// A pair straddling a periodic edge: `pair_contact`'s shifts, then `solve`.
