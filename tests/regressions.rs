@@ -56,3 +56,40 @@ fn long_flight_meets_the_partner_not_its_periodic_image() {
         );
     }
 }
+
+/// Overlaps never grow: over long dense runs (a vibrated n = 10 bed, ~1.5 M collisions; elastic
+/// disks at area fraction 0.6, ~2 M collisions) the largest overlap at any contact stays at
+/// round-off, below 1e-12 m (5e-10 of a diameter), in the second half as in the first.
+#[test]
+fn overlaps_stay_at_round_off_over_long_dense_runs() {
+    use vibrobox::observe::Observer;
+    use vibrobox::scene::DEFAULT_SCENE_TOML;
+    let vibrated = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &["particles.layers=10".into(), "run.cycles=120".into()],
+    )
+    .unwrap();
+    let dense = Scene::from_toml(
+        "[particles]\ncount = 2000\n[box]\nkind = \"periodic\"\narea_fraction = 0.6\n[restitution]\nlaw = \"elastic\"\n\
+         [run]\ntime = 0.3\nsample_interval = 0.01\n",
+    )
+    .unwrap();
+    for scene in [vibrated, dense] {
+        let mut e = Engine::new(&scene).unwrap();
+        let half = 0.5 * scene.duration;
+        let mut first = Observer::new(&scene);
+        e.run(half, &mut first).unwrap();
+        let mut second = Observer::new(&scene);
+        e.run(scene.duration, &mut second).unwrap();
+        let (a, b) = (
+            first.measurements().max_overlap,
+            second.measurements().max_overlap,
+        );
+        let n = e.stats().total_collisions();
+        assert!(n > 1_000_000, "only {n} collisions");
+        assert!(
+            a < 1e-12 && b < 1e-12,
+            "largest overlap {a:e} m then {b:e} m over {n} collisions"
+        );
+    }
+}
