@@ -179,7 +179,7 @@ impl EventQueue {
     }
 
     /// Take particle `i` out of wherever it is.
-    #[inline]
+    #[inline(always)]
     fn unlink(&mut self, i: u32) {
         let loc = self.node[i as usize].loc;
         match loc {
@@ -210,7 +210,7 @@ impl EventQueue {
     }
 
     /// File particle `i` (whose key is set) by its bucket.
-    #[inline]
+    #[inline(always)]
     fn file(&mut self, i: u32) {
         let key = self.node[i as usize].key;
         if key == Real::INFINITY.to_bits() {
