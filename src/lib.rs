@@ -16,6 +16,7 @@
 //! The engine does no I/O. Everything downstream of the event stream is shared by a live run
 //! and a replay.
 
+pub mod analyze;
 pub mod bench;
 pub mod drive;
 pub mod engine;

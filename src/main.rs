@@ -40,6 +40,33 @@ enum Command {
     Inspect(InspectArgs),
     /// Print every disk at time T, rebuilt from a recording.
     State(StateArgs),
+    /// Recompute the paper's quantities from a recording: pressures, rates, temperature, and
+    /// kinetic energy against phase and height (from the exact state at those instants).
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(Args)]
+struct AnalyzeArgs {
+    /// The recording (.mcap).
+    file: PathBuf,
+    /// Transient cycles left out (default: the recorded scene's).
+    #[arg(long)]
+    skip_cycles: Option<f64>,
+    /// Phases of the height profiles, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.3, 2.0 / 3.0])]
+    phases: Vec<f64>,
+    /// Strip height for the profiles (m).
+    #[arg(long, default_value_t = 2e-3)]
+    strip: f64,
+    /// Phase bins of the kinetic energy against phase.
+    #[arg(long, default_value_t = 50)]
+    phase_bins: usize,
+    /// Print the report as JSON (same keys as `simulate --json`, plus the profiles).
+    #[arg(long)]
+    json: bool,
+    /// Write CSV tables into this folder.
+    #[arg(long)]
+    csv: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -481,6 +508,133 @@ fn inspect(args: InspectArgs) -> Result<()> {
     Ok(())
 }
 
+fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
+    for &p in &args.phases {
+        if !(0.0..1.0).contains(&p) {
+            anyhow::bail!("--phases: each phase must be in [0, 1), found {p}");
+        }
+    }
+    if !(args.strip.is_finite() && args.strip > 0.0) {
+        anyhow::bail!(
+            "--strip: expected a strip height > 0 m, found {}",
+            args.strip
+        );
+    }
+    if args.phase_bins == 0 {
+        anyhow::bail!("--phase-bins: expected at least 1");
+    }
+    let opts = vibrobox::analyze::AnalyzeOptions {
+        skip_cycles: args.skip_cycles,
+        profile_phases: args.phases.clone(),
+        strip: args.strip,
+        phase_bins: args.phase_bins,
+    };
+    let start = Instant::now();
+    let r = vibrobox::analyze::analyze(&args.file, &opts).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(dir) = &args.csv {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut t = String::from("phase,kinetic_energy_J,kinetic_energy_over_V_Jspm\n");
+        for k in 0..r.phase.len() {
+            t += &format!(
+                "{},{:e},{:e}\n",
+                r.phase[k], r.kinetic_vs_phase[k], r.kinetic_vs_phase_over_v[k]
+            );
+        }
+        std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
+        for p in &r.profiles {
+            let mut t = String::from("y_m,disks,kinetic_J,hydrodynamic_J,thermal_J\n");
+            for k in 0..p.y.len() {
+                t += &format!(
+                    "{:e},{:e},{:e},{:e},{:e}\n",
+                    p.y[k], p.density[k], p.kinetic[k], p.hydrodynamic[k], p.thermal[k]
+                );
+            }
+            std::fs::write(dir.join(format!("profile_phase_{:.3}.csv", p.phase)), t)?;
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    let m = &r.measured;
+    println!(
+        "vibrobox analyze {} ({:.2} cycles measured, {:.3} s wall)",
+        args.file.display(),
+        m.measured_cycles,
+        wall
+    );
+    let row = |name: &str, key: &str, val: String, unit: &str| {
+        println!("  {name:<34} {key:<18} {val} {unit}")
+    };
+    row(
+        "pressure on lid",
+        "pressure_lid",
+        pm(m.pressure_lid, m.pressure_lid_err),
+        "N/m",
+    );
+    row(
+        "pressure on piston",
+        "pressure_piston",
+        pm(m.pressure_piston, m.pressure_piston_err),
+        "N/m",
+    );
+    row(
+        "lid collision rate C_up",
+        "rate_lid",
+        pm(m.rate_lid, m.rate_lid_err),
+        "1/s",
+    );
+    row(
+        "piston collision rate C_low",
+        "rate_piston",
+        pm(m.rate_piston, m.rate_piston_err),
+        "1/s",
+    );
+    row(
+        "mean impulse per lid hit",
+        "mean_impulse_lid",
+        pm(m.mean_impulse_lid, f64::NAN),
+        "kg·m/s",
+    );
+    row(
+        "granular temperature T",
+        "temperature",
+        pm(m.temperature, m.temperature_err),
+        "J",
+    );
+    let ke = &r.kinetic_vs_phase;
+    let (imax, kmax) = ke
+        .iter()
+        .enumerate()
+        .fold((0, f64::MIN), |a, (i, &k)| if k > a.1 { (i, k) } else { a });
+    let kmin = ke.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "\n  kinetic energy against phase: max {:.4e} J at φ = {:.2}, min {:.4e} J (swing ×{:.2})",
+        kmax,
+        r.phase[imax],
+        kmin,
+        kmax / kmin
+    );
+    for p in &r.profiles {
+        let (k, kv) = p
+            .kinetic
+            .iter()
+            .enumerate()
+            .fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        let hyd: f64 = p.hydrodynamic.iter().sum();
+        let tot: f64 = p.kinetic.iter().sum();
+        println!(
+            "  profile at φ = {:.3}: peak {:.3e} J at y = {:.1} mm; hydrodynamic share {:.2}",
+            p.phase,
+            kv,
+            1e3 * p.y[k],
+            hyd / tot
+        );
+    }
+    Ok(())
+}
+
 fn state_cmd(args: StateArgs) -> Result<()> {
     let (state, from) =
         record::reader::state_at(&args.file, args.at).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -810,6 +964,7 @@ fn main() {
         Command::Bench(a) => bench(a),
         Command::Inspect(a) => inspect(a),
         Command::State(a) => state_cmd(a),
+        Command::Analyze(a) => analyze_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

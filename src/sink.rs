@@ -26,6 +26,11 @@ pub trait Sink {
     /// The end of the run, with the final state.
     #[inline]
     fn end(&mut self, _s: &Sample) {}
+    /// A probe: the exact state at an instant a consumer asked for (replays only). Unlike a
+    /// sample, the disks are *not* synchronised: read them with `State::wrapped_at(i, time)`
+    /// and `State::kinetic_energy_at(time)`.
+    #[inline]
+    fn probe(&mut self, _s: &Sample) {}
 }
 
 impl Sink for () {}
@@ -42,6 +47,9 @@ impl<S: Sink + ?Sized> Sink for &mut S {
     fn end(&mut self, s: &Sample) {
         (**self).end(s)
     }
+    fn probe(&mut self, s: &Sample) {
+        (**self).probe(s)
+    }
 }
 
 impl<S: Sink + ?Sized> Sink for Box<S> {
@@ -55,6 +63,9 @@ impl<S: Sink + ?Sized> Sink for Box<S> {
     }
     fn end(&mut self, s: &Sample) {
         (**self).end(s)
+    }
+    fn probe(&mut self, s: &Sample) {
+        (**self).probe(s)
     }
 }
 
@@ -85,6 +96,10 @@ impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
     fn end(&mut self, s: &Sample) {
         self.0.end(s);
         self.1.end(s);
+    }
+    fn probe(&mut self, s: &Sample) {
+        self.0.probe(s);
+        self.1.probe(s);
     }
 }
 
@@ -163,6 +178,11 @@ impl<S: Sink> Sink for Option<S> {
     fn end(&mut self, s: &Sample) {
         if let Some(k) = self {
             k.end(s)
+        }
+    }
+    fn probe(&mut self, s: &Sample) {
+        if let Some(k) = self {
+            k.probe(s)
         }
     }
 }

@@ -374,7 +374,28 @@ pub fn replay<S: Sink>(path: &Path, sink: &mut S) -> Result<Replay, RecordError>
 
 /// [`replay`] on an open reader.
 pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Replay, RecordError> {
+    replay_with_probes(reader, &[], sink)
+}
+
+/// [`replay_reader`], also handing `sink.probe` the exact state at each of `probes` (sorted
+/// times, s): the state after every collision before that instant, disks not synchronised.
+pub fn replay_with_probes<S: Sink>(
+    reader: &mut Reader,
+    probes: &[f64],
+    sink: &mut S,
+) -> Result<Replay, RecordError> {
     let (geometry, drive) = geometry_of(&reader.info);
+    let mut next_probe = 0usize;
+    let probe = |rb: &Rebuild, t: f64, sink: &mut S| {
+        let s = Sample {
+            index: u64::MAX,
+            time: t,
+            state: &rb.state,
+            piston: drive.map(|d| d.state(t)),
+            phase: drive.map(|d| d.phase(t)),
+        };
+        sink.probe(&s);
+    };
     let lid = reader.info.lid;
     let dt = reader.info.sample_interval;
     let with_collisions = reader.info.record == RecordMode::All;
@@ -473,6 +494,12 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                 out.snapshots += 1;
                 out.end = s.time;
                 let rb = rebuild.as_ref().expect("set above");
+                while next_probe < probes.len() && probes[next_probe] <= s.time {
+                    if probes[next_probe] >= out.start {
+                        probe(rb, probes[next_probe], sink);
+                    }
+                    next_probe += 1;
+                }
                 if s.is_final == 1 {
                     out.complete = true;
                     let sample = Sample {
@@ -504,6 +531,10 @@ pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Repla
                 }
                 for k in 0..b.len() {
                     let te = b.time[k];
+                    while next_probe < probes.len() && probes[next_probe] < te {
+                        probe(rb, probes[next_probe], sink);
+                        next_probe += 1;
+                    }
                     if catch_up!(rb, |_k: u64, t: f64| t <= te) {
                         out.stopped = true;
                         return Ok(out);

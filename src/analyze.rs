@@ -1,0 +1,410 @@
+//! Replay analysis (in progress): phase- and height-resolved kinetic energy from the exact
+//! state at chosen instants, rebuilt from a recording (see [`crate::record::reader::replay_with_probes`]).
+//!
+//! - Kinetic energy against drive phase φ, averaged over cycles (McNamara & Falcon, Fig. 9).
+//! - Kinetic energy and density against height at chosen phases, in strips: each disk's share
+//!   of a strip is the exact area of the disk inside it, so a disk straddling a boundary is
+//!   split by circular-segment areas (Fig. 10).
+//! - Per strip, the split into hydrodynamic energy ½·|Σ w·m·v|² / Σ w·m (from the strip's mean
+//!   velocity) and thermal energy (the rest) (Fig. 11).
+
+use crate::event::Sample;
+use crate::sink::Sink;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// Area of a disk of radius `r` centred at height `yc` that lies below the line y = `a`.
+pub fn area_below(yc: f64, r: f64, a: f64) -> f64 {
+    let h = a - (yc - r); // height of the segment from the disk's bottom
+    if h <= 0.0 {
+        return 0.0;
+    }
+    if h >= 2.0 * r {
+        return PI * r * r;
+    }
+    // Circular segment of height h: r²·acos((r − h)/r) − (r − h)·√(2rh − h²).
+    let c = r - h;
+    r * r * (c / r).clamp(-1.0, 1.0).acos() - c * (2.0 * r * h - h * h).max(0.0).sqrt()
+}
+
+/// Fraction of a disk's area between y = `a` and y = `b` (a < b).
+pub fn fraction_between(yc: f64, r: f64, a: f64, b: f64) -> f64 {
+    (area_below(yc, r, b) - area_below(yc, r, a)) / (PI * r * r)
+}
+
+/// Strip accumulators at one instant, or summed over instants.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Strips {
+    /// Lower edge of strip 0 (m) and strip height (m).
+    pub y0: f64,
+    pub dy: f64,
+    /// Σ area fractions (disks per strip).
+    pub count: Vec<f64>,
+    /// Σ w·½·m·|v|² (J).
+    pub kinetic: Vec<f64>,
+    /// Σ of the per-instant hydrodynamic energies ½·|Σ w m v|²/Σ w m (J).
+    pub hydrodynamic: Vec<f64>,
+    /// Instants summed.
+    pub instants: u64,
+}
+
+impl Strips {
+    pub fn new(y0: f64, y1: f64, dy: f64) -> Strips {
+        let n = ((y1 - y0) / dy).ceil().max(1.0) as usize;
+        Strips {
+            y0,
+            dy,
+            count: vec![0.0; n],
+            kinetic: vec![0.0; n],
+            hydrodynamic: vec![0.0; n],
+            instants: 0,
+        }
+    }
+
+    /// Add one instant: disk centres `y`, velocities `v` (pairs), radius `r`, mass `m`.
+    pub fn add_instant(&mut self, y: &[f64], v: &[(f64, f64)], r: f64, m: f64) {
+        let n = self.count.len();
+        let mut mass = vec![0.0; n];
+        let mut px = vec![0.0; n];
+        let mut py = vec![0.0; n];
+        for (k, &yc) in y.iter().enumerate() {
+            let (vx, vy) = v[k];
+            let ke = 0.5 * m * (vx * vx + vy * vy);
+            let lo = (((yc - r - self.y0) / self.dy).floor().max(0.0)) as usize;
+            let hi = ((((yc + r - self.y0) / self.dy).floor()) as usize).min(n - 1);
+            for s in lo..=hi {
+                let a = self.y0 + s as f64 * self.dy;
+                let w = fraction_between(yc, r, a, a + self.dy);
+                if w <= 0.0 {
+                    continue;
+                }
+                self.count[s] += w;
+                self.kinetic[s] += w * ke;
+                mass[s] += w * m;
+                px[s] += w * m * vx;
+                py[s] += w * m * vy;
+            }
+        }
+        for s in 0..n {
+            if mass[s] > 0.0 {
+                self.hydrodynamic[s] += 0.5 * (px[s] * px[s] + py[s] * py[s]) / mass[s];
+            }
+        }
+        self.instants += 1;
+    }
+
+    /// Thermal energy per strip: kinetic − hydrodynamic.
+    pub fn thermal(&self) -> Vec<f64> {
+        self.kinetic
+            .iter()
+            .zip(&self.hydrodynamic)
+            .map(|(k, h)| k - h)
+            .collect()
+    }
+}
+
+/// Kinetic energy against phase, and strip profiles at chosen phases, from probes.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhaseProfiles {
+    /// Phases at which the total kinetic energy is averaged over cycles.
+    pub phases: Vec<f64>,
+    /// Σ over cycles of the total kinetic energy at each phase (J), and the cycles summed.
+    pub kinetic_sum: Vec<f64>,
+    pub cycles: Vec<u64>,
+    /// Phases with strip profiles, and their accumulators.
+    pub profile_phases: Vec<f64>,
+    pub profiles: Vec<Strips>,
+    #[serde(skip)]
+    frequency: f64,
+    #[serde(skip)]
+    radius: f64,
+    #[serde(skip)]
+    mass: f64,
+}
+
+impl PhaseProfiles {
+    /// `phases`: where to sample KE(φ); `profile_phases`: where to take strip profiles over
+    /// [y0, y1] in strips of `dy`.
+    pub fn new(
+        frequency: f64,
+        radius: f64,
+        mass: f64,
+        phases: Vec<f64>,
+        profile_phases: Vec<f64>,
+        y0: f64,
+        y1: f64,
+        dy: f64,
+    ) -> Self {
+        let n = phases.len();
+        let profiles = profile_phases
+            .iter()
+            .map(|_| Strips::new(y0, y1, dy))
+            .collect();
+        PhaseProfiles {
+            phases,
+            kinetic_sum: vec![0.0; n],
+            cycles: vec![0; n],
+            profile_phases,
+            profiles,
+            frequency,
+            radius,
+            mass,
+        }
+    }
+
+    /// Probe times for cycles `first..last` (sorted).
+    pub fn probe_times(&self, first: u64, last: u64) -> Vec<f64> {
+        let mut t: Vec<f64> = (first..last)
+            .flat_map(|c| {
+                self.phases
+                    .iter()
+                    .chain(&self.profile_phases)
+                    .map(move |&p| (c as f64 + p) / self.frequency)
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t.dedup();
+        t
+    }
+
+    /// Mean total kinetic energy at each phase (J).
+    pub fn kinetic_mean(&self) -> Vec<f64> {
+        self.kinetic_sum
+            .iter()
+            .zip(&self.cycles)
+            .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+            .collect()
+    }
+}
+
+fn phase_matches(p: f64, q: f64) -> bool {
+    let d = (p - q).abs();
+    d < 1e-9 || (1.0 - d) < 1e-9
+}
+
+impl Sink for PhaseProfiles {
+    fn probe(&mut self, s: &Sample) {
+        let phase = (self.frequency * s.time).rem_euclid(1.0);
+        let n = s.state.len();
+        for (k, &p) in self.phases.iter().enumerate() {
+            if phase_matches(phase, p) {
+                self.kinetic_sum[k] += s.state.kinetic_energy_at(s.time);
+                self.cycles[k] += 1;
+            }
+        }
+        for (k, &p) in self.profile_phases.iter().enumerate() {
+            if phase_matches(phase, p) {
+                let mut ys = Vec::with_capacity(n);
+                let mut vs = Vec::with_capacity(n);
+                for i in 0..n {
+                    let (pos, vel) = s.state.wrapped_at(i, s.time);
+                    ys.push(pos.y);
+                    vs.push((vel.x, vel.y));
+                }
+                self.profiles[k].add_instant(&ys, &vs, self.radius, self.mass);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Segment areas against numerical integration of the chord length 2√(r² − (y − yc)²).
+    #[test]
+    fn segment_area_matches_numerical_integration() {
+        let (r, yc) = (1e-3, 0.01);
+        for &a in &[0.0089f64, 0.0093, 0.0099, 0.01, 0.01037, 0.0109, 0.0112] {
+            let n = 200_000;
+            let lo = yc - r;
+            let hi = a.min(yc + r);
+            let mut s = 0.0;
+            if hi > lo {
+                let h = (hi - lo) / n as f64;
+                for k in 0..n {
+                    let y = lo + (k as f64 + 0.5) * h;
+                    s += 2.0 * (r * r - (y - yc).powi(2)).max(0.0).sqrt() * h;
+                }
+            }
+            let got = area_below(yc, r, a);
+            assert!((got - s).abs() < 1e-6 * PI * r * r, "a = {a}: {got} vs {s}");
+        }
+    }
+
+    /// A disk straddling a strip boundary is split by exact segment areas, and the shares of
+    /// any disk sum to its whole energy.
+    #[test]
+    fn shares_sum_to_the_disk_energy_and_follow_segment_areas() {
+        let mut st = Strips::new(0.0, 0.02, 2e-3);
+        let r = 1e-3;
+        // Centre 0.3 mm above the boundary at 4 mm.
+        st.add_instant(&[0.0043], &[(0.3, -0.4)], r, 3e-5);
+        let ke = 0.5 * 3e-5 * 0.25;
+        let total: f64 = st.kinetic.iter().sum();
+        assert!((total - ke).abs() < 1e-15 * ke.max(1.0) + 1e-18);
+        let below = area_below(0.0043, r, 0.004) / (PI * r * r);
+        assert!(
+            (st.kinetic[1] - below * ke).abs() < 1e-18,
+            "strip below gets the lower segment"
+        );
+        assert!((st.kinetic[2] - (1.0 - below) * ke).abs() < 1e-18);
+        assert!((st.count.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+    }
+
+    /// Hydrodynamic + thermal = total; hydrodynamic is zero for opposite equal velocities and
+    /// total for a block moving together.
+    #[test]
+    fn hydrodynamic_thermal_split() {
+        let r = 1e-3;
+        let m = 3e-5;
+        let mut opposite = Strips::new(0.0, 0.01, 2e-3);
+        opposite.add_instant(&[0.005, 0.005], &[(0.7, -0.2), (-0.7, 0.2)], r, m);
+        let mut block = Strips::new(0.0, 0.01, 2e-3);
+        block.add_instant(&[0.005, 0.005, 0.005], &[(0.5, 1.0); 3], r, m);
+        for s in 0..opposite.count.len() {
+            assert!(
+                opposite.hydrodynamic[s].abs() < 1e-20,
+                "opposite velocities have no mean flow"
+            );
+            assert!((block.hydrodynamic[s] - block.kinetic[s]).abs() <= 1e-15 * block.kinetic[s]);
+            let th = opposite.thermal();
+            assert!((th[s] + opposite.hydrodynamic[s] - opposite.kinetic[s]).abs() < 1e-20);
+        }
+    }
+}
+
+/// Options of `vibrobox analyze`.
+#[derive(Debug, Clone)]
+pub struct AnalyzeOptions {
+    /// Transient cycles to leave out (default: the recording's scene).
+    pub skip_cycles: Option<f64>,
+    /// Phases of the height profiles.
+    pub profile_phases: Vec<f64>,
+    /// Strip height (m).
+    pub strip: f64,
+    /// Number of phase bins for KE(φ).
+    pub phase_bins: usize,
+}
+
+impl Default for AnalyzeOptions {
+    fn default() -> Self {
+        AnalyzeOptions {
+            skip_cycles: None,
+            profile_phases: vec![0.0, 0.3, 2.0 / 3.0],
+            strip: 2e-3,
+            phase_bins: 50,
+        }
+    }
+}
+
+/// One height profile.
+#[derive(Debug, Clone, Serialize)]
+pub struct Profile {
+    pub phase: f64,
+    /// Strip centres (m), in the piston frame (the piston's top position is y = 0).
+    pub y: Vec<f64>,
+    /// Mean number of disks in each strip, per cycle.
+    pub density: Vec<f64>,
+    /// Mean kinetic, hydrodynamic and thermal energy per strip (J).
+    pub kinetic: Vec<f64>,
+    pub hydrodynamic: Vec<f64>,
+    pub thermal: Vec<f64>,
+    pub instants: u64,
+}
+
+/// What `vibrobox analyze` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnalysisReport {
+    #[serde(flatten)]
+    pub measured: crate::observe::Measurements,
+    /// Drive top speed V (m/s).
+    pub velocity: f64,
+    pub phase: Vec<f64>,
+    /// Total kinetic energy at each phase, averaged over cycles (J), and divided by V (J·s/m).
+    pub kinetic_vs_phase: Vec<f64>,
+    pub kinetic_vs_phase_over_v: Vec<f64>,
+    pub profiles: Vec<Profile>,
+    pub replay: crate::record::Replay,
+    pub scene: crate::scene::SceneFile,
+    pub seed: u64,
+}
+
+/// Analyse a recording of a vibrated box.
+pub fn analyze(
+    path: &std::path::Path,
+    opts: &AnalyzeOptions,
+) -> Result<AnalysisReport, crate::record::RecordError> {
+    use crate::record::{reader::replay_with_probes, Reader, RecordError};
+    let mut reader = Reader::open(path)?;
+    let bad = |why: String| RecordError::Inconsistent {
+        path: path.into(),
+        why,
+    };
+    let mut scene = reader
+        .info
+        .scene()
+        .map_err(|e| bad(format!("recorded scene: {e}")))?;
+    let drive = scene.drive().ok_or_else(|| {
+        bad("analyze needs a vibrated box (it resolves quantities by drive phase)".into())
+    })?;
+    let period = drive.period();
+    if let Some(k) = opts.skip_cycles {
+        scene.skip = k * period;
+    }
+    let first = (scene.skip / period).ceil() as u64;
+    let last = (scene.duration / period + 1e-9).floor() as u64;
+    let lid = match scene.walls {
+        crate::scene::Walls::Vibrated { lid, .. } => lid,
+        crate::scene::Walls::Periodic { .. } => unreachable!("checked above"),
+    };
+    let phases: Vec<f64> = (0..opts.phase_bins)
+        .map(|k| k as f64 / opts.phase_bins as f64)
+        .collect();
+    let mut prof = PhaseProfiles::new(
+        drive.frequency,
+        0.5 * scene.diameter,
+        scene.mass,
+        phases.clone(),
+        opts.profile_phases.clone(),
+        -drive.amplitude,
+        lid,
+        opts.strip,
+    );
+    let probes = prof.probe_times(first, last);
+    let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
+    let replay = replay_with_probes(&mut reader, &probes, &mut sink)?;
+    let measured = sink.0.measurements();
+    let v = drive.top_speed();
+    let ke = prof.kinetic_mean();
+    let profiles = prof
+        .profiles
+        .iter()
+        .zip(&prof.profile_phases)
+        .map(|(s, &phase)| {
+            let n = s.instants.max(1) as f64;
+            Profile {
+                phase,
+                y: (0..s.count.len())
+                    .map(|k| s.y0 + (k as f64 + 0.5) * s.dy)
+                    .collect(),
+                density: s.count.iter().map(|c| c / n).collect(),
+                kinetic: s.kinetic.iter().map(|c| c / n).collect(),
+                hydrodynamic: s.hydrodynamic.iter().map(|c| c / n).collect(),
+                thermal: s.thermal().iter().map(|c| c / n).collect(),
+                instants: s.instants,
+            }
+        })
+        .collect();
+    Ok(AnalysisReport {
+        measured,
+        velocity: v,
+        kinetic_vs_phase_over_v: ke.iter().map(|k| k / v).collect(),
+        kinetic_vs_phase: ke,
+        phase: phases,
+        profiles,
+        replay,
+        scene: scene.to_file(),
+        seed: scene.seed,
+    })
+}

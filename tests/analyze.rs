@@ -1,0 +1,91 @@
+//! Replay analysis: the same numbers as the live run, and phase-resolved energies from the exact
+//! state at those instants.
+
+use vibrobox::analyze::{analyze, AnalyzeOptions};
+use vibrobox::engine::Engine;
+use vibrobox::observe::Observer;
+use vibrobox::record::{RecordMode, Recorder};
+use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::sink::Fanout;
+
+fn recorded(
+    name: &str,
+    every: u64,
+) -> (Scene, std::path::PathBuf, vibrobox::observe::Measurements) {
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.count=200".into(),
+            "run.cycles=8".into(),
+            "run.skip_cycles=2".into(),
+        ],
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("vibrobox-analyze-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let mut engine = Engine::new(&scene).unwrap();
+    let rec = Recorder::create_with(&path, &scene, RecordMode::All, every).unwrap();
+    let mut sink = Fanout(Observer::new(&scene), rec);
+    engine.run(scene.duration, &mut sink).unwrap();
+    engine.finish(&mut sink);
+    sink.1.finish().unwrap();
+    (scene, path, sink.0.measurements())
+}
+
+/// `analyze` reports the live run's numbers bit for bit (same observer, same stream), with
+/// dense or sparse snapshots.
+#[test]
+fn analyze_equals_the_live_run_bit_for_bit() {
+    for every in [1, 20] {
+        let (_, path, live) = recorded(&format!("live-{every}.mcap"), every);
+        let r = analyze(&path, &AnalyzeOptions::default()).unwrap();
+        assert_eq!(r.measured, live, "snapshot_every = {every}");
+        assert!(r.replay.mismatches.is_empty());
+    }
+}
+
+/// Kinetic energy against phase is computed from the exact state at each phase of each measured
+/// cycle: it equals the engine's own state there (reference: an engine run stopped at exactly
+/// those instants), averaged over the same cycles, to 1e-12 relative.
+#[test]
+fn kinetic_energy_against_phase_uses_the_exact_state_at_each_phase() {
+    let (scene, path, _) = recorded("phase.mcap", 20);
+    let opts = AnalyzeOptions {
+        phase_bins: 10,
+        profile_phases: vec![0.3],
+        ..Default::default()
+    };
+    let r = analyze(&path, &opts).unwrap();
+    let f = scene.drive().unwrap().frequency;
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut sums = vec![0.0; 10];
+    let mut times: Vec<(f64, usize)> = (2..8)
+        .flat_map(|c| (0..10).map(move |k| ((c as f64 + k as f64 / 10.0) / f, k)))
+        .collect();
+    times.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (t, k) in times {
+        engine.run(t, &mut ()).unwrap();
+        sums[k] += engine.state().kinetic_energy_at(t);
+    }
+    for k in 0..10 {
+        let want = sums[k] / 6.0;
+        let got = r.kinetic_vs_phase[k];
+        assert!(
+            (got / want - 1.0).abs() < 1e-12,
+            "phase {}: {got} vs {want}",
+            k as f64 / 10.0
+        );
+    }
+    // The strip shares of the profile add up to the total kinetic energy at that phase.
+    let p = &r.profiles[0];
+    assert_eq!(p.instants, 6);
+    let total: f64 = p.kinetic.iter().sum();
+    let want = r.kinetic_vs_phase[3];
+    assert!(
+        (total / want - 1.0).abs() < 1e-9,
+        "profile sums to {total}, KE(0.3) = {want}"
+    );
+    let density: f64 = p.density.iter().sum();
+    assert!((density - scene.count as f64).abs() < 1e-9);
+}
