@@ -21,6 +21,7 @@ pub mod bench;
 pub mod drive;
 pub mod engine;
 pub mod event;
+pub mod fit;
 pub mod math;
 pub mod observe;
 pub mod record;

@@ -43,6 +43,34 @@ enum Command {
     /// Recompute the paper's quantities from a recording: pressures, rates, temperature, and
     /// kinetic energy against phase and height (from the exact state at those instants).
     Analyze(AnalyzeArgs),
+    /// Fit power laws X ∝ p^θ for T, C_up, C_low and P across recordings (p = V, n or h − h0).
+    Fit(FitArgs),
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+enum FitBy {
+    /// Piston top speed V (m/s).
+    #[value(name = "V")]
+    V,
+    /// Layers n.
+    #[value(name = "n")]
+    N,
+    /// Gap h − h0 (m).
+    #[value(name = "gap")]
+    Gap,
+}
+
+#[derive(Args)]
+struct FitArgs {
+    /// Recordings (.mcap), one per point.
+    #[arg(required = true, num_args = 2..)]
+    files: Vec<PathBuf>,
+    /// The parameter to fit against.
+    #[arg(long, value_enum)]
+    by: FitBy,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -635,6 +663,154 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     Ok(())
 }
 
+#[derive(Serialize)]
+struct FitPoint {
+    file: PathBuf,
+    parameter: f64,
+    temperature: f64,
+    rate_lid: f64,
+    rate_piston: f64,
+    pressure_lid: f64,
+}
+
+fn fit_cmd(args: FitArgs) -> Result<()> {
+    let point = |path: &PathBuf| -> Result<FitPoint> {
+        let reader = Reader::open(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let scene = reader
+            .info
+            .scene()
+            .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", path.display()))?;
+        drop(reader);
+        let Some(drive) = scene.drive() else {
+            anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
+        };
+        let mut obs = Observer::new(&scene);
+        let r = record::replay(path, &mut obs).map_err(|e| anyhow::anyhow!("{e}"))?;
+        if let Some(d) = r.damage {
+            eprintln!("warning: {}: {d}; using the intact part", path.display());
+        }
+        let m = obs.measurements();
+        let parameter = match args.by {
+            FitBy::V => drive.top_speed(),
+            FitBy::N => scene.layers(),
+            FitBy::Gap => match scene.walls {
+                Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
+                Walls::Periodic { .. } => unreachable!("checked above"),
+            },
+        };
+        Ok(FitPoint {
+            file: path.clone(),
+            parameter,
+            temperature: m.temperature,
+            rate_lid: m.rate_lid,
+            rate_piston: m.rate_piston,
+            pressure_lid: m.pressure_lid,
+        })
+    };
+    // Points in parallel across the cores.
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(args.files.len());
+    let results: Vec<Result<FitPoint>> = std::thread::scope(|s| {
+        let chunks: Vec<Vec<(usize, &PathBuf)>> = (0..workers)
+            .map(|w| {
+                args.files
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| i % workers == w)
+                    .collect()
+            })
+            .collect();
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|c| {
+                s.spawn(move || {
+                    c.into_iter()
+                        .map(|(i, p)| (i, point(p)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        let mut all: Vec<(usize, Result<FitPoint>)> = handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("worker"))
+            .collect();
+        all.sort_by_key(|(i, _)| *i);
+        all.into_iter().map(|(_, r)| r).collect()
+    });
+    let points: Vec<FitPoint> = results.into_iter().collect::<Result<_>>()?;
+    let p: Vec<f64> = points.iter().map(|q| q.parameter).collect();
+    let fits: Vec<(&str, Option<vibrobox::fit::PowerLaw>)> = vec![
+        (
+            "temperature",
+            vibrobox::fit::power_law(
+                &p,
+                &points.iter().map(|q| q.temperature).collect::<Vec<_>>(),
+            ),
+        ),
+        (
+            "rate_lid",
+            vibrobox::fit::power_law(&p, &points.iter().map(|q| q.rate_lid).collect::<Vec<_>>()),
+        ),
+        (
+            "rate_piston",
+            vibrobox::fit::power_law(
+                &p,
+                &points.iter().map(|q| q.rate_piston).collect::<Vec<_>>(),
+            ),
+        ),
+        (
+            "pressure_lid",
+            vibrobox::fit::power_law(
+                &p,
+                &points.iter().map(|q| q.pressure_lid).collect::<Vec<_>>(),
+            ),
+        ),
+    ];
+    if args.json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            by: FitBy,
+            points: &'a [FitPoint],
+            fits: std::collections::BTreeMap<&'a str, Option<vibrobox::fit::PowerLaw>>,
+        }
+        let out = Out {
+            by: args.by,
+            points: &points,
+            fits: fits.iter().cloned().collect(),
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "{:>12} {:>14} {:>14} {:>14} {:>14}  file",
+        "parameter", "T [J]", "C_up [1/s]", "C_low [1/s]", "P [N/m]"
+    );
+    for q in &points {
+        println!(
+            "{:>12.5e} {:>14.6e} {:>14.6e} {:>14.6e} {:>14.6e}  {}",
+            q.parameter,
+            q.temperature,
+            q.rate_lid,
+            q.rate_piston,
+            q.pressure_lid,
+            q.file.display()
+        );
+    }
+    for (name, f) in fits {
+        match f {
+            Some(f) => println!(
+                "{name:<14} θ = {:.4} ± {:.4}   (prefactor {:.4e}; max |log10 X − fit| = {:.4})",
+                f.exponent, f.exponent_err, f.prefactor, f.max_log10_residual
+            ),
+            None => println!(
+                "{name:<14} no fit (needs two distinct positive parameters and positive values)"
+            ),
+        }
+    }
+    Ok(())
+}
+
 fn state_cmd(args: StateArgs) -> Result<()> {
     let (state, from) =
         record::reader::state_at(&args.file, args.at).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -965,6 +1141,7 @@ fn main() {
         Command::Inspect(a) => inspect(a),
         Command::State(a) => state_cmd(a),
         Command::Analyze(a) => analyze_cmd(a),
+        Command::Fit(a) => fit_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
