@@ -408,3 +408,188 @@ pub fn analyze(
         seed: scene.seed,
     })
 }
+
+/// Write the analysis figures (SVG and PNG) into `dir`: kinetic energy against phase (and
+/// divided by V), energy and density against height at the profile phases, hydrodynamic against
+/// thermal energy, and a snapshot of the box at the piston's lowest point (the paper's Figs. 4,
+/// 9, 10 and 11).
+pub fn plot(
+    path: &std::path::Path,
+    r: &AnalysisReport,
+    dir: &std::path::Path,
+) -> Result<Vec<String>, String> {
+    use crate::plot::{save, snapshot_svg, Plot, Series, PALETTE};
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let scene = crate::scene::SceneFile::validate(&r.scene).map_err(|e| e.to_string())?;
+    let drive = scene.drive().ok_or("not a vibrated box")?;
+    let lid = match scene.walls {
+        crate::scene::Walls::Vibrated { lid, .. } => lid,
+        crate::scene::Walls::Periodic { .. } => return Err("not a vibrated box".into()),
+    };
+    let a = drive.amplitude;
+    let tag = format!(
+        "n = {}, V = {} m/s",
+        trim(scene.layers()),
+        trim(drive.top_speed())
+    );
+    let mut written = Vec::new();
+    let mut put = |svg: String, stem: &str| -> Result<(), String> {
+        save(&svg, dir, stem).map_err(|e| e.to_string())?;
+        written.push(format!("{stem}.svg"));
+        written.push(format!("{stem}.png"));
+        Ok(())
+    };
+    let mut phase_x = r.phase.clone();
+    phase_x.push(1.0);
+    let mut ke = r.kinetic_vs_phase.clone();
+    ke.push(ke[0]);
+    let mut kv = r.kinetic_vs_phase_over_v.clone();
+    kv.push(kv[0]);
+    let series = |label: &str, x: Vec<f64>, y: Vec<f64>, k: usize, dashed: bool| Series {
+        label: label.into(),
+        x,
+        y,
+        color: PALETTE[k % PALETTE.len()].into(),
+        dashed,
+        markers: false,
+    };
+    put(
+        Plot {
+            title: format!("Total kinetic energy against phase, {tag}"),
+            xlabel: "drive phase φ (0: piston lowest, 1/2: highest)".into(),
+            ylabel: "kinetic energy (J)".into(),
+            series: vec![series("⟨E_kin⟩ over cycles", phase_x.clone(), ke, 0, false)],
+            xrange: Some((0.0, 1.0)),
+        }
+        .svg(),
+        "kinetic_vs_phase",
+    )?;
+    put(
+        Plot {
+            title: format!("Kinetic energy divided by V, {tag}"),
+            xlabel: "drive phase φ".into(),
+            ylabel: "kinetic energy / V (J·s/m)".into(),
+            series: vec![series("⟨E_kin⟩ / V", phase_x, kv, 1, false)],
+            xrange: Some((0.0, 1.0)),
+        }
+        .svg(),
+        "kinetic_vs_phase_over_v",
+    )?;
+    // Heights measured from the piston's lowest position, in mm.
+    let mm = |p: &Profile| p.y.iter().map(|y| 1e3 * (y + a)).collect::<Vec<f64>>();
+    let energy: Vec<Series> = r
+        .profiles
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            series(
+                &format!("φ = {:.2}", p.phase),
+                mm(p),
+                p.kinetic.clone(),
+                k,
+                false,
+            )
+        })
+        .collect();
+    put(
+        Plot {
+            title: format!(
+                "Kinetic energy in {} mm strips, {tag}",
+                trim(1e3 * scene_strip(r))
+            ),
+            xlabel: "height above the piston's lowest position (mm)".into(),
+            ylabel: "kinetic energy per strip (J)".into(),
+            series: energy,
+            xrange: Some((0.0, 1e3 * (lid + a))),
+        }
+        .svg(),
+        "energy_profiles",
+    )?;
+    let density: Vec<Series> = r
+        .profiles
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            series(
+                &format!("φ = {:.2}", p.phase),
+                mm(p),
+                p.density.clone(),
+                k,
+                false,
+            )
+        })
+        .collect();
+    put(
+        Plot {
+            title: format!("Disks per strip against height, {tag}"),
+            xlabel: "height above the piston's lowest position (mm)".into(),
+            ylabel: "disks per strip (area-weighted)".into(),
+            series: density,
+            xrange: Some((0.0, 1e3 * (lid + a))),
+        }
+        .svg(),
+        "density_profiles",
+    )?;
+    let mut split = Vec::new();
+    for (k, p) in r.profiles.iter().enumerate() {
+        split.push(series(
+            &format!("hydrodynamic, φ = {:.2}", p.phase),
+            mm(p),
+            p.hydrodynamic.clone(),
+            k,
+            false,
+        ));
+        split.push(series(
+            &format!("thermal, φ = {:.2}", p.phase),
+            mm(p),
+            p.thermal.clone(),
+            k,
+            true,
+        ));
+    }
+    put(
+        Plot {
+            title: format!("Hydrodynamic (solid), thermal (dashed), {tag}"),
+            xlabel: "height above the piston's lowest position (mm)".into(),
+            ylabel: "energy per strip (J)".into(),
+            series: split,
+            xrange: Some((0.0, 1e3 * (lid + a))),
+        }
+        .svg(),
+        "hydro_thermal",
+    )?;
+    // Snapshot at the piston's lowest point in the last complete cycle.
+    let t = ((r.replay.end * drive.frequency - 1e-9).floor().max(0.0)) / drive.frequency;
+    let (state, _) = crate::record::reader::state_at(path, t).map_err(|e| e.to_string())?;
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..state.len())
+        .map(|i| state.wrapped_at(i, t).0)
+        .map(|p| (p.x, p.y))
+        .unzip();
+    let (py, _) = drive.state(t);
+    put(
+        snapshot_svg(
+            &format!("Piston at its lowest point, t = {t:.3} s, {tag}"),
+            scene.width,
+            lid,
+            py,
+            a,
+            scene.diameter,
+            &x,
+            &y,
+        ),
+        "snapshot",
+    )?;
+    Ok(written)
+}
+
+/// A number without trailing zeros ("5", "2.5").
+fn trim(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+fn scene_strip(r: &AnalysisReport) -> f64 {
+    r.profiles
+        .first()
+        .map_or(2e-3, |p| if p.y.len() > 1 { p.y[1] - p.y[0] } else { 2e-3 })
+}

@@ -24,6 +24,7 @@ pub mod event;
 pub mod fit;
 pub mod math;
 pub mod observe;
+pub mod plot;
 pub mod record;
 pub mod restitution;
 pub mod scene;

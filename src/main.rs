@@ -95,6 +95,9 @@ struct AnalyzeArgs {
     /// Write CSV tables into this folder.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Write the figures (SVG and PNG) into this folder.
+    #[arg(long)]
+    plots: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -579,6 +582,13 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
                 );
             }
             std::fs::write(dir.join(format!("profile_phase_{:.3}.csv", p.phase)), t)?;
+        }
+    }
+    if let Some(dir) = &args.plots {
+        let files = vibrobox::analyze::plot(&args.file, &r, dir)
+            .map_err(|e| anyhow::anyhow!("--plots: {e}"))?;
+        if !args.json {
+            println!("figures in {}: {}", dir.display(), files.join(", "));
         }
     }
     if args.json {
