@@ -26,6 +26,7 @@ pub mod math;
 pub mod observe;
 pub mod plot;
 pub mod record;
+pub mod resolve;
 pub mod restitution;
 pub mod scene;
 pub mod sink;

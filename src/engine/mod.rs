@@ -985,9 +985,7 @@ impl Engine {
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
         let (r, guarded) = self.restitution(-gn, t, i, Some(j));
-        let delta = 0.5 * (1.0 + r) * gn;
-        let vi2 = vi - n * delta;
-        let vj2 = vj + n * delta;
+        let (vi2, vj2, delta_ke) = crate::resolve::resolve_disk_disk(vi, vj, n, gn, r, self.mass);
         self.state.disks[i].vel = vi2;
         self.state.disks[j].vel = vj2;
         self.new_flight(i, t)?;
@@ -1015,7 +1013,7 @@ impl Engine {
             vel_i: vi2,
             pos_j: pj,
             vel_j: vj2,
-            delta_ke: -0.25 * self.mass * (1.0 - r * r) * gn * gn,
+            delta_ke,
             impulse: (vi2 - vi) * self.mass,
         })
     }
@@ -1033,12 +1031,8 @@ impl Engine {
         let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         let (r, guarded) = self.restitution(w, t, i, None);
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
-        let vy2 = if kind == CollisionKind::Lid {
-            -r * w
-        } else {
-            wall_v + r * w
-        };
-        let v2 = Vec2::new(v.x, vy2);
+        let v2 = crate::resolve::resolve_disk_wall(v, w, wall_v, r, kind == CollisionKind::Lid);
+        let vy2 = v2.y;
         self.state.disks[i].vel = v2;
         self.new_flight(i, t)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);

@@ -226,9 +226,9 @@ impl Rebuild {
         }
     }
 
-    /// Apply collision `k` of a batch, with the engine's arithmetic (see `schemas/collisions.md`
-    /// and `Engine::collide_disks` / `collide_wall`: the two must stay identical, which the
-    /// bit-for-bit replay test checks), and return the event as the engine reported it.
+    /// Apply collision `k` of a batch with the engine's own rules ([`crate::resolve`]; the
+    /// layout and rule for other readers are in `schemas/collisions.md`), and return the event
+    /// as the engine reported it.
     pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {
         let t = b.time[k];
         let kind_byte = b.kind[k];
@@ -261,9 +261,7 @@ impl Rebuild {
                 let d = self.state.geometry.separation(pi, pj);
                 let n = d / d.norm();
                 let gn = -w;
-                let delta = 0.5 * (1.0 + r) * gn;
-                let vi2 = vi - n * delta;
-                let vj2 = vj + n * delta;
+                let (vi2, vj2, delta_ke) = crate::resolve::resolve_disk_disk(vi, vj, n, gn, r, m);
                 self.state.disks[i].vel = vi2;
                 self.state.disks[j].vel = vj2;
                 Collision {
@@ -279,7 +277,7 @@ impl Rebuild {
                     vel_i: vi2,
                     pos_j: pj,
                     vel_j: vj2,
-                    delta_ke: -0.25 * m * (1.0 - r * r) * gn * gn,
+                    delta_ke,
                     impulse: (vi2 - vi) * m,
                 }
             }
@@ -292,12 +290,9 @@ impl Rebuild {
                     let (y, vw) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
                     (CollisionKind::Piston, y, vw)
                 };
-                let vy2 = if kind == CollisionKind::Lid {
-                    -r * w
-                } else {
-                    wall_v + r * w
-                };
-                let v2 = Vec2::new(v.x, vy2);
+                let v2 =
+                    crate::resolve::resolve_disk_wall(v, w, wall_v, r, kind == CollisionKind::Lid);
+                let vy2 = v2.y;
                 self.state.disks[i].vel = v2;
                 Collision {
                     index,
