@@ -89,3 +89,73 @@ fn kinetic_energy_against_phase_uses_the_exact_state_at_each_phase() {
     let density: f64 = p.density.iter().sum();
     assert!((density - scene.count as f64).abs() < 1e-9);
 }
+
+/// Elastic disks in a periodic box: the temperature the replay computes from the snapshots
+/// equals the conserved energy per disk (init_speed = 1 m/s, so E/N = m/2 exactly up to
+/// round-off; reference: energy conservation), to 1e-12.
+#[test]
+fn periodic_elastic_temperature_from_snapshots_is_the_conserved_energy() {
+    let scene = Scene::from_toml(
+        "seed = 9\n[particles]\ncount = 300\ninit_speed = 1.0\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+         [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.2\nskip_time = 0.02\nsample_interval = 0.002\n",
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("vibrobox-analyze-p-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("elastic.mcap");
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create(&path, &scene, RecordMode::All).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec);
+    rec.finish().unwrap();
+    let mut obs = Observer::new(&scene);
+    let r = vibrobox::record::replay(&path, &mut obs).unwrap();
+    assert!(r.collisions > 20_000, "{} collisions", r.collisions);
+    let m = obs.measurements();
+    let want = 0.5 * scene.mass * 1.0;
+    assert!(
+        (m.temperature / want - 1.0).abs() < 1e-12,
+        "T = {} vs E/N = {want}",
+        m.temperature
+    );
+    assert!(m.samples >= 80);
+}
+
+/// Momentum balance from a recording: over 60 measured cycles the lid and piston pressures agree
+/// within three combined standard errors (no gravity: what the piston gives, the lid receives).
+#[test]
+fn lid_and_piston_pressures_agree_within_their_error_bars() {
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.count=300".into(),
+            "run.cycles=70".into(),
+            "run.skip_cycles=10".into(),
+        ],
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("vibrobox-analyze-m-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("balance.mcap");
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create_with(&path, &scene, RecordMode::All, 20).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec);
+    rec.finish().unwrap();
+    let r = analyze(&path, &AnalyzeOptions::default()).unwrap();
+    let m = &r.measured;
+    let err = (m.pressure_lid_err.powi(2) + m.pressure_piston_err.powi(2)).sqrt();
+    assert!(
+        err > 0.0 && err < 0.05 * m.pressure_lid,
+        "error bar {err} for P = {}",
+        m.pressure_lid
+    );
+    assert!(
+        (m.pressure_lid - m.pressure_piston).abs() < 3.0 * err,
+        "P_lid {} vs P_piston {} ± {err}",
+        m.pressure_lid,
+        m.pressure_piston
+    );
+    // ΔI = P·L / C_up.
+    assert!((m.mean_impulse_lid / (m.pressure_lid * scene.width / m.rate_lid) - 1.0).abs() < 1e-12);
+}

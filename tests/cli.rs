@@ -244,3 +244,98 @@ fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
         std::fs::remove_dir_all(&dir).ok();
     }
 }
+
+/// `analyze --json` uses the same keys as `simulate --json` for the same quantities, with the
+/// same values for a recording of that run; `--plots` writes PNG and SVG figures; `fit` reads
+/// several recordings.
+#[test]
+fn analyze_json_matches_simulate_and_plots_and_fit_run() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-cli-an-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut files = Vec::new();
+    for v in ["1.5", "2.5"] {
+        let rec = dir.join(format!("v{v}.mcap"));
+        let out = vibrobox()
+            .args([
+                "simulate",
+                "--cycles",
+                "12",
+                "--skip-cycles",
+                "2",
+                "--set",
+                &format!("drive.velocity={v}"),
+                "--json",
+                "--snapshot-every",
+                "20",
+                "--out",
+            ])
+            .arg(&rec)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let live: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let plots = dir.join(format!("plots{v}"));
+        let out = vibrobox()
+            .arg("analyze")
+            .arg(&rec)
+            .arg("--json")
+            .arg("--plots")
+            .arg(&plots)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let an: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        for key in [
+            "pressure_lid",
+            "pressure_piston",
+            "rate_lid",
+            "rate_piston",
+            "temperature",
+            "collisions",
+            "energy_injected",
+            "energy_dissipated",
+            "max_overlap",
+            "mean_impulse_lid",
+        ] {
+            assert_eq!(an[key], live[key], "{key}");
+        }
+        for fig in [
+            "kinetic_vs_phase",
+            "kinetic_vs_phase_over_v",
+            "energy_profiles",
+            "density_profiles",
+            "hydro_thermal",
+            "snapshot",
+        ] {
+            for ext in ["png", "svg"] {
+                let f = plots.join(format!("{fig}.{ext}"));
+                assert!(
+                    std::fs::metadata(&f)
+                        .map(|m| m.len() > 1000)
+                        .unwrap_or(false),
+                    "{} missing or empty",
+                    f.display()
+                );
+            }
+        }
+        files.push(rec);
+    }
+    let out = vibrobox()
+        .args(["fit", "--by", "V", "--json"])
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fit: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(fit["points"].as_array().unwrap().len(), 2);
+    assert!(fit["fits"]["pressure_lid"]["exponent"].as_f64().unwrap() > 0.0);
+    std::fs::remove_dir_all(&dir).ok();
+}
