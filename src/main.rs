@@ -654,6 +654,7 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         kmin,
         kmax / kmin
     );
+    let amplitude = r.scene.drive.amplitude.unwrap_or(0.0);
     for p in &r.profiles {
         let (k, kv) = p
             .kinetic
@@ -663,10 +664,10 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         let hyd: f64 = p.hydrodynamic.iter().sum();
         let tot: f64 = p.kinetic.iter().sum();
         println!(
-            "  profile at φ = {:.3}: peak {:.3e} J at y = {:.1} mm; hydrodynamic share {:.2}",
+            "  profile at φ = {:.3}: peak {:.3e} J per strip at {:.1} mm above the piston's lowest position; hydrodynamic share {:.2}",
             p.phase,
             kv,
-            1e3 * p.y[k],
+            1e3 * (p.y[k] + amplitude),
             hyd / tot
         );
     }
