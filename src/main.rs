@@ -602,39 +602,7 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         m.measured_cycles,
         wall
     );
-    let row = |name: &str, key: &str, val: String, unit: &str| {
-        println!("  {name:<34} {key:<18} {val} {unit}")
-    };
-    row(
-        "pressure on lid",
-        "pressure_lid",
-        pm(m.pressure_lid, m.pressure_lid_err),
-        "N/m",
-    );
-    row(
-        "pressure on piston",
-        "pressure_piston",
-        pm(m.pressure_piston, m.pressure_piston_err),
-        "N/m",
-    );
-    row(
-        "lid collision rate C_up",
-        "rate_lid",
-        pm(m.rate_lid, m.rate_lid_err),
-        "1/s",
-    );
-    row(
-        "piston collision rate C_low",
-        "rate_piston",
-        pm(m.rate_piston, m.rate_piston_err),
-        "1/s",
-    );
-    row(
-        "mean impulse per lid hit",
-        "mean_impulse_lid",
-        pm(m.mean_impulse_lid, f64::NAN),
-        "kg·m/s",
-    );
+    print_wall_rows(m);
     row(
         "granular temperature T",
         "temperature",
@@ -932,6 +900,45 @@ fn pm(v: f64, e: f64) -> String {
     }
 }
 
+/// One row of a results table.
+fn row(name: &str, key: &str, val: String, unit: &str) {
+    println!("  {name:<34} {key:<18} {val} {unit}")
+}
+
+/// The wall rows shared by `simulate` and `analyze`.
+fn print_wall_rows(m: &Measurements) {
+    row(
+        "pressure on lid",
+        "pressure_lid",
+        pm(m.pressure_lid, m.pressure_lid_err),
+        "N/m",
+    );
+    row(
+        "pressure on piston",
+        "pressure_piston",
+        pm(m.pressure_piston, m.pressure_piston_err),
+        "N/m",
+    );
+    row(
+        "lid collision rate C_up",
+        "rate_lid",
+        pm(m.rate_lid, m.rate_lid_err),
+        "1/s",
+    );
+    row(
+        "piston collision rate C_low",
+        "rate_piston",
+        pm(m.rate_piston, m.rate_piston_err),
+        "1/s",
+    );
+    row(
+        "mean impulse per lid hit",
+        "mean_impulse_lid",
+        pm(m.mean_impulse_lid, f64::NAN),
+        "kg·m/s",
+    );
+}
+
 fn print_table(
     scene: &Scene,
     m: &Measurements,
@@ -955,40 +962,8 @@ fn print_table(
         ),
     };
     println!("{span}{}\n", if stopped { " — STOPPED EARLY" } else { "" });
-    let row = |name: &str, key: &str, val: String, unit: &str| {
-        println!("  {name:<34} {key:<18} {val} {unit}")
-    };
     if scene.drive().is_some() {
-        row(
-            "pressure on lid",
-            "pressure_lid",
-            pm(m.pressure_lid, m.pressure_lid_err),
-            "N/m",
-        );
-        row(
-            "pressure on piston",
-            "pressure_piston",
-            pm(m.pressure_piston, m.pressure_piston_err),
-            "N/m",
-        );
-        row(
-            "lid collision rate C_up",
-            "rate_lid",
-            pm(m.rate_lid, m.rate_lid_err),
-            "1/s",
-        );
-        row(
-            "piston collision rate C_low",
-            "rate_piston",
-            pm(m.rate_piston, m.rate_piston_err),
-            "1/s",
-        );
-        row(
-            "mean impulse per lid hit",
-            "mean_impulse_lid",
-            pm(m.mean_impulse_lid, f64::NAN),
-            "kg·m/s",
-        );
+        print_wall_rows(m);
     } else {
         row(
             "pressure (collision virial)",
