@@ -143,6 +143,10 @@ pub struct RecordBench {
     pub decode_per_second: f64,
     /// Collisions replayed per second (decode + rebuild every disk + check every snapshot).
     pub replay_per_second: f64,
+    /// Wall time of `analyze` on the file written with `--snapshot-every` one cycle, and of the
+    /// recording run that made it.
+    pub wall_analyze_sparse: f64,
+    pub wall_record_sparse: f64,
 }
 
 /// Time `simulate` at `layers` layers for `cycles` cycles without a recording, with
@@ -212,6 +216,26 @@ pub fn bench_recording(
     let start = Instant::now();
     let replay = crate::record::replay(&all_path, &mut ())?;
     let replay_t = start.elapsed().as_secs_f64();
+    // Sparse snapshots (one per cycle), and `analyze` on that file.
+    let sparse_path = dir.join(format!("bench-n{layers}-sparse.mcap"));
+    let per_cycle =
+        (scene.drive().map_or(1.0, |d| d.period()) / scene.sample_interval).round() as u64;
+    let mut wall_record_sparse = f64::INFINITY;
+    let mut wall_analyze_sparse = f64::INFINITY;
+    for _ in 0..2 {
+        let mut engine = Engine::new(&scene).expect("placement");
+        let start = Instant::now();
+        let rec = Recorder::create_with(&sparse_path, &scene, RecordMode::All, per_cycle)?;
+        let mut sink = Fanout(Observer::new(&scene), rec);
+        engine.run(scene.duration, &mut sink).expect("guarded run");
+        engine.finish(&mut sink);
+        sink.1.finish()?;
+        wall_record_sparse = wall_record_sparse.min(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        crate::analyze::analyze(&sparse_path, &crate::analyze::AnalyzeOptions::default())?;
+        wall_analyze_sparse = wall_analyze_sparse.min(start.elapsed().as_secs_f64());
+    }
+    let _ = std::fs::remove_file(&sparse_path);
     let _ = std::fs::remove_file(&snap_path);
     let _ = std::fs::remove_file(&all_path);
     Ok(RecordBench {
@@ -227,5 +251,7 @@ pub fn bench_recording(
         file_bytes_per_collision: bytes[0] as f64 / collisions as f64,
         decode_per_second: decoded as f64 / decode,
         replay_per_second: replay.collisions as f64 / replay_t,
+        wall_analyze_sparse,
+        wall_record_sparse,
     })
 }

@@ -1071,7 +1071,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         if !args.json {
             println!(
-                "{:<34} record all {:+.0}% wall ({:.3} s vs {:.3} s; snapshots only {:.3} s); {:.1} B/collision for collisions ({:.1} B/collision whole file); decode {:.1} M collisions/s, replay {:.1} M/s",
+                "{:<34} record all {:+.0}% wall ({:.3} s vs {:.3} s; snapshots only {:.3} s); {:.1} B/collision for collisions ({:.1} B/collision whole file); decode {:.1} M collisions/s, replay {:.1} M/s; one snapshot per cycle: record {:.3} s, analyze {:.3} s ({:.1}× faster)",
                 r.name,
                 100.0 * r.overhead_all,
                 r.wall_all,
@@ -1080,7 +1080,10 @@ fn bench(args: BenchArgs) -> Result<()> {
                 r.bytes_per_collision,
                 r.file_bytes_per_collision,
                 r.decode_per_second / 1e6,
-                r.replay_per_second / 1e6
+                r.replay_per_second / 1e6,
+                r.wall_record_sparse,
+                r.wall_analyze_sparse,
+                r.wall_record_sparse / r.wall_analyze_sparse
             );
         }
         recs.push(r);
