@@ -563,6 +563,15 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     let start = Instant::now();
     let r = vibrobox::analyze::analyze(&args.file, &opts).map_err(|e| anyhow::anyhow!("{e}"))?;
     let wall = start.elapsed().as_secs_f64();
+    if let Some(d) = &r.replay.damage {
+        eprintln!("warning: {d}; analysed the intact part");
+    }
+    if r.measured.measured_cycles <= 0.0 {
+        anyhow::bail!(
+            "{}: no complete cycle after the transient to analyse",
+            args.file.display()
+        );
+    }
     if let Some(dir) = &args.csv {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let mut t = String::from("phase,kinetic_energy_J,kinetic_energy_over_V_Jspm\n");
@@ -791,6 +800,9 @@ fn fit_cmd(args: FitArgs) -> Result<()> {
 }
 
 fn state_cmd(args: StateArgs) -> Result<()> {
+    if !args.at.is_finite() || args.at < 0.0 {
+        anyhow::bail!("--at: expected a time ≥ 0 s, found {}", args.at);
+    }
     let (state, from) =
         record::reader::state_at(&args.file, args.at).map_err(|e| anyhow::anyhow!("{e}"))?;
     let t = args.at;
@@ -1122,6 +1134,13 @@ fn print_bench(r: &vibrobox::bench::BenchResult) {
 }
 
 fn main() {
+    // SAFETY: called first thing in main, before any thread exists; restoring the default
+    // disposition of SIGPIPE is what C programs get, so a closed pipe ends the process quietly
+    // (Rust's runtime sets it to ignore, which turns `| head` into a panic on the next print).
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(a) => simulate(a),
