@@ -314,6 +314,7 @@ impl Scene {
         for s in sets {
             apply_set(&mut value, s)?;
         }
+        check_keys(&value)?;
         let file: SceneFile = toml::Value::Table(value)
             .try_into()
             .map_err(|e: toml::de::Error| SceneError::Syntax(e.to_string()))?;
@@ -436,6 +437,89 @@ impl Scene {
     pub fn to_toml(&self) -> String {
         toml::to_string(&self.to_file()).unwrap_or_default()
     }
+}
+
+/// Known keys, by table (the top level is "").
+const KNOWN_KEYS: [(&str, &[&str]); 9] = [
+    (
+        "",
+        &[
+            "seed",
+            "particles",
+            "box",
+            "drive",
+            "restitution",
+            "collapse_guard",
+            "gravity",
+            "run",
+        ],
+    ),
+    (
+        "particles",
+        &[
+            "layers",
+            "count",
+            "diameter",
+            "mass",
+            "init_speed",
+            "placement",
+        ],
+    ),
+    (
+        "box",
+        &[
+            "kind",
+            "width",
+            "gap",
+            "lid_height",
+            "height",
+            "area_fraction",
+        ],
+    ),
+    ("drive", &["amplitude", "velocity", "frequency"]),
+    ("restitution", &["law", "r0", "v0", "r"]),
+    ("collapse_guard", &["enabled", "contact_time"]),
+    ("gravity", &["g"]),
+    (
+        "run",
+        &[
+            "cycles",
+            "time",
+            "skip_cycles",
+            "skip_time",
+            "samples_per_cycle",
+            "sample_interval",
+        ],
+    ),
+    ("seed", &[]),
+];
+
+/// Refuse unknown keys with their dotted path and the keys that table knows.
+fn check_keys(table: &toml::Table) -> Result<(), SceneError> {
+    let known = |t: &str| KNOWN_KEYS.iter().find(|(n, _)| *n == t).map(|(_, k)| *k);
+    for (key, value) in table {
+        let top = known("").unwrap_or(&[]);
+        if !top.contains(&key.as_str()) {
+            return Err(invalid(
+                key,
+                &format!("a known key (one of: {})", top.join(", ")),
+                "an unknown key",
+            ));
+        }
+        if let toml::Value::Table(inner) = value {
+            let keys = known(key).unwrap_or(&[]);
+            for k in inner.keys() {
+                if !keys.contains(&k.as_str()) {
+                    return Err(invalid(
+                        &format!("{key}.{k}"),
+                        &format!("a known key of [{key}] (one of: {})", keys.join(", ")),
+                        "an unknown key",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Apply one `key=value` override to a TOML table; the value is parsed as TOML (number, bool,
@@ -937,6 +1021,27 @@ impl SceneFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every key the early check knows is a field serde accepts (so the two lists agree).
+    #[test]
+    fn known_keys_are_fields() {
+        for (table, keys) in KNOWN_KEYS {
+            if table.is_empty() || keys.is_empty() {
+                continue;
+            }
+            for key in keys.iter() {
+                let text = format!("[{table}]\n{key} = 1\n");
+                let value: toml::Table = toml::from_str(&text).unwrap();
+                check_keys(&value).unwrap();
+                if let Err(e) = toml::Value::Table(value).try_into::<SceneFile>() {
+                    assert!(
+                        !e.to_string().contains("unknown field"),
+                        "{table}.{key}: {e}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn default_scene_is_the_papers() {
