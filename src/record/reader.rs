@@ -10,10 +10,10 @@ use crate::math::Vec2;
 use crate::scene::Scene;
 use crate::sink::{Flow, Sink};
 use crate::state::{Disk, Geometry, State};
-use std::cell::Cell;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// Largest MCAP record the reader accepts; a record can never be longer than the file either,
 /// so a corrupted length never makes the reader allocate more than the file's size.
@@ -30,13 +30,13 @@ pub enum Item {
 
 struct Counting<R> {
     inner: R,
-    count: Rc<Cell<u64>>,
+    count: Arc<AtomicU64>,
 }
 
 impl<R: Read> Read for Counting<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         let n = self.inner.read(buf)?;
-        self.count.set(self.count.get() + n as u64);
+        self.count.fetch_add(n as u64, Ordering::Relaxed);
         Ok(n)
     }
 }
@@ -46,7 +46,7 @@ pub struct Reader {
     path: PathBuf,
     size: u64,
     inner: mcap::io::MessageReader<Counting<BufReader<std::fs::File>>>,
-    consumed: Rc<Cell<u64>>,
+    consumed: Arc<AtomicU64>,
     /// The `/run` message.
     pub info: RunInfo,
     messages: u64,
@@ -61,7 +61,7 @@ impl Reader {
             why: e.to_string(),
         })?;
         let size = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let consumed = Rc::new(Cell::new(0));
+        let consumed = Arc::new(AtomicU64::new(0));
         let options = mcap::sans_io::LinearReaderOptions::default()
             .with_record_length_limit(RECORD_LIMIT.min(size.max(1024)) as usize)
             .with_validate_chunk_crcs(true);
@@ -119,7 +119,7 @@ impl Reader {
     fn damaged(&self, why: String) -> RecordError {
         RecordError::Damaged {
             path: self.path.clone(),
-            offset: self.consumed.get().min(self.size),
+            offset: self.consumed.load(Ordering::Relaxed).min(self.size),
             size: self.size,
             messages: self.messages,
             why,
@@ -435,117 +435,131 @@ pub fn replay_with_probes<S: Sink>(
             stop
         }};
     }
-    while let Some(item) = reader.next_item() {
-        let item = match item {
-            Ok(i) => i,
-            Err(e) => {
-                out.damage = Some(e.to_string());
-                break;
-            }
-        };
-        match item {
-            Item::Snapshot(s) => {
-                if s.x.len() != reader.info.count {
-                    return Err(inconsistent(format!(
-                        "snapshot {} has {} disks, not {}",
-                        s.sample,
-                        s.x.len(),
-                        reader.info.count
-                    )));
+    // Decompression and decoding run on a second thread, one bounded channel ahead of the
+    // rebuild (the two take about the same time, so the replay runs nearly twice as fast).
+    let info_count = reader.info.count;
+    std::thread::scope(|scope| -> Result<Replay, RecordError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Item, RecordError>>(32);
+        let producer = &mut *reader;
+        scope.spawn(move || {
+            while let Some(item) = producer.next_item() {
+                if tx.send(item).is_err() {
+                    break;
                 }
-                let last_k = (s.time / dt * (1.0 + 1e-12)).floor() as u64;
-                match &mut rebuild {
-                    Some(rb) if with_collisions => {
-                        if rb.next_index != s.collisions_before {
-                            return Err(inconsistent(format!(
-                                "snapshot {} follows collision {} but expects {}",
-                                s.sample, rb.next_index, s.collisions_before
-                            )));
+            }
+        });
+        for item in rx.iter() {
+            let item = match item {
+                Ok(i) => i,
+                Err(e) => {
+                    out.damage = Some(e.to_string());
+                    break;
+                }
+            };
+            match item {
+                Item::Snapshot(s) => {
+                    if s.x.len() != info_count {
+                        return Err(inconsistent(format!(
+                            "snapshot {} has {} disks, not {}",
+                            s.sample,
+                            s.x.len(),
+                            info_count
+                        )));
+                    }
+                    let last_k = (s.time / dt * (1.0 + 1e-12)).floor() as u64;
+                    match &mut rebuild {
+                        Some(rb) if with_collisions => {
+                            if rb.next_index != s.collisions_before {
+                                return Err(inconsistent(format!(
+                                    "snapshot {} follows collision {} but expects {}",
+                                    s.sample, rb.next_index, s.collisions_before
+                                )));
+                            }
+                            let below = if s.is_final == 1 {
+                                last_k + 1
+                            } else {
+                                s.sample
+                            };
+                            if catch_up!(rb, |k: u64, _t: f64| k < below) {
+                                out.stopped = true;
+                                break;
+                            }
+                            rb.synchronise(s.time);
+                            let bad = rb.compare(&s);
+                            out.verified += 1;
+                            if bad > 0 {
+                                out.mismatches.push((s.sample, bad));
+                                *rb = Rebuild::from_snapshot(geometry, drive, lid, &s);
+                            }
                         }
-                        let below = if s.is_final == 1 {
-                            last_k + 1
-                        } else {
-                            s.sample
+                        _ => {
+                            rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
+                            if out.snapshots == 0 {
+                                out.start = s.time;
+                            }
+                        }
+                    }
+                    out.snapshots += 1;
+                    out.end = s.time;
+                    let rb = rebuild.as_ref().expect("set above");
+                    while next_probe < probes.len() && probes[next_probe] <= s.time {
+                        if probes[next_probe] >= out.start {
+                            probe(rb, probes[next_probe], sink);
+                        }
+                        next_probe += 1;
+                    }
+                    if s.is_final == 1 {
+                        out.complete = true;
+                        let sample = Sample {
+                            index: s.sample,
+                            time: s.time,
+                            state: &rb.state,
+                            piston: drive.map(|d| d.state(s.time)),
+                            phase: drive.map(|d| d.phase(s.time)),
                         };
-                        if catch_up!(rb, |k: u64, _t: f64| k < below) {
+                        sink.end(&sample);
+                    } else {
+                        next_k = s.sample + 1;
+                        if emit(rb, s.sample, s.time, sink) == Flow::Stop {
                             out.stopped = true;
                             break;
                         }
-                        rb.synchronise(s.time);
-                        let bad = rb.compare(&s);
-                        out.verified += 1;
-                        if bad > 0 {
-                            out.mismatches.push((s.sample, bad));
-                            *rb = Rebuild::from_snapshot(geometry, drive, lid, &s);
-                        }
-                    }
-                    _ => {
-                        rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
-                        if out.snapshots == 0 {
-                            out.start = s.time;
-                        }
                     }
                 }
-                out.snapshots += 1;
-                out.end = s.time;
-                let rb = rebuild.as_ref().expect("set above");
-                while next_probe < probes.len() && probes[next_probe] <= s.time {
-                    if probes[next_probe] >= out.start {
-                        probe(rb, probes[next_probe], sink);
-                    }
-                    next_probe += 1;
-                }
-                if s.is_final == 1 {
-                    out.complete = true;
-                    let sample = Sample {
-                        index: s.sample,
-                        time: s.time,
-                        state: &rb.state,
-                        piston: drive.map(|d| d.state(s.time)),
-                        phase: drive.map(|d| d.phase(s.time)),
+                Item::Collisions(b) => {
+                    out.collision_messages += 1;
+                    let Some(rb) = rebuild.as_mut() else {
+                        return Err(inconsistent("collisions before the first snapshot".into()));
                     };
-                    sink.end(&sample);
-                } else {
-                    next_k = s.sample + 1;
-                    if emit(rb, s.sample, s.time, sink) == Flow::Stop {
-                        out.stopped = true;
-                        break;
+                    if b.first_index != rb.next_index {
+                        return Err(inconsistent(format!(
+                            "batch starts at collision {}, expected {}",
+                            b.first_index, rb.next_index
+                        )));
+                    }
+                    for k in 0..b.len() {
+                        let te = b.time[k];
+                        while next_probe < probes.len() && probes[next_probe] < te {
+                            probe(rb, probes[next_probe], sink);
+                            next_probe += 1;
+                        }
+                        if catch_up!(rb, |_k: u64, t: f64| t <= te) {
+                            out.stopped = true;
+                            return Ok(out);
+                        }
+                        let c = rb.apply(&b, k).map_err(inconsistent)?;
+                        out.collisions += 1;
+                        if sink.collision(&c) == Flow::Stop {
+                            out.stopped = true;
+                            return Ok(out);
+                        }
                     }
                 }
+                Item::Stats(..) => out.stats += 1,
             }
-            Item::Collisions(b) => {
-                out.collision_messages += 1;
-                let Some(rb) = rebuild.as_mut() else {
-                    return Err(inconsistent("collisions before the first snapshot".into()));
-                };
-                if b.first_index != rb.next_index {
-                    return Err(inconsistent(format!(
-                        "batch starts at collision {}, expected {}",
-                        b.first_index, rb.next_index
-                    )));
-                }
-                for k in 0..b.len() {
-                    let te = b.time[k];
-                    while next_probe < probes.len() && probes[next_probe] < te {
-                        probe(rb, probes[next_probe], sink);
-                        next_probe += 1;
-                    }
-                    if catch_up!(rb, |_k: u64, t: f64| t <= te) {
-                        out.stopped = true;
-                        return Ok(out);
-                    }
-                    let c = rb.apply(&b, k).map_err(inconsistent)?;
-                    out.collisions += 1;
-                    if sink.collision(&c) == Flow::Stop {
-                        out.stopped = true;
-                        return Ok(out);
-                    }
-                }
-            }
-            Item::Stats(..) => out.stats += 1,
         }
-    }
-    Ok(out)
+        Ok(out)
+    })
 }
 
 /// Every disk at time `t`: the last snapshot at or before `t`, the collisions after it up to
