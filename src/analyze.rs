@@ -72,9 +72,14 @@ impl Strips {
             let ke = 0.5 * m * (vx * vx + vy * vy);
             let lo = (((yc - r - self.y0) / self.dy).floor().max(0.0)) as usize;
             let hi = ((((yc + r - self.y0) / self.dy).floor()) as usize).min(n - 1);
+            // Shares from the cumulative area below each boundary: one segment area per
+            // interior boundary (a disk of diameter ≤ strip height crosses at most one).
+            let full = PI * r * r;
+            let mut below = area_below(yc, r, self.y0 + lo as f64 * self.dy);
             for s in lo..=hi {
-                let a = self.y0 + s as f64 * self.dy;
-                let w = fraction_between(yc, r, a, a + self.dy);
+                let top = area_below(yc, r, self.y0 + (s + 1) as f64 * self.dy);
+                let w = (top - below) / full;
+                below = top;
                 if w <= 0.0 {
                     continue;
                 }
