@@ -9,6 +9,7 @@
 //!   velocity) and thermal energy (the rest) (Fig. 11).
 
 use crate::event::Sample;
+use crate::observe::block_error;
 use crate::sink::Sink;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -46,6 +47,10 @@ pub struct Strips {
     pub hydrodynamic: Vec<f64>,
     /// Instants summed.
     pub instants: u64,
+    /// Per instant (one per cycle at a fixed phase): disks, kinetic and hydrodynamic energy per
+    /// strip, for block-average errors.
+    #[serde(skip)]
+    pub history: Vec<[Vec<f64>; 3]>,
 }
 
 impl Strips {
@@ -58,12 +63,16 @@ impl Strips {
             kinetic: vec![0.0; n],
             hydrodynamic: vec![0.0; n],
             instants: 0,
+            history: Vec::new(),
         }
     }
 
     /// Add one instant: disk centres `y`, velocities `v` (pairs), radius `r`, mass `m`.
     pub fn add_instant(&mut self, y: &[f64], v: &[(f64, f64)], r: f64, m: f64) {
         let n = self.count.len();
+        let mut count = vec![0.0; n];
+        let mut kinetic = vec![0.0; n];
+        let mut hydro = vec![0.0; n];
         let mut mass = vec![0.0; n];
         let mut px = vec![0.0; n];
         let mut py = vec![0.0; n];
@@ -83,8 +92,8 @@ impl Strips {
                 if w <= 0.0 {
                     continue;
                 }
-                self.count[s] += w;
-                self.kinetic[s] += w * ke;
+                count[s] += w;
+                kinetic[s] += w * ke;
                 mass[s] += w * m;
                 px[s] += w * m * vx;
                 py[s] += w * m * vy;
@@ -92,9 +101,13 @@ impl Strips {
         }
         for s in 0..n {
             if mass[s] > 0.0 {
-                self.hydrodynamic[s] += 0.5 * (px[s] * px[s] + py[s] * py[s]) / mass[s];
+                hydro[s] = 0.5 * (px[s] * px[s] + py[s] * py[s]) / mass[s];
             }
+            self.count[s] += count[s];
+            self.kinetic[s] += kinetic[s];
+            self.hydrodynamic[s] += hydro[s];
         }
+        self.history.push([count, kinetic, hydro]);
         self.instants += 1;
     }
 
@@ -116,6 +129,9 @@ pub struct PhaseProfiles {
     /// Σ over cycles of the total kinetic energy at each phase (J), and the cycles summed.
     pub kinetic_sum: Vec<f64>,
     pub cycles: Vec<u64>,
+    /// Kinetic energy at each phase, cycle by cycle (for block-average errors).
+    #[serde(skip)]
+    pub kinetic_history: Vec<Vec<f64>>,
     /// Phases with strip profiles, and their accumulators.
     pub profile_phases: Vec<f64>,
     pub profiles: Vec<Strips>,
@@ -149,6 +165,7 @@ impl PhaseProfiles {
             phases,
             kinetic_sum: vec![0.0; n],
             cycles: vec![0; n],
+            kinetic_history: vec![Vec::new(); n],
             profile_phases,
             profiles,
             frequency,
@@ -193,7 +210,9 @@ impl Sink for PhaseProfiles {
         let n = s.state.len();
         for (k, &p) in self.phases.iter().enumerate() {
             if phase_matches(phase, p) {
-                self.kinetic_sum[k] += s.state.kinetic_energy_at(s.time);
+                let e = s.state.kinetic_energy_at(s.time);
+                self.kinetic_sum[k] += e;
+                self.kinetic_history[k].push(e);
                 self.cycles[k] += 1;
             }
         }
@@ -315,6 +334,11 @@ pub struct Profile {
     pub kinetic: Vec<f64>,
     pub hydrodynamic: Vec<f64>,
     pub thermal: Vec<f64>,
+    /// Standard errors of the above (block averages over cycles).
+    pub density_err: Vec<f64>,
+    pub kinetic_err: Vec<f64>,
+    pub hydrodynamic_err: Vec<f64>,
+    pub thermal_err: Vec<f64>,
     pub instants: u64,
 }
 
@@ -328,6 +352,8 @@ pub struct AnalysisReport {
     pub phase: Vec<f64>,
     /// Total kinetic energy at each phase, averaged over cycles (J), and divided by V (J·s/m).
     pub kinetic_vs_phase: Vec<f64>,
+    /// Standard error of `kinetic_vs_phase` (block averages over cycles).
+    pub kinetic_vs_phase_err: Vec<f64>,
     pub kinetic_vs_phase_over_v: Vec<f64>,
     pub profiles: Vec<Profile>,
     pub replay: crate::record::Replay,
@@ -388,7 +414,26 @@ pub fn analyze(
         .zip(&prof.profile_phases)
         .map(|(s, &phase)| {
             let n = s.instants.max(1) as f64;
+            let err = |q: usize| -> Vec<f64> {
+                (0..s.count.len())
+                    .map(|k| block_error(&s.history.iter().map(|h| h[q][k]).collect::<Vec<f64>>()))
+                    .collect()
+            };
+            let thermal_err = (0..s.count.len())
+                .map(|k| {
+                    block_error(
+                        &s.history
+                            .iter()
+                            .map(|h| h[1][k] - h[2][k])
+                            .collect::<Vec<f64>>(),
+                    )
+                })
+                .collect();
             Profile {
+                density_err: err(0),
+                kinetic_err: err(1),
+                hydrodynamic_err: err(2),
+                thermal_err,
                 phase,
                 y: (0..s.count.len())
                     .map(|k| s.y0 + (k as f64 + 0.5) * s.dy)
@@ -405,6 +450,11 @@ pub fn analyze(
         measured,
         velocity: v,
         kinetic_vs_phase_over_v: ke.iter().map(|k| k / v).collect(),
+        kinetic_vs_phase_err: prof
+            .kinetic_history
+            .iter()
+            .map(|h| block_error(h))
+            .collect(),
         kinetic_vs_phase: ke,
         phase: phases,
         profiles,

@@ -574,20 +574,35 @@ fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     }
     if let Some(dir) = &args.csv {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let mut t = String::from("phase,kinetic_energy_J,kinetic_energy_over_V_Jspm\n");
+        let mut t = String::from(
+            "phase,kinetic_energy_J,kinetic_energy_err_J,kinetic_energy_over_V_Jspm\n",
+        );
         for k in 0..r.phase.len() {
             t += &format!(
-                "{},{:e},{:e}\n",
-                r.phase[k], r.kinetic_vs_phase[k], r.kinetic_vs_phase_over_v[k]
+                "{},{:e},{:e},{:e}\n",
+                r.phase[k],
+                r.kinetic_vs_phase[k],
+                r.kinetic_vs_phase_err[k],
+                r.kinetic_vs_phase_over_v[k]
             );
         }
         std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
         for p in &r.profiles {
-            let mut t = String::from("y_m,disks,kinetic_J,hydrodynamic_J,thermal_J\n");
+            let mut t = String::from(
+                "y_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J\n",
+            );
             for k in 0..p.y.len() {
                 t += &format!(
-                    "{:e},{:e},{:e},{:e},{:e}\n",
-                    p.y[k], p.density[k], p.kinetic[k], p.hydrodynamic[k], p.thermal[k]
+                    "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+                    p.y[k],
+                    p.density[k],
+                    p.density_err[k],
+                    p.kinetic[k],
+                    p.kinetic_err[k],
+                    p.hydrodynamic[k],
+                    p.hydrodynamic_err[k],
+                    p.thermal[k],
+                    p.thermal_err[k]
                 );
             }
             std::fs::write(dir.join(format!("profile_phase_{:.3}.csv", p.phase)), t)?;

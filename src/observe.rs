@@ -291,18 +291,24 @@ impl Observer {
             .map(&f)
             .filter(|v| v.is_finite())
             .collect();
-        let nb = if vals.len() >= 20 { 20 } else { vals.len() };
-        if nb < 2 {
-            return Real::NAN;
-        }
-        let per = vals.len() / nb;
-        let means: Vec<Real> = (0..nb)
-            .map(|k| vals[k * per..(k + 1) * per].iter().sum::<Real>() / per as Real)
-            .collect();
-        let mean = means.iter().sum::<Real>() / nb as Real;
-        let var = means.iter().map(|m| (m - mean).powi(2)).sum::<Real>() / (nb - 1) as Real;
-        (var / nb as Real).sqrt()
+        block_error(&vals)
     }
+}
+
+/// Standard error of the mean of per-cycle values from block averages: 20 blocks when there
+/// are at least 20 values, one block per value otherwise; NaN with fewer than two.
+pub fn block_error(values: &[Real]) -> Real {
+    let nb = values.len().min(20);
+    if nb < 2 {
+        return Real::NAN;
+    }
+    let per = values.len() / nb;
+    let means: Vec<Real> = (0..nb)
+        .map(|k| values[k * per..(k + 1) * per].iter().sum::<Real>() / per as Real)
+        .collect();
+    let mean = means.iter().sum::<Real>() / nb as Real;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<Real>() / (nb - 1) as Real;
+    (var / nb as Real).sqrt()
 }
 
 impl Sink for Observer {
@@ -350,5 +356,24 @@ impl Sink for Observer {
         }
         self.t_end = s.time;
         self.energy_end = Some(s.kinetic_energy() + s.state.potential_energy_at(s.time));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::block_error;
+
+    /// Block errors: 0..19 (one value per block) gives the standard error of the mean
+    /// √(35/20) (sample variance of 0..19 is 35); pairs (0, 2) repeated average to 1 in every
+    /// block of two, so the error is 0; fewer than two values give NaN.
+    #[test]
+    fn block_error_of_known_series() {
+        let v: Vec<f64> = (0..20).map(|k| k as f64).collect();
+        assert!((block_error(&v) - (35.0f64 / 20.0).sqrt()).abs() < 1e-12);
+        let pairs: Vec<f64> = (0..40)
+            .map(|k| if k % 2 == 0 { 0.0 } else { 2.0 })
+            .collect();
+        assert!(block_error(&pairs).abs() < 1e-15);
+        assert!(block_error(&[1.0]).is_nan());
     }
 }

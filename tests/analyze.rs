@@ -77,6 +77,13 @@ fn kinetic_energy_against_phase_uses_the_exact_state_at_each_phase() {
             k as f64 / 10.0
         );
     }
+    // Every phase has a block-average error, positive and well below the value.
+    for (k, e) in r.kinetic_vs_phase_err.iter().enumerate() {
+        assert!(
+            e.is_finite() && *e > 0.0 && *e < 0.5 * r.kinetic_vs_phase[k],
+            "phase {k}: error {e}"
+        );
+    }
     // The strip shares of the profile add up to the total kinetic energy at that phase.
     let p = &r.profiles[0];
     assert_eq!(p.instants, 6);
