@@ -93,3 +93,36 @@ fn overlaps_stay_at_round_off_over_long_dense_runs() {
         );
     }
 }
+
+/// Under gravity the piston carries the weight: P_piston − P_lid = N·m·g/L (time-averaged
+/// momentum balance of the whole bed), within three combined standard errors.
+#[test]
+fn under_gravity_the_piston_carries_the_weight() {
+    use vibrobox::observe::Observer;
+    use vibrobox::scene::DEFAULT_SCENE_TOML;
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.layers=5".into(),
+            "gravity.g=9.81".into(),
+            "restitution.law=constant".into(),
+            "restitution.r=0.9".into(),
+            "run.cycles=60".into(),
+            "run.skip_cycles=10".into(),
+        ],
+    )
+    .unwrap();
+    let mut e = Engine::new(&scene).unwrap();
+    let mut obs = Observer::new(&scene);
+    e.run(scene.duration, &mut obs).unwrap();
+    e.finish(&mut obs);
+    let m = obs.measurements();
+    let weight = scene.count as f64 * scene.mass * 9.81 / scene.width;
+    let err = (m.pressure_lid_err.powi(2) + m.pressure_piston_err.powi(2)).sqrt();
+    let diff = m.pressure_piston - m.pressure_lid;
+    assert!(
+        (diff - weight).abs() < 3.0 * err,
+        "P_piston − P_lid = {diff} vs N m g / L = {weight} (± {err})"
+    );
+    assert!(err < 0.1 * weight, "error bar {err} too large to test");
+}
