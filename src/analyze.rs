@@ -372,6 +372,12 @@ pub fn analyze(
         path: path.into(),
         why,
     };
+    if reader.info.record != crate::record::RecordMode::All {
+        return Err(bad(
+            "analyze needs every collision (a recording made with --record all); this one holds snapshots only"
+                .into(),
+        ));
+    }
     let mut scene = reader
         .info
         .scene()

@@ -404,15 +404,22 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print_table(&scene, &measured, &stats, wall, engine.now(), stopped);
-        if let Some(r) = &recorded {
-            println!(
+        match (&recorded, args.record) {
+            (Some(r), RecordArg::All) => println!(
                 "  recording               {} ({} bytes, {} collisions, {} snapshots: {:.1} bytes per collision)",
                 r.path.display(),
                 r.bytes,
                 r.collisions,
                 r.snapshots,
                 r.bytes as f64 / r.collisions.max(1) as f64
-            );
+            ),
+            (Some(r), _) => println!(
+                "  recording               {} ({} bytes, {} snapshots; collisions not recorded)",
+                r.path.display(),
+                r.bytes,
+                r.snapshots
+            ),
+            (None, _) => {}
         }
     }
     Ok(())
@@ -501,20 +508,24 @@ fn inspect(args: InspectArgs) -> Result<()> {
             "channels: /run 1, /collisions {} messages, /snapshots {}, /stats {}",
             r.collision_messages, r.snapshots, r.stats
         );
-        println!(
-            "collisions: {} (disk–disk {}, disk–lid {}, disk–piston {}; guarded {}); {:.2} bytes per collision on disk (whole file)",
-            r.collisions,
-            kinds.disk_disk,
-            kinds.disk_lid,
-            kinds.disk_piston,
-            kinds.guarded,
-            bytes as f64 / r.collisions.max(1) as f64
-        );
-        println!(
-            "read and rebuilt in {:.3} s ({:.1} M collisions/s)",
-            read_seconds,
-            r.collisions as f64 / read_seconds.max(1e-9) / 1e6
-        );
+        if info.record == RecordMode::All {
+            println!(
+                "collisions: {} (disk–disk {}, disk–lid {}, disk–piston {}; guarded {}); {:.2} bytes per collision on disk (whole file)",
+                r.collisions,
+                kinds.disk_disk,
+                kinds.disk_lid,
+                kinds.disk_piston,
+                kinds.guarded,
+                bytes as f64 / r.collisions.max(1) as f64
+            );
+            println!(
+                "read and rebuilt in {:.3} s ({:.1} M collisions/s)",
+                read_seconds,
+                r.collisions as f64 / read_seconds.max(1e-9) / 1e6
+            );
+        } else {
+            println!("collisions: not recorded (snapshots only); read in {read_seconds:.3} s");
+        }
         if info.record == RecordMode::All {
             println!(
                 "check: {} snapshots rebuilt from their predecessor, {} differ",
