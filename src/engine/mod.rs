@@ -28,6 +28,7 @@ pub mod queue;
 use crate::drive::Drive;
 use crate::event::{Collision, CollisionKind, Sample, WALL};
 use crate::math::{first_contact, Real, Vec2};
+use crate::resolve::{collide_disk_disk, collide_disk_wall, Contact};
 use crate::restitution::Restitution;
 use crate::scene::{Guard, Scene, Walls};
 use crate::sink::{Flow, Sink};
@@ -985,9 +986,20 @@ impl Engine {
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
         let (r, guarded) = self.restitution(-gn, t, i, Some(j));
-        let (vi2, vj2, delta_ke) = crate::resolve::resolve_disk_disk(vi, vj, n, gn, r, self.mass);
-        self.state.disks[i].vel = vi2;
-        self.state.disks[j].vel = vj2;
+        let index = self.next_index;
+        self.next_index += 1;
+        let contact = Contact {
+            index,
+            time: t,
+            i: i as u32,
+            j: j as u32,
+            restitution: r,
+            guarded,
+            mass: self.mass,
+        };
+        let c = collide_disk_disk(contact, pi, vi, pj, vj, n, gn);
+        self.state.disks[i].vel = c.vel_i;
+        self.state.disks[j].vel = c.vel_j;
         self.new_flight(i, t)?;
         self.new_flight(j, t)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
@@ -998,24 +1010,7 @@ impl Engine {
         }
         self.stats.collisions[0] += 1;
         self.stats.guarded += guarded as u64;
-        let index = self.next_index;
-        self.next_index += 1;
-        Ok(Collision {
-            index,
-            time: t,
-            kind: CollisionKind::Disk,
-            i: i as u32,
-            j: j as u32,
-            impact_speed: -gn,
-            restitution: r,
-            guarded,
-            pos_i: pi,
-            vel_i: vi2,
-            pos_j: pj,
-            vel_j: vj2,
-            delta_ke,
-            impulse: (vi2 - vi) * self.mass,
-        })
+        Ok(c)
     }
 
     fn collide_wall(
@@ -1030,10 +1025,20 @@ impl Engine {
         self.commit(i, t)?;
         let Disk { pos: p, vel: v, .. } = self.state.disks[i];
         let (r, guarded) = self.restitution(w, t, i, None);
+        let index = self.next_index;
+        self.next_index += 1;
+        let contact = Contact {
+            index,
+            time: t,
+            i: i as u32,
+            j: WALL,
+            restitution: r,
+            guarded,
+            mass: self.mass,
+        };
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
-        let v2 = crate::resolve::resolve_disk_wall(v, w, wall_v, r, kind == CollisionKind::Lid);
-        let vy2 = v2.y;
-        self.state.disks[i].vel = v2;
+        let c = collide_disk_wall(contact, kind, p, v, w, wall_y, wall_v);
+        self.state.disks[i].vel = c.vel_i;
         self.new_flight(i, t)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         if self.contact_time.is_some() {
@@ -1041,24 +1046,7 @@ impl Engine {
         }
         self.stats.collisions[kind as usize] += 1;
         self.stats.guarded += guarded as u64;
-        let index = self.next_index;
-        self.next_index += 1;
-        Ok(Collision {
-            index,
-            time: t,
-            kind,
-            i: i as u32,
-            j: WALL,
-            impact_speed: w,
-            restitution: r,
-            guarded,
-            pos_i: p,
-            vel_i: v2,
-            pos_j: Vec2::new(p.x, wall_y),
-            vel_j: Vec2::new(0.0, wall_v),
-            delta_ke: 0.5 * self.mass * (vy2 * vy2 - v.y * v.y),
-            impulse: Vec2::new(0.0, self.mass * (vy2 - v.y)),
-        })
+        Ok(c)
     }
 }
 

@@ -7,6 +7,7 @@ use super::{RecordError, RecordMode, RunInfo, MESSAGE_ENCODING};
 use crate::drive::Drive;
 use crate::event::{Collision, CollisionKind, Sample, WALL};
 use crate::math::Vec2;
+use crate::resolve::{collide_disk_disk, collide_disk_wall, Contact};
 use crate::scene::Scene;
 use crate::sink::{Flow, Sink};
 use crate::state::{Disk, Geometry, State};
@@ -247,6 +248,15 @@ impl Rebuild {
         let r = b.restitution[k];
         let m = self.mass;
         let index = b.first_index + k as u64;
+        let contact = |j: u32| Contact {
+            index,
+            time: t,
+            i: i as u32,
+            j,
+            restitution: r,
+            guarded,
+            mass: m,
+        };
         let c = match kind_byte & !KIND_GUARDED {
             0 => {
                 let j = j as usize;
@@ -261,25 +271,10 @@ impl Rebuild {
                 let d = self.state.geometry.separation(pi, pj);
                 let n = d / d.norm();
                 let gn = -w;
-                let (vi2, vj2, delta_ke) = crate::resolve::resolve_disk_disk(vi, vj, n, gn, r, m);
-                self.state.disks[i].vel = vi2;
-                self.state.disks[j].vel = vj2;
-                Collision {
-                    index,
-                    time: t,
-                    kind: CollisionKind::Disk,
-                    i: i as u32,
-                    j: j as u32,
-                    impact_speed: w,
-                    restitution: r,
-                    guarded,
-                    pos_i: pi,
-                    vel_i: vi2,
-                    pos_j: pj,
-                    vel_j: vj2,
-                    delta_ke,
-                    impulse: (vi2 - vi) * m,
-                }
+                let c = collide_disk_disk(contact(j as u32), pi, vi, pj, vj, n, gn);
+                self.state.disks[i].vel = c.vel_i;
+                self.state.disks[j].vel = c.vel_j;
+                c
             }
             kind @ (1 | 2) => {
                 self.state.advance(i, t);
@@ -290,26 +285,9 @@ impl Rebuild {
                     let (y, vw) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
                     (CollisionKind::Piston, y, vw)
                 };
-                let v2 =
-                    crate::resolve::resolve_disk_wall(v, w, wall_v, r, kind == CollisionKind::Lid);
-                let vy2 = v2.y;
-                self.state.disks[i].vel = v2;
-                Collision {
-                    index,
-                    time: t,
-                    kind,
-                    i: i as u32,
-                    j: WALL,
-                    impact_speed: w,
-                    restitution: r,
-                    guarded,
-                    pos_i: p,
-                    vel_i: v2,
-                    pos_j: Vec2::new(p.x, wall_y),
-                    vel_j: Vec2::new(0.0, wall_v),
-                    delta_ke: 0.5 * m * (vy2 * vy2 - v.y * v.y),
-                    impulse: Vec2::new(0.0, m * (vy2 - v.y)),
-                }
+                let c = collide_disk_wall(contact(WALL), kind, p, v, w, wall_y, wall_v);
+                self.state.disks[i].vel = c.vel_i;
+                c
             }
             other => return Err(format!("collision {index} has unknown kind {other}")),
         };
