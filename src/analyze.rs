@@ -11,7 +11,7 @@
 use crate::event::Sample;
 use crate::observe::block_error;
 use crate::sink::Sink;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Area of a disk of radius `r` centred at height `yc` that lies below the line y = `a`.
@@ -323,21 +323,31 @@ impl Default for AnalyzeOptions {
 }
 
 /// One height profile.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Profile {
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub phase: f64,
     /// Strip centres (m), in the piston frame (the piston's top position is y = 0).
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub y: Vec<f64>,
     /// Mean number of disks in each strip, per cycle.
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub density: Vec<f64>,
     /// Mean kinetic, hydrodynamic and thermal energy per strip (J).
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub kinetic: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub hydrodynamic: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub thermal: Vec<f64>,
     /// Standard errors of the above (block averages over cycles).
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub density_err: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub kinetic_err: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub hydrodynamic_err: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub thermal_err: Vec<f64>,
     pub instants: u64,
 }

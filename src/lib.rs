@@ -31,6 +31,7 @@ pub mod restitution;
 pub mod scene;
 pub mod sink;
 pub mod state;
+pub mod sweep;
 
 pub use engine::{Engine, EngineError, RunEnd};
 pub use event::{Collision, CollisionKind, Sample};

@@ -16,6 +16,8 @@ use vibrobox::scene::{Guard, Scene, SceneFile, Walls, DEFAULT_SCENE_TOML};
 use vibrobox::sink::Fanout;
 use vibrobox::{Collision, Flow, Sample, Sink};
 
+mod cmd_sweep;
+
 #[derive(Parser)]
 #[command(
     name = "vibrobox",
@@ -45,6 +47,9 @@ enum Command {
     Analyze(AnalyzeArgs),
     /// Fit power laws X ∝ p^θ for T, C_up, C_low and P across recordings (p = V, n or h − h0).
     Fit(FitArgs),
+    /// Run a grid of scenes (a sweep file): one recording and result per point, in parallel,
+    /// resumable, splittable with --shard; gathers results.csv / results.json.
+    Sweep(cmd_sweep::SweepArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -1176,6 +1181,7 @@ fn main() {
         Command::State(a) => state_cmd(a),
         Command::Analyze(a) => analyze_cmd(a),
         Command::Fit(a) => fit_cmd(a),
+        Command::Sweep(a) => cmd_sweep::sweep_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

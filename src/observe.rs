@@ -20,7 +20,7 @@ use crate::math::Real;
 use crate::scene::{Scene, Walls};
 use crate::sink::{Flow, Sink};
 use crate::state::Geometry;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Accumulators for one block of time (a drive cycle, or a sample interval in periodic boxes).
 #[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
@@ -67,15 +67,33 @@ impl CycleStats {
     }
 }
 
+/// JSON has no NaN: serde_json writes NaN (an error estimate from fewer than two blocks, a
+/// quantity a snapshots-only recording cannot give) as `null`. These read `null` back as NaN,
+/// so a result written by vibrobox always reads back.
+pub mod nan {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    }
+}
+
 /// Mean and standard error.
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 pub struct Estimate {
     pub value: Real,
     pub error: Real,
 }
 
 /// Collision counts by kind.
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub struct Counts {
     pub disk_disk: u64,
     pub disk_lid: u64,
@@ -84,42 +102,62 @@ pub struct Counts {
 }
 
 /// What a run measured (after the transient).
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Measurements {
     /// Pressure on the lid and on the piston (N/m).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub pressure_lid: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub pressure_lid_err: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub pressure_piston: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub pressure_piston_err: Real,
     /// Lid and piston collision rates C_up, C_low (1/s).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub rate_lid: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub rate_lid_err: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub rate_piston: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub rate_piston_err: Real,
     /// Mean impulse per lid hit ΔI = P·L/C_up (kg·m/s).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub mean_impulse_lid: Real,
     /// Granular temperature: mean kinetic energy per disk (J).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub temperature: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub temperature_err: Real,
     /// Bulk pressure from the collision virial, P = (N·T + Σ r·Δp / (2τ)) / A (N/m); meaningful
     /// for periodic boxes.
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub pressure_virial: Real,
     /// Collisions after the transient, by kind.
     pub collisions: Counts,
     /// Collisions made elastic by the collapse guard (after the transient).
     pub guarded_collisions: u64,
     /// Energy given by the piston and lost in disk–disk and lid collisions (J).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_injected: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_dissipated: Real,
     /// Mechanical energy at the start of the measurement and at the end (J).
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_start: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_end: Real,
     /// (E_end − E_start) − (injected − dissipated) (J): round-off only.
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_balance_error: Real,
     /// Largest overlap seen at any contact, whole run (m); positive means overlap.
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub max_overlap: Real,
     /// Measured time span (s) and drive cycles in it.
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub measured_time: Real,
+    #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub measured_cycles: Real,
     /// Samples averaged into the temperature.
     pub samples: u64,

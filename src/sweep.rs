@@ -1,0 +1,1080 @@
+//! Sweeps: a grid of runs over scene keys, each an independent recording with its own result
+//! record; run in parallel, resumable, splittable into shards, gathered into one table.
+//!
+//! A sweep file (TOML, unknown keys refused):
+//!
+//! ```toml
+//! scene = "base.toml"          # optional; relative to the sweep file; default: the paper's scene
+//! set = ["restitution.law=constant", "restitution.r=0.95"]   # fixed overrides, as --set
+//! cycles = 400                 # drive cycles per point (default: the scene's)
+//! skip_cycles = 40             # transient cycles (default: the scene's)
+//! out = "runs/v-n"             # output folder, relative to the sweep file (default: its stem)
+//! record = "all"               # "all" (every collision) or "snapshots" (snapshots and /stats)
+//! snapshot_every = 20          # store every K-th sample as a snapshot (default 20)
+//!
+//! [[grid]]                     # axes of a Cartesian product, first axis slowest
+//! key = "particles.layers"
+//! values = [1, 3, 5, 10]
+//! [[grid]]
+//! key = "drive.velocity"
+//! values = [1.0, 2.0, 3.0]
+//! ```
+//!
+//! Layout of the output folder: `points/<name>/{scene.toml, recording.mcap, result.json}` and
+//! the table `results.csv` / `results.json`. A point is *complete* when its `result.json` names
+//! the same resolved scene and its recording has the size and checksum the result records; a
+//! rerun skips complete points and redoes the others. Files are written under a `.part` name
+//! and renamed when whole, so an interruption loses only the points in flight.
+//!
+//! Why results come from the recording rather than the live run: the table is then a pure
+//! function of the recordings (a user can delete `result.json` files and get them back
+//! bit-identical, on any machine), and every point's recording is verified (each snapshot
+//! rebuilt bit for bit) before its result is accepted. Replays are about ten times faster
+//! than the simulation, so this costs ~10%.
+
+use crate::analyze::{analyze, AnalyzeOptions, Profile};
+use crate::engine::{Engine, RunEnd};
+use crate::observe::{block_error, Measurements};
+use crate::record::{RecordMode, Recorder};
+use crate::scene::{Scene, Walls, DEFAULT_SCENE_TOML};
+use crate::sink::{Flow, Sink};
+use crate::{Collision, Sample};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// Version of `result.json`; a different version is not reused.
+pub const RESULT_FORMAT: u32 = 1;
+
+/// Errors of a sweep, each naming what is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("{path}: {why}")]
+    File { path: PathBuf, why: String },
+    #[error("sweep file {path}: {why}")]
+    Invalid { path: PathBuf, why: String },
+    #[error("sweep file {path}: point {index} ({params}): {why}")]
+    Point {
+        path: PathBuf,
+        index: usize,
+        params: String,
+        why: String,
+    },
+    #[error("`--shard {0}`: expected K/M with 1 ≤ K ≤ M, e.g. --shard 1/4")]
+    Shard(String),
+    #[error("{missing} of {total} points have no result yet (first: {first}); run the missing shards, then --collect")]
+    Incomplete {
+        missing: usize,
+        total: usize,
+        first: String,
+    },
+    #[error("point {name}: {why}")]
+    Run { name: String, why: String },
+}
+
+/// The sweep file as serde reads it.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scene: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skip_cycles: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub out: Option<PathBuf>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub snapshot_every: Option<u64>,
+    #[serde(default)]
+    pub grid: Vec<Axis>,
+}
+
+/// One axis of the grid.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<toml::Value>,
+}
+
+/// One grid point, resolved and validated.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub index: usize,
+    /// Folder name under `points/`.
+    pub name: String,
+    /// The grid values of this point, as `key=value` overrides (in axis order).
+    pub params: Vec<(String, toml::Value)>,
+    pub scene: Scene,
+    /// FNV-1a of the resolved scene's TOML.
+    pub scene_hash: String,
+}
+
+/// A validated sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub file: PathBuf,
+    pub out: PathBuf,
+    pub record: RecordMode,
+    pub snapshot_every: u64,
+    pub keys: Vec<String>,
+    pub points: Vec<Point>,
+}
+
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// FNV-1a (64-bit) of a file's bytes, as 16 hex digits.
+pub fn file_checksum(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut f = std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path)?);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        for &b in &buf[..n] {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    Ok(format!("{h:016x}"))
+}
+
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// A folder-name-safe label for one grid value: `layers5`, `velocity2.2`, `lawconstant`.
+fn label(key: &str, v: &toml::Value) -> String {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let s: String = format!("{last}{}", value_text(v))
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    s
+}
+
+impl Sweep {
+    /// Read and validate a sweep file: every point's scene is resolved and checked before
+    /// anything runs.
+    pub fn load(path: &Path) -> Result<Sweep, SweepError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SweepError::File {
+            path: path.into(),
+            why: format!("cannot read the sweep file: {e}"),
+        })?;
+        let file: SweepFile = toml::from_str(&text).map_err(|e| SweepError::Invalid {
+            path: path.into(),
+            why: match e.span() {
+                Some(sp) => format!(
+                    "line {}: {}",
+                    text[..sp.start.min(text.len())].lines().count().max(1),
+                    e.message()
+                ),
+                None => e.message().to_string(),
+            },
+        })?;
+        Self::from_file(path, &file)
+    }
+
+    /// Validate a parsed sweep file (`path` locates relative paths).
+    pub fn from_file(path: &Path, file: &SweepFile) -> Result<Sweep, SweepError> {
+        let bad = |why: String| SweepError::Invalid {
+            path: path.into(),
+            why,
+        };
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let base = match &file.scene {
+            Some(p) => {
+                let p = dir.join(p);
+                std::fs::read_to_string(&p)
+                    .map_err(|e| bad(format!("`scene`: cannot read {}: {e}", p.display())))?
+            }
+            None => DEFAULT_SCENE_TOML.to_string(),
+        };
+        if file.grid.is_empty() {
+            return Err(bad(
+                "`grid`: expected at least one axis ([[grid]] with `key` and `values`), found none"
+                    .into(),
+            ));
+        }
+        let mut keys: Vec<String> = Vec::new();
+        for (k, a) in file.grid.iter().enumerate() {
+            if a.key.trim().is_empty() {
+                return Err(bad(format!("`grid[{k}].key`: expected a scene key such as \"drive.velocity\", found an empty string")));
+            }
+            if a.values.is_empty() {
+                return Err(bad(format!(
+                    "`grid[{k}].values` (key `{}`): expected at least one value, found an empty list",
+                    a.key
+                )));
+            }
+            if keys.contains(&a.key) {
+                return Err(bad(format!(
+                    "`grid[{k}].key`: `{}` appears twice in the grid",
+                    a.key
+                )));
+            }
+            if a.values
+                .iter()
+                .any(|v| matches!(v, toml::Value::Table(_) | toml::Value::Array(_)))
+            {
+                return Err(bad(format!(
+                    "`grid[{k}].values` (key `{}`): expected numbers, strings or booleans, found a table or an array",
+                    a.key
+                )));
+            }
+            keys.push(a.key.clone());
+        }
+        let record = match file.record.as_deref() {
+            None | Some("all") => RecordMode::All,
+            Some("snapshots") => RecordMode::Snapshots,
+            Some(o) => {
+                return Err(bad(format!(
+                    "`record`: expected \"all\" or \"snapshots\", found \"{o}\""
+                )))
+            }
+        };
+        if let Some(c) = file.cycles {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(bad(format!("`cycles`: expected a number > 0, found {c}")));
+            }
+        }
+        if let Some(c) = file.skip_cycles {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(bad(format!(
+                    "`skip_cycles`: expected a number ≥ 0, found {c}"
+                )));
+            }
+        }
+        let snapshot_every = file.snapshot_every.unwrap_or(20);
+        if snapshot_every == 0 {
+            return Err(bad(
+                "`snapshot_every`: expected an integer ≥ 1, found 0".into()
+            ));
+        }
+        let out = match &file.out {
+            Some(o) => dir.join(o),
+            None => dir.join(
+                path.file_stem()
+                    .map(|s| s.to_os_string())
+                    .unwrap_or_else(|| "sweep".into()),
+            ),
+        };
+        // The Cartesian product, first axis slowest.
+        let total: usize = file.grid.iter().map(|a| a.values.len()).product();
+        if total > 1_000_000 {
+            return Err(bad(format!(
+                "`grid`: {total} points; expected at most 1000000"
+            )));
+        }
+        let width = total.saturating_sub(1).to_string().len().max(3);
+        let mut points = Vec::with_capacity(total);
+        for index in 0..total {
+            let mut rest = index;
+            let mut params = vec![(String::new(), toml::Value::Boolean(false)); file.grid.len()];
+            for (k, a) in file.grid.iter().enumerate().rev() {
+                let n = a.values.len();
+                params[k] = (a.key.clone(), a.values[rest % n].clone());
+                rest /= n;
+            }
+            let mut sets = file.set.clone();
+            if let Some(c) = file.cycles {
+                sets.push(format!("run.cycles={c}"));
+            }
+            if let Some(c) = file.skip_cycles {
+                sets.push(format!("run.skip_cycles={c}"));
+            }
+            for (k, v) in &params {
+                sets.push(format!("{k}={v}"));
+            }
+            let describe = || {
+                params
+                    .iter()
+                    .map(|(k, v)| format!("{k}={}", value_text(v)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let scene = Scene::from_toml_with(&base, &sets).map_err(|e| SweepError::Point {
+                path: path.into(),
+                index,
+                params: describe(),
+                why: e.to_string(),
+            })?;
+            if !matches!(scene.walls, Walls::Vibrated { .. }) {
+                return Err(SweepError::Point {
+                    path: path.into(),
+                    index,
+                    params: describe(),
+                    why: "sweeps run vibrated boxes (box.kind = \"vibrated\"); this point is periodic".into(),
+                });
+            }
+            let toml = scene.to_toml();
+            let name = std::iter::once(format!("p{index:0width$}"))
+                .chain(params.iter().map(|(k, v)| label(k, v)))
+                .collect::<Vec<_>>()
+                .join("-");
+            points.push(Point {
+                index,
+                name,
+                params,
+                scene_hash: format!("{:016x}", fnv(toml.bytes())),
+                scene,
+            });
+        }
+        Ok(Sweep {
+            file: path.into(),
+            out,
+            record,
+            snapshot_every,
+            keys,
+            points,
+        })
+    }
+
+    /// The folder of one point.
+    pub fn point_dir(&self, p: &Point) -> PathBuf {
+        self.out.join("points").join(&p.name)
+    }
+}
+
+/// `--shard K/M`: K in 1..=M.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), SweepError> {
+    let bad = || SweepError::Shard(s.into());
+    let (k, m) = s.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let m: usize = m.trim().parse().map_err(|_| bad())?;
+    if m == 0 || k == 0 || k > m {
+        return Err(bad());
+    }
+    Ok((k, m))
+}
+
+/// The recording's identity, as a result records it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RecordingRef {
+    pub file: String,
+    pub bytes: u64,
+    pub checksum: String,
+    pub collisions: u64,
+    pub snapshots: u64,
+    /// Snapshots rebuilt bit for bit from their predecessor when the result was made.
+    pub verified_snapshots: u64,
+}
+
+/// Kinetic energy against phase and the height profiles (record = "all" only).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PhaseData {
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
+    pub phase: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
+    pub kinetic_vs_phase: Vec<f64>,
+    #[serde(deserialize_with = "crate::observe::nan::vec")]
+    pub kinetic_vs_phase_err: Vec<f64>,
+    pub profiles: Vec<Profile>,
+}
+
+/// One point's result record (`result.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PointResult {
+    pub format: u32,
+    pub index: usize,
+    pub name: String,
+    /// Grid values, `[key, value]` in axis order (values as TOML text).
+    pub params: Vec<(String, String)>,
+    pub scene_hash: String,
+    pub seed: u64,
+    pub count: usize,
+    pub layers: f64,
+    /// Piston top speed V (m/s) and frequency f (Hz).
+    pub velocity: f64,
+    pub frequency: f64,
+    /// h − h0 (m).
+    pub gap: f64,
+    /// "velocity", "constant r", or "elastic".
+    pub restitution: String,
+    pub measured: Measurements,
+    pub phase_data: Option<PhaseData>,
+    /// Wall time of the simulation and of the analysis (s).
+    pub wall_seconds: f64,
+    pub analysis_seconds: f64,
+    pub recording: RecordingRef,
+}
+
+fn restitution_name(scene: &Scene) -> String {
+    use crate::restitution::Restitution;
+    match scene.restitution {
+        Restitution::Elastic => "elastic".into(),
+        Restitution::Constant(r) => format!("constant {r}"),
+        Restitution::Velocity { .. } => "velocity".into(),
+    }
+}
+
+/// Reads a complete point's result, or `None` when the point must be (re)run.
+pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
+    let dir = sweep.point_dir(p);
+    let text = std::fs::read_to_string(dir.join("result.json")).ok()?;
+    let r: PointResult = serde_json::from_str(&text).ok()?;
+    if r.format != RESULT_FORMAT || r.scene_hash != p.scene_hash || r.index != p.index {
+        return None;
+    }
+    let rec = dir.join(&r.recording.file);
+    let bytes = std::fs::metadata(&rec).ok()?.len();
+    if bytes != r.recording.bytes || file_checksum(&rec).ok()? != r.recording.checksum {
+        return None;
+    }
+    Some(r)
+}
+
+/// Counts simulated time and collisions for the progress bar; stops on request.
+struct Watch<'a, S> {
+    inner: S,
+    stop: &'a AtomicBool,
+    done: &'a AtomicU64,
+    collisions: &'a AtomicU64,
+    pending: u64,
+}
+
+impl<S: Sink> Sink for Watch<'_, S> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.pending += 1;
+        if self.pending == 4096 {
+            self.collisions.fetch_add(self.pending, Ordering::Relaxed);
+            self.pending = 0;
+            if self.stop.load(Ordering::Relaxed) {
+                return Flow::Stop;
+            }
+        }
+        self.inner.collision(c)
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        self.done.store(s.time.to_bits(), Ordering::Relaxed);
+        if self.stop.load(Ordering::Relaxed) {
+            return Flow::Stop;
+        }
+        self.inner.sample(s)
+    }
+    fn end(&mut self, s: &Sample) {
+        self.collisions.fetch_add(self.pending, Ordering::Relaxed);
+        self.pending = 0;
+        self.inner.end(s)
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let part = path.with_extension("json.part");
+    std::fs::write(&part, bytes).map_err(|e| format!("cannot write {}: {e}", part.display()))?;
+    std::fs::rename(&part, path).map_err(|e| format!("cannot rename to {}: {e}", path.display()))
+}
+
+/// What happened to one point.
+#[derive(Debug)]
+pub enum Outcome {
+    Skipped(Box<PointResult>),
+    Ran(Box<PointResult>),
+    Interrupted,
+    Failed(String),
+}
+
+/// Progress counters shared with a progress display.
+#[derive(Debug, Default)]
+pub struct Progress {
+    /// Simulated time reached by each point of this run (f64 bits), and each point's duration.
+    pub reached: Vec<AtomicU64>,
+    pub duration: Vec<f64>,
+    /// Estimated cost of each point (arbitrary units ∝ collisions).
+    pub weight: Vec<f64>,
+    pub collisions: AtomicU64,
+    pub finished: AtomicU64,
+    pub skipped: AtomicU64,
+    pub failed: AtomicU64,
+    pub total: u64,
+}
+
+impl Progress {
+    /// Fraction of the estimated work done.
+    pub fn fraction(&self) -> f64 {
+        let mut done = 0.0;
+        let mut all = 0.0;
+        for ((r, d), w) in self.reached.iter().zip(&self.duration).zip(&self.weight) {
+            let t = f64::from_bits(r.load(Ordering::Relaxed));
+            done += w * (t / d).clamp(0.0, 1.0);
+            all += w;
+        }
+        if all > 0.0 {
+            done / all
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Rough cost of a point: collisions grow about like N^1.5 per cycle in these boxes.
+fn weight(scene: &Scene) -> f64 {
+    (scene.count as f64).powf(1.5) * scene.duration * scene.drive().map_or(1.0, |d| d.frequency)
+}
+
+/// Run one point: simulate into `recording.mcap.part`, rename, analyse, write `result.json`.
+fn run_point(
+    sweep: &Sweep,
+    p: &Point,
+    stop: &AtomicBool,
+    done: &AtomicU64,
+    collisions: &AtomicU64,
+) -> Outcome {
+    let dir = sweep.point_dir(p);
+    let fail = |why: String| Outcome::Failed(why);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        return fail(format!("cannot create {}: {e}", dir.display()));
+    }
+    let _ = std::fs::remove_file(dir.join("result.json"));
+    if let Err(e) = std::fs::write(dir.join("scene.toml"), p.scene.to_toml()) {
+        return fail(format!(
+            "cannot write {}: {e}",
+            dir.join("scene.toml").display()
+        ));
+    }
+    let part = dir.join("recording.mcap.part");
+    let rec = dir.join("recording.mcap");
+    let _ = std::fs::remove_file(&rec);
+    let start = std::time::Instant::now();
+    let mut engine = match Engine::new(&p.scene) {
+        Ok(e) => e,
+        Err(e) => return fail(format!("initial state: {e}")),
+    };
+    let recorder = match Recorder::create_with(&part, &p.scene, sweep.record, sweep.snapshot_every)
+    {
+        Ok(r) => r,
+        Err(e) => return fail(e.to_string()),
+    };
+    let mut watch = Watch {
+        inner: recorder,
+        stop,
+        done,
+        collisions,
+        pending: 0,
+    };
+    let end = engine.run(p.scene.duration, &mut watch);
+    engine.finish(&mut watch);
+    let summary = watch.inner.finish();
+    let wall = start.elapsed().as_secs_f64();
+    match end {
+        Err(e) => return fail(format!("the run failed: {e}")),
+        Ok(RunEnd::Stopped) => return Outcome::Interrupted,
+        Ok(_) => {}
+    }
+    let summary = match summary {
+        Ok(s) => s,
+        Err(e) => return fail(format!("recording failed: {e}")),
+    };
+    if let Err(e) = std::fs::rename(&part, &rec) {
+        return fail(format!("cannot rename {}: {e}", part.display()));
+    }
+    let t_analysis = std::time::Instant::now();
+    let (measured, phase_data, verified) = match sweep.record {
+        RecordMode::All => match analyze(&rec, &AnalyzeOptions::default()) {
+            Ok(a) => {
+                if !a.replay.complete
+                    || a.replay.damage.is_some()
+                    || !a.replay.mismatches.is_empty()
+                {
+                    return fail(format!(
+                        "the recording did not verify: complete {}, damage {:?}, {} snapshot mismatches",
+                        a.replay.complete,
+                        a.replay.damage,
+                        a.replay.mismatches.len()
+                    ));
+                }
+                let pd = PhaseData {
+                    phase: a.phase.clone(),
+                    kinetic_vs_phase: a.kinetic_vs_phase.clone(),
+                    kinetic_vs_phase_err: a.kinetic_vs_phase_err.clone(),
+                    profiles: a.profiles.clone(),
+                };
+                (a.measured, Some(pd), a.replay.verified)
+            }
+            Err(e) => return fail(format!("analysis failed: {e}")),
+        },
+        RecordMode::Snapshots => match measure_from_stats(&rec) {
+            Ok(m) => (m, None, 0),
+            Err(e) => return fail(e),
+        },
+    };
+    let analysis_seconds = t_analysis.elapsed().as_secs_f64();
+    let checksum = match file_checksum(&rec) {
+        Ok(c) => c,
+        Err(e) => return fail(format!("cannot read {}: {e}", rec.display())),
+    };
+    let drive = p.scene.drive().expect("sweeps are vibrated");
+    let gap = match p.scene.walls {
+        Walls::Vibrated { lid, .. } => lid - p.scene.layers() * p.scene.diameter,
+        Walls::Periodic { .. } => f64::NAN,
+    };
+    let result = PointResult {
+        format: RESULT_FORMAT,
+        index: p.index,
+        name: p.name.clone(),
+        params: p
+            .params
+            .iter()
+            .map(|(k, v)| (k.clone(), v.to_string()))
+            .collect(),
+        scene_hash: p.scene_hash.clone(),
+        seed: p.scene.seed,
+        count: p.scene.count,
+        layers: p.scene.layers(),
+        velocity: drive.top_speed(),
+        frequency: drive.frequency,
+        gap,
+        restitution: restitution_name(&p.scene),
+        measured,
+        phase_data,
+        wall_seconds: wall,
+        analysis_seconds,
+        recording: RecordingRef {
+            file: "recording.mcap".into(),
+            bytes: summary.bytes,
+            checksum,
+            collisions: summary.collisions,
+            snapshots: summary.snapshots,
+            verified_snapshots: verified,
+        },
+    };
+    let json = match serde_json::to_string_pretty(&result) {
+        Ok(j) => j,
+        Err(e) => return fail(e.to_string()),
+    };
+    if let Err(e) = write_atomic(&dir.join("result.json"), json.as_bytes()) {
+        return fail(e);
+    }
+    Outcome::Ran(Box::new(result))
+}
+
+/// Wall quantities from the `/stats` channel of a snapshots-only recording: per-cycle values
+/// after the scene's transient, their means and block errors (the same estimator as the live
+/// run's). Temperature is the per-cycle mean kinetic energy divided by N. Fields a `/stats`
+/// message does not carry (virial, overlap, energies at the ends) are NaN.
+pub fn measure_from_stats(path: &Path) -> Result<Measurements, String> {
+    use crate::record::{Item, Reader};
+    let mut reader = Reader::open(path).map_err(|e| e.to_string())?;
+    let scene = reader
+        .info
+        .scene()
+        .map_err(|e| format!("recorded scene: {e}"))?;
+    let drive = scene.drive().ok_or("not a vibrated box")?;
+    let period = drive.period();
+    let first = (scene.skip / period - 1e-9).ceil() as u64;
+    let mut rows: Vec<[f64; 8]> = Vec::new();
+    while let Some(item) = reader.next_item() {
+        match item {
+            Ok(Item::Stats(v, _)) => {
+                let g = |k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+                if (g("cycle") as u64) < first {
+                    continue;
+                }
+                rows.push([
+                    g("pressure_lid"),
+                    g("pressure_piston"),
+                    g("rate_lid"),
+                    g("rate_piston"),
+                    g("disk_collisions"),
+                    g("kinetic_energy") / scene.count as f64,
+                    g("energy_injected"),
+                    g("energy_dissipated"),
+                ]);
+            }
+            Ok(_) => {}
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    if rows.is_empty() {
+        return Err("no /stats messages after the transient".into());
+    }
+    let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
+    let mean = |k: usize| col(k).iter().sum::<f64>() / rows.len() as f64;
+    let tau = rows.len() as f64 * period;
+    let l = scene.width;
+    let lid_n = (mean(2) * tau).round() as u64;
+    let pis_n = (mean(3) * tau).round() as u64;
+    let dd_n = col(4).iter().sum::<f64>() as u64;
+    Ok(Measurements {
+        pressure_lid: mean(0),
+        pressure_lid_err: block_error(&col(0)),
+        pressure_piston: mean(1),
+        pressure_piston_err: block_error(&col(1)),
+        rate_lid: mean(2),
+        rate_lid_err: block_error(&col(2)),
+        rate_piston: mean(3),
+        rate_piston_err: block_error(&col(3)),
+        mean_impulse_lid: if lid_n > 0 {
+            mean(0) * l * tau / lid_n as f64
+        } else {
+            0.0
+        },
+        temperature: mean(5),
+        temperature_err: block_error(&col(5)),
+        pressure_virial: f64::NAN,
+        collisions: crate::observe::Counts {
+            disk_disk: dd_n,
+            disk_lid: lid_n,
+            disk_piston: pis_n,
+            total: dd_n + lid_n + pis_n,
+        },
+        guarded_collisions: 0,
+        energy_injected: col(6).iter().sum(),
+        energy_dissipated: col(7).iter().sum(),
+        energy_start: f64::NAN,
+        energy_end: f64::NAN,
+        energy_balance_error: f64::NAN,
+        max_overlap: f64::NAN,
+        measured_time: tau,
+        measured_cycles: rows.len() as f64,
+        samples: 0,
+    })
+}
+
+/// Options of a sweep run.
+pub struct RunOptions<'a> {
+    /// Worker threads.
+    pub jobs: usize,
+    /// `(K, M)`: run only the points with index ≡ K − 1 (mod M).
+    pub shard: Option<(usize, usize)>,
+    /// Set to stop: running points stop (their partial recordings stay readable), no new
+    /// points start.
+    pub stop: &'a AtomicBool,
+}
+
+/// What a sweep run did.
+#[derive(Debug)]
+pub struct RunReport {
+    pub ran: Vec<String>,
+    pub skipped: Vec<String>,
+    pub failed: Vec<(String, String)>,
+    pub interrupted: Vec<String>,
+    /// The table, when every point of the sweep (all shards) is complete.
+    pub table: Option<Table>,
+}
+
+/// The points a shard owns.
+pub fn shard_points(sweep: &Sweep, shard: Option<(usize, usize)>) -> Vec<&Point> {
+    sweep
+        .points
+        .iter()
+        .filter(|p| shard.is_none_or(|(k, m)| p.index % m == k - 1))
+        .collect()
+}
+
+/// Run a sweep (or one shard of it): skip complete points, run the others in parallel, then
+/// write the table if every point of the sweep is complete. `watch` is called with the
+/// progress counters five times a second (e.g. to draw a progress bar) and once at the end.
+pub fn run(sweep: &Sweep, opts: &RunOptions, watch: impl Fn(&Progress) + Sync) -> RunReport {
+    let mine = shard_points(sweep, opts.shard);
+    let progress = Progress {
+        reached: mine.iter().map(|_| AtomicU64::new(0)).collect(),
+        duration: mine.iter().map(|p| p.scene.duration).collect(),
+        weight: mine.iter().map(|p| weight(&p.scene)).collect(),
+        total: mine.len() as u64,
+        ..Default::default()
+    };
+    // Longest points first, so the last ones to finish are short.
+    let mut order: Vec<usize> = (0..mine.len()).collect();
+    order.sort_by(|&a, &b| {
+        progress.weight[b]
+            .total_cmp(&progress.weight[a])
+            .then(a.cmp(&b))
+    });
+    let queue = Mutex::new(order.into_iter());
+    let outcomes: Mutex<Vec<(usize, Outcome)>> = Mutex::new(Vec::new());
+    let jobs = opts.jobs.max(1).min(mine.len().max(1));
+    let finished = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            while !finished.load(Ordering::Relaxed) {
+                watch(&progress);
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+            watch(&progress);
+        });
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                s.spawn(|| loop {
+                    if opts.stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let Some(k) = queue.lock().map(|mut q| q.next()).ok().flatten() else {
+                        break;
+                    };
+                    let p = mine[k];
+                    let outcome = match completed(sweep, p) {
+                        Some(r) => {
+                            progress.skipped.fetch_add(1, Ordering::Relaxed);
+                            progress.reached[k]
+                                .store(p.scene.duration.to_bits(), Ordering::Relaxed);
+                            Outcome::Skipped(Box::new(r))
+                        }
+                        None => {
+                            let o = run_point(
+                                sweep,
+                                p,
+                                opts.stop,
+                                &progress.reached[k],
+                                &progress.collisions,
+                            );
+                            match &o {
+                                Outcome::Ran(_) => {
+                                    progress.reached[k]
+                                        .store(p.scene.duration.to_bits(), Ordering::Relaxed);
+                                    progress.finished.fetch_add(1, Ordering::Relaxed)
+                                }
+                                Outcome::Failed(_) => {
+                                    progress.failed.fetch_add(1, Ordering::Relaxed)
+                                }
+                                _ => 0,
+                            };
+                            o
+                        }
+                    };
+                    if let Ok(mut o) = outcomes.lock() {
+                        o.push((k, outcome));
+                    }
+                })
+            })
+            .collect();
+        for w in workers {
+            let _ = w.join();
+        }
+        finished.store(true, Ordering::Relaxed);
+    });
+    let mut outcomes = outcomes.into_inner().unwrap_or_default();
+    outcomes.sort_by_key(|(k, _)| *k);
+    let mut report = RunReport {
+        ran: vec![],
+        skipped: vec![],
+        failed: vec![],
+        interrupted: vec![],
+        table: None,
+    };
+    for (k, o) in outcomes {
+        let name = mine[k].name.clone();
+        match o {
+            Outcome::Ran(_) => report.ran.push(name),
+            Outcome::Skipped(_) => report.skipped.push(name),
+            Outcome::Interrupted => report.interrupted.push(name),
+            Outcome::Failed(why) => report.failed.push((name, why)),
+        }
+    }
+    if report.failed.is_empty() && !opts.stop.load(Ordering::Relaxed) {
+        if let Ok(t) = collect(sweep) {
+            report.table = Some(t);
+        }
+    }
+    report
+}
+
+/// The sweep's table: one row per point, in grid order.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Table {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<serde_json::Value>>,
+    /// The full result records, in grid order.
+    #[serde(skip)]
+    pub results: Vec<PointResult>,
+}
+
+/// Columns after the grid keys.
+pub const COLUMNS: [&str; 29] = [
+    "seed",
+    "count",
+    "layers",
+    "velocity",
+    "frequency",
+    "gap",
+    "restitution",
+    "pressure_lid",
+    "pressure_lid_err",
+    "pressure_piston",
+    "pressure_piston_err",
+    "rate_lid",
+    "rate_lid_err",
+    "rate_piston",
+    "rate_piston_err",
+    "temperature",
+    "temperature_err",
+    "mean_impulse_lid",
+    "energy_injected",
+    "energy_dissipated",
+    "collisions_disk_disk",
+    "collisions_disk_lid",
+    "collisions_disk_piston",
+    "collisions_total",
+    "guarded_collisions",
+    "max_overlap",
+    "measured_cycles",
+    "wall_seconds",
+    "collisions_per_second",
+];
+
+/// Columns that measure the machine, not the physics: they differ between runs of the same
+/// point; every other column is a pure function of the recordings.
+pub const TIMING_COLUMNS: [&str; 2] = ["wall_seconds", "collisions_per_second"];
+
+fn num(v: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(v)
+        .map(serde_json::Value::Number)
+        .unwrap_or(serde_json::Value::Null)
+}
+
+impl PointResult {
+    fn row(&self) -> Vec<serde_json::Value> {
+        use serde_json::Value as V;
+        let m = &self.measured;
+        let mut row: Vec<V> = self
+            .params
+            .iter()
+            .map(|(_, v)| {
+                toml::from_str::<toml::Table>(&format!("v = {v}"))
+                    .ok()
+                    .and_then(|mut t| t.remove("v"))
+                    .and_then(|v| serde_json::to_value(v).ok())
+                    .unwrap_or(V::String(v.clone()))
+            })
+            .collect();
+        row.extend([
+            V::from(self.seed),
+            V::from(self.count as u64),
+            num(self.layers),
+            num(self.velocity),
+            num(self.frequency),
+            num(self.gap),
+            V::String(self.restitution.clone()),
+            num(m.pressure_lid),
+            num(m.pressure_lid_err),
+            num(m.pressure_piston),
+            num(m.pressure_piston_err),
+            num(m.rate_lid),
+            num(m.rate_lid_err),
+            num(m.rate_piston),
+            num(m.rate_piston_err),
+            num(m.temperature),
+            num(m.temperature_err),
+            num(m.mean_impulse_lid),
+            num(m.energy_injected),
+            num(m.energy_dissipated),
+            V::from(m.collisions.disk_disk),
+            V::from(m.collisions.disk_lid),
+            V::from(m.collisions.disk_piston),
+            V::from(m.collisions.total),
+            V::from(m.guarded_collisions),
+            num(m.max_overlap),
+            num(m.measured_cycles),
+            num(self.wall_seconds),
+            num(self.recording.collisions as f64 / self.wall_seconds.max(1e-12)),
+        ]);
+        row
+    }
+}
+
+/// Gather every point's result into the table (`results.csv`, `results.json` in the output
+/// folder). Fails, naming the first, if any point is not complete.
+pub fn collect(sweep: &Sweep) -> Result<Table, SweepError> {
+    let mut results = Vec::with_capacity(sweep.points.len());
+    let mut missing = Vec::new();
+    for p in &sweep.points {
+        match completed(sweep, p) {
+            Some(r) => results.push(r),
+            None => missing.push(p.name.clone()),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(SweepError::Incomplete {
+            missing: missing.len(),
+            total: sweep.points.len(),
+            first: missing[0].clone(),
+        });
+    }
+    let columns: Vec<String> = sweep
+        .keys
+        .iter()
+        .cloned()
+        .chain(COLUMNS.iter().map(|c| c.to_string()))
+        .collect();
+    let rows: Vec<Vec<serde_json::Value>> = results.iter().map(|r| r.row()).collect();
+    let table = Table {
+        columns,
+        rows,
+        results,
+    };
+    let err = |p: &Path, e: String| SweepError::File {
+        path: p.into(),
+        why: e,
+    };
+    let csv = table.csv();
+    let csv_path = sweep.out.join("results.csv");
+    write_atomic(&csv_path, csv.as_bytes()).map_err(|e| err(&csv_path, e))?;
+    let json_path = sweep.out.join("results.json");
+    let json = serde_json::to_string_pretty(&table).map_err(|e| err(&json_path, e.to_string()))?;
+    write_atomic(&json_path, json.as_bytes()).map_err(|e| err(&json_path, e))?;
+    Ok(table)
+}
+
+impl Table {
+    /// The table as CSV (RFC 4180 quoting; numbers in Rust's shortest round-trip form).
+    pub fn csv(&self) -> String {
+        let quote = |s: &str| {
+            if s.contains([',', '"', '\n']) {
+                format!("\"{}\"", s.replace('"', "\"\""))
+            } else {
+                s.to_string()
+            }
+        };
+        let mut out = self
+            .columns
+            .iter()
+            .map(|c| quote(c))
+            .collect::<Vec<_>>()
+            .join(",");
+        out.push('\n');
+        for r in &self.rows {
+            let cells: Vec<String> = r
+                .iter()
+                .map(|v| match v {
+                    serde_json::Value::String(s) => quote(s),
+                    serde_json::Value::Null => String::new(),
+                    other => other.to_string(),
+                })
+                .collect();
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Index of a column.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+}

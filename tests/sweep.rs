@@ -1,0 +1,377 @@
+//! Sweeps: shards gather into the same table as a whole run, an interrupted sweep resumes to
+//! the same table, damaged points are redone, bad sweep files are refused before anything
+//! runs, and the constant-r exponents come out as dimensional analysis says.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use vibrobox::sweep::{self, RunOptions, Sweep, TIMING_COLUMNS};
+
+fn vibrobox() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vibrobox"))
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vibrobox-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A small sweep: 2 × 3 points of a few cycles.
+const SMALL: &str = r#"
+cycles = 12
+skip_cycles = 2
+[[grid]]
+key = "particles.layers"
+values = [1, 2]
+[[grid]]
+key = "drive.velocity"
+values = [1.0, 2.0, 3.0]
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The table without the columns that time the machine (wall seconds, collisions per second):
+/// every other cell is a pure function of the recordings.
+fn physics(csv: &str) -> Vec<Vec<String>> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !TIMING_COLUMNS.contains(&header[i]))
+        .collect();
+    std::iter::once(csv.lines().next().unwrap())
+        .chain(lines)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| cells[i].to_string()).collect()
+        })
+        .collect()
+}
+
+fn run_all(path: &Path, shard: Option<(usize, usize)>, jobs: usize) -> sweep::RunReport {
+    let sw = Sweep::load(path).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    sweep::run(
+        &sw,
+        &RunOptions {
+            jobs,
+            shard,
+            stop: &stop,
+        },
+        |_| {},
+    )
+}
+
+/// A sweep run whole and the same sweep run as two shards then `--collect` give identical
+/// tables (all columns but the two timing ones, compared as text: bit-identical numbers).
+#[test]
+fn shards_then_collect_equal_the_whole_run() {
+    let d = dir("shards");
+    let whole = write(&d.join("."), "whole.toml", SMALL);
+    let r = run_all(&whole, None, 2);
+    assert_eq!(r.ran.len(), 6);
+    assert!(r.table.is_some(), "a whole run writes its table");
+    let a = std::fs::read_to_string(d.join("whole/results.csv")).unwrap();
+
+    let split = write(&d, "split.toml", SMALL);
+    for k in ["1/2", "2/2"] {
+        let out = vibrobox()
+            .args(["sweep", "-q", "--shard", k])
+            .arg(&split)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = vibrobox()
+        .args(["sweep", "--collect"])
+        .arg(&split)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let b = std::fs::read_to_string(d.join("split/results.csv")).unwrap();
+    assert_eq!(physics(&a), physics(&b));
+    assert_eq!(physics(&a).len(), 7, "header and six rows");
+
+    // One shard alone cannot be collected: the error names a missing point.
+    let lone = write(&d, "lone.toml", SMALL);
+    let r = run_all(&lone, Some((1, 3)), 1);
+    assert_eq!(r.ran.len(), 2, "points 0 and 3 of six");
+    assert!(r.table.is_none());
+    let out = vibrobox()
+        .args(["sweep", "--collect"])
+        .arg(&lone)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("4 of 6 points have no result yet") && err.contains("p001"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// SIGINT stops a sweep: finished points stay complete, the point in flight leaves a readable
+/// partial recording and no result, and running the same command again completes the sweep
+/// with the same table as an uninterrupted run. A point whose recording is damaged afterwards
+/// is detected (size and checksum) and redone, again to the same table.
+#[cfg(unix)]
+#[test]
+fn interrupted_sweep_resumes_to_the_same_table() {
+    let d = dir("resume");
+    // Four points of about a second each on these machines.
+    let text = r#"
+cycles = 300
+skip_cycles = 20
+[[grid]]
+key = "drive.velocity"
+values = [1.0, 1.5, 2.0, 2.5]
+"#;
+    let reference = write(&d, "reference.toml", text);
+    let r = run_all(&reference, None, 2);
+    assert_eq!(r.ran.len(), 4);
+    let a = std::fs::read_to_string(d.join("reference/results.csv")).unwrap();
+
+    let sweep_file = write(&d, "resumed.toml", text);
+    let mut child = vibrobox()
+        .args(["sweep", "-q", "--jobs", "1"])
+        .arg(&sweep_file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first complete point, then interrupt.
+    let points = d.join("resumed/points");
+    let t0 = std::time::Instant::now();
+    loop {
+        let done = std::fs::read_dir(&points)
+            .map(|it| {
+                it.flatten()
+                    .filter(|e| e.path().join("result.json").exists())
+                    .count()
+            })
+            .unwrap_or(0);
+        if done >= 1 {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 120, "no point finished in 120 s");
+        if let Some(s) = child.try_wait().unwrap() {
+            panic!("sweep ended before it could be interrupted: {s}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let sw = Sweep::load(&sweep_file).unwrap();
+    let complete = sw
+        .points
+        .iter()
+        .filter(|p| sweep::completed(&sw, p).is_some())
+        .count();
+    if complete < 4 {
+        assert!(
+            !out.status.success(),
+            "an interrupted sweep exits with an error"
+        );
+        assert!(stderr.contains("interrupted"), "{stderr}");
+        assert!(!d.join("resumed/results.csv").exists());
+    }
+    assert!(complete >= 1);
+    // A point stopped in flight leaves a partial recording that reads cleanly.
+    for p in &sw.points {
+        let part = sw.point_dir(p).join("recording.mcap.part");
+        if part.exists() {
+            let mut sink = ();
+            let r = vibrobox::record::replay(&part, &mut sink).unwrap();
+            assert!(r.damage.is_none(), "partial recording: {:?}", r.damage);
+            assert!(!sw.point_dir(p).join("result.json").exists());
+        }
+    }
+    let out = vibrobox()
+        .args(["sweep", "-q"])
+        .arg(&sweep_file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text_out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text_out.contains(&format!("{} already complete", complete)),
+        "{text_out}"
+    );
+    let b = std::fs::read_to_string(d.join("resumed/results.csv")).unwrap();
+    assert_eq!(physics(&a), physics(&b));
+
+    // Damage one recording: the next run finds it and redoes that point only.
+    let victim = sw.point_dir(&sw.points[2]).join("recording.mcap");
+    let len = std::fs::metadata(&victim).unwrap().len();
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&victim)
+        .unwrap();
+    f.set_len(len / 2).unwrap();
+    drop(f);
+    assert!(sweep::completed(&sw, &sw.points[2]).is_none());
+    let out = vibrobox()
+        .args(["sweep", "-q"])
+        .arg(&sweep_file)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text_out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text_out.starts_with("1 points run, 3 already complete"),
+        "{text_out}"
+    );
+    let c = std::fs::read_to_string(d.join("resumed/results.csv")).unwrap();
+    assert_eq!(physics(&a), physics(&c));
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// Bad sweep files are refused with an error naming the field (and for a bad value, the point
+/// and the valid range) before anything runs: no output folder is created.
+#[test]
+fn bad_sweep_files_are_refused_before_anything_runs() {
+    let d = dir("bad");
+    let cases = [
+        ("unknown.toml", "cycles = 5\ncyclez = 3\n", "unknown field `cyclez`"),
+        ("empty.toml", "cycles = 5\n", "`grid`: expected at least one axis"),
+        (
+            "emptyaxis.toml",
+            "cycles = 5\n[[grid]]\nkey = \"drive.velocity\"\nvalues = []\n",
+            "`grid[0].values` (key `drive.velocity`): expected at least one value",
+        ),
+        (
+            "range.toml",
+            "cycles = 5\nskip_cycles = 1\n[[grid]]\nkey = \"drive.velocity\"\nvalues = [1.0, -2.0]\n",
+            "point 1 (drive.velocity=-2.0): scene field `drive.velocity`: expected a finite number > 0, found -2",
+        ),
+        (
+            "badkey.toml",
+            "cycles = 5\nskip_cycles = 1\n[[grid]]\nkey = \"drive.speed\"\nvalues = [1.0]\n",
+            "scene field `drive.speed`",
+        ),
+        (
+            "record.toml",
+            "record = \"some\"\n[[grid]]\nkey = \"seed\"\nvalues = [1]\n",
+            "`record`: expected \"all\" or \"snapshots\", found \"some\"",
+        ),
+    ];
+    for (name, text, expect) in cases {
+        let p = write(&d, name, text);
+        let out = vibrobox().arg("sweep").arg(&p).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(expect),
+            "{name}: expected “{expect}” in: {err}"
+        );
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        let stem = name.trim_end_matches(".toml");
+        assert!(!d.join(stem).exists(), "{name}: nothing may be created");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// Constant r and no gravity: the drive fixes the only time scale, so dimensional analysis
+/// gives T ∝ V², C_up ∝ V, P ∝ V² exactly (McNamara & Falcon, Sec. 3.3, Fig. 6a: "this is
+/// precisely what is to be expected from dimensional analysis"). Only noise (and the collapse
+/// guard's fixed t_c, rarely active in these dilute boxes) can move the fitted exponents.
+/// Measured with seeds 1 and 2 at 200 cycles: all within 0.017 of 2, 1, 2. Tolerance: 0.05
+/// for T and P, 0.025 for C_up.
+#[test]
+fn constant_r_exponents_at_small_n_are_two_one_two() {
+    let d = dir("exponents");
+    let p = write(
+        &d,
+        "exponents.toml",
+        r#"
+cycles = 200
+skip_cycles = 20
+set = ["restitution.law=constant", "restitution.r=0.95"]
+[[grid]]
+key = "particles.layers"
+values = [0.5, 1, 2]
+[[grid]]
+key = "drive.velocity"
+values = [1.0, 1.5, 2.0, 2.5, 3.0]
+"#,
+    );
+    let r = run_all(&p, None, 2);
+    assert!(r.failed.is_empty(), "{:?}", r.failed);
+    let table = r.table.unwrap();
+    for n in [0.5, 1.0, 2.0] {
+        let pts: Vec<&sweep::PointResult> =
+            table.results.iter().filter(|q| q.layers == n).collect();
+        assert_eq!(pts.len(), 5);
+        let v: Vec<f64> = pts.iter().map(|q| q.velocity).collect();
+        let fit = |x: Vec<f64>| vibrobox::fit::power_law(&v, &x).unwrap().exponent;
+        let t = fit(pts.iter().map(|q| q.measured.temperature).collect());
+        let c = fit(pts.iter().map(|q| q.measured.rate_lid).collect());
+        let pr = fit(pts.iter().map(|q| q.measured.pressure_lid).collect());
+        assert!((t - 2.0).abs() < 0.05, "n = {n}: θ_T = {t}");
+        assert!((c - 1.0).abs() < 0.025, "n = {n}: θ_Cup = {c}");
+        assert!((pr - 2.0).abs() < 0.05, "n = {n}: θ_P = {pr}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// A snapshots-only sweep takes its wall quantities from the `/stats` channel; they agree with
+/// the full analysis of the same scene recorded with every collision (same physics, same
+/// seed) to round-off: the per-cycle values are the same sums divided by the same lengths.
+#[test]
+fn snapshot_sweeps_measure_from_stats_like_full_ones() {
+    let d = dir("stats");
+    let body =
+        "cycles = 40\nskip_cycles = 4\n[[grid]]\nkey = \"particles.layers\"\nvalues = [1, 3]\n";
+    let full = write(&d, "full.toml", body);
+    let light = write(&d, "light.toml", &format!("record = \"snapshots\"\n{body}"));
+    let a = run_all(&full, None, 2).table.unwrap();
+    let b = run_all(&light, None, 2).table.unwrap();
+    for (x, y) in a.results.iter().zip(&b.results) {
+        let (m, s) = (&x.measured, &y.measured);
+        let close = |p: f64, q: f64| ((p - q) / p).abs() < 1e-9;
+        assert!(
+            close(m.pressure_lid, s.pressure_lid),
+            "{} {}",
+            m.pressure_lid,
+            s.pressure_lid
+        );
+        assert!(close(m.pressure_piston, s.pressure_piston));
+        assert!(close(m.rate_lid, s.rate_lid) && close(m.rate_piston, s.rate_piston));
+        assert!(
+            close(m.temperature, s.temperature),
+            "{} {}",
+            m.temperature,
+            s.temperature
+        );
+        assert!(close(m.pressure_lid_err, s.pressure_lid_err));
+        assert_eq!(m.collisions, s.collisions);
+        assert!(y.phase_data.is_none() && x.phase_data.is_some());
+        assert!(
+            y.recording.bytes * 3 < x.recording.bytes,
+            "snapshots-only is smaller"
+        );
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
