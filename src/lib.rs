@@ -27,6 +27,7 @@ pub mod observe;
 pub mod plot;
 pub mod record;
 pub mod resolve;
+pub mod reproduce;
 pub mod restitution;
 pub mod scene;
 pub mod sink;

@@ -50,6 +50,9 @@ enum Command {
     /// Run a grid of scenes (a sweep file): one recording and result per point, in parallel,
     /// resumable, splittable with --shard; gathers results.csv / results.json.
     Sweep(cmd_sweep::SweepArgs),
+    /// Run the sweeps behind every figure of McNamara & Falcon and write REPRODUCTION.md: each
+    /// claim of the paper measured from the recordings, with its error and a verdict.
+    Reproduce(cmd_sweep::ReproduceArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -1182,6 +1185,7 @@ fn main() {
         Command::Analyze(a) => analyze_cmd(a),
         Command::Fit(a) => fit_cmd(a),
         Command::Sweep(a) => cmd_sweep::sweep_cmd(a),
+        Command::Reproduce(a) => cmd_sweep::reproduce_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,93 @@
+//! `vibrobox reproduce`: the protocols match the paper's grids, and a short run writes a
+//! report with every claim and figure, whose sweeps resume to the same report.
+
+use std::process::Command;
+use vibrobox::reproduce::Protocol;
+
+fn vibrobox() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vibrobox"))
+}
+
+/// The full protocol is the paper's: 6400 cycles (Sec. 3.2), V = 0.8 to 3 m/s in steps of
+/// 0.2 (Fig. 5 caption: 12 values), eleven fits V from 1 to 3 (Sec. 3.3), h − h0 from 0.5 to
+/// 5 cm in steps of 0.5 cm (Fig. 5b caption: 10 values), phase-resolved runs at n = 5 for
+/// V = 1, 2, 3 m/s (Figs. 9–11).
+#[test]
+fn the_full_protocol_is_the_papers() {
+    let p = Protocol::full();
+    assert_eq!(p.cycles, 6400.0);
+    assert_eq!(p.velocities.len(), 12);
+    assert!((p.velocities[0] - 0.8).abs() < 1e-12 && (p.velocities[11] - 3.0).abs() < 1e-12);
+    assert_eq!(p.fit_velocities.len(), 11);
+    assert!(
+        (p.fit_velocities[0] - 1.0).abs() < 1e-12 && (p.fit_velocities[10] - 3.0).abs() < 1e-12
+    );
+    assert_eq!(p.gaps.len(), 10);
+    assert!((p.gaps[0] - 0.005).abs() < 1e-12 && (p.gaps[9] - 0.05).abs() < 1e-12);
+    assert!(p.layers.contains(&1.0) && p.layers.contains(&5.0) && p.layers.contains(&10.0));
+    let sweeps = p.sweeps();
+    let names: Vec<&str> = sweeps.iter().map(|s| s.0).collect();
+    assert_eq!(names, ["velocity-law", "constant-r", "gap", "profiles"]);
+    let profiles = &sweeps[3].1;
+    assert_eq!(profiles.record.as_deref(), Some("all"));
+    assert_eq!(profiles.set, vec!["particles.layers=5".to_string()]);
+}
+
+/// A very short quick reproduction: every claim row and every figure of the report exists,
+/// the sweep files it wrote are valid sweeps whose points are all complete, and running it
+/// again reuses every point and reports the same measurements.
+#[test]
+fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-reproduce-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = || {
+        let out = vibrobox()
+            .args(["reproduce", "--quick", "--cycles", "8", "-q", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let first = run();
+    let report = std::fs::read_to_string(dir.join("REPRODUCTION.md")).unwrap();
+    // 22 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
+    // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2, 9 ×3, 11.
+    let rows = report
+        .lines()
+        .filter(|l| l.ends_with("| **yes** |") || l.ends_with("| **no** |"))
+        .count();
+    assert_eq!(rows, 22, "{report}");
+    let figures: Vec<&str> = report
+        .lines()
+        .filter_map(|l| l.strip_prefix("![").and_then(|l| l.split("](").nth(1)))
+        .map(|l| l.trim_end_matches(')'))
+        .collect();
+    assert_eq!(figures.len(), 21, "{report}");
+    for f in &figures {
+        let png = std::fs::read(dir.join(f)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{f}");
+    }
+    for name in ["velocity-law", "constant-r", "gap", "profiles"] {
+        let file = dir.join("sweeps").join(format!("{name}.toml"));
+        let out = vibrobox()
+            .args(["sweep", "--dry-run"])
+            .arg(&file)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && !text.contains("to run"),
+            "{name}: {text}"
+        );
+    }
+    let second = run();
+    // Same claims, same measured values (the wall time in the first line differs).
+    let claims = |s: &str| s.lines().skip(1).map(String::from).collect::<Vec<_>>();
+    assert_eq!(claims(&first), claims(&second));
+    std::fs::remove_dir_all(&dir).ok();
+}
