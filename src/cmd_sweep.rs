@@ -265,3 +265,45 @@ pub fn reproduce_cmd(args: ReproduceArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// `vibrobox bench --reproduce`: the quick reproduction from scratch, timed.
+pub fn bench_reproduce(json: bool) -> Result<()> {
+    use vibrobox::reproduce::{self, Options, Protocol};
+    let out = std::env::temp_dir().join(format!("vibrobox-bench-reproduce-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let stop = AtomicBool::new(false);
+    let opts = Options {
+        protocol: Protocol::quick(),
+        out: out.clone(),
+        jobs: jobs(None),
+        stop: &stop,
+        command: "vibrobox bench --reproduce".into(),
+    };
+    let o = reproduce::run(&opts, &|_, _| {})?;
+    let _ = std::fs::remove_dir_all(&out);
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "workload": "reproduce --quick",
+                "runs": o.points,
+                "collisions": o.collisions,
+                "wall_seconds": o.wall_seconds,
+                "simulation_seconds": o.simulation_seconds,
+                "workers": opts.jobs,
+                "collisions_per_second": o.collisions as f64 / o.wall_seconds,
+            })
+        );
+    } else {
+        println!(
+            "reproduce --quick: {} runs, {:.3e} collisions in {:.1} s wall on {} workers ({:.2} M collisions/s; {:.1} s of simulation summed over runs)",
+            o.points,
+            o.collisions as f64,
+            o.wall_seconds,
+            opts.jobs,
+            o.collisions as f64 / o.wall_seconds / 1e6,
+            o.simulation_seconds
+        );
+    }
+    Ok(())
+}

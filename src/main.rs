@@ -198,6 +198,10 @@ struct SceneArgs {
 
 #[derive(Args)]
 struct BenchArgs {
+    /// Instead of the engine workloads: time `reproduce --quick` from scratch (in a temporary
+    /// folder) and print its wall time, runs and collisions.
+    #[arg(long)]
+    reproduce: bool,
     /// Shorter runs and no N = 262144 workload.
     #[arg(long)]
     quick: bool,
@@ -1077,6 +1081,9 @@ fn scene_cmd(args: SceneArgs) -> Result<()> {
 
 fn bench(args: BenchArgs) -> Result<()> {
     use vibrobox::bench::*;
+    if args.reproduce {
+        return cmd_sweep::bench_reproduce(args.json);
+    }
     let (warm, timed): (f64, f64) = if args.quick {
         (5.0, 10.0)
     } else {
