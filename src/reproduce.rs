@@ -783,6 +783,7 @@ impl<'a> Ctx<'a> {
             criterion: "rms deviation ≤ 0.15 and |θ − 1| ≤ 0.15",
             holds: Some(rms <= 0.15 && within(&t_v, 1.0, 0.15) == Some(true)),
         });
+        self.profile_claims(out);
         // Hydrodynamic share near the piston, V = 3.
         if let Some(r) = self
             .prof
@@ -832,6 +833,137 @@ impl<'a> Ctx<'a> {
                 });
             }
         }
+    }
+
+    /// Claims of Sec. 4.3 about the height profiles (Fig. 10), the injection window, and the
+    /// thermal cluster at the lid (Fig. 11).
+    fn profile_claims(&self, out: &mut Vec<Claim>) {
+        let mut prof: Vec<&PointResult> = self
+            .prof
+            .iter()
+            .filter(|r| r.phase_data.is_some())
+            .collect();
+        prof.sort_by(|a, b| a.velocity.total_cmp(&b.velocity));
+        if prof.is_empty() {
+            return;
+        }
+        let a = 0.025;
+        // φ = 0: energy against height resembles density (Pearson correlation of the profiles).
+        let mut corr = Vec::new();
+        // φ ≈ 0.3: peak height (above the piston's lowest position) and peak / cluster energy.
+        let mut peaks = Vec::new();
+        let mut lid_shares = Vec::new();
+        let mut windows = Vec::new();
+        for r in &prof {
+            let pd = r.phase_data.as_ref().unwrap();
+            for p in &pd.profiles {
+                if p.phase.abs() < 1e-9 {
+                    corr.push((r.velocity, pearson(&p.density, &p.kinetic)));
+                }
+                if (p.phase - 0.3).abs() < 0.05 {
+                    let (k, &e) = p
+                        .kinetic
+                        .iter()
+                        .enumerate()
+                        .max_by(|x, y| x.1.total_cmp(y.1))
+                        .unwrap_or((0, &0.0));
+                    // The cluster: strips holding at least half the largest density.
+                    let dmax = p.density.iter().cloned().fold(0.0, f64::max);
+                    let cl: Vec<f64> = p
+                        .density
+                        .iter()
+                        .zip(&p.kinetic)
+                        .filter(|(d, _)| **d >= 0.5 * dmax)
+                        .map(|(_, e)| *e)
+                        .collect();
+                    let cluster = cl.iter().sum::<f64>() / cl.len().max(1) as f64;
+                    peaks.push((r.velocity, 1e3 * (p.y[k] + a), e / cluster));
+                }
+            }
+            // Where the kinetic energy rises: the share of the cycle's total rise
+            // (the sum of positive increments of E(φ)) that falls in 0.2 ≤ φ ≤ 0.4.
+            let ke = &pd.kinetic_vs_phase;
+            let m = ke.len();
+            let (mut all, mut inside) = (0.0, 0.0);
+            for k in 0..m {
+                let d = ke[(k + 1) % m] - ke[k];
+                if d > 0.0 {
+                    all += d;
+                    let mid = (pd.phase[k] + 0.5 / m as f64) % 1.0;
+                    if (0.2..=0.4).contains(&mid) {
+                        inside += d;
+                    }
+                }
+            }
+            windows.push((r.velocity, inside / all));
+        }
+        // Near the lid: the strips holding the densest half of the disks, at each phase, V = 3.
+        if let Some(r) = prof.last() {
+            for p in &r.phase_data.as_ref().unwrap().profiles {
+                let total: f64 = p.density.iter().sum();
+                let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);
+                for j in (0..p.y.len()).rev() {
+                    if held >= 0.5 * total {
+                        break;
+                    }
+                    h += p.hydrodynamic[j];
+                    k += p.kinetic[j];
+                    held += p.density[j];
+                }
+                lid_shares.push((p.phase, if k > 0.0 { h / k } else { f64::NAN }));
+            }
+        }
+        let list = |v: &[(f64, f64)], unit: &str| {
+            v.iter()
+                .map(|(a, b)| format!("{unit} = {}: {}", num(*a), num(*b)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        out.push(Claim {
+            figure: "10",
+            paper: "At φ = 0 the energy is very low and its distribution against height resembles that of the density.",
+            measured: format!("correlation of energy and density profiles at φ = 0: {}", list(&corr, "V")),
+            criterion: "correlation ≥ 0.8 for every V",
+            holds: (!corr.is_empty()).then(|| corr.iter().all(|(_, c)| *c >= 0.8)),
+        });
+        out.push(Claim {
+            figure: "10",
+            paper: "Just past the piston's top speed (φ ≈ 0.3) there is a peak near y ≈ 22 mm, due to the energy just injected by the piston.",
+            measured: format!(
+                "height of the largest strip energy at φ = 0.3, above the piston's lowest position: {} mm",
+                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.1))).collect::<Vec<_>>().join("; ")
+            ),
+            criterion: "within 4 mm (two strips) of 22 mm for every V",
+            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (p.1 - 22.0).abs() <= 4.0)),
+        });
+        out.push(Claim {
+            figure: "10",
+            paper: "This kinetic energy is ten times larger than the kinetic energy found in the cluster, in spite of the small density.",
+            measured: format!(
+                "peak strip energy / mean strip energy in the cluster (strips with at least half the largest density), φ = 0.3: {}",
+                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.2))).collect::<Vec<_>>().join("; ")
+            ),
+            criterion: "between 5 and 20 for every V",
+            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (5.0..=20.0).contains(&p.2))),
+        });
+        out.push(Claim {
+            figure: "9–10",
+            paper: "Energy is injected for 0.2 ≤ φ ≤ 0.4, as the piston moves upward; by the time it moves upward again most of the energy has been dissipated.",
+            measured: format!("share of the cycle's rise of E(φ) inside 0.2 ≤ φ ≤ 0.4: {}", list(&windows, "V")),
+            criterion: "≥ 0.7 for every V",
+            holds: (!windows.is_empty()).then(|| windows.iter().all(|(_, w)| *w >= 0.7)),
+        });
+        out.push(Claim {
+            figure: "11",
+            paper: "Near the fixed wall, where most of the particles are located, most of the energy is thermal.",
+            measured: format!(
+                "hydrodynamic / kinetic energy in the strips next to the lid that hold half the disks, V = {} m/s: {}",
+                num(prof.last().map_or(f64::NAN, |r| r.velocity)),
+                list(&lid_shares, "φ")
+            ),
+            criterion: "< 0.5 at every phase",
+            holds: (!lid_shares.is_empty()).then(|| lid_shares.iter().all(|(_, s)| *s < 0.5)),
+        });
     }
 
     fn figures(&self, dir: &Path, out: &mut Vec<(String, String)>) -> Result<(), String> {
@@ -1454,3 +1586,21 @@ const DEFINITIONS: &str = "## How the claims are measured
 - **Figs. 9–11**: kinetic energy at 50 phases per cycle from the exact state at those instants; strips of 2 mm, each disk's energy split between strips by the area of the disk in each. The hydrodynamic energy of a strip is ½·|Σ w·m·v|²/Σ w·m at each instant (the strip's mean velocity, as the paper's caption says: \"averaging the velocities of all particles found in each strip\"), then averaged over cycles; thermal = kinetic − hydrodynamic. \"Near the piston\" is the strips from the piston upward that together hold 5% of the disks (at least two strips).
 - **Criteria** are fixed in the code (`src/reproduce.rs`), not tuned to the data; each is stated beside its claim.
 ";
+
+/// Pearson correlation of two equally long series.
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n < 2 {
+        return f64::NAN;
+    }
+    let ma = a[..n].iter().sum::<f64>() / n as f64;
+    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let (x, y) = (a[k] - ma, b[k] - mb);
+        sab += x * y;
+        saa += x * x;
+        sbb += y * y;
+    }
+    sab / (saa * sbb).sqrt()
+}

@@ -55,13 +55,14 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
     };
     let first = run();
     let report = std::fs::read_to_string(dir.join("REPRODUCTION.md")).unwrap();
-    // 22 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
-    // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2, 9 ×3, 11.
+    // 27 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
+    // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2, 9 ×3,
+    // 10 ×3, 9–10, 11 ×2.
     let rows = report
         .lines()
         .filter(|l| l.ends_with("| **yes** |") || l.ends_with("| **no** |"))
         .count();
-    assert_eq!(rows, 22, "{report}");
+    assert_eq!(rows, 27, "{report}");
     let figures: Vec<&str> = report
         .lines()
         .filter_map(|l| l.strip_prefix("![").and_then(|l| l.split("](").nth(1)))
