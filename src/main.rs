@@ -17,6 +17,7 @@ use vibrobox::sink::Fanout;
 use vibrobox::{Collision, Flow, Sample, Sink};
 
 mod cmd_sweep;
+mod cmd_view;
 
 #[derive(Parser)]
 #[command(
@@ -53,6 +54,14 @@ enum Command {
     /// Run the sweeps behind every figure of McNamara & Falcon and write REPRODUCTION.md: each
     /// claim of the paper measured from the recordings, with its error and a verdict.
     Reproduce(cmd_sweep::ReproduceArgs),
+    /// Stream a recording (or, with `live`, a run as it goes) to the Rerun viewer: hands over
+    /// to `vibrobox-view` (tools/view), e.g. `vibrobox view REC.mcap --save out.rrd`.
+    #[command(disable_help_flag = true)]
+    View {
+        /// Arguments for vibrobox-view (`vibrobox view --help` shows its help).
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -185,6 +194,11 @@ struct SimulateArgs {
     /// Store a snapshot at every K-th sample only (readers rebuild the others exactly).
     #[arg(long, value_name = "K", default_value_t = 1)]
     snapshot_every: u64,
+    /// Watch the run in Rerun as it goes: hands over to `vibrobox-view live`. TARGET is
+    /// `spawn` (a new viewer, the default), OUT.rrd (save), or a viewer URL
+    /// (rerun+http://127.0.0.1:9876/proxy). Records to --out as usual unless --record none.
+    #[arg(long, value_name = "TARGET", num_args = 0..=1, default_missing_value = "spawn")]
+    rerun: Option<String>,
 }
 
 #[derive(Args)]
@@ -327,6 +341,9 @@ struct SimulateJson {
 }
 
 fn simulate(args: SimulateArgs) -> Result<()> {
+    if let Some(target) = &args.rerun {
+        return simulate_in_rerun(&args, target);
+    }
     let mut extra = Vec::new();
     if let Some(c) = args.cycles {
         extra.push(format!("run.cycles={c}"));
@@ -435,6 +452,45 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `simulate --rerun`: the same scene, overrides and run length, streamed by `vibrobox-view live`.
+fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()> {
+    // Validate here first, so a bad scene gets the same error as without --rerun.
+    let scene = load_scene(&args.input, &[])?;
+    if args.json || args.per_cycle {
+        anyhow::bail!("--rerun streams to the viewer and prints its own summary; drop --json");
+    }
+    if args.snapshot_every != 1 || args.record == RecordArg::Snapshots {
+        anyhow::bail!("--rerun records every collision and snapshot (or nothing, with --record none); drop --snapshot-every / --record snapshots");
+    }
+    let mut v: Vec<std::ffi::OsString> = vec!["live".into()];
+    if let Some(p) = &args.input.scene {
+        v.push(p.into());
+    }
+    for s in &args.input.sets {
+        v.push("--set".into());
+        v.push(s.into());
+    }
+    let mut opt = |k: &str, val: Option<String>| {
+        if let Some(val) = val {
+            v.push(k.into());
+            v.push(val.into());
+        }
+    };
+    opt("--cycles", args.cycles.map(|c| c.to_string()));
+    opt("--time", args.time.map(|c| c.to_string()));
+    opt("--skip-cycles", args.skip_cycles.map(|c| c.to_string()));
+    opt("--seed", args.seed.map(|c| c.to_string()));
+    if args.record != RecordArg::None {
+        let path = args
+            .out
+            .clone()
+            .unwrap_or_else(|| record::default_path(&scene));
+        opt("--mcap", Some(path.display().to_string()));
+    }
+    v.extend(cmd_view::target_args(target)?);
+    cmd_view::hand_over(v)
 }
 
 #[derive(Default, Serialize)]
@@ -1193,6 +1249,7 @@ fn main() {
         Command::Fit(a) => fit_cmd(a),
         Command::Sweep(a) => cmd_sweep::sweep_cmd(a),
         Command::Reproduce(a) => cmd_sweep::reproduce_cmd(a),
+        Command::View { args } => cmd_view::hand_over(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,0 +1,81 @@
+//! `vibrobox view …` and `vibrobox simulate --rerun`: hand over to `vibrobox-view`, the Rerun
+//! viewer tool (`tools/view`). The core binary never links the Rerun SDK, so it stays fast to
+//! build; the tool is built on its own with
+//! `cargo build --release --manifest-path tools/view/Cargo.toml`.
+
+use anyhow::{bail, Result};
+use std::ffi::OsString;
+use std::path::PathBuf;
+
+const TOOL: &str = "vibrobox-view";
+
+/// Where `vibrobox-view` is: `$VIBROBOX_VIEW`, beside this executable (a shared
+/// `CARGO_TARGET_DIR`, or both installed), on `PATH`, or in `tools/view/target/{release,debug}`
+/// under the current folder (a checkout built with the default target folders).
+pub fn find_tool() -> Option<PathBuf> {
+    let exe = format!("{TOOL}{}", std::env::consts::EXE_SUFFIX);
+    if let Some(p) = std::env::var_os("VIBROBOX_VIEW").map(PathBuf::from) {
+        return p.is_file().then_some(p);
+    }
+    let mut candidates: Vec<PathBuf> = Vec::new();
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(PathBuf::from))
+    {
+        candidates.push(dir.join(&exe));
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        candidates.extend(std::env::split_paths(&path).map(|d| d.join(&exe)));
+    }
+    for profile in ["release", "debug"] {
+        candidates.push(PathBuf::from("tools/view/target").join(profile).join(&exe));
+    }
+    candidates.into_iter().find(|p| p.is_file())
+}
+
+/// Run `vibrobox-view` with these arguments, in place of this process where the platform allows
+/// (so Ctrl-C and exit codes are the tool's own).
+pub fn hand_over(args: Vec<OsString>) -> Result<()> {
+    let Some(tool) = find_tool() else {
+        bail!(
+            "{TOOL} is not built. Build it once with\n  cargo build --release --manifest-path tools/view/Cargo.toml\n\
+             (it compiles the Rerun SDK: 15–20 minutes on two cores), then put it on PATH, beside \
+             vibrobox, or name it in VIBROBOX_VIEW"
+        );
+    };
+    let mut cmd = std::process::Command::new(&tool);
+    cmd.args(&args);
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        let e = cmd.exec();
+        bail!("cannot run {}: {e}", tool.display());
+    }
+    #[cfg(not(unix))]
+    {
+        let status = cmd
+            .status()
+            .map_err(|e| anyhow::anyhow!("cannot run {}: {e}", tool.display()))?;
+        std::process::exit(status.code().unwrap_or(1));
+    }
+}
+
+/// `simulate --rerun TARGET`: `spawn` (a new viewer), a path ending in `.rrd` (save), or a
+/// `rerun+http://…` URL (a running viewer). Returns `vibrobox-view live`'s target arguments.
+pub fn target_args(target: &str) -> Result<Vec<OsString>> {
+    let t = target.trim();
+    if t.is_empty() || t == "spawn" {
+        Ok(vec!["--spawn".into()])
+    } else if t.starts_with("rerun+http://")
+        || t.starts_with("rerun+https://")
+        || t.starts_with("rerun://")
+    {
+        Ok(vec!["--connect".into(), t.into()])
+    } else if t.ends_with(".rrd") {
+        Ok(vec!["--save".into(), t.into()])
+    } else {
+        bail!(
+            "--rerun: expected `spawn`, a file name ending in .rrd, or a viewer URL such as rerun+http://127.0.0.1:9876/proxy, found {t:?}"
+        )
+    }
+}
