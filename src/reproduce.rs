@@ -217,6 +217,7 @@ pub fn run(
 ) -> Result<Outcome, ReproduceError> {
     let start = std::time::Instant::now();
     let mut tables: Vec<(&'static str, Sweep, Vec<PointResult>)> = Vec::new();
+    let mut ran_now = 0usize;
     for (name, file) in opts.protocol.sweeps() {
         let path = opts.out.join("sweeps").join(format!("{name}.toml"));
         let text = format!(
@@ -246,6 +247,7 @@ pub fn run(
                 first: format!("{first}: {why}"),
             });
         }
+        ran_now += report.ran.len();
         let table = match report.table {
             Some(t) => t,
             None => sweep::collect(&sw)?,
@@ -301,6 +303,7 @@ pub fn run(
         &claims,
         &figures,
         points,
+        ran_now,
         collisions,
         simulation_seconds,
         wall_seconds,
@@ -1438,6 +1441,7 @@ fn markdown(
     claims: &[Claim],
     figures: &[(String, String)],
     points: usize,
+    ran_now: usize,
     collisions: u64,
     simulation_seconds: f64,
     wall_seconds: f64,
@@ -1508,7 +1512,7 @@ fn markdown(
     let _ = writeln!(s, "| phase-resolved runs | n = 5, V = 1, 2, 3 m/s, {} cycles, every collision recorded | 100 cycles |", num(p.profile_cycles));
     let _ = writeln!(
         s,
-        "\n{points} runs, {:.3e} collisions simulated; the simulations took {:.0} s of CPU in all (summed over points), and this invocation {:.0} s of wall time on {} worker(s) ({}). Points already complete from an earlier invocation are reused, not rerun.\n",
+        "\n{points} runs, {:.3e} collisions simulated; the points' simulations took {:.0} s of worker time (each point's wall time, summed), and this invocation {:.0} s of wall time on {} worker(s) ({}), running {ran_now} of the {points} points (the others were complete from an earlier invocation and were reused, not rerun).\n",
         collisions as f64,
         simulation_seconds,
         wall_seconds,
@@ -1525,10 +1529,10 @@ fn markdown(
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} |",
-            c.figure,
-            c.paper,
-            c.measured,
-            c.criterion,
+            cell(c.figure),
+            cell(c.paper),
+            cell(&c.measured),
+            cell(c.criterion),
             match c.holds {
                 Some(true) => "**yes**",
                 Some(false) => "**no**",
@@ -1603,4 +1607,9 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
         sbb += y * y;
     }
     sab / (saa * sbb).sqrt()
+}
+
+/// A Markdown table cell: `|` escaped.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
 }
