@@ -71,6 +71,11 @@ fn main() {
     for _ in 0..reps {
         let t_init = std::time::Instant::now();
         let mut e = Engine::new(&scene).unwrap();
+        // `RENUMBER=k`: renumber the disks every k events (0: never), to check it changes nothing.
+        if let Ok(k) = std::env::var("RENUMBER") {
+            let k: u64 = k.parse().unwrap();
+            e.set_renumber_period((k > 0).then_some(k));
+        }
         let init = t_init.elapsed().as_secs_f64();
         let mut d = Digest::default();
         let t0 = std::time::Instant::now();

@@ -137,6 +137,32 @@ impl Cells {
         Ok(())
     }
 
+    /// Rename the particles: particle `old` becomes `new_of_old[old]`. Every cell keeps its
+    /// members in the same slots, so scans visit the same disks in the same order.
+    pub fn renumber(&mut self, new_of_old: &[u32]) {
+        for m in self.members.iter_mut() {
+            if *m != u32::MAX {
+                *m = new_of_old[*m as usize];
+            }
+        }
+        let (cell_of, slot_of) = (self.cell_of.clone(), self.slot_of.clone());
+        for (old, &new) in new_of_old.iter().enumerate() {
+            self.cell_of[new as usize] = cell_of[old];
+            self.slot_of[new as usize] = slot_of[old];
+        }
+    }
+
+    /// The particles in cell order (cells by index, members by slot): the renumbering that
+    /// puts neighbours next to each other in memory. `order[k]` is the particle that becomes
+    /// particle `k`.
+    pub fn order(&self) -> Vec<u32> {
+        let mut out = Vec::with_capacity(self.cell_of.len());
+        for c in 0..self.count.len() {
+            out.extend_from_slice(self.members(c as u32));
+        }
+        out
+    }
+
     /// A cell index that is never filled (lies outside the grid).
     #[inline(always)]
     pub fn empty(&self) -> u32 {

@@ -200,6 +200,11 @@ fn wrap_cell(c: i32, n: i32) -> i32 {
     }
 }
 
+/// Renumbering in cell order pays from this many disks on (below, everything is in cache).
+const RENUMBER_MIN: usize = 1;
+/// Processed events per disk between renumberings: disks drift a few cells in that time.
+const RENUMBER_EVENTS_PER_DISK: u64 = 50;
+
 /// Piston pieces a prediction scans before it schedules a re-check instead.
 const PISTON_PIECES: usize = 6;
 
@@ -218,7 +223,16 @@ pub struct Engine {
     /// Per disk: counter, cell coordinates, pending kind and candidate, in one 32-byte record
     /// (one cache line touched per disk instead of five arrays; see [`Hot`]).
     hot: Vec<Hot>,
-    /// Time of each disk's last collision (only with the collapse guard; empty otherwise).
+    /// Each disk's external id (its index in `state`, in every event and in the tie order).
+    /// Internally disks are renumbered from time to time in cell order
+    /// ([`Engine::renumber`]), so that the disks a prediction reads lie next to each other in
+    /// memory; `origin`, `hot`, the cells and the queue use internal numbers.
+    ext: Vec<u32>,
+    /// Processed events between renumberings (`u64::MAX`: never), and the next one.
+    renumber_period: u64,
+    next_renumber: u64,
+    /// Time of each disk's last collision, by external id (only with the collapse guard;
+    /// empty otherwise).
     last_collision: Vec<Real>,
     cells: Cells,
     queue: EventQueue,
@@ -316,6 +330,13 @@ impl Engine {
                 && images == Images::Nearest
                 && scene.gravity == 0.0,
             hot: vec![Hot::default(); n],
+            ext: (0..n as u32).collect(),
+            renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
+                RENUMBER_EVENTS_PER_DISK * n as u64
+            } else {
+                u64::MAX
+            },
+            next_renumber: 0,
             last_collision: if guard.is_some() {
                 vec![Real::NEG_INFINITY; n]
             } else {
@@ -355,7 +376,24 @@ impl Engine {
             e.predict(i);
         }
         e.queue.tune(0.0);
+        // The initial numbering is random in space (shuffled lattice sites): renumber at once.
+        e.next_renumber = if e.renumber_period == u64::MAX {
+            u64::MAX
+        } else {
+            0
+        };
         e
+    }
+
+    /// Renumber the disks in cell order every `events` processed events (`None`: never). Only
+    /// the work changes, never an event (the default is a period of
+    /// `RENUMBER_EVENTS_PER_DISK` events per disk; tests use short ones).
+    pub fn set_renumber_period(&mut self, events: Option<u64>) {
+        if self.search != NeighbourSearch::Cells {
+            return;
+        }
+        self.renumber_period = events.unwrap_or(u64::MAX).max(1);
+        self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
     }
 
     /// The scene this engine runs.
@@ -387,6 +425,7 @@ impl Engine {
         let total = b(&self.state.disks)
             + b(&self.origin)
             + b(&self.hot)
+            + b(&self.ext)
             + b(&self.last_collision)
             + self.queue.bytes()
             + self.cells.bytes();
@@ -427,6 +466,9 @@ impl Engine {
         let dt = self.scene.sample_interval;
         let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
         loop {
+            if self.stats.popped >= self.next_renumber {
+                self.renumber();
+            }
             let (i, t_ev) = self.queue.peek();
             let t_sample = if self.next_sample <= last_k {
                 self.sample_time(self.next_sample)
@@ -466,6 +508,40 @@ impl Engine {
                 return Ok(RunEnd::Stopped);
             }
         }
+    }
+
+    /// Renumber the disks in cell order (cells by index, members by slot), so a prediction's
+    /// partners, which sit in three runs of adjacent cells, are close in memory. Only internal
+    /// numbers change: every array indexed by them is permuted, each cell keeps its members in
+    /// the same slots (scans visit the same disks in the same order), the queue breaks ties by
+    /// external id, and everything reported or stored in `state` uses external ids. So the
+    /// event stream is the same bit for bit, with or without renumbering.
+    fn renumber(&mut self) {
+        self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
+        let order = self.cells.order();
+        let n = order.len();
+        debug_assert_eq!(n, self.hot.len());
+        let mut new_of_old = vec![0u32; n];
+        for (new, &old) in order.iter().enumerate() {
+            new_of_old[old as usize] = new as u32;
+        }
+        let origin: Vec<Disk> = order.iter().map(|&o| self.origin[o as usize]).collect();
+        let ext: Vec<u32> = order.iter().map(|&o| self.ext[o as usize]).collect();
+        let hot: Vec<Hot> = order
+            .iter()
+            .map(|&o| {
+                let mut h = self.hot[o as usize];
+                if h.cand_kind == K_DISK {
+                    h.cand_partner = new_of_old[h.cand_partner as usize];
+                }
+                h
+            })
+            .collect();
+        self.origin.copy_from_slice(&origin);
+        self.ext.copy_from_slice(&ext);
+        self.hot.copy_from_slice(&hot);
+        self.cells.renumber(&new_of_old);
+        self.queue.renumber(&new_of_old, self.now);
     }
 
     /// Synchronise at the current time and hand the final state to `sink.end`.
@@ -850,8 +926,9 @@ impl Engine {
                 // Re-check before running it: the pair must be approaching at t. A prediction
                 // is exact, so this only fails through round-off at grazing contacts; the
                 // prediction is then simply remade (and a receding pair never collides).
-                let (pi, vi) = self.state.at(i, t);
-                let (pj, vj) = self.state.at(j, t);
+                let (ei, ej) = (self.ext[i], self.ext[j]);
+                let (pi, vi) = self.state.at(ei as usize, t);
+                let (pj, vj) = self.state.at(ej as usize, t);
                 let d = self.state.geometry.separation(pi, pj);
                 if d.dot(&(vi - vj)) >= 0.0 {
                     self.stats.rejected += 1;
@@ -864,7 +941,7 @@ impl Engine {
                 // re-predicts a disk that the cell search leaves alone). The resolution is
                 // symmetric bit for bit (swapping the disks negates d and n exactly), so only
                 // the report changes.
-                let (a, b) = if i < j { (i, j) } else { (j, i) };
+                let (a, b) = if ei < ej { (i, j) } else { (j, i) };
                 let c = self.collide_disks(a, b, t)?;
                 self.predict(i);
                 self.predict(j);
@@ -894,7 +971,7 @@ impl Engine {
             }
             K_LID | K_PISTON => {
                 let kind = kind;
-                let (_, v) = self.state.at(i, t);
+                let (_, v) = self.state.at(self.ext[i] as usize, t);
                 let (wall_y, wall_v, kind) = if kind == K_LID {
                     (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
                 } else {
@@ -932,11 +1009,12 @@ impl Engine {
     /// Advance disk `i` to `t` with the canonical update.
     #[inline]
     fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
-        self.state.advance(i, t);
-        let Disk { pos: p, vel: v, .. } = self.state.disks[i];
+        let e = self.ext[i] as usize;
+        self.state.advance(e, t);
+        let Disk { pos: p, vel: v, .. } = self.state.disks[e];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite {
-                particle: i as u32,
+                particle: e as u32,
                 time: t,
             });
         }
@@ -947,7 +1025,7 @@ impl Engine {
     /// its (wrapped) position.
     #[inline]
     fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
-        let d = self.state.disks[i];
+        let d = self.state.disks[self.ext[i] as usize];
         self.origin[i] = d;
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.hot[i].cx = cx;
@@ -960,7 +1038,8 @@ impl Engine {
             })
     }
 
-    /// Restitution for an impact of speed `v`, with the TC collapse guard.
+    /// Restitution for an impact of speed `v`, with the TC collapse guard (disks by external
+    /// id).
     #[inline]
     fn restitution(&self, v: Real, t: Real, i: usize, j: Option<usize>) -> (Real, bool) {
         if let Some(tc) = self.contact_time {
@@ -973,40 +1052,42 @@ impl Engine {
         (self.law.coefficient(v), false)
     }
 
+    /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id).
     fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
         self.commit(i, t)?;
         self.commit(j, t)?;
+        let (ei, ej) = (self.ext[i] as usize, self.ext[j] as usize);
         let Disk {
             pos: pi, vel: vi, ..
-        } = self.state.disks[i];
+        } = self.state.disks[ei];
         let Disk {
             pos: pj, vel: vj, ..
-        } = self.state.disks[j];
+        } = self.state.disks[ej];
         let d = self.state.geometry.separation(pi, pj);
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
-        let (r, guarded) = self.restitution(-gn, t, i, Some(j));
+        let (r, guarded) = self.restitution(-gn, t, ei, Some(ej));
         let index = self.next_index;
         self.next_index += 1;
         let contact = Contact {
             index,
             time: t,
-            i: i as u32,
-            j: j as u32,
+            i: ei as u32,
+            j: ej as u32,
             restitution: r,
             guarded,
             mass: self.mass,
         };
         let c = collide_disk_disk(contact, pi, vi, pj, vj, n, gn);
-        self.state.disks[i].vel = c.vel_i;
-        self.state.disks[j].vel = c.vel_j;
+        self.state.disks[ei].vel = c.vel_i;
+        self.state.disks[ej].vel = c.vel_j;
         self.new_flight(i, t)?;
         self.new_flight(j, t)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         self.hot[j].counter = self.hot[j].counter.wrapping_add(1);
         if self.contact_time.is_some() {
-            self.last_collision[i] = t;
-            self.last_collision[j] = t;
+            self.last_collision[ei] = t;
+            self.last_collision[ej] = t;
         }
         self.stats.collisions[0] += 1;
         self.stats.guarded += guarded as u64;
@@ -1023,14 +1104,15 @@ impl Engine {
         w: Real,
     ) -> Result<Collision, EngineError> {
         self.commit(i, t)?;
-        let Disk { pos: p, vel: v, .. } = self.state.disks[i];
-        let (r, guarded) = self.restitution(w, t, i, None);
+        let e = self.ext[i] as usize;
+        let Disk { pos: p, vel: v, .. } = self.state.disks[e];
+        let (r, guarded) = self.restitution(w, t, e, None);
         let index = self.next_index;
         self.next_index += 1;
         let contact = Contact {
             index,
             time: t,
-            i: i as u32,
+            i: e as u32,
             j: WALL,
             restitution: r,
             guarded,
@@ -1038,11 +1120,11 @@ impl Engine {
         };
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
         let c = collide_disk_wall(contact, kind, p, v, w, wall_y, wall_v);
-        self.state.disks[i].vel = c.vel_i;
+        self.state.disks[e].vel = c.vel_i;
         self.new_flight(i, t)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         if self.contact_time.is_some() {
-            self.last_collision[i] = t;
+            self.last_collision[e] = t;
         }
         self.stats.collisions[kind as usize] += 1;
         self.stats.guarded += guarded as u64;
@@ -1332,6 +1414,58 @@ mod tests {
         )
         .unwrap();
         assert_cells_match_all_pairs(&scene, 3000);
+    }
+
+    /// Renumbering the disks in cell order (here every few events, far more often than the
+    /// default) changes no event and no sample: every digest equals the never-renumbered one.
+    #[test]
+    fn renumbering_changes_no_event() {
+        let scenes = [
+            Scene::from_toml(
+                "seed = 5\n[particles]\ncount = 300\n[box]\nkind = \"periodic\"\narea_fraction = 0.5\n\
+                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
+            )
+            .unwrap(),
+            Scene::from_toml_with(
+                crate::scene::DEFAULT_SCENE_TOML,
+                &[
+                    "particles.count=200".to_string(),
+                    "run.cycles=4".to_string(),
+                    "run.skip_cycles=1".to_string(),
+                ],
+            )
+            .unwrap(),
+            Scene::from_toml_with(
+                crate::scene::DEFAULT_SCENE_TOML,
+                &[
+                    "particles.count=200".to_string(),
+                    "run.cycles=4".to_string(),
+                    "run.skip_cycles=1".to_string(),
+                    "gravity.g=9.81".to_string(),
+                ],
+            )
+            .unwrap(),
+        ];
+        for scene in &scenes {
+            let run = |period: Option<u64>| {
+                let mut e = Engine::new(scene).unwrap();
+                e.set_renumber_period(period);
+                let mut d = Digest::default();
+                e.run(scene.duration, &mut d).unwrap();
+                e.finish(&mut d);
+                d
+            };
+            let never = run(None);
+            assert!(
+                never.collisions > 3000,
+                "only {} collisions",
+                never.collisions
+            );
+            for period in [1, 7, 1000] {
+                let d = run(Some(period));
+                assert_eq!((d.hash, d.collisions), (never.hash, never.collisions));
+            }
+        }
     }
 
     /// The same scene gives the same bytes, run after run.

@@ -69,7 +69,13 @@ struct Node {
     /// In a list: the previous particle (`NIL` at the head). In the heap: the heap slot.
     prev: u32,
     loc: u32,
+    /// The particle's external id: ties in time are broken by it (see [`EventQueue::renumber`]).
+    ext: u32,
 }
+
+/// A heap entry: (time key, external id, particle). Ordered by (key, external id); the
+/// particle is a function of the external id, so it never decides.
+type Entry = (u64, u32, u32);
 
 /// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
@@ -80,8 +86,8 @@ pub struct EventQueue {
     overflow: u32,
     /// Particles at +∞ (never popped unless nothing else is left).
     never: usize,
-    /// Current bucket's events, a binary min-heap of (key, id).
-    heap: Vec<(u64, u32)>,
+    /// Current bucket's events, a binary min-heap of (key, external id, particle).
+    heap: Vec<Entry>,
     /// Absolute index of the current bucket, and the end of the calendar's window (events with
     /// bucket index ≥ `end` wait in the overflow list; `end` moves by `nb` at each revolution).
     cur: u64,
@@ -104,13 +110,13 @@ impl EventQueue {
     }
 
     #[inline(always)]
-    fn heap_place(&mut self, k: usize, e: (u64, u32)) {
+    fn heap_place(&mut self, k: usize, e: Entry) {
         self.heap[k] = e;
-        self.node[e.1 as usize].prev = k as u32;
+        self.node[e.2 as usize].prev = k as u32;
     }
 
     #[inline]
-    fn sift_up(&mut self, mut k: usize, e: (u64, u32)) {
+    fn sift_up(&mut self, mut k: usize, e: Entry) {
         while k > 0 {
             let parent = (k - 1) / 2;
             let p = self.heap[parent];
@@ -125,7 +131,7 @@ impl EventQueue {
     }
 
     #[inline]
-    fn sift_down(&mut self, mut k: usize, e: (u64, u32)) {
+    fn sift_down(&mut self, mut k: usize, e: Entry) {
         let n = self.heap.len();
         loop {
             let l = 2 * k + 1;
@@ -148,7 +154,7 @@ impl EventQueue {
     }
 
     #[inline]
-    fn heap_push(&mut self, e: (u64, u32)) {
+    fn heap_push(&mut self, e: Entry) {
         self.heap.push(e);
         let k = self.heap.len() - 1;
         self.sift_up(k, e);
@@ -221,7 +227,8 @@ impl EventQueue {
         let a = self.bucket(key);
         if a <= self.cur {
             self.node[i as usize].loc = LOC_HEAP;
-            self.heap_push((key, i));
+            let ext = self.node[i as usize].ext;
+            self.heap_push((key, ext, i));
         } else if a < self.end {
             let s = (a & self.mask) as usize;
             self.node[i as usize].loc = s as u32;
@@ -300,8 +307,8 @@ impl EventQueue {
                 let n = self.node[i as usize].next;
                 self.in_buckets -= 1;
                 self.node[i as usize].loc = LOC_HEAP;
-                let key = self.node[i as usize].key;
-                self.heap_push((key, i));
+                let (key, ext) = (self.node[i as usize].key, self.node[i as usize].ext);
+                self.heap_push((key, ext, i));
                 i = n;
             }
             if !self.heap.is_empty() {
@@ -383,6 +390,7 @@ impl Calendar for EventQueue {
                     next: NIL,
                     prev: NIL,
                     loc: LOC_NEVER,
+                    ext: 0,
                 };
                 n
             ],
@@ -399,6 +407,9 @@ impl Calendar for EventQueue {
             pops: 0,
             rev_start: 0,
         };
+        for (i, nd) in q.node.iter_mut().enumerate() {
+            nd.ext = i as u32;
+        }
         q.rebuild(1.0, 0.0);
         q
     }
@@ -426,18 +437,39 @@ impl Calendar for EventQueue {
             }
             self.advance();
         }
-        let (k, i) = self.heap[0];
+        let (k, _, i) = self.heap[0];
         (i, Real::from_bits(k))
     }
 }
 
 impl EventQueue {
-    /// Lowest id at +∞ (only asked when nothing finite is left).
+    /// The particle with the lowest external id at +∞ (only asked when nothing finite is
+    /// left).
     fn lowest_never(&self) -> u32 {
-        self.node
-            .iter()
-            .position(|nd| nd.loc == LOC_NEVER)
-            .unwrap_or(0) as u32
+        let mut best: Option<(u32, u32)> = None;
+        for (i, nd) in self.node.iter().enumerate() {
+            if nd.loc == LOC_NEVER && best.is_none_or(|(e, _)| nd.ext < e) {
+                best = Some((nd.ext, i as u32));
+            }
+        }
+        best.map_or(0, |(_, i)| i)
+    }
+
+    /// Rename the particles: particle `old` becomes `new_of_old[old]` (a permutation), keeping
+    /// its time and external id, so the pop sequence (by time, then external id) is unchanged;
+    /// then re-file everything from `now` (no pending time is earlier) at the same width.
+    pub fn renumber(&mut self, new_of_old: &[u32], now: Real) {
+        assert_eq!(new_of_old.len(), self.node.len());
+        let mut node = self.node.clone();
+        for (old, &new) in new_of_old.iter().enumerate() {
+            node[new as usize] = self.node[old];
+        }
+        self.node = node;
+        let (pops, rev_start) = (self.pops, self.rev_start);
+        self.rebuild(1.0 / self.inv_w, now);
+        // Keep the width tuning's count going (the work changes, never the order).
+        self.pops = pops;
+        self.rev_start = rev_start.min(self.cur);
     }
 
     /// Count one pop (for the width tuning). The engine calls it once per processed event.
@@ -506,6 +538,57 @@ mod tests {
                 let (b, tb) = slow.peek();
                 assert_eq!((a, ta.to_bits()), (b, tb.to_bits()));
                 assert_eq!(fast.time_of(i).to_bits(), t.to_bits());
+            }
+        }
+    }
+
+    /// Renumbering (a random permutation of the particles, at random moments) changes no pop:
+    /// ties in time are broken by external id, whatever the internal numbers.
+    #[test]
+    fn renumbered_calendar_agrees_with_reference() {
+        use rand::seq::SliceRandom;
+        for &n in &[1usize, 2, 17, 300] {
+            let mut rng = ChaCha8Rng::seed_from_u64(n as u64 + 5);
+            let mut fast = EventQueue::with_len(n);
+            let mut slow = ReferenceQueue::with_len(n);
+            // internal -> external, as the engine keeps it.
+            let mut ext: Vec<u32> = (0..n as u32).collect();
+            let mut int_of_ext: Vec<u32> = (0..n as u32).collect();
+            let mut now = 0.0;
+            for step in 0..20_000 {
+                let e = rng.random_range(0..n) as u32;
+                let t = match rng.random_range(0..5) {
+                    0 => Real::INFINITY,
+                    1 => now,                                  // ties with now
+                    2 => now + rng.random_range(0..4) as Real, // many ties
+                    _ => now + rng.random::<Real>() * 10.0,
+                };
+                fast.set(int_of_ext[e as usize], t);
+                slow.set(e, t);
+                if step % 500 == 0 {
+                    let mut new_of_old: Vec<u32> = (0..n as u32).collect();
+                    new_of_old.shuffle(&mut rng);
+                    fast.renumber(&new_of_old, now);
+                    let mut e2 = vec![0; n];
+                    for (old, &new) in new_of_old.iter().enumerate() {
+                        e2[new as usize] = ext[old];
+                    }
+                    ext = e2;
+                    for (i, &x) in ext.iter().enumerate() {
+                        int_of_ext[x as usize] = i as u32;
+                    }
+                }
+                let (a, ta) = fast.peek();
+                let (b, tb) = slow.peek();
+                assert_eq!((ext[a as usize], ta.to_bits()), (b, tb.to_bits()));
+                if ta.is_finite() && rng.random_range(0..2) == 0 {
+                    // Pop it (a monotone clock).
+                    now = ta;
+                    fast.popped();
+                    let t = now + rng.random::<Real>();
+                    fast.set(a, t);
+                    slow.set(b, t);
+                }
             }
         }
     }
