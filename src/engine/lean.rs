@@ -37,6 +37,7 @@ impl Lean {
     /// take [`Lean::contact_shifted`], out of line: its `round` is a libm call, which made the
     /// compiler spill the hot path's registers around it (~70 → ~45 instructions a pair).
     #[inline(always)]
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))] // the scan uses `sse` there
     pub fn contact<const PY: bool>(&self, di: &Disk, dj: &Disk) -> Real {
         let (ti, tj) = (di.t, dj.t);
         // `ti >= tj ? ti : tj` of `pair_contact`, written so it compiles to one `maxsd`
@@ -91,7 +92,7 @@ impl Lean {
     /// A pair straddling a periodic edge: `pair_contact`'s shifts, then `solve`.
     #[cold]
     #[inline(never)]
-    fn contact_shifted<const PY: bool>(
+    pub(super) fn contact_shifted<const PY: bool>(
         &self,
         t0: Real,
         rx: Real,
@@ -107,6 +108,228 @@ impl Lean {
             ry - 0.0
         };
         self.solve(t0, dx, dy, vx, vy)
+    }
+}
+
+/// The scan of the hot loop: the earliest contact of disk `i` (`di`) with the members of
+/// `cells` that beats `bt` (strictly; ties keep the first found, in cell order then slot
+/// order), as `(time, partner)` (`u32::MAX` if none beats `bt`). Every pair is
+/// [`Lean::contact`], computed with SSE2 on (x, y) lanes: each lane does the scalar code's
+/// operations in the same order (IEEE per lane, no fused multiply–add), so every result is bit
+/// for bit the scalar one (the test below compares them).
+///
+/// `members`, `counts`, `cap`: the cell store ([`super::cells::Cells::raw`]); every index in
+/// `cells` is a valid cell and every member a valid index into `origin` (checked in debug
+/// builds; the engine maintains both).
+#[inline(always)]
+pub(super) fn scan<const PY: bool>(
+    k: &Lean,
+    i: u32,
+    di: &Disk,
+    cells: &[u32],
+    (members, counts, cap): (&[u32], &[u8], usize),
+    origin: &[Disk],
+    mut bt: Real,
+) -> (Real, u32) {
+    let mut bj = u32::MAX;
+    #[cfg(target_arch = "x86_64")]
+    let pre = sse::Pre::new::<PY>(k, di);
+    for &c in cells {
+        debug_assert!((c as usize) < counts.len());
+        // SAFETY: `c` is a cell of the store (see above).
+        let n = unsafe { *counts.get_unchecked(c as usize) } as usize;
+        if n == 0 {
+            continue;
+        }
+        debug_assert!(n <= cap && c as usize * cap + n <= members.len());
+        let base = c as usize * cap;
+        for s in 0..n {
+            // SAFETY: `n ≤ cap` members are stored from `base`.
+            let j = unsafe { *members.get_unchecked(base + s) };
+            // Skipping self costs a compare; letting it through (it is rejected at b = 0)
+            // costs half a pair check.
+            if j == i {
+                continue;
+            }
+            debug_assert!((j as usize) < origin.len());
+            // SAFETY: members are disk indices.
+            let dj = unsafe { origin.get_unchecked(j as usize) };
+            #[cfg(target_arch = "x86_64")]
+            let t = pre.contact::<PY>(k, dj);
+            #[cfg(not(target_arch = "x86_64"))]
+            let t = k.contact::<PY>(di, dj);
+            if t < bt {
+                bt = t;
+                bj = j;
+            }
+        }
+    }
+    (bt, bj)
+}
+
+/// Cells a gathered scan takes at most (a full 3×3 block).
+const GATHER_CELLS: usize = 9;
+
+/// [`scan`] for a store of 4 slots a cell (every lean grid: its cells are under 1.2·d a side),
+/// without a branch per cell or per member: the members of `cells` are first copied, in scan
+/// order (cell order, then slot order), into one list (each cell's 4 slots are copied whole and
+/// the list grows by the cell's count), then checked in one loop. Which cells are empty and
+/// how many members each holds are coin flips a branch predictor loses (they were ~15
+/// mispredictions a collision). `self_cell`: the position in `cells` of disk `i`'s own cell,
+/// whose copy leaves `i` out (the later slots move down one, keeping the order).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn scan_gathered<const PY: bool>(
+    k: &Lean,
+    i: u32,
+    di: &Disk,
+    cells: &[u32],
+    self_cell: Option<usize>,
+    (members, counts, cap): (&[u32], &[u8], usize),
+    origin: &[Disk],
+    mut bt: Real,
+) -> (Real, u32) {
+    debug_assert_eq!(cap, 4);
+    assert!(cells.len() <= GATHER_CELLS);
+    let mut list = [0u32; 4 * GATHER_CELLS + 4];
+    let mut len = 0usize;
+    for (r, &c) in cells.iter().enumerate() {
+        let c = c as usize;
+        debug_assert!(c < counts.len() && 4 * c + 4 <= members.len());
+        // SAFETY: `c` is a cell of the store; the store holds one extra (empty) cell, so the
+        // 4 slots after any real cell are readable too; `len ≤ 4·r` leaves room for 4 + 4.
+        unsafe {
+            let from = members.as_ptr().add(4 * c);
+            let to = list.as_mut_ptr().add(len);
+            std::ptr::copy_nonoverlapping(from, to, 4);
+            let n = *counts.get_unchecked(c) as usize;
+            if self_cell == Some(r) {
+                // Drop `i` (slot `s`): slots s+1.. move down to s.. (one copy, no branch on s).
+                let s = (0..4).fold(0usize, |acc, q| {
+                    acc + ((*from.add(q) != i) & (q == acc)) as usize
+                });
+                debug_assert!(s < n && *from.add(s) == i && 4 * c + 8 <= members.len());
+                std::ptr::copy_nonoverlapping(from.add(s + 1), to.add(s), 4);
+                len += n - 1;
+            } else {
+                len += n;
+            }
+        }
+    }
+    let mut bj = u32::MAX;
+    #[cfg(target_arch = "x86_64")]
+    let pre = sse::Pre::new::<PY>(k, di);
+    for &j in &list[..len] {
+        debug_assert!((j as usize) < origin.len() && j != i);
+        // SAFETY: members are disk indices.
+        let dj = unsafe { origin.get_unchecked(j as usize) };
+        #[cfg(target_arch = "x86_64")]
+        let t = pre.contact::<PY>(k, dj);
+        #[cfg(not(target_arch = "x86_64"))]
+        let t = k.contact::<PY>(di, dj);
+        if t < bt {
+            bt = t;
+            bj = j;
+        }
+    }
+    (bt, bj)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod sse {
+    //! [`Lean::contact`] on SSE2 (x86-64's baseline): lane 0 is x, lane 1 is y.
+    use super::Lean;
+    use crate::math::Real;
+    use crate::state::Disk;
+    use std::arch::x86_64::*;
+
+    /// The scanning disk and the box, in registers.
+    pub(super) struct Pre {
+        pi: __m128d,
+        vi: __m128d,
+        ti: Real,
+        /// Half box (x, y); +∞ in y without periodic y (never shifted there).
+        half: __m128d,
+    }
+
+    #[inline(always)]
+    fn load(v: &crate::math::Vec2) -> __m128d {
+        // SAFETY: a Vec2 is two contiguous f64 (x, y); SSE2 is always there on x86-64.
+        unsafe { _mm_loadu_pd(v.as_ptr()) }
+    }
+
+    #[inline(always)]
+    fn lo(v: __m128d) -> Real {
+        unsafe { _mm_cvtsd_f64(v) }
+    }
+
+    #[inline(always)]
+    fn hi(v: __m128d) -> Real {
+        unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)) }
+    }
+
+    impl Pre {
+        #[inline(always)]
+        pub(super) fn new<const PY: bool>(k: &Lean, di: &Disk) -> Pre {
+            let hh = if PY { k.hh } else { Real::INFINITY };
+            Pre {
+                pi: load(&di.pos),
+                vi: load(&di.vel),
+                ti: di.t,
+                // SAFETY: SSE2.
+                half: unsafe { _mm_set_pd(hh, k.hw) },
+            }
+        }
+
+        /// `k.contact::<PY>(di, dj)`, bit for bit.
+        #[inline(always)]
+        pub(super) fn contact<const PY: bool>(&self, k: &Lean, dj: &Disk) -> Real {
+            // SAFETY (all intrinsics): SSE2 is part of x86-64.
+            unsafe {
+                let (ti, tj) = (self.ti, dj.t);
+                let t0 = if tj > ti { tj } else { ti };
+                let (dti, dtj) = (t0 - ti, t0 - tj);
+                let pj = load(&dj.pos);
+                let vj = load(&dj.vel);
+                // r = (p_i + v_i·dt_i) − (p_j + v_j·dt_j), v = v_i − v_j, lane by lane.
+                let ai = _mm_add_pd(self.pi, _mm_mul_pd(self.vi, _mm_set1_pd(dti)));
+                let aj = _mm_add_pd(pj, _mm_mul_pd(vj, _mm_set1_pd(dtj)));
+                let r = _mm_sub_pd(ai, aj);
+                let v = _mm_sub_pd(self.vi, vj);
+                let e = _mm_add_pd(r, _mm_mul_pd(v, _mm_set1_pd(k.now - t0)));
+                // |e| > half on either axis ⇔ `e > half || e < −half` (false for NaN alike).
+                let abs = _mm_and_pd(e, _mm_castsi128_pd(_mm_set1_epi64x(i64::MAX)));
+                if _mm_movemask_pd(_mm_cmpgt_pd(abs, self.half)) != 0 {
+                    return k.contact_shifted::<PY>(t0, lo(r), hi(r), lo(v), hi(v));
+                }
+                // b = rx·vx + ry·vy; (rx² + ry²) − σ²; vx² + vy²: the scalar sums, in order.
+                let m = _mm_mul_pd(r, v);
+                let b = lo(_mm_add_sd(m, _mm_unpackhi_pd(m, m)));
+                let q = _mm_mul_pd(r, r);
+                let w = _mm_mul_pd(v, v);
+                let sums = _mm_add_pd(_mm_unpacklo_pd(q, w), _mm_unpackhi_pd(q, w));
+                let c0 = lo(sums) - k.sigma2;
+                let v2 = hi(sums);
+                let disc = b * b - v2 * c0;
+                let t = t0 + c0 / (disc.sqrt() - b);
+                // `max(now)`: a chosen `t` is never NaN (b < 0, c0 > 0, disc ≥ 0 make the
+                // denominator positive), and for non-NaN values this is `f64::max`.
+                let now = _mm_set_sd(k.now);
+                let t = _mm_max_sd(_mm_set_sd(t), now);
+                let overlapped = _mm_max_sd(_mm_set_sd(t0), now);
+                // The selects of the scalar code, as bit masks: whether a pair approaches and
+                // whether it meets are coin flips a branch predictor loses.
+                let (b, c0, disc) = (_mm_set_sd(b), _mm_set_sd(c0), _mm_set_sd(disc));
+                let zero = _mm_setzero_pd();
+                let inf = _mm_set_sd(Real::INFINITY);
+                let select = |m: __m128d, a: __m128d, b: __m128d| {
+                    _mm_or_pd(_mm_and_pd(m, a), _mm_andnot_pd(m, b))
+                };
+                let meets = select(_mm_cmplt_sd(disc, zero), inf, t);
+                let hit = select(_mm_cmple_sd(c0, zero), overlapped, meets);
+                lo(select(_mm_cmplt_sd(b, zero), hit, inf))
+            }
+        }
     }
 }
 
@@ -213,6 +436,21 @@ mod tests {
             } else {
                 lean.contact::<false>(&di, &dj)
             };
+            // The scan's pair check (SSE2 on x86-64) agrees too, and keeps the earliest.
+            let origin = [dj, di];
+            let members = [0u32, 1, u32::MAX, u32::MAX];
+            let counts = [2u8];
+            let store = (&members[..], &counts[..], 4);
+            let (st, sj) = if py {
+                scan::<true>(&lean, 1, &di, &[0], store, &origin, Real::INFINITY)
+            } else {
+                scan::<false>(&lean, 1, &di, &[0], store, &origin, Real::INFINITY)
+            };
+            if want.is_finite() {
+                assert_eq!((st.to_bits(), sj), (want.to_bits(), 0), "scan, case {case}");
+            } else {
+                assert_eq!(sj, u32::MAX, "scan, case {case}");
+            }
             assert_eq!(
                 got.to_bits(),
                 want.to_bits(),

@@ -612,6 +612,13 @@ impl Engine {
     /// (the lean path: ≥ 5), where the 9 are distinct.
     #[inline(always)]
     fn block_cells(&self, cx: i32, cy: i32) -> [u32; 9] {
+        let (nx, ny) = (self.cells.nx, self.cells.ny);
+        if cx >= 1 && cx + 1 < nx && cy >= 1 && cy + 1 < ny {
+            // Away from every edge (most disks): no wrap, no cut.
+            let c = (cy * nx + cx) as u32;
+            let (s, n) = (c - nx as u32, c + nx as u32);
+            return [s - 1, s, s + 1, c - 1, c, c + 1, n - 1, n, n + 1];
+        }
         let (xs, ys) = self.block(cx, cy);
         let nx = self.cells.nx;
         let empty = self.cells.empty();
@@ -629,7 +636,14 @@ impl Engine {
     /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
     /// first found, as the generic scan does).
     #[inline(always)]
-    fn scan_lean(&self, i: usize, di: &Disk, cells: &[u32], best: Pending) -> Pending {
+    fn scan_lean(
+        &self,
+        i: usize,
+        di: &Disk,
+        cells: &[u32],
+        self_cell: Option<usize>,
+        best: Pending,
+    ) -> Pending {
         let w = self.state.geometry.width;
         let h = self.state.geometry.periodic_height.unwrap_or(0.0);
         let k = lean::Lean {
@@ -640,10 +654,15 @@ impl Engine {
             hw: 0.5 * w,
             hh: 0.5 * h,
         };
-        let (bt, bj) = if self.cells.periodic_y {
-            self.scan_lean_in::<true>(&k, i, di, cells, best.t)
-        } else {
-            self.scan_lean_in::<false>(&k, i, di, cells, best.t)
+        let store = self.cells.raw();
+        let (i, o, bt) = (i as u32, &self.origin[..], best.t);
+        let (bt, bj) = match (store.2 == 4, self.cells.periodic_y) {
+            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, self_cell, store, o, bt),
+            (true, false) => {
+                lean::scan_gathered::<false>(&k, i, di, cells, self_cell, store, o, bt)
+            }
+            (false, true) => lean::scan::<true>(&k, i, di, cells, store, o, bt),
+            (false, false) => lean::scan::<false>(&k, i, di, cells, store, o, bt),
         };
         if bt < best.t {
             Pending {
@@ -657,40 +676,6 @@ impl Engine {
         }
     }
 
-    #[inline(always)]
-    fn scan_lean_in<const PY: bool>(
-        &self,
-        k: &lean::Lean,
-        i: usize,
-        di: &Disk,
-        cells: &[u32],
-        mut bt: Real,
-    ) -> (Real, u32) {
-        let mut bj = u32::MAX;
-        let origin = &self.origin[..];
-        let (members, counts, cap) = self.cells.raw();
-        for &c in cells {
-            let n = counts[c as usize] as usize;
-            if n == 0 {
-                continue;
-            }
-            let base = c as usize * cap;
-            for &j in &members[base..base + n] {
-                // Skipping self costs a compare; letting it through (it is rejected at b = 0)
-                // costs half a pair check.
-                if j as usize == i {
-                    continue;
-                }
-                let t = k.contact::<PY>(di, &origin[j as usize]);
-                if t < bt {
-                    bt = t;
-                    bj = j;
-                }
-            }
-        }
-        (bt, bj)
-    }
-
     /// Full prediction: the earliest collision of disk `i` (disks in its 3×3 block, lid,
     /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
     fn predict(&mut self, i: usize) {
@@ -700,7 +685,8 @@ impl Engine {
         match self.search {
             NeighbourSearch::Cells if self.lean => {
                 let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
-                best = self.scan_lean(i, &di, &cells, best);
+                // Disk i's own cell is the block's centre.
+                best = self.scan_lean(i, &di, &cells, Some(4), best);
             }
             NeighbourSearch::Cells => {
                 let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
@@ -808,7 +794,7 @@ impl Engine {
                 K_YP => [cells[6], cells[7], cells[8]],
                 _ => [cells[0], cells[1], cells[2]],
             };
-            best = self.scan_lean(i, &di, &entered, best);
+            best = self.scan_lean(i, &di, &entered, None, best);
         } else {
             self.scan_entered(i, &di, kind, &mut best);
         }
