@@ -205,6 +205,38 @@ const RENUMBER_MIN: usize = 1;
 /// Processed events per disk between renumberings: disks drift a few cells in that time.
 const RENUMBER_EVENTS_PER_DISK: u64 = 50;
 
+/// `if c { a } else { b }` without a branch: on SSE2 the compiler makes a select of floats a
+/// branch (even a select of their bits), which loses on coin flips; SSE2 bit masks do not.
+#[inline(always)]
+fn pick(c: bool, a: Real, b: Real) -> Real {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64.
+        unsafe {
+            let m = _mm_castsi128_pd(_mm_set1_epi64x(-(c as i64)));
+            _mm_cvtsd_f64(_mm_or_pd(
+                _mm_and_pd(m, _mm_set_sd(a)),
+                _mm_andnot_pd(m, _mm_set_sd(b)),
+            ))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        if c {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+/// [`pick`] for small integers (a conditional move).
+#[inline(always)]
+fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
+    std::hint::select_unpredictable(c, a, b)
+}
+
 /// Piston pieces a prediction scans before it schedules a re-check instead.
 const PISTON_PIECES: usize = 6;
 
@@ -829,6 +861,39 @@ impl Engine {
         }
     }
 
+    /// [`Engine::predict_crossing`] without gravity, with selects instead of branches (the
+    /// signs of a velocity are coin flips a branch predictor loses): the same expressions, so
+    /// the same times bit for bit.
+    #[inline(always)]
+    fn predict_crossing_straight(&self, i: usize) -> (Real, u8) {
+        let now = self.now;
+        let Disk {
+            pos: p,
+            vel: v,
+            t: ti,
+        } = self.origin[i];
+        let c = &self.cells;
+        let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
+        let right = v.x > 0.0;
+        let moves_x = right | (v.x < 0.0);
+        let bx = (cx + right as i32) as Real * c.cw;
+        let tx = (ti + (bx - p.x) / v.x).max(now);
+        let tx = pick(moves_x, tx, Real::INFINITY);
+        let kx = pick_u8(moves_x, pick_u8(right, K_XP, K_XM), K_NONE);
+        let up = c.periodic_y | (cy + 1 < c.ny);
+        let down = c.periodic_y | (cy > 0);
+        let y_lo = c.y0 + cy as Real * c.ch;
+        let y_hi = y_lo + c.ch;
+        let rising = v.y > 0.0;
+        // `&` and `|`, not `&&` and `||`: no short-circuit branches.
+        let moves_y = (rising & up) | ((v.y < 0.0) & down);
+        let by = pick(rising, y_hi, y_lo);
+        let ty = (ti + (by - p.y) / v.y).max(now);
+        let ky = pick_u8(rising, K_YP, K_YM);
+        let take_y = moves_y & (ty < tx);
+        (pick(take_y, ty, tx), pick_u8(take_y, ky, kx))
+    }
+
     /// Next cell crossing of disk `i` (time, kind), or (∞, none).
     fn predict_crossing(&self, i: usize) -> (Real, u8) {
         if self.search == NeighbourSearch::AllPairs {
@@ -841,6 +906,9 @@ impl Engine {
             t: ti,
         } = self.origin[i];
         let c = &self.cells;
+        if self.gravity == 0.0 {
+            return self.predict_crossing_straight(i);
+        }
         let mut best = (Real::INFINITY, K_NONE);
         if v.x > 0.0 {
             let t = ti + ((self.hot[i].cx + 1) as Real * c.cw - p.x) / v.x;
