@@ -1,0 +1,89 @@
+//! The kinetic-energy colour scale: a fixed, stated map from a disk's kinetic energy ½mv² (J)
+//! to a colour, on a logarithmic axis between two energies fixed for the whole recording.
+//!
+//! By default the ends are the kinetic energies of a disk moving at 1/100 of the piston's top
+//! speed V (blue) and at 2V (red): for the paper's scene (m = 3·10⁻⁵ kg, V = 2 m/s) that is
+//! 6.0·10⁻⁹ J to 2.4·10⁻⁴ J. Periodic boxes, which have no piston, use the initial rms speed in
+//! place of V. Energies outside the range take the end colours.
+
+/// The colour stops, evenly spaced on the log axis: blue, cyan, green, yellow, red. They are
+/// bright enough to read on the viewer's dark background, and ordered like a thermometer.
+pub const STOPS: [[u8; 3]; 5] = [
+    [50, 90, 230],
+    [40, 190, 230],
+    [90, 215, 90],
+    [245, 210, 40],
+    [230, 40, 35],
+];
+
+/// A logarithmic kinetic-energy scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnergyScale {
+    /// Energy of the first colour (J), > 0.
+    pub low: f64,
+    /// Energy of the last colour (J), > `low`.
+    pub high: f64,
+}
+
+impl EnergyScale {
+    /// The default scale for disks of mass `mass` (kg) and a reference speed `speed` (m/s):
+    /// from ½·m·(speed/100)² to ½·m·(2·speed)².
+    pub fn for_speed(mass: f64, speed: f64) -> EnergyScale {
+        EnergyScale {
+            low: 0.5 * mass * (speed / 100.0).powi(2),
+            high: 0.5 * mass * (2.0 * speed).powi(2),
+        }
+    }
+
+    /// Position of energy `e` on the scale, clamped to [0, 1] (0 for e ≤ low, NaN → 0).
+    pub fn position(&self, e: f64) -> f64 {
+        if !(e > self.low) {
+            return 0.0;
+        }
+        let s = (e / self.low).ln() / (self.high / self.low).ln();
+        s.clamp(0.0, 1.0)
+    }
+
+    /// RGBA colour (0xRRGGBBAA) of energy `e`.
+    pub fn colour(&self, e: f64) -> u32 {
+        ramp(self.position(e))
+    }
+
+    /// The energy at position `s` ∈ [0, 1] of the scale.
+    pub fn energy_at(&self, s: f64) -> f64 {
+        self.low * (self.high / self.low).powf(s)
+    }
+}
+
+/// The colour at position `s` ∈ [0, 1] of the ramp (piecewise linear between [`STOPS`]), opaque.
+pub fn ramp(s: f64) -> u32 {
+    let s = if s.is_finite() { s.clamp(0.0, 1.0) } else { 0.0 };
+    let n = STOPS.len() - 1;
+    let x = s * n as f64;
+    let k = (x.floor() as usize).min(n - 1);
+    let f = x - k as f64;
+    let mut c = [0u32; 3];
+    for (ch, out) in c.iter_mut().enumerate() {
+        let a = STOPS[k][ch] as f64;
+        let b = STOPS[k + 1][ch] as f64;
+        *out = (a + (b - a) * f).round().clamp(0.0, 255.0) as u32;
+    }
+    (c[0] << 24) | (c[1] << 16) | (c[2] << 8) | 0xff
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ends_and_middle_of_the_scale() {
+        let s = EnergyScale::for_speed(3e-5, 2.0);
+        assert!((s.low - 6e-9).abs() < 1e-22);
+        assert!((s.high - 2.4e-4).abs() < 1e-18);
+        assert_eq!(s.colour(0.0), 0x325ae6ff);
+        assert_eq!(s.colour(f64::NAN), 0x325ae6ff);
+        assert_eq!(s.colour(1.0), 0xe62823ff);
+        assert_eq!(s.colour(s.energy_at(0.5)), 0x5ad75aff);
+        assert!((s.position(s.energy_at(0.25)) - 0.25).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,334 @@
+//! `vibrobox-view`: stream vibrobox recordings (MCAP) and live runs to the Rerun viewer.
+//!
+//! The core crate never links the Rerun SDK; this crate is its own Cargo workspace so the core
+//! build never compiles it. Frames are the exact state at each frame time, rebuilt with the
+//! core's reader ([`vibrobox::record::reader::Rebuild`]) or mirrored from a live engine's
+//! events; see [`stream`] for the rule and [`layout`] for what is shown where.
+//!
+//! Units: SI throughout (metres, seconds, joules); the `.rrd` stores positions as f32.
+
+pub mod colour;
+pub mod error;
+pub mod layout;
+pub mod live;
+pub mod replay;
+pub mod stream;
+
+use colour::EnergyScale;
+use error::ViewError;
+use rerun::log::ChunkBatcherConfig;
+use rerun::{RecordingStream, RecordingStreamBuilder};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use stream::{BoxSpec, FrameOptions, Sent, Streamer};
+use vibrobox::engine::{Engine, RunEnd};
+use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
+use vibrobox::scene::Scene;
+use vibrobox::sink::Fanout;
+
+/// Where the stream goes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// Start a viewer (`rerun` from PATH) and stream to it.
+    Spawn,
+    /// A running viewer's gRPC proxy, e.g. `rerun+http://127.0.0.1:9876/proxy`.
+    Connect(String),
+    /// An `.rrd` file.
+    Save(PathBuf),
+}
+
+/// Frame settings shared by replays and live runs.
+#[derive(Debug, Clone, Copy)]
+pub struct ViewSettings {
+    pub fps: f64,
+    pub from: f64,
+    pub to: f64,
+    pub collisions: bool,
+    /// Kinetic-energy colour range (J); `None` for the scene's default.
+    pub energy_range: Option<(f64, f64)>,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        ViewSettings {
+            fps: 200.0,
+            from: 0.0,
+            to: f64::INFINITY,
+            collisions: true,
+            energy_range: None,
+        }
+    }
+}
+
+impl ViewSettings {
+    /// Reject values that would make no frames or nonsense.
+    pub fn validate(&self) -> Result<(), ViewError> {
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 1e7) {
+            return Err(ViewError::Usage(format!(
+                "--fps: expected frames per simulated second in (0, 1e7], found {}",
+                self.fps
+            )));
+        }
+        if !(self.from.is_finite() && self.from >= 0.0) {
+            return Err(ViewError::Usage(format!(
+                "--from: expected a time ≥ 0 s, found {}",
+                self.from
+            )));
+        }
+        if self.to.is_nan() || self.to < self.from {
+            return Err(ViewError::Usage(format!(
+                "--to: expected a time ≥ --from ({} s), found {}",
+                self.from, self.to
+            )));
+        }
+        if let Some((lo, hi)) = self.energy_range {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi > lo) {
+                return Err(ViewError::Usage(format!(
+                    "--ke-range: expected 0 < LOW < HIGH (J), found {lo}:{hi}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn scale(&self, scene: &Scene) -> EnergyScale {
+        match self.energy_range {
+            Some((low, high)) => EnergyScale { low, high },
+            None => EnergyScale::for_speed(scene.mass, layout::reference_speed(scene).0),
+        }
+    }
+}
+
+/// What a stream sent, and what it read.
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    pub sent: Sent,
+    pub collisions: u64,
+    /// Simulated time of the last event (s).
+    pub end: f64,
+    /// A damaged recording: where it broke (everything before was streamed).
+    pub damage: Option<String>,
+    /// The recording has its end-of-run snapshot (replays) / the run completed (live).
+    pub complete: bool,
+    /// Collisions are not in the recording (snapshot-only): frames at the snapshots only.
+    pub snapshots_only: bool,
+}
+
+fn fnv(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h ^= 0xff;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The batcher: one chunk per row, never on a timer, so the `.rrd` does not depend on timing.
+fn batcher() -> ChunkBatcherConfig {
+    ChunkBatcherConfig {
+        flush_tick: std::time::Duration::MAX,
+        flush_num_bytes: 0,
+        flush_num_rows: 0,
+        ..ChunkBatcherConfig::DEFAULT
+    }
+}
+
+/// Open a Rerun recording stream to `target`, with the blueprint.
+pub fn open_stream(
+    target: &Target,
+    recording_id: &str,
+    name: &str,
+    spec: &BoxSpec,
+) -> Result<RecordingStream, ViewError> {
+    let builder = RecordingStreamBuilder::new(layout::APP_ID)
+        .recording_id(recording_id)
+        .recording_name(name)
+        .batcher_config(batcher())
+        .with_blueprint(layout::blueprint(spec));
+    let rec = match target {
+        Target::Save(p) => {
+            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    ViewError::Rerun(format!("cannot create {}: {e}", dir.display()))
+                })?;
+            }
+            builder
+                .save(p)
+                .map_err(|e| ViewError::Rerun(format!("cannot write {}: {e}", p.display())))?
+        }
+        Target::Spawn => builder.spawn().map_err(|e| {
+            ViewError::Rerun(format!(
+                "cannot start the Rerun viewer ({e}); install it with \
+                 `pip install rerun-sdk==0.36.3` (or `cargo install rerun-cli@0.36.3 --locked`), \
+                 or use --save FILE.rrd / --connect URL"
+            ))
+        })?,
+        Target::Connect(url) => builder
+            .connect_grpc_opts(url.clone())
+            .map_err(|e| ViewError::Rerun(format!("cannot connect to {url}: {e}")))?,
+    };
+    Ok(rec)
+}
+
+fn close(rec: &RecordingStream) -> Result<(), ViewError> {
+    rec.flush_blocking()
+        .map_err(|e| ViewError::Rerun(format!("flushing the stream: {e}")))?;
+    rec.disconnect();
+    Ok(())
+}
+
+fn spec_of(scene: &Scene) -> BoxSpec {
+    BoxSpec {
+        geometry: scene.geometry(),
+        drive: scene.drive(),
+        lid: match scene.walls {
+            vibrobox::scene::Walls::Vibrated { lid, .. } => Some(lid),
+            vibrobox::scene::Walls::Periodic { .. } => None,
+        },
+        block: scene
+            .drive()
+            .map_or(scene.sample_interval, |d| d.period()),
+    }
+}
+
+fn start(
+    target: &Target,
+    id: &str,
+    name: &str,
+    scene: &Scene,
+    spec: BoxSpec,
+    settings: &ViewSettings,
+    title: &str,
+) -> Result<Streamer, ViewError> {
+    let scale = settings.scale(scene);
+    let rec = open_stream(target, id, name, &spec)?;
+    layout::log_static(&rec, scene, &spec, &scale, settings.collisions, title)?;
+    // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
+    rec.flush_blocking()
+        .map_err(|e| ViewError::Rerun(format!("flushing the stream: {e}")))?;
+    let opts = FrameOptions {
+        fps: settings.fps,
+        from: settings.from,
+        to: settings.to,
+        collisions: settings.collisions,
+        scale,
+    };
+    Ok(Streamer::new(rec, spec, opts, scene.count))
+}
+
+/// Stream the recording at `path` to `target`.
+pub fn view_recording(
+    path: &Path,
+    target: &Target,
+    settings: &ViewSettings,
+) -> Result<Report, ViewError> {
+    settings.validate()?;
+    let mut reader = Reader::open(path)?;
+    let info = reader.info.clone();
+    let scene = info.scene().map_err(|e| ViewError::Scene {
+        what: format!("{}: recorded scene", path.display()),
+        why: e.to_string(),
+    })?;
+    let (geometry, drive) = geometry_of(&info);
+    let mut spec = spec_of(&scene);
+    // The recording's own geometry wins (it is what the file was made with).
+    spec.geometry = geometry;
+    spec.drive = drive;
+    spec.lid = info.lid;
+    let id = format!(
+        "{:016x}",
+        fnv(&[
+            b"vibrobox-view replay 1",
+            info.scene_toml.as_bytes(),
+            &info.seed.to_le_bytes(),
+            &settings.fps.to_bits().to_le_bytes(),
+            &settings.from.to_bits().to_le_bytes(),
+            &settings.to.to_bits().to_le_bytes(),
+            &[settings.collisions as u8],
+        ])
+    );
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording".into());
+    let mut streamer = start(target, &id, &name, &scene, spec, settings, &name)?;
+    let end = replay::stream(path, &mut reader, &mut streamer)?;
+    close(streamer.recording())?;
+    Ok(Report {
+        sent: streamer.sent,
+        collisions: end.collisions,
+        end: end.end,
+        damage: end.damage,
+        complete: end.complete,
+        snapshots_only: info.record != RecordMode::All,
+    })
+}
+
+/// Run `scene` and stream it to `target` as it goes; also record it to `mcap` when given.
+/// `stop` ends the run early (Ctrl-C); what was streamed is kept.
+pub fn view_live(
+    scene: &Scene,
+    target: &Target,
+    settings: &ViewSettings,
+    mcap: Option<&Path>,
+    stop: &AtomicBool,
+) -> Result<Report, ViewError> {
+    settings.validate()?;
+    let spec = spec_of(scene);
+    let toml = scene.to_toml();
+    let id = format!(
+        "live-{:016x}",
+        fnv(&[
+            b"vibrobox-view live 1",
+            toml.as_bytes(),
+            &settings.fps.to_bits().to_le_bytes(),
+            &[settings.collisions as u8],
+        ])
+    );
+    let name = format!("live run, seed {}", scene.seed);
+    let mut engine =
+        Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
+    let recorder = match mcap {
+        Some(p) => Some(
+            Recorder::create(p, scene, RecordMode::All).map_err(|e| ViewError::Recording {
+                path: p.into(),
+                why: e.to_string(),
+            })?,
+        ),
+        None => None,
+    };
+    let mut streamer = start(target, &id, &name, scene, spec, settings, &name)?;
+    let block = spec.block;
+    let (end, collisions, t_end, error, recorded) = {
+        let live = live::LiveSink::new(&mut streamer, block, stop);
+        let mut sink = Fanout(live, recorder);
+        let end = engine.run(scene.duration, &mut sink);
+        engine.finish(&mut sink);
+        let Fanout(live, mut recorder) = sink;
+        let recorded = recorder.as_mut().map(|r| r.finish());
+        (end, live.collisions, live.end, live.error, recorded)
+    };
+    close(streamer.recording())?;
+    if let Some(e) = error {
+        return Err(e);
+    }
+    let end = end.map_err(|e| ViewError::Engine(e.to_string()))?;
+    if let (Some(Err(e)), Some(p)) = (recorded, mcap) {
+        return Err(ViewError::Recording {
+            path: p.into(),
+            why: e.to_string(),
+        });
+    }
+    Ok(Report {
+        sent: streamer.sent,
+        collisions,
+        end: t_end,
+        damage: None,
+        complete: end == RunEnd::Completed,
+        snapshots_only: false,
+    })
+}

@@ -1,0 +1,343 @@
+//! The `vibrobox-view` command line.
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox_view::{view_live, view_recording, Report, Target, ViewSettings};
+
+#[derive(Parser)]
+#[command(
+    name = "vibrobox-view",
+    version,
+    about = "Stream a vibrobox recording (MCAP), or a live run, to the Rerun viewer",
+    long_about = "Stream a vibrobox recording (MCAP), or a live run, to the Rerun viewer.\n\n\
+        vibrobox-view REC.mcap [--spawn | --connect URL | --save OUT.rrd] [--from T] [--to T] [--fps F]\n\
+        vibrobox-view live [SCENE.toml] [--set KEY=VALUE]... [--cycles N] [--seed S] [--spawn | --connect URL | --save OUT.rrd]\n\
+        vibrobox-view bench [--cycles N]\n\n\
+        Frames are the exact state at each frame time, rebuilt from the recorded events.",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    replay: ReplayArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the paper's scene when none is given) and stream it as it goes.
+    Live(LiveArgs),
+    /// Time streaming a recording of the default scene to an .rrd, and report its size.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct TargetArgs {
+    /// Start a Rerun viewer (`rerun` on PATH) and stream to it (the default).
+    #[arg(long, conflicts_with_all = ["connect", "save"])]
+    spawn: bool,
+    /// Stream to a running viewer's gRPC proxy.
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = "rerun+http://127.0.0.1:9876/proxy",
+        conflicts_with = "save"
+    )]
+    connect: Option<String>,
+    /// Write an .rrd file instead (open it later with `rerun FILE.rrd`).
+    #[arg(long, value_name = "OUT.rrd")]
+    save: Option<PathBuf>,
+}
+
+impl TargetArgs {
+    fn target(&self) -> Target {
+        match (&self.save, &self.connect) {
+            (Some(p), _) => Target::Save(p.clone()),
+            (None, Some(u)) => Target::Connect(u.clone()),
+            (None, None) => Target::Spawn,
+        }
+    }
+}
+
+#[derive(Args)]
+struct FrameArgs {
+    /// Frames per simulated second.
+    #[arg(long, default_value_t = 200.0)]
+    fps: f64,
+    /// No collision markers.
+    #[arg(long)]
+    no_collisions: bool,
+    /// Kinetic-energy colour range LOW:HIGH in J (log scale; default ½m(V/100)² : ½m(2V)²).
+    #[arg(long, value_name = "LOW:HIGH", value_parser = parse_range)]
+    ke_range: Option<(f64, f64)>,
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| format!("expected LOW:HIGH in J, found {s:?}"))?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("expected a number, found {x:?}"))
+    };
+    Ok((p(a)?, p(b)?))
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// The recording (.mcap) made by `vibrobox simulate`.
+    #[arg(required = true)]
+    file: Option<PathBuf>,
+    /// First frame time (s).
+    #[arg(long, default_value_t = 0.0)]
+    from: f64,
+    /// Last frame time (s); default: the end of the recording.
+    #[arg(long)]
+    to: Option<f64>,
+    #[command(flatten)]
+    frames: FrameArgs,
+    #[command(flatten)]
+    target: TargetArgs,
+}
+
+#[derive(Args)]
+struct LiveArgs {
+    /// Scene file (TOML). Without it, the built-in paper scene.
+    scene: Option<PathBuf>,
+    /// Override a scene key, e.g. --set drive.velocity=2.5 (repeatable; `key=` removes a key).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Drive cycles to run (vibrated boxes).
+    #[arg(long, conflicts_with = "time")]
+    cycles: Option<f64>,
+    /// Simulated time to run (s).
+    #[arg(long)]
+    time: Option<f64>,
+    /// Seed of the initial state.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Also record the run to this MCAP file (every collision and snapshot).
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
+    #[command(flatten)]
+    frames: FrameArgs,
+    #[command(flatten)]
+    target: TargetArgs,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Drive cycles of the default scene to record and stream.
+    #[arg(long, default_value_t = 100)]
+    cycles: u32,
+    /// Timed repetitions (the best is reported).
+    #[arg(long, default_value_t = 3)]
+    repeat: u32,
+    /// Folder for the recording and the .rrd (default: a temporary folder, removed after).
+    #[arg(long)]
+    dir: Option<PathBuf>,
+}
+
+fn settings(f: &FrameArgs, from: f64, to: Option<f64>) -> ViewSettings {
+    ViewSettings {
+        fps: f.fps,
+        from,
+        to: to.unwrap_or(f64::INFINITY),
+        collisions: !f.no_collisions,
+        energy_range: f.ke_range,
+    }
+}
+
+fn describe(target: &Target) -> String {
+    match target {
+        Target::Spawn => "the spawned viewer".into(),
+        Target::Connect(u) => u.clone(),
+        Target::Save(p) => p.display().to_string(),
+    }
+}
+
+fn summary(r: &Report, target: &Target, seconds: f64) {
+    eprintln!(
+        "{} frames, {} collision markers, {} cycles of statistics (t ≤ {:.6} s, {} collisions read) \
+         to {} in {:.2} s",
+        r.sent.frames,
+        r.sent.markers,
+        r.sent.cycles,
+        r.end,
+        r.collisions,
+        describe(target),
+        seconds
+    );
+}
+
+fn replay_cmd(a: ReplayArgs) -> Result<i32> {
+    let file = a.file.clone().expect("clap requires FILE");
+    let target = a.target.target();
+    let s = settings(&a.frames, a.from, a.to);
+    let t0 = Instant::now();
+    let r = view_recording(&file, &target, &s)?;
+    summary(&r, &target, t0.elapsed().as_secs_f64());
+    if r.snapshots_only {
+        eprintln!(
+            "note: {} holds snapshots only (no collisions): frames are the snapshots, no markers",
+            file.display()
+        );
+    }
+    if r.sent.frames == 0 {
+        anyhow::bail!(
+            "no frames: the recording covers t ≤ {:.6} s, the window is --from {} --to {}",
+            r.end,
+            a.from,
+            a.to.map_or("(end)".to_string(), |t| t.to_string())
+        );
+    }
+    if let Some(d) = &r.damage {
+        eprintln!("DAMAGED: {d}\n  streamed what was intact: up to t = {:.6} s", r.end);
+        return Ok(1);
+    }
+    if !r.complete && a.to.is_none() {
+        eprintln!("INCOMPLETE: the recording has no end-of-run snapshot; streamed up to t = {:.6} s", r.end);
+        return Ok(1);
+    }
+    Ok(0)
+}
+
+fn load_scene(a: &LiveArgs) -> Result<Scene> {
+    let text = match &a.scene {
+        Some(p) => std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read scene file {}", p.display()))?,
+        None => DEFAULT_SCENE_TOML.to_string(),
+    };
+    let mut sets = a.sets.clone();
+    if let Some(c) = a.cycles {
+        sets.push(format!("run.cycles={c}"));
+    }
+    if let Some(t) = a.time {
+        sets.push(format!("run.time={t}"));
+    }
+    if let Some(s) = a.seed {
+        sets.push(format!("seed={s}"));
+    }
+    Scene::from_toml_with(&text, &sets).map_err(|e| match &a.scene {
+        Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
+        None => anyhow::anyhow!("{e}"),
+    })
+}
+
+fn live_cmd(a: LiveArgs) -> Result<i32> {
+    let scene = load_scene(&a)?;
+    let target = a.target.target();
+    let s = settings(&a.frames, 0.0, None);
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let t0 = Instant::now();
+    let r = view_live(&scene, &target, &s, a.mcap.as_deref(), &stop)?;
+    summary(&r, &target, t0.elapsed().as_secs_f64());
+    if let Some(p) = &a.mcap {
+        eprintln!("recording: {}", p.display());
+    }
+    if !r.complete {
+        eprintln!("stopped at t = {:.6} s", r.end);
+    }
+    Ok(0)
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<i32> {
+    use vibrobox::engine::Engine;
+    use vibrobox::record::{RecordMode, Recorder};
+    let (dir, temporary) = match &a.dir {
+        Some(d) => (d.clone(), false),
+        None => (
+            std::env::temp_dir().join(format!("vibrobox-view-bench-{}", std::process::id())),
+            true,
+        ),
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &[format!("run.cycles={}", a.cycles)])
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mcap = dir.join("bench.mcap");
+    let t0 = Instant::now();
+    let mut engine = Engine::new(&scene).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut rec = Recorder::create(&mcap, &scene, RecordMode::All).map_err(|e| anyhow::anyhow!("{e}"))?;
+    engine
+        .run(scene.duration, &mut rec)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    engine.finish(&mut rec);
+    let summary = rec.finish().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let simulate = t0.elapsed().as_secs_f64();
+    println!(
+        "vibrobox-view bench: default scene (n = 5, N = {}), {} cycles: {} collisions, recording {} bytes, simulated and recorded in {:.3} s",
+        scene.count, a.cycles, summary.collisions, summary.bytes, simulate
+    );
+    let rrd = dir.join("bench.rrd");
+    for (label, collisions) in [("with collision markers", true), ("--no-collisions", false)] {
+        let s = ViewSettings {
+            collisions,
+            ..ViewSettings::default()
+        };
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..a.repeat.max(1) {
+            let t = Instant::now();
+            let r = view_recording(&mcap, &Target::Save(rrd.clone()), &s)?;
+            times.push(t.elapsed().as_secs_f64());
+            last = Some(r);
+        }
+        let r = last.expect("at least one repetition");
+        let bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
+        let best = times.iter().cloned().fold(f64::INFINITY, f64::min);
+        println!(
+            "  replay to .rrd, {label:<24} best {best:.3} s of {} ({}), {} frames, {} markers, {} cycles: .rrd {} bytes ({:.1} MB, {:.0} bytes per frame)",
+            times.len(),
+            times.iter().map(|t| format!("{t:.3}")).collect::<Vec<_>>().join(", "),
+            r.sent.frames,
+            r.sent.markers,
+            r.sent.cycles,
+            bytes,
+            bytes as f64 / 1e6,
+            bytes as f64 / r.sent.frames.max(1) as f64
+        );
+    }
+    let stop = AtomicBool::new(false);
+    let t = Instant::now();
+    let r = view_live(&scene, &Target::Save(rrd.clone()), &ViewSettings::default(), None, &stop)?;
+    let live = t.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "  live run to .rrd (simulate and stream), {} frames: {live:.3} s, .rrd {bytes} bytes",
+        r.sent.frames
+    );
+    if temporary {
+        let _ = std::fs::remove_dir_all(&dir);
+    } else {
+        println!("  files kept in {}", dir.display());
+    }
+    Ok(0)
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Live(a)) => live_cmd(a),
+        Some(Command::Bench(a)) => bench_cmd(a),
+        None => replay_cmd(cli.replay),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}

@@ -1,0 +1,396 @@
+//! The streamer: turns the event stream (collisions, samples, snapshots) into Rerun frames.
+//!
+//! A frame is the **exact state at the frame time** t_k = k / fps: every disk is brought from
+//! its last event to t_k with the core's canonical flight law ([`State::advance`]), exactly as
+//! `vibrobox state --at t_k` does ([`vibrobox::record::reader::state_at`]). The streamer is
+//! told about each event *before* it is applied ([`Streamer::before`]), emits every frame
+//! earlier than the event from the state it is given, and so never looks ahead.
+//!
+//! Bulk data goes out with `send_columns`, [`BATCH_FRAMES`] frames per call, so the chunks,
+//! and the `.rrd`, do not depend on wall-clock timing.
+
+use crate::colour::EnergyScale;
+use crate::error::ViewError;
+use crate::layout::{self, paths};
+use rerun::{LineStrips2D, Points2D, RecordingStream, Scalars, TimeColumn};
+use vibrobox::drive::Drive;
+use vibrobox::event::{Collision, CollisionKind};
+use vibrobox::state::{Geometry, State};
+
+/// Frames per `send_columns` call.
+pub const BATCH_FRAMES: usize = 50;
+/// Per-cycle rows per `send_columns` call.
+pub const BATCH_CYCLES: usize = 10;
+
+/// The box a recording or live run happens in.
+#[derive(Debug, Clone, Copy)]
+pub struct BoxSpec {
+    pub geometry: Geometry,
+    pub drive: Option<Drive>,
+    /// Lid height h (m), vibrated boxes.
+    pub lid: Option<f64>,
+    /// Length of one "cycle" on the `cycle` timeline (s): the drive period, or the sample
+    /// interval in periodic boxes.
+    pub block: f64,
+}
+
+impl BoxSpec {
+    pub fn cycle_of(&self, t: f64) -> i64 {
+        (t / self.block).floor() as i64
+    }
+}
+
+/// What to show.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameOptions {
+    /// Frames per simulated second.
+    pub fps: f64,
+    /// First and last frame time (s); `to` may be infinite.
+    pub from: f64,
+    pub to: f64,
+    /// Collision markers on or off.
+    pub collisions: bool,
+    pub scale: EnergyScale,
+}
+
+/// One cycle's statistics, as on the recording's `/stats` channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleRow {
+    pub cycle: u64,
+    /// End of the cycle (s).
+    pub time: f64,
+    pub pressure_lid: f64,
+    pub pressure_piston: f64,
+    pub rate_lid: f64,
+    pub rate_piston: f64,
+    pub energy_injected: f64,
+    pub energy_dissipated: f64,
+}
+
+#[derive(Default)]
+struct FrameBatch {
+    times: Vec<f64>,
+    cycles: Vec<i64>,
+    positions: Vec<[f32; 2]>,
+    colours: Vec<rerun::Color>,
+    kinetic: Vec<f64>,
+    phase: Vec<f64>,
+    piston: Vec<[[f32; 2]; 2]>,
+    markers: [Vec<[f32; 2]>; 3],
+    marker_counts: [Vec<usize>; 3],
+}
+
+impl FrameBatch {
+    fn len(&self) -> usize {
+        self.times.len()
+    }
+    fn clear(&mut self) {
+        self.times.clear();
+        self.cycles.clear();
+        self.positions.clear();
+        self.colours.clear();
+        self.kinetic.clear();
+        self.phase.clear();
+        self.piston.clear();
+        for k in 0..3 {
+            self.markers[k].clear();
+            self.marker_counts[k].clear();
+        }
+    }
+}
+
+/// Counts of what was sent.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Sent {
+    pub frames: u64,
+    pub markers: u64,
+    pub cycles: u64,
+}
+
+/// Frames and per-cycle rows, out to one Rerun recording stream.
+pub struct Streamer {
+    rec: RecordingStream,
+    spec: BoxSpec,
+    opts: FrameOptions,
+    /// Next frame to emit, and the last frame wanted.
+    next_k: i64,
+    last_k: i64,
+    scratch: State,
+    batch: FrameBatch,
+    /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
+    /// this is where they start.
+    open_from: [usize; 3],
+    cycles: Vec<CycleRow>,
+    /// False for snapshot-only recordings: frames only at the snapshot instants.
+    grid: bool,
+    /// The end-of-run snapshot repeats the last sample's instant: one frame for both.
+    last_snapshot_frame: Option<f64>,
+    pub sent: Sent,
+}
+
+/// First frame index k with k / fps ≥ t.
+pub fn first_frame(t: f64, fps: f64) -> i64 {
+    let mut k = (t * fps).ceil() as i64;
+    while k > i64::MIN && ((k - 1) as f64 / fps) >= t {
+        k -= 1;
+    }
+    while (k as f64 / fps) < t {
+        k += 1;
+    }
+    k
+}
+
+/// Last frame index k with k / fps ≤ t (`i64::MAX` for an infinite `t`).
+pub fn last_frame(t: f64, fps: f64) -> i64 {
+    if !t.is_finite() {
+        return i64::MAX;
+    }
+    let mut k = (t * fps).floor() as i64;
+    while ((k + 1) as f64 / fps) <= t {
+        k += 1;
+    }
+    while (k as f64 / fps) > t {
+        k -= 1;
+    }
+    k
+}
+
+impl Streamer {
+    pub fn new(rec: RecordingStream, spec: BoxSpec, opts: FrameOptions, count: usize) -> Streamer {
+        Streamer {
+            rec,
+            spec,
+            opts,
+            next_k: first_frame(opts.from, opts.fps),
+            last_k: last_frame(opts.to, opts.fps),
+            scratch: State {
+                geometry: spec.geometry,
+                disks: Vec::with_capacity(count),
+            },
+            batch: FrameBatch::default(),
+            open_from: [0; 3],
+            cycles: Vec::new(),
+            grid: true,
+            last_snapshot_frame: None,
+            sent: Sent::default(),
+        }
+    }
+
+    pub fn recording(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    pub fn spec(&self) -> &BoxSpec {
+        &self.spec
+    }
+
+    fn time_of(&self, k: i64) -> f64 {
+        k as f64 / self.opts.fps
+    }
+
+    /// Snapshot-only recordings cannot be rebuilt between snapshots: show the snapshots alone.
+    pub fn snapshot_frames_only(&mut self) {
+        self.grid = false;
+        self.opts.collisions = false;
+    }
+
+    /// True when no frame is left to emit at or after `t`: a replay may stop reading.
+    pub fn done_before(&self, t: f64) -> bool {
+        if !self.grid {
+            return t > self.opts.to;
+        }
+        self.next_k > self.last_k || (self.last_k != i64::MAX && t > self.time_of(self.last_k))
+    }
+
+    /// An event at time `t` is about to change `state`: emit every frame earlier than `t`.
+    pub fn before(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        while self.grid && self.next_k <= self.last_k && self.time_of(self.next_k) < t {
+            self.emit(self.time_of(self.next_k), state)?;
+            self.next_k += 1;
+        }
+        Ok(())
+    }
+
+    /// A frame at a snapshot instant (snapshot-only recordings).
+    pub fn snapshot_frame(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        let later = self.last_snapshot_frame.is_none_or(|last| t > last);
+        if !self.grid && later && t >= self.opts.from && t <= self.opts.to {
+            self.emit(t, state)?;
+            self.last_snapshot_frame = Some(t);
+        }
+        Ok(())
+    }
+
+    /// The stream ends at `t` with `state`: emit the frames up to and including `t`, then send
+    /// everything buffered.
+    pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        while self.grid && self.next_k <= self.last_k && self.time_of(self.next_k) <= t {
+            self.emit(self.time_of(self.next_k), state)?;
+            self.next_k += 1;
+        }
+        self.flush_frames()?;
+        self.flush_cycles()?;
+        Ok(())
+    }
+
+    /// A collision that was just applied: a marker at its contact point, shown in the first
+    /// frame at or after it (so a frame shows the collisions since the previous frame).
+    pub fn collision(&mut self, c: &Collision) {
+        if !self.opts.collisions || self.next_k > self.last_k {
+            return;
+        }
+        if c.time <= self.time_of(self.next_k - 1) {
+            return; // before the first frame's interval
+        }
+        let p = contact_point(&self.spec.geometry, c);
+        self.batch.markers[c.kind as usize].push([p.0 as f32, p.1 as f32]);
+    }
+
+    /// One cycle's statistics (kept when its end lies in the frame window).
+    pub fn cycle(&mut self, row: CycleRow) -> Result<(), ViewError> {
+        if row.time < self.opts.from || row.time > self.opts.to {
+            return Ok(());
+        }
+        self.cycles.push(row);
+        if self.cycles.len() >= BATCH_CYCLES {
+            self.flush_cycles()?;
+        }
+        Ok(())
+    }
+
+    fn emit(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        // Exactly `state_at`: bring every disk to t with the canonical update, then read it.
+        self.scratch.disks.clone_from(&state.disks);
+        for i in 0..self.scratch.len() {
+            self.scratch.advance(i, t);
+        }
+        let m = self.spec.geometry.mass;
+        let b = &mut self.batch;
+        for i in 0..self.scratch.len() {
+            let (p, v) = self.scratch.wrapped_at(i, t);
+            b.positions.push([p.x as f32, p.y as f32]);
+            let e = 0.5 * m * v.norm_squared();
+            b.colours.push(rerun::Color::from_u32(self.opts.scale.colour(e)));
+        }
+        b.times.push(t);
+        b.cycles.push(self.spec.cycle_of(t));
+        b.kinetic.push(self.scratch.kinetic_energy_at(t));
+        if let Some(d) = self.spec.drive {
+            b.phase.push(d.phase(t));
+            let y = d.state(t).0 as f32;
+            b.piston
+                .push([[0.0, y], [self.spec.geometry.width as f32, y]]);
+        }
+        for kind in 0..3 {
+            let n = b.markers[kind].len() - self.open_from[kind];
+            b.marker_counts[kind].push(n);
+            self.open_from[kind] = b.markers[kind].len();
+        }
+        self.sent.frames += 1;
+        if self.batch.len() >= BATCH_FRAMES {
+            self.flush_frames()?;
+        }
+        Ok(())
+    }
+
+    fn flush_frames(&mut self) -> Result<(), ViewError> {
+        let b = &mut self.batch;
+        let frames = b.len();
+        if frames == 0 {
+            return Ok(());
+        }
+        let n = b.positions.len() / frames;
+        let times = TimeColumn::new_duration_secs(layout::SIM_TIME, b.times.iter().copied());
+        let cycles = TimeColumn::new_sequence(layout::CYCLE, b.cycles.iter().copied());
+        let index = || [times.clone(), cycles.clone()];
+        self.rec.send_columns(
+            paths::DISKS,
+            index(),
+            Points2D::new(b.positions.iter().copied())
+                .with_colors(b.colours.iter().copied())
+                .columns(std::iter::repeat_n(n, frames))?,
+        )?;
+        self.rec.send_columns(
+            paths::KINETIC,
+            index(),
+            Scalars::new(b.kinetic.iter().copied()).columns_of_unit_batches()?,
+        )?;
+        if self.spec.drive.is_some() {
+            self.rec.send_columns(
+                paths::PISTON,
+                index(),
+                LineStrips2D::new(b.piston.iter().copied()).columns_of_unit_batches()?,
+            )?;
+            self.rec.send_columns(
+                paths::PHASE,
+                index(),
+                Scalars::new(b.phase.iter().copied()).columns_of_unit_batches()?,
+            )?;
+        }
+        if self.opts.collisions {
+            for kind in CollisionKind::ALL {
+                let k = kind as usize;
+                // Markers of the open frame stay for the next batch.
+                let closed = self.open_from[k];
+                let open: Vec<[f32; 2]> = b.markers[k].drain(closed..).collect();
+                self.sent.markers += closed as u64;
+                self.rec.send_columns(
+                    layout::marker_path(kind),
+                    index(),
+                    Points2D::new(b.markers[k].iter().copied())
+                        .columns(b.marker_counts[k].iter().copied())?,
+                )?;
+                b.markers[k] = open;
+                self.open_from[k] = 0;
+            }
+        }
+        let open = std::mem::take(&mut b.markers);
+        b.clear();
+        b.markers = open;
+        Ok(())
+    }
+
+    fn flush_cycles(&mut self) -> Result<(), ViewError> {
+        if self.cycles.is_empty() {
+            return Ok(());
+        }
+        let rows = std::mem::take(&mut self.cycles);
+        let times = TimeColumn::new_duration_secs(layout::SIM_TIME, rows.iter().map(|r| r.time));
+        let cycles =
+            TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
+        let series: [(&str, fn(&CycleRow) -> f64); 6] = [
+            (paths::PRESSURE_LID, |r| r.pressure_lid),
+            (paths::PRESSURE_PISTON, |r| r.pressure_piston),
+            (paths::RATE_LID, |r| r.rate_lid),
+            (paths::RATE_PISTON, |r| r.rate_piston),
+            (paths::ENERGY_INJECTED, |r| r.energy_injected),
+            (paths::ENERGY_DISSIPATED, |r| r.energy_dissipated),
+        ];
+        for (path, f) in series {
+            self.rec.send_columns(
+                path,
+                [times.clone(), cycles.clone()],
+                Scalars::new(rows.iter().map(f)).columns_of_unit_batches()?,
+            )?;
+        }
+        self.sent.cycles += rows.len() as u64;
+        Ok(())
+    }
+}
+
+/// Where a collision touched: the midpoint of the two centres (minimum image, wrapped into
+/// the box) for disk–disk, the point on the wall for the lid and the piston.
+pub fn contact_point(g: &Geometry, c: &Collision) -> (f64, f64) {
+    match c.kind {
+        CollisionKind::Disk => {
+            let d = g.separation(c.pos_i, c.pos_j);
+            let x = vibrobox::math::wrap(c.pos_i.x - 0.5 * d.x, g.width);
+            let mut y = c.pos_i.y - 0.5 * d.y;
+            if let Some(h) = g.periodic_height {
+                y = vibrobox::math::wrap(y, h);
+            }
+            (x, y)
+        }
+        CollisionKind::Lid | CollisionKind::Piston => (c.pos_j.x, c.pos_j.y),
+    }
+}

@@ -1,0 +1,123 @@
+//! User input that is wrong never panics: each case exits with a status and a message naming
+//! what is wrong. A damaged recording is streamed up to the damage (status 1, like
+//! `vibrobox inspect`). No Python needed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use vibrobox::engine::Engine;
+use vibrobox::record::{RecordMode, Recorder};
+use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+
+const VIEW: &str = env!("CARGO_BIN_EXE_vibrobox-view");
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vibrobox-view-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn view(args: &[&str]) -> (i32, String) {
+    let out: Output = Command::new(VIEW)
+        .args(args)
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    eprintln!("{args:?} -> {:?}\n{err}", out.status.code());
+    (out.status.code().expect("exited, not killed by a signal"), err)
+}
+
+fn record(path: &Path, cycles: u32) {
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[format!("run.cycles={cycles}"), "seed=1".into()],
+    )
+    .unwrap();
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create(path, &scene, RecordMode::All).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec);
+    rec.finish().unwrap();
+}
+
+#[test]
+fn missing_and_foreign_files_are_named() {
+    let d = dir("files");
+    let rrd = d.join("out.rrd");
+    let missing = d.join("nope.mcap");
+    let (code, err) = view(&[missing.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("nope.mcap"), "{err}");
+    let junk = d.join("junk.mcap");
+    std::fs::write(&junk, b"this is not an MCAP file at all, not even close").unwrap();
+    let (code, err) = view(&[junk.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("not a vibrobox recording"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_options_are_refused_with_their_name() {
+    let d = dir("options");
+    let mcap = d.join("run.mcap");
+    record(&mcap, 1);
+    let rrd = d.join("out.rrd");
+    let m = mcap.to_str().unwrap();
+    let r = rrd.to_str().unwrap();
+    for (args, needle) in [
+        (vec![m, "--save", r, "--fps", "0"], "--fps"),
+        (vec![m, "--save", r, "--fps", "nan"], "--fps"),
+        (vec![m, "--save", r, "--from", "-1"], "--from"),
+        (vec![m, "--save", r, "--from", "0.04", "--to", "0.01"], "--to"),
+        (vec![m, "--save", r, "--ke-range", "1e-3:1e-6"], "--ke-range"),
+        (vec![m, "--save", r, "--ke-range", "junk"], "LOW:HIGH"),
+        (vec![m, "--save", r, "--from", "10"], "no frames"),
+        (vec!["live", "--set", "particles.diameter=-1", "--save", r], "particles.diameter"),
+        (vec!["live", "--set", "nonsense.key=1", "--save", r], "nonsense"),
+        (vec!["live", "/no/such/scene.toml", "--save", r], "/no/such/scene.toml"),
+    ] {
+        let (code, err) = view(&args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_truncated_recording_is_streamed_up_to_the_damage() {
+    let d = dir("damage");
+    let mcap = d.join("run.mcap");
+    record(&mcap, 4);
+    let bytes = std::fs::read(&mcap).unwrap();
+    for cut in [bytes.len() / 3, bytes.len() * 2 / 3, bytes.len() - 100] {
+        let part = d.join(format!("cut{cut}.mcap"));
+        std::fs::write(&part, &bytes[..cut]).unwrap();
+        let rrd = d.join(format!("cut{cut}.rrd"));
+        let (code, err) = view(&[part.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(code, 1, "cut at {cut}: {err}");
+        assert!(err.contains("DAMAGED") || err.contains("INCOMPLETE"), "{err}");
+        assert!(std::fs::metadata(&rrd).unwrap().len() > 0);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn spawning_without_a_viewer_says_how_to_get_one() {
+    let d = dir("spawn");
+    let mcap = d.join("run.mcap");
+    record(&mcap, 1);
+    let out = Command::new(VIEW)
+        .arg(&mcap)
+        .arg("--spawn")
+        .env("PATH", d.join("empty-path"))
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("rerun-sdk==0.36.3"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
