@@ -5,7 +5,7 @@ use crate::colour::{self, EnergyScale};
 use crate::error::ViewError;
 use crate::stream::BoxSpec;
 use rerun::blueprint::{
-    Blueprint, Horizontal, PanelState, Spatial2DView, TextDocumentView, TimePanel,
+    components::PanelState, Blueprint, Horizontal, Spatial2DView, TextDocumentView, TimePanel,
     TimeSeriesView, Vertical,
 };
 use rerun::components::Radius;

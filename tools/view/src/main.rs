@@ -69,7 +69,7 @@ impl TargetArgs {
 #[derive(Args)]
 struct FrameArgs {
     /// Frames per simulated second.
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
     fps: f64,
     /// No collision markers.
     #[arg(long)]
@@ -97,10 +97,10 @@ struct ReplayArgs {
     #[arg(required = true)]
     file: Option<PathBuf>,
     /// First frame time (s).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     from: f64,
     /// Last frame time (s); default: the end of the recording.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     to: Option<f64>,
     #[command(flatten)]
     frames: FrameArgs,
@@ -121,6 +121,10 @@ struct LiveArgs {
     /// Simulated time to run (s).
     #[arg(long)]
     time: Option<f64>,
+    /// Transient cycles left out of the averages (recorded with --mcap; the view shows all).
+    /// Default: the scene's, or 0 when --cycles/--time is shorter than that.
+    #[arg(long)]
+    skip_cycles: Option<f64>,
     /// Seed of the initial state.
     #[arg(long)]
     seed: Option<u64>,
@@ -223,13 +227,30 @@ fn load_scene(a: &LiveArgs) -> Result<Scene> {
     if let Some(t) = a.time {
         sets.push(format!("run.time={t}"));
     }
+    if let Some(k) = a.skip_cycles {
+        sets.push(format!("run.skip_cycles={k}"));
+    }
     if let Some(s) = a.seed {
         sets.push(format!("seed={s}"));
     }
-    Scene::from_toml_with(&text, &sets).map_err(|e| match &a.scene {
+    let named = |e: vibrobox::SceneError| match &a.scene {
         Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
         None => anyhow::anyhow!("{e}"),
-    })
+    };
+    match Scene::from_toml_with(&text, &sets) {
+        Ok(s) => Ok(s),
+        // A short live run: the transient only matters to averages, which the view does not
+        // take, so skip nothing rather than refuse (an explicit --skip-cycles is kept).
+        Err(e)
+            if (a.cycles.is_some() || a.time.is_some())
+                && a.skip_cycles.is_none()
+                && e.to_string().contains("run.skip_cycles") =>
+        {
+            sets.push("run.skip_cycles=0".into());
+            Scene::from_toml_with(&text, &sets).map_err(named)
+        }
+        Err(e) => Err(named(e)),
+    }
 }
 
 fn live_cmd(a: LiveArgs) -> Result<i32> {

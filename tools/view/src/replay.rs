@@ -87,10 +87,6 @@ pub fn stream(
                         info.count
                     )));
                 }
-                if streamer.done_before(s.time) {
-                    out.stopped_early = true;
-                    break 'items;
-                }
                 if let Some(rb) = &rebuild {
                     if with_collisions && rb.next_index != s.collisions_before {
                         return Err(inconsistent(format!(
@@ -101,6 +97,10 @@ pub fn stream(
                     if with_collisions {
                         streamer.before(s.time, &rb.state)?;
                     }
+                }
+                if streamer.done_before(s.time) {
+                    out.stopped_early = true;
+                    break 'items;
                 }
                 // Without collisions, only the snapshot instants can be shown exactly.
                 let rb = Rebuild::from_snapshot(geometry, drive, lid, &s);
@@ -127,11 +127,11 @@ pub fn stream(
                 }
                 for k in 0..b.len() {
                     let te = b.time[k];
+                    streamer.before(te, &rb.state)?;
                     if streamer.done_before(te) {
                         out.stopped_early = true;
                         break 'items;
                     }
-                    streamer.before(te, &rb.state)?;
                     // The engine synchronised every disk at each sample instant.
                     while (next_k as f64) * dt <= te {
                         rb.synchronise(next_k as f64 * dt);

@@ -31,7 +31,11 @@ fn view(args: &[&str]) -> (i32, String) {
 fn record(path: &Path, cycles: u32) {
     let scene = Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
-        &[format!("run.cycles={cycles}"), "seed=1".into()],
+        &[
+            format!("run.cycles={cycles}"),
+            "run.skip_cycles=0".into(),
+            "seed=1".into(),
+        ],
     )
     .unwrap();
     let mut engine = Engine::new(&scene).unwrap();

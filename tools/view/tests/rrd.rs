@@ -46,7 +46,11 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn scene(cycles: u32, extra: &[&str]) -> Scene {
-    let mut sets = vec![format!("run.cycles={cycles}"), "seed=1".to_string()];
+    let mut sets = vec![
+        format!("run.cycles={cycles}"),
+        "run.skip_cycles=0".to_string(),
+        "seed=1".to_string(),
+    ];
     sets.extend(extra.iter().map(|s| s.to_string()));
     Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).unwrap()
 }
@@ -226,12 +230,12 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// Counts collisions. Markers cover (−1/fps, last frame]: every collision of a run that ends
+/// on a frame time.
 #[derive(Default)]
 struct KindCount(u64);
 impl vibrobox::sink::Sink for KindCount {
-    fn collision(&mut self, c: &vibrobox::event::Collision) -> vibrobox::sink::Flow {
-        // Markers cover (−1/fps, last frame]: every collision of a run that ends on a frame.
-        let _ = c;
+    fn collision(&mut self, _c: &vibrobox::event::Collision) -> vibrobox::sink::Flow {
         self.0 += 1;
         vibrobox::sink::Flow::Continue
     }
@@ -254,9 +258,9 @@ fn the_same_recording_twice_gives_rrds_that_rerun_says_match() {
             "--save",
             rrd.to_str().unwrap(),
             "--from",
-            "0.02",
+            "0.021",
             "--to",
-            "0.08",
+            "0.079",
             "--fps",
             "500",
         ]);
@@ -267,10 +271,11 @@ fn the_same_recording_twice_gives_rrds_that_rerun_says_match() {
         .arg(&a)
         .arg(&b));
     assert!(cmp.status.success(), "rerun rrd compare: the two .rrd differ");
-    // The window: frames k / 500 for 0.02 ≤ t ≤ 0.08, k = 10..=40, exact states.
+    // The window: frames k / 500 for 0.021 ≤ t ≤ 0.079, k = 11..=39 (neither end on a
+    // sample instant), exact states.
     let r = read_rrd(&py, &a);
-    let n = frames_equal_state_at(&mcap, &r, 500.0, 10, 500);
-    assert_eq!(n, 31);
+    let n = frames_equal_state_at(&mcap, &r, 500.0, 11, 500);
+    assert_eq!(n, 29);
     let _ = std::fs::remove_dir_all(&d);
 }
 
