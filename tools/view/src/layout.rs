@@ -4,10 +4,6 @@
 use crate::colour::{self, EnergyScale};
 use crate::error::ViewError;
 use crate::stream::BoxSpec;
-use rerun::blueprint::{
-    components::PanelState, Blueprint, Horizontal, Spatial2DView, TextDocumentView, TimePanel,
-    TimeSeriesView, Vertical,
-};
 use rerun::components::Radius;
 use rerun::{
     Color, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextDocument, Transform3D,
@@ -61,12 +57,12 @@ pub fn marker_path(kind: CollisionKind) -> &'static str {
 
 /// Colours (0xRRGGBBAA).
 pub mod colours {
-    pub const LID: u32 = 0xd0d0d0ff;
+    pub const LID: u32 = 0x8c8c8cff;
     pub const PISTON: u32 = 0xff9a3cff;
-    pub const EDGES: u32 = 0x9a9a9aff;
-    pub const MARKER_DISK: u32 = 0xffffffff;
+    pub const EDGES: u32 = 0x8c8c8cff;
+    pub const MARKER_DISK: u32 = 0x101010ff;
     pub const MARKER_LID: u32 = 0xff3cffff;
-    pub const MARKER_PISTON: u32 = 0xff9a3cff;
+    pub const MARKER_PISTON: u32 = 0x8a2be2ff;
     pub const SERIES_LID: u32 = 0xff3cffff;
     pub const SERIES_PISTON: u32 = 0xff9a3cff;
     pub const SERIES_KINETIC: u32 = 0x5ad7ffff;
@@ -121,7 +117,6 @@ pub fn log_static(
             &LineStrips2D::new([[[0.0, lid as f32], [w, lid as f32]]])
                 .with_colors([col(colours::LID)])
                 .with_radii([Radius::new_ui_points(1.5)])
-                .with_labels(["lid"])
                 .with_draw_order(20.0),
         )?;
     }
@@ -176,8 +171,7 @@ pub fn log_static(
         pos.push([(0.1 + 0.8 * s) as f32 * w, ly]);
         let e = scale.energy_at(s);
         cols.push(col(colour::ramp(s)));
-        let v = (2.0 * e / g.mass).sqrt();
-        labels.push(format!("{} J ({} m/s)", sig(e, 2), sig(v, 2)));
+        labels.push(format!("{} J", sig(e, 2)));
     }
     rec.log_static(
         paths::LEGEND,
@@ -197,7 +191,7 @@ pub fn log_static(
                 marker_path(kind),
                 &Points2D::update_fields()
                     .with_colors([col(c)])
-                    .with_radii([(0.35 * g.diameter) as f32])
+                    .with_radii([(0.3 * g.diameter) as f32])
                     .with_draw_order(40.0),
             )?;
         }
@@ -324,7 +318,9 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, title: &str) -> String
          - `world/box/lid` (grey) and `world/box/piston` (orange) lines; `world/box/periodic_edges` \
            dotted.\n\
          - `world/box/collisions/*`: a dot at the contact point of every collision since the \
-           previous frame: disk–disk white, lid magenta, piston orange.\n\n\
+           previous frame: disk–disk black, lid magenta, piston violet. A dot is where the \
+           collision happened, up to one frame earlier: the piston may have moved on since (by up \
+           to V/fps, 1 cm at 200 frames/s).\n\n\
          ## Time series\n\n\
          - `plots/kinetic_energy`: total kinetic energy at each frame (J).\n\
          - `plots/pressure/{lid,piston}`: momentum per unit time and wall length, per drive \
@@ -338,35 +334,4 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, title: &str) -> String
     s.push_str(&scene.to_toml());
     s.push_str("```\n");
     s
-}
-
-/// The layout a user sees on first open: the box above the scene text on the left, the time
-/// series stacked on the right; the time panel on `sim_time`, playing at 1/10 of real time.
-pub fn blueprint(spec: &BoxSpec) -> Blueprint {
-    let box_view = Spatial2DView::new("box (x, y in m; colour: kinetic energy)")
-        .with_origin(format!("/{}", paths::WORLD));
-    let text = TextDocumentView::new("scene").with_origin(format!("/{}", paths::SCENE));
-    let left = Vertical::new([box_view.into(), text.into()]).with_row_shares([1.0, 1.0]);
-    let series = |name: &str, origin: &str| {
-        TimeSeriesView::new(name)
-            .with_origin(format!("/{origin}"))
-            .into()
-    };
-    let mut right = vec![series("kinetic energy [J]", paths::KINETIC)];
-    if spec.drive.is_some() {
-        right.push(series("pressure per cycle [N/m]", paths::PRESSURE));
-        right.push(series("wall hits per second, per cycle [1/s]", paths::RATE));
-        right.push(series("energy per cycle [J]", paths::ENERGY));
-        right.push(series("drive phase", paths::PHASE));
-    }
-    let root = Horizontal::new([left.into(), Vertical::new(right).into()])
-        .with_column_shares([3.0, 2.0]);
-    Blueprint::new(root)
-        .with_auto_views(false)
-        .with_time_panel(
-            TimePanel::new()
-                .with_state(PanelState::Expanded)
-                .with_timeline(SIM_TIME)
-                .with_playback_speed(0.1),
-        )
 }

@@ -7,6 +7,7 @@
 //!
 //! Units: SI throughout (metres, seconds, joules); the `.rrd` stores positions as f32.
 
+pub mod blueprint;
 pub mod colour;
 pub mod error;
 pub mod layout;
@@ -143,12 +144,12 @@ pub fn open_stream(
     recording_id: &str,
     name: &str,
     spec: &BoxSpec,
+    live: bool,
 ) -> Result<RecordingStream, ViewError> {
     let builder = RecordingStreamBuilder::new(layout::APP_ID)
         .recording_id(recording_id)
         .recording_name(name)
-        .batcher_config(batcher())
-        .with_blueprint(layout::blueprint(spec));
+        .batcher_config(batcher());
     let rec = match target {
         Target::Save(p) => {
             if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -171,6 +172,9 @@ pub fn open_stream(
             .connect_grpc_opts(url.clone())
             .map_err(|e| ViewError::Rerun(format!("cannot connect to {url}: {e}")))?,
     };
+    blueprint::send(&rec, layout::APP_ID, spec, live)?;
+    // With an explicit recording id the SDK sends no properties: name the recording here.
+    rec.send_recording_name(name)?;
     Ok(rec)
 }
 
@@ -203,9 +207,10 @@ fn start(
     spec: BoxSpec,
     settings: &ViewSettings,
     title: &str,
+    live: bool,
 ) -> Result<Streamer, ViewError> {
     let scale = settings.scale(scene);
-    let rec = open_stream(target, id, name, &spec)?;
+    let rec = open_stream(target, id, name, &spec, live)?;
     layout::log_static(&rec, scene, &spec, &scale, settings.collisions, title)?;
     // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
     rec.flush_blocking()
@@ -255,7 +260,7 @@ pub fn view_recording(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "recording".into());
-    let mut streamer = start(target, &id, &name, &scene, spec, settings, &name)?;
+    let mut streamer = start(target, &id, &name, &scene, spec, settings, &name, false)?;
     let end = replay::stream(path, &mut reader, &mut streamer)?;
     close(streamer.recording())?;
     Ok(Report {
@@ -301,7 +306,7 @@ pub fn view_live(
         ),
         None => None,
     };
-    let mut streamer = start(target, &id, &name, scene, spec, settings, &name)?;
+    let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
     let block = spec.block;
     let (end, collisions, t_end, error, recorded) = {
         let live = live::LiveSink::new(&mut streamer, block, stop);
