@@ -145,7 +145,11 @@ impl Node {
                 }
                 let mut arch = ContainerBlueprint::new(*kind)
                     .with_display_name(name.as_str())
-                    .with_contents(children.iter().map(|c| IncludedContent::from(c.path().as_str())));
+                    .with_contents(
+                        children
+                            .iter()
+                            .map(|c| IncludedContent::from(c.path().as_str())),
+                    );
                 let s = shares.iter().map(|&s| Float32(s));
                 arch = match kind {
                     ContainerKind::Horizontal => arch.with_col_shares(s.map(ColumnShare)),

@@ -57,7 +57,11 @@ impl EnergyScale {
 
 /// The colour at position `s` ∈ [0, 1] of the ramp (piecewise linear between [`STOPS`]), opaque.
 pub fn ramp(s: f64) -> u32 {
-    let s = if s.is_finite() { s.clamp(0.0, 1.0) } else { 0.0 };
+    let s = if s.is_finite() {
+        s.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let n = STOPS.len() - 1;
     let x = s * n as f64;
     let k = (x.floor() as usize).min(n - 1);

@@ -6,7 +6,7 @@ use vibrobox::record::RecordError;
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
     /// The recording could not be opened or read.
-    #[error("{0}")]
+    #[error(transparent)]
     Record(#[from] RecordError),
     /// The scene stored in a recording, or given on the command line, is invalid.
     #[error("{what}: {why}")]

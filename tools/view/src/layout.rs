@@ -96,10 +96,7 @@ pub fn log_static(
     let g = &spec.geometry;
     let w = g.width as f32;
     let r = 0.5 * g.diameter;
-    rec.log_static(
-        paths::BOX,
-        &Transform3D::from_scale([1.0f32, -1.0, 1.0]),
-    )?;
+    rec.log_static(paths::BOX, &Transform3D::from_scale([1.0f32, -1.0, 1.0]))?;
     rec.log_static(
         paths::DISKS,
         &Points2D::update_fields()
@@ -205,9 +202,17 @@ pub fn log_static(
         rec.log_static(paths::PHASE, &line("drive phase φ", colours::SERIES_PHASE))?;
         for (path, name, c) in [
             (paths::PRESSURE_LID, "lid [N/m]", colours::SERIES_LID),
-            (paths::PRESSURE_PISTON, "piston [N/m]", colours::SERIES_PISTON),
+            (
+                paths::PRESSURE_PISTON,
+                "piston [N/m]",
+                colours::SERIES_PISTON,
+            ),
             (paths::RATE_LID, "lid hits C_up [1/s]", colours::SERIES_LID),
-            (paths::RATE_PISTON, "piston hits C_low [1/s]", colours::SERIES_PISTON),
+            (
+                paths::RATE_PISTON,
+                "piston hits C_low [1/s]",
+                colours::SERIES_PISTON,
+            ),
             (
                 paths::ENERGY_INJECTED,
                 "injected by the piston [J]",

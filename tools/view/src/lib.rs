@@ -193,9 +193,7 @@ fn spec_of(scene: &Scene) -> BoxSpec {
             vibrobox::scene::Walls::Vibrated { lid, .. } => Some(lid),
             vibrobox::scene::Walls::Periodic { .. } => None,
         },
-        block: scene
-            .drive()
-            .map_or(scene.sample_interval, |d| d.period()),
+        block: scene.drive().map_or(scene.sample_interval, |d| d.period()),
     }
 }
 
@@ -297,15 +295,16 @@ pub fn view_live(
     let name = format!("live run, seed {}", scene.seed);
     let mut engine =
         Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
-    let recorder = match mcap {
-        Some(p) => Some(
-            Recorder::create(p, scene, RecordMode::All).map_err(|e| ViewError::Recording {
-                path: p.into(),
-                why: e.to_string(),
-            })?,
-        ),
-        None => None,
-    };
+    let recorder =
+        match mcap {
+            Some(p) => Some(Recorder::create(p, scene, RecordMode::All).map_err(|e| {
+                ViewError::Recording {
+                    path: p.into(),
+                    why: e.to_string(),
+                }
+            })?),
+            None => None,
+        };
     let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
     let block = spec.block;
     let (end, collisions, t_end, error, recorded) = {

@@ -151,7 +151,9 @@ impl Sink for LiveSink<'_> {
         }
         self.mirror = Some(s.state.clone());
         self.end = s.time;
-        let r = self.streamer.finish(s.time, self.mirror.as_ref().expect("set above"));
+        let r = self
+            .streamer
+            .finish(s.time, self.mirror.as_ref().expect("set above"));
         self.check(r);
     }
 }

@@ -204,11 +204,17 @@ fn replay_cmd(a: ReplayArgs) -> Result<i32> {
         );
     }
     if let Some(d) = &r.damage {
-        eprintln!("DAMAGED: {d}\n  streamed what was intact: up to t = {:.6} s", r.end);
+        eprintln!(
+            "DAMAGED: {d}\n  streamed what was intact: up to t = {:.6} s",
+            r.end
+        );
         return Ok(1);
     }
     if !r.complete && a.to.is_none() {
-        eprintln!("INCOMPLETE: the recording has no end-of-run snapshot; streamed up to t = {:.6} s", r.end);
+        eprintln!(
+            "INCOMPLETE: the recording has no end-of-run snapshot; streamed up to t = {:.6} s",
+            r.end
+        );
         return Ok(1);
     }
     Ok(0)
@@ -290,7 +296,8 @@ fn bench_cmd(a: BenchArgs) -> Result<i32> {
     let mcap = dir.join("bench.mcap");
     let t0 = Instant::now();
     let mut engine = Engine::new(&scene).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut rec = Recorder::create(&mcap, &scene, RecordMode::All).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut rec =
+        Recorder::create(&mcap, &scene, RecordMode::All).map_err(|e| anyhow::anyhow!("{e}"))?;
     engine
         .run(scene.duration, &mut rec)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -332,7 +339,13 @@ fn bench_cmd(a: BenchArgs) -> Result<i32> {
     }
     let stop = AtomicBool::new(false);
     let t = Instant::now();
-    let r = view_live(&scene, &Target::Save(rrd.clone()), &ViewSettings::default(), None, &stop)?;
+    let r = view_live(
+        &scene,
+        &Target::Save(rrd.clone()),
+        &ViewSettings::default(),
+        None,
+        &stop,
+    )?;
     let live = t.elapsed().as_secs_f64();
     let bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
     println!(

@@ -8,8 +8,8 @@
 //! synchronisations before each of them), then ballistic flight to t.
 
 use crate::error::ViewError;
-use std::path::Path;
 use crate::stream::{CycleRow, Streamer};
+use std::path::Path;
 use vibrobox::record::reader::{geometry_of, Rebuild};
 use vibrobox::record::{Item, Reader, RecordError, RecordMode};
 

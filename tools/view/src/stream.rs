@@ -6,8 +6,8 @@
 //! told about each event *before* it is applied ([`Streamer::before`]), emits every frame
 //! earlier than the event from the state it is given, and so never looks ahead.
 //!
-//! Bulk data goes out with `send_columns`, [`BATCH_FRAMES`] frames per call, so the chunks,
-//! and the `.rrd`, do not depend on wall-clock timing.
+//! Bulk data goes out with `send_columns`, [`BATCH_FRAMES`] frames per call (fewer for large
+//! N), so the chunks, and the `.rrd`, do not depend on wall-clock timing.
 
 use crate::colour::EnergyScale;
 use crate::error::ViewError;
@@ -17,8 +17,10 @@ use vibrobox::drive::Drive;
 use vibrobox::event::{Collision, CollisionKind};
 use vibrobox::state::{Geometry, State};
 
-/// Frames per `send_columns` call.
+/// Frames per `send_columns` call (fewer for large N: at most [`BATCH_POINTS`] disks a call).
 pub const BATCH_FRAMES: usize = 50;
+/// Disk positions per `send_columns` call, at most (unless one frame holds more).
+pub const BATCH_POINTS: usize = 2_000_000;
 /// Per-cycle rows per `send_columns` call.
 pub const BATCH_CYCLES: usize = 10;
 
@@ -121,6 +123,8 @@ pub struct Streamer {
     /// this is where they start.
     open_from: [usize; 3],
     cycles: Vec<CycleRow>,
+    /// Frames per `send_columns` call for this N.
+    batch_frames: usize,
     /// False for snapshot-only recordings: frames only at the snapshot instants.
     grid: bool,
     /// The end-of-run snapshot repeats the last sample's instant: one frame for both.
@@ -170,6 +174,7 @@ impl Streamer {
             batch: FrameBatch::default(),
             open_from: [0; 3],
             cycles: Vec::new(),
+            batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
             grid: true,
             last_snapshot_frame: None,
             sent: Sent::default(),
@@ -270,7 +275,8 @@ impl Streamer {
             let (p, v) = self.scratch.wrapped_at(i, t);
             b.positions.push([p.x as f32, p.y as f32]);
             let e = 0.5 * m * v.norm_squared();
-            b.colours.push(rerun::Color::from_u32(self.opts.scale.colour(e)));
+            b.colours
+                .push(rerun::Color::from_u32(self.opts.scale.colour(e)));
         }
         b.times.push(t);
         b.cycles.push(self.spec.cycle_of(t));
@@ -287,7 +293,7 @@ impl Streamer {
             self.open_from[kind] = b.markers[kind].len();
         }
         self.sent.frames += 1;
-        if self.batch.len() >= BATCH_FRAMES {
+        if self.batch.len() >= self.batch_frames {
             self.flush_frames()?;
         }
         Ok(())
@@ -356,8 +362,7 @@ impl Streamer {
         }
         let rows = std::mem::take(&mut self.cycles);
         let times = TimeColumn::new_duration_secs(layout::SIM_TIME, rows.iter().map(|r| r.time));
-        let cycles =
-            TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
+        let cycles = TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
         let series: [(&str, fn(&CycleRow) -> f64); 6] = [
             (paths::PRESSURE_LID, |r| r.pressure_lid),
             (paths::PRESSURE_PISTON, |r| r.pressure_piston),

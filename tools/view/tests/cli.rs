@@ -25,7 +25,10 @@ fn view(args: &[&str]) -> (i32, String) {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     eprintln!("{args:?} -> {:?}\n{err}", out.status.code());
-    (out.status.code().expect("exited, not killed by a signal"), err)
+    (
+        out.status.code().expect("exited, not killed by a signal"),
+        err,
+    )
 }
 
 fn record(path: &Path, cycles: u32) {
@@ -73,13 +76,28 @@ fn bad_options_are_refused_with_their_name() {
         (vec![m, "--save", r, "--fps", "0"], "--fps"),
         (vec![m, "--save", r, "--fps", "nan"], "--fps"),
         (vec![m, "--save", r, "--from", "-1"], "--from"),
-        (vec![m, "--save", r, "--from", "0.04", "--to", "0.01"], "--to"),
-        (vec![m, "--save", r, "--ke-range", "1e-3:1e-6"], "--ke-range"),
+        (
+            vec![m, "--save", r, "--from", "0.04", "--to", "0.01"],
+            "--to",
+        ),
+        (
+            vec![m, "--save", r, "--ke-range", "1e-3:1e-6"],
+            "--ke-range",
+        ),
         (vec![m, "--save", r, "--ke-range", "junk"], "LOW:HIGH"),
         (vec![m, "--save", r, "--from", "10"], "no frames"),
-        (vec!["live", "--set", "particles.diameter=-1", "--save", r], "particles.diameter"),
-        (vec!["live", "--set", "nonsense.key=1", "--save", r], "nonsense"),
-        (vec!["live", "/no/such/scene.toml", "--save", r], "/no/such/scene.toml"),
+        (
+            vec!["live", "--set", "particles.diameter=-1", "--save", r],
+            "particles.diameter",
+        ),
+        (
+            vec!["live", "--set", "nonsense.key=1", "--save", r],
+            "nonsense",
+        ),
+        (
+            vec!["live", "/no/such/scene.toml", "--save", r],
+            "/no/such/scene.toml",
+        ),
     ] {
         let (code, err) = view(&args);
         assert_eq!(code, 2, "{args:?}");
@@ -102,7 +120,10 @@ fn a_truncated_recording_is_streamed_up_to_the_damage() {
         let (code, err) = view(&[part.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
         assert!(!err.contains("panicked"), "{err}");
         assert_eq!(code, 1, "cut at {cut}: {err}");
-        assert!(err.contains("DAMAGED") || err.contains("INCOMPLETE"), "{err}");
+        assert!(
+            err.contains("DAMAGED") || err.contains("INCOMPLETE"),
+            "{err}"
+        );
         assert!(std::fs::metadata(&rrd).unwrap().len() > 0);
     }
     let _ = std::fs::remove_dir_all(&d);

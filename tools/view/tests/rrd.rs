@@ -100,7 +100,13 @@ fn f64s(v: &Value) -> Vec<f64> {
 
 /// Every frame of /world/box/disks against `state_at` at k / fps, bit for bit after f32
 /// rounding. Returns the number of frames.
-fn frames_equal_state_at(mcap: &Path, report: &Value, fps: f64, first_k: i64, n_disks: usize) -> usize {
+fn frames_equal_state_at(
+    mcap: &Path,
+    report: &Value,
+    fps: f64,
+    first_k: i64,
+    n_disks: usize,
+) -> usize {
     let disks = &report["temporal"]["/world/box/disks"];
     let times: Vec<i64> = disks["times_ns"]
         .as_array()
@@ -112,7 +118,11 @@ fn frames_equal_state_at(mcap: &Path, report: &Value, fps: f64, first_k: i64, n_
         let k = first_k + f as i64;
         let t = k as f64 / fps;
         assert_eq!(ns, (t * 1e9).round() as i64, "frame {f} is at k = {k}");
-        assert_eq!(disks["counts"][f].as_u64().unwrap() as usize, n_disks, "disks in frame {f}");
+        assert_eq!(
+            disks["counts"][f].as_u64().unwrap() as usize,
+            n_disks,
+            "disks in frame {f}"
+        );
         let (state, _) = state_at(mcap, t).unwrap();
         let xs = f64s(&disks["x"][f]);
         let ys = f64s(&disks["y"][f]);
@@ -131,7 +141,9 @@ fn frames_equal_state_at(mcap: &Path, report: &Value, fps: f64, first_k: i64, n_
 #[test]
 fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
     let Some(py) = python() else {
-        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3 (see tests/python/requirements.txt)");
+        eprintln!(
+            "skipped: no Python venv with rerun-sdk==0.36.3 (see tests/python/requirements.txt)"
+        );
         return;
     };
     let d = dir("frames");
@@ -145,13 +157,18 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
         let out = view(&[mcap.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
         assert!(out.status.success(), "vibrobox-view failed");
 
-        let verify = run(Command::new(rerun_cli(&py)).args(["rrd", "verify"]).arg(&rrd));
+        let verify = run(Command::new(rerun_cli(&py))
+            .args(["rrd", "verify"])
+            .arg(&rrd));
         assert!(verify.status.success(), "rerun rrd verify failed");
 
         let r = read_rrd(&py, &rrd);
         assert_eq!(r["rerun_version"], "0.36.3");
         assert_eq!(r["recordings"], serde_json::json!(["vibrobox"]));
-        assert!(r["blueprints"].as_u64().unwrap() >= 1, "the blueprint is in the file");
+        assert!(
+            r["blueprints"].as_u64().unwrap() >= 1,
+            "the blueprint is in the file"
+        );
         let entities: Vec<&str> = r["entities"]
             .as_array()
             .unwrap()
@@ -192,7 +209,11 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             "/world/box/collisions/disk_lid",
             "/world/box/collisions/disk_piston",
         ] {
-            assert_eq!(t[e]["times_ns"].as_array().unwrap().len(), 31, "{e}: one row per frame");
+            assert_eq!(
+                t[e]["times_ns"].as_array().unwrap().len(),
+                31,
+                "{e}: one row per frame"
+            );
         }
         // Every collision after the first frame is marked once.
         let markers: u64 = [
@@ -218,7 +239,10 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             t["/plots/pressure/lid"]["times_ns"],
             serde_json::json!([50_000_000, 100_000_000, 150_000_000])
         );
-        assert_eq!(t["/plots/pressure/lid"]["cycles"], serde_json::json!([0, 1, 2]));
+        assert_eq!(
+            t["/plots/pressure/lid"]["cycles"],
+            serde_json::json!([0, 1, 2])
+        );
         // Kinetic energy at each frame: the core's total at that instant (f64, exact).
         let ke = f64s(&t["/plots/kinetic_energy"]["scalars"]);
         for (f, e) in ke.iter().enumerate() {
@@ -270,7 +294,10 @@ fn the_same_recording_twice_gives_rrds_that_rerun_says_match() {
         .args(["rrd", "compare"])
         .arg(&a)
         .arg(&b));
-    assert!(cmp.status.success(), "rerun rrd compare: the two .rrd differ");
+    assert!(
+        cmp.status.success(),
+        "rerun rrd compare: the two .rrd differ"
+    );
     // The window: frames k / 500 for 0.021 ≤ t ≤ 0.079, k = 11..=39 (neither end on a
     // sample instant), exact states.
     let r = read_rrd(&py, &a);
@@ -305,14 +332,25 @@ fn a_live_run_shows_the_frames_of_its_own_replay() {
     assert!(out.status.success());
     let out = view(&[mcap.to_str().unwrap(), "--save", replay.to_str().unwrap()]);
     assert!(out.status.success());
-    let verify = run(Command::new(rerun_cli(&py)).args(["rrd", "verify"]).arg(&live));
+    let verify = run(Command::new(rerun_cli(&py))
+        .args(["rrd", "verify"])
+        .arg(&live));
     assert!(verify.status.success());
     let a = read_rrd(&py, &live);
     let b = read_rrd(&py, &replay);
     // Everything temporal is equal: disks (positions and colours), markers, piston, series.
-    assert_eq!(a["temporal"], b["temporal"], "live and replayed frames differ");
+    assert_eq!(
+        a["temporal"], b["temporal"],
+        "live and replayed frames differ"
+    );
     assert_eq!(a["entities"], b["entities"]);
-    assert_eq!(a["temporal"]["/world/box/disks"]["times_ns"].as_array().unwrap().len(), 21);
+    assert_eq!(
+        a["temporal"]["/world/box/disks"]["times_ns"]
+            .as_array()
+            .unwrap()
+            .len(),
+        21
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -335,6 +373,8 @@ fn snapshot_only_recordings_show_the_snapshots() {
     // 20 samples per cycle, k = 0..=20 (the last is also the end-of-run snapshot, same time).
     let times = disks["times_ns"].as_array().unwrap();
     assert!(times.len() >= 21, "{} frames", times.len());
-    assert!(r["temporal"].get("/world/box/collisions/disk_disk").is_none());
+    assert!(r["temporal"]
+        .get("/world/box/collisions/disk_disk")
+        .is_none());
     let _ = std::fs::remove_dir_all(&d);
 }
