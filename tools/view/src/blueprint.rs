@@ -10,7 +10,8 @@
 //!
 //! Layout: the box (2-D view) above the scene text on the left; on the right the time series:
 //! kinetic energy and drive phase over the last four cycles before the time cursor, and the
-//! per-cycle pressures, wall rates and energies over the whole run.
+//! per-cycle pressures, wall rates and energies over the whole run (periodic boxes: the
+//! kinetic energy over the whole run).
 
 use crate::error::ViewError;
 use crate::layout::{paths, SIM_TIME};
@@ -185,7 +186,7 @@ fn layout(spec: &BoxSpec) -> Node {
     let margin = 3.0 * d;
     let bounds = Property::Bounds(
         [-margin, g.width + margin],
-        [-(y_high + margin), -(y_low - 6.0 * d)],
+        [-(y_high + margin), -(y_low - 9.0 * d)],
     );
     let box_view = view(
         "box: x, y in m; colour: kinetic energy",
@@ -202,12 +203,21 @@ fn layout(spec: &BoxSpec) -> Node {
     };
     let window = WINDOW_CYCLES * spec.block;
     let legend = || Property::Legend(Corner2D::RightTop);
-    let mut right = vec![view(
-        &format!("kinetic energy [J], last {WINDOW_CYCLES} cycles"),
-        "TimeSeries",
-        paths::KINETIC,
-        vec![legend(), Property::Window(window)],
-    )];
+    // Periodic boxes have no cycles: their kinetic energy is shown over the whole run.
+    let mut right = vec![match spec.drive {
+        Some(_) => view(
+            &format!("kinetic energy [J], last {WINDOW_CYCLES} cycles"),
+            "TimeSeries",
+            paths::KINETIC,
+            vec![legend(), Property::Window(window)],
+        ),
+        None => view(
+            "kinetic energy [J]",
+            "TimeSeries",
+            paths::KINETIC,
+            vec![legend()],
+        ),
+    }];
     let mut shares = vec![1.0];
     if spec.drive.is_some() {
         right.push(view(

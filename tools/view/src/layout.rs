@@ -91,6 +91,7 @@ pub fn log_static(
     spec: &BoxSpec,
     scale: &EnergyScale,
     collisions: bool,
+    fps: f64,
     title: &str,
 ) -> Result<(), ViewError> {
     let g = &spec.geometry;
@@ -229,7 +230,7 @@ pub fn log_static(
     }
     rec.log_static(
         paths::SCENE,
-        &TextDocument::from_markdown(scene_markdown(scene, scale, title)),
+        &TextDocument::from_markdown(scene_markdown(scene, scale, fps, title)),
     )?;
     Ok(())
 }
@@ -249,7 +250,7 @@ pub fn sig(x: f64, digits: usize) -> String {
 }
 
 /// The scene's parameters, the colour scale and a map of the entities, as Markdown.
-pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, title: &str) -> String {
+pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str) -> String {
     let mut s = String::new();
     s.push_str(&format!("# {title}\n\n"));
     s.push_str("| parameter | value |\n|---|---|\n");
@@ -276,10 +277,13 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, title: &str) -> String
             ));
         }
     }
+    let layers = match scene.walls {
+        Walls::Vibrated { .. } => format!(" (n = {} layers)", sig(scene.layers(), 4)),
+        Walls::Periodic { .. } => String::new(),
+    };
     s.push_str(&format!(
-        "| disks | N = {} (n = {} layers), d = {} m, m = {} kg; area fraction {} |\n",
+        "| disks | N = {}{layers}, d = {} m, m = {} kg; area fraction {} |\n",
         scene.count,
-        sig(scene.layers(), 4),
         sig(scene.diameter, 3),
         sig(scene.mass, 3),
         sig(scene.area_fraction(), 3)
@@ -319,22 +323,42 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, title: &str) -> String
     s.push_str(
         "## What is drawn\n\n\
          - `world/box/disks`: every disk at its true radius, the exact state at the frame time \
-           (rebuilt from the events, not interpolated). x, y in metres; y = 0 is the piston's top.\n\
-         - `world/box/lid` (grey) and `world/box/piston` (orange) lines; `world/box/periodic_edges` \
-           dotted.\n\
-         - `world/box/collisions/*`: a dot at the contact point of every collision since the \
-           previous frame: disk–disk black, lid magenta, piston violet. A dot is where the \
-           collision happened, up to one frame earlier: the piston may have moved on since (by up \
-           to V/fps, 1 cm at 200 frames/s).\n\n\
-         ## Time series\n\n\
-         - `plots/kinetic_energy`: total kinetic energy at each frame (J).\n\
-         - `plots/pressure/{lid,piston}`: momentum per unit time and wall length, per drive \
-           cycle (N/m), at the cycle's end.\n\
-         - `plots/rate/{lid,piston}`: wall hits per second in each cycle (1/s).\n\
-         - `plots/energy/{injected,dissipated}`: per cycle (J).\n\
-         - `plots/phase`: drive phase φ = f·t mod 1.\n\n\
-         Timelines: `sim_time` (simulated seconds) and `cycle` (drive cycle ⌊f·t⌋).\n\n",
+           (rebuilt from the events, not interpolated). x, y in metres.\n",
     );
+    match scene.drive() {
+        Some(d) => s.push_str(&format!(
+            "- `world/box/lid` (grey line) at y = h; `world/box/piston` (orange line), y = 0 at its \
+             top; `world/box/periodic_edges` dotted (x = 0 and x = L).\n\
+             - `world/box/collisions/*`: a dot at the contact point of every collision since the \
+             previous frame: disk–disk black, lid magenta, piston violet. A dot is where the \
+             collision happened, up to one frame earlier: the piston may have moved on since (by \
+             up to V/fps = {} m at {} frames/s).\n\n",
+            sig(d.top_speed() / fps, 2),
+            sig(fps, 4)
+        )),
+        None => s.push_str(
+            "- `world/box/periodic_edges` dotted: the box is periodic in x and y.\n\
+             - `world/box/collisions/disk_disk`: a black dot at the contact point of every \
+             collision since the previous frame.\n\n",
+        ),
+    }
+    s.push_str(
+        "## Time series\n\n- `plots/kinetic_energy`: total kinetic energy at each frame (J).\n",
+    );
+    if scene.drive().is_some() {
+        s.push_str(
+            "- `plots/pressure/{lid,piston}`: momentum per unit time and wall length, per drive \
+             cycle (N/m), at the cycle's end.\n\
+             - `plots/rate/{lid,piston}`: wall hits per second in each cycle (1/s).\n\
+             - `plots/energy/{injected,dissipated}`: per cycle (J).\n\
+             - `plots/phase`: drive phase φ = f·t mod 1.\n\n\
+             Timelines: `sim_time` (simulated seconds) and `cycle` (drive cycle ⌊f·t⌋).\n\n",
+        );
+    } else {
+        s.push_str(
+            "\nTimelines: `sim_time` (simulated seconds) and `cycle` (sample interval ⌊t/Δt⌋).\n\n",
+        );
+    }
     s.push_str("## Scene (TOML, resolved)\n\n```toml\n");
     s.push_str(&scene.to_toml());
     s.push_str("```\n");

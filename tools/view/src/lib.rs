@@ -209,7 +209,15 @@ fn start(
 ) -> Result<Streamer, ViewError> {
     let scale = settings.scale(scene);
     let rec = open_stream(target, id, name, &spec, live)?;
-    layout::log_static(&rec, scene, &spec, &scale, settings.collisions, title)?;
+    layout::log_static(
+        &rec,
+        scene,
+        &spec,
+        &scale,
+        settings.collisions,
+        settings.fps,
+        title,
+    )?;
     // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
     rec.flush_blocking()
         .map_err(|e| ViewError::Rerun(format!("flushing the stream: {e}")))?;

@@ -251,9 +251,10 @@ impl Streamer {
         self.batch.markers[c.kind as usize].push([p.0 as f32, p.1 as f32]);
     }
 
-    /// One cycle's statistics (kept when its end lies in the frame window).
+    /// One cycle's statistics (kept when its end lies in the frame window; vibrated boxes).
     pub fn cycle(&mut self, row: CycleRow) -> Result<(), ViewError> {
-        if row.time < self.opts.from || row.time > self.opts.to {
+        // Periodic boxes have no walls: their per-interval rows hold no pressure or rate.
+        if self.spec.drive.is_none() || row.time < self.opts.from || row.time > self.opts.to {
             return Ok(());
         }
         self.cycles.push(row);

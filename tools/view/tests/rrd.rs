@@ -148,9 +148,14 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
     };
     let d = dir("frames");
     // 3 cycles of the paper's scene (0.15 s, about 12 k collisions), seed 1; dense snapshots
-    // (every sample) and sparse ones (every 20th: the frames between must be rebuilt exactly).
-    let sc = scene(3, &[]);
-    for (name, every) in [("dense", 1), ("sparse", 20)] {
+    // (every sample), sparse ones (every 20th: the frames between must be rebuilt exactly),
+    // and under gravity (parabolic flights).
+    for (name, every, extra) in [
+        ("dense", 1, None),
+        ("sparse", 20, None),
+        ("gravity", 1, Some("gravity.g=9.81")),
+    ] {
+        let sc = scene(3, extra.as_slice());
         let mcap = d.join(format!("{name}.mcap"));
         record(&mcap, &sc, RecordMode::All, every);
         let rrd = d.join(format!("{name}.rrd"));
@@ -251,6 +256,47 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             assert_eq!(*e, state.kinetic_energy_at(tt), "kinetic energy at {tt} s");
         }
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_periodic_box_has_no_walls_and_its_frames_are_exact() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3");
+        return;
+    };
+    let d = dir("periodic");
+    let sc = Scene::from_toml_with(
+        "seed = 7\n[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+         [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.01\nskip_time = 0\nsample_interval = 0.001\n",
+        &[],
+    )
+    .unwrap();
+    let mcap = d.join("periodic.mcap");
+    record(&mcap, &sc, RecordMode::All, 1);
+    let rrd = d.join("periodic.rrd");
+    let out = view(&[
+        mcap.to_str().unwrap(),
+        "--save",
+        rrd.to_str().unwrap(),
+        "--fps",
+        "2000",
+    ]);
+    assert!(out.status.success());
+    let verify = run(Command::new(rerun_cli(&py))
+        .args(["rrd", "verify"])
+        .arg(&rrd));
+    assert!(verify.status.success());
+    let r = read_rrd(&py, &rrd);
+    let entities = r["entities"].as_array().unwrap();
+    for absent in ["/world/box/lid", "/world/box/piston", "/plots/phase"] {
+        assert!(
+            !entities.contains(&Value::from(absent)),
+            "{absent} in a periodic box"
+        );
+    }
+    // 2000 frames per simulated second over [0, 0.01 s]: k = 0..=20.
+    assert_eq!(frames_equal_state_at(&mcap, &r, 2000.0, 0, 400), 21);
     let _ = std::fs::remove_dir_all(&d);
 }
 
