@@ -111,6 +111,8 @@ pub struct Report {
     pub damage: Option<String>,
     /// The recording has its end-of-run snapshot (replays) / the run completed (live).
     pub complete: bool,
+    /// Stopped by the user (Ctrl-C).
+    pub interrupted: bool,
     /// Collisions are not in the recording (snapshot-only): frames at the snapshots only.
     pub snapshots_only: bool,
 }
@@ -232,10 +234,12 @@ fn start(
 }
 
 /// Stream the recording at `path` to `target`.
+/// `stop` ends the replay early (Ctrl-C); what was streamed is kept and the stream closed.
 pub fn view_recording(
     path: &Path,
     target: &Target,
     settings: &ViewSettings,
+    stop: &AtomicBool,
 ) -> Result<Report, ViewError> {
     settings.validate()?;
     let mut reader = Reader::open(path)?;
@@ -267,7 +271,7 @@ pub fn view_recording(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "recording".into());
     let mut streamer = start(target, &id, &name, &scene, spec, settings, &name, false)?;
-    let end = replay::stream(path, &mut reader, &mut streamer)?;
+    let end = replay::stream(path, &mut reader, &mut streamer, stop)?;
     close(streamer.recording())?;
     Ok(Report {
         sent: streamer.sent,
@@ -275,6 +279,7 @@ pub fn view_recording(
         end: end.end,
         damage: end.damage,
         complete: end.complete,
+        interrupted: end.interrupted,
         snapshots_only: info.record != RecordMode::All,
     })
 }
@@ -303,6 +308,8 @@ pub fn view_live(
     let name = format!("live run, seed {}", scene.seed);
     let mut engine =
         Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
+    // The viewer first: a failure to reach it leaves no half-made recording behind.
+    let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
     let recorder =
         match mcap {
             Some(p) => Some(Recorder::create(p, scene, RecordMode::All).map_err(|e| {
@@ -313,7 +320,6 @@ pub fn view_live(
             })?),
             None => None,
         };
-    let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
     let block = spec.block;
     let (end, collisions, t_end, error, recorded) = {
         let live = live::LiveSink::new(&mut streamer, block, stop);
@@ -341,6 +347,7 @@ pub fn view_live(
         end: t_end,
         damage: None,
         complete: end == RunEnd::Completed,
+        interrupted: stop.load(std::sync::atomic::Ordering::Relaxed),
         snapshots_only: false,
     })
 }

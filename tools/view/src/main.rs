@@ -186,8 +186,9 @@ fn replay_cmd(a: ReplayArgs) -> Result<i32> {
     let file = a.file.clone().expect("clap requires FILE");
     let target = a.target.target();
     let s = settings(&a.frames, a.from, a.to);
+    let stop = stop_on_signal();
     let t0 = Instant::now();
-    let r = view_recording(&file, &target, &s)?;
+    let r = view_recording(&file, &target, &s, &stop)?;
     summary(&r, &target, t0.elapsed().as_secs_f64());
     if r.snapshots_only {
         eprintln!(
@@ -202,6 +203,10 @@ fn replay_cmd(a: ReplayArgs) -> Result<i32> {
             a.from,
             a.to.map_or("(end)".to_string(), |t| t.to_string())
         );
+    }
+    if r.interrupted {
+        eprintln!("stopped: streamed up to t = {:.6} s", r.end);
+        return Ok(1);
     }
     if let Some(d) = &r.damage {
         eprintln!(
@@ -218,6 +223,14 @@ fn replay_cmd(a: ReplayArgs) -> Result<i32> {
         return Ok(1);
     }
     Ok(0)
+}
+
+/// A flag set by Ctrl-C or SIGTERM: the stream then ends cleanly, keeping what was sent.
+fn stop_on_signal() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    stop
 }
 
 fn load_scene(a: &LiveArgs) -> Result<Scene> {
@@ -263,11 +276,7 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
     let scene = load_scene(&a)?;
     let target = a.target.target();
     let s = settings(&a.frames, 0.0, None);
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let stop = stop_on_signal();
     let t0 = Instant::now();
     let r = view_live(&scene, &target, &s, a.mcap.as_deref(), &stop)?;
     summary(&r, &target, t0.elapsed().as_secs_f64());
@@ -318,7 +327,12 @@ fn bench_cmd(a: BenchArgs) -> Result<i32> {
         let mut last = None;
         for _ in 0..a.repeat.max(1) {
             let t = Instant::now();
-            let r = view_recording(&mcap, &Target::Save(rrd.clone()), &s)?;
+            let r = view_recording(
+                &mcap,
+                &Target::Save(rrd.clone()),
+                &s,
+                &AtomicBool::new(false),
+            )?;
             times.push(t.elapsed().as_secs_f64());
             last = Some(r);
         }

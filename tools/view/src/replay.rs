@@ -10,6 +10,7 @@
 use crate::error::ViewError;
 use crate::stream::{CycleRow, Streamer};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use vibrobox::record::reader::{geometry_of, Rebuild};
 use vibrobox::record::{Item, Reader, RecordError, RecordMode};
 
@@ -26,6 +27,8 @@ pub struct ReplayEnd {
     pub damage: Option<String>,
     /// The frame window ended before the recording.
     pub stopped_early: bool,
+    /// The user stopped the replay (Ctrl-C).
+    pub interrupted: bool,
 }
 
 fn stats_row(v: &serde_json::Value) -> Option<CycleRow> {
@@ -47,6 +50,7 @@ pub fn stream(
     path: &Path,
     reader: &mut Reader,
     streamer: &mut Streamer,
+    stop: &AtomicBool,
 ) -> Result<ReplayEnd, ViewError> {
     let info = reader.info.clone();
     let (geometry, drive) = geometry_of(&info);
@@ -66,6 +70,10 @@ pub fn stream(
     let mut rebuild: Option<Rebuild> = None;
     let mut next_k: u64 = 0;
     'items: while let Some(item) = reader.next_item() {
+        if stop.load(Ordering::Relaxed) {
+            out.interrupted = true;
+            break;
+        }
         let item = match item {
             Ok(i) => i,
             Err(e) => {
