@@ -284,13 +284,15 @@ pub fn view_recording(
     })
 }
 
-/// Run `scene` and stream it to `target` as it goes; also record it to `mcap` when given.
+/// Run `scene` and stream it to `target` as it goes; also record it to `mcap` when given
+/// (every collision; a snapshot at every `snapshot_every`-th sample, as `simulate` does).
 /// `stop` ends the run early (Ctrl-C); what was streamed is kept.
 pub fn view_live(
     scene: &Scene,
     target: &Target,
     settings: &ViewSettings,
     mcap: Option<&Path>,
+    snapshot_every: u64,
     stop: &AtomicBool,
 ) -> Result<Report, ViewError> {
     settings.validate()?;
@@ -310,16 +312,17 @@ pub fn view_live(
         Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
     let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
-    let recorder =
-        match mcap {
-            Some(p) => Some(Recorder::create(p, scene, RecordMode::All).map_err(|e| {
+    let recorder = match mcap {
+        Some(p) => Some(
+            Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|e| {
                 ViewError::Recording {
                     path: p.into(),
                     why: e.to_string(),
                 }
-            })?),
-            None => None,
-        };
+            })?,
+        ),
+        None => None,
+    };
     let block = spec.block;
     let (end, collisions, t_end, error, recorded) = {
         let live = live::LiveSink::new(&mut streamer, block, stop);

@@ -131,6 +131,9 @@ struct LiveArgs {
     /// Also record the run to this MCAP file (every collision and snapshot).
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
+    /// With --mcap: store a snapshot at every K-th sample only (as `vibrobox simulate`).
+    #[arg(long, value_name = "K", default_value_t = 1, requires = "mcap")]
+    snapshot_every: u64,
     #[command(flatten)]
     frames: FrameArgs,
     #[command(flatten)]
@@ -278,7 +281,17 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
     let s = settings(&a.frames, 0.0, None);
     let stop = stop_on_signal();
     let t0 = Instant::now();
-    let r = view_live(&scene, &target, &s, a.mcap.as_deref(), &stop)?;
+    if a.snapshot_every == 0 {
+        anyhow::bail!("--snapshot-every: expected K ≥ 1, found 0");
+    }
+    let r = view_live(
+        &scene,
+        &target,
+        &s,
+        a.mcap.as_deref(),
+        a.snapshot_every,
+        &stop,
+    )?;
     summary(&r, &target, t0.elapsed().as_secs_f64());
     if let Some(p) = &a.mcap {
         eprintln!("recording: {}", p.display());
@@ -358,6 +371,7 @@ fn bench_cmd(a: BenchArgs) -> Result<i32> {
         &Target::Save(rrd.clone()),
         &ViewSettings::default(),
         None,
+        1,
         &stop,
     )?;
     let live = t.elapsed().as_secs_f64();
