@@ -37,7 +37,7 @@ impl EnergyScale {
 
     /// Position of energy `e` on the scale, clamped to [0, 1] (0 for e ≤ low, NaN → 0).
     pub fn position(&self, e: f64) -> f64 {
-        if !(e > self.low) {
+        if e.is_nan() || e <= self.low {
             return 0.0;
         }
         let s = (e / self.low).ln() / (self.high / self.low).ln();

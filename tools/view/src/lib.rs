@@ -206,7 +206,6 @@ fn start(
     scene: &Scene,
     spec: BoxSpec,
     settings: &ViewSettings,
-    title: &str,
     live: bool,
 ) -> Result<Streamer, ViewError> {
     let scale = settings.scale(scene);
@@ -218,7 +217,7 @@ fn start(
         &scale,
         settings.collisions,
         settings.fps,
-        title,
+        name,
     )?;
     // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
     rec.flush_blocking()
@@ -270,7 +269,7 @@ pub fn view_recording(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "recording".into());
-    let mut streamer = start(target, &id, &name, &scene, spec, settings, &name, false)?;
+    let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
     let end = replay::stream(path, &mut reader, &mut streamer, stop)?;
     close(streamer.recording())?;
     Ok(Report {
@@ -311,7 +310,7 @@ pub fn view_live(
     let mut engine =
         Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
-    let mut streamer = start(target, &id, &name, scene, spec, settings, &name, true)?;
+    let mut streamer = start(target, &id, &name, scene, spec, settings, true)?;
     let recorder = match mcap {
         Some(p) => Some(
             Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|e| {

@@ -30,6 +30,7 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+#[allow(clippy::large_enum_variant)] // parsed once
 enum Command {
     /// Run a scene (the paper's scene when none is given) and stream it as it goes.
     Live(LiveArgs),

@@ -17,6 +17,9 @@ use vibrobox::drive::Drive;
 use vibrobox::event::{Collision, CollisionKind};
 use vibrobox::state::{Geometry, State};
 
+/// A per-cycle series: entity path and the value it plots.
+type Series = (&'static str, fn(&CycleRow) -> f64);
+
 /// Frames per `send_columns` call (fewer for large N: at most [`BATCH_POINTS`] disks a call).
 pub const BATCH_FRAMES: usize = 50;
 /// Disk positions per `send_columns` call, at most (unless one frame holds more).
@@ -132,8 +135,15 @@ pub struct Streamer {
     pub sent: Sent,
 }
 
+/// Frame indices stay below this (2⁵⁰), far from i64 overflow; times beyond are unbounded.
+const FRAME_LIMIT: f64 = 1_125_899_906_842_624.0;
+
 /// First frame index k with k / fps ≥ t.
 pub fn first_frame(t: f64, fps: f64) -> i64 {
+    let x = t * fps;
+    if x.is_nan() || x >= FRAME_LIMIT {
+        return i64::MAX; // no frame: beyond any recording
+    }
     let mut k = (t * fps).ceil() as i64;
     while k > i64::MIN && ((k - 1) as f64 / fps) >= t {
         k -= 1;
@@ -146,8 +156,9 @@ pub fn first_frame(t: f64, fps: f64) -> i64 {
 
 /// Last frame index k with k / fps ≤ t (`i64::MAX` for an infinite `t`).
 pub fn last_frame(t: f64, fps: f64) -> i64 {
-    if !t.is_finite() {
-        return i64::MAX;
+    let x = t * fps;
+    if x.is_nan() || x >= FRAME_LIMIT {
+        return i64::MAX; // unbounded
     }
     let mut k = (t * fps).floor() as i64;
     while ((k + 1) as f64 / fps) <= t {
@@ -364,7 +375,7 @@ impl Streamer {
         let rows = std::mem::take(&mut self.cycles);
         let times = TimeColumn::new_duration_secs(layout::SIM_TIME, rows.iter().map(|r| r.time));
         let cycles = TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
-        let series: [(&str, fn(&CycleRow) -> f64); 6] = [
+        let series: [Series; 6] = [
             (paths::PRESSURE_LID, |r| r.pressure_lid),
             (paths::PRESSURE_PISTON, |r| r.pressure_piston),
             (paths::RATE_LID, |r| r.rate_lid),
@@ -398,5 +409,27 @@ pub fn contact_point(g: &Geometry, c: &Collision) -> (f64, f64) {
             (x, y)
         }
         CollisionKind::Lid | CollisionKind::Piston => (c.pos_j.x, c.pos_j.y),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_indices_bracket_the_window_exactly() {
+        assert_eq!(first_frame(0.0, 200.0), 0);
+        assert_eq!(first_frame(0.021, 500.0), 11);
+        assert_eq!(last_frame(0.079, 500.0), 39);
+        assert_eq!(first_frame(0.02, 500.0), 10);
+        assert_eq!(last_frame(0.08, 500.0), 40);
+        assert_eq!(last_frame(f64::INFINITY, 200.0), i64::MAX);
+        assert_eq!(last_frame(1e300, 200.0), i64::MAX);
+        assert_eq!(first_frame(1e300, 200.0), i64::MAX);
+        for k in 0..2000 {
+            let t = k as f64 / 200.0;
+            assert_eq!(first_frame(t, 200.0), k);
+            assert_eq!(last_frame(t, 200.0), k);
+        }
     }
 }
