@@ -18,16 +18,21 @@ pub fn find_tool() -> Option<PathBuf> {
         return p.is_file().then_some(p);
     }
     let mut candidates: Vec<PathBuf> = Vec::new();
-    if let Some(dir) = std::env::current_exe()
+    let here = std::env::current_exe()
         .ok()
-        .and_then(|e| e.parent().map(PathBuf::from))
-    {
+        .and_then(|e| e.parent().map(PathBuf::from));
+    if let Some(dir) = &here {
         candidates.push(dir.join(&exe));
     }
     if let Some(path) = std::env::var_os("PATH") {
         candidates.extend(std::env::split_paths(&path).map(|d| d.join(&exe)));
     }
+    // A checkout built with the default target folders: target/release/vibrobox beside
+    // tools/view/target/release/vibrobox-view.
     for profile in ["release", "debug"] {
+        if let Some(dir) = &here {
+            candidates.push(dir.join("../../tools/view/target").join(profile).join(&exe));
+        }
         candidates.push(PathBuf::from("tools/view/target").join(profile).join(&exe));
     }
     candidates.into_iter().find(|p| p.is_file())

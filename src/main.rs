@@ -461,8 +461,8 @@ fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()> {
     if args.json || args.per_cycle {
         anyhow::bail!("--rerun streams to the viewer and prints its own summary; drop --json");
     }
-    if args.snapshot_every != 1 || args.record == RecordArg::Snapshots {
-        anyhow::bail!("--rerun records every collision and snapshot (or nothing, with --record none); drop --snapshot-every / --record snapshots");
+    if args.record == RecordArg::Snapshots {
+        anyhow::bail!("--rerun records every collision and snapshot (or nothing, with --record none); drop --record snapshots");
     }
     let mut v: Vec<std::ffi::OsString> = vec!["live".into()];
     if let Some(p) = &args.input.scene {
@@ -488,6 +488,9 @@ fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()> {
             .clone()
             .unwrap_or_else(|| record::default_path(&scene));
         opt("--mcap", Some(path.display().to_string()));
+        if args.snapshot_every != 1 {
+            opt("--snapshot-every", Some(args.snapshot_every.to_string()));
+        }
     }
     v.extend(cmd_view::target_args(target)?);
     cmd_view::hand_over(v)
