@@ -1471,43 +1471,23 @@ fn markdown(
     let _ = writeln!(
         s,
         "| layers n | {} | about 0.25 to 12 |",
-        p.layers
-            .iter()
-            .map(|v| num(*v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        nums(&p.layers, 1.0)
     );
     let _ = writeln!(
         s,
         "| V (m/s), Figs. 5, 7, 8 | {} | 0.8 to 3, steps of 0.2 |",
-        p.velocities
-            .iter()
-            .map(|v| num(*v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        nums(&p.velocities, 1.0)
     );
     let _ = writeln!(
         s,
         "| V (m/s), exponent fits | {} | eleven, 1 to 3 |",
-        p.fit_velocities
-            .iter()
-            .map(|v| num(*v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        nums(&p.fit_velocities, 1.0)
     );
     let _ = writeln!(
         s,
         "| h − h0 (cm) | {} at n = {} | 0.5 to 5, steps of 0.5 |",
-        p.gaps
-            .iter()
-            .map(|v| num(100.0 * v))
-            .collect::<Vec<_>>()
-            .join(", "),
-        p.gap_layers
-            .iter()
-            .map(|v| num(*v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        nums(&p.gaps, 100.0),
+        nums(&p.gap_layers, 1.0)
     );
     let _ = writeln!(s, "| phase-resolved runs | n = 5, V = 1, 2, 3 m/s, {} cycles, every collision recorded | 100 cycles |", num(p.profile_cycles));
     let _ = writeln!(
@@ -1612,4 +1592,12 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 /// A Markdown table cell: `|` escaped.
 fn cell(s: &str) -> String {
     s.replace('|', "\\|")
+}
+
+/// Numbers as a comma-separated list, each multiplied by `scale`.
+fn nums(v: &[f64], scale: f64) -> String {
+    v.iter()
+        .map(|x| num(scale * x))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
