@@ -520,21 +520,26 @@ impl<'a> Ctx<'a> {
         });
         // Gaps.
         let gaps = Self::values(self.g, |r| r.gap);
-        let per_gap: Vec<(f64, Option<PowerLaw>)> = gaps
-            .iter()
-            .map(|&g| {
-                let pts = Self::at(self.g, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
-                (g, fit(&pts, |r| r.layers, Q::P))
-            })
-            .collect();
+        // θ_n of a quantity over n ≥ 3 at each gap, and those fits as text.
+        let by_gap = |q: Q| -> Vec<(f64, Option<PowerLaw>)> {
+            gaps.iter()
+                .map(|&g| {
+                    let pts = Self::at(self.g, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
+                    (g, fit(&pts, |r| r.layers, q))
+                })
+                .collect()
+        };
+        let gap_text = |v: &[(f64, Option<PowerLaw>)]| {
+            v.iter()
+                .map(|(g, f)| format!("h − h0 = {} cm: θ_n = {}", num(100.0 * g), pm(f)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        let per_gap = by_gap(Q::P);
         out.push(Claim {
             figure: "5b",
             paper: "The independence of the pressure on n holds for all values of h − h0 except the smallest (0.5 cm).",
-            measured: per_gap
-                .iter()
-                .map(|(g, f)| format!("h − h0 = {} cm: θ_n = {}", num(100.0 * g), pm(f)))
-                .collect::<Vec<_>>()
-                .join("; "),
+            measured: gap_text(&per_gap),
             criterion: "|θ_n| ≤ 0.1 over n ≥ 3 for every h − h0 ≥ 1 cm",
             holds: all_of(per_gap.iter().filter(|(g, _)| *g >= 0.01 - 1e-9).map(|(_, f)| within(f, 0.0, 0.1))),
         });
@@ -653,21 +658,11 @@ impl<'a> Ctx<'a> {
             criterion: "|θ + 1| ≤ 0.15",
             holds: within(&clow_gap, -1.0, 0.15),
         });
-        let gdense: Vec<(f64, Option<PowerLaw>)> = gaps
-            .iter()
-            .map(|&g| {
-                let pts = Self::at(self.g, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
-                (g, fit(&pts, |r| r.layers, Q::Clow))
-            })
-            .collect();
+        let gdense = by_gap(Q::Clow);
         out.push(Claim {
             figure: "7b",
             paper: "C_low independent of n (n > 3) holds for other values of h − h0.",
-            measured: gdense
-                .iter()
-                .map(|(g, f)| format!("h − h0 = {} cm: θ_n = {}", num(100.0 * g), pm(f)))
-                .collect::<Vec<_>>()
-                .join("; "),
+            measured: gap_text(&gdense),
             criterion: "|θ_n| ≤ 0.15 over n ≥ 3 for every h − h0 ≥ 1 cm (the paper's Fig. 7b spans 1 to 5 cm)",
             holds: all_of(gdense.iter().filter(|(g, _)| *g >= 0.01 - 1e-9).map(|(_, f)| within(f, 0.0, 0.15))),
         });
