@@ -23,6 +23,9 @@ fn main() {
     let per: f64 = a.get(2).map_or(60.0, |s| s.parse().unwrap());
     let reps: usize = a.get(3).map_or(1, |s| s.parse().unwrap());
     let phi: f64 = a.get(4).map_or(0.5, |s| s.parse().unwrap());
+    if std::env::var_os("NO_HUGE").is_some() {
+        vibrobox::engine::huge::set_enabled(false);
+    }
     let scene = periodic_scene(n, phi, 7);
     let temperature = 0.5 * scene.mass * scene.init_speed * scene.init_speed;
     let omega = enskog_rate(&scene, temperature);
@@ -30,6 +33,12 @@ fn main() {
     let mut best = 0.0f64;
     for _ in 0..reps {
         let mut engine = Engine::new(&scene).expect("placement");
+        if std::env::var_os("NO_SIMD").is_some() {
+            engine.set_simd(false);
+        }
+        if let Some(v) = std::env::var_os("PREFETCH") {
+            engine.set_prefetch(v == "1");
+        }
         engine
             .run(t_warm, &mut ())
             .expect("elastic run cannot stall");

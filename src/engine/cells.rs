@@ -63,10 +63,10 @@ impl Cells {
             inv_ch: 1.0 / ch,
             // One extra, always empty cell (`empty()`): the hot loop scans it for block rows
             // outside a walled grid instead of branching on them.
-            members: vec![u32::MAX; (ncell + 1) * cap],
-            count: vec![0; ncell + 1],
-            cell_of: vec![u32::MAX; n],
-            slot_of: vec![0; n],
+            members: super::huge::filled((ncell + 1) * cap, u32::MAX),
+            count: super::huge::filled(ncell + 1, 0),
+            cell_of: super::huge::filled(n, u32::MAX),
+            slot_of: super::huge::filled(n, 0),
         }
     }
 
@@ -188,6 +188,16 @@ impl Cells {
     #[inline(always)]
     pub fn raw(&self) -> (&[u32], &[u8], usize) {
         (&self.members, &self.count, self.cap)
+    }
+
+    /// Addresses of cell `c`'s count and first member slot, for prefetching (any `c`: an
+    /// address outside the grid is only a useless hint).
+    #[inline(always)]
+    pub fn cell_ptrs(&self, c: isize) -> (*const u8, *const u8) {
+        (
+            self.count.as_ptr().wrapping_offset(c),
+            self.members.as_ptr().wrapping_offset(c * self.cap as isize) as *const u8,
+        )
     }
 
     /// Members of cell `c`.

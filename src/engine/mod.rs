@@ -21,6 +21,7 @@
 //!   ([`crate::drive`]); all roots use [`first_contact`].
 
 pub mod cells;
+pub mod huge;
 pub mod init;
 mod lean;
 pub mod queue;
@@ -237,6 +238,40 @@ fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
     std::hint::select_unpredictable(c, a, b)
 }
 
+/// Prefetching pays from this many disks on (the engine's arrays outgrow the 2 MiB L2 cache of
+/// these machines near N = 10⁴; below, everything is in cache and the hints only cost).
+const PREFETCH_MIN_DISKS: usize = 12_000;
+/// Heap positions whose disks' own records are prefetched (positions 1..7: three heap levels,
+/// the next few events), and those whose cells and partner are prefetched too (1..3: the next
+/// event is one of them unless the events just scheduled come first).
+const PREFETCH_NEAR: usize = 7;
+const PREFETCH_NEXT: usize = 3;
+
+/// Whether the 4-wide pair check can run here.
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        lean::avx::available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Ask for the cache line holding `p` (a hint: any address is allowed, none is read).
+#[inline(always)]
+fn prefetch_line(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch never faults and changes no value, whatever the address.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p as *const i8) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Piston pieces a prediction scans before it schedules a re-check instead.
 const PISTON_PIECES: usize = 6;
 
@@ -260,6 +295,11 @@ pub struct Engine {
     /// ([`Engine::renumber`]), so that the disks a prediction reads lie next to each other in
     /// memory; `origin`, `hot`, the cells and the queue use internal numbers.
     ext: Vec<u32>,
+    /// Prefetch the next events' data ([`Engine::prefetch_upcoming`]).
+    prefetch: bool,
+    /// The lean scan checks four partners at a time on AVX2 (where the processor has it;
+    /// the same results bit for bit, see [`lean::avx`]).
+    avx2: bool,
     /// Processed events between renumberings (`u64::MAX`: never), and the next one.
     renumber_period: u64,
     next_renumber: u64,
@@ -339,6 +379,7 @@ impl Engine {
             n,
         );
         let mut state = State::new(geometry, &pos, &vel, 0.0);
+        state.disks = huge::collected(n, state.disks.iter().copied());
         for i in 0..n {
             state.advance(i, 0.0);
         }
@@ -347,7 +388,7 @@ impl Engine {
             Guard::Off => None,
             Guard::Tc { contact_time } => Some(contact_time),
         };
-        let origin = state.disks.clone();
+        let origin = huge::collected(n, state.disks.iter().copied());
         let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
             Images::Nearest
         } else {
@@ -361,8 +402,10 @@ impl Engine {
             lean: search == NeighbourSearch::Cells
                 && images == Images::Nearest
                 && scene.gravity == 0.0,
-            hot: vec![Hot::default(); n],
-            ext: (0..n as u32).collect(),
+            hot: huge::filled(n, Hot::default()),
+            ext: huge::collected(n, 0..n as u32),
+            prefetch: search == NeighbourSearch::Cells && n >= PREFETCH_MIN_DISKS,
+            avx2: simd_available(),
             renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
                 RENUMBER_EVENTS_PER_DISK * n as u64
             } else {
@@ -426,6 +469,18 @@ impl Engine {
         }
         self.renumber_period = events.unwrap_or(u64::MAX).max(1);
         self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
+    }
+
+    /// Switch the prefetching of upcoming events' data on or off (on by default from
+    /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it). Changes no event.
+    pub fn set_prefetch(&mut self, on: bool) {
+        self.prefetch = on && self.search == NeighbourSearch::Cells;
+    }
+
+    /// Use the 4-wide AVX2 pair check where the processor has it (`true`, the default) or
+    /// the SSE2 one (`false`). Changes no event (a test runs both).
+    pub fn set_simd(&mut self, on: bool) {
+        self.avx2 = on && simd_available();
     }
 
     /// The scene this engine runs.
@@ -536,8 +591,56 @@ impl Engine {
                 });
             }
             self.queue.popped();
+            if self.prefetch {
+                self.prefetch_upcoming();
+            }
             if self.process(i as usize, t_ev, sink)? == Flow::Stop {
                 return Ok(RunEnd::Stopped);
+            }
+        }
+    }
+
+    /// Software pipelining for large N. Events come in time order, which is random in space, so
+    /// at large N nearly everything an event reads is a cache miss, and the misses form chains
+    /// (a disk's record gives its cell, the cell its members, a member its flight) that the
+    /// processor cannot overlap on its own. The calendar's current-bucket heap says which
+    /// disks come next: their records are requested a few events ahead, and for the next one
+    /// or two, whose records have arrived by then, the cells of their block and their
+    /// candidate partner. When an event is processed its data is mostly in cache, and the
+    /// misses that remain overlap. Only hints: no value and no order depends on them.
+    #[inline(always)]
+    fn prefetch_upcoming(&self) {
+        for p in self.queue.upcoming(PREFETCH_NEAR) {
+            let p = p as usize;
+            prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.origin.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.queue.record_ptr(p as u32));
+        }
+        for p in self.queue.upcoming(PREFETCH_NEXT) {
+            let p = p as usize;
+            let h = self.hot[p];
+            // The block's three rows, from the cell left of centre (no wrap at the row ends
+            // and none below the first row or above the last: a hint may miss).
+            let (nx, ny) = (self.cells.nx, self.cells.ny);
+            let y = if self.cells.periodic_y {
+                wrap_cell(h.cy, ny)
+            } else {
+                h.cy.clamp(0, ny - 1)
+            };
+            let c = (y * nx + wrap_cell(h.cx, nx)) as isize;
+            for row in [c - nx as isize, c, c + nx as isize] {
+                let (count, members) = self.cells.cell_ptrs(row - 1);
+                prefetch_line(count);
+                prefetch_line(members);
+                prefetch_line(members.wrapping_add(47));
+            }
+            prefetch_line(self.state.disks.as_ptr().wrapping_add(self.ext[p] as usize) as *const u8);
+            if h.pending == K_DISK {
+                let j = h.cand_partner as usize;
+                prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
+                prefetch_line(self.origin.as_ptr().wrapping_add(j) as *const u8);
+                prefetch_line(self.ext.as_ptr().wrapping_add(j) as *const u8);
             }
         }
     }
@@ -685,6 +788,7 @@ impl Engine {
             h,
             hw: 0.5 * w,
             hh: 0.5 * h,
+            avx2: self.avx2,
         };
         let store = self.cells.raw();
         let (i, o, bt) = (i as u32, &self.origin[..], best.t);
@@ -1472,6 +1576,49 @@ mod tests {
 
     /// Renumbering the disks in cell order (here every few events, far more often than the
     /// default) changes no event and no sample: every digest equals the never-renumbered one.
+    /// The 4-wide pair check and the prefetching change only the work: on and off, the event
+    /// stream is the same bit for bit (periodic elastic disks, and the paper's scene with its
+    /// walls, piston and restitution law).
+    #[test]
+    fn simd_and_prefetch_change_no_event() {
+        let scenes = [
+            Scene::from_toml(
+                "seed = 9\n[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.6\n\
+                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
+            )
+            .unwrap(),
+            Scene::from_toml_with(
+                crate::scene::DEFAULT_SCENE_TOML,
+                &[
+                    "particles.count=300".to_string(),
+                    "run.cycles=4".to_string(),
+                    "run.skip_cycles=1".to_string(),
+                ],
+            )
+            .unwrap(),
+        ];
+        if !simd_available() {
+            eprintln!("no AVX2 here: only the prefetching is compared");
+        }
+        for scene in &scenes {
+            let run = |simd: bool, prefetch: bool| {
+                let mut e = Engine::new(scene).unwrap();
+                e.set_simd(simd);
+                e.set_prefetch(prefetch);
+                let mut d = Digest::default();
+                e.run(scene.duration, &mut d).unwrap();
+                e.finish(&mut d);
+                d
+            };
+            let plain = run(false, false);
+            assert!(plain.collisions > 5000, "only {}", plain.collisions);
+            for (simd, prefetch) in [(true, false), (false, true), (true, true)] {
+                let d = run(simd, prefetch);
+                assert_eq!((d.hash, d.collisions), (plain.hash, plain.collisions));
+            }
+        }
+    }
+
     #[test]
     fn renumbering_changes_no_event() {
         let scenes = [

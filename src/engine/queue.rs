@@ -384,17 +384,17 @@ impl Calendar for EventQueue {
     fn with_len(n: usize) -> Self {
         let nb = n.next_power_of_two().max(64);
         let mut q = EventQueue {
-            node: vec![
+            node: super::huge::filled(
+                n,
                 Node {
                     key: key_of(Real::INFINITY),
                     next: NIL,
                     prev: NIL,
                     loc: LOC_NEVER,
                     ext: 0,
-                };
-                n
-            ],
-            head: vec![NIL; nb],
+                },
+            ),
+            head: super::huge::filled(nb, NIL),
             overflow: NIL,
             never: n,
             heap: Vec::with_capacity(64),
@@ -460,16 +460,31 @@ impl EventQueue {
     /// then re-file everything from `now` (no pending time is earlier) at the same width.
     pub fn renumber(&mut self, new_of_old: &[u32], now: Real) {
         assert_eq!(new_of_old.len(), self.node.len());
-        let mut node = self.node.clone();
-        for (old, &new) in new_of_old.iter().enumerate() {
-            node[new as usize] = self.node[old];
+        // Permute in place from a copy: `self.node` keeps its (huge-page) allocation.
+        let old = self.node.clone();
+        for (o, &new) in new_of_old.iter().enumerate() {
+            self.node[new as usize] = old[o];
         }
-        self.node = node;
         let (pops, rev_start) = (self.pops, self.rev_start);
         self.rebuild(1.0 / self.inv_w, now);
         // Keep the width tuning's count going (the work changes, never the order).
         self.pops = pops;
         self.rev_start = rev_start.min(self.cur);
+    }
+
+    /// The particles at heap positions `1..k` of the current bucket (the top, `heap[0]`, is
+    /// the event being processed; the next one sits at position 1 or 2, the few after it in
+    /// the levels below). Only a hint for prefetching: it says nothing certain about the order.
+    #[inline(always)]
+    pub fn upcoming(&self, k: usize) -> impl Iterator<Item = u32> + '_ {
+        let end = self.heap.len().min(k);
+        self.heap.get(1..end).unwrap_or(&[]).iter().map(|e| e.2)
+    }
+
+    /// The address of particle `i`'s record, for prefetching.
+    #[inline(always)]
+    pub fn record_ptr(&self, i: u32) -> *const u8 {
+        self.node.as_ptr().wrapping_add(i as usize) as *const u8
     }
 
     /// Count one pop (for the width tuning). The engine calls it once per processed event.
