@@ -33,9 +33,6 @@ fn main() {
     let mut best = 0.0f64;
     for _ in 0..reps {
         let mut engine = Engine::new(&scene).expect("placement");
-        if std::env::var_os("NO_SIMD").is_some() {
-            engine.set_simd(false);
-        }
         if let Some(v) = std::env::var_os("PREFETCH") {
             engine.set_prefetch(v == "1");
         }

@@ -25,9 +25,6 @@ pub(super) struct Lean {
     /// `0.5·w` and `0.5·h`, as `nearest_shift` computes them.
     pub hw: Real,
     pub hh: Real,
-    /// The gathered scan checks four partners at a time on AVX2 ([`avx`]); only set where
-    /// the processor has it.
-    pub avx2: bool,
 }
 
 impl Lean {
@@ -219,11 +216,6 @@ pub(super) fn scan_gathered<const PY: bool>(
             }
         }
     }
-    #[cfg(target_arch = "x86_64")]
-    if k.avx2 {
-        // SAFETY: `avx2` is only set where the processor has it; members index `origin`.
-        return unsafe { avx::scan_list::<PY>(k, di, &list[..len], origin, bt) };
-    }
     let mut bj = u32::MAX;
     #[cfg(target_arch = "x86_64")]
     let pre = sse::Pre::new::<PY>(k, di);
@@ -241,158 +233,6 @@ pub(super) fn scan_gathered<const PY: bool>(
         }
     }
     (bt, bj)
-}
-
-#[cfg(target_arch = "x86_64")]
-pub(super) mod avx {
-    //! The gathered list's pair checks four partners at a time, on AVX2 (lane `q` is one
-    //! partner). Every lane does exactly the operations of [`super::sse`]'s `contact` in the
-    //! same order: IEEE additions, multiplications, one division and one square root, each
-    //! correctly rounded, and no fused multiply–add (AVX2 does not fuse; FMA is a separate
-    //! feature this code never enables). So every time is bit for bit the SSE2 and scalar one,
-    //! and the earliest is then chosen in list order with the same strict `<`, keeping ties on
-    //! the first found. The rare pair straddling a periodic edge is redone on its own, by the
-    //! scalar `contact_shifted`. Four lanes give the same answer as one: only the work shrinks
-    //! (about 45 instructions a pair on SSE2, about 18 here).
-    use super::Lean;
-    use crate::math::Real;
-    use crate::state::Disk;
-    use std::arch::x86_64::*;
-
-    /// Whether this processor has AVX2 (std caches the answer).
-    pub(in crate::engine) fn available() -> bool {
-        is_x86_feature_detected!("avx2")
-    }
-
-    /// Two disks' (x, y) pairs as one 256-bit vector `[a.x, a.y, b.x, b.y]`.
-    #[inline(always)]
-    unsafe fn pair(a: &crate::math::Vec2, b: &crate::math::Vec2) -> __m256d {
-        unsafe {
-            _mm256_insertf128_pd::<1>(
-                _mm256_castpd128_pd256(_mm_loadu_pd(a.as_ptr())),
-                _mm_loadu_pd(b.as_ptr()),
-            )
-        }
-    }
-
-    /// The earliest contact of `di` with the disks of `list` that beats `bt` (strictly, ties
-    /// keep the first), as `(time, partner)`: the loop of `scan_gathered`, four at a time.
-    ///
-    /// # Safety
-    /// The processor must have AVX2 ([`available`]), and every entry of `list` must be an
-    /// index into `origin`.
-    #[target_feature(enable = "avx2")]
-    pub(in crate::engine) unsafe fn scan_list<const PY: bool>(
-        k: &Lean,
-        di: &Disk,
-        list: &[u32],
-        origin: &[Disk],
-        mut bt: Real,
-    ) -> (Real, u32) {
-        let mut bj = u32::MAX;
-        let n = list.len();
-        let hh = if PY { k.hh } else { Real::INFINITY };
-        let pix = _mm256_set1_pd(di.pos.x);
-        let piy = _mm256_set1_pd(di.pos.y);
-        let vix = _mm256_set1_pd(di.vel.x);
-        let viy = _mm256_set1_pd(di.vel.y);
-        let ti = _mm256_set1_pd(di.t);
-        let now = _mm256_set1_pd(k.now);
-        let sigma2 = _mm256_set1_pd(k.sigma2);
-        let hw = _mm256_set1_pd(k.hw);
-        let hh = _mm256_set1_pd(hh);
-        let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
-        let zero = _mm256_setzero_pd();
-        let inf = _mm256_set1_pd(Real::INFINITY);
-        let mut s = 0;
-        while s < n {
-            // Partners s..s+4; a short last step repeats the last partner (its lanes are
-            // never read).
-            let last = n - 1;
-            let at = |q: usize| {
-                let j = *unsafe { list.get_unchecked((s + q).min(last)) };
-                debug_assert!((j as usize) < origin.len());
-                // SAFETY: list entries index `origin` (the caller's promise).
-                unsafe { origin.get_unchecked(j as usize) }
-            };
-            let (d0, d1, d2, d3) = (at(0), at(1), at(2), at(3));
-            // Transpose (x, y) pairs into x and y vectors: lanes hold partners 0, 2, 1, 3.
-            let (p01, p23) = unsafe { (pair(&d0.pos, &d1.pos), pair(&d2.pos, &d3.pos)) };
-            let (v01, v23) = unsafe { (pair(&d0.vel, &d1.vel), pair(&d2.vel, &d3.vel)) };
-            let pjx = _mm256_unpacklo_pd(p01, p23);
-            let pjy = _mm256_unpackhi_pd(p01, p23);
-            let vjx = _mm256_unpacklo_pd(v01, v23);
-            let vjy = _mm256_unpackhi_pd(v01, v23);
-            let tj = _mm256_set_pd(d3.t, d1.t, d2.t, d0.t);
-            // t0 = tj > ti ? tj : ti, and the rest of `sse::Pre::contact`, lane by lane.
-            let t0 = _mm256_blendv_pd(ti, tj, _mm256_cmp_pd::<_CMP_GT_OQ>(tj, ti));
-            let dti = _mm256_sub_pd(t0, ti);
-            let dtj = _mm256_sub_pd(t0, tj);
-            let rx = _mm256_sub_pd(
-                _mm256_add_pd(pix, _mm256_mul_pd(vix, dti)),
-                _mm256_add_pd(pjx, _mm256_mul_pd(vjx, dtj)),
-            );
-            let ry = _mm256_sub_pd(
-                _mm256_add_pd(piy, _mm256_mul_pd(viy, dti)),
-                _mm256_add_pd(pjy, _mm256_mul_pd(vjy, dtj)),
-            );
-            let vx = _mm256_sub_pd(vix, vjx);
-            let vy = _mm256_sub_pd(viy, vjy);
-            let sv = _mm256_sub_pd(now, t0);
-            let ex = _mm256_add_pd(rx, _mm256_mul_pd(vx, sv));
-            let ey = _mm256_add_pd(ry, _mm256_mul_pd(vy, sv));
-            let shifted = _mm256_movemask_pd(_mm256_or_pd(
-                _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_and_pd(ex, abs), hw),
-                _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_and_pd(ey, abs), hh),
-            ));
-            let b = _mm256_add_pd(_mm256_mul_pd(rx, vx), _mm256_mul_pd(ry, vy));
-            let c0 = _mm256_sub_pd(
-                _mm256_add_pd(_mm256_mul_pd(rx, rx), _mm256_mul_pd(ry, ry)),
-                sigma2,
-            );
-            let v2 = _mm256_add_pd(_mm256_mul_pd(vx, vx), _mm256_mul_pd(vy, vy));
-            let disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(v2, c0));
-            let t = _mm256_add_pd(
-                t0,
-                _mm256_div_pd(c0, _mm256_sub_pd(_mm256_sqrt_pd(disc), b)),
-            );
-            let t = _mm256_max_pd(t, now);
-            let overlapped = _mm256_max_pd(t0, now);
-            let meets = _mm256_blendv_pd(t, inf, _mm256_cmp_pd::<_CMP_LT_OQ>(disc, zero));
-            let hit = _mm256_blendv_pd(meets, overlapped, _mm256_cmp_pd::<_CMP_LE_OQ>(c0, zero));
-            let res = _mm256_blendv_pd(inf, hit, _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero));
-            let mut out = [0.0; 4];
-            // SAFETY: `out` holds four f64.
-            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), res) };
-            if shifted != 0 {
-                let lanes = |v: __m256d| {
-                    let mut a = [0.0; 4];
-                    // SAFETY: `a` holds four f64.
-                    unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
-                    a
-                };
-                let (t0s, rxs, rys, vxs, vys) =
-                    (lanes(t0), lanes(rx), lanes(ry), lanes(vx), lanes(vy));
-                for l in 0..4 {
-                    if shifted & (1 << l) != 0 {
-                        out[l] = k.contact_shifted::<PY>(t0s[l], rxs[l], rys[l], vxs[l], vys[l]);
-                    }
-                }
-            }
-            // List order: partners 0, 1, 2, 3 sit in lanes 0, 2, 1, 3.
-            const LANE: [usize; 4] = [0, 2, 1, 3];
-            for q in 0..(n - s).min(4) {
-                let t = out[LANE[q]];
-                if t < bt {
-                    bt = t;
-                    // SAFETY: s + q < n.
-                    bj = *unsafe { list.get_unchecked(s + q) };
-                }
-            }
-            s += 4;
-        }
-        (bt, bj)
-    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -588,7 +428,6 @@ mod tests {
                 h,
                 hw: 0.5 * g.width,
                 hh: 0.5 * h,
-                avx2: false,
             };
             let want = pair_contact(&g, Images::Nearest, &di, &dj, sigma * sigma, now)
                 .unwrap_or(Real::INFINITY);
@@ -620,103 +459,5 @@ mod tests {
             hits += want.is_finite() as u64;
         }
         assert!(hits > 100_000, "only {hits} contacts");
-    }
-
-    /// The 4-wide AVX2 scan returns what the SSE2 scan returns, bit for bit and partner for
-    /// partner, on lists of 0 to 13 partners (short last steps included), near and far
-    /// partners, pairs straddling a periodic edge, equal times, touching and overlapping pairs,
-    /// and a bound `bt` that some partners beat and some do not.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_scan_is_sse2_scan_bit_for_bit() {
-        if !avx::available() {
-            eprintln!("no AVX2 on this processor: the 4-wide scan is never used here");
-            return;
-        }
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let mut found = 0u64;
-        for case in 0..200_000u64 {
-            let py = case % 2 == 0;
-            let g = geometry(py);
-            let h = g.periodic_height.unwrap_or(0.12);
-            let sigma = g.diameter;
-            let di = Disk {
-                pos: Vec2::new(coord(&mut rng, g.width), coord(&mut rng, h)),
-                vel: Vec2::new(speed(&mut rng), speed(&mut rng)),
-                t: rng.random::<Real>() * 0.01,
-            };
-            let n = rng.random_range(0..14usize);
-            let mut origin = vec![di];
-            for _ in 0..n {
-                let pos = match rng.random_range(0..6) {
-                    0 => Vec2::new(coord(&mut rng, g.width), coord(&mut rng, h)),
-                    1 => {
-                        let a = rng.random::<Real>() * std::f64::consts::TAU;
-                        di.pos + Vec2::new(a.cos(), a.sin()) * sigma
-                    }
-                    _ => {
-                        di.pos
-                            + Vec2::new(
-                                (rng.random::<Real>() * 2.0 - 1.0) * 3.0 * sigma,
-                                (rng.random::<Real>() * 2.0 - 1.0) * 3.0 * sigma,
-                            )
-                    }
-                };
-                let t = match rng.random_range(0..4) {
-                    0 => di.t,
-                    _ => rng.random::<Real>() * 0.01,
-                };
-                origin.push(Disk {
-                    pos,
-                    vel: Vec2::new(speed(&mut rng), speed(&mut rng)),
-                    t,
-                });
-            }
-            let list: Vec<u32> = (1..=n as u32).collect();
-            let now = origin.iter().map(|d| d.t).fold(0.0, Real::max)
-                + rng.random::<Real>() * 0.001 * rng.random_range(0..2) as Real;
-            let lean = Lean {
-                now,
-                sigma2: sigma * sigma,
-                w: g.width,
-                h,
-                hw: 0.5 * g.width,
-                hh: 0.5 * h,
-                avx2: false,
-            };
-            let bt = match rng.random_range(0..3) {
-                0 => Real::INFINITY,
-                _ => now + rng.random::<Real>() * 0.002,
-            };
-            // The SSE2 loop of `scan_gathered`, on the same list.
-            let pre = sse::Pre::new::<true>(&lean, &di);
-            let pre_w = sse::Pre::new::<false>(&lean, &di);
-            let (mut want_t, mut want_j) = (bt, u32::MAX);
-            for &j in &list {
-                let t = if py {
-                    pre.contact::<true>(&lean, &origin[j as usize])
-                } else {
-                    pre_w.contact::<false>(&lean, &origin[j as usize])
-                };
-                if t < want_t {
-                    (want_t, want_j) = (t, j);
-                }
-            }
-            // SAFETY: checked above that the processor has AVX2; the list indexes `origin`.
-            let got = unsafe {
-                if py {
-                    avx::scan_list::<true>(&lean, &di, &list, &origin, bt)
-                } else {
-                    avx::scan_list::<false>(&lean, &di, &list, &origin, bt)
-                }
-            };
-            assert_eq!(
-                (got.0.to_bits(), got.1),
-                (want_t.to_bits(), want_j),
-                "case {case}: py {py}, {n} partners"
-            );
-            found += (want_j != u32::MAX) as u64;
-        }
-        assert!(found > 50_000, "only {found} scans found a partner");
     }
 }

@@ -238,26 +238,15 @@ fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
     std::hint::select_unpredictable(c, a, b)
 }
 
-/// Prefetching pays from this many disks on (the engine's arrays outgrow the 2 MiB L2 cache of
-/// these machines near N = 10⁴; below, everything is in cache and the hints only cost).
-const PREFETCH_MIN_DISKS: usize = 12_000;
+/// Prefetching pays from this many disks on: measured on these machines (2 MiB of L2 a core),
+/// +25–38% at N = 65536 and 262144 with the huge pages, within noise (±5%) at N = 16384, where
+/// the arrays (2.9 MB) are mostly in cache and the hints only cost instructions.
+const PREFETCH_MIN_DISKS: usize = 24_000;
 /// Heap positions whose disks' own records are prefetched (positions 1..7: three heap levels,
 /// the next few events), and those whose cells and partner are prefetched too (1..3: the next
 /// event is one of them unless the events just scheduled come first).
 const PREFETCH_NEAR: usize = 7;
 const PREFETCH_NEXT: usize = 3;
-
-/// Whether the 4-wide pair check can run here.
-fn simd_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        lean::avx::available()
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
 
 /// Ask for the cache line holding `p` (a hint: any address is allowed, none is read).
 #[inline(always)]
@@ -297,9 +286,6 @@ pub struct Engine {
     ext: Vec<u32>,
     /// Prefetch the next events' data ([`Engine::prefetch_upcoming`]).
     prefetch: bool,
-    /// The lean scan checks four partners at a time on AVX2 (where the processor has it;
-    /// the same results bit for bit, see [`lean::avx`]).
-    avx2: bool,
     /// Processed events between renumberings (`u64::MAX`: never), and the next one.
     renumber_period: u64,
     next_renumber: u64,
@@ -405,7 +391,6 @@ impl Engine {
             hot: huge::filled(n, Hot::default()),
             ext: huge::collected(n, 0..n as u32),
             prefetch: search == NeighbourSearch::Cells && n >= PREFETCH_MIN_DISKS,
-            avx2: simd_available(),
             renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
                 RENUMBER_EVENTS_PER_DISK * n as u64
             } else {
@@ -475,12 +460,6 @@ impl Engine {
     /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it). Changes no event.
     pub fn set_prefetch(&mut self, on: bool) {
         self.prefetch = on && self.search == NeighbourSearch::Cells;
-    }
-
-    /// Use the 4-wide AVX2 pair check where the processor has it (`true`, the default) or
-    /// the SSE2 one (`false`). Changes no event (a test runs both).
-    pub fn set_simd(&mut self, on: bool) {
-        self.avx2 = on && simd_available();
     }
 
     /// The scene this engine runs.
@@ -788,7 +767,6 @@ impl Engine {
             h,
             hw: 0.5 * w,
             hh: 0.5 * h,
-            avx2: self.avx2,
         };
         let store = self.cells.raw();
         let (i, o, bt) = (i as u32, &self.origin[..], best.t);
@@ -1576,11 +1554,10 @@ mod tests {
 
     /// Renumbering the disks in cell order (here every few events, far more often than the
     /// default) changes no event and no sample: every digest equals the never-renumbered one.
-    /// The 4-wide pair check and the prefetching change only the work: on and off, the event
-    /// stream is the same bit for bit (periodic elastic disks, and the paper's scene with its
+    /// Prefetching changes only the work: on and off, the event stream is the same bit for bit (periodic elastic disks, and the paper's scene with its
     /// walls, piston and restitution law).
     #[test]
-    fn simd_and_prefetch_change_no_event() {
+    fn prefetch_changes_no_event() {
         let scenes = [
             Scene::from_toml(
                 "seed = 9\n[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.6\n\
@@ -1597,25 +1574,19 @@ mod tests {
             )
             .unwrap(),
         ];
-        if !simd_available() {
-            eprintln!("no AVX2 here: only the prefetching is compared");
-        }
         for scene in &scenes {
-            let run = |simd: bool, prefetch: bool| {
+            let run = |prefetch: bool| {
                 let mut e = Engine::new(scene).unwrap();
-                e.set_simd(simd);
                 e.set_prefetch(prefetch);
                 let mut d = Digest::default();
                 e.run(scene.duration, &mut d).unwrap();
                 e.finish(&mut d);
                 d
             };
-            let plain = run(false, false);
+            let plain = run(false);
             assert!(plain.collisions > 5000, "only {}", plain.collisions);
-            for (simd, prefetch) in [(true, false), (false, true), (true, true)] {
-                let d = run(simd, prefetch);
-                assert_eq!((d.hash, d.collisions), (plain.hash, plain.collisions));
-            }
+            let d = run(true);
+            assert_eq!((d.hash, d.collisions), (plain.hash, plain.collisions));
         }
     }
 
