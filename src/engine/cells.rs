@@ -183,6 +183,12 @@ impl Cells {
         self.cell_of[i as usize]
     }
 
+    /// The slot particle `i` holds in its cell.
+    #[inline(always)]
+    pub fn slot_of(&self, i: u32) -> usize {
+        self.slot_of[i as usize] as usize
+    }
+
     /// The raw store for the hot loop: (members, counts, capacity); cell `c` lists
     /// `members[c·cap .. c·cap + counts[c]]`.
     #[inline(always)]

@@ -175,8 +175,9 @@ const GATHER_CELLS: usize = 9;
 /// order (cell order, then slot order), into one list (each cell's 4 slots are copied whole and
 /// the list grows by the cell's count), then checked in one loop. Which cells are empty and
 /// how many members each holds are coin flips a branch predictor loses (they were ~15
-/// mispredictions a collision). `self_cell`: the position in `cells` of disk `i`'s own cell,
-/// whose copy leaves `i` out (the later slots move down one, keeping the order).
+/// mispredictions a collision). `own`: the position in `cells` of disk `i`'s own cell and
+/// `i`'s slot there; that cell's copy leaves `i` out (the later slots move down one, keeping
+/// the order).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn scan_gathered<const PY: bool>(
@@ -184,14 +185,17 @@ pub(super) fn scan_gathered<const PY: bool>(
     i: u32,
     di: &Disk,
     cells: &[u32],
-    self_cell: Option<usize>,
+    own: Option<(usize, usize)>,
     (members, counts, cap): (&[u32], &[u8], usize),
     origin: &[Disk],
     mut bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
     assert!(cells.len() <= GATHER_CELLS);
-    let mut list = [0u32; 4 * GATHER_CELLS + 4];
+    // Only `list[..len]` is ever read, and every entry below `len` has been written: no
+    // initialisation (zeroing the 160 bytes cost 10 instructions a scan).
+    let mut list = std::mem::MaybeUninit::<[u32; 4 * GATHER_CELLS + 4]>::uninit();
+    let base = list.as_mut_ptr() as *mut u32;
     let mut len = 0usize;
     for (r, &c) in cells.iter().enumerate() {
         let c = c as usize;
@@ -200,32 +204,69 @@ pub(super) fn scan_gathered<const PY: bool>(
         // 4 slots after any real cell are readable too; `len ≤ 4·r` leaves room for 4 + 4.
         unsafe {
             let from = members.as_ptr().add(4 * c);
-            let to = list.as_mut_ptr().add(len);
+            let to = base.add(len);
             std::ptr::copy_nonoverlapping(from, to, 4);
             let n = *counts.get_unchecked(c) as usize;
-            if self_cell == Some(r) {
-                // Drop `i` (slot `s`): slots s+1.. move down to s.. (one copy, no branch on s).
-                let s = (0..4).fold(0usize, |acc, q| {
-                    acc + ((*from.add(q) != i) & (q == acc)) as usize
-                });
-                debug_assert!(s < n && *from.add(s) == i && 4 * c + 8 <= members.len());
-                std::ptr::copy_nonoverlapping(from.add(s + 1), to.add(s), 4);
-                len += n - 1;
-            } else {
-                len += n;
+            match own {
+                Some((at, s)) if at == r => {
+                    // Drop `i` (slot `s`): slots s+1.. move down to s.. (one copy).
+                    debug_assert!(s < n && *from.add(s) == i && 4 * c + 8 <= members.len());
+                    std::ptr::copy_nonoverlapping(from.add(s + 1), to.add(s), 4);
+                    len += n - 1;
+                }
+                _ => len += n,
             }
         }
     }
+    // SAFETY: the first `len` entries were written above.
+    let list = unsafe { std::slice::from_raw_parts(base as *const u32, len) };
     let mut bj = u32::MAX;
     #[cfg(target_arch = "x86_64")]
-    let pre = sse::Pre::new::<PY>(k, di);
-    for &j in &list[..len] {
+    {
+        // Partners two at a time, one per SSE2 lane (see `sse::Pair`), then an odd last one
+        // alone.
+        let pre = sse::Pre::new::<PY>(k, di);
+        let pair = sse::Pair::new::<PY>(k, di);
+        let mut js = list.chunks_exact(2);
+        for two in &mut js {
+            let (ja, jb) = (two[0], two[1]);
+            debug_assert!((ja as usize) < origin.len() && (jb as usize) < origin.len());
+            // SAFETY: members are disk indices.
+            let (da, db) = unsafe {
+                (
+                    origin.get_unchecked(ja as usize),
+                    origin.get_unchecked(jb as usize),
+                )
+            };
+            // Either pair straddling a periodic edge: both one by one (rare).
+            let (ta, tb) = pair
+                .contact2::<PY>(da, db)
+                .unwrap_or_else(|| (pre.contact::<PY>(k, da), pre.contact::<PY>(k, db)));
+            // In list order, strictly earlier: ties keep the first found.
+            if ta < bt {
+                bt = ta;
+                bj = ja;
+            }
+            if tb < bt {
+                bt = tb;
+                bj = jb;
+            }
+        }
+        if let &[j] = js.remainder() {
+            debug_assert!((j as usize) < origin.len());
+            // SAFETY: members are disk indices.
+            let t = pre.contact::<PY>(k, unsafe { origin.get_unchecked(j as usize) });
+            if t < bt {
+                bt = t;
+                bj = j;
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    for &j in list {
         debug_assert!((j as usize) < origin.len() && j != i);
         // SAFETY: members are disk indices.
         let dj = unsafe { origin.get_unchecked(j as usize) };
-        #[cfg(target_arch = "x86_64")]
-        let t = pre.contact::<PY>(k, dj);
-        #[cfg(not(target_arch = "x86_64"))]
         let t = k.contact::<PY>(di, dj);
         if t < bt {
             bt = t;
@@ -328,6 +369,107 @@ mod sse {
                 let meets = select(_mm_cmplt_sd(disc, zero), inf, t);
                 let hit = select(_mm_cmple_sd(c0, zero), overlapped, meets);
                 lo(select(_mm_cmplt_sd(b, zero), hit, inf))
+            }
+        }
+    }
+
+    /// The scanning disk and the box for two partners at once: every quantity splatted over
+    /// both lanes, lane k computing the pair with partner k. Each lane does
+    /// [`Lean::contact`]'s operations in the same order (IEEE per lane, no fused
+    /// multiply–add), so each lane is bit for bit the scalar result; partners side by side
+    /// instead of x and y side by side needs no horizontal sums and halves the instructions
+    /// per pair.
+    pub(super) struct Pair {
+        pix: __m128d,
+        piy: __m128d,
+        vix: __m128d,
+        viy: __m128d,
+        ti: __m128d,
+        now: __m128d,
+        sigma2: __m128d,
+        hw: __m128d,
+        hh: __m128d,
+    }
+
+    impl Pair {
+        #[inline(always)]
+        pub(super) fn new<const PY: bool>(k: &Lean, di: &Disk) -> Pair {
+            // SAFETY: SSE2.
+            unsafe {
+                Pair {
+                    pix: _mm_set1_pd(di.pos.x),
+                    piy: _mm_set1_pd(di.pos.y),
+                    vix: _mm_set1_pd(di.vel.x),
+                    viy: _mm_set1_pd(di.vel.y),
+                    ti: _mm_set1_pd(di.t),
+                    now: _mm_set1_pd(k.now),
+                    sigma2: _mm_set1_pd(k.sigma2),
+                    hw: _mm_set1_pd(k.hw),
+                    hh: _mm_set1_pd(if PY { k.hh } else { Real::INFINITY }),
+                }
+            }
+        }
+
+        /// `(k.contact::<PY>(di, a), k.contact::<PY>(di, b))` bit for bit, or `None` when
+        /// either pair straddles a periodic edge (its nearest image is not the stored one;
+        /// then [`Pre::contact`] takes both).
+        #[inline(always)]
+        pub(super) fn contact2<const PY: bool>(&self, a: &Disk, b: &Disk) -> Option<(Real, Real)> {
+            // SAFETY (all intrinsics): SSE2 is part of x86-64.
+            unsafe {
+                let (pa, pb) = (load(&a.pos), load(&b.pos));
+                let (va, vb) = (load(&a.vel), load(&b.vel));
+                let (pjx, pjy) = (_mm_unpacklo_pd(pa, pb), _mm_unpackhi_pd(pa, pb));
+                let (vjx, vjy) = (_mm_unpacklo_pd(va, vb), _mm_unpackhi_pd(va, vb));
+                let tj = _mm_loadh_pd(_mm_load_sd(&a.t), &b.t);
+                // `if tj > ti { tj } else { ti }` per lane (one `maxpd`).
+                let t0 = _mm_max_pd(tj, self.ti);
+                let dti = _mm_sub_pd(t0, self.ti);
+                let dtj = _mm_sub_pd(t0, tj);
+                // r = (p_i + v_i·dt_i) − (p_j + v_j·dt_j), v = v_i − v_j, per axis.
+                let rx = _mm_sub_pd(
+                    _mm_add_pd(self.pix, _mm_mul_pd(self.vix, dti)),
+                    _mm_add_pd(pjx, _mm_mul_pd(vjx, dtj)),
+                );
+                let ry = _mm_sub_pd(
+                    _mm_add_pd(self.piy, _mm_mul_pd(self.viy, dti)),
+                    _mm_add_pd(pjy, _mm_mul_pd(vjy, dtj)),
+                );
+                let vx = _mm_sub_pd(self.vix, vjx);
+                let vy = _mm_sub_pd(self.viy, vjy);
+                let s = _mm_sub_pd(self.now, t0);
+                let abs = _mm_castsi128_pd(_mm_set1_epi64x(i64::MAX));
+                let ex = _mm_and_pd(_mm_add_pd(rx, _mm_mul_pd(vx, s)), abs);
+                let mut out = _mm_cmpgt_pd(ex, self.hw);
+                if PY {
+                    let ey = _mm_and_pd(_mm_add_pd(ry, _mm_mul_pd(vy, s)), abs);
+                    out = _mm_or_pd(out, _mm_cmpgt_pd(ey, self.hh));
+                }
+                if _mm_movemask_pd(out) != 0 {
+                    return None;
+                }
+                let b = _mm_add_pd(_mm_mul_pd(rx, vx), _mm_mul_pd(ry, vy));
+                let c0 = _mm_sub_pd(
+                    _mm_add_pd(_mm_mul_pd(rx, rx), _mm_mul_pd(ry, ry)),
+                    self.sigma2,
+                );
+                let v2 = _mm_add_pd(_mm_mul_pd(vx, vx), _mm_mul_pd(vy, vy));
+                let disc = _mm_sub_pd(_mm_mul_pd(b, b), _mm_mul_pd(v2, c0));
+                let t = _mm_add_pd(t0, _mm_div_pd(c0, _mm_sub_pd(_mm_sqrt_pd(disc), b)));
+                // `max(now)` as `Pre::contact` does it (`maxsd` semantics per lane).
+                let t = _mm_max_pd(t, self.now);
+                let overlapped = _mm_max_pd(t0, self.now);
+                // b < 0 ? (c0 ≤ 0 ? overlapped : (disc < 0 ? ∞ : t)) : ∞, as bit masks:
+                // approaching and overlapped → overlapped; else approaching and meeting → t;
+                // else ∞.
+                let zero = _mm_setzero_pd();
+                let inf = _mm_set1_pd(Real::INFINITY);
+                let approach = _mm_cmplt_pd(b, zero);
+                let over = _mm_and_pd(approach, _mm_cmple_pd(c0, zero));
+                let meets = _mm_and_pd(approach, _mm_cmpnlt_pd(disc, zero));
+                let chosen = _mm_or_pd(_mm_and_pd(meets, t), _mm_andnot_pd(meets, inf));
+                let r = _mm_or_pd(_mm_and_pd(over, overlapped), _mm_andnot_pd(over, chosen));
+                Some((lo(r), hi(r)))
             }
         }
     }
@@ -459,5 +601,113 @@ mod tests {
             hits += want.is_finite() as u64;
         }
         assert!(hits > 100_000, "only {hits} contacts");
+    }
+
+    /// The gathered scan (partners two by two, an odd last one alone, `i` dropped from its
+    /// own cell by slot) finds exactly what a plain loop of `pair_contact` over the same
+    /// members in the same order finds: the same time bits and the same (first found) partner.
+    #[test]
+    fn gathered_scan_is_the_plain_scan() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut found = 0u64;
+        for case in 0..100_000u64 {
+            let py = case % 2 == 0;
+            let g = geometry(py);
+            let h = g.periodic_height.unwrap_or(0.12);
+            let sigma = g.diameter;
+            let now = rng.random::<Real>() * 0.01;
+            let disk = |rng: &mut ChaCha8Rng, near: Option<Vec2>| {
+                let pos = match near {
+                    Some(p) if rng.random_range(0..4) != 0 => {
+                        p + Vec2::new(
+                            (rng.random::<Real>() * 2.0 - 1.0) * 3.0 * sigma,
+                            (rng.random::<Real>() * 2.0 - 1.0) * 3.0 * sigma,
+                        )
+                    }
+                    _ => Vec2::new(coord(rng, g.width), coord(rng, h)),
+                };
+                Disk {
+                    pos,
+                    vel: Vec2::new(speed(rng), speed(rng)),
+                    t: now * rng.random::<Real>() * rng.random_range(0..2) as Real,
+                }
+            };
+            let di = disk(&mut rng, None);
+            // Up to 9 cells of up to 4 members each, then one empty cell; disk 0 is `i`.
+            let ncells = rng.random_range(1..=9);
+            let mut origin = vec![di];
+            let mut members = vec![u32::MAX; 4 * (ncells + 1)];
+            let mut counts = vec![0u8; ncells + 1];
+            let own_at = rng.random_range(0..ncells);
+            let mut own_slot = 0;
+            for c in 0..ncells {
+                let n = rng.random_range((c == own_at) as usize..=4);
+                let slot_i = rng.random_range(0..n.max(1));
+                for s in 0..n {
+                    members[4 * c + s] = if c == own_at && s == slot_i {
+                        own_slot = s;
+                        0
+                    } else {
+                        // Sometimes a tie: a copy of an earlier partner.
+                        let d = if origin.len() > 1 && rng.random_range(0..10) == 0 {
+                            origin[rng.random_range(1..origin.len())]
+                        } else {
+                            disk(&mut rng, Some(di.pos))
+                        };
+                        origin.push(d);
+                        (origin.len() - 1) as u32
+                    };
+                }
+                counts[c] = n as u8;
+            }
+            let lean = Lean {
+                now,
+                sigma2: sigma * sigma,
+                w: g.width,
+                h,
+                hw: 0.5 * g.width,
+                hh: 0.5 * h,
+            };
+            let cells: Vec<u32> = (0..ncells as u32).collect();
+            let bt0 = if rng.random_range(0..4) == 0 {
+                now + rng.random::<Real>() * 0.001
+            } else {
+                Real::INFINITY
+            };
+            let (mut want_t, mut want_j) = (bt0, u32::MAX);
+            for c in 0..ncells {
+                for &j in &members[4 * c..4 * c + counts[c] as usize] {
+                    if j == 0 {
+                        continue;
+                    }
+                    let t = pair_contact(
+                        &g,
+                        Images::Nearest,
+                        &di,
+                        &origin[j as usize],
+                        sigma * sigma,
+                        now,
+                    )
+                    .unwrap_or(Real::INFINITY);
+                    if t < want_t {
+                        (want_t, want_j) = (t, j);
+                    }
+                }
+            }
+            let store = (&members[..], &counts[..], 4);
+            let own = Some((own_at, own_slot));
+            let got = if py {
+                scan_gathered::<true>(&lean, 0, &di, &cells, own, store, &origin, bt0)
+            } else {
+                scan_gathered::<false>(&lean, 0, &di, &cells, own, store, &origin, bt0)
+            };
+            assert_eq!(
+                (got.0.to_bits(), got.1),
+                (want_t.to_bits(), want_j),
+                "case {case}"
+            );
+            found += (want_j != u32::MAX) as u64;
+        }
+        assert!(found > 10_000, "only {found} partners found");
     }
 }

@@ -673,7 +673,7 @@ impl Engine {
         i: usize,
         di: &Disk,
         cells: &[u32],
-        self_cell: Option<usize>,
+        own: Option<usize>,
         best: Pending,
     ) -> Pending {
         let w = self.state.geometry.width;
@@ -688,11 +688,11 @@ impl Engine {
         };
         let store = self.cells.raw();
         let (i, o, bt) = (i as u32, &self.origin[..], best.t);
+        // Disk i's own cell (at `own` in `cells`) and its slot there.
+        let own = own.map(|at| (at, self.cells.slot_of(i)));
         let (bt, bj) = match (store.2 == 4, self.cells.periodic_y) {
-            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, self_cell, store, o, bt),
-            (true, false) => {
-                lean::scan_gathered::<false>(&k, i, di, cells, self_cell, store, o, bt)
-            }
+            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, own, store, o, bt),
+            (true, false) => lean::scan_gathered::<false>(&k, i, di, cells, own, store, o, bt),
             (false, true) => lean::scan::<true>(&k, i, di, cells, store, o, bt),
             (false, false) => lean::scan::<false>(&k, i, di, cells, store, o, bt),
         };
