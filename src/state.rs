@@ -112,6 +112,14 @@ impl State {
     #[inline]
     pub fn advance(&mut self, i: usize, t: Real) -> (i32, i32) {
         let (p, v) = self.at(i, t);
+        self.place(i, t, p, v)
+    }
+
+    /// The second half of [`State::advance`]: store `(p, v) = self.at(i, t)` (computed by the
+    /// caller, who needed it anyway) wrapped into the box, with local time `t`. Returns the
+    /// number of box widths and heights the wrap removed.
+    #[inline(always)]
+    pub fn place(&mut self, i: usize, t: Real, p: Vec2, v: Vec2) -> (i32, i32) {
         let w = self.geometry.width;
         let x = wrap(p.x, w);
         let kx = if x == p.x {

@@ -127,14 +127,21 @@ impl Cells {
         self.cell_of[i as usize] = u32::MAX;
     }
 
-    /// Move particle `i` to cell `c`.
-    #[inline]
+    /// Move particle `i` to cell `c`. Inlined check, out-of-line move: after a collision the
+    /// disk is nearly always still in the cell its crossings kept up to date.
+    #[inline(always)]
     pub fn relocate(&mut self, i: u32, c: u32) -> Result<(), CellOverflow> {
         if self.cell_of[i as usize] != c {
-            self.remove(i);
-            self.insert(i, c)?;
+            self.move_to(i, c)
+        } else {
+            Ok(())
         }
-        Ok(())
+    }
+
+    #[inline(never)]
+    fn move_to(&mut self, i: u32, c: u32) -> Result<(), CellOverflow> {
+        self.remove(i);
+        self.insert(i, c)
     }
 
     /// Rename the particles: particle `old` becomes `new_of_old[old]`. Every cell keeps its

@@ -231,6 +231,28 @@ fn pick(c: bool, a: Real, b: Real) -> Real {
     }
 }
 
+/// `t.max(now)` for a `t` that is not NaN, in one `maxsd` (`f64::max` adds a NaN fix-up):
+/// `now` if it is greater, else `t`, which is `f64::max` for every pair of non-NaN numbers
+/// (times are never −0: they come from the queue's keys, which are +0 at zero).
+/// An SSE2 `maxsd`, not `if`: the compiler makes a select of floats a branch (see [`pick`]).
+#[inline(always)]
+fn later(t: Real, now: Real) -> Real {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64. `maxsd a, b` is `a > b ? a : b`.
+        unsafe { _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(now), _mm_set_sd(t))) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        if now > t {
+            now
+        } else {
+            t
+        }
+    }
+}
+
 /// [`pick`] for small integers (a conditional move).
 #[inline(always)]
 fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
@@ -252,6 +274,9 @@ pub struct Engine {
     /// Cells search, gravity 0 and `Images::Nearest`: predictions use the lean pair check
     /// ([`lean::Lean`]), bit for bit `pair_contact`.
     lean: bool,
+    /// Cells search and gravity 0: crossings are [`Engine::predict_crossing_straight`]
+    /// (inlined into [`Engine::schedule`]; the general case stays a call).
+    straight: bool,
     /// Per disk: counter, cell coordinates, pending kind and candidate, in one 32-byte record
     /// (one cache line touched per disk instead of five arrays; see [`Hot`]).
     hot: Vec<Hot>,
@@ -361,6 +386,7 @@ impl Engine {
             lean: search == NeighbourSearch::Cells
                 && images == Images::Nearest
                 && scene.gravity == 0.0,
+            straight: search == NeighbourSearch::Cells && scene.gravity == 0.0,
             hot: vec![Hot::default(); n],
             ext: (0..n as u32).collect(),
             renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
@@ -795,7 +821,11 @@ impl Engine {
     /// Schedule the earlier of `candidate` and the next cell crossing.
     #[inline(always)]
     fn schedule(&mut self, i: usize, candidate: Pending) {
-        let (tc, kc) = self.predict_crossing(i);
+        let (tc, kc) = if self.straight {
+            self.predict_crossing_straight(i)
+        } else {
+            self.predict_crossing(i)
+        };
         let (t, kind) = if tc < candidate.t {
             (tc, kc)
         } else {
@@ -863,7 +893,9 @@ impl Engine {
 
     /// [`Engine::predict_crossing`] without gravity, with selects instead of branches (the
     /// signs of a velocity are coin flips a branch predictor loses): the same expressions, so
-    /// the same times bit for bit.
+    /// the same times bit for bit. `.max(now)` is [`later`] (one `maxsd`; `f64::max` adds a
+    /// NaN fix-up of five instructions, and a NaN time here belongs to an axis the disk does
+    /// not move along, which the selects discard).
     #[inline(always)]
     fn predict_crossing_straight(&self, i: usize) -> (Real, u8) {
         let now = self.now;
@@ -877,7 +909,7 @@ impl Engine {
         let right = v.x > 0.0;
         let moves_x = right | (v.x < 0.0);
         let bx = (cx + right as i32) as Real * c.cw;
-        let tx = (ti + (bx - p.x) / v.x).max(now);
+        let tx = later(ti + (bx - p.x) / v.x, now);
         let tx = pick(moves_x, tx, Real::INFINITY);
         let kx = pick_u8(moves_x, pick_u8(right, K_XP, K_XM), K_NONE);
         let up = c.periodic_y | (cy + 1 < c.ny);
@@ -888,7 +920,7 @@ impl Engine {
         // `&` and `|`, not `&&` and `||`: no short-circuit branches.
         let moves_y = (rising & up) | ((v.y < 0.0) & down);
         let by = pick(rising, y_hi, y_lo);
-        let ty = (ti + (by - p.y) / v.y).max(now);
+        let ty = later(ti + (by - p.y) / v.y, now);
         let ky = pick_u8(rising, K_YP, K_YM);
         let take_y = moves_y & (ty < tx);
         (pick(take_y, ty, tx), pick_u8(take_y, ky, kx))
@@ -977,26 +1009,32 @@ impl Engine {
                     self.predict(i);
                     return Ok(Flow::Continue);
                 }
-                // Re-check before running it: the pair must be approaching at t. A prediction
-                // is exact, so this only fails through round-off at grazing contacts; the
-                // prediction is then simply remade (and a receding pair never collides).
-                let (ei, ej) = (self.ext[i], self.ext[j]);
-                let (pi, vi) = self.state.at(ei as usize, t);
-                let (pj, vj) = self.state.at(ej as usize, t);
-                let d = self.state.geometry.separation(pi, pj);
-                if d.dot(&(vi - vj)) >= 0.0 {
-                    self.stats.rejected += 1;
-                    self.predict(i);
-                    return Ok(Flow::Continue);
-                }
                 // Report the pair in a canonical order (lower id first): which of the two
                 // disks held the event depends on when each was last predicted, which depends
                 // on the neighbour search (a far candidate going stale in the all-pairs search
                 // re-predicts a disk that the cell search leaves alone). The resolution is
                 // symmetric bit for bit (swapping the disks negates d and n exactly), so only
                 // the report changes.
-                let (a, b) = if ei < ej { (i, j) } else { (j, i) };
-                let c = self.collide_disks(a, b, t)?;
+                let (a, b) = if self.ext[i] < self.ext[j] {
+                    (i, j)
+                } else {
+                    (j, i)
+                };
+                // Re-check before running it: the pair must be approaching at t. A prediction
+                // is exact, so this only fails through round-off at grazing contacts; the
+                // prediction is then simply remade (and a receding pair never collides). The
+                // check is symmetric bit for bit too (d and v both negate exactly), so it is
+                // made in the reported order, and its states at t are the collision's.
+                let (ea, eb) = (self.ext[a] as usize, self.ext[b] as usize);
+                let fa = self.state.at(ea, t);
+                let fb = self.state.at(eb, t);
+                let d = self.state.geometry.separation(fa.0, fb.0);
+                if d.dot(&(fa.1 - fb.1)) >= 0.0 {
+                    self.stats.rejected += 1;
+                    self.predict(i);
+                    return Ok(Flow::Continue);
+                }
+                let c = self.collide_disks(a, b, t, fa, fb)?;
                 self.predict(i);
                 self.predict(j);
                 Ok(sink.collision(&c))
@@ -1063,8 +1101,15 @@ impl Engine {
     /// Advance disk `i` to `t` with the canonical update.
     #[inline]
     fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
+        let (p, v) = self.state.at(self.ext[i] as usize, t);
+        self.commit_at(i, t, p, v)
+    }
+
+    /// [`Engine::commit`] given `(p, v) = state.at(ext[i], t)`.
+    #[inline(always)]
+    fn commit_at(&mut self, i: usize, t: Real, p: Vec2, v: Vec2) -> Result<(), EngineError> {
         let e = self.ext[i] as usize;
-        self.state.advance(e, t);
+        self.state.place(e, t, p, v);
         let Disk { pos: p, vel: v, .. } = self.state.disks[e];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite {
@@ -1077,7 +1122,7 @@ impl Engine {
 
     /// After a collision changed disk `i`'s velocity: its new flight origin, and its cell from
     /// its (wrapped) position.
-    #[inline]
+    #[inline(always)]
     fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
         let d = self.state.disks[self.ext[i] as usize];
         self.origin[i] = d;
@@ -1106,10 +1151,19 @@ impl Engine {
         (self.law.coefficient(v), false)
     }
 
-    /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id).
-    fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
-        self.commit(i, t)?;
-        self.commit(j, t)?;
+    /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id), whose
+    /// positions and velocities at `t` (`state.at`) the caller computed for the re-check.
+    #[inline(always)]
+    fn collide_disks(
+        &mut self,
+        i: usize,
+        j: usize,
+        t: Real,
+        (pi, vi): (Vec2, Vec2),
+        (pj, vj): (Vec2, Vec2),
+    ) -> Result<Collision, EngineError> {
+        self.commit_at(i, t, pi, vi)?;
+        self.commit_at(j, t, pj, vj)?;
         let (ei, ej) = (self.ext[i] as usize, self.ext[j] as usize);
         let Disk {
             pos: pi, vel: vi, ..

@@ -55,6 +55,9 @@ const LOC_HEAP: u32 = u32::MAX;
 const LOC_OVERFLOW: u32 = u32::MAX - 1;
 const LOC_NEVER: u32 = u32::MAX - 2;
 
+/// Where bucket indices saturate (2⁶², exact in f64 and in i64).
+const BUCKET_MAX: f64 = (1u64 << 62) as f64;
+
 /// Target mean number of events per bucket popped; the width is re-tuned towards it.
 const TARGET_PER_BUCKET: f64 = 4.0;
 
@@ -103,10 +106,24 @@ pub struct EventQueue {
 }
 
 impl EventQueue {
-    /// Absolute bucket index of a time key (+∞ and huge times saturate).
+    /// Absolute bucket index of a time key (+∞ and huge times saturate at [`BUCKET_MAX`], far
+    /// beyond any window: `tune` and `retune` keep the current bucket below 10¹⁵). Monotone in
+    /// the key, which is all the order needs. Clamped first, then converted with one
+    /// `cvttsd2si`: a saturating `as u64` is a dozen instructions, on every file.
     #[inline(always)]
     fn bucket(&self, key: u64) -> u64 {
-        (Real::from_bits(key) * self.inv_w) as u64
+        let b = Real::from_bits(key) * self.inv_w;
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE2 is part of x86-64. `minsd` gives BUCKET_MAX for b ≥ BUCKET_MAX (and
+            // NaN, which no time is); a time is never negative, so the result is in range.
+            unsafe { _mm_cvttsd_si64(_mm_min_sd(_mm_set_sd(b), _mm_set_sd(BUCKET_MAX))) as u64 }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            b.min(BUCKET_MAX) as u64
+        }
     }
 
     #[inline(always)]
@@ -382,7 +399,10 @@ impl EventQueue {
 
 impl Calendar for EventQueue {
     fn with_len(n: usize) -> Self {
-        let nb = n.next_power_of_two().max(64);
+        // Twice as many buckets as particles: the window then reaches ~8 mean event horizons
+        // ahead (with as many buckets as particles, a quarter of all sets went to the
+        // overflow list, and came back out of it at every revolution).
+        let nb = (2 * n).next_power_of_two().max(64);
         let mut q = EventQueue {
             node: vec![
                 Node {
