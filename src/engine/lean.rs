@@ -188,7 +188,7 @@ pub(super) fn scan_gathered<const PY: bool>(
     own: Option<(usize, usize)>,
     (members, counts, cap): (&[u32], &[u8], usize),
     origin: &[Disk],
-    mut bt: Real,
+    bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
     assert!(cells.len() <= GATHER_CELLS);
@@ -220,6 +220,72 @@ pub(super) fn scan_gathered<const PY: bool>(
     }
     // SAFETY: the first `len` entries were written above.
     let list = unsafe { std::slice::from_raw_parts(base as *const u32, len) };
+    check_list::<PY>(k, i, di, list, origin, bt)
+}
+
+/// [`scan_gathered`] for a full 3×3 block away from every edge: three runs of three adjacent
+/// cells, run `r` starting at cell `rows[r]`, disk `i` at slot `own_slot` of the centre cell.
+/// The same list in the same order as `scan_gathered` over the nine cells (the test below
+/// compares them), gathered with constant offsets from one pointer per run instead of nine
+/// cell indices.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn scan_block<const PY: bool>(
+    k: &Lean,
+    i: u32,
+    di: &Disk,
+    rows: [u32; 3],
+    own_slot: usize,
+    (members, counts, cap): (&[u32], &[u8], usize),
+    origin: &[Disk],
+    bt: Real,
+) -> (Real, u32) {
+    debug_assert_eq!(cap, 4);
+    let mut list = std::mem::MaybeUninit::<[u32; 4 * GATHER_CELLS + 4]>::uninit();
+    let base = list.as_mut_ptr() as *mut u32;
+    let mut len = 0usize;
+    for (r, &row) in rows.iter().enumerate() {
+        let row = row as usize;
+        debug_assert!(row + 3 <= counts.len() && 4 * row + 12 <= members.len());
+        // SAFETY: cells `row..row + 3` are cells of the store (the engine passes the runs of
+        // an interior block), so the centre cell's next 4 slots are readable too; `len ≤
+        // 4·(3r + q)` leaves room for 4 + 4 in the list.
+        unsafe {
+            let from = members.as_ptr().add(4 * row);
+            let n = counts.as_ptr().add(row);
+            for q in 0..3 {
+                let to = base.add(len);
+                let from = from.add(4 * q);
+                std::ptr::copy_nonoverlapping(from, to, 4);
+                let n = *n.add(q) as usize;
+                if r == 1 && q == 1 {
+                    // Drop `i`, as `scan_gathered` does.
+                    let s = own_slot;
+                    debug_assert!(s < n && *from.add(s) == i);
+                    std::ptr::copy_nonoverlapping(from.add(s + 1), to.add(s), 4);
+                    len += n - 1;
+                } else {
+                    len += n;
+                }
+            }
+        }
+    }
+    // SAFETY: the first `len` entries were written above.
+    let list = unsafe { std::slice::from_raw_parts(base as *const u32, len) };
+    check_list::<PY>(k, i, di, list, origin, bt)
+}
+
+/// The pair loop of the gathered scans: the earliest contact of `di` with the disks of `list`
+/// that beats `bt` (strictly; ties keep the first found).
+#[inline(always)]
+fn check_list<const PY: bool>(
+    k: &Lean,
+    i: u32,
+    di: &Disk,
+    list: &[u32],
+    origin: &[Disk],
+    mut bt: Real,
+) -> (Real, u32) {
     let mut bj = u32::MAX;
     #[cfg(target_arch = "x86_64")]
     {
@@ -231,6 +297,7 @@ pub(super) fn scan_gathered<const PY: bool>(
         for two in &mut js {
             let (ja, jb) = (two[0], two[1]);
             debug_assert!((ja as usize) < origin.len() && (jb as usize) < origin.len());
+            debug_assert!(ja != i && jb != i);
             // SAFETY: members are disk indices.
             let (da, db) = unsafe {
                 (
@@ -609,7 +676,7 @@ mod tests {
     #[test]
     fn gathered_scan_is_the_plain_scan() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let mut found = 0u64;
+        let (mut found, mut blocks) = (0u64, 0u64);
         for case in 0..100_000u64 {
             let py = case % 2 == 0;
             let g = geometry(py);
@@ -638,7 +705,12 @@ mod tests {
             let mut origin = vec![di];
             let mut members = vec![u32::MAX; 4 * (ncells + 1)];
             let mut counts = vec![0u8; ncells + 1];
-            let own_at = rng.random_range(0..ncells);
+            // Nine cells: the centre one is `i`'s, so `scan_block` can take them too.
+            let own_at = if ncells == 9 {
+                4
+            } else {
+                rng.random_range(0..ncells)
+            };
             let mut own_slot = 0;
             for c in 0..ncells {
                 let n = rng.random_range((c == own_at) as usize..=4);
@@ -706,8 +778,19 @@ mod tests {
                 (want_t.to_bits(), want_j),
                 "case {case}"
             );
+            if ncells == 9 {
+                let rows = [0, 3, 6];
+                let block = if py {
+                    scan_block::<true>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
+                } else {
+                    scan_block::<false>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
+                };
+                assert_eq!((block.0.to_bits(), block.1), (got.0.to_bits(), got.1));
+                blocks += 1;
+            }
             found += (want_j != u32::MAX) as u64;
         }
         assert!(found > 10_000, "only {found} partners found");
+        assert!(blocks > 5_000, "only {blocks} full blocks");
     }
 }

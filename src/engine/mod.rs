@@ -691,6 +691,47 @@ impl Engine {
         out
     }
 
+    /// The invariants of a lean pair check now.
+    #[inline(always)]
+    fn lean_params(&self) -> lean::Lean {
+        let w = self.state.geometry.width;
+        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
+        lean::Lean {
+            now: self.now,
+            sigma2: self.sigma2,
+            w,
+            h,
+            hw: 0.5 * w,
+            hh: 0.5 * h,
+        }
+    }
+
+    /// [`Engine::scan_lean`] over the full block of an interior cell (away from every edge, a
+    /// store of 4 slots a cell), given as three runs of three adjacent cells starting at
+    /// `rows`; disk `i` is in the centre cell.
+    #[inline(always)]
+    fn scan_lean_block(&self, i: usize, di: &Disk, rows: [u32; 3], best: Pending) -> Pending {
+        let k = self.lean_params();
+        let store = self.cells.raw();
+        let own = self.cells.slot_of(i as u32);
+        let (i, o, bt) = (i as u32, &self.origin[..], best.t);
+        let (bt, bj) = if self.cells.periodic_y {
+            lean::scan_block::<true>(&k, i, di, rows, own, store, o, bt)
+        } else {
+            lean::scan_block::<false>(&k, i, di, rows, own, store, o, bt)
+        };
+        if bt < best.t {
+            Pending {
+                t: bt,
+                kind: K_DISK,
+                partner: bj,
+                pcount: 0,
+            }
+        } else {
+            best
+        }
+    }
+
     /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
     /// first found, as the generic scan does).
     #[inline(always)]
@@ -702,16 +743,7 @@ impl Engine {
         own: Option<usize>,
         best: Pending,
     ) -> Pending {
-        let w = self.state.geometry.width;
-        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
-        let k = lean::Lean {
-            now: self.now,
-            sigma2: self.sigma2,
-            w,
-            h,
-            hw: 0.5 * w,
-            hh: 0.5 * h,
-        };
+        let k = self.lean_params();
         let store = self.cells.raw();
         let (i, o, bt) = (i as u32, &self.origin[..], best.t);
         // Disk i's own cell (at `own` in `cells`) and its slot there.
@@ -742,9 +774,18 @@ impl Engine {
         let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells if self.lean => {
-                let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
-                // Disk i's own cell is the block's centre.
-                best = self.scan_lean(i, &di, &cells, Some(4), best);
+                let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
+                let (nx, ny) = (self.cells.nx, self.cells.ny);
+                if cx >= 1 && cx + 1 < nx && cy >= 1 && cy + 1 < ny && self.cells.cap == 4 {
+                    // Away from every edge (most disks): three runs of adjacent cells.
+                    let c = (cy * nx + cx) as u32;
+                    let rows = [c - nx as u32 - 1, c - 1, c + nx as u32 - 1];
+                    best = self.scan_lean_block(i, &di, rows, best);
+                } else {
+                    let cells = self.block_cells(cx, cy);
+                    // Disk i's own cell is the block's centre.
+                    best = self.scan_lean(i, &di, &cells, Some(4), best);
+                }
             }
             NeighbourSearch::Cells => {
                 let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
