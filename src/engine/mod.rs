@@ -232,6 +232,28 @@ fn pick(c: bool, a: Real, b: Real) -> Real {
     }
 }
 
+/// `t.max(now)` for a `t` that is not NaN, in one `maxsd` (`f64::max` adds a NaN fix-up):
+/// `now` if it is greater, else `t`, which is `f64::max` for every pair of non-NaN numbers
+/// (times are never −0: they come from the queue's keys, which are +0 at zero).
+/// An SSE2 `maxsd`, not `if`: the compiler makes a select of floats a branch (see [`pick`]).
+#[inline(always)]
+fn later(t: Real, now: Real) -> Real {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64. `maxsd a, b` is `a > b ? a : b`.
+        unsafe { _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(now), _mm_set_sd(t))) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        if now > t {
+            now
+        } else {
+            t
+        }
+    }
+}
+
 /// [`pick`] for small integers (a conditional move).
 #[inline(always)]
 fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
@@ -276,6 +298,9 @@ pub struct Engine {
     /// Cells search, gravity 0 and `Images::Nearest`: predictions use the lean pair check
     /// ([`lean::Lean`]), bit for bit `pair_contact`.
     lean: bool,
+    /// Cells search and gravity 0: crossings are [`Engine::predict_crossing_straight`]
+    /// (inlined into [`Engine::schedule`]; the general case stays a call).
+    straight: bool,
     /// Per disk: counter, cell coordinates, pending kind and candidate, in one 32-byte record
     /// (one cache line touched per disk instead of five arrays; see [`Hot`]).
     hot: Vec<Hot>,
@@ -388,6 +413,7 @@ impl Engine {
             lean: search == NeighbourSearch::Cells
                 && images == Images::Nearest
                 && scene.gravity == 0.0,
+            straight: search == NeighbourSearch::Cells && scene.gravity == 0.0,
             hot: huge::filled(n, Hot::default()),
             ext: huge::collected(n, 0..n as u32),
             prefetch: search == NeighbourSearch::Cells && n >= PREFETCH_MIN_DISKS,
@@ -747,6 +773,47 @@ impl Engine {
         out
     }
 
+    /// The invariants of a lean pair check now.
+    #[inline(always)]
+    fn lean_params(&self) -> lean::Lean {
+        let w = self.state.geometry.width;
+        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
+        lean::Lean {
+            now: self.now,
+            sigma2: self.sigma2,
+            w,
+            h,
+            hw: 0.5 * w,
+            hh: 0.5 * h,
+        }
+    }
+
+    /// [`Engine::scan_lean`] over the full block of an interior cell (away from every edge, a
+    /// store of 4 slots a cell), given as three runs of three adjacent cells starting at
+    /// `rows`; disk `i` is in the centre cell.
+    #[inline(always)]
+    fn scan_lean_block(&self, i: usize, di: &Disk, rows: [u32; 3], best: Pending) -> Pending {
+        let k = self.lean_params();
+        let store = self.cells.raw();
+        let own = self.cells.slot_of(i as u32);
+        let (i, o, bt) = (i as u32, &self.origin[..], best.t);
+        let (bt, bj) = if self.cells.periodic_y {
+            lean::scan_block::<true>(&k, i, di, rows, own, store, o, bt)
+        } else {
+            lean::scan_block::<false>(&k, i, di, rows, own, store, o, bt)
+        };
+        if bt < best.t {
+            Pending {
+                t: bt,
+                kind: K_DISK,
+                partner: bj,
+                pcount: 0,
+            }
+        } else {
+            best
+        }
+    }
+
     /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
     /// first found, as the generic scan does).
     #[inline(always)]
@@ -755,26 +822,17 @@ impl Engine {
         i: usize,
         di: &Disk,
         cells: &[u32],
-        self_cell: Option<usize>,
+        own: Option<usize>,
         best: Pending,
     ) -> Pending {
-        let w = self.state.geometry.width;
-        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
-        let k = lean::Lean {
-            now: self.now,
-            sigma2: self.sigma2,
-            w,
-            h,
-            hw: 0.5 * w,
-            hh: 0.5 * h,
-        };
+        let k = self.lean_params();
         let store = self.cells.raw();
         let (i, o, bt) = (i as u32, &self.origin[..], best.t);
+        // Disk i's own cell (at `own` in `cells`) and its slot there.
+        let own = own.map(|at| (at, self.cells.slot_of(i)));
         let (bt, bj) = match (store.2 == 4, self.cells.periodic_y) {
-            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, self_cell, store, o, bt),
-            (true, false) => {
-                lean::scan_gathered::<false>(&k, i, di, cells, self_cell, store, o, bt)
-            }
+            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, own, store, o, bt),
+            (true, false) => lean::scan_gathered::<false>(&k, i, di, cells, own, store, o, bt),
             (false, true) => lean::scan::<true>(&k, i, di, cells, store, o, bt),
             (false, false) => lean::scan::<false>(&k, i, di, cells, store, o, bt),
         };
@@ -798,9 +856,18 @@ impl Engine {
         let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells if self.lean => {
-                let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
-                // Disk i's own cell is the block's centre.
-                best = self.scan_lean(i, &di, &cells, Some(4), best);
+                let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
+                let (nx, ny) = (self.cells.nx, self.cells.ny);
+                if cx >= 1 && cx + 1 < nx && cy >= 1 && cy + 1 < ny && self.cells.cap == 4 {
+                    // Away from every edge (most disks): three runs of adjacent cells.
+                    let c = (cy * nx + cx) as u32;
+                    let rows = [c - nx as u32 - 1, c - 1, c + nx as u32 - 1];
+                    best = self.scan_lean_block(i, &di, rows, best);
+                } else {
+                    let cells = self.block_cells(cx, cy);
+                    // Disk i's own cell is the block's centre.
+                    best = self.scan_lean(i, &di, &cells, Some(4), best);
+                }
             }
             NeighbourSearch::Cells => {
                 let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
@@ -877,7 +944,11 @@ impl Engine {
     /// Schedule the earlier of `candidate` and the next cell crossing.
     #[inline(always)]
     fn schedule(&mut self, i: usize, candidate: Pending) {
-        let (tc, kc) = self.predict_crossing(i);
+        let (tc, kc) = if self.straight {
+            self.predict_crossing_straight(i)
+        } else {
+            self.predict_crossing(i)
+        };
         let (t, kind) = if tc < candidate.t {
             (tc, kc)
         } else {
@@ -945,7 +1016,9 @@ impl Engine {
 
     /// [`Engine::predict_crossing`] without gravity, with selects instead of branches (the
     /// signs of a velocity are coin flips a branch predictor loses): the same expressions, so
-    /// the same times bit for bit.
+    /// the same times bit for bit. `.max(now)` is [`later`] (one `maxsd`; `f64::max` adds a
+    /// NaN fix-up of five instructions, and a NaN time here belongs to an axis the disk does
+    /// not move along, which the selects discard).
     #[inline(always)]
     fn predict_crossing_straight(&self, i: usize) -> (Real, u8) {
         let now = self.now;
@@ -959,7 +1032,7 @@ impl Engine {
         let right = v.x > 0.0;
         let moves_x = right | (v.x < 0.0);
         let bx = (cx + right as i32) as Real * c.cw;
-        let tx = (ti + (bx - p.x) / v.x).max(now);
+        let tx = later(ti + (bx - p.x) / v.x, now);
         let tx = pick(moves_x, tx, Real::INFINITY);
         let kx = pick_u8(moves_x, pick_u8(right, K_XP, K_XM), K_NONE);
         let up = c.periodic_y | (cy + 1 < c.ny);
@@ -970,7 +1043,7 @@ impl Engine {
         // `&` and `|`, not `&&` and `||`: no short-circuit branches.
         let moves_y = (rising & up) | ((v.y < 0.0) & down);
         let by = pick(rising, y_hi, y_lo);
-        let ty = (ti + (by - p.y) / v.y).max(now);
+        let ty = later(ti + (by - p.y) / v.y, now);
         let ky = pick_u8(rising, K_YP, K_YM);
         let take_y = moves_y & (ty < tx);
         (pick(take_y, ty, tx), pick_u8(take_y, ky, kx))
@@ -1059,26 +1132,32 @@ impl Engine {
                     self.predict(i);
                     return Ok(Flow::Continue);
                 }
-                // Re-check before running it: the pair must be approaching at t. A prediction
-                // is exact, so this only fails through round-off at grazing contacts; the
-                // prediction is then simply remade (and a receding pair never collides).
-                let (ei, ej) = (self.ext[i], self.ext[j]);
-                let (pi, vi) = self.state.at(ei as usize, t);
-                let (pj, vj) = self.state.at(ej as usize, t);
-                let d = self.state.geometry.separation(pi, pj);
-                if d.dot(&(vi - vj)) >= 0.0 {
-                    self.stats.rejected += 1;
-                    self.predict(i);
-                    return Ok(Flow::Continue);
-                }
                 // Report the pair in a canonical order (lower id first): which of the two
                 // disks held the event depends on when each was last predicted, which depends
                 // on the neighbour search (a far candidate going stale in the all-pairs search
                 // re-predicts a disk that the cell search leaves alone). The resolution is
                 // symmetric bit for bit (swapping the disks negates d and n exactly), so only
                 // the report changes.
-                let (a, b) = if ei < ej { (i, j) } else { (j, i) };
-                let c = self.collide_disks(a, b, t)?;
+                let (a, b) = if self.ext[i] < self.ext[j] {
+                    (i, j)
+                } else {
+                    (j, i)
+                };
+                // Re-check before running it: the pair must be approaching at t. A prediction
+                // is exact, so this only fails through round-off at grazing contacts; the
+                // prediction is then simply remade (and a receding pair never collides). The
+                // check is symmetric bit for bit too (d and v both negate exactly), so it is
+                // made in the reported order, and its states at t are the collision's.
+                let (ea, eb) = (self.ext[a] as usize, self.ext[b] as usize);
+                let fa = self.state.at(ea, t);
+                let fb = self.state.at(eb, t);
+                let d = self.state.geometry.separation(fa.0, fb.0);
+                if d.dot(&(fa.1 - fb.1)) >= 0.0 {
+                    self.stats.rejected += 1;
+                    self.predict(i);
+                    return Ok(Flow::Continue);
+                }
+                let c = self.collide_disks(a, b, t, fa, fb)?;
                 self.predict(i);
                 self.predict(j);
                 Ok(sink.collision(&c))
@@ -1145,8 +1224,15 @@ impl Engine {
     /// Advance disk `i` to `t` with the canonical update.
     #[inline]
     fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
+        let (p, v) = self.state.at(self.ext[i] as usize, t);
+        self.commit_at(i, t, p, v)
+    }
+
+    /// [`Engine::commit`] given `(p, v) = state.at(ext[i], t)`.
+    #[inline(always)]
+    fn commit_at(&mut self, i: usize, t: Real, p: Vec2, v: Vec2) -> Result<(), EngineError> {
         let e = self.ext[i] as usize;
-        self.state.advance(e, t);
+        self.state.place(e, t, p, v);
         let Disk { pos: p, vel: v, .. } = self.state.disks[e];
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite {
@@ -1159,7 +1245,7 @@ impl Engine {
 
     /// After a collision changed disk `i`'s velocity: its new flight origin, and its cell from
     /// its (wrapped) position.
-    #[inline]
+    #[inline(always)]
     fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
         let d = self.state.disks[self.ext[i] as usize];
         self.origin[i] = d;
@@ -1188,10 +1274,19 @@ impl Engine {
         (self.law.coefficient(v), false)
     }
 
-    /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id).
-    fn collide_disks(&mut self, i: usize, j: usize, t: Real) -> Result<Collision, EngineError> {
-        self.commit(i, t)?;
-        self.commit(j, t)?;
+    /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id), whose
+    /// positions and velocities at `t` (`state.at`) the caller computed for the re-check.
+    #[inline(always)]
+    fn collide_disks(
+        &mut self,
+        i: usize,
+        j: usize,
+        t: Real,
+        (pi, vi): (Vec2, Vec2),
+        (pj, vj): (Vec2, Vec2),
+    ) -> Result<Collision, EngineError> {
+        self.commit_at(i, t, pi, vi)?;
+        self.commit_at(j, t, pj, vj)?;
         let (ei, ej) = (self.ext[i] as usize, self.ext[j] as usize);
         let Disk {
             pos: pi, vel: vi, ..
