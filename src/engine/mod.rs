@@ -18,7 +18,13 @@
 //!   origins are never touched by samples;
 //! - a disk–disk collision is reported with the lower id first, whichever disk held the event;
 //! - disk–piston contacts are roots of quadratics, solved piece by parabola piece
-//!   ([`crate::drive`]); all roots use [`first_contact`].
+//!   ([`crate::drive`]); all roots use [`first_contact`];
+//! - memory, which decides the speed once N outgrows the caches: disks are renumbered in cell
+//!   order from time to time, so a block's disks are adjacent in memory
+//!   ([`Engine::renumber`]); the big arrays sit on transparent huge pages ([`huge`]); and
+//!   from `PREFETCH_MIN_DISKS` disks on, the next events' records, cells and partners are
+//!   requested an event ahead ([`Engine::prefetch_upcoming`]). None of these changes an event
+//!   (tests compare the streams with each switched off).
 
 pub mod cells;
 pub mod huge;
