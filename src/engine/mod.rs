@@ -23,8 +23,9 @@
 //!   order from time to time, so a block's disks are adjacent in memory
 //!   ([`Engine::renumber`]); the big arrays sit on transparent huge pages ([`huge`]); and
 //!   from `PREFETCH_MIN_DISKS` disks on, the next events' records, cells and partners are
-//!   requested an event ahead ([`Engine::prefetch_upcoming`]). None of these changes an event
-//!   (tests compare the streams with each switched off).
+//!   requested an event ahead ([`Engine::prefetch_upcoming`]). None of these changes an event:
+//!   page advice and prefetches are hints that change no value, and tests compare the event
+//!   streams with renumbering and prefetching on and off.
 
 pub mod cells;
 pub mod huge;
