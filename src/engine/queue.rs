@@ -12,6 +12,17 @@
 //! the bucket width only changes the work, never the order. It replaced an indexed 4-ary heap
 //! over all particles (O(log N) per update, ~25% of the run time at N = 4096 and growing with N).
 //!
+//! The lists are cheap in instructions but their natural code is branchy in data-dependent,
+//! unpredictable ways (is the particle first in its list? last? does the new time fall in the
+//! window or in the overflow list?): a couple of mispredictions (~15–20 cycles each) per set,
+//! more than the list work itself. So they are written without those branches: every list
+//! ends at a scratch record (`nil`, one past the particles), so "set the next particle's
+//! `prev`" needs no test; a particle's `prev` names the *slot* that links to it (the previous
+//! particle's `next`, or a list head, tagged by [`HEAD_TAG`]), and the store goes to an address
+//! chosen with a conditional move; the overflow list is simply one more head slot, chosen
+//! against the bucket's slot the same way. This costs one record (24 bytes) and one head, not
+//! a sentinel record per bucket (which would add ~50 bytes per particle).
+//!
 //! [`ReferenceQueue`] is the slow, obviously correct version (a linear scan) that the
 //! differential tests compare it against.
 
@@ -49,11 +60,13 @@ fn key_of(t: Real) -> u64 {
     (t + 0.0).to_bits()
 }
 
-const NIL: u32 = u32::MAX;
-/// `loc` of a particle in the current-bucket heap, in the overflow list, or at +∞.
+/// `loc` of a particle in the current-bucket heap or at +∞ (a particle in a list has the
+/// list's slot in `head` as its `loc`: a bucket slot, or `nb` for the overflow list).
 const LOC_HEAP: u32 = u32::MAX;
-const LOC_OVERFLOW: u32 = u32::MAX - 1;
-const LOC_NEVER: u32 = u32::MAX - 2;
+const LOC_NEVER: u32 = u32::MAX - 1;
+/// A `prev` with this bit set names a list head (`head[prev & !HEAD_TAG]`), otherwise the
+/// previous particle: either way the `u32` slot that holds the link to this particle.
+const HEAD_TAG: u32 = 1 << 31;
 
 /// Where bucket indices saturate (2⁶², exact in f64 and in i64).
 const BUCKET_MAX: f64 = (1u64 << 62) as f64;
@@ -68,8 +81,10 @@ const TARGET_PER_BUCKET: f64 = 4.0;
 #[derive(Debug, Clone, Copy)]
 struct Node {
     key: u64,
+    /// In a list: the next particle (the scratch node `nil` at the end).
     next: u32,
-    /// In a list: the previous particle (`NIL` at the head). In the heap: the heap slot.
+    /// In a list: the slot that links to this particle (the previous particle, or
+    /// `HEAD_TAG | s` for `head[s]`). In the heap: the heap slot.
     prev: u32,
     loc: u32,
     /// The particle's external id: ties in time are broken by it (see [`EventQueue::renumber`]).
@@ -83,12 +98,14 @@ type Entry = (u64, u32, u32);
 /// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
 pub struct EventQueue {
+    /// The particles' records, then one scratch record (index `nil`, = the number of
+    /// particles) that ends every list: its `prev` is written (never read) by the branch-free
+    /// list operations.
     node: Vec<Node>,
-    /// First particle of each bucket's list.
+    /// First particle of each bucket's list (slots `0..nb`), then of the overflow list
+    /// (slot `nb`); `nil` for an empty list.
     head: Vec<u32>,
-    overflow: u32,
-    /// Particles at +∞ (never popped unless nothing else is left).
-    never: usize,
+    nil: u32,
     /// Current bucket's events, a binary min-heap of (key, external id, particle).
     heap: Vec<Entry>,
     /// Absolute index of the current bucket, and the end of the calendar's window (events with
@@ -189,46 +206,63 @@ impl EventQueue {
         }
     }
 
-    /// Push particle `i` on the list starting at `*head`.
+    /// Slot of the overflow list in `head`.
     #[inline(always)]
-    fn list_push(node: &mut [Node], head: &mut u32, i: u32) {
-        let h = *head;
-        node[i as usize].next = h;
-        node[i as usize].prev = NIL;
-        if h != NIL {
-            node[h as usize].prev = i;
-        }
-        *head = i;
+    fn overflow_slot(&self) -> u32 {
+        (self.head.len() - 1) as u32
+    }
+
+    /// Push particle `i` on list `s` (a slot of `head`). No branch: an empty list's head is
+    /// `nil`, whose `prev` is scratch.
+    #[inline(always)]
+    fn list_push(&mut self, s: u32, i: u32) {
+        let h = self.head[s as usize];
+        self.node[i as usize].next = h;
+        self.node[i as usize].prev = HEAD_TAG | s;
+        self.node[h as usize].prev = i;
+        self.head[s as usize] = i;
+    }
+
+    /// Store `v` in the link slot `p` (a `prev` value: a particle's `next`, or a list head).
+    /// The two addresses are computed and one is chosen without a branch: whether a particle
+    /// is first in its list is a coin flip, a misprediction every other unlink.
+    #[inline(always)]
+    fn write_link(&mut self, p: u32, v: u32) {
+        let in_node = (self.node.as_mut_ptr() as *mut u8).wrapping_add(
+            (p as usize) * std::mem::size_of::<Node>() + std::mem::offset_of!(Node, next),
+        ) as *mut u32;
+        let in_head = self
+            .head
+            .as_mut_ptr()
+            .wrapping_add((p & !HEAD_TAG) as usize);
+        let dst = std::hint::select_unpredictable(p & HEAD_TAG != 0, in_head, in_node);
+        debug_assert!(if p & HEAD_TAG != 0 {
+            ((p & !HEAD_TAG) as usize) < self.head.len()
+        } else {
+            (p as usize) < self.node.len()
+        });
+        // SAFETY: `p` is the `prev` of a particle in a list, which by the list invariant is
+        // either a record index below `node.len()` (then `dst` is that record's `next` field)
+        // or `HEAD_TAG | s` with `s < head.len()` (then `dst` is `head[s]`); the other,
+        // unchosen address is never dereferenced. No reference into either vector is live.
+        unsafe { *dst = v }
     }
 
     /// Take particle `i` out of wherever it is.
     #[inline(always)]
     fn unlink(&mut self, i: u32) {
         let loc = self.node[i as usize].loc;
-        match loc {
-            LOC_HEAP => {
-                let k = self.node[i as usize].prev as usize;
-                self.heap_remove(k);
-            }
-            LOC_NEVER => self.never -= 1,
-            _ => {
-                let (n, p) = (self.node[i as usize].next, self.node[i as usize].prev);
-                if p != NIL {
-                    self.node[p as usize].next = n;
-                } else if loc == LOC_OVERFLOW {
-                    self.overflow = n;
-                } else {
-                    self.head[loc as usize] = n;
-                }
-                if n != NIL {
-                    self.node[n as usize].prev = p;
-                }
-                if loc == LOC_OVERFLOW {
-                    self.in_overflow -= 1;
-                } else {
-                    self.in_buckets -= 1;
-                }
-            }
+        if loc < LOC_NEVER {
+            // In a list: no branch on the neighbours or on which list.
+            let (n, p) = (self.node[i as usize].next, self.node[i as usize].prev);
+            self.write_link(p, n);
+            self.node[n as usize].prev = p;
+            let over = (loc == self.overflow_slot()) as usize;
+            self.in_overflow -= over;
+            self.in_buckets -= 1 - over;
+        } else if loc == LOC_HEAP {
+            let k = self.node[i as usize].prev as usize;
+            self.heap_remove(k);
         }
     }
 
@@ -238,7 +272,6 @@ impl EventQueue {
         let key = self.node[i as usize].key;
         if key == Real::INFINITY.to_bits() {
             self.node[i as usize].loc = LOC_NEVER;
-            self.never += 1;
             return;
         }
         let a = self.bucket(key);
@@ -246,23 +279,27 @@ impl EventQueue {
             self.node[i as usize].loc = LOC_HEAP;
             let ext = self.node[i as usize].ext;
             self.heap_push((key, ext, i));
-        } else if a < self.end {
-            let s = (a & self.mask) as usize;
-            self.node[i as usize].loc = s as u32;
-            Self::list_push(&mut self.node, &mut self.head[s], i);
-            self.in_buckets += 1;
         } else {
-            self.node[i as usize].loc = LOC_OVERFLOW;
-            Self::list_push(&mut self.node, &mut self.overflow, i);
-            self.in_overflow += 1;
+            // A future bucket or the overflow list (one set in six): chosen without a branch.
+            let in_window = a < self.end;
+            let s = std::hint::select_unpredictable(
+                in_window,
+                (a & self.mask) as u32,
+                self.overflow_slot(),
+            );
+            self.node[i as usize].loc = s;
+            self.list_push(s, i);
+            self.in_buckets += in_window as usize;
+            self.in_overflow += !in_window as usize;
         }
     }
 
     /// Move the overflow events that now fall inside the window into their buckets.
     fn drain_overflow(&mut self) {
-        let mut i = std::mem::replace(&mut self.overflow, NIL);
+        let o = self.overflow_slot() as usize;
+        let mut i = std::mem::replace(&mut self.head[o], self.nil);
         self.in_overflow = 0;
-        while i != NIL {
+        while i != self.nil {
             let n = self.node[i as usize].next;
             self.file(i);
             i = n;
@@ -271,13 +308,12 @@ impl EventQueue {
 
     /// Re-file every particle with bucket width `w` (changes no order, only the work).
     fn rebuild(&mut self, w: f64, cur_time: f64) {
-        let n = self.node.len();
+        let n = self.len();
         self.inv_w = 1.0 / w;
-        let nb = self.head.len() as u64;
-        self.head.iter_mut().for_each(|h| *h = NIL);
+        let nb = self.mask + 1;
+        let nil = self.nil;
+        self.head.iter_mut().for_each(|h| *h = nil);
         self.heap.clear();
-        self.overflow = NIL;
-        self.never = 0;
         self.in_buckets = 0;
         self.in_overflow = 0;
         self.cur = (cur_time * self.inv_w) as u64;
@@ -292,13 +328,13 @@ impl EventQueue {
     /// Advance to the next bucket holding events and load it into the heap. Called with an
     /// empty heap and at least one finite event.
     fn advance(&mut self) {
-        let nb = self.head.len() as u64;
+        let nb = self.mask + 1;
         loop {
             if self.in_buckets == 0 {
                 // Nothing in the window: jump straight to the earliest overflow event's bucket.
                 let mut a_min = u64::MAX;
-                let mut i = self.overflow;
-                while i != NIL {
+                let mut i = self.head[self.overflow_slot() as usize];
+                while i != self.nil {
                     a_min = a_min.min(self.bucket(self.node[i as usize].key));
                     i = self.node[i as usize].next;
                 }
@@ -319,8 +355,8 @@ impl EventQueue {
                 self.drain_overflow();
             }
             let s = (self.cur & self.mask) as usize;
-            let mut i = std::mem::replace(&mut self.head[s], NIL);
-            while i != NIL {
+            let mut i = std::mem::replace(&mut self.head[s], self.nil);
+            while i != self.nil {
                 let n = self.node[i as usize].next;
                 self.in_buckets -= 1;
                 self.node[i as usize].loc = LOC_HEAP;
@@ -357,14 +393,14 @@ impl EventQueue {
     pub fn tune(&mut self, now: Real) {
         let mut sum = 0.0;
         let mut count = 0usize;
-        for nd in &self.node {
+        for nd in &self.node[..self.len()] {
             let t = Real::from_bits(nd.key);
             if t.is_finite() {
                 sum += (t - now).max(0.0);
                 count += 1;
             }
         }
-        let n = self.node.len().max(1) as f64;
+        let n = self.len().max(1) as f64;
         let mean = if count > 0 { sum / count as f64 } else { 0.0 };
         let mut w = TARGET_PER_BUCKET * mean / n;
         if !(w.is_finite() && w > 0.0) || now / w > 1e15 {
@@ -377,11 +413,11 @@ impl EventQueue {
     }
 
     pub fn len(&self) -> usize {
-        self.node.len()
+        self.nil as usize
     }
 
     pub fn is_empty(&self) -> bool {
-        self.node.is_empty()
+        self.nil == 0
     }
 
     /// Time currently stored for particle `i`.
@@ -403,20 +439,24 @@ impl Calendar for EventQueue {
         // ahead (with as many buckets as particles, a quarter of all sets went to the
         // overflow list, and came back out of it at every revolution).
         let nb = (2 * n).next_power_of_two().max(64);
+        assert!(
+            n < HEAD_TAG as usize - 1,
+            "particle indices fit below HEAD_TAG"
+        );
+        let nil = n as u32;
         let mut q = EventQueue {
             node: super::huge::filled(
-                n,
+                n + 1,
                 Node {
                     key: key_of(Real::INFINITY),
-                    next: NIL,
-                    prev: NIL,
+                    next: nil,
+                    prev: nil,
                     loc: LOC_NEVER,
                     ext: 0,
                 },
             ),
-            head: super::huge::filled(nb, NIL),
-            overflow: NIL,
-            never: n,
+            head: super::huge::filled(nb + 1, nil),
+            nil,
             heap: Vec::with_capacity(64),
             cur: 0,
             end: nb as u64,
@@ -447,7 +487,7 @@ impl Calendar for EventQueue {
             if self.in_buckets + self.in_overflow == 0 {
                 // Everything at +∞: the lowest id, as the total order says.
                 return (
-                    if self.node.is_empty() {
+                    if self.is_empty() {
                         0
                     } else {
                         self.lowest_never()
@@ -467,7 +507,7 @@ impl EventQueue {
     /// left).
     fn lowest_never(&self) -> u32 {
         let mut best: Option<(u32, u32)> = None;
-        for (i, nd) in self.node.iter().enumerate() {
+        for (i, nd) in self.node[..self.len()].iter().enumerate() {
             if nd.loc == LOC_NEVER && best.is_none_or(|(e, _)| nd.ext < e) {
                 best = Some((nd.ext, i as u32));
             }
@@ -479,9 +519,10 @@ impl EventQueue {
     /// its time and external id, so the pop sequence (by time, then external id) is unchanged;
     /// then re-file everything from `now` (no pending time is earlier) at the same width.
     pub fn renumber(&mut self, new_of_old: &[u32], now: Real) {
-        assert_eq!(new_of_old.len(), self.node.len());
-        // Permute in place from a copy: `self.node` keeps its (huge-page) allocation.
-        let old = self.node.clone();
+        assert_eq!(new_of_old.len(), self.len());
+        // Permute in place from a copy: `self.node` keeps its (huge-page) allocation (the
+        // scratch record at the end stays where it is).
+        let old = self.node[..self.len()].to_vec();
         for (o, &new) in new_of_old.iter().enumerate() {
             self.node[new as usize] = old[o];
         }
