@@ -18,7 +18,7 @@
 //! more than the list work itself. So they are written without those branches: every list
 //! ends at a scratch record (`nil`, one past the particles), so "set the next particle's
 //! `prev`" needs no test; a particle's `prev` names the *slot* that links to it (the previous
-//! particle's `next`, or a list head, tagged by [`HEAD_TAG`]), and the store goes to an address
+//! particle's `next`, or a list head, tagged by `HEAD_TAG`), and the store goes to an address
 //! chosen with a conditional move; the overflow list is simply one more head slot, chosen
 //! against the bucket's slot the same way. This costs one record (24 bytes) and one head, not
 //! a sentinel record per bucket (which would add ~50 bytes per particle).
