@@ -75,6 +75,25 @@ pub fn bench_periodic(n: usize, warm: f64, timed: f64) -> BenchResult {
     )
 }
 
+/// The goal's scaling test: cost per collision should grow no faster than log N. For each
+/// periodic workload after the first (the smallest N), `(N, growth, allowed)`: its nanoseconds
+/// per collision over the first one's, and ln N over the first one's ln N.
+pub fn cost_growth(periodic: &[BenchResult]) -> Vec<(usize, f64, f64)> {
+    let Some(first) = periodic.first() else {
+        return Vec::new();
+    };
+    periodic[1..]
+        .iter()
+        .map(|r| {
+            (
+                r.particles,
+                r.ns_per_collision / first.ns_per_collision,
+                (r.particles as f64).ln() / (first.particles as f64).ln(),
+            )
+        })
+        .collect()
+}
+
 /// The paper's scene at `layers` layers and V = 2 m/s, with the live observer attached, as
 /// `vibrobox simulate` runs it.
 pub fn bench_paper(layers: f64, cycles: f64) -> BenchResult {
@@ -254,4 +273,27 @@ pub fn bench_recording(
         wall_analyze_sparse,
         wall_record_sparse,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Growth is the ratio of nanoseconds per collision and the allowance the ratio of ln N
+    /// (4096 = 2¹², 16384 = 2¹⁴, 262144 = 2¹⁸: allowances 14/12 and 18/12 exactly, up to
+    /// rounding).
+    #[test]
+    fn cost_growth_is_ns_ratio_against_log_ratio() {
+        let r = |n: usize, wall: f64| finish(format!("N={n}"), n, 1_000_000, wall, 180.0);
+        let g = cost_growth(&[r(4096, 0.1), r(16384, 0.15), r(262_144, 0.4)]);
+        assert_eq!(g.len(), 2);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert_eq!((g[0].0, g[1].0), (16384, 262_144));
+        assert!(close(g[0].1, 1.5) && close(g[1].1, 4.0), "{g:?}");
+        assert!(
+            close(g[0].2, 14.0 / 12.0) && close(g[1].2, 18.0 / 12.0),
+            "{g:?}"
+        );
+        assert!(cost_growth(&[]).is_empty() && cost_growth(&[r(4096, 0.1)]).is_empty());
+    }
 }

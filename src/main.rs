@@ -1168,6 +1168,20 @@ fn bench(args: BenchArgs) -> Result<()> {
         }
         results.push(r);
     }
+    if !args.json {
+        let growth = cost_growth(&results);
+        if !growth.is_empty() {
+            let parts: Vec<String> = growth
+                .iter()
+                .map(|(n, g, allowed)| format!("N = {n}: ×{g:.2} (log N allows ×{allowed:.2})"))
+                .collect();
+            println!(
+                "cost per collision against N = {}: {}",
+                results[0].particles,
+                parts.join(", ")
+            );
+        }
+    }
     for layers in [5.0, 10.0] {
         let r = bench_paper(layers, if args.quick { 10.0 } else { 50.0 });
         if !args.json {
