@@ -22,6 +22,9 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+/// zstd level of the chunks (see `open_writer`).
+const ZSTD_LEVEL: u32 = 1;
+
 /// Collisions per `/collisions` message.
 pub const BATCH: usize = 8192;
 
@@ -349,6 +352,10 @@ fn open_writer<W: Write + Seek>(w: W, info: &RunInfo) -> mcap::McapResult<Writer
         // Single-threaded zstd inside the writer thread: output bytes must not depend on the
         // machine's core count (determinism), and the engine already has the other core.
         .compression_threads(0)
+        // zstd level 1, not the default 3: the writer thread must keep up with the engine
+        // (at n = 5 the recording overhead fell from +121–159% to +42–72% of the run, for
+        // 2.4% more bytes: 80.5 against 78.6 a collision, collisions alone 28.3 against 26.5).
+        .compression_level(ZSTD_LEVEL)
         .chunk_size(Some(CHUNK_SIZE))
         .profile("vibrobox")
         .library(format!(
