@@ -102,3 +102,63 @@ fn event_stream_does_not_depend_on_neighbour_search() {
         );
     }
 }
+
+/// Golden digests: the event streams of four scenes, pinned. Engine work (the speed rounds:
+/// renumbering, the lean and two-lane pair checks, the calendar's lists, prefetching) must
+/// change only the work, never an event; these values were computed on the engine before
+/// those rounds (main at bb83352) and again after them, and are the same. A change that moves
+/// them changes physics output bit for bit: it must be deliberate, explained, and the values
+/// updated with it.
+#[test]
+fn golden_digests() {
+    let periodic = |n: usize, phi: f64, time: f64| {
+        Scene::from_toml(&format!(
+            "seed = 9\n[particles]\ncount = {n}\n[box]\nkind = \"periodic\"\narea_fraction = {phi}\n\
+             [restitution]\nlaw = \"elastic\"\n[run]\ntime = {time}\nsample_interval = 0.01\n"
+        ))
+        .unwrap()
+    };
+    let gravity = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "run.cycles=3".into(),
+            "run.skip_cycles=0".into(),
+            "gravity.g=9.81".into(),
+        ],
+    )
+    .unwrap();
+    let cases: [(&str, Scene, (u64, u64, u64)); 4] = [
+        (
+            "default scene, 5 cycles",
+            default_scene(1, 5.0),
+            (0xf4b3e0a06fe2c605, 25611, 101),
+        ),
+        (
+            "periodic N = 300",
+            periodic(300, 0.45, 0.2),
+            (0xc4ce9d8972685563, 57485, 21),
+        ),
+        (
+            "default scene with gravity",
+            gravity,
+            (0x7579882e46c92891, 21226, 61),
+        ),
+        (
+            "periodic N = 30000 (prefetching)",
+            periodic(30_000, 0.5, 0.004),
+            (0x5fc81532c41e4235, 235251, 1),
+        ),
+    ];
+    let mut got = Vec::new();
+    for (name, scene, want) in cases {
+        let d = digest(&scene, NeighbourSearch::Cells);
+        eprintln!(
+            "{name}: (0x{:016x}, {}, {})",
+            d.hash, d.collisions, d.samples
+        );
+        got.push((name, (d.hash, d.collisions, d.samples), want));
+    }
+    for (name, got, want) in got {
+        assert_eq!(got, want, "{name}");
+    }
+}
