@@ -108,7 +108,9 @@ fn event_stream_does_not_depend_on_neighbour_search() {
 /// change only the work, never an event; these values were computed on the engine before
 /// those rounds (main at bb83352) and again after them, and are the same. A change that moves
 /// them changes physics output bit for bit: it must be deliberate, explained, and the values
-/// updated with it.
+/// updated with it. Pinned for x86-64 Linux with glibc, what this project builds and runs
+/// on: the restitution law calls `powf`, whose last bit is the platform libm's (every other
+/// operation is IEEE arithmetic and square roots, the same everywhere).
 #[test]
 fn golden_digests() {
     let periodic = |n: usize, phi: f64, time: f64| {
