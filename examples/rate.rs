@@ -5,8 +5,9 @@
 //!
 //! `rate [count] [warm] [timed] [repeats] [phi]`. For A/B runs of the memory tricks with one
 //! binary: `PREFETCH=0` or `PREFETCH=1` forces prefetching off or on, `NO_HUGE=1` keeps the
-//! arrays on normal pages (neither changes an event). For instruction counts, the timed part is the
-//! function `rate::timed`: `valgrind --tool=callgrind --collect-atstart=no
+//! arrays on normal pages (neither changes an event).
+//!
+//! For instruction counts, the timed part is the function `rate::timed`: `valgrind --tool=callgrind --collect-atstart=no
 //! --toggle-collect=rate::timed target/release/examples/rate 4096 20 20`.
 use vibrobox::bench::{enskog_rate, periodic_scene};
 use vibrobox::engine::Engine;
