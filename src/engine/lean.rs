@@ -582,6 +582,19 @@ mod tests {
         }
     }
 
+    /// The invariants of a prediction at `now` in box `g` (height `h` if periodic in y).
+    fn lean_at(g: &Geometry, h: Real, now: Real) -> Lean {
+        let sigma = g.diameter;
+        Lean {
+            now,
+            sigma2: sigma * sigma,
+            w: g.width,
+            h,
+            hw: 0.5 * g.width,
+            hh: 0.5 * h,
+        }
+    }
+
     /// The lean check returns exactly what `pair_contact` returns, bit for bit.
     #[test]
     fn lean_contact_is_pair_contact_bit_for_bit() {
@@ -630,14 +643,7 @@ mod tests {
             let dj = Disk { pos, vel, t };
             let now =
                 di.t.max(dj.t) + rng.random::<Real>() * 0.001 * rng.random_range(0..2) as Real;
-            let lean = Lean {
-                now,
-                sigma2: sigma * sigma,
-                w: g.width,
-                h,
-                hw: 0.5 * g.width,
-                hh: 0.5 * h,
-            };
+            let lean = lean_at(&g, h, now);
             let want = pair_contact(&g, Images::Nearest, &di, &dj, sigma * sigma, now)
                 .unwrap_or(Real::INFINITY);
             let got = if py {
@@ -732,14 +738,7 @@ mod tests {
                 }
                 counts[c] = n as u8;
             }
-            let lean = Lean {
-                now,
-                sigma2: sigma * sigma,
-                w: g.width,
-                h,
-                hw: 0.5 * g.width,
-                hh: 0.5 * h,
-            };
+            let lean = lean_at(&g, h, now);
             let cells: Vec<u32> = (0..ncells as u32).collect();
             let bt0 = if rng.random_range(0..4) == 0 {
                 now + rng.random::<Real>() * 0.001

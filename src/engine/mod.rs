@@ -1654,10 +1654,19 @@ mod tests {
         assert_cells_match_all_pairs(&scene, 3000);
     }
 
-    /// Renumbering the disks in cell order (here every few events, far more often than the
-    /// default) changes no event and no sample: every digest equals the never-renumbered one.
-    /// Prefetching changes only the work: on and off, the event stream is the same bit for bit (periodic elastic disks, and the paper's scene with its
-    /// walls, piston and restitution law).
+    /// The digest of a whole run of `scene`, with `setup` applied to the engine first.
+    fn digest_with(scene: &Scene, setup: impl Fn(&mut Engine)) -> Digest {
+        let mut e = Engine::new(scene).unwrap();
+        setup(&mut e);
+        let mut d = Digest::default();
+        e.run(scene.duration, &mut d).unwrap();
+        e.finish(&mut d);
+        d
+    }
+
+    /// Prefetching changes only the work: on and off, the event stream is the same bit for
+    /// bit (periodic elastic disks, and the paper's scene with its walls, piston and
+    /// restitution law).
     #[test]
     fn prefetch_changes_no_event() {
         let scenes = [
@@ -1677,14 +1686,7 @@ mod tests {
             .unwrap(),
         ];
         for scene in &scenes {
-            let run = |prefetch: bool| {
-                let mut e = Engine::new(scene).unwrap();
-                e.set_prefetch(prefetch);
-                let mut d = Digest::default();
-                e.run(scene.duration, &mut d).unwrap();
-                e.finish(&mut d);
-                d
-            };
+            let run = |prefetch: bool| digest_with(scene, |e| e.set_prefetch(prefetch));
             let plain = run(false);
             assert!(plain.collisions > 5000, "only {}", plain.collisions);
             let d = run(true);
@@ -1692,6 +1694,8 @@ mod tests {
         }
     }
 
+    /// Renumbering the disks in cell order (here every few events, far more often than the
+    /// default) changes no event and no sample: every digest equals the never-renumbered one.
     #[test]
     fn renumbering_changes_no_event() {
         let scenes = [
@@ -1721,14 +1725,7 @@ mod tests {
             .unwrap(),
         ];
         for scene in &scenes {
-            let run = |period: Option<u64>| {
-                let mut e = Engine::new(scene).unwrap();
-                e.set_renumber_period(period);
-                let mut d = Digest::default();
-                e.run(scene.duration, &mut d).unwrap();
-                e.finish(&mut d);
-                d
-            };
+            let run = |period: Option<u64>| digest_with(scene, |e| e.set_renumber_period(period));
             let never = run(None);
             assert!(
                 never.collisions > 3000,
