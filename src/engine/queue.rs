@@ -91,9 +91,26 @@ struct Node {
     ext: u32,
 }
 
-/// A heap entry: (time key, external id, particle). Ordered by (key, external id); the
-/// particle is a function of the external id, so it never decides.
-type Entry = (u64, u32, u32);
+/// A heap entry: time key, external id and particle packed as `key·2⁶⁴ + ext·2³² + particle`,
+/// so one `u128` comparison (`cmp` + `sbb`) is the order by (key, external id); the particle is
+/// a function of the external id, so it never decides. (A `(u64, u32, u32)` tuple compares
+/// field by field.)
+type Entry = u128;
+
+#[inline(always)]
+fn entry(key: u64, ext: u32, i: u32) -> Entry {
+    ((key as u128) << 64) | ((ext as u128) << 32) | i as u128
+}
+
+#[inline(always)]
+fn entry_key(e: Entry) -> u64 {
+    (e >> 64) as u64
+}
+
+#[inline(always)]
+fn entry_particle(e: Entry) -> u32 {
+    e as u32
+}
 
 /// Calendar queue over particles (see the module docs).
 #[derive(Debug, Clone)]
@@ -146,7 +163,7 @@ impl EventQueue {
     #[inline(always)]
     fn heap_place(&mut self, k: usize, e: Entry) {
         self.heap[k] = e;
-        self.node[e.2 as usize].prev = k as u32;
+        self.node[entry_particle(e) as usize].prev = k as u32;
     }
 
     #[inline]
@@ -278,7 +295,7 @@ impl EventQueue {
         if a <= self.cur {
             self.node[i as usize].loc = LOC_HEAP;
             let ext = self.node[i as usize].ext;
-            self.heap_push((key, ext, i));
+            self.heap_push(entry(key, ext, i));
         } else {
             // A future bucket or the overflow list (one set in six): chosen without a branch.
             let in_window = a < self.end;
@@ -361,7 +378,7 @@ impl EventQueue {
                 self.in_buckets -= 1;
                 self.node[i as usize].loc = LOC_HEAP;
                 let (key, ext) = (self.node[i as usize].key, self.node[i as usize].ext);
-                self.heap_push((key, ext, i));
+                self.heap_push(entry(key, ext, i));
                 i = n;
             }
             if !self.heap.is_empty() {
@@ -497,8 +514,8 @@ impl Calendar for EventQueue {
             }
             self.advance();
         }
-        let (k, _, i) = self.heap[0];
-        (i, Real::from_bits(k))
+        let e = self.heap[0];
+        (entry_particle(e), Real::from_bits(entry_key(e)))
     }
 }
 
@@ -539,7 +556,7 @@ impl EventQueue {
     #[inline(always)]
     pub fn upcoming(&self, k: usize) -> impl Iterator<Item = u32> + '_ {
         let end = self.heap.len().min(k);
-        self.heap.get(1..end).unwrap_or(&[]).iter().map(|e| e.2)
+        self.heap.get(1..end).unwrap_or(&[]).iter().map(|&e| entry_particle(e))
     }
 
     /// The address of particle `i`'s record, for prefetching.
