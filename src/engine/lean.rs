@@ -27,6 +27,21 @@ pub(super) struct Lean {
     pub hh: Real,
 }
 
+/// The padding partner: the gathered scans end an odd list with it (its index is the last of
+/// `origin`, one past the disks), so every partner goes through the two-lane check and no
+/// scan ends in a lone scalar one. It never collides, bit for bit: its NaN coordinates make
+/// `b` NaN, and `!(b < 0)` rejects the pair; NaN also fails the `|e| > half` test, so the
+/// shifted (periodic image) path is never taken for it. Its time, 0, is no later than any
+/// disk's. (`gathered_scan_is_the_plain_scan` would catch a pad that ever won: its reference
+/// scan has no pad.) Measured: +2.7% instructions (half a two-lane check against a scalar one
+/// half the time), but 2–4% faster in interleaved runs at N = 4096 and 16384: the odd last
+/// partner was a branch on a coin flip.
+pub(super) const PAD: Disk = Disk {
+    pos: crate::math::Vec2::new(Real::NAN, Real::NAN),
+    vel: crate::math::Vec2::new(Real::NAN, Real::NAN),
+    t: 0.0,
+};
+
 impl Lean {
     /// Contact time of `di` and `dj` (absolute, s), or +∞: `pair_contact(.., Nearest, ..)` with
     /// gravity 0 and `None` mapped to +∞. `PY`: the box is periodic in y.
@@ -177,7 +192,7 @@ const GATHER_CELLS: usize = 9;
 /// how many members each holds are coin flips a branch predictor loses (they were ~15
 /// mispredictions a collision). `own`: the position in `cells` of disk `i`'s own cell and
 /// `i`'s slot there; that cell's copy leaves `i` out (the later slots move down one, keeping
-/// the order).
+/// the order). `origin` ends with [`PAD`], which pads an odd list.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn scan_gathered<const PY: bool>(
@@ -218,6 +233,10 @@ pub(super) fn scan_gathered<const PY: bool>(
             }
         }
     }
+    // An odd list ends with the padding partner (always written, counted only if odd).
+    // SAFETY: `len ≤ 4·9` and the list has room for 4·9 + 4.
+    unsafe { *base.add(len) = (origin.len() - 1) as u32 };
+    len += len & 1;
     // SAFETY: the first `len` entries were written above.
     let list = unsafe { std::slice::from_raw_parts(base as *const u32, len) };
     check_list::<PY>(k, i, di, list, origin, bt)
@@ -270,6 +289,10 @@ pub(super) fn scan_block<const PY: bool>(
             }
         }
     }
+    // An odd list ends with the padding partner (always written, counted only if odd).
+    // SAFETY: `len ≤ 4·9` and the list has room for 4·9 + 4.
+    unsafe { *base.add(len) = (origin.len() - 1) as u32 };
+    len += len & 1;
     // SAFETY: the first `len` entries were written above.
     let list = unsafe { std::slice::from_raw_parts(base as *const u32, len) };
     check_list::<PY>(k, i, di, list, origin, bt)
@@ -738,6 +761,7 @@ mod tests {
                 }
                 counts[c] = n as u8;
             }
+            origin.push(PAD);
             let lean = lean_at(&g, h, now);
             let cells: Vec<u32> = (0..ncells as u32).collect();
             let bt0 = if rng.random_range(0..4) == 0 {

@@ -406,7 +406,11 @@ impl Engine {
             Guard::Off => None,
             Guard::Tc { contact_time } => Some(contact_time),
         };
-        let origin = huge::collected(n, state.disks.iter().copied());
+        // One more record after the disks: the gathered scans' padding partner.
+        let origin = huge::collected(
+            n + 1,
+            state.disks.iter().copied().chain(std::iter::once(lean::PAD)),
+        );
         let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
             Images::Nearest
         } else {
@@ -684,7 +688,7 @@ impl Engine {
                 h
             })
             .collect();
-        self.origin.copy_from_slice(&origin);
+        self.origin[..n].copy_from_slice(&origin);
         self.ext.copy_from_slice(&ext);
         self.hot.copy_from_slice(&hot);
         self.cells.renumber(&new_of_old);
