@@ -482,6 +482,22 @@ impl Engine {
         e
     }
 
+    /// The small-N hint: the records (`hot`, `ext`) of the disks at heap positions 1 and 2,
+    /// one of which is usually the next event. Below [`PREFETCH_MIN_DISKS`] everything is in
+    /// L2 but not in L1, and an event starts with a chain of dependent loads (its record, its
+    /// partner, their states); taking the first link off the chain measured +0.5–1% at
+    /// N = 4096 and +2–4% at N = 16384 (best and upper quartile of 12 and 8 interleaved runs),
+    /// where the full pipeline's extra work does not pay. Adding the partner's records, or the
+    /// flight origins, measured slower.
+    #[inline(always)]
+    fn prefetch_next_records(&self) {
+        for p in self.queue.upcoming(3) {
+            let p = p as usize;
+            prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
+        }
+    }
+
     /// Renumber the disks in cell order every `events` processed events (`None`: never). Only
     /// the work changes, never an event (the default is a period of
     /// `RENUMBER_EVENTS_PER_DISK` events per disk; tests use short ones).
@@ -493,8 +509,9 @@ impl Engine {
         self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
     }
 
-    /// Switch the prefetching of upcoming events' data on or off (on by default from
-    /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it). Changes no event.
+    /// Switch the prefetching pipeline for upcoming events' data on or off (on by default from
+    /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it; off, only the next
+    /// records are hinted, [`Engine::prefetch_next_records`]). Changes no event.
     pub fn set_prefetch(&mut self, on: bool) {
         self.prefetch = on && self.search == NeighbourSearch::Cells;
     }
@@ -609,6 +626,8 @@ impl Engine {
             self.queue.popped();
             if self.prefetch {
                 self.prefetch_upcoming();
+            } else {
+                self.prefetch_next_records();
             }
             if self.process(i as usize, t_ev, sink)? == Flow::Stop {
                 return Ok(RunEnd::Stopped);
