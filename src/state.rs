@@ -120,6 +120,14 @@ impl State {
     /// number of box widths and heights the wrap removed.
     #[inline(always)]
     pub fn place(&mut self, i: usize, t: Real, p: Vec2, v: Vec2) -> (i32, i32) {
+        let (d, k) = self.placed(t, p, v);
+        self.disks[i] = d;
+        k
+    }
+
+    /// What [`State::place`] stores, and the wraps it removed, without storing it.
+    #[inline(always)]
+    pub fn placed(&self, t: Real, p: Vec2, v: Vec2) -> (Disk, (i32, i32)) {
         let w = self.geometry.width;
         let x = wrap(p.x, w);
         let kx = if x == p.x {
@@ -141,12 +149,12 @@ impl State {
             }
             None => (p.y, 0),
         };
-        self.disks[i] = Disk {
+        let d = Disk {
             pos: Vec2::new(x, y),
             vel: v,
             t,
         };
-        (kx, ky)
+        (d, (kx, ky))
     }
 
     /// Total kinetic energy at time `t` (J).

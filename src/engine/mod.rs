@@ -150,6 +150,11 @@ struct Hot {
     cy: i32,
     cand_kind: u8,
     pending: u8,
+    /// A sample advanced the public state (`state.disks[ext]`) since this disk's flight
+    /// origin, so the two differ in the last bits and the public one is the disk's state.
+    /// Otherwise they are equal and the origin, in internal order beside the other records,
+    /// is read instead (see [`Engine::flight_at`]).
+    synced: bool,
 }
 
 impl Default for Hot {
@@ -163,6 +168,7 @@ impl Default for Hot {
             cy: 0,
             cand_kind: NO_EVENT.kind,
             pending: K_NONE,
+            synced: false,
         }
     }
 }
@@ -567,6 +573,9 @@ impl Engine {
     fn synchronise(&mut self, t: Real) {
         for i in 0..self.state.len() {
             self.state.advance(i, t);
+        }
+        for h in &mut self.hot {
+            h.synced = true;
         }
     }
 
@@ -1178,9 +1187,8 @@ impl Engine {
                 // prediction is then simply remade (and a receding pair never collides). The
                 // check is symmetric bit for bit too (d and v both negate exactly), so it is
                 // made in the reported order, and its states at t are the collision's.
-                let (ea, eb) = (self.ext[a] as usize, self.ext[b] as usize);
-                let fa = self.state.at(ea, t);
-                let fb = self.state.at(eb, t);
+                let fa = self.flight_at(a, t);
+                let fb = self.flight_at(b, t);
                 let d = self.state.geometry.separation(fa.0, fb.0);
                 if d.dot(&(fa.1 - fb.1)) >= 0.0 {
                     self.stats.rejected += 1;
@@ -1216,7 +1224,7 @@ impl Engine {
             }
             K_LID | K_PISTON => {
                 let kind = kind;
-                let (_, v) = self.state.at(self.ext[i] as usize, t);
+                let (_, v) = self.flight_at(i, t);
                 let (wall_y, wall_v, kind) = if kind == K_LID {
                     (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
                 } else {
@@ -1251,34 +1259,43 @@ impl Engine {
         }
     }
 
-    /// Advance disk `i` to `t` with the canonical update.
-    #[inline]
-    fn commit(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
-        let (p, v) = self.state.at(self.ext[i] as usize, t);
-        self.commit_at(i, t, p, v)
+    /// Position (not wrapped) and velocity of disk `i` at `t`: `state.at(ext[i], t)`, bit for
+    /// bit. Unless a sample advanced the public state since the disk's flight origin (then
+    /// the two differ in the last bits), the public state equals the origin, which is read
+    /// instead: it is in internal order, beside the disk's other records, while the public
+    /// state is in external order, a cache miss at the start of every event.
+    #[inline(always)]
+    fn flight_at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
+        if self.hot[i].synced {
+            self.state.at(self.ext[i] as usize, t)
+        } else {
+            self.origin[i].at(t, self.state.geometry.gravity)
+        }
     }
 
-    /// [`Engine::commit`] given `(p, v) = state.at(ext[i], t)`.
+    /// Disk `i`'s state at `t` as the canonical update stores it (wrapped into the box),
+    /// given `(p, v) = flight_at(i, t)`; an error if it is not finite. Stores nothing.
     #[inline(always)]
-    fn commit_at(&mut self, i: usize, t: Real, p: Vec2, v: Vec2) -> Result<(), EngineError> {
-        let e = self.ext[i] as usize;
-        self.state.place(e, t, p, v);
-        let Disk { pos: p, vel: v, .. } = self.state.disks[e];
+    fn placed(&self, i: usize, t: Real, p: Vec2, v: Vec2) -> Result<Disk, EngineError> {
+        let (d, _) = self.state.placed(t, p, v);
+        let Disk { pos: p, vel: v, .. } = d;
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite {
-                particle: e as u32,
+                particle: self.ext[i],
                 time: t,
             });
         }
-        Ok(())
+        Ok(d)
     }
 
-    /// After a collision changed disk `i`'s velocity: its new flight origin, and its cell from
-    /// its (wrapped) position.
+    /// After a collision gave disk `i` the state `d` at `t` (wrapped, with its new velocity):
+    /// store it as the public state and as the new flight origin, and move the disk to the
+    /// cell of its position.
     #[inline(always)]
-    fn new_flight(&mut self, i: usize, t: Real) -> Result<(), EngineError> {
-        let d = self.state.disks[self.ext[i] as usize];
+    fn new_flight(&mut self, i: usize, t: Real, d: Disk) -> Result<(), EngineError> {
+        self.state.disks[self.ext[i] as usize] = d;
         self.origin[i] = d;
+        self.hot[i].synced = false;
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.hot[i].cx = cx;
         self.hot[i].cy = cy;
@@ -1305,7 +1322,8 @@ impl Engine {
     }
 
     /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id), whose
-    /// positions and velocities at `t` (`state.at`) the caller computed for the re-check.
+    /// positions and velocities at `t` ([`Engine::flight_at`]) the caller computed for the
+    /// re-check.
     #[inline(always)]
     fn collide_disks(
         &mut self,
@@ -1315,15 +1333,15 @@ impl Engine {
         (pi, vi): (Vec2, Vec2),
         (pj, vj): (Vec2, Vec2),
     ) -> Result<Collision, EngineError> {
-        self.commit_at(i, t, pi, vi)?;
-        self.commit_at(j, t, pj, vj)?;
+        let mut di = self.placed(i, t, pi, vi)?;
+        let mut dj = self.placed(j, t, pj, vj)?;
         let (ei, ej) = (self.ext[i] as usize, self.ext[j] as usize);
         let Disk {
             pos: pi, vel: vi, ..
-        } = self.state.disks[ei];
+        } = di;
         let Disk {
             pos: pj, vel: vj, ..
-        } = self.state.disks[ej];
+        } = dj;
         let d = self.state.geometry.separation(pi, pj);
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
@@ -1340,10 +1358,10 @@ impl Engine {
             mass: self.mass,
         };
         let c = collide_disk_disk(contact, pi, vi, pj, vj, n, gn);
-        self.state.disks[ei].vel = c.vel_i;
-        self.state.disks[ej].vel = c.vel_j;
-        self.new_flight(i, t)?;
-        self.new_flight(j, t)?;
+        di.vel = c.vel_i;
+        dj.vel = c.vel_j;
+        self.new_flight(i, t, di)?;
+        self.new_flight(j, t, dj)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         self.hot[j].counter = self.hot[j].counter.wrapping_add(1);
         if self.contact_time.is_some() {
@@ -1364,9 +1382,10 @@ impl Engine {
         wall_v: Real,
         w: Real,
     ) -> Result<Collision, EngineError> {
-        self.commit(i, t)?;
+        let (p, v) = self.flight_at(i, t);
+        let mut d = self.placed(i, t, p, v)?;
         let e = self.ext[i] as usize;
-        let Disk { pos: p, vel: v, .. } = self.state.disks[e];
+        let Disk { pos: p, vel: v, .. } = d;
         let (r, guarded) = self.restitution(w, t, e, None);
         let index = self.next_index;
         self.next_index += 1;
@@ -1381,8 +1400,8 @@ impl Engine {
         };
         // Infinite wall mass: v_y' = v_wall + r·w (piston), −r·w (lid).
         let c = collide_disk_wall(contact, kind, p, v, w, wall_y, wall_v);
-        self.state.disks[e].vel = c.vel_i;
-        self.new_flight(i, t)?;
+        d.vel = c.vel_i;
+        self.new_flight(i, t, d)?;
         self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         if self.contact_time.is_some() {
             self.last_collision[e] = t;
