@@ -1736,6 +1736,43 @@ mod tests {
         }
     }
 
+    /// `flight_at` reads the flight origin in place of the public state unless a sample
+    /// advanced the public state since: at every stop of a sampled run (the default scene,
+    /// stopped between and at samples), every disk's `flight_at(i, now)` is bit for bit
+    /// `state.at(ext[i], now)`, and both branches were taken. (Reading the origin always
+    /// fails this test and the golden digests.)
+    #[test]
+    fn flight_at_is_the_public_state() {
+        let scene = Scene::from_toml_with(
+            crate::scene::DEFAULT_SCENE_TOML,
+            &[
+                "particles.count=200".to_string(),
+                "run.cycles=2".to_string(),
+                "run.skip_cycles=1".to_string(),
+            ],
+        )
+        .unwrap();
+        let mut e = Engine::new(&scene).unwrap();
+        let (mut synced, mut plain) = (0u64, 0u64);
+        let dt = 0.2 * e.sample_interval();
+        for step in 1..=400 {
+            e.run(step as Real * dt, &mut ()).unwrap();
+            let now = e.now;
+            for i in 0..e.hot.len() {
+                let want = e.state.at(e.ext[i] as usize, now);
+                let got = e.flight_at(i, now);
+                let bits = |(p, v): (Vec2, Vec2)| [p.x, p.y, v.x, v.y].map(Real::to_bits);
+                assert_eq!(bits(got), bits(want), "disk {i} at step {step}");
+                if e.hot[i].synced {
+                    synced += 1;
+                } else {
+                    plain += 1;
+                }
+            }
+        }
+        assert!(synced > 1000 && plain > 1000, "synced {synced}, plain {plain}");
+    }
+
     /// Renumbering the disks in cell order (here every few events, far more often than the
     /// default) changes no event and no sample: every digest equals the never-renumbered one.
     #[test]
