@@ -489,18 +489,29 @@ impl Engine {
     }
 
     /// The small-N hint: the records (`hot`, `ext`) of the disks at heap positions 1 and 2,
-    /// one of which is usually the next event. Below [`PREFETCH_MIN_DISKS`] everything is in
-    /// L2 but not in L1, and an event starts with a chain of dependent loads (its record, its
-    /// partner, their states); taking the first link off the chain measured +0.5–1% at
-    /// N = 4096 and +2–4% at N = 16384 (best and upper quartile of 12 and 8 interleaved runs),
-    /// where the full pipeline's extra work does not pay. Adding the partner's records, or the
-    /// flight origins, measured slower.
+    /// one of which is usually the next event, and for the earlier of the two, if it holds a
+    /// collision, its partner's record and flight origin (its own record was hinted an event
+    /// ago). Below [`PREFETCH_MIN_DISKS`] everything is in L2 but not in L1, and an event
+    /// starts with a chain of dependent loads (its record, its partner's, their flights);
+    /// this takes the first links off the chain, where the full pipeline's extra work does
+    /// not pay. Measured in interleaved runs (best and upper quartile of 12 at N = 4096, of 8
+    /// at 16384): the records alone +0.5–1% and +2–4%; the partner's on top, +1–2.5% and
+    /// +1–3%. Hinting the partner's `ext` instead of its origin, or all three disks' origins,
+    /// measured slower.
     #[inline(always)]
     fn prefetch_next_records(&self) {
         for p in self.queue.upcoming(3) {
             let p = p as usize;
             prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
             prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
+        }
+        if let Some(p) = self.queue.next_after_top() {
+            let h = self.hot[p as usize];
+            if h.pending == K_DISK {
+                let j = h.cand_partner as usize;
+                prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
+                prefetch_line(self.origin.as_ptr().wrapping_add(j) as *const u8);
+            }
         }
     }
 

@@ -559,6 +559,17 @@ impl EventQueue {
         self.heap.get(1..end).unwrap_or(&[]).iter().map(|&e| entry_particle(e))
     }
 
+    /// The particle that comes after the current bucket's earliest: the earlier of the heap
+    /// top's two children (unless the current event schedules an earlier one). A hint.
+    #[inline(always)]
+    pub fn next_after_top(&self) -> Option<u32> {
+        match self.heap.get(1..self.heap.len().min(3)) {
+            Some([a]) => Some(entry_particle(*a)),
+            Some([a, b]) => Some(entry_particle(*a.min(b))),
+            _ => None,
+        }
+    }
+
     /// The address of particle `i`'s record, for prefetching.
     #[inline(always)]
     pub fn record_ptr(&self, i: u32) -> *const u8 {
