@@ -1157,12 +1157,17 @@ fn bench(args: BenchArgs) -> Result<()> {
         sizes.push(1_048_576);
     }
     for n in sizes {
-        let (w, t) = if n > 100_000 {
-            (warm.min(10.0), timed.min(20.0))
+        // Timed stretches: five at the small sizes, two (of 20 collisions a disk) from
+        // N = 262144, one at 10⁶ (and in --quick runs).
+        let (w, t, k) = if n > 500_000 {
+            (warm.min(10.0), timed.min(20.0), 1)
+        } else if n > 100_000 {
+            (warm.min(10.0), timed.min(20.0), 2)
         } else {
-            (warm, timed)
+            (warm, timed, 5)
         };
-        let r = bench_periodic(n, w, t);
+        let k = if args.quick { 1 } else { k };
+        let r = bench_periodic(n, w, t, k);
         if !args.json {
             print_bench(&r);
         }
@@ -1245,6 +1250,15 @@ fn print_bench(r: &vibrobox::bench::BenchResult) {
         vs(r.vs_smallenburg, "Smallenburg-2D"),
         vs(r.vs_dynamo, "DynamO"),
     );
+    if r.segments > 1 {
+        println!(
+            "{:<34} {:>11} fastest of {} timed stretches; median {:.3} M/s",
+            "",
+            "",
+            r.segments,
+            r.median_collisions_per_second / 1e6
+        );
+    }
 }
 
 fn main() {
