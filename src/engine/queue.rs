@@ -29,6 +29,18 @@
 use crate::math::Real;
 use std::cmp::Ordering;
 
+/// Ask for the cache line at `p` (a hint: any address is allowed, none is read).
+#[inline(always)]
+fn prefetch(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch(p as *const i8, std::arch::x86_64::_MM_HINT_T0)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 /// Total order on (time, id).
 #[inline(always)]
 pub fn before(ta: Real, ia: u32, tb: Real, ib: u32) -> bool {
@@ -382,6 +394,9 @@ impl EventQueue {
                 i = n;
             }
             if !self.heap.is_empty() {
+                // The next bucket's list is a pointer chase from its head: start it now.
+                let h = self.head[((self.cur + 1) & self.mask) as usize];
+                prefetch(self.record_ptr(h));
                 return;
             }
         }
