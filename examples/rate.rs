@@ -5,7 +5,7 @@
 //!
 //! `rate [count] [warm] [timed] [repeats] [phi]`. For A/B runs of the memory tricks with one
 //! binary: `PREFETCH=0` or `PREFETCH=1` forces prefetching off or on, `NO_HUGE=1` keeps the
-//! arrays on normal pages (neither changes an event).
+//! arrays on normal pages, `RENUMBER=k` renumbers every k events a disk (none changes an event).
 //!
 //! For instruction counts, the timed part is the function `rate::timed`: `valgrind --tool=callgrind --collect-atstart=no
 //! --toggle-collect=rate::timed target/release/examples/rate 4096 20 20`.
@@ -38,6 +38,9 @@ fn main() {
         let mut engine = Engine::new(&scene).expect("placement");
         if let Some(v) = std::env::var_os("PREFETCH") {
             engine.set_prefetch(v == "1");
+        }
+        if let Some(k) = std::env::var("RENUMBER").ok().and_then(|v| v.parse::<u64>().ok()) {
+            engine.set_renumber_period(Some(k * n as u64));
         }
         engine
             .run(t_warm, &mut ())
