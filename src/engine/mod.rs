@@ -645,6 +645,7 @@ impl Engine {
             }
             self.queue.popped();
             if self.prefetch {
+                self.queue.look_ahead();
                 self.prefetch_upcoming();
             } else {
                 self.prefetch_next_records();

@@ -149,6 +149,10 @@ pub struct EventQueue {
     /// Pops since the last re-tune (and the bucket where that revolution started).
     pops: u64,
     rev_start: u64,
+    /// Where [`EventQueue::look_ahead`] is: a record of bucket `ahead_bucket`'s list, or
+    /// `nil` at a list's end.
+    ahead: u32,
+    ahead_bucket: u64,
 }
 
 impl EventQueue {
@@ -394,9 +398,11 @@ impl EventQueue {
                 i = n;
             }
             if !self.heap.is_empty() {
-                // The next bucket's list is a pointer chase from its head: start it now.
-                let h = self.head[((self.cur + 1) & self.mask) as usize];
-                prefetch(self.record_ptr(h));
+                // The next bucket's list is a pointer chase from its head: start it now (and
+                // `look_ahead` goes on with it).
+                self.ahead_bucket = self.cur + 1;
+                self.ahead = self.head[(self.ahead_bucket & self.mask) as usize];
+                prefetch(self.record_ptr(self.ahead));
                 return;
             }
         }
@@ -498,6 +504,8 @@ impl Calendar for EventQueue {
             in_overflow: 0,
             pops: 0,
             rev_start: 0,
+            ahead: nil,
+            ahead_bucket: 0,
         };
         for (i, nd) in q.node.iter_mut().enumerate() {
             nd.ext = i as u32;
@@ -589,6 +597,29 @@ impl EventQueue {
     #[inline(always)]
     pub fn record_ptr(&self, i: u32) -> *const u8 {
         self.node.as_ptr().wrapping_add(i as usize) as *const u8
+    }
+
+    /// One more step of the look-ahead walk through the coming buckets' lists (one record a
+    /// call, the engine makes one an event at large N): the record the last step requested
+    /// has arrived by now, so reading its link does not wait, and the next one is requested.
+    /// When the bucket currently loaded runs out, the next bucket's list is then mostly in
+    /// cache instead of a chain of misses. Only a hint: lists change under the walk (a record
+    /// moved to another list or to the heap just sends it elsewhere), and it never reads past
+    /// the records.
+    #[inline(always)]
+    pub fn look_ahead(&mut self) {
+        let x = self.ahead;
+        let next = if x == self.nil {
+            if self.ahead_bucket + 1 >= self.end.min(self.cur + 8) {
+                return;
+            }
+            self.ahead_bucket += 1;
+            self.head[(self.ahead_bucket & self.mask) as usize]
+        } else {
+            self.node[x as usize].next
+        };
+        self.ahead = next;
+        prefetch(self.record_ptr(next));
     }
 
     /// Count one pop (for the width tuning). The engine calls it once per processed event.
