@@ -332,7 +332,9 @@ impl Scene {
 
     /// Number of layers n = N·d/L.
     pub fn layers(&self) -> Real {
-        self.count as Real * self.diameter / self.width
+        // N / (L/d), not N·d/L: at the default L/d = 100 (exact in floating point) this gives
+        // 1.5 for N = 150, where N·d/L gives 1.4999999999999998 (as it does for 30% of N).
+        self.count as Real / (self.width / self.diameter)
     }
 
     /// The drive, for vibrated boxes.
@@ -1021,6 +1023,24 @@ impl SceneFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The reported layer count is the decimal the user would write: at the default width and
+    /// diameter (L/d = 100), N disks are exactly N/100 layers as printed (`1.5`, not
+    /// `1.4999999999999998`), for every N up to 5000.
+    #[test]
+    fn layers_print_as_written() {
+        for n in 1..=5000usize {
+            let scene =
+                Scene::from_toml_with(DEFAULT_SCENE_TOML, &[format!("particles.count={n}")]);
+            let Ok(scene) = scene else { continue };
+            let want = format!("{}", n as f64 / 100.0);
+            assert_eq!(format!("{}", scene.layers()), want, "N = {n}");
+        }
+        let scene =
+            Scene::from_toml_with(DEFAULT_SCENE_TOML, &["particles.layers=1.5".to_string()])
+                .unwrap();
+        assert_eq!((scene.count, scene.layers()), (150, 1.5));
+    }
 
     /// Every key the early check knows is a field serde accepts (so the two lists agree).
     #[test]

@@ -504,6 +504,7 @@ impl Engine {
             let p = p as usize;
             prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
             prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.queue.record_ptr(p as u32));
         }
         if let Some(p) = self.queue.next_after_top() {
             let h = self.hot[p as usize];
