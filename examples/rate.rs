@@ -39,7 +39,10 @@ fn main() {
         if let Some(v) = std::env::var_os("PREFETCH") {
             engine.set_prefetch(v == "1");
         }
-        if let Some(k) = std::env::var("RENUMBER").ok().and_then(|v| v.parse::<u64>().ok()) {
+        if let Some(k) = std::env::var("RENUMBER")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
             engine.set_renumber_period(Some(k * n as u64));
         }
         engine

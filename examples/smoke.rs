@@ -1,7 +1,7 @@
 use vibrobox::{engine::Engine, scene::Scene, sink::Digest};
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (file, rest) = if args.first().map_or(false, |a| a.ends_with(".toml")) {
+    let (file, rest) = if args.first().is_some_and(|a| a.ends_with(".toml")) {
         (
             std::fs::read_to_string(&args[0]).unwrap(),
             args[1..].to_vec(),

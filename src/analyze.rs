@@ -146,6 +146,7 @@ pub struct PhaseProfiles {
 impl PhaseProfiles {
     /// `phases`: where to sample KE(φ); `profile_phases`: where to take strip profiles over
     /// [y0, y1] in strips of `dy`.
+    #[allow(clippy::too_many_arguments)] // the profile grid's parameters, each a plain number
     pub fn new(
         frequency: f64,
         radius: f64,

@@ -220,8 +220,8 @@ pub fn reproduce_cmd(args: ReproduceArgs) -> Result<()> {
         command,
     };
     let quiet = args.quiet;
-    let bars: std::sync::Mutex<Vec<(String, Box<dyn Fn(&Progress) + Sync + Send>)>> =
-        std::sync::Mutex::new(Vec::new());
+    type Bar = Box<dyn Fn(&Progress) + Sync + Send>;
+    let bars: std::sync::Mutex<Vec<(String, Bar)>> = std::sync::Mutex::new(Vec::new());
     let watch = |name: &str, p: &Progress| {
         if let Ok(mut b) = bars.lock() {
             if b.last().is_none_or(|(n, _)| n != name) {

@@ -16,6 +16,10 @@
 //! The engine does no I/O. Everything downstream of the event stream is shared by a live run
 //! and a replay.
 
+// `!(a < b)` is deliberate throughout: it is true for NaN, where `a >= b` is false, and the
+// physics code relies on which way NaN goes (a rejected pair, a failed check).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod analyze;
 pub mod bench;
 pub mod drive;

@@ -257,6 +257,7 @@ impl Plot {
 
 /// A snapshot of the box: disks, the piston and lid as solid lines, periodic edges dotted
 /// (the paper's Fig. 4). Lengths in metres; `y` in the piston frame (top position y = 0).
+#[allow(clippy::too_many_arguments)] // the drawing's inputs, each plain data
 pub fn snapshot_svg(
     title: &str,
     width: f64,

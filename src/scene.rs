@@ -659,11 +659,11 @@ impl SceneFile {
                     ("box.height", b.height),
                     ("box.area_fraction", b.area_fraction),
                 ] {
-                    if v.is_some() {
+                    if let Some(v) = v {
                         return Err(invalid(
                             f,
                             "no value in a vibrated box (use box.gap or box.lid_height)",
-                            v.unwrap(),
+                            v,
                         ));
                     }
                 }

@@ -59,7 +59,7 @@ fn kinetic_energy_against_phase_uses_the_exact_state_at_each_phase() {
     let r = analyze(&path, &opts).unwrap();
     let f = scene.drive().unwrap().frequency;
     let mut engine = Engine::new(&scene).unwrap();
-    let mut sums = vec![0.0; 10];
+    let mut sums = [0.0; 10];
     let mut times: Vec<(f64, usize)> = (2..8)
         .flat_map(|c| (0..10).map(move |k| ((c as f64 + k as f64 / 10.0) / f, k)))
         .collect();
@@ -68,8 +68,8 @@ fn kinetic_energy_against_phase_uses_the_exact_state_at_each_phase() {
         engine.run(t, &mut ()).unwrap();
         sums[k] += engine.state().kinetic_energy_at(t);
     }
-    for k in 0..10 {
-        let want = sums[k] / 6.0;
+    for (k, &sum) in sums.iter().enumerate() {
+        let want = sum / 6.0;
         let got = r.kinetic_vs_phase[k];
         assert!(
             (got / want - 1.0).abs() < 1e-12,

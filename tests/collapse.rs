@@ -69,7 +69,7 @@ fn run_bounded(
 #[test]
 fn threshold_value() {
     assert!((THRESHOLD - (7.0 - 4.0 * 3f64.sqrt())).abs() < 1e-15);
-    assert!(0.05 < THRESHOLD);
+    const { assert!(0.05 < THRESHOLD) };
 }
 
 #[test]

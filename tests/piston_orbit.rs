@@ -204,7 +204,10 @@ impl Sink for Checker {
             CollisionKind::Disk => f64::NAN,
         };
         self.max_contact_gap = self.max_contact_gap.max(contact_gap.abs());
-        if !(contact_gap.abs() < 1e-12) {
+        // Negated on purpose: a NaN gap is a failure too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let bad = !(contact_gap.abs() < 1e-12);
+        if bad {
             self.failures
                 .push(format!("event {}: gap {contact_gap:e} at contact", c.index));
         }

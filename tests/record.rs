@@ -1,7 +1,7 @@
 //! Recordings: exact replay, live == replay observables, determinism of the bytes, damaged
 //! files read up to the damage, write failures reported.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use vibrobox::engine::Engine;
 use vibrobox::observe::Observer;
 use vibrobox::record::{self, RecordMode, Recorder};
@@ -35,7 +35,7 @@ fn periodic() -> Scene {
 }
 
 /// Record a run with a live observer attached; return the live measurements.
-fn record(scene: &Scene, path: &PathBuf, mode: RecordMode) -> vibrobox::observe::Measurements {
+fn record(scene: &Scene, path: &Path, mode: RecordMode) -> vibrobox::observe::Measurements {
     let mut engine = Engine::new(scene).unwrap();
     let rec = Recorder::create(path, scene, mode).unwrap();
     let mut sink = Fanout(Observer::new(scene), rec);

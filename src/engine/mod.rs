@@ -415,7 +415,11 @@ impl Engine {
         // One more record after the disks: the gathered scans' padding partner.
         let origin = huge::collected(
             n + 1,
-            state.disks.iter().copied().chain(std::iter::once(lean::PAD)),
+            state
+                .disks
+                .iter()
+                .copied()
+                .chain(std::iter::once(lean::PAD)),
         );
         let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
             Images::Nearest
@@ -1236,7 +1240,6 @@ impl Engine {
                 Ok(Flow::Continue)
             }
             K_LID | K_PISTON => {
-                let kind = kind;
                 let (_, v) = self.flight_at(i, t);
                 let (wall_y, wall_v, kind) = if kind == K_LID {
                     (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
@@ -1634,6 +1637,12 @@ mod tests {
     use super::*;
     use crate::sink::Digest;
 
+    /// The default scene with `sets` (`key=value`) applied.
+    fn default_with(sets: &[&str]) -> Scene {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Scene::from_toml_with(crate::scene::DEFAULT_SCENE_TOML, &sets).unwrap()
+    }
+
     fn digest_of(scene: &Scene, search: NeighbourSearch) -> (Digest, EngineStats) {
         let mut e = Engine::with_search(scene, search).unwrap();
         let mut d = Digest::default();
@@ -1684,28 +1693,13 @@ mod tests {
 
     #[test]
     fn cells_match_all_pairs_vibrated_default_scene() {
-        let scene = Scene::from_toml_with(
-            crate::scene::DEFAULT_SCENE_TOML,
-            &[
-                "particles.count=60".to_string(),
-                "run.cycles=20".to_string(),
-            ],
-        )
-        .unwrap();
+        let scene = default_with(&["particles.count=60", "run.cycles=20"]);
         assert_cells_match_all_pairs(&scene, 3000);
     }
 
     #[test]
     fn cells_match_all_pairs_vibrated_with_gravity() {
-        let scene = Scene::from_toml_with(
-            crate::scene::DEFAULT_SCENE_TOML,
-            &[
-                "particles.count=60".to_string(),
-                "run.cycles=20".to_string(),
-                "gravity.g=9.81".to_string(),
-            ],
-        )
-        .unwrap();
+        let scene = default_with(&["particles.count=60", "run.cycles=20", "gravity.g=9.81"]);
         assert_cells_match_all_pairs(&scene, 3000);
     }
 
@@ -1730,15 +1724,7 @@ mod tests {
                  [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
             )
             .unwrap(),
-            Scene::from_toml_with(
-                crate::scene::DEFAULT_SCENE_TOML,
-                &[
-                    "particles.count=300".to_string(),
-                    "run.cycles=4".to_string(),
-                    "run.skip_cycles=1".to_string(),
-                ],
-            )
-            .unwrap(),
+            default_with(&["particles.count=300", "run.cycles=4", "run.skip_cycles=1"]),
         ];
         for scene in &scenes {
             let run = |prefetch: bool| digest_with(scene, |e| e.set_prefetch(prefetch));
@@ -1756,15 +1742,7 @@ mod tests {
     /// fails this test and the golden digests.)
     #[test]
     fn flight_at_is_the_public_state() {
-        let scene = Scene::from_toml_with(
-            crate::scene::DEFAULT_SCENE_TOML,
-            &[
-                "particles.count=200".to_string(),
-                "run.cycles=2".to_string(),
-                "run.skip_cycles=1".to_string(),
-            ],
-        )
-        .unwrap();
+        let scene = default_with(&["particles.count=200", "run.cycles=2", "run.skip_cycles=1"]);
         let mut e = Engine::new(&scene).unwrap();
         let (mut synced, mut plain) = (0u64, 0u64);
         let dt = 0.2 * e.sample_interval();
@@ -1783,7 +1761,10 @@ mod tests {
                 }
             }
         }
-        assert!(synced > 1000 && plain > 1000, "synced {synced}, plain {plain}");
+        assert!(
+            synced > 1000 && plain > 1000,
+            "synced {synced}, plain {plain}"
+        );
     }
 
     /// Renumbering the disks in cell order (here every few events, far more often than the
@@ -1796,25 +1777,8 @@ mod tests {
                  [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
             )
             .unwrap(),
-            Scene::from_toml_with(
-                crate::scene::DEFAULT_SCENE_TOML,
-                &[
-                    "particles.count=200".to_string(),
-                    "run.cycles=4".to_string(),
-                    "run.skip_cycles=1".to_string(),
-                ],
-            )
-            .unwrap(),
-            Scene::from_toml_with(
-                crate::scene::DEFAULT_SCENE_TOML,
-                &[
-                    "particles.count=200".to_string(),
-                    "run.cycles=4".to_string(),
-                    "run.skip_cycles=1".to_string(),
-                    "gravity.g=9.81".to_string(),
-                ],
-            )
-            .unwrap(),
+            default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1"]),
+            default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1", "gravity.g=9.81"]),
         ];
         for scene in &scenes {
             let run = |period: Option<u64>| digest_with(scene, |e| e.set_renumber_period(period));
@@ -1834,15 +1798,7 @@ mod tests {
     /// The same scene gives the same bytes, run after run.
     #[test]
     fn same_scene_same_digest() {
-        let scene = Scene::from_toml_with(
-            crate::scene::DEFAULT_SCENE_TOML,
-            &[
-                "particles.count=200".to_string(),
-                "run.cycles=5".to_string(),
-                "run.skip_cycles=1".to_string(),
-            ],
-        )
-        .unwrap();
+        let scene = default_with(&["particles.count=200", "run.cycles=5", "run.skip_cycles=1"]);
         let (a, _) = digest_of(&scene, NeighbourSearch::Cells);
         let (b, _) = digest_of(&scene, NeighbourSearch::Cells);
         assert_eq!(a.hash, b.hash);

@@ -579,7 +579,11 @@ impl EventQueue {
     #[inline(always)]
     pub fn upcoming(&self, k: usize) -> impl Iterator<Item = u32> + '_ {
         let end = self.heap.len().min(k);
-        self.heap.get(1..end).unwrap_or(&[]).iter().map(|&e| entry_particle(e))
+        self.heap
+            .get(1..end)
+            .unwrap_or(&[])
+            .iter()
+            .map(|&e| entry_particle(e))
     }
 
     /// The particle that comes after the current bucket's earliest: the earlier of the heap

@@ -334,7 +334,7 @@ impl Sink for Recorder {
         }
         self.acc.temperature_sum += s.kinetic_energy();
         self.acc.samples += 1;
-        if s.index % self.snapshot_every != 0 {
+        if !s.index.is_multiple_of(self.snapshot_every) {
             return Flow::Continue;
         }
         self.snapshot(s, false)
