@@ -1225,7 +1225,16 @@ impl Engine {
                     K_YP => self.hot[i].cy += 1,
                     _ => self.hot[i].cy -= 1,
                 }
-                let c = self.cells.index(self.hot[i].cx, self.hot[i].cy);
+                // `wrap_cell`, not `Cells::index`: no integer division on every crossing.
+                let (nx, ny) = (self.cells.nx, self.cells.ny);
+                let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
+                let y = if self.cells.periodic_y {
+                    wrap_cell(cy, ny)
+                } else {
+                    cy
+                };
+                let c = (y * nx + wrap_cell(cx, nx)) as u32;
+                debug_assert_eq!(c, self.cells.index(cx, cy));
                 self.cells
                     .relocate(i as u32, c)
                     .map_err(|e| EngineError::CellOverflow {
