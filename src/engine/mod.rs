@@ -610,21 +610,26 @@ impl Engine {
     pub fn run<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
         let dt = self.scene.sample_interval;
         let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
+        // The next sample's time, kept between events (not recomputed from its index).
+        let sample_after = |e: &Engine| {
+            if e.next_sample <= last_k {
+                e.sample_time(e.next_sample)
+            } else {
+                Real::INFINITY
+            }
+        };
+        let mut t_sample = sample_after(self);
         loop {
             if self.stats.popped >= self.next_renumber {
                 self.renumber();
             }
             let (i, t_ev) = self.queue.peek();
-            let t_sample = if self.next_sample <= last_k {
-                self.sample_time(self.next_sample)
-            } else {
-                Real::INFINITY
-            };
             if t_sample <= t_ev && t_sample.is_finite() {
                 let k = self.next_sample;
                 self.next_sample += 1;
                 self.now = t_sample.max(self.now);
                 self.synchronise(self.now);
+                t_sample = sample_after(self);
                 if sink.sample(&self.sample_view(k, self.now)) == Flow::Stop {
                     return Ok(RunEnd::Stopped);
                 }
