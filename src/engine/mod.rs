@@ -492,16 +492,17 @@ impl Engine {
         e
     }
 
-    /// The small-N hint: the records (`hot`, `ext`) of the disks at heap positions 1 and 2,
-    /// one of which is usually the next event, and for the earlier of the two, if it holds a
-    /// collision, its partner's record and flight origin (its own record was hinted an event
-    /// ago). Below [`PREFETCH_MIN_DISKS`] everything is in L2 but not in L1, and an event
+    /// The small-N hint: the records (`hot`, `ext`, calendar record) of the disks at heap
+    /// positions 1 and 2, one of which is usually the next event, and for the earlier of the
+    /// two, if it holds a collision, its partner's record and flight origin (its own record was
+    /// hinted an event ago). Below [`PREFETCH_MIN_DISKS`] everything is in L2 but not in L1, and an event
     /// starts with a chain of dependent loads (its record, its partner's, their flights);
     /// this takes the first links off the chain, where the full pipeline's extra work does
     /// not pay. Measured in interleaved runs (best and upper quartile of 12 at N = 4096, of 8
     /// at 16384): the records alone +0.5–1% and +2–4%; the partner's on top, +1–2.5% and
-    /// +1–3%. Hinting the partner's `ext` instead of its origin, or all three disks' origins,
-    /// measured slower.
+    /// +1–3%; the calendar records on top, neutral (upper quartile and median +0.5–1%).
+    /// Hinting the partner's `ext` instead of its origin, all three disks' origins, or the
+    /// kept candidate's partner before a crossing measured slower.
     #[inline(always)]
     fn prefetch_next_records(&self) {
         for p in self.queue.upcoming(3) {
