@@ -34,8 +34,8 @@ pub(super) struct Lean {
 /// shifted (periodic image) path is never taken for it. Its time, 0, is no later than any
 /// disk's. (`gathered_scan_is_the_plain_scan` would catch a pad that ever won: its reference
 /// scan has no pad.) Measured: +2.7% instructions (half a two-lane check against a scalar one
-/// half the time), but 2–4% faster in interleaved runs at N = 4096 and 16384: the odd last
-/// partner was a branch on a coin flip.
+/// half the time), but 3.5% and 1.8% faster in interleaved runs at N = 4096 and 16384: the
+/// odd last partner was a branch on a coin flip.
 pub(super) const PAD: Disk = Disk {
     pos: crate::math::Vec2::new(Real::NAN, Real::NAN),
     vel: crate::math::Vec2::new(Real::NAN, Real::NAN),
