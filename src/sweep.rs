@@ -446,7 +446,21 @@ pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
     if bytes != r.recording.bytes || file_checksum(&rec).ok()? != r.recording.checksum {
         return None;
     }
+    // The columns that are functions of the scene alone come from the scene, as the code
+    // computes them now, not as an older version wrote them (`layers` was once N·d/L, which
+    // printed 1.5 as 1.4999999999999998).
+    let mut r = r;
+    (r.layers, r.gap) = scene_columns(&p.scene);
     Some(r)
+}
+
+/// The layer count n and the gap h − h0 (m) of a point's scene, as its table shows them.
+fn scene_columns(scene: &Scene) -> (f64, f64) {
+    let gap = match scene.walls {
+        Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
+        Walls::Periodic { .. } => f64::NAN,
+    };
+    (scene.layers(), gap)
 }
 
 /// Counts simulated time and collisions for the progress bar; stops on request.
@@ -630,10 +644,7 @@ fn run_point(
         Err(e) => return fail(format!("cannot read {}: {e}", rec.display())),
     };
     let drive = p.scene.drive().expect("sweeps are vibrated");
-    let gap = match p.scene.walls {
-        Walls::Vibrated { lid, .. } => lid - p.scene.layers() * p.scene.diameter,
-        Walls::Periodic { .. } => f64::NAN,
-    };
+    let (layers, gap) = scene_columns(&p.scene);
     let result = PointResult {
         format: RESULT_FORMAT,
         index: p.index,
@@ -646,7 +657,7 @@ fn run_point(
         scene_hash: p.scene_hash.clone(),
         seed: p.scene.seed,
         count: p.scene.count,
-        layers: p.scene.layers(),
+        layers,
         velocity: drive.top_speed(),
         frequency: drive.frequency,
         gap,

@@ -66,6 +66,38 @@ fn run_all(path: &Path, shard: Option<(usize, usize)>, jobs: usize) -> sweep::Ru
     )
 }
 
+/// A reused point's scene columns come from its scene as the code computes them now, not from
+/// its `result.json`: a point written when `layers` was N·d/L (1.4999999999999998 for 150
+/// disks) is reused, not rerun, and the table shows 1.5.
+#[test]
+fn reused_points_take_layers_from_the_scene() {
+    let d = dir("layers");
+    let text = r#"
+cycles = 4
+skip_cycles = 1
+[[grid]]
+key = "particles.layers"
+values = [1.5]
+"#;
+    let path = write(&d, "layers.toml", text);
+    assert_eq!(run_all(&path, None, 1).ran.len(), 1);
+    let sw = Sweep::load(&path).unwrap();
+    let result = sw.point_dir(&sw.points[0]).join("result.json");
+    let old = std::fs::read_to_string(&result).unwrap();
+    assert!(old.contains("\"layers\": 1.5,"), "{old}");
+    std::fs::write(
+        &result,
+        old.replace("\"layers\": 1.5,", "\"layers\": 1.4999999999999998,"),
+    )
+    .unwrap();
+    let r = run_all(&path, None, 1);
+    assert_eq!((r.ran.len(), r.skipped.len()), (0, 1), "reused, not rerun");
+    let csv = std::fs::read_to_string(d.join("layers/results.csv")).unwrap();
+    let rows = physics(&csv);
+    let col = rows[0].iter().position(|h| h == "layers").unwrap();
+    assert_eq!(rows[1][col], "1.5", "{csv}");
+}
+
 /// A sweep run whole and the same sweep run as two shards then `--collect` give identical
 /// tables (all columns but the two timing ones, compared as text: bit-identical numbers).
 #[test]
