@@ -9,6 +9,27 @@
 //! former fixed capacity of 16 (cells outnumber disks 1.6 to 1 at φ = 0.5, so that was half
 //! the engine's memory).
 
+/// Wrap a cell coordinate into `0..n` (cheap when it is at most one grid away, as it always is
+/// between commits except after very long flights).
+#[inline(always)]
+pub(super) fn wrap_cell(c: i32, n: i32) -> i32 {
+    if c < 0 {
+        if c >= -n {
+            c + n
+        } else {
+            c.rem_euclid(n)
+        }
+    } else if c >= n {
+        if c < 2 * n {
+            c - n
+        } else {
+            c.rem_euclid(n)
+        }
+    } else {
+        c
+    }
+}
+
 /// Members a cell of side `s` can hold for disks of diameter `d` (see the module docs).
 pub fn cell_capacity(s: f64, d: f64) -> usize {
     let k = (std::f64::consts::SQRT_2 * s / d).floor() as usize + 1;
@@ -89,10 +110,11 @@ impl Cells {
 
     /// Linear index of (possibly out-of-range, periodic) cell coordinates.
     #[inline(always)]
+    /// ([`wrap_cell`], not `rem_euclid`: no integer division on every crossing.)
     pub fn index(&self, cx: i32, cy: i32) -> u32 {
-        let x = cx.rem_euclid(self.nx);
+        let x = wrap_cell(cx, self.nx);
         let y = if self.periodic_y {
-            cy.rem_euclid(self.ny)
+            wrap_cell(cy, self.ny)
         } else {
             cy
         };

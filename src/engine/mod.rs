@@ -41,7 +41,7 @@ use crate::restitution::Restitution;
 use crate::scene::{Guard, Scene, Walls};
 use crate::sink::{Flow, Sink};
 use crate::state::{Disk, Geometry, State};
-use cells::Cells;
+use cells::{wrap_cell, Cells};
 use queue::{Calendar, EventQueue};
 
 pub use init::InitError;
@@ -129,6 +129,24 @@ struct Pending {
     pcount: u32,
 }
 
+impl Pending {
+    /// A lean scan's result `(bt, bj)` in place of `self` if it is strictly earlier (the scans
+    /// return `self.t` unchanged when nothing beats it).
+    #[inline(always)]
+    fn or_disk(self, bt: Real, bj: u32) -> Pending {
+        if bt < self.t {
+            Pending {
+                t: bt,
+                kind: K_DISK,
+                partner: bj,
+                pcount: 0,
+            }
+        } else {
+            self
+        }
+    }
+}
+
 const NO_EVENT: Pending = Pending {
     t: Real::INFINITY,
     kind: K_NONE,
@@ -190,27 +208,6 @@ impl Hot {
         self.cand_kind = p.kind;
         self.cand_partner = p.partner;
         self.cand_pcount = p.pcount;
-    }
-}
-
-/// Wrap a cell coordinate into `0..n` (cheap when it is at most one grid away, as it always is
-/// between commits except after very long flights).
-#[inline(always)]
-fn wrap_cell(c: i32, n: i32) -> i32 {
-    if c < 0 {
-        if c >= -n {
-            c + n
-        } else {
-            c.rem_euclid(n)
-        }
-    } else if c >= n {
-        if c < 2 * n {
-            c - n
-        } else {
-            c.rem_euclid(n)
-        }
-    } else {
-        c
     }
 }
 
@@ -864,16 +861,7 @@ impl Engine {
         } else {
             lean::scan_block::<false>(&k, i, di, rows, own, store, o, bt)
         };
-        if bt < best.t {
-            Pending {
-                t: bt,
-                kind: K_DISK,
-                partner: bj,
-                pcount: 0,
-            }
-        } else {
-            best
-        }
+        best.or_disk(bt, bj)
     }
 
     /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
@@ -898,16 +886,7 @@ impl Engine {
             (false, true) => lean::scan::<true>(&k, i, di, cells, store, o, bt),
             (false, false) => lean::scan::<false>(&k, i, di, cells, store, o, bt),
         };
-        if bt < best.t {
-            Pending {
-                t: bt,
-                kind: K_DISK,
-                partner: bj,
-                pcount: 0,
-            }
-        } else {
-            best
-        }
+        best.or_disk(bt, bj)
     }
 
     /// Full prediction: the earliest collision of disk `i` (disks in its 3×3 block, lid,
@@ -1231,16 +1210,7 @@ impl Engine {
                     K_YP => self.hot[i].cy += 1,
                     _ => self.hot[i].cy -= 1,
                 }
-                // `wrap_cell`, not `Cells::index`: no integer division on every crossing.
-                let (nx, ny) = (self.cells.nx, self.cells.ny);
-                let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
-                let y = if self.cells.periodic_y {
-                    wrap_cell(cy, ny)
-                } else {
-                    cy
-                };
-                let c = (y * nx + wrap_cell(cx, nx)) as u32;
-                debug_assert_eq!(c, self.cells.index(cx, cy));
+                let c = self.cells.index(self.hot[i].cx, self.hot[i].cy);
                 self.cells
                     .relocate(i as u32, c)
                     .map_err(|e| EngineError::CellOverflow {
