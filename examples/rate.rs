@@ -7,8 +7,12 @@
 //! binary: `PREFETCH=0` or `PREFETCH=1` forces prefetching off or on, `NO_HUGE=1` keeps the
 //! arrays on normal pages, `RENUMBER=k` renumbers every k events a disk (none changes an event).
 //!
-//! For instruction counts, the timed part is the function `rate::timed`: `valgrind --tool=callgrind --collect-atstart=no
-//! --toggle-collect=rate::timed target/release/examples/rate 4096 20 20`.
+//! For instruction counts, the timed part is the function `rate::timed`. valgrind 3.19 cannot
+//! run AVX-512 code, which the default build (`.cargo/config.toml`: the building machine's
+//! processor) may contain, so build for AVX2 first:
+//! `RUSTFLAGS="-C target-cpu=x86-64-v3" cargo build --release --example rate`, then
+//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect=rate::timed
+//! target/release/examples/rate 4096 20 20`.
 use vibrobox::bench::{enskog_rate, periodic_scene};
 use vibrobox::engine::Engine;
 

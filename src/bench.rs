@@ -12,6 +12,22 @@ use std::time::Instant;
 pub const SMALLENBURG_2D: [(usize, f64); 2] = [(4096, 1.9e6), (16384, 1.4e6)];
 pub const DYNAMO: f64 = 0.16e6;
 
+/// The vector instruction set this binary was compiled for, as the bench prints it: the
+/// engine's rates depend on it (`.cargo/config.toml` builds for the building machine's
+/// processor; AVX-512's 32 registers made the engine ~6% faster than x86-64's baseline SSE2
+/// on these machines, for the same events bit for bit).
+pub fn build_isa() -> &'static str {
+    if cfg!(all(target_feature = "avx512f", target_feature = "avx512vl")) {
+        "AVX-512"
+    } else if cfg!(target_feature = "avx2") {
+        "AVX2"
+    } else if cfg!(target_feature = "sse2") {
+        "SSE2"
+    } else {
+        "scalar"
+    }
+}
+
 /// One workload's result.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchResult {

@@ -1148,6 +1148,9 @@ fn bench(args: BenchArgs) -> Result<()> {
     } else {
         (20.0, 60.0)
     };
+    if !args.json {
+        println!("engine built for {}", build_isa());
+    }
     let mut results = Vec::new();
     let mut sizes = vec![4096usize, 16384];
     if !args.quick {
@@ -1223,12 +1226,14 @@ fn bench(args: BenchArgs) -> Result<()> {
     if args.json {
         #[derive(Serialize)]
         struct Out<'a> {
+            build: &'a str,
             engine: &'a [vibrobox::bench::BenchResult],
             recording: &'a [vibrobox::bench::RecordBench],
         }
         println!(
             "{}",
             serde_json::to_string_pretty(&Out {
+                build: build_isa(),
                 engine: &results,
                 recording: &recs
             })?
