@@ -293,6 +293,14 @@ fn prefetch_line(p: *const u8) {
     let _ = p;
 }
 
+/// [`prefetch_line`] for both lines a record may straddle (its first and its last byte): a
+/// 40-byte flight starting in the last 24 bytes of a line ends in the next one.
+#[inline(always)]
+fn prefetch_record<T>(p: *const T) {
+    prefetch_line(p as *const u8);
+    prefetch_line((p as *const u8).wrapping_add(std::mem::size_of::<T>() - 1));
+}
+
 /// Piston pieces a prediction scans before it schedules a re-check instead.
 const PISTON_PIECES: usize = 6;
 
@@ -513,7 +521,7 @@ impl Engine {
             if h.pending == K_DISK {
                 let j = h.cand_partner as usize;
                 prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
-                prefetch_line(self.origin.as_ptr().wrapping_add(j) as *const u8);
+                prefetch_record(self.origin.as_ptr().wrapping_add(j));
             }
         }
     }
@@ -677,7 +685,7 @@ impl Engine {
         for p in self.queue.upcoming(PREFETCH_NEAR) {
             let p = p as usize;
             prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
-            prefetch_line(self.origin.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_record(self.origin.as_ptr().wrapping_add(p));
             prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
             prefetch_line(self.queue.record_ptr(p as u32));
         }
@@ -703,7 +711,7 @@ impl Engine {
             if h.pending == K_DISK {
                 let j = h.cand_partner as usize;
                 prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
-                prefetch_line(self.origin.as_ptr().wrapping_add(j) as *const u8);
+                prefetch_record(self.origin.as_ptr().wrapping_add(j));
                 prefetch_line(self.ext.as_ptr().wrapping_add(j) as *const u8);
             }
         }
