@@ -12,6 +12,7 @@
 
 use super::nearest_shift;
 use crate::math::Real;
+use super::Flight;
 use crate::state::Disk;
 
 /// Invariants of one prediction (the same for every partner).
@@ -143,7 +144,7 @@ pub(super) fn scan<const PY: bool>(
     di: &Disk,
     cells: &[u32],
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Disk],
+    origin: &[Flight],
     mut bt: Real,
 ) -> (Real, u32) {
     let mut bj = u32::MAX;
@@ -168,7 +169,7 @@ pub(super) fn scan<const PY: bool>(
             }
             debug_assert!((j as usize) < origin.len());
             // SAFETY: members are disk indices.
-            let dj = unsafe { origin.get_unchecked(j as usize) };
+            let dj = unsafe { &origin.get_unchecked(j as usize).d };
             #[cfg(target_arch = "x86_64")]
             let t = pre.contact::<PY>(k, dj);
             #[cfg(not(target_arch = "x86_64"))]
@@ -202,7 +203,7 @@ pub(super) fn scan_gathered<const PY: bool>(
     cells: &[u32],
     own: Option<(usize, usize)>,
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Disk],
+    origin: &[Flight],
     bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
@@ -256,7 +257,7 @@ pub(super) fn scan_block<const PY: bool>(
     rows: [u32; 3],
     own_slot: usize,
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Disk],
+    origin: &[Flight],
     bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
@@ -306,7 +307,7 @@ fn check_list<const PY: bool>(
     i: u32,
     di: &Disk,
     list: &[u32],
-    origin: &[Disk],
+    origin: &[Flight],
     mut bt: Real,
 ) -> (Real, u32) {
     let mut bj = u32::MAX;
@@ -324,8 +325,8 @@ fn check_list<const PY: bool>(
             // SAFETY: members are disk indices.
             let (da, db) = unsafe {
                 (
-                    origin.get_unchecked(ja as usize),
-                    origin.get_unchecked(jb as usize),
+                    &origin.get_unchecked(ja as usize).d,
+                    &origin.get_unchecked(jb as usize).d,
                 )
             };
             // Either pair straddling a periodic edge: both one by one (rare).
@@ -345,7 +346,7 @@ fn check_list<const PY: bool>(
         if let &[j] = js.remainder() {
             debug_assert!((j as usize) < origin.len());
             // SAFETY: members are disk indices.
-            let t = pre.contact::<PY>(k, unsafe { origin.get_unchecked(j as usize) });
+            let t = pre.contact::<PY>(k, unsafe { &origin.get_unchecked(j as usize).d });
             if t < bt {
                 bt = t;
                 bj = j;
@@ -356,7 +357,7 @@ fn check_list<const PY: bool>(
     for &j in list {
         debug_assert!((j as usize) < origin.len() && j != i);
         // SAFETY: members are disk indices.
-        let dj = unsafe { origin.get_unchecked(j as usize) };
+        let dj = unsafe { &origin.get_unchecked(j as usize).d };
         let t = k.contact::<PY>(di, dj);
         if t < bt {
             bt = t;
@@ -574,6 +575,18 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// Disks as the engine stores their flights (counter and external id unused here).
+    fn flights(disks: &[Disk]) -> Vec<Flight> {
+        disks
+            .iter()
+            .map(|&d| Flight {
+                d,
+                counter: 0,
+                ext: 0,
+            })
+            .collect()
+    }
+
     fn geometry(periodic_y: bool) -> Geometry {
         Geometry {
             width: 0.2,
@@ -675,7 +688,7 @@ mod tests {
                 lean.contact::<false>(&di, &dj)
             };
             // The scan's pair check (SSE2 on x86-64) agrees too, and keeps the earliest.
-            let origin = [dj, di];
+            let origin = flights(&[dj, di]);
             let members = [0u32, 1, u32::MAX, u32::MAX];
             let counts = [2u8];
             let store = (&members[..], &counts[..], 4);
@@ -762,6 +775,7 @@ mod tests {
                 counts[c] = n as u8;
             }
             origin.push(PAD);
+            let flights = flights(&origin);
             let lean = lean_at(&g, h, now);
             let cells: Vec<u32> = (0..ncells as u32).collect();
             let bt0 = if rng.random_range(0..4) == 0 {
@@ -792,9 +806,9 @@ mod tests {
             let store = (&members[..], &counts[..], 4);
             let own = Some((own_at, own_slot));
             let got = if py {
-                scan_gathered::<true>(&lean, 0, &di, &cells, own, store, &origin, bt0)
+                scan_gathered::<true>(&lean, 0, &di, &cells, own, store, &flights, bt0)
             } else {
-                scan_gathered::<false>(&lean, 0, &di, &cells, own, store, &origin, bt0)
+                scan_gathered::<false>(&lean, 0, &di, &cells, own, store, &flights, bt0)
             };
             assert_eq!(
                 (got.0.to_bits(), got.1),
@@ -804,9 +818,9 @@ mod tests {
             if ncells == 9 {
                 let rows = [0, 3, 6];
                 let block = if py {
-                    scan_block::<true>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
+                    scan_block::<true>(&lean, 0, &di, rows, own_slot, store, &flights, bt0)
                 } else {
-                    scan_block::<false>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
+                    scan_block::<false>(&lean, 0, &di, rows, own_slot, store, &flights, bt0)
                 };
                 assert_eq!((block.0.to_bits(), block.1), (got.0.to_bits(), got.1));
                 blocks += 1;
