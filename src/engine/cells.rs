@@ -52,8 +52,10 @@ pub struct Cells {
     inv_ch: f64,
     members: Vec<u32>,
     count: Vec<u8>,
-    /// Per particle: its cell and its slot in that cell.
-    cell_of: Vec<u32>,
+    /// Per particle: its slot in its cell. Which cell that is the engine knows from the
+    /// particle's cell coordinates ([`Cells::index`] of them), which it reads anyway, so the
+    /// grid keeps no copy: a `cell_of` array here was one more cache miss an event at large N
+    /// (up to 27% of the event loop's wall-clock samples at N = 262144) and 4 bytes a disk.
     slot_of: Vec<u8>,
 }
 
@@ -86,7 +88,6 @@ impl Cells {
             // outside a walled grid instead of branching on them.
             members: super::huge::filled((ncell + 1) * cap, u32::MAX),
             count: super::huge::filled(ncell + 1, 0),
-            cell_of: super::huge::filled(n, u32::MAX),
             slot_of: super::huge::filled(n, 0),
         }
     }
@@ -130,40 +131,40 @@ impl Cells {
         }
         self.members[c as usize * self.cap + n] = i;
         self.count[c as usize] = n as u8 + 1;
-        self.cell_of[i as usize] = c;
         self.slot_of[i as usize] = n as u8;
         Ok(())
     }
 
-    /// Take particle `i` out of its cell.
+    /// Take particle `i` out of its cell `c`.
     #[inline]
-    pub fn remove(&mut self, i: u32) {
-        let c = self.cell_of[i as usize] as usize;
+    pub fn remove(&mut self, i: u32, c: u32) {
+        let c = c as usize;
         let s = self.slot_of[i as usize] as usize;
+        debug_assert_eq!(self.members[c * self.cap + s], i, "particle {i} is not in cell {c}");
         let last = self.count[c] as usize - 1;
         let moved = self.members[c * self.cap + last];
         self.members[c * self.cap + s] = moved;
         self.slot_of[moved as usize] = s as u8;
         self.members[c * self.cap + last] = u32::MAX;
         self.count[c] = last as u8;
-        self.cell_of[i as usize] = u32::MAX;
     }
 
-    /// Move particle `i` to cell `c`. Inlined check, out-of-line move: after a collision the
-    /// disk is nearly always still in the cell its crossings kept up to date.
+    /// Move particle `i` from its cell `from` to cell `to`. Inlined check, out-of-line move:
+    /// after a collision the disk is nearly always still in the cell its crossings kept up to
+    /// date.
     #[inline(always)]
-    pub fn relocate(&mut self, i: u32, c: u32) -> Result<(), CellOverflow> {
-        if self.cell_of[i as usize] != c {
-            self.move_to(i, c)
+    pub fn relocate(&mut self, i: u32, from: u32, to: u32) -> Result<(), CellOverflow> {
+        if from != to {
+            self.move_to(i, from, to)
         } else {
             Ok(())
         }
     }
 
     #[inline(never)]
-    fn move_to(&mut self, i: u32, c: u32) -> Result<(), CellOverflow> {
-        self.remove(i);
-        self.insert(i, c)
+    fn move_to(&mut self, i: u32, from: u32, to: u32) -> Result<(), CellOverflow> {
+        self.remove(i, from);
+        self.insert(i, to)
     }
 
     /// Rename the particles: particle `old` becomes `new_of_old[old]`. Every cell keeps its
@@ -174,9 +175,8 @@ impl Cells {
                 *m = new_of_old[*m as usize];
             }
         }
-        let (cell_of, slot_of) = (self.cell_of.clone(), self.slot_of.clone());
+        let slot_of = self.slot_of.clone();
         for (old, &new) in new_of_old.iter().enumerate() {
-            self.cell_of[new as usize] = cell_of[old];
             self.slot_of[new as usize] = slot_of[old];
         }
     }
@@ -185,7 +185,7 @@ impl Cells {
     /// puts neighbours next to each other in memory. `order[k]` is the particle that becomes
     /// particle `k`.
     pub fn order(&self) -> Vec<u32> {
-        let mut out = Vec::with_capacity(self.cell_of.len());
+        let mut out = Vec::with_capacity(self.slot_of.len());
         for c in 0..self.count.len() {
             out.extend_from_slice(self.members(c as u32));
         }
@@ -202,14 +202,7 @@ impl Cells {
     pub fn bytes(&self) -> usize {
         self.members.capacity() * 4
             + self.count.capacity()
-            + self.cell_of.capacity() * 4
             + self.slot_of.capacity()
-    }
-
-    /// The cell particle `i` is listed in.
-    #[inline(always)]
-    pub fn cell_of(&self, i: u32) -> u32 {
-        self.cell_of[i as usize]
     }
 
     /// The slot particle `i` holds in its cell.

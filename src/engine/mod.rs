@@ -1227,6 +1227,7 @@ impl Engine {
             }
             K_XP | K_XM | K_YP | K_YM => {
                 self.stats.crossings += 1;
+                let from = self.cells.index(self.hot[i].cx, self.hot[i].cy);
                 match kind {
                     K_XP => self.hot[i].cx += 1,
                     K_XM => self.hot[i].cx -= 1,
@@ -1235,7 +1236,7 @@ impl Engine {
                 }
                 let c = self.cells.index(self.hot[i].cx, self.hot[i].cy);
                 self.cells
-                    .relocate(i as u32, c)
+                    .relocate(i as u32, from, c)
                     .map_err(|e| EngineError::CellOverflow {
                         cell: e.cell,
                         time: t,
@@ -1320,11 +1321,13 @@ impl Engine {
         self.state.disks[self.origin[i].ext as usize] = d;
         self.origin[i].d = d;
         self.hot[i].synced = false;
+        // The cell it is listed in: that of its cell coordinates (the grid keeps no copy).
+        let from = self.cells.index(self.hot[i].cx, self.hot[i].cy);
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.hot[i].cx = cx;
         self.hot[i].cy = cy;
         self.cells
-            .relocate(i as u32, c)
+            .relocate(i as u32, from, c)
             .map_err(|e| EngineError::CellOverflow {
                 cell: e.cell,
                 time: t,
