@@ -12,7 +12,6 @@
 
 use super::nearest_shift;
 use crate::math::Real;
-use super::Flight;
 use crate::state::Disk;
 
 /// Invariants of one prediction (the same for every partner).
@@ -144,7 +143,7 @@ pub(super) fn scan<const PY: bool>(
     di: &Disk,
     cells: &[u32],
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Flight],
+    origin: &[Disk],
     mut bt: Real,
 ) -> (Real, u32) {
     let mut bj = u32::MAX;
@@ -169,7 +168,7 @@ pub(super) fn scan<const PY: bool>(
             }
             debug_assert!((j as usize) < origin.len());
             // SAFETY: members are disk indices.
-            let dj = unsafe { &origin.get_unchecked(j as usize).d };
+            let dj = unsafe { origin.get_unchecked(j as usize) };
             #[cfg(target_arch = "x86_64")]
             let t = pre.contact::<PY>(k, dj);
             #[cfg(not(target_arch = "x86_64"))]
@@ -203,7 +202,7 @@ pub(super) fn scan_gathered<const PY: bool>(
     cells: &[u32],
     own: Option<(usize, usize)>,
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Flight],
+    origin: &[Disk],
     bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
@@ -257,7 +256,7 @@ pub(super) fn scan_block<const PY: bool>(
     rows: [u32; 3],
     own_slot: usize,
     (members, counts, cap): (&[u32], &[u8], usize),
-    origin: &[Flight],
+    origin: &[Disk],
     bt: Real,
 ) -> (Real, u32) {
     debug_assert_eq!(cap, 4);
@@ -307,7 +306,7 @@ fn check_list<const PY: bool>(
     i: u32,
     di: &Disk,
     list: &[u32],
-    origin: &[Flight],
+    origin: &[Disk],
     mut bt: Real,
 ) -> (Real, u32) {
     let mut bj = u32::MAX;
@@ -325,8 +324,8 @@ fn check_list<const PY: bool>(
             // SAFETY: members are disk indices.
             let (da, db) = unsafe {
                 (
-                    &origin.get_unchecked(ja as usize).d,
-                    &origin.get_unchecked(jb as usize).d,
+                    origin.get_unchecked(ja as usize),
+                    origin.get_unchecked(jb as usize),
                 )
             };
             // Either pair straddling a periodic edge: both one by one (rare).
@@ -346,7 +345,7 @@ fn check_list<const PY: bool>(
         if let &[j] = js.remainder() {
             debug_assert!((j as usize) < origin.len());
             // SAFETY: members are disk indices.
-            let t = pre.contact::<PY>(k, unsafe { &origin.get_unchecked(j as usize).d });
+            let t = pre.contact::<PY>(k, unsafe { origin.get_unchecked(j as usize) });
             if t < bt {
                 bt = t;
                 bj = j;
@@ -357,7 +356,7 @@ fn check_list<const PY: bool>(
     for &j in list {
         debug_assert!((j as usize) < origin.len() && j != i);
         // SAFETY: members are disk indices.
-        let dj = unsafe { &origin.get_unchecked(j as usize).d };
+        let dj = unsafe { origin.get_unchecked(j as usize) };
         let t = k.contact::<PY>(di, dj);
         if t < bt {
             bt = t;
@@ -575,18 +574,6 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Disks as the engine stores their flights (counter and external id unused here).
-    fn flights(disks: &[Disk]) -> Vec<Flight> {
-        disks
-            .iter()
-            .map(|&d| Flight {
-                d,
-                counter: 0,
-                ext: 0,
-            })
-            .collect()
-    }
-
     fn geometry(periodic_y: bool) -> Geometry {
         Geometry {
             width: 0.2,
@@ -688,7 +675,7 @@ mod tests {
                 lean.contact::<false>(&di, &dj)
             };
             // The scan's pair check (SSE2 on x86-64) agrees too, and keeps the earliest.
-            let origin = flights(&[dj, di]);
+            let origin = [dj, di];
             let members = [0u32, 1, u32::MAX, u32::MAX];
             let counts = [2u8];
             let store = (&members[..], &counts[..], 4);
@@ -775,7 +762,6 @@ mod tests {
                 counts[c] = n as u8;
             }
             origin.push(PAD);
-            let flights = flights(&origin);
             let lean = lean_at(&g, h, now);
             let cells: Vec<u32> = (0..ncells as u32).collect();
             let bt0 = if rng.random_range(0..4) == 0 {
@@ -806,9 +792,9 @@ mod tests {
             let store = (&members[..], &counts[..], 4);
             let own = Some((own_at, own_slot));
             let got = if py {
-                scan_gathered::<true>(&lean, 0, &di, &cells, own, store, &flights, bt0)
+                scan_gathered::<true>(&lean, 0, &di, &cells, own, store, &origin, bt0)
             } else {
-                scan_gathered::<false>(&lean, 0, &di, &cells, own, store, &flights, bt0)
+                scan_gathered::<false>(&lean, 0, &di, &cells, own, store, &origin, bt0)
             };
             assert_eq!(
                 (got.0.to_bits(), got.1),
@@ -818,9 +804,9 @@ mod tests {
             if ncells == 9 {
                 let rows = [0, 3, 6];
                 let block = if py {
-                    scan_block::<true>(&lean, 0, &di, rows, own_slot, store, &flights, bt0)
+                    scan_block::<true>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
                 } else {
-                    scan_block::<false>(&lean, 0, &di, rows, own_slot, store, &flights, bt0)
+                    scan_block::<false>(&lean, 0, &di, rows, own_slot, store, &origin, bt0)
                 };
                 assert_eq!((block.0.to_bits(), block.1), (got.0.to_bits(), got.1));
                 blocks += 1;

@@ -154,32 +154,16 @@ const NO_EVENT: Pending = Pending {
     pcount: 0,
 };
 
-/// A disk's flight origin (its state just after its last collision) with the two words read
-/// with it: its collision counter and its external id. A prediction reads its partners'
-/// flights anyway, so the partner's counter it keeps comes from a line already in cache; in a
-/// separate array (in [`Hot`] before) it was a dependent cache miss at the end of every scan,
-/// 22% of a prediction's wall-clock samples at N = 262144; the external id was one more array
-/// and one more line an event. Measured in interleaved runs: +6–7% at N = 262144 (best, upper
-/// quartile and median of 6), within noise at 4096 and 16384; 4 bytes a disk more (48 for the
-/// flight, none for the old `ext` array).
-#[derive(Debug, Clone, Copy)]
-#[repr(C)]
-struct Flight {
-    d: Disk,
-    counter: u32,
-    ext: u32,
-}
-
 /// Per-disk bookkeeping read together: the kept candidate ([`Pending`], unpacked so its
-/// padding holds the rest), the cell coordinates in the origin's image (not wrapped between
-/// collisions), and the kind of the pending event (the candidate's, or a cell crossing; its
-/// time is the queue's). 32 bytes (4 of them padding) instead of 33 in four arrays. The
-/// collision counter is in [`Flight`].
+/// padding holds the rest), the collision counter, the cell coordinates in the origin's image
+/// (not wrapped between collisions), and the kind of the pending event (the candidate's, or a
+/// cell crossing; its time is the queue's). 32 bytes instead of 37 in five arrays.
 #[derive(Debug, Clone, Copy)]
 struct Hot {
     cand_t: Real,
     cand_partner: u32,
     cand_pcount: u32,
+    counter: u32,
     cx: i32,
     cy: i32,
     cand_kind: u8,
@@ -197,6 +181,7 @@ impl Default for Hot {
             cand_t: NO_EVENT.t,
             cand_partner: NO_EVENT.partner,
             cand_pcount: NO_EVENT.pcount,
+            counter: 0,
             cx: 0,
             cy: 0,
             cand_kind: NO_EVENT.kind,
@@ -309,7 +294,7 @@ fn prefetch_line(p: *const u8) {
 }
 
 /// [`prefetch_line`] for both lines a record may straddle (its first and its last byte): a
-/// 48-byte [`Flight`] starting in the last 32 bytes of a line ends in the next one.
+/// 40-byte flight starting in the last 24 bytes of a line ends in the next one.
 #[inline(always)]
 fn prefetch_record<T>(p: *const T) {
     prefetch_line(p as *const u8);
@@ -324,13 +309,8 @@ pub struct Engine {
     scene: Scene,
     state: State,
     /// Each disk's state just after its last collision (what predictions read; see the module
-    /// docs), with its collision counter and external id (its index in `state`, in every
-    /// event and in the tie order; internally disks are renumbered from time to time in cell
-    /// order, [`Engine::renumber`], so that the disks a prediction reads lie next to each
-    /// other in memory; `origin`, `hot`, the cells and the queue use internal numbers). The
-    /// public `state` equals the flight except after samples, which re-round positions.
-    /// One more record after the disks: the gathered scans' padding partner.
-    origin: Vec<Flight>,
+    /// docs). The public `state` equals it except after samples, which re-round positions.
+    origin: Vec<Disk>,
     /// Periodic images a pair prediction tries (see [`Images`]).
     images: Images,
     /// Cells search, gravity 0 and `Images::Nearest`: predictions use the lean pair check
@@ -339,9 +319,14 @@ pub struct Engine {
     /// Cells search and gravity 0: crossings are [`Engine::predict_crossing_straight`]
     /// (inlined into [`Engine::schedule`]; the general case stays a call).
     straight: bool,
-    /// Per disk: cell coordinates, pending kind and candidate, in one 32-byte record
-    /// (one cache line touched per disk instead of four arrays; see [`Hot`]).
+    /// Per disk: counter, cell coordinates, pending kind and candidate, in one 32-byte record
+    /// (one cache line touched per disk instead of five arrays; see [`Hot`]).
     hot: Vec<Hot>,
+    /// Each disk's external id (its index in `state`, in every event and in the tie order).
+    /// Internally disks are renumbered from time to time in cell order
+    /// ([`Engine::renumber`]), so that the disks a prediction reads lie next to each other in
+    /// memory; `origin`, `hot`, the cells and the queue use internal numbers.
+    ext: Vec<u32>,
     /// Prefetch the next events' data ([`Engine::prefetch_upcoming`]).
     prefetch: bool,
     /// Processed events between renumberings (`u64::MAX`: never), and the next one.
@@ -439,13 +424,7 @@ impl Engine {
                 .disks
                 .iter()
                 .copied()
-                .chain(std::iter::once(lean::PAD))
-                .enumerate()
-                .map(|(e, d)| Flight {
-                    d,
-                    counter: 0,
-                    ext: e as u32,
-                }),
+                .chain(std::iter::once(lean::PAD)),
         );
         let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
             Images::Nearest
@@ -462,6 +441,7 @@ impl Engine {
                 && scene.gravity == 0.0,
             straight: search == NeighbourSearch::Cells && scene.gravity == 0.0,
             hot: huge::filled(n, Hot::default()),
+            ext: huge::collected(n, 0..n as u32),
             prefetch: search == NeighbourSearch::Cells && n >= PREFETCH_MIN_DISKS,
             renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
                 RENUMBER_EVENTS_PER_DISK * n as u64
@@ -517,8 +497,7 @@ impl Engine {
         e
     }
 
-    /// The small-N hint: the records (`hot`, calendar record; `ext` too, before it moved into
-    /// [`Flight`]) of the disks at heap
+    /// The small-N hint: the records (`hot`, `ext`, calendar record) of the disks at heap
     /// positions 1 and 2, one of which is usually the next event, and for the earlier of the
     /// two, if it holds a collision, its partner's record and flight origin (its own record was
     /// hinted an event ago). Below [`PREFETCH_MIN_DISKS`] everything is in L2 but not in L1, and an event
@@ -534,6 +513,7 @@ impl Engine {
         for p in self.queue.upcoming(3) {
             let p = p as usize;
             prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
+            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
             prefetch_line(self.queue.record_ptr(p as u32));
         }
         if let Some(p) = self.queue.next_after_top() {
@@ -593,6 +573,7 @@ impl Engine {
         let total = b(&self.state.disks)
             + b(&self.origin)
             + b(&self.hot)
+            + b(&self.ext)
             + b(&self.last_collision)
             + self.queue.bytes()
             + self.cells.bytes();
@@ -705,6 +686,7 @@ impl Engine {
             let p = p as usize;
             prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
             prefetch_record(self.origin.as_ptr().wrapping_add(p));
+            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
             prefetch_line(self.queue.record_ptr(p as u32));
         }
         for p in self.queue.upcoming(PREFETCH_NEXT) {
@@ -725,11 +707,12 @@ impl Engine {
                 prefetch_line(members);
                 prefetch_line(members.wrapping_add(47));
             }
-            prefetch_line(self.state.disks.as_ptr().wrapping_add(self.origin[p].ext as usize) as *const u8);
+            prefetch_line(self.state.disks.as_ptr().wrapping_add(self.ext[p] as usize) as *const u8);
             if h.pending == K_DISK {
                 let j = h.cand_partner as usize;
                 prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
                 prefetch_record(self.origin.as_ptr().wrapping_add(j));
+                prefetch_line(self.ext.as_ptr().wrapping_add(j) as *const u8);
             }
         }
     }
@@ -749,7 +732,8 @@ impl Engine {
         for (new, &old) in order.iter().enumerate() {
             new_of_old[old as usize] = new as u32;
         }
-        let origin: Vec<Flight> = order.iter().map(|&o| self.origin[o as usize]).collect();
+        let origin: Vec<Disk> = order.iter().map(|&o| self.origin[o as usize]).collect();
+        let ext: Vec<u32> = order.iter().map(|&o| self.ext[o as usize]).collect();
         let hot: Vec<Hot> = order
             .iter()
             .map(|&o| {
@@ -761,6 +745,7 @@ impl Engine {
             })
             .collect();
         self.origin[..n].copy_from_slice(&origin);
+        self.ext.copy_from_slice(&ext);
         self.hot.copy_from_slice(&hot);
         self.cells.renumber(&new_of_old);
         self.queue.renumber(&new_of_old, self.now);
@@ -788,7 +773,7 @@ impl Engine {
             if j == i {
                 continue;
             }
-            if let Some(t) = pair_contact(geometry, images, di, &self.origin[j].d, self.sigma2, now) {
+            if let Some(t) = pair_contact(geometry, images, di, &self.origin[j], self.sigma2, now) {
                 if t < best.t {
                     *best = Pending {
                         t,
@@ -916,7 +901,7 @@ impl Engine {
     /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
     fn predict(&mut self, i: usize) {
         let now = self.now;
-        let di = self.origin[i].d;
+        let di = self.origin[i];
         let mut best = NO_EVENT;
         match self.search {
             NeighbourSearch::Cells if self.lean => {
@@ -954,7 +939,7 @@ impl Engine {
                         &self.state.geometry,
                         Images::Three,
                         &di,
-                        &self.origin[j].d,
+                        &self.origin[j],
                         self.sigma2,
                         now,
                     ) {
@@ -971,7 +956,7 @@ impl Engine {
             }
         }
         if best.kind == K_DISK {
-            best.pcount = self.origin[best.partner as usize].counter;
+            best.pcount = self.hot[best.partner as usize].counter;
         }
         if let Some(lid) = self.lid {
             if let Some(t) = predict_disk_lid(&di, self.gravity, lid, self.sigma) {
@@ -1027,11 +1012,11 @@ impl Engine {
     /// changed since means a full prediction.
     fn predict_after_crossing(&mut self, i: usize, kind: u8) {
         let mut best = self.hot[i].candidate();
-        if best.kind == K_DISK && self.origin[best.partner as usize].counter != best.pcount {
+        if best.kind == K_DISK && self.hot[best.partner as usize].counter != best.pcount {
             self.predict(i);
             return;
         }
-        let di = self.origin[i].d;
+        let di = self.origin[i];
         let before = best;
         if self.lean {
             let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
@@ -1048,7 +1033,7 @@ impl Engine {
             self.scan_entered(i, &di, kind, &mut best);
         }
         if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
-            best.pcount = self.origin[best.partner as usize].counter;
+            best.pcount = self.hot[best.partner as usize].counter;
         }
         self.hot[i].set_candidate(best);
         self.schedule(i, best);
@@ -1090,7 +1075,7 @@ impl Engine {
             pos: p,
             vel: v,
             t: ti,
-        } = self.origin[i].d;
+        } = self.origin[i];
         let c = &self.cells;
         let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
         let right = v.x > 0.0;
@@ -1123,7 +1108,7 @@ impl Engine {
             pos: p,
             vel: v,
             t: ti,
-        } = self.origin[i].d;
+        } = self.origin[i];
         let c = &self.cells;
         if self.gravity == 0.0 {
             return self.predict_crossing_straight(i);
@@ -1159,7 +1144,7 @@ impl Engine {
             // falling back through it later swaps cells forever at one instant). Crossings do
             // not touch the physics, so they are solved from the disk's state *now*.
             let g = self.gravity;
-            let (p, v) = self.origin[i].d.at(now, g);
+            let (p, v) = self.origin[i].at(now, g);
             let ti = now;
             if up {
                 if let Some(s) = first_contact(y_hi - p.y, -v.y, 0.5 * g) {
@@ -1191,7 +1176,7 @@ impl Engine {
             K_DISK => {
                 let ev = self.hot[i].candidate();
                 let j = ev.partner as usize;
-                if self.origin[j].counter != ev.pcount {
+                if self.hot[j].counter != ev.pcount {
                     self.stats.stale += 1;
                     self.predict(i);
                     return Ok(Flow::Continue);
@@ -1202,7 +1187,7 @@ impl Engine {
                 // re-predicts a disk that the cell search leaves alone). The resolution is
                 // symmetric bit for bit (swapping the disks negates d and n exactly), so only
                 // the report changes.
-                let (a, b) = if self.origin[i].ext < self.origin[j].ext {
+                let (a, b) = if self.ext[i] < self.ext[j] {
                     (i, j)
                 } else {
                     (j, i)
@@ -1292,9 +1277,9 @@ impl Engine {
     #[inline(always)]
     fn flight_at(&self, i: usize, t: Real) -> (Vec2, Vec2) {
         if self.hot[i].synced {
-            self.state.at(self.origin[i].ext as usize, t)
+            self.state.at(self.ext[i] as usize, t)
         } else {
-            self.origin[i].d.at(t, self.state.geometry.gravity)
+            self.origin[i].at(t, self.state.geometry.gravity)
         }
     }
 
@@ -1306,7 +1291,7 @@ impl Engine {
         let Disk { pos: p, vel: v, .. } = d;
         if !(p.x.is_finite() && p.y.is_finite() && v.x.is_finite() && v.y.is_finite()) {
             return Err(EngineError::NonFinite {
-                particle: self.origin[i].ext,
+                particle: self.ext[i],
                 time: t,
             });
         }
@@ -1318,8 +1303,8 @@ impl Engine {
     /// cell of its position.
     #[inline(always)]
     fn new_flight(&mut self, i: usize, t: Real, d: Disk) -> Result<(), EngineError> {
-        self.state.disks[self.origin[i].ext as usize] = d;
-        self.origin[i].d = d;
+        self.state.disks[self.ext[i] as usize] = d;
+        self.origin[i] = d;
         self.hot[i].synced = false;
         // The cell it is listed in: that of its cell coordinates (the grid keeps no copy).
         let from = self.cells.index(self.hot[i].cx, self.hot[i].cy);
@@ -1362,7 +1347,7 @@ impl Engine {
     ) -> Result<Collision, EngineError> {
         let mut di = self.placed(i, t, pi, vi)?;
         let mut dj = self.placed(j, t, pj, vj)?;
-        let (ei, ej) = (self.origin[i].ext as usize, self.origin[j].ext as usize);
+        let (ei, ej) = (self.ext[i] as usize, self.ext[j] as usize);
         let Disk {
             pos: pi, vel: vi, ..
         } = di;
@@ -1389,8 +1374,8 @@ impl Engine {
         dj.vel = c.vel_j;
         self.new_flight(i, t, di)?;
         self.new_flight(j, t, dj)?;
-        self.origin[i].counter = self.origin[i].counter.wrapping_add(1);
-        self.origin[j].counter = self.origin[j].counter.wrapping_add(1);
+        self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
+        self.hot[j].counter = self.hot[j].counter.wrapping_add(1);
         if self.contact_time.is_some() {
             self.last_collision[ei] = t;
             self.last_collision[ej] = t;
@@ -1411,7 +1396,7 @@ impl Engine {
     ) -> Result<Collision, EngineError> {
         let (p, v) = self.flight_at(i, t);
         let mut d = self.placed(i, t, p, v)?;
-        let e = self.origin[i].ext as usize;
+        let e = self.ext[i] as usize;
         let Disk { pos: p, vel: v, .. } = d;
         let (r, guarded) = self.restitution(w, t, e, None);
         let index = self.next_index;
@@ -1429,7 +1414,7 @@ impl Engine {
         let c = collide_disk_wall(contact, kind, p, v, w, wall_y, wall_v);
         d.vel = c.vel_i;
         self.new_flight(i, t, d)?;
-        self.origin[i].counter = self.origin[i].counter.wrapping_add(1);
+        self.hot[i].counter = self.hot[i].counter.wrapping_add(1);
         if self.contact_time.is_some() {
             self.last_collision[e] = t;
         }
@@ -1761,7 +1746,7 @@ mod tests {
             e.run(step as Real * dt, &mut ()).unwrap();
             let now = e.now;
             for i in 0..e.hot.len() {
-                let want = e.state.at(e.origin[i].ext as usize, now);
+                let want = e.state.at(e.ext[i] as usize, now);
                 let got = e.flight_at(i, now);
                 let bits = |(p, v): (Vec2, Vec2)| [p.x, p.y, v.x, v.y].map(Real::to_bits);
                 assert_eq!(bits(got), bits(want), "disk {i} at step {step}");
