@@ -1791,6 +1791,67 @@ mod tests {
         }
     }
 
+    /// The grid keeps no cell per disk: the engine derives the cell a disk leaves from the
+    /// cell coordinates in its record. So after every kind of move (collisions, wall hits,
+    /// crossings in x and y, renumberings) each disk must sit in the slot the grid says, in
+    /// the cell its coordinates name, and that cell must contain its position (cells are
+    /// half-open; a point on a boundary may sit on either side, hence the 1e-12 m slack), and
+    /// the cells must hold N members in all.
+    #[test]
+    fn cell_store_matches_cell_coordinates() {
+        let scenes = [
+            Scene::from_toml(
+                "seed = 3\n[particles]\ncount = 500\n[box]\nkind = \"periodic\"\narea_fraction = 0.4\n\
+                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.01\n",
+            )
+            .unwrap(),
+            default_with(&["particles.count=300", "run.cycles=3", "run.skip_cycles=0"]),
+        ];
+        for scene in &scenes {
+            let mut e = Engine::new(scene).unwrap();
+            e.set_renumber_period(Some(997));
+            let t_end = scene.duration;
+            for k in 1..=4 {
+                e.run(t_end * k as Real / 4.0, &mut ()).unwrap();
+                assert!(e.stats.crossings > 1000 * k && e.stats.total_collisions() > 1000 * k);
+                let n = e.hot.len();
+                let (members, counts, cap) = e.cells.raw();
+                let total: usize = counts.iter().map(|&c| c as usize).sum();
+                assert_eq!(total, n, "cells hold every disk once");
+                for i in 0..n {
+                    let h = e.hot[i];
+                    let c = e.cells.index(h.cx, h.cy) as usize;
+                    let s = e.cells.slot_of(i as u32);
+                    assert!(s < counts[c] as usize, "disk {i}: slot {s} of cell {c}");
+                    assert_eq!(members[c * cap + s], i as u32, "disk {i} in cell {c}");
+                    // Where the disk is now, wrapped into the box.
+                    let (p, _) = e.flight_at(i, e.now);
+                    let (x, y) = (p.x.rem_euclid(scene.width), p.y);
+                    let cw = e.cells.cw;
+                    let ch = e.cells.ch;
+                    let ix = wrap_cell(h.cx, e.cells.nx) as Real;
+                    assert!(
+                        x >= ix * cw - 1e-12 && x <= (ix + 1.0) * cw + 1e-12
+                            || (ix == 0.0 && x >= scene.width - 1e-12),
+                        "disk {i} at x = {x} outside cell column {ix}"
+                    );
+                    let iy = if e.cells.periodic_y {
+                        wrap_cell(h.cy, e.cells.ny)
+                    } else {
+                        h.cy
+                    } as Real;
+                    let y0 = e.cells.y0;
+                    if !e.cells.periodic_y {
+                        assert!(
+                            y >= y0 + iy * ch - 1e-12 && y <= y0 + (iy + 1.0) * ch + 1e-12,
+                            "disk {i} at y = {y} outside cell row {iy}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     /// The same scene gives the same bytes, run after run.
     #[test]
     fn same_scene_same_digest() {
