@@ -1639,6 +1639,17 @@ mod tests {
         Scene::from_toml_with(crate::scene::DEFAULT_SCENE_TOML, &sets).unwrap()
     }
 
+    /// Elastic disks in a periodic box: `count` disks at area fraction `phi`, run for `time`
+    /// seconds with a sample every `dt`.
+    fn periodic_elastic(seed: u64, count: usize, phi: Real, time: Real, dt: Real) -> Scene {
+        Scene::from_toml(&format!(
+            "seed = {seed}\n[particles]\ncount = {count}\n[box]\nkind = \"periodic\"\n\
+             area_fraction = {phi}\n[restitution]\nlaw = \"elastic\"\n[run]\ntime = {time}\n\
+             sample_interval = {dt}\n"
+        ))
+        .unwrap()
+    }
+
     fn digest_of(scene: &Scene, search: NeighbourSearch) -> (Digest, EngineStats) {
         let mut e = Engine::with_search(scene, search).unwrap();
         let mut d = Digest::default();
@@ -1669,11 +1680,7 @@ mod tests {
 
     #[test]
     fn cells_match_all_pairs_periodic_elastic() {
-        let scene = Scene::from_toml(
-            "seed = 7\n[particles]\ncount = 60\n[box]\nkind = \"periodic\"\narea_fraction = 0.5\n\
-             [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.1\nsample_interval = 0.01\n",
-        )
-        .unwrap();
+        let scene = periodic_elastic(7, 60, 0.5, 0.1, 0.01);
         assert_cells_match_all_pairs(&scene, 3000);
     }
 
@@ -1715,11 +1722,7 @@ mod tests {
     #[test]
     fn prefetch_changes_no_event() {
         let scenes = [
-            Scene::from_toml(
-                "seed = 9\n[particles]\ncount = 400\n[box]\nkind = \"periodic\"\narea_fraction = 0.6\n\
-                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
-            )
-            .unwrap(),
+            periodic_elastic(9, 400, 0.6, 0.05, 0.005),
             default_with(&["particles.count=300", "run.cycles=4", "run.skip_cycles=1"]),
         ];
         for scene in &scenes {
@@ -1768,11 +1771,7 @@ mod tests {
     #[test]
     fn renumbering_changes_no_event() {
         let scenes = [
-            Scene::from_toml(
-                "seed = 5\n[particles]\ncount = 300\n[box]\nkind = \"periodic\"\narea_fraction = 0.5\n\
-                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.005\n",
-            )
-            .unwrap(),
+            periodic_elastic(5, 300, 0.5, 0.05, 0.005),
             default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1"]),
             default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1", "gravity.g=9.81"]),
         ];
@@ -1800,11 +1799,7 @@ mod tests {
     #[test]
     fn cell_store_matches_cell_coordinates() {
         let scenes = [
-            Scene::from_toml(
-                "seed = 3\n[particles]\ncount = 500\n[box]\nkind = \"periodic\"\narea_fraction = 0.4\n\
-                 [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nsample_interval = 0.01\n",
-            )
-            .unwrap(),
+            periodic_elastic(3, 500, 0.4, 0.05, 0.01),
             default_with(&["particles.count=300", "run.cycles=3", "run.skip_cycles=0"]),
         ];
         for scene in &scenes {
