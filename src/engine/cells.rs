@@ -55,7 +55,8 @@ pub struct Cells {
     /// Per particle: its slot in its cell. Which cell that is the engine knows from the
     /// particle's cell coordinates ([`Cells::index`] of them), which it reads anyway, so the
     /// grid keeps no copy: a `cell_of` array here was one more cache miss an event at large N
-    /// (up to 27% of the event loop's wall-clock samples at N = 262144) and 4 bytes a disk.
+    /// (its read, 27% of the event loop's wall-clock samples at N = 262144; the rate moved
+    /// within the machine's noise without it) and 4 bytes a disk.
     slot_of: Vec<u8>,
 }
 
