@@ -141,7 +141,11 @@ impl Cells {
     pub fn remove(&mut self, i: u32, c: u32) {
         let c = c as usize;
         let s = self.slot_of[i as usize] as usize;
-        debug_assert_eq!(self.members[c * self.cap + s], i, "particle {i} is not in cell {c}");
+        debug_assert_eq!(
+            self.members[c * self.cap + s],
+            i,
+            "particle {i} is not in cell {c}"
+        );
         let last = self.count[c] as usize - 1;
         let moved = self.members[c * self.cap + last];
         self.members[c * self.cap + s] = moved;
@@ -201,9 +205,7 @@ impl Cells {
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.members.capacity() * 4
-            + self.count.capacity()
-            + self.slot_of.capacity()
+        self.members.capacity() * 4 + self.count.capacity() + self.slot_of.capacity()
     }
 
     /// The slot particle `i` holds in its cell.

@@ -1773,7 +1773,12 @@ mod tests {
         let scenes = [
             periodic_elastic(5, 300, 0.5, 0.05, 0.005),
             default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1"]),
-            default_with(&["particles.count=200", "run.cycles=4", "run.skip_cycles=1", "gravity.g=9.81"]),
+            default_with(&[
+                "particles.count=200",
+                "run.cycles=4",
+                "run.skip_cycles=1",
+                "gravity.g=9.81",
+            ]),
         ];
         for scene in &scenes {
             let run = |period: Option<u64>| digest_with(scene, |e| e.set_renumber_period(period));
