@@ -1212,7 +1212,7 @@ impl Engine {
             }
             K_XP | K_XM | K_YP | K_YM => {
                 self.stats.crossings += 1;
-                let from = self.cells.index(self.hot[i].cx, self.hot[i].cy);
+                let from = self.listed_cell(i);
                 match kind {
                     K_XP => self.hot[i].cx += 1,
                     K_XM => self.hot[i].cx -= 1,
@@ -1298,6 +1298,13 @@ impl Engine {
         Ok(d)
     }
 
+    /// The cell disk `i` is listed in: that of its cell coordinates (the grid keeps no cell
+    /// per disk; every move keeps the two in step).
+    #[inline(always)]
+    fn listed_cell(&self, i: usize) -> u32 {
+        self.cells.index(self.hot[i].cx, self.hot[i].cy)
+    }
+
     /// After a collision gave disk `i` the state `d` at `t` (wrapped, with its new velocity):
     /// store it as the public state and as the new flight origin, and move the disk to the
     /// cell of its position.
@@ -1306,8 +1313,7 @@ impl Engine {
         self.state.disks[self.ext[i] as usize] = d;
         self.origin[i] = d;
         self.hot[i].synced = false;
-        // The cell it is listed in: that of its cell coordinates (the grid keeps no copy).
-        let from = self.cells.index(self.hot[i].cx, self.hot[i].cy);
+        let from = self.listed_cell(i);
         let (cx, cy, c) = self.cells.cell_at(d.pos.x, d.pos.y);
         self.hot[i].cx = cx;
         self.hot[i].cy = cy;
@@ -1820,7 +1826,7 @@ mod tests {
                 assert_eq!(total, n, "cells hold every disk once");
                 for i in 0..n {
                     let h = e.hot[i];
-                    let c = e.cells.index(h.cx, h.cy) as usize;
+                    let c = e.listed_cell(i) as usize;
                     let s = e.cells.slot_of(i as u32);
                     assert!(s < counts[c] as usize, "disk {i}: slot {s} of cell {c}");
                     assert_eq!(members[c * cap + s], i as u32, "disk {i} in cell {c}");

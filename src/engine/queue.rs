@@ -26,20 +26,9 @@
 //! [`ReferenceQueue`] is the slow, obviously correct version (a linear scan) that the
 //! differential tests compare it against.
 
+use super::prefetch_line as prefetch;
 use crate::math::Real;
 use std::cmp::Ordering;
-
-/// Ask for the cache line at `p` (a hint: any address is allowed, none is read).
-#[inline(always)]
-fn prefetch(p: *const u8) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch never faults, whatever the address.
-    unsafe {
-        std::arch::x86_64::_mm_prefetch(p as *const i8, std::arch::x86_64::_MM_HINT_T0)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
 
 /// Total order on (time, id).
 #[inline(always)]
