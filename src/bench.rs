@@ -181,6 +181,93 @@ fn finish(name: String, n: usize, collisions: u64, wall: f64, bytes: f64) -> Ben
     }
 }
 
+/// What random memory access costs on this machine (`vibrobox bench --memory`): the floor
+/// under an event-driven engine at large N, where the events come in time order, which is
+/// random in space, so nearly every cache line an event reads is a miss.
+#[derive(Debug, Clone, Serialize)]
+pub struct MemoryProbe {
+    /// Size of the region the lines are drawn from (bytes).
+    pub bytes: usize,
+    /// Nanoseconds per line when each load's address comes from the previous load (one miss
+    /// at a time: the latency).
+    pub ns_alone: f64,
+    /// Nanoseconds per line with [`MEMORY_CHAINS`] independent chains interleaved (as many
+    /// misses in flight as the core keeps: the best any prefetching can do).
+    pub ns_overlapped: f64,
+}
+
+/// Independent chains in [`MemoryProbe::ns_overlapped`]. Over 178 MiB on these machines:
+/// 8 chains 23.8 ns a line, 16 chains 13.1, 24 chains 11.6, 32 chains 11.1, 48 chains 11.8
+/// (a core has 16 fill buffers for L1 misses, and L2 keeps more requests in flight): 32 is
+/// the fastest, so the probe gives the engine the most favourable floor.
+pub const MEMORY_CHAINS: usize = 32;
+
+/// A 64-byte line of the probe, holding the index of the next line in its chain.
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Line {
+    next: u64,
+    _pad: [u64; 7],
+}
+
+/// Chase `loads` pointers through a random cyclic permutation of the lines of a `bytes`-long
+/// region (on huge pages, as the engine's arrays are), in `chains` independent chains;
+/// returns nanoseconds per load. The permutation is Sattolo's shuffle from a fixed ChaCha8
+/// seed, so every run chases the same cycle.
+pub fn chase(bytes: usize, chains: usize, loads: usize) -> f64 {
+    let n = (bytes / 64).max(2);
+    let chains = chains.clamp(1, n);
+    let order = visit_order(n, 0x6d656d);
+    let mut lines = crate::engine::huge::filled(
+        n,
+        Line {
+            next: 0,
+            _pad: [0; 7],
+        },
+    );
+    for k in 0..n {
+        lines[order[k] as usize].next = order[(k + 1) % n];
+    }
+    let mut at: Vec<u64> = (0..chains).map(|c| order[c * n / chains]).collect();
+    let steps = (loads / chains).max(1);
+    // One pass untimed, so the pages are mapped and the first-touch cost is not counted.
+    for _ in 0..steps.min(n / chains) {
+        for p in at.iter_mut() {
+            *p = lines[*p as usize].next;
+        }
+    }
+    let start = Instant::now();
+    for _ in 0..steps {
+        for p in at.iter_mut() {
+            *p = lines[*p as usize].next;
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    std::hint::black_box(&at);
+    wall * 1e9 / (steps * chains) as f64
+}
+
+/// A random order of `0..n` (Sattolo's shuffle from a ChaCha8 seed): linking each entry to
+/// the next, and the last to the first, makes one cycle through all `n`.
+fn visit_order(n: usize, seed: u64) -> Vec<u64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut order: Vec<u64> = (0..n as u64).collect();
+    for i in (1..n).rev() {
+        order.swap(i, rng.random_range(0..i));
+    }
+    order
+}
+
+/// [`chase`] one chain at a time and [`MEMORY_CHAINS`] at once, over a region of `bytes`.
+pub fn memory_probe(bytes: usize) -> MemoryProbe {
+    MemoryProbe {
+        bytes,
+        ns_alone: chase(bytes, 1, 4_000_000),
+        ns_overlapped: chase(bytes, MEMORY_CHAINS, 20_000_000),
+    }
+}
+
 /// Recording costs at one scene, measured in one go (see `vibrobox bench`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordBench {
@@ -318,6 +405,36 @@ pub fn bench_recording(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The probe's chains must visit every line once per lap, or a chain could loop in a few
+    /// lines that sit in L1 and report cache speed for a memory-sized region: linking the
+    /// order's entries in turn (as `chase` does) gives one cycle of length n, whatever n.
+    #[test]
+    fn probe_order_is_one_cycle_through_every_line() {
+        for (n, seed) in [(2usize, 1u64), (3, 2), (1000, 3), (65_536, 0x6d656d)] {
+            let order = visit_order(n, seed);
+            let mut next = vec![u64::MAX; n];
+            for k in 0..n {
+                next[order[k] as usize] = order[(k + 1) % n];
+            }
+            let (mut at, mut steps) = (0u64, 0usize);
+            loop {
+                at = next[at as usize];
+                steps += 1;
+                if at == 0 {
+                    break;
+                }
+                assert!(
+                    steps <= n,
+                    "n = {n}: a cycle longer than n, so a line is missing"
+                );
+            }
+            assert_eq!(
+                steps, n,
+                "n = {n}: line 0 is on a cycle of {steps}, not all n lines"
+            );
+        }
+    }
 
     /// Growth is the ratio of nanoseconds per collision and the allowance the ratio of ln N
     /// (4096 = 2¹², 16384 = 2¹⁴, 262144 = 2¹⁸: allowances 14/12 and 18/12 exactly, up to

@@ -222,6 +222,11 @@ struct BenchArgs {
     /// Also run N = 1048576.
     #[arg(long)]
     large: bool,
+    /// Instead of the engine workloads: measure random memory access on this machine over
+    /// regions the size of each workload's arrays (one miss at a time, and 16 in flight), and
+    /// say how many random cache lines per collision the log-N goal leaves at each N.
+    #[arg(long)]
+    memory: bool,
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
@@ -1143,6 +1148,9 @@ fn bench(args: BenchArgs) -> Result<()> {
     if args.reproduce {
         return cmd_sweep::bench_reproduce(args.json);
     }
+    if args.memory {
+        return bench_memory(args.json);
+    }
     let (warm, timed): (f64, f64) = if args.quick {
         (5.0, 10.0)
     } else {
@@ -1237,6 +1245,77 @@ fn bench(args: BenchArgs) -> Result<()> {
                 engine: &results,
                 recording: &recs
             })?
+        );
+    }
+    Ok(())
+}
+
+/// `vibrobox bench --memory`: the memory floor under the engine at large N.
+fn bench_memory(json: bool) -> Result<()> {
+    use vibrobox::bench::*;
+    // N = 4096's cost is the log-N goal's base, measured as the standard workload is.
+    let base = bench_periodic(4096, 20.0, 60.0, 5);
+    let bytes_per_disk = base.bytes_per_particle;
+    #[derive(Serialize)]
+    struct Row {
+        particles: usize,
+        probe: MemoryProbe,
+        /// ns per collision the log-N goal allows: N = 4096's, times ln N / ln 4096.
+        allowed_ns_per_collision: f64,
+        /// That time divided by the probe's overlapped and lone ns per line.
+        lines_overlapped: f64,
+        lines_alone: f64,
+    }
+    let mut rows = Vec::new();
+    for n in [4096usize, 16384, 262_144, 1_048_576] {
+        let probe = memory_probe((n as f64 * bytes_per_disk) as usize);
+        let allowed = base.ns_per_collision * (n as f64).ln() / 4096f64.ln();
+        rows.push(Row {
+            particles: n,
+            allowed_ns_per_collision: allowed,
+            lines_overlapped: allowed / probe.ns_overlapped,
+            lines_alone: allowed / probe.ns_alone,
+            probe,
+        });
+    }
+    if json {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            build: &'a str,
+            base: &'a BenchResult,
+            chains: usize,
+            memory: &'a [Row],
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Out {
+                build: build_isa(),
+                base: &base,
+                chains: MEMORY_CHAINS,
+                memory: &rows
+            })?
+        );
+        return Ok(());
+    }
+    println!(
+        "N = 4096: {:.0} ns per collision, {:.0} B per disk (the base of the log-N goal)",
+        base.ns_per_collision, bytes_per_disk
+    );
+    println!(
+        "random 64-byte lines over a region the size of each N's arrays: ns per line one miss at a \
+         time, and with {MEMORY_CHAINS} chains of misses in flight; then the random lines a collision may read within \
+         the log-N goal's time, if nothing else took time"
+    );
+    for r in &rows {
+        println!(
+            "N = {:>7} ({:>6.1} MiB): {:>6.1} ns alone {:>6.1} ns overlapped; log N allows {:>4.0} ns = {:>5.1} lines alone, {:>5.1} overlapped",
+            r.particles,
+            r.probe.bytes as f64 / (1 << 20) as f64,
+            r.probe.ns_alone,
+            r.probe.ns_overlapped,
+            r.allowed_ns_per_collision,
+            r.lines_alone,
+            r.lines_overlapped
         );
     }
     Ok(())

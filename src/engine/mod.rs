@@ -170,8 +170,9 @@ struct Hot {
     pending: u8,
     /// A sample advanced the public state (`state.disks[ext]`) since this disk's flight
     /// origin, so the two differ in the last bits and the public one is the disk's state.
-    /// Otherwise they are equal and the origin, in internal order beside the other records,
-    /// is read instead (see [`Engine::flight_at`]).
+    /// Otherwise the origin, in internal order beside the other records, is the disk's state
+    /// (see [`Engine::flight_at`]); the public state catches up at the next sample or the end
+    /// of the run ([`Engine::publish`]).
     synced: bool,
 }
 
@@ -309,7 +310,8 @@ pub struct Engine {
     scene: Scene,
     state: State,
     /// Each disk's state just after its last collision (what predictions read; see the module
-    /// docs). The public `state` equals it except after samples, which re-round positions.
+    /// docs). The public `state` equals it after [`Engine::publish`], except for disks that a
+    /// sample has advanced since (re-rounded positions; `Hot::synced`).
     origin: Vec<Disk>,
     /// Periodic images a pair prediction tries (see [`Images`]).
     images: Images,
@@ -593,11 +595,26 @@ impl Engine {
     /// synchronised. Flight origins, and so every prediction and cell coordinate, stay as they
     /// are.
     fn synchronise(&mut self, t: Real) {
+        self.publish();
         for i in 0..self.state.len() {
             self.state.advance(i, t);
         }
         for h in &mut self.hot {
             h.synced = true;
+        }
+    }
+
+    /// Copy into the public state every flight that began since the disk was last
+    /// synchronised, moving no disk. During a run only the flight origin (internal order) is
+    /// written at a collision: writing the public state too (external order, another random
+    /// cache line) was 3 of the 42 cache lines a collision fetched from beyond L2 at
+    /// N = 262144 (callgrind's cache simulation). Runs and samples end with this, so
+    /// [`Engine::state`] and every [`Sample`] are exact.
+    fn publish(&mut self) {
+        for i in 0..self.hot.len() {
+            if !self.hot[i].synced {
+                self.state.disks[self.ext[i] as usize] = self.origin[i];
+            }
         }
     }
 
@@ -612,8 +629,16 @@ impl Engine {
     }
 
     /// Run until simulated time `until`, feeding `sink`. Samples fall at k·Δt for every k with
-    /// k·Δt ≤ `until`; at each one every disk is synchronised first.
+    /// k·Δt ≤ `until`; at each one every disk is synchronised first. However the run ends
+    /// (completed, stopped by the sink, or an error), [`Engine::state`] then holds every
+    /// disk's current flight.
     pub fn run<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
+        let end = self.run_events(until, sink);
+        self.publish();
+        end
+    }
+
+    fn run_events<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
         let dt = self.scene.sample_interval;
         let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
         // The next sample's time, kept between events (not recomputed from its index).
@@ -707,7 +732,10 @@ impl Engine {
                 prefetch_line(members);
                 prefetch_line(members.wrapping_add(47));
             }
-            prefetch_line(self.state.disks.as_ptr().wrapping_add(self.ext[p] as usize) as *const u8);
+            if h.synced {
+                let ext = self.ext[p] as usize;
+                prefetch_line(self.state.disks.as_ptr().wrapping_add(ext) as *const u8);
+            }
             if h.pending == K_DISK {
                 let j = h.cand_partner as usize;
                 prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
@@ -1306,11 +1334,10 @@ impl Engine {
     }
 
     /// After a collision gave disk `i` the state `d` at `t` (wrapped, with its new velocity):
-    /// store it as the public state and as the new flight origin, and move the disk to the
-    /// cell of its position.
+    /// store it as the new flight origin (the public state follows at the next sample or at
+    /// the end of the run, [`Engine::publish`]), and move the disk to the cell of its position.
     #[inline(always)]
     fn new_flight(&mut self, i: usize, t: Real, d: Disk) -> Result<(), EngineError> {
-        self.state.disks[self.ext[i] as usize] = d;
         self.origin[i] = d;
         self.hot[i].synced = false;
         let from = self.listed_cell(i);
