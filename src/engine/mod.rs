@@ -280,6 +280,13 @@ const PREFETCH_MIN_DISKS: usize = 24_000;
 /// event is one of them unless the events just scheduled come first).
 const PREFETCH_NEAR: usize = 7;
 const PREFETCH_NEXT: usize = 3;
+/// From this many disks on, a collision writes only the flight origin and the public state
+/// catches up at samples and at the end of a run ([`Engine::publish`]): at N = 262144 the
+/// public state's write was 3 of the 42 cache lines a collision fetched from beyond L2, and
+/// leaving it out ran +9% (best of 6 interleaved runs; +5% at 10⁶). Below, the write hits
+/// cache and costs little, while the catching up is an extra gather at every sample: the
+/// paper's scene (500 disks, a sample every ~200 collisions) ran 3–5% slower with it.
+const LAZY_PUBLIC_MIN_DISKS: usize = 24_000;
 
 /// Ask for the cache line holding `p` (a hint: any address is allowed, none is read).
 #[inline(always)]
@@ -331,6 +338,9 @@ pub struct Engine {
     ext: Vec<u32>,
     /// Prefetch the next events' data ([`Engine::prefetch_upcoming`]).
     prefetch: bool,
+    /// Write the public state only at samples and at the end of a run, not at every
+    /// collision ([`LAZY_PUBLIC_MIN_DISKS`]).
+    lazy_public: bool,
     /// Processed events between renumberings (`u64::MAX`: never), and the next one.
     renumber_period: u64,
     next_renumber: u64,
@@ -445,6 +455,7 @@ impl Engine {
             hot: huge::filled(n, Hot::default()),
             ext: huge::collected(n, 0..n as u32),
             prefetch: search == NeighbourSearch::Cells && n >= PREFETCH_MIN_DISKS,
+            lazy_public: n >= LAZY_PUBLIC_MIN_DISKS,
             renumber_period: if search == NeighbourSearch::Cells && n >= RENUMBER_MIN {
                 RENUMBER_EVENTS_PER_DISK * n as u64
             } else {
@@ -595,22 +606,38 @@ impl Engine {
     /// synchronised. Flight origins, and so every prediction and cell coordinate, stay as they
     /// are.
     fn synchronise(&mut self, t: Real) {
-        self.publish();
-        for i in 0..self.state.len() {
-            self.state.advance(i, t);
+        if !self.lazy_public {
+            for i in 0..self.state.len() {
+                self.state.advance(i, t);
+            }
+            for h in &mut self.hot {
+                h.synced = true;
+            }
+            return;
         }
-        for h in &mut self.hot {
-            h.synced = true;
+        // One pass in internal order: publish the disk's flight if it began since the last
+        // sample ([`Engine::publish`]), then advance it (each disk's update is its own, so
+        // the order changes no bit).
+        for i in 0..self.hot.len() {
+            let e = self.ext[i] as usize;
+            if !self.hot[i].synced {
+                self.state.disks[e] = self.origin[i];
+            }
+            self.state.advance(e, t);
+            self.hot[i].synced = true;
         }
     }
 
     /// Copy into the public state every flight that began since the disk was last
-    /// synchronised, moving no disk. During a run only the flight origin (internal order) is
-    /// written at a collision: writing the public state too (external order, another random
-    /// cache line) was 3 of the 42 cache lines a collision fetched from beyond L2 at
-    /// N = 262144 (callgrind's cache simulation). Runs and samples end with this, so
-    /// [`Engine::state`] and every [`Sample`] are exact.
+    /// synchronised, moving no disk. With `lazy_public` (large N) only the flight origin
+    /// (internal order) is written at a collision: writing the public state too (external
+    /// order, another random cache line) was 3 of the 42 cache lines a collision fetched from
+    /// beyond L2 at N = 262144 (callgrind's cache simulation). Runs and samples end with this,
+    /// so [`Engine::state`] and every [`Sample`] are exact. Without it there is nothing to do.
     fn publish(&mut self) {
+        if !self.lazy_public {
+            return;
+        }
         for i in 0..self.hot.len() {
             if !self.hot[i].synced {
                 self.state.disks[self.ext[i] as usize] = self.origin[i];
@@ -1334,10 +1361,14 @@ impl Engine {
     }
 
     /// After a collision gave disk `i` the state `d` at `t` (wrapped, with its new velocity):
-    /// store it as the new flight origin (the public state follows at the next sample or at
-    /// the end of the run, [`Engine::publish`]), and move the disk to the cell of its position.
+    /// store it as the new flight origin and (unless `lazy_public`: then at the next sample
+    /// or the end of the run, [`Engine::publish`]) as the public state, and move the disk to
+    /// the cell of its position.
     #[inline(always)]
     fn new_flight(&mut self, i: usize, t: Real, d: Disk) -> Result<(), EngineError> {
+        if !self.lazy_public {
+            self.state.disks[self.ext[i] as usize] = d;
+        }
         self.origin[i] = d;
         self.hot[i].synced = false;
         let from = self.listed_cell(i);
@@ -1767,15 +1798,48 @@ mod tests {
         }
     }
 
+    /// Writing the public state only at samples and at the end of a run (the large-N mode,
+    /// here forced at small N) changes no event and no sample: the digests equal the default
+    /// ones (periodic elastic disks, and the paper's scene, sampled 20 times a cycle), and
+    /// the public state after the run is the same bit for bit.
+    #[test]
+    fn lazy_public_state_changes_no_event() {
+        let scenes = [
+            periodic_elastic(3, 400, 0.5, 0.05, 0.005),
+            default_with(&["particles.count=300", "run.cycles=4", "run.skip_cycles=1"]),
+        ];
+        for scene in &scenes {
+            let run = |lazy: bool| {
+                let mut e = Engine::new(scene).unwrap();
+                e.lazy_public = lazy;
+                let mut d = Digest::default();
+                // Stopped between samples, so the end state has flights not yet published.
+                e.run(0.73 * scene.duration, &mut d).unwrap();
+                let bits: Vec<u64> = (e.state.disks.iter())
+                    .flat_map(|k| [k.pos.x, k.pos.y, k.vel.x, k.vel.y, k.t])
+                    .map(Real::to_bits)
+                    .collect();
+                e.run(scene.duration, &mut d).unwrap();
+                e.finish(&mut d);
+                (d.hash, d.collisions, d.samples, bits)
+            };
+            let (eager, lazy) = (run(false), run(true));
+            assert!(eager.1 > 5000, "only {} collisions", eager.1);
+            assert_eq!(lazy, eager);
+        }
+    }
+
     /// `flight_at` reads the flight origin in place of the public state unless a sample
     /// advanced the public state since: at every stop of a sampled run (the default scene,
     /// stopped between and at samples), every disk's `flight_at(i, now)` is bit for bit
     /// `state.at(ext[i], now)`, and both branches were taken. (Reading the origin always
-    /// fails this test and the golden digests.)
+    /// fails this test and the golden digests.) The public state is written at every
+    /// collision at this N; the large-N mode is [`lazy_public_state_changes_no_event`].
     #[test]
     fn flight_at_is_the_public_state() {
         let scene = default_with(&["particles.count=200", "run.cycles=2", "run.skip_cycles=1"]);
         let mut e = Engine::new(&scene).unwrap();
+        assert!(!e.lazy_public);
         let (mut synced, mut plain) = (0u64, 0u64);
         let dt = 0.2 * e.sample_interval();
         for step in 1..=400 {
