@@ -223,8 +223,9 @@ struct BenchArgs {
     #[arg(long)]
     large: bool,
     /// Instead of the engine workloads: measure random memory access on this machine over
-    /// regions the size of each workload's arrays (one miss at a time, and 16 in flight), and
-    /// say how many random cache lines per collision the log-N goal leaves at each N.
+    /// regions the size of each workload's arrays (one miss at a time, and 32 chains of misses
+    /// in flight), and say how many random cache lines per collision the log-N goal leaves at
+    /// each N.
     #[arg(long)]
     memory: bool,
     /// Print the results as JSON.
