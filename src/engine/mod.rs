@@ -23,9 +23,18 @@
 //!   order from time to time, so a block's disks are adjacent in memory
 //!   ([`Engine::renumber`]); the big arrays sit on transparent huge pages ([`huge`]); and
 //!   from `PREFETCH_MIN_DISKS` disks on, the next events' records, cells and partners are
-//!   requested an event ahead ([`Engine::prefetch_upcoming`]). None of these changes an event:
-//!   page advice and prefetches are hints that change no value, and tests compare the event
-//!   streams with renumbering and prefetching on and off.
+//!   requested an event ahead ([`Engine::prefetch_upcoming`]), and a collision writes only
+//!   the flight origin, the public state catching up at samples and at the end of a run
+//!   ([`Engine::publish`]). None of these changes an event: page advice and prefetches are
+//!   hints that change no value, and tests compare the event streams with renumbering,
+//!   prefetching and the lazy public state on and off.
+//!
+//! What bounds it at large N: events come in time order, which is random in space, so nearly
+//! every line an event reads is a miss (39 lines a collision from beyond L2 at N = 262144,
+//! callgrind), and they come as chains of dependent misses (calendar record → disk → cell →
+//! members → their flights → the best one's counter → the new calendar bucket) that hinting
+//! a few events ahead only partly overlaps. `vibrobox bench --memory` measures the machine's
+//! side of that floor.
 
 pub mod cells;
 pub mod huge;
