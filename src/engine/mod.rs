@@ -293,8 +293,9 @@ const PREFETCH_NEXT: usize = 3;
 /// catches up at samples and at the end of a run ([`Engine::publish`]): at N = 262144 the
 /// public state's write was 3 of the 42 cache lines a collision fetched from beyond L2, and
 /// leaving it out ran +9% (best of 6 interleaved runs; +5% at 10⁶); at N = 16384, where the
-/// arrays (2.9 MB) just outgrow a core's 2 MiB of L2, +6–8% (best, upper quartile and median
-/// of two sets of 12). Below, everything sits in L2 and the write costs little, while the
+/// arrays (2.9 MB) just outgrow a core's 2 MiB of L2, 6.1 against 1.2 lines a collision from
+/// beyond L2 (callgrind) and +6–8% (best, upper quartile and median of two sets of 12
+/// interleaved runs). Below, everything sits in L2 and the write costs little, while the
 /// catching up is an extra gather at every sample: the paper's scene (500 disks, a sample
 /// every ~200 collisions) ran 3–5% slower with it.
 const LAZY_PUBLIC_MIN_DISKS: usize = 8_000;
