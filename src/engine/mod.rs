@@ -618,25 +618,12 @@ impl Engine {
     /// synchronised. Flight origins, and so every prediction and cell coordinate, stay as they
     /// are.
     fn synchronise(&mut self, t: Real) {
-        if !self.lazy_public {
-            for i in 0..self.state.len() {
-                self.state.advance(i, t);
-            }
-            for h in &mut self.hot {
-                h.synced = true;
-            }
-            return;
+        self.publish();
+        for i in 0..self.state.len() {
+            self.state.advance(i, t);
         }
-        // One pass in internal order: publish the disk's flight if it began since the last
-        // sample ([`Engine::publish`]), then advance it (each disk's update is its own, so
-        // the order changes no bit).
-        for i in 0..self.hot.len() {
-            let e = self.ext[i] as usize;
-            if !self.hot[i].synced {
-                self.state.disks[e] = self.origin[i];
-            }
-            self.state.advance(e, t);
-            self.hot[i].synced = true;
+        for h in &mut self.hot {
+            h.synced = true;
         }
     }
 
