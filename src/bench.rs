@@ -210,14 +210,14 @@ struct Line {
     _pad: [u64; 7],
 }
 
-/// Chase `loads` pointers through a random cyclic permutation of the lines of a `bytes`-long
-/// region (on huge pages, as the engine's arrays are), in `chains` independent chains;
-/// returns nanoseconds per load. The permutation is Sattolo's shuffle from a fixed ChaCha8
-/// seed, so every run chases the same cycle.
+/// Chase `loads` pointers through one random cycle over the lines of a `bytes`-long region (on
+/// huge pages, as the engine's arrays are), in `chains` independent chains started at evenly
+/// spaced points of the cycle; returns nanoseconds per load. The cycle comes from a fixed
+/// ChaCha8 seed ([`random_cycle`]), so every run chases the same one.
 pub fn chase(bytes: usize, chains: usize, loads: usize) -> f64 {
     let n = (bytes / 64).max(2);
     let chains = chains.clamp(1, n);
-    let order = visit_order(n, 0x6d656d);
+    let (order, next) = random_cycle(n, 0x6d656d);
     let mut lines = crate::engine::huge::filled(
         n,
         Line {
@@ -225,8 +225,8 @@ pub fn chase(bytes: usize, chains: usize, loads: usize) -> f64 {
             _pad: [0; 7],
         },
     );
-    for k in 0..n {
-        lines[order[k] as usize].next = order[(k + 1) % n];
+    for (line, &to) in lines.iter_mut().zip(&next) {
+        line.next = to;
     }
     let mut at: Vec<u64> = (0..chains).map(|c| order[c * n / chains]).collect();
     let steps = (loads / chains).max(1);
@@ -247,16 +247,21 @@ pub fn chase(bytes: usize, chains: usize, loads: usize) -> f64 {
     wall * 1e9 / (steps * chains) as f64
 }
 
-/// A random order of `0..n` (Sattolo's shuffle from a ChaCha8 seed): linking each entry to
-/// the next, and the last to the first, makes one cycle through all `n`.
-fn visit_order(n: usize, seed: u64) -> Vec<u64> {
+/// A random visiting order of `0..n` (a Fisher–Yates shuffle from a ChaCha8 seed) and the
+/// links it gives: `next[order[k]] = order[k + 1]`, and the last entry back to the first, so
+/// following `next` from any line visits all `n` in one cycle.
+fn random_cycle(n: usize, seed: u64) -> (Vec<u64>, Vec<u64>) {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut order: Vec<u64> = (0..n as u64).collect();
     for i in (1..n).rev() {
-        order.swap(i, rng.random_range(0..i));
+        order.swap(i, rng.random_range(0..=i));
     }
-    order
+    let mut next = vec![0u64; n];
+    for k in 0..n {
+        next[order[k] as usize] = order[(k + 1) % n];
+    }
+    (order, next)
 }
 
 /// [`chase`] one chain at a time and [`MEMORY_CHAINS`] at once, over a region of `bytes`.
@@ -407,15 +412,20 @@ mod tests {
     use super::*;
 
     /// The probe's chains must visit every line once per lap, or a chain could loop in a few
-    /// lines that sit in L1 and report cache speed for a memory-sized region: linking the
-    /// order's entries in turn (as `chase` does) gives one cycle of length n, whatever n.
+    /// lines that sit in L1 and report cache speed for a memory-sized region: the links
+    /// `chase` stores make one cycle of length n, whatever n, and the order is shuffled (a
+    /// chain walking the lines in address order would be prefetched by the hardware).
     #[test]
     fn probe_order_is_one_cycle_through_every_line() {
         for (n, seed) in [(2usize, 1u64), (3, 2), (1000, 3), (65_536, 0x6d656d)] {
-            let order = visit_order(n, seed);
-            let mut next = vec![u64::MAX; n];
-            for k in 0..n {
-                next[order[k] as usize] = order[(k + 1) % n];
+            let (order, next) = random_cycle(n, seed);
+            if n >= 1000 {
+                // A uniform shuffle leaves about one entry in place (Poisson, mean 1).
+                let in_place = order.iter().enumerate().filter(|(k, &o)| *k as u64 == o);
+                assert!(
+                    in_place.count() < 10,
+                    "n = {n}: the order is barely shuffled"
+                );
             }
             let (mut at, mut steps) = (0u64, 0usize);
             loop {
