@@ -4,7 +4,7 @@
 //! repeats), bytes per particle and a digest of the run (so an optimisation that changes the
 //! event sequence shows up). `DIGEST=1` feeds a `Digest` sink (hashing every collision);
 //! otherwise the sink is `()`. The clock covers `run` only (not the initial prediction).
-use vibrobox::{engine::Engine, scene::Scene, sink::Digest};
+use vibrobox::{engine::Engine, model::scene::Scene, sink::Digest};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -28,7 +28,7 @@ fn main() {
             if let Ok(g) = std::env::var("G") {
                 set.push(format!("gravity.g={g}"));
             }
-            Scene::from_toml_with(vibrobox::scene::DEFAULT_SCENE_TOML, &set).unwrap()
+            Scene::from_toml_with(vibrobox::model::scene::DEFAULT_SCENE_TOML, &set).unwrap()
         }
         _ => Scene::from_toml(&toml).unwrap(),
     };
@@ -36,7 +36,7 @@ fn main() {
     if std::env::var("DEBUG").is_ok() {
         struct P(u32);
         impl vibrobox::sink::Sink for P {
-            fn collision(&mut self, c: &vibrobox::event::Collision) -> vibrobox::sink::Flow {
+            fn collision(&mut self, c: &vibrobox::model::event::Collision) -> vibrobox::sink::Flow {
                 if self.0 < 20 {
                     println!(
                         "{} t={:e} {} {} pi={:?} pj={:?} vi={:?} vj={:?}",

@@ -13,8 +13,8 @@
 //! `RUSTFLAGS="-C target-cpu=x86-64-v3" cargo build --release --example rate`, then
 //! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect=rate::timed
 //! target/release/examples/rate 4096 20 20`.
-use vibrobox::bench::{enskog_rate, periodic_scene};
 use vibrobox::engine::Engine;
+use vibrobox::study::bench::{enskog_rate, periodic_scene};
 
 #[inline(never)]
 fn timed(engine: &mut Engine, until: f64) {

@@ -1,4 +1,4 @@
-use vibrobox::{engine::Engine, scene::Scene, sink::Digest};
+use vibrobox::{engine::Engine, model::scene::Scene, sink::Digest};
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (file, rest) = if args.first().is_some_and(|a| a.ends_with(".toml")) {
@@ -8,7 +8,7 @@ fn main() {
         )
     } else {
         (
-            vibrobox::scene::DEFAULT_SCENE_TOML.to_string(),
+            vibrobox::model::scene::DEFAULT_SCENE_TOML.to_string(),
             args.clone(),
         )
     };

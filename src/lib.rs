@@ -20,25 +20,16 @@
 // physics code relies on which way NaN goes (a rejected pair, a failed check).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod analyze;
-pub mod bench;
-pub mod drive;
 pub mod engine;
-pub mod event;
-pub mod fit;
+pub mod hash;
 pub mod math;
+pub mod model;
 pub mod observe;
-pub mod plot;
 pub mod record;
-pub mod reproduce;
-pub mod resolve;
-pub mod restitution;
-pub mod scene;
 pub mod sink;
-pub mod state;
-pub mod sweep;
+pub mod study;
 
 pub use engine::{Engine, EngineError, RunEnd};
-pub use event::{Collision, CollisionKind, Sample};
-pub use scene::{Scene, SceneError};
+pub use model::event::{Collision, CollisionKind, Sample};
+pub use model::scene::{Scene, SceneError};
 pub use sink::{Flow, Sink};

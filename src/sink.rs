@@ -1,7 +1,7 @@
 //! The push-model consumer interface (after ripgrep's `Sink`): defaulted methods, an early-stop
 //! return, a no-op sink, fan-out, and a digest sink for determinism tests.
 
-use crate::event::{Collision, Sample};
+use crate::model::event::{Collision, Sample};
 
 /// Whether the producer should go on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,7 +115,7 @@ pub struct Digest {
 impl Default for Digest {
     fn default() -> Self {
         Digest {
-            hash: 0xcbf2_9ce4_8422_2325,
+            hash: crate::hash::OFFSET,
             collisions: 0,
             samples: 0,
         }
@@ -123,11 +123,12 @@ impl Default for Digest {
 }
 
 impl Digest {
-    /// FNV-1a over 64-bit words (not bytes): the same strength for this use, 8× fewer steps.
+    /// FNV-1a's constants ([`crate::hash`]) over 64-bit words, not bytes, with an xor-shift
+    /// after each multiply so that high bits reach low ones: 8× fewer steps than bytes.
     #[inline]
     fn eat(&mut self, x: u64) {
         self.hash ^= x;
-        self.hash = self.hash.wrapping_mul(0x0000_0100_0000_01b3);
+        self.hash = self.hash.wrapping_mul(crate::hash::PRIME);
         self.hash ^= self.hash >> 29;
     }
 }

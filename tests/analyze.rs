@@ -1,11 +1,11 @@
 //! Replay analysis: the same numbers as the live run, and phase-resolved energies from the exact
 //! state at those instants.
 
-use vibrobox::analyze::{analyze, AnalyzeOptions};
 use vibrobox::engine::Engine;
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::observe::profiles::{analyze, AnalyzeOptions};
 use vibrobox::observe::Observer;
 use vibrobox::record::{RecordMode, Recorder};
-use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::sink::Fanout;
 
 fn recorded(

@@ -10,7 +10,7 @@
 
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
-use vibrobox::event::Collision;
+use vibrobox::model::event::Collision;
 use vibrobox::{Engine, EngineError, Flow, RunEnd, Scene, Sink};
 
 const THRESHOLD: f64 = 0.071_796_769_724_490_8; // 7 − 4√3

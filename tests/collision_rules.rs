@@ -8,11 +8,11 @@
 //! earlier contact exists (Bannerman, Lue & Woodcock 2014: the first root of the gap).
 
 use proptest::prelude::*;
-use vibrobox::drive::Drive;
 use vibrobox::engine::{predict_disk_disk, predict_disk_lid, predict_disk_piston, NeighbourSearch};
-use vibrobox::event::{Collision, CollisionKind};
 use vibrobox::math::{first_contact, Vec2};
-use vibrobox::state::{Disk, Geometry, State};
+use vibrobox::model::drive::Drive;
+use vibrobox::model::event::{Collision, CollisionKind};
+use vibrobox::model::state::{Disk, Geometry, State};
 use vibrobox::{Engine, Flow, Scene, Sink};
 
 const D: f64 = 0.002;
@@ -76,7 +76,7 @@ fn check_binary(
     assert_eq!(c.kind, CollisionKind::Disk);
     let (i, j) = (c.i as usize, c.j as usize);
     let height = match scene.walls {
-        vibrobox::scene::Walls::Periodic { height } => height,
+        vibrobox::model::scene::Walls::Periodic { height } => height,
         _ => unreachable!(),
     };
     let rij = Vec2::new(

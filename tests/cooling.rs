@@ -11,7 +11,7 @@
 //! averaged to reduce the O(N^-1/2) fluctuations of the cooling rate.
 
 use vibrobox::engine::NeighbourSearch;
-use vibrobox::event::{Collision, CollisionKind, Sample};
+use vibrobox::model::event::{Collision, CollisionKind, Sample};
 use vibrobox::{Engine, Flow, Scene, Sink};
 
 const N: usize = 400;

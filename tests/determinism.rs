@@ -5,7 +5,7 @@
 //! on the grid"), checked against the all-pairs reference search.
 
 use vibrobox::engine::NeighbourSearch;
-use vibrobox::scene::DEFAULT_SCENE_TOML;
+use vibrobox::model::scene::DEFAULT_SCENE_TOML;
 use vibrobox::sink::Digest;
 use vibrobox::{Engine, RunEnd, Scene};
 

@@ -11,8 +11,8 @@
 //! checks the restitution law (paper Eq. 1) and the TC guard rule (Luding & McNamara 1998, §4 of
 //! the reference: elastic when a participant collided less than t_c before).
 
-use vibrobox::event::{Collision, CollisionKind, Sample, WALL};
 use vibrobox::math::Vec2;
+use vibrobox::model::event::{Collision, CollisionKind, Sample, WALL};
 use vibrobox::{Engine, Flow, RunEnd, Scene, Sink};
 
 fn paper_r(v: f64, r0: f64, v0: f64) -> f64 {
@@ -51,11 +51,11 @@ struct Books {
 impl Books {
     fn new(scene: &Scene) -> Books {
         let tc = match scene.guard {
-            vibrobox::scene::Guard::Tc { contact_time } => Some(contact_time),
-            vibrobox::scene::Guard::Off => None,
+            vibrobox::model::scene::Guard::Tc { contact_time } => Some(contact_time),
+            vibrobox::model::scene::Guard::Off => None,
         };
         let law = match scene.restitution {
-            vibrobox::restitution::Restitution::Velocity { r0, v0 } => Some((r0, v0)),
+            vibrobox::model::restitution::Restitution::Velocity { r0, v0 } => Some((r0, v0)),
             _ => None,
         };
         Books {

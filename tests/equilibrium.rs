@@ -8,7 +8,7 @@
 //! Every quantity is computed here, from the event stream, by the sinks below (not by
 //! `src/observe.rs`).
 
-use vibrobox::event::{Collision, CollisionKind, Sample};
+use vibrobox::model::event::{Collision, CollisionKind, Sample};
 use vibrobox::{Engine, Flow, RunEnd, Scene, Sink};
 
 fn periodic_scene(count: usize, phi: f64, time: f64, skip: f64, dt: f64, seed: u64) -> Scene {
@@ -58,7 +58,7 @@ struct Virial {
 impl Virial {
     fn new(scene: &Scene, nblocks: usize) -> Virial {
         let height = match scene.walls {
-            vibrobox::scene::Walls::Periodic { height } => height,
+            vibrobox::model::scene::Walls::Periodic { height } => height,
             _ => panic!("periodic scene expected"),
         };
         Virial {

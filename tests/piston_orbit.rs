@@ -13,8 +13,8 @@
 //! change is then refined by bisection. The earlier of the two roots is the next contact.
 
 use vibrobox::engine::NeighbourSearch;
-use vibrobox::event::{Collision, CollisionKind};
 use vibrobox::math::Vec2;
+use vibrobox::model::event::{Collision, CollisionKind};
 use vibrobox::{Engine, Flow, RunEnd, Scene, Sink};
 
 const D: f64 = 0.002;
@@ -107,7 +107,7 @@ impl Checker {
     fn new(scene: &Scene, y: f64, vy: f64) -> Checker {
         let drive = scene.drive().unwrap();
         let lid = match scene.walls {
-            vibrobox::scene::Walls::Vibrated { lid, .. } => lid,
+            vibrobox::model::scene::Walls::Vibrated { lid, .. } => lid,
             _ => unreachable!(),
         };
         Checker {

@@ -8,9 +8,9 @@
 use std::path::PathBuf;
 use std::process::Command;
 use vibrobox::engine::Engine;
-use vibrobox::event::{Collision, CollisionKind};
+use vibrobox::model::event::{Collision, CollisionKind};
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::record::{self, RecordMode, Recorder};
-use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::sink::{Flow, Sink};
 
 fn python() -> Option<PathBuf> {

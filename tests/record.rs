@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 use vibrobox::engine::Engine;
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::observe::Observer;
 use vibrobox::record::{self, RecordMode, Recorder};
-use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::sink::Fanout;
 
 fn tmp(name: &str) -> PathBuf {

@@ -1,9 +1,9 @@
 //! Regression tests for engine bugs, each named after what it caught.
 
 use vibrobox::engine::{Engine, NeighbourSearch};
-use vibrobox::event::{Collision, CollisionKind};
 use vibrobox::math::Vec2;
-use vibrobox::scene::Scene;
+use vibrobox::model::event::{Collision, CollisionKind};
+use vibrobox::model::scene::Scene;
 use vibrobox::sink::{Flow, Sink};
 
 #[derive(Default)]
@@ -62,8 +62,8 @@ fn long_flight_meets_the_partner_not_its_periodic_image() {
 /// round-off, below 1e-12 m (5e-10 of a diameter), in the second half as in the first.
 #[test]
 fn overlaps_stay_at_round_off_over_long_dense_runs() {
+    use vibrobox::model::scene::DEFAULT_SCENE_TOML;
     use vibrobox::observe::Observer;
-    use vibrobox::scene::DEFAULT_SCENE_TOML;
     let vibrated = Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
         &["particles.layers=10".into(), "run.cycles=120".into()],
@@ -98,8 +98,8 @@ fn overlaps_stay_at_round_off_over_long_dense_runs() {
 /// momentum balance of the whole bed), within three combined standard errors.
 #[test]
 fn under_gravity_the_piston_carries_the_weight() {
+    use vibrobox::model::scene::DEFAULT_SCENE_TOML;
     use vibrobox::observe::Observer;
-    use vibrobox::scene::DEFAULT_SCENE_TOML;
     let scene = Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
         &[

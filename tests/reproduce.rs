@@ -2,7 +2,7 @@
 //! report with every claim and figure, whose sweeps resume to the same report.
 
 use std::process::Command;
-use vibrobox::reproduce::Protocol;
+use vibrobox::study::reproduce::Protocol;
 
 fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use vibrobox::sweep::{self, RunOptions, Sweep, TIMING_COLUMNS};
+use vibrobox::study::sweep::{self, RunOptions, Sweep, TIMING_COLUMNS};
 
 fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))
@@ -357,7 +357,7 @@ values = [1.0, 1.5, 2.0, 2.5, 3.0]
             table.results.iter().filter(|q| q.layers == n).collect();
         assert_eq!(pts.len(), 5);
         let v: Vec<f64> = pts.iter().map(|q| q.velocity).collect();
-        let fit = |x: Vec<f64>| vibrobox::fit::power_law(&v, &x).unwrap().exponent;
+        let fit = |x: Vec<f64>| vibrobox::observe::fit::power_law(&v, &x).unwrap().exponent;
         let t = fit(pts.iter().map(|q| q.measured.temperature).collect());
         let c = fit(pts.iter().map(|q| q.measured.rate_lid).collect());
         let pr = fit(pts.iter().map(|q| q.measured.pressure_lid).collect());

@@ -3,7 +3,7 @@
 //! scene's seed.
 
 use crate::math::{Real, Vec2};
-use crate::scene::{Placement, Scene, Walls};
+use crate::model::scene::{Placement, Scene, Walls};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;

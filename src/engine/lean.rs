@@ -12,7 +12,7 @@
 
 use super::nearest_shift;
 use crate::math::Real;
-use crate::state::Disk;
+use crate::model::state::Disk;
 
 /// Invariants of one prediction (the same for every partner).
 #[derive(Debug, Clone, Copy)]
@@ -371,7 +371,7 @@ mod sse {
     //! [`Lean::contact`] on SSE2 (x86-64's baseline): lane 0 is x, lane 1 is y.
     use super::Lean;
     use crate::math::Real;
-    use crate::state::Disk;
+    use crate::model::state::Disk;
     use std::arch::x86_64::*;
 
     /// The scanning disk and the box, in registers.
@@ -570,7 +570,7 @@ mod tests {
     use super::*;
     use crate::engine::{pair_contact, Images};
     use crate::math::Vec2;
-    use crate::state::Geometry;
+    use crate::model::state::Geometry;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

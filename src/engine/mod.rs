@@ -18,7 +18,7 @@
 //!   origins are never touched by samples;
 //! - a disk–disk collision is reported with the lower id first, whichever disk held the event;
 //! - disk–piston contacts are roots of quadratics, solved piece by parabola piece
-//!   ([`crate::drive`]); all roots use [`first_contact`];
+//!   ([`crate::model::drive`]); all roots use [`first_contact`];
 //! - memory, which decides the speed once N outgrows the caches: disks are renumbered in cell
 //!   order from time to time, so a block's disks are adjacent in memory
 //!   ([`Engine::renumber`]); the big arrays sit on transparent huge pages ([`huge`]); and
@@ -42,14 +42,14 @@ pub mod init;
 mod lean;
 pub mod queue;
 
-use crate::drive::Drive;
-use crate::event::{Collision, CollisionKind, Sample, WALL};
 use crate::math::{first_contact, Real, Vec2};
-use crate::resolve::{collide_disk_disk, collide_disk_wall, Contact};
-use crate::restitution::Restitution;
-use crate::scene::{Guard, Scene, Walls};
+use crate::model::drive::Drive;
+use crate::model::event::{Collision, CollisionKind, Sample, WALL};
+use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
+use crate::model::restitution::Restitution;
+use crate::model::scene::{Guard, Scene, Walls};
+use crate::model::state::{Disk, Geometry, State};
 use crate::sink::{Flow, Sink};
-use crate::state::{Disk, Geometry, State};
 use cells::{wrap_cell, Cells};
 use queue::{Calendar, EventQueue};
 
@@ -1699,7 +1699,7 @@ mod tests {
     /// The default scene with `sets` (`key=value`) applied.
     fn default_with(sets: &[&str]) -> Scene {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        Scene::from_toml_with(crate::scene::DEFAULT_SCENE_TOML, &sets).unwrap()
+        Scene::from_toml_with(crate::model::scene::DEFAULT_SCENE_TOML, &sets).unwrap()
     }
 
     /// Elastic disks in a periodic box: `count` disks at area fraction `phi`, run for `time`

@@ -20,7 +20,7 @@ pub mod reader;
 pub mod schema;
 pub mod writer;
 
-use crate::scene::{Scene, Walls};
+use crate::model::scene::{Scene, Walls};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -175,7 +175,7 @@ impl RunInfo {
     }
 
     /// The scene this recording was made from.
-    pub fn scene(&self) -> Result<Scene, crate::scene::SceneError> {
+    pub fn scene(&self) -> Result<Scene, crate::model::scene::SceneError> {
         Scene::from_toml(&self.scene_toml)
     }
 }

@@ -4,13 +4,13 @@
 
 use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
 use super::{RecordError, RecordMode, RunInfo, MESSAGE_ENCODING};
-use crate::drive::Drive;
-use crate::event::{Collision, CollisionKind, Sample, WALL};
 use crate::math::Vec2;
-use crate::resolve::{collide_disk_disk, collide_disk_wall, Contact};
-use crate::scene::Scene;
+use crate::model::drive::Drive;
+use crate::model::event::{Collision, CollisionKind, Sample, WALL};
+use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
+use crate::model::scene::Scene;
+use crate::model::state::{Disk, Geometry, State};
 use crate::sink::{Flow, Sink};
-use crate::state::{Disk, Geometry, State};
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -227,7 +227,7 @@ impl Rebuild {
         }
     }
 
-    /// Apply collision `k` of a batch with the engine's own rules ([`crate::resolve`]; the
+    /// Apply collision `k` of a batch with the engine's own rules ([`crate::model::resolve`]; the
     /// layout and rule for other readers are in `schemas/collisions.md`), and return the event
     /// as the engine reported it.
     pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {

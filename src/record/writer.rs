@@ -9,11 +9,11 @@
 
 use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
 use super::{RecordError, RecordMode, RunInfo, CHUNK_SIZE, MESSAGE_ENCODING, SCHEMA_ENCODING};
-use crate::event::{Collision, Sample};
+use crate::model::event::{Collision, Sample};
+use crate::model::scene::{Scene, Walls};
+use crate::model::state::Geometry;
 use crate::observe::CycleStats;
-use crate::scene::{Scene, Walls};
 use crate::sink::{Flow, Sink};
-use crate::state::Geometry;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, Write};
@@ -517,11 +517,7 @@ fn writer_thread<W: Write + Seek>(
 /// the hash being of the resolved scene.
 pub fn default_path(scene: &Scene) -> PathBuf {
     let toml = scene.to_toml();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in toml.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    let h = crate::hash::fnv1a(toml.as_bytes());
     let kind = match scene.walls {
         Walls::Vibrated { .. } => "vibrated",
         Walls::Periodic { .. } => "periodic",

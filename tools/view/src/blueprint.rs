@@ -38,10 +38,11 @@ pub const WINDOW_CYCLES: f64 = 4.0;
 
 /// A deterministic id (UUID layout, version 8 "custom") from a name.
 fn id(name: &str) -> Uuid {
-    let mut h1: u64 = 0xcbf2_9ce4_8422_2325;
+    // The first half is FNV-1a; the second an FNV-style hash with another basis and prime, so
+    // that the 128 bits are not one hash repeated.
+    let h1 = vibrobox::hash::fnv1a(name.as_bytes());
     let mut h2: u64 = 0x8422_2325_cbf2_9ce4;
     for b in name.bytes() {
-        h1 = (h1 ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
         h2 = (h2 ^ b as u64).wrapping_mul(0x0000_0001_0000_0193 | 0x100_0000_0000);
     }
     let mut bytes = [0u8; 16];

@@ -8,9 +8,9 @@ use rerun::components::Radius;
 use rerun::{
     Color, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextDocument, Transform3D,
 };
-use vibrobox::event::CollisionKind;
-use vibrobox::restitution::Restitution;
-use vibrobox::scene::{Guard, Scene, Walls};
+use vibrobox::model::event::CollisionKind;
+use vibrobox::model::restitution::Restitution;
+use vibrobox::model::scene::{Guard, Scene, Walls};
 
 /// The simulated-time timeline (a duration timeline, seconds).
 pub const SIM_TIME: &str = "sim_time";

@@ -24,7 +24,7 @@ use std::sync::atomic::AtomicBool;
 use stream::{BoxSpec, FrameOptions, Sent, Streamer};
 use vibrobox::engine::{Engine, RunEnd};
 use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
-use vibrobox::scene::Scene;
+use vibrobox::model::scene::Scene;
 use vibrobox::sink::Fanout;
 
 /// Where the stream goes.
@@ -117,17 +117,15 @@ pub struct Report {
     pub snapshots_only: bool,
 }
 
+/// FNV-1a ([`vibrobox::hash`]) of the parts, each closed by a 0xff byte (which no UTF-8 text
+/// holds), so that ("ab", "c") and ("a", "bc") differ.
 fn fnv(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = vibrobox::hash::Fnv1a::new();
     for p in parts {
-        for &b in *p {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        h ^= 0xff;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        h.write(p);
+        h.write_u8(0xff);
     }
-    h
+    h.finish()
 }
 
 /// The batcher: one chunk per row, never on a timer, so the `.rrd` does not depend on timing.
@@ -192,8 +190,8 @@ fn spec_of(scene: &Scene) -> BoxSpec {
         geometry: scene.geometry(),
         drive: scene.drive(),
         lid: match scene.walls {
-            vibrobox::scene::Walls::Vibrated { lid, .. } => Some(lid),
-            vibrobox::scene::Walls::Periodic { .. } => None,
+            vibrobox::model::scene::Walls::Vibrated { lid, .. } => Some(lid),
+            vibrobox::model::scene::Walls::Periodic { .. } => None,
         },
         block: scene.drive().map_or(scene.sample_interval, |d| d.period()),
     }

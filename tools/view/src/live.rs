@@ -7,10 +7,10 @@
 use crate::error::ViewError;
 use crate::stream::{CycleRow, Streamer};
 use std::sync::atomic::{AtomicBool, Ordering};
-use vibrobox::event::{Collision, CollisionKind, Sample, WALL};
+use vibrobox::model::event::{Collision, CollisionKind, Sample, WALL};
 use vibrobox::observe::CycleStats;
 use vibrobox::sink::{Flow, Sink};
-use vibrobox::state::{Disk, State};
+use vibrobox::model::state::{Disk, State};
 
 /// Per-cycle accumulators, closed at the sample on each cycle boundary (the recorder's rule).
 struct CycleAccumulator {

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
-use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::study::args::{RunInput, SceneInput};
 use vibrobox_view::{view_live, view_recording, Report, Target, ViewSettings};
 
 #[derive(Parser)]
@@ -111,24 +112,12 @@ struct ReplayArgs {
 
 #[derive(Args)]
 struct LiveArgs {
-    /// Scene file (TOML). Without it, the built-in paper scene.
-    scene: Option<PathBuf>,
-    /// Override a scene key, e.g. --set drive.velocity=2.5 (repeatable; `key=` removes a key).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-    /// Drive cycles to run (vibrated boxes).
-    #[arg(long, conflicts_with = "time")]
-    cycles: Option<f64>,
-    /// Simulated time to run (s).
-    #[arg(long)]
-    time: Option<f64>,
-    /// Transient cycles left out of the averages (recorded with --mcap; the view shows all).
-    /// Default: the scene's, or 0 when --cycles/--time is shorter than that.
-    #[arg(long)]
-    skip_cycles: Option<f64>,
-    /// Seed of the initial state.
-    #[arg(long)]
-    seed: Option<u64>,
+    #[command(flatten)]
+    input: SceneInput,
+    /// The run (with --mcap, the transient is recorded as skipped; the view shows all). A
+    /// --cycles or --time shorter than the scene's transient skips nothing.
+    #[command(flatten)]
+    run: RunInput,
     /// Also record the run to this MCAP file (every collision and snapshot).
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
@@ -238,41 +227,21 @@ fn stop_on_signal() -> Arc<AtomicBool> {
 }
 
 fn load_scene(a: &LiveArgs) -> Result<Scene> {
-    let text = match &a.scene {
-        Some(p) => std::fs::read_to_string(p)
-            .with_context(|| format!("cannot read scene file {}", p.display()))?,
-        None => DEFAULT_SCENE_TOML.to_string(),
-    };
-    let mut sets = a.sets.clone();
-    if let Some(c) = a.cycles {
-        sets.push(format!("run.cycles={c}"));
-    }
-    if let Some(t) = a.time {
-        sets.push(format!("run.time={t}"));
-    }
-    if let Some(k) = a.skip_cycles {
-        sets.push(format!("run.skip_cycles={k}"));
-    }
-    if let Some(s) = a.seed {
-        sets.push(format!("seed={s}"));
-    }
-    let named = |e: vibrobox::SceneError| match &a.scene {
-        Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
-        None => anyhow::anyhow!("{e}"),
-    };
-    match Scene::from_toml_with(&text, &sets) {
+    let short = a.run.cycles.is_some() || a.run.time.is_some();
+    match a.input.load(&a.run.sets()) {
         Ok(s) => Ok(s),
         // A short live run: the transient only matters to averages, which the view does not
         // take, so skip nothing rather than refuse (an explicit --skip-cycles is kept).
         Err(e)
-            if (a.cycles.is_some() || a.time.is_some())
-                && a.skip_cycles.is_none()
-                && e.to_string().contains("run.skip_cycles") =>
+            if short
+                && a.run.skip_cycles.is_none()
+                && e.scene_error().is_some_and(|e| e.to_string().contains("run.skip_cycles")) =>
         {
+            let mut sets = a.run.sets();
             sets.push("run.skip_cycles=0".into());
-            Scene::from_toml_with(&text, &sets).map_err(named)
+            Ok(a.input.load(&sets)?)
         }
-        Err(e) => Err(named(e)),
+        Err(e) => Err(e.into()),
     }
 }
 

@@ -13,9 +13,9 @@ use crate::colour::EnergyScale;
 use crate::error::ViewError;
 use crate::layout::{self, paths};
 use rerun::{LineStrips2D, Points2D, RecordingStream, Scalars, TimeColumn};
-use vibrobox::drive::Drive;
-use vibrobox::event::{Collision, CollisionKind};
-use vibrobox::state::{Geometry, State};
+use vibrobox::model::drive::Drive;
+use vibrobox::model::event::{Collision, CollisionKind};
+use vibrobox::model::state::{Geometry, State};
 
 /// A per-cycle series: entity path and the value it plots.
 type Series = (&'static str, fn(&CycleRow) -> f64);

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use vibrobox::engine::Engine;
 use vibrobox::record::{reader::state_at, RecordMode, Recorder};
-use vibrobox::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
 
 const VIEW: &str = env!("CARGO_BIN_EXE_vibrobox-view");
 
@@ -305,7 +305,7 @@ fn a_periodic_box_has_no_walls_and_its_frames_are_exact() {
 #[derive(Default)]
 struct KindCount(u64);
 impl vibrobox::sink::Sink for KindCount {
-    fn collision(&mut self, _c: &vibrobox::event::Collision) -> vibrobox::sink::Flow {
+    fn collision(&mut self, _c: &vibrobox::model::event::Collision) -> vibrobox::sink::Flow {
         self.0 += 1;
         vibrobox::sink::Flow::Continue
     }

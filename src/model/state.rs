@@ -195,14 +195,14 @@ impl State {
     }
 }
 
-impl crate::scene::Scene {
+impl crate::model::scene::Scene {
     /// The geometry disks move in.
     pub fn geometry(&self) -> Geometry {
         Geometry {
             width: self.width,
             periodic_height: match self.walls {
-                crate::scene::Walls::Periodic { height } => Some(height),
-                crate::scene::Walls::Vibrated { .. } => None,
+                crate::model::scene::Walls::Periodic { height } => Some(height),
+                crate::model::scene::Walls::Vibrated { .. } => None,
             },
             diameter: self.diameter,
             mass: self.mass,

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// The bundled font (DejaVu Sans; licence in `assets/fonts/DejaVu-LICENSE.txt`).
-pub const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+pub const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 const W: f64 = 800.0;
 const H: f64 = 560.0;

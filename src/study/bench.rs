@@ -1,8 +1,8 @@
 //! Standard benchmark workloads (`vibrobox bench`): timings live here, never in tests.
 
 use crate::engine::Engine;
+use crate::model::scene::{Scene, DEFAULT_SCENE_TOML};
 use crate::observe::Observer;
-use crate::scene::{Scene, DEFAULT_SCENE_TOML};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -383,7 +383,10 @@ pub fn bench_recording(
         sink.1.finish()?;
         wall_record_sparse = wall_record_sparse.min(start.elapsed().as_secs_f64());
         let start = Instant::now();
-        crate::analyze::analyze(&sparse_path, &crate::analyze::AnalyzeOptions::default())?;
+        crate::observe::profiles::analyze(
+            &sparse_path,
+            &crate::observe::profiles::AnalyzeOptions::default(),
+        )?;
         wall_analyze_sparse = wall_analyze_sparse.min(start.elapsed().as_secs_f64());
     }
     let _ = std::fs::remove_file(&sparse_path);

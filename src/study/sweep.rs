@@ -32,17 +32,17 @@
 //! rebuilt bit for bit) before its result is accepted. Replays are about ten times faster
 //! than the simulation, so this costs ~10%.
 
-use crate::analyze::{analyze, AnalyzeOptions, Profile};
+use super::par;
 use crate::engine::{Engine, RunEnd};
+use crate::model::scene::{Scene, Walls, DEFAULT_SCENE_TOML};
+use crate::observe::profiles::{analyze, AnalyzeOptions, Profile};
 use crate::observe::{block_error, Measurements};
 use crate::record::{RecordMode, Recorder};
-use crate::scene::{Scene, Walls, DEFAULT_SCENE_TOML};
 use crate::sink::{Flow, Sink};
 use crate::{Collision, Sample};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Mutex;
 
 /// Version of `result.json`; a different version is not reused.
 pub const RESULT_FORMAT: u32 = 1;
@@ -127,31 +127,20 @@ pub struct Sweep {
     pub points: Vec<Point>,
 }
 
-fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// FNV-1a (64-bit) of a file's bytes, as 16 hex digits.
 pub fn file_checksum(path: &Path) -> std::io::Result<String> {
     use std::io::Read;
     let mut f = std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path)?);
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = crate::hash::Fnv1a::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
         let n = f.read(&mut buf)?;
         if n == 0 {
             break;
         }
-        for &b in &buf[..n] {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        h.write(&buf[..n]);
     }
+    let h = h.finish();
     Ok(format!("{h:016x}"))
 }
 
@@ -341,7 +330,7 @@ impl Sweep {
                 index,
                 name,
                 params,
-                scene_hash: format!("{:016x}", fnv(toml.bytes())),
+                scene_hash: format!("{:016x}", crate::hash::fnv1a(toml.as_bytes())),
                 scene,
             });
         }
@@ -425,7 +414,7 @@ pub struct PointResult {
 }
 
 fn restitution_name(scene: &Scene) -> String {
-    use crate::restitution::Restitution;
+    use crate::model::restitution::Restitution;
     match scene.restitution {
         Restitution::Elastic => "elastic".into(),
         Restitution::Constant(r) => format!("constant {r}"),
@@ -818,11 +807,8 @@ pub fn run(sweep: &Sweep, opts: &RunOptions, watch: impl Fn(&Progress) + Sync) -
             .total_cmp(&progress.weight[a])
             .then(a.cmp(&b))
     });
-    let queue = Mutex::new(order.into_iter());
-    let outcomes: Mutex<Vec<(usize, Outcome)>> = Mutex::new(Vec::new());
-    let jobs = opts.jobs.max(1).min(mine.len().max(1));
     let finished = AtomicBool::new(false);
-    std::thread::scope(|s| {
+    let outcomes = std::thread::scope(|s| {
         s.spawn(|| {
             while !finished.load(Ordering::Relaxed) {
                 watch(&progress);
@@ -830,58 +816,38 @@ pub fn run(sweep: &Sweep, opts: &RunOptions, watch: impl Fn(&Progress) + Sync) -
             }
             watch(&progress);
         });
-        let workers: Vec<_> = (0..jobs)
-            .map(|_| {
-                s.spawn(|| loop {
-                    if opts.stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let Some(k) = queue.lock().map(|mut q| q.next()).ok().flatten() else {
-                        break;
-                    };
-                    let p = mine[k];
-                    let outcome = match completed(sweep, p) {
-                        Some(r) => {
-                            progress.skipped.fetch_add(1, Ordering::Relaxed);
+        let go = || !opts.stop.load(Ordering::Relaxed);
+        let outcomes = par::map_in_order(&mine, &order, opts.jobs, go, |k, &p| {
+            match completed(sweep, p) {
+                Some(r) => {
+                    progress.skipped.fetch_add(1, Ordering::Relaxed);
+                    progress.reached[k].store(p.scene.duration.to_bits(), Ordering::Relaxed);
+                    Outcome::Skipped(Box::new(r))
+                }
+                None => {
+                    let o = run_point(
+                        sweep,
+                        p,
+                        opts.stop,
+                        &progress.reached[k],
+                        &progress.collisions,
+                    );
+                    match &o {
+                        Outcome::Ran(_) => {
                             progress.reached[k]
                                 .store(p.scene.duration.to_bits(), Ordering::Relaxed);
-                            Outcome::Skipped(Box::new(r))
+                            progress.finished.fetch_add(1, Ordering::Relaxed)
                         }
-                        None => {
-                            let o = run_point(
-                                sweep,
-                                p,
-                                opts.stop,
-                                &progress.reached[k],
-                                &progress.collisions,
-                            );
-                            match &o {
-                                Outcome::Ran(_) => {
-                                    progress.reached[k]
-                                        .store(p.scene.duration.to_bits(), Ordering::Relaxed);
-                                    progress.finished.fetch_add(1, Ordering::Relaxed)
-                                }
-                                Outcome::Failed(_) => {
-                                    progress.failed.fetch_add(1, Ordering::Relaxed)
-                                }
-                                _ => 0,
-                            };
-                            o
-                        }
+                        Outcome::Failed(_) => progress.failed.fetch_add(1, Ordering::Relaxed),
+                        _ => 0,
                     };
-                    if let Ok(mut o) = outcomes.lock() {
-                        o.push((k, outcome));
-                    }
-                })
-            })
-            .collect();
-        for w in workers {
-            let _ = w.join();
-        }
+                    o
+                }
+            }
+        });
         finished.store(true, Ordering::Relaxed);
+        outcomes
     });
-    let mut outcomes = outcomes.into_inner().unwrap_or_default();
-    outcomes.sort_by_key(|(k, _)| *k);
     let mut report = RunReport {
         ran: vec![],
         skipped: vec![],

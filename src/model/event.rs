@@ -4,7 +4,7 @@
 //! so a live run and a replay compute the same numbers from the same stream.
 
 use crate::math::{Real, Vec2};
-use crate::state::State;
+use crate::model::state::State;
 
 /// What a particle hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -8,7 +8,7 @@
 //! - Per strip, the split into hydrodynamic energy ½·|Σ w·m·v|² / Σ w·m (from the strip's mean
 //!   velocity) and thermal energy (the rest) (Fig. 11).
 
-use crate::event::Sample;
+use crate::model::event::Sample;
 use crate::observe::block_error;
 use crate::sink::Sink;
 use serde::{Deserialize, Serialize};
@@ -368,7 +368,7 @@ pub struct AnalysisReport {
     pub kinetic_vs_phase_over_v: Vec<f64>,
     pub profiles: Vec<Profile>,
     pub replay: crate::record::Replay,
-    pub scene: crate::scene::SceneFile,
+    pub scene: crate::model::scene::SceneFile,
     pub seed: u64,
 }
 
@@ -403,8 +403,8 @@ pub fn analyze(
     let first = (scene.skip / period).ceil() as u64;
     let last = (scene.duration / period + 1e-9).floor() as u64;
     let lid = match scene.walls {
-        crate::scene::Walls::Vibrated { lid, .. } => lid,
-        crate::scene::Walls::Periodic { .. } => unreachable!("checked above"),
+        crate::model::scene::Walls::Vibrated { lid, .. } => lid,
+        crate::model::scene::Walls::Periodic { .. } => unreachable!("checked above"),
     };
     let phases: Vec<f64> = (0..opts.phase_bins)
         .map(|k| k as f64 / opts.phase_bins as f64)
@@ -490,13 +490,13 @@ pub fn plot(
     r: &AnalysisReport,
     dir: &std::path::Path,
 ) -> Result<Vec<String>, String> {
-    use crate::plot::{save, snapshot_svg, Plot, Series, PALETTE};
+    use crate::study::plot::{save, snapshot_svg, Plot, Series, PALETTE};
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let scene = crate::scene::SceneFile::validate(&r.scene).map_err(|e| e.to_string())?;
+    let scene = crate::model::scene::SceneFile::validate(&r.scene).map_err(|e| e.to_string())?;
     let drive = scene.drive().ok_or("not a vibrated box")?;
     let lid = match scene.walls {
-        crate::scene::Walls::Vibrated { lid, .. } => lid,
-        crate::scene::Walls::Periodic { .. } => return Err("not a vibrated box".into()),
+        crate::model::scene::Walls::Vibrated { lid, .. } => lid,
+        crate::model::scene::Walls::Periodic { .. } => return Err("not a vibrated box".into()),
     };
     let a = drive.amplitude;
     let tag = format!(

@@ -7,9 +7,9 @@
 //! SI units throughout. The built-in default is the paper's scene, written out with comments in
 //! [`DEFAULT_SCENE_TOML`] (`vibrobox scene --default` prints it).
 
-use crate::drive::Drive;
 use crate::math::Real;
-use crate::restitution::Restitution;
+use crate::model::drive::Drive;
+use crate::model::restitution::Restitution;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 

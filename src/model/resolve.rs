@@ -2,8 +2,8 @@
 //! that both produce the same bits by construction: the outgoing velocities and the reported
 //! [`Collision`] (energy change, impulse, contact point) come from one place.
 
-use crate::event::{Collision, CollisionKind, WALL};
 use crate::math::{Real, Vec2};
+use crate::model::event::{Collision, CollisionKind, WALL};
 
 /// What identifies a collision, besides its geometry.
 #[derive(Debug, Clone, Copy)]

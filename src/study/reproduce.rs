@@ -1,5 +1,5 @@
 //! `vibrobox reproduce`: the sweeps behind every figure of McNamara & Falcon, run as ordinary
-//! [sweeps](crate::sweep) (so they resume, and their sweep files can be rerun by hand), then
+//! [sweeps](crate::study::sweep) (so they resume, and their sweep files can be rerun by hand), then
 //! every claim of the paper's text measured from the recordings, with its uncertainty and a
 //! plain verdict, in `REPRODUCTION.md` with its figures.
 //!
@@ -14,10 +14,10 @@
 //! full analysis (equal to 1e-9, tested in `tests/sweep.rs`) at a tenth of the disk space.
 //! Only the phase-resolved figures need every collision.
 
-use crate::fit::{power_law, PowerLaw};
-use crate::plot::{save, snapshot_svg, Plot, Series, PALETTE};
+use crate::observe::fit::{power_law, PowerLaw};
 use crate::record::{Item, Reader};
-use crate::sweep::{self, PointResult, RunOptions, Sweep, SweepFile};
+use crate::study::plot::{save, snapshot_svg, Plot, Series, PALETTE};
+use crate::study::sweep::{self, PointResult, RunOptions, Sweep, SweepFile};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -789,7 +789,7 @@ impl<'a> Ctx<'a> {
             .max_by(|a, b| a.velocity.total_cmp(&b.velocity))
         {
             if let Some(pd) = &r.phase_data {
-                let drive = crate::drive::Drive {
+                let drive = crate::model::drive::Drive {
                     amplitude: 0.025,
                     frequency: r.frequency,
                 };
@@ -1355,7 +1355,7 @@ fn snapshot_figures(
         let path = sw.point_dir(p).join(&r.recording.file);
         let mut reader = Reader::open(&path).map_err(|e| e.to_string())?;
         let (lid, skip) = match p.scene.walls {
-            crate::scene::Walls::Vibrated { lid, .. } => (lid, p.scene.skip),
+            crate::model::scene::Walls::Vibrated { lid, .. } => (lid, p.scene.skip),
             _ => continue,
         };
         let d = p.scene.diameter;

@@ -15,11 +15,11 @@
 //! - errors: standard errors from block averages over cycles (20 blocks when there are at least
 //!   20 measured cycles, one block per cycle otherwise).
 
-use crate::event::{Collision, CollisionKind, Sample};
 use crate::math::Real;
-use crate::scene::{Scene, Walls};
+use crate::model::event::{Collision, CollisionKind, Sample};
+use crate::model::scene::{Scene, Walls};
+use crate::model::state::Geometry;
 use crate::sink::{Flow, Sink};
-use crate::state::Geometry;
 use serde::{Deserialize, Serialize};
 
 /// Accumulators for one block of time (a drive cycle, or a sample interval in periodic boxes).

@@ -1,0 +1,162 @@
+//! `vibrobox analyze`: the paper's quantities recomputed from a recording.
+
+use super::common::*;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args)]
+pub(crate) struct AnalyzeArgs {
+    /// The recording (.mcap).
+    pub(crate) file: PathBuf,
+    /// Transient cycles left out (default: the recorded scene's).
+    #[arg(long)]
+    pub(crate) skip_cycles: Option<f64>,
+    /// Phases of the height profiles, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.3, 2.0 / 3.0])]
+    pub(crate) phases: Vec<f64>,
+    /// Strip height for the profiles (m).
+    #[arg(long, default_value_t = 2e-3)]
+    pub(crate) strip: f64,
+    /// Phase bins of the kinetic energy against phase.
+    #[arg(long, default_value_t = 50)]
+    pub(crate) phase_bins: usize,
+    /// Print the report as JSON (same keys as `simulate --json`, plus the profiles).
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write CSV tables into this folder.
+    #[arg(long)]
+    pub(crate) csv: Option<PathBuf>,
+    /// Write the figures (SVG and PNG) into this folder.
+    #[arg(long)]
+    pub(crate) plots: Option<PathBuf>,
+}
+
+pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
+    for &p in &args.phases {
+        if !(0.0..1.0).contains(&p) {
+            anyhow::bail!("--phases: each phase must be in [0, 1), found {p}");
+        }
+    }
+    if !(args.strip.is_finite() && args.strip > 0.0) {
+        anyhow::bail!(
+            "--strip: expected a strip height > 0 m, found {}",
+            args.strip
+        );
+    }
+    if args.phase_bins == 0 {
+        anyhow::bail!("--phase-bins: expected at least 1");
+    }
+    let opts = vibrobox::observe::profiles::AnalyzeOptions {
+        skip_cycles: args.skip_cycles,
+        profile_phases: args.phases.clone(),
+        strip: args.strip,
+        phase_bins: args.phase_bins,
+    };
+    let start = Instant::now();
+    let r = vibrobox::observe::profiles::analyze(&args.file, &opts)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(d) = &r.replay.damage {
+        eprintln!("warning: {d}; analysed the intact part");
+    }
+    if r.measured.measured_cycles <= 0.0 {
+        anyhow::bail!(
+            "{}: no complete cycle after the transient to analyse",
+            args.file.display()
+        );
+    }
+    if let Some(dir) = &args.csv {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut t = String::from(
+            "phase,kinetic_energy_J,kinetic_energy_err_J,kinetic_energy_over_V_Jspm\n",
+        );
+        for k in 0..r.phase.len() {
+            t += &format!(
+                "{},{:e},{:e},{:e}\n",
+                r.phase[k],
+                r.kinetic_vs_phase[k],
+                r.kinetic_vs_phase_err[k],
+                r.kinetic_vs_phase_over_v[k]
+            );
+        }
+        std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
+        for p in &r.profiles {
+            let mut t = String::from(
+                "y_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J\n",
+            );
+            for k in 0..p.y.len() {
+                t += &format!(
+                    "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+                    p.y[k],
+                    p.density[k],
+                    p.density_err[k],
+                    p.kinetic[k],
+                    p.kinetic_err[k],
+                    p.hydrodynamic[k],
+                    p.hydrodynamic_err[k],
+                    p.thermal[k],
+                    p.thermal_err[k]
+                );
+            }
+            std::fs::write(dir.join(format!("profile_phase_{:.3}.csv", p.phase)), t)?;
+        }
+    }
+    if let Some(dir) = &args.plots {
+        let files = vibrobox::observe::profiles::plot(&args.file, &r, dir)
+            .map_err(|e| anyhow::anyhow!("--plots: {e}"))?;
+        if !args.json {
+            println!("figures in {}: {}", dir.display(), files.join(", "));
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    let m = &r.measured;
+    println!(
+        "vibrobox analyze {} ({:.2} cycles measured, {:.3} s wall)",
+        args.file.display(),
+        m.measured_cycles,
+        wall
+    );
+    print_wall_rows(m);
+    row(
+        "granular temperature T",
+        "temperature",
+        pm(m.temperature, m.temperature_err),
+        "J",
+    );
+    let ke = &r.kinetic_vs_phase;
+    let (imax, kmax) = ke
+        .iter()
+        .enumerate()
+        .fold((0, f64::MIN), |a, (i, &k)| if k > a.1 { (i, k) } else { a });
+    let kmin = ke.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "\n  kinetic energy against phase: max {:.4e} J at φ = {:.2}, min {:.4e} J (swing ×{:.2})",
+        kmax,
+        r.phase[imax],
+        kmin,
+        kmax / kmin
+    );
+    let amplitude = r.scene.drive.amplitude.unwrap_or(0.0);
+    for p in &r.profiles {
+        let (k, kv) = p
+            .kinetic
+            .iter()
+            .enumerate()
+            .fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        let hyd: f64 = p.hydrodynamic.iter().sum();
+        let tot: f64 = p.kinetic.iter().sum();
+        println!(
+            "  profile at φ = {:.3}: peak {:.3e} J per strip at {:.1} mm above the piston's lowest position; hydrodynamic share {:.2}",
+            p.phase,
+            kv,
+            1e3 * (p.y[k] + amplitude),
+            hyd / tot
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,293 @@
+//! What the commands share: the scene arguments (a file and `--set` overrides), the run
+//! control (Ctrl-C, SIGTERM and the progress bar) and the measurement table.
+
+use anyhow::Result;
+use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use vibrobox::engine::EngineStats;
+use vibrobox::model::restitution::Restitution;
+use vibrobox::model::scene::{Guard, Scene, Walls};
+use vibrobox::observe::Measurements;
+use vibrobox::{Collision, Flow, Sample, Sink};
+
+pub(crate) use vibrobox::study::args::{RunInput, SceneInput};
+
+/// The scene named by `input`, with `extra` overrides after its `--set`s.
+pub(crate) fn load_scene(input: &SceneInput, extra: &[String]) -> Result<Scene> {
+    Ok(input.load(extra)?)
+}
+
+pub(crate) fn describe(scene: &Scene) -> String {
+    let law = match scene.restitution {
+        Restitution::Elastic => "elastic".to_string(),
+        Restitution::Constant(r) => format!("constant r = {r}"),
+        Restitution::Velocity { r0, v0 } => format!("r(v), r0 = {r0}, v0 = {v0} m/s"),
+    };
+    let guard = match scene.guard {
+        Guard::Off => "off".to_string(),
+        Guard::Tc { contact_time } => format!("TC, t_c = {contact_time:e} s"),
+    };
+    let walls = match scene.walls {
+        Walls::Vibrated { lid, drive } => format!(
+            "vibrated box L = {} m, h = {:.4} m (h − h0 = {:.4} m); piston A = {} m, f = {:.4} Hz, V = {:.4} m/s",
+            scene.width,
+            lid,
+            lid - scene.layers() * scene.diameter,
+            drive.amplitude,
+            drive.frequency,
+            drive.top_speed()
+        ),
+        Walls::Periodic { height } => {
+            format!("periodic box {} × {} m, area fraction {:.4}", scene.width, height, scene.area_fraction())
+        }
+    };
+    format!(
+        "{walls}\nN = {} disks (n = {:.3} layers), d = {} m, m = {} kg; restitution {law}; collapse guard {guard}; g = {} m/s²; seed {}",
+        scene.count,
+        scene.layers(),
+        scene.diameter,
+        scene.mass,
+        scene.gravity,
+        scene.seed
+    )
+}
+
+pub(crate) fn pm(v: f64, e: f64) -> String {
+    if e.is_finite() {
+        format!("{v:>12.5e} ± {e:.2e}")
+    } else {
+        format!("{v:>12.5e}")
+    }
+}
+
+/// One row of a results table.
+pub(crate) fn row(name: &str, key: &str, val: String, unit: &str) {
+    println!("  {name:<34} {key:<18} {val} {unit}")
+}
+
+/// The wall rows shared by `simulate` and `analyze`.
+pub(crate) fn print_wall_rows(m: &Measurements) {
+    row(
+        "pressure on lid",
+        "pressure_lid",
+        pm(m.pressure_lid, m.pressure_lid_err),
+        "N/m",
+    );
+    row(
+        "pressure on piston",
+        "pressure_piston",
+        pm(m.pressure_piston, m.pressure_piston_err),
+        "N/m",
+    );
+    row(
+        "lid collision rate C_up",
+        "rate_lid",
+        pm(m.rate_lid, m.rate_lid_err),
+        "1/s",
+    );
+    row(
+        "piston collision rate C_low",
+        "rate_piston",
+        pm(m.rate_piston, m.rate_piston_err),
+        "1/s",
+    );
+    row(
+        "mean impulse per lid hit",
+        "mean_impulse_lid",
+        pm(m.mean_impulse_lid, f64::NAN),
+        "kg·m/s",
+    );
+}
+
+pub(crate) fn print_table(
+    scene: &Scene,
+    m: &Measurements,
+    s: &EngineStats,
+    wall: f64,
+    now: f64,
+    stopped: bool,
+) {
+    println!("vibrobox simulate\n{}", describe(scene));
+    let span = match scene.drive() {
+        Some(_) => format!(
+            "{:.2} cycles ({:.4} s) measured after skipping {:.4} s",
+            m.measured_cycles,
+            m.measured_time,
+            scene.skip.min(now)
+        ),
+        None => format!(
+            "{:.4e} s measured after skipping {:.4e} s",
+            m.measured_time,
+            scene.skip.min(now)
+        ),
+    };
+    println!("{span}{}\n", if stopped { " — STOPPED EARLY" } else { "" });
+    if scene.drive().is_some() {
+        print_wall_rows(m);
+    } else {
+        row(
+            "pressure (collision virial)",
+            "pressure_virial",
+            pm(m.pressure_virial, f64::NAN),
+            "N/m",
+        );
+    }
+    row(
+        "granular temperature T",
+        "temperature",
+        pm(m.temperature, m.temperature_err),
+        "J",
+    );
+    row(
+        "energy injected by piston",
+        "energy_injected",
+        pm(m.energy_injected, f64::NAN),
+        "J",
+    );
+    row(
+        "energy dissipated",
+        "energy_dissipated",
+        pm(m.energy_dissipated, f64::NAN),
+        "J",
+    );
+    row(
+        "energy balance residual",
+        "energy_balance_error",
+        pm(m.energy_balance_error, f64::NAN),
+        "J",
+    );
+    row(
+        "largest overlap",
+        "max_overlap",
+        pm(m.max_overlap, f64::NAN),
+        "m",
+    );
+    let c = &m.collisions;
+    println!(
+        "\n  collisions (measured)   disk–disk {}   disk–lid {}   disk–piston {}   total {}   (guarded elastic {})",
+        c.disk_disk, c.disk_lid, c.disk_piston, c.total, m.guarded_collisions
+    );
+    println!(
+        "  whole run               {} collisions in {:.3} s wall: {:.3} M collisions/s",
+        s.total_collisions(),
+        wall,
+        s.total_collisions() as f64 / wall.max(1e-12) / 1e6
+    );
+}
+
+/// Stops on Ctrl-C / SIGTERM and draws a progress bar on a terminal.
+pub(crate) struct Control<'a, S> {
+    pub(crate) inner: S,
+    pub(crate) stop: &'a AtomicBool,
+    pub(crate) progress: Option<Progress>,
+    pub(crate) collisions: u64,
+}
+
+pub(crate) struct Progress {
+    pub(crate) start: Instant,
+    pub(crate) last: Instant,
+    pub(crate) duration: f64,
+    pub(crate) period: Option<f64>,
+}
+
+impl Progress {
+    pub(crate) fn draw(&mut self, t: f64, collisions: u64, force: bool) {
+        let now = Instant::now();
+        if !force && now.duration_since(self.last).as_secs_f64() < 0.1 {
+            return;
+        }
+        self.last = now;
+        let frac = (t / self.duration).clamp(0.0, 1.0);
+        let width = 30;
+        let filled = (frac * width as f64).round() as usize;
+        let wall = now.duration_since(self.start).as_secs_f64().max(1e-9);
+        let when = match self.period {
+            Some(p) => format!("cycle {:.0}/{:.0}", t / p, self.duration / p),
+            None => format!("t = {t:.3e}/{:.3e} s", self.duration),
+        };
+        eprint!(
+            "\r[{}{}] {:5.1}%  {}  {:.2} M collisions/s   ",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            100.0 * frac,
+            when,
+            collisions as f64 / wall / 1e6
+        );
+        let _ = std::io::stderr().flush();
+    }
+}
+
+impl<S: Sink> Sink for Control<'_, S> {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.collisions += 1;
+        if self.collisions & 0xffff == 0 {
+            if self.stop.load(Ordering::Relaxed) {
+                return Flow::Stop;
+            }
+            if let Some(p) = &mut self.progress {
+                p.draw(c.time, self.collisions, false);
+            }
+        }
+        self.inner.collision(c)
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        if self.stop.load(Ordering::Relaxed) {
+            return Flow::Stop;
+        }
+        if let Some(p) = &mut self.progress {
+            p.draw(s.time, self.collisions, false);
+        }
+        self.inner.sample(s)
+    }
+    fn end(&mut self, s: &Sample) {
+        self.inner.end(s)
+    }
+}
+
+pub(crate) use vibrobox::study::par::jobs;
+
+/// Ctrl-C / SIGTERM: stop the points in flight (their partial recordings stay readable).
+pub(crate) fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
+    stop
+}
+
+/// A one-line progress display for a sweep, on a terminal only.
+pub(crate) fn progress_bar(
+    label: String,
+    quiet: bool,
+) -> impl Fn(&vibrobox::study::sweep::Progress) + Sync {
+    let show = !quiet && std::io::stderr().is_terminal();
+    let start = Instant::now();
+    move |p: &vibrobox::study::sweep::Progress| {
+        if !show {
+            return;
+        }
+        let f = p.fraction();
+        let wall = start.elapsed().as_secs_f64();
+        let done = p.finished.load(Ordering::Relaxed)
+            + p.skipped.load(Ordering::Relaxed)
+            + p.failed.load(Ordering::Relaxed);
+        let eta = if f > 0.01 {
+            format!("{:.0} s left", wall * (1.0 - f) / f)
+        } else {
+            "—".into()
+        };
+        let width = 30;
+        let filled = ((f * width as f64).round() as usize).min(width);
+        eprint!(
+            "\r{label} [{}{}] {:5.1}%  {done}/{} points  {:.1} M collisions  {eta}     ",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            100.0 * f,
+            p.total,
+            p.collisions.load(Ordering::Relaxed) as f64 / 1e6,
+        );
+        let _ = std::io::stderr().flush();
+    }
+}

@@ -1,0 +1,144 @@
+//! `vibrobox inspect`: describe and check a recording.
+
+use super::common::*;
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+use vibrobox::record::{self, Reader, RecordMode, Replay};
+use vibrobox::{Collision, Flow, Sink};
+
+#[derive(Args)]
+pub(crate) struct InspectArgs {
+    /// The recording (.mcap).
+    pub(crate) file: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Default, Serialize)]
+pub(crate) struct KindCounts {
+    pub(crate) disk_disk: u64,
+    pub(crate) disk_lid: u64,
+    pub(crate) disk_piston: u64,
+    pub(crate) guarded: u64,
+}
+
+impl Sink for KindCounts {
+    fn collision(&mut self, c: &Collision) -> Flow {
+        match c.kind {
+            vibrobox::CollisionKind::Disk => self.disk_disk += 1,
+            vibrobox::CollisionKind::Lid => self.disk_lid += 1,
+            vibrobox::CollisionKind::Piston => self.disk_piston += 1,
+        }
+        self.guarded += c.guarded as u64;
+        Flow::Continue
+    }
+}
+
+#[derive(Serialize)]
+pub(crate) struct InspectJson {
+    pub(crate) file: PathBuf,
+    pub(crate) bytes: u64,
+    pub(crate) program_version: String,
+    pub(crate) git_revision: String,
+    pub(crate) record: RecordMode,
+    pub(crate) seed: u64,
+    pub(crate) scene_toml: String,
+    pub(crate) replay: Replay,
+    pub(crate) kinds: KindCounts,
+    pub(crate) bytes_per_collision: f64,
+    pub(crate) read_seconds: f64,
+    pub(crate) ok: bool,
+}
+
+pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
+    let mut reader = Reader::open(&args.file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = reader
+        .info
+        .scene()
+        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", args.file.display()))?;
+    let bytes = reader.size();
+    let mut kinds = KindCounts::default();
+    let start = Instant::now();
+    let r = record::reader::replay_reader(&mut reader, &mut kinds)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let read_seconds = start.elapsed().as_secs_f64();
+    let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
+    let info = &reader.info;
+    if args.json {
+        let out = InspectJson {
+            file: args.file.clone(),
+            bytes,
+            program_version: info.program_version.clone(),
+            git_revision: info.git_revision.clone(),
+            record: info.record,
+            seed: info.seed,
+            scene_toml: info.scene_toml.clone(),
+            bytes_per_collision: bytes as f64 / r.collisions.max(1) as f64,
+            replay: r.clone(),
+            kinds,
+            read_seconds,
+            ok,
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{}: vibrobox recording, format {} (vibrobox {}, git {})",
+            args.file.display(),
+            info.format_version,
+            info.program_version,
+            info.git_revision
+        );
+        println!("{}", describe(&scene));
+        println!(
+            "record: {:?}; {} bytes; simulated time {:.6} – {:.6} s",
+            info.record, bytes, r.start, r.end
+        );
+        println!(
+            "channels: /run 1, /collisions {} messages, /snapshots {}, /stats {}",
+            r.collision_messages, r.snapshots, r.stats
+        );
+        if info.record == RecordMode::All {
+            println!(
+                "collisions: {} (disk–disk {}, disk–lid {}, disk–piston {}; guarded {}); {:.2} bytes per collision on disk (whole file)",
+                r.collisions,
+                kinds.disk_disk,
+                kinds.disk_lid,
+                kinds.disk_piston,
+                kinds.guarded,
+                bytes as f64 / r.collisions.max(1) as f64
+            );
+            println!(
+                "read and rebuilt in {:.3} s ({:.1} M collisions/s)",
+                read_seconds,
+                r.collisions as f64 / read_seconds.max(1e-9) / 1e6
+            );
+        } else {
+            println!("collisions: not recorded (snapshots only); read in {read_seconds:.3} s");
+        }
+        if info.record == RecordMode::All {
+            println!(
+                "check: {} snapshots rebuilt from their predecessor, {} differ",
+                r.verified,
+                r.mismatches.len()
+            );
+        }
+        match &r.damage {
+            Some(d) => println!(
+                "DAMAGED: {d}
+  intact: {} collisions and {} snapshots up to t = {:.6} s",
+                r.collisions, r.snapshots, r.end
+            ),
+            None if !r.complete => println!("INCOMPLETE: the end-of-run snapshot is missing"),
+            None if r.mismatches.is_empty() => println!("OK"),
+            None => println!("MISMATCH: snapshots {:?}", r.mismatches),
+        }
+    }
+    if !ok {
+        std::process::exit(1);
+    }
+    Ok(())
+}

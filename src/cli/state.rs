@@ -1,0 +1,81 @@
+//! `vibrobox state`: every disk at one instant, rebuilt from a recording.
+
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+use vibrobox::record::{self};
+
+#[derive(Args)]
+pub(crate) struct StateArgs {
+    /// The recording (.mcap).
+    pub(crate) file: PathBuf,
+    /// Simulated time (s).
+    #[arg(long)]
+    pub(crate) at: f64,
+    /// JSON output.
+    #[arg(long, conflicts_with = "csv")]
+    pub(crate) json: bool,
+    /// CSV output (id,x,y,vx,vy).
+    #[arg(long)]
+    pub(crate) csv: bool,
+}
+
+pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
+    if !args.at.is_finite() || args.at < 0.0 {
+        anyhow::bail!("--at: expected a time ≥ 0 s, found {}", args.at);
+    }
+    let (state, from) =
+        record::reader::state_at(&args.file, args.at).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let t = args.at;
+    if args.csv {
+        println!("id,x,y,vx,vy");
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            println!("{i},{:e},{:e},{:e},{:e}", p.x, p.y, v.x, v.y);
+        }
+    } else if args.json {
+        #[derive(Serialize)]
+        struct Out {
+            time: f64,
+            from_snapshot: f64,
+            x: Vec<f64>,
+            y: Vec<f64>,
+            vx: Vec<f64>,
+            vy: Vec<f64>,
+        }
+        let mut o = Out {
+            time: t,
+            from_snapshot: from,
+            x: vec![],
+            y: vec![],
+            vx: vec![],
+            vy: vec![],
+        };
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            o.x.push(p.x);
+            o.y.push(p.y);
+            o.vx.push(v.x);
+            o.vy.push(v.y);
+        }
+        println!("{}", serde_json::to_string(&o)?);
+    } else {
+        println!(
+            "# {} disks at t = {t} s (rebuilt from the snapshot at {from} s)",
+            state.len()
+        );
+        println!(
+            "{:>6} {:>24} {:>24} {:>24} {:>24}",
+            "id", "x [m]", "y [m]", "vx [m/s]", "vy [m/s]"
+        );
+        for i in 0..state.len() {
+            let (p, v) = state.wrapped_at(i, t);
+            println!(
+                "{i:>6} {:>24.17e} {:>24.17e} {:>24.17e} {:>24.17e}",
+                p.x, p.y, v.x, v.y
+            );
+        }
+    }
+    Ok(())
+}

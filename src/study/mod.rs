@@ -1,0 +1,16 @@
+//! Studies: the applications built on the library (model, engine, record, observe), as the
+//! `vibrobox` command runs them. They are users of the public API, not part of the model:
+//!
+//! - [`sweep`]: grids of runs over scene keys, resumable and splittable;
+//! - [`reproduce`]: the paper's protocol, its claims checked from recordings, figures, report;
+//! - [`bench`]: standard benchmark workloads (timings live here, never in tests);
+//! - [`plot`]: SVG/PNG figures with the bundled font;
+//! - [`par`]: the one parallel map the studies and the CLI share;
+//! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
+
+pub mod args;
+pub mod bench;
+pub mod par;
+pub mod plot;
+pub mod reproduce;
+pub mod sweep;
