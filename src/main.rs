@@ -15,7 +15,7 @@ fn main() {
     let cli = cli::Cli::parse();
     let result = cli.run();
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", vibrobox::error_chain(e.as_ref()));
         std::process::exit(2);
     }
 }

@@ -2,6 +2,26 @@
 //! return, a no-op sink, fan-out, and a digest sink for determinism tests.
 
 use crate::model::event::{Collision, Sample};
+use std::sync::Arc;
+
+/// Why a sink failed (a recorder that could not write, a viewer that lost its connection):
+/// the sink's own typed error, kept whole with its source chain. Cheap to clone, so that a
+/// sink can report the same failure at [`Sink::end`] and again when its owner asks.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(transparent)]
+pub struct SinkError(Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl SinkError {
+    /// Wrap a sink's error.
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        SinkError(Arc::new(e))
+    }
+
+    /// The sink's own error, to downcast to its type.
+    pub fn inner(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.0
+    }
+}
 
 /// Whether the producer should go on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,9 +43,13 @@ pub trait Sink {
     fn sample(&mut self, _s: &Sample) -> Flow {
         Flow::Continue
     }
-    /// The end of the run, with the final state.
+    /// The end of the run, with the final state. A sink that failed during the run (and
+    /// stopped it with [`Flow::Stop`]) reports why here; the hot [`Sink::collision`] path keeps
+    /// its plain [`Flow`].
     #[inline]
-    fn end(&mut self, _s: &Sample) {}
+    fn end(&mut self, _s: &Sample) -> Result<(), SinkError> {
+        Ok(())
+    }
     /// A probe: the exact state at an instant a consumer asked for (replays only). Unlike a
     /// sample, the disks are *not* synchronised: read them with `State::wrapped_at(i, time)`
     /// and `State::kinetic_energy_at(time)`.
@@ -44,7 +68,7 @@ impl<S: Sink + ?Sized> Sink for &mut S {
     fn sample(&mut self, s: &Sample) -> Flow {
         (**self).sample(s)
     }
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
         (**self).end(s)
     }
     fn probe(&mut self, s: &Sample) {
@@ -61,7 +85,7 @@ impl<S: Sink + ?Sized> Sink for Box<S> {
     fn sample(&mut self, s: &Sample) -> Flow {
         (**self).sample(s)
     }
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
         (**self).end(s)
     }
     fn probe(&mut self, s: &Sample) {
@@ -93,9 +117,11 @@ impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
             Flow::Continue
         }
     }
-    fn end(&mut self, s: &Sample) {
-        self.0.end(s);
-        self.1.end(s);
+    /// Both sinks see the end; the first error is reported.
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
+        let a = self.0.end(s);
+        let b = self.1.end(s);
+        a.and(b)
     }
     fn probe(&mut self, s: &Sample) {
         self.0.probe(s);
@@ -176,9 +202,10 @@ impl<S: Sink> Sink for Option<S> {
             None => Flow::Continue,
         }
     }
-    fn end(&mut self, s: &Sample) {
-        if let Some(k) = self {
-            k.end(s)
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
+        match self {
+            Some(k) => k.end(s),
+            None => Ok(()),
         }
     }
     fn probe(&mut self, s: &Sample) {

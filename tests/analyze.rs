@@ -28,7 +28,9 @@ fn recorded(
     let rec = Recorder::create_with(&path, &scene, RecordMode::All, every).unwrap();
     let mut sink = Fanout(Observer::new(&scene), rec);
     engine.run(scene.duration, &mut sink).unwrap();
-    engine.finish(&mut sink);
+    engine
+        .finish(&mut sink)
+        .expect("the sink reports no failure");
     sink.1.finish().unwrap();
     (scene, path, sink.0.measurements())
 }
@@ -113,7 +115,9 @@ fn periodic_elastic_temperature_from_snapshots_is_the_conserved_energy() {
     let mut engine = Engine::new(&scene).unwrap();
     let mut rec = Recorder::create(&path, &scene, RecordMode::All).unwrap();
     engine.run(scene.duration, &mut rec).unwrap();
-    engine.finish(&mut rec);
+    engine
+        .finish(&mut rec)
+        .expect("the sink reports no failure");
     rec.finish().unwrap();
     let mut obs = Observer::new(&scene);
     let r = vibrobox::record::replay(&path, &mut obs).unwrap();
@@ -147,7 +151,9 @@ fn lid_and_piston_pressures_agree_within_their_error_bars() {
     let mut engine = Engine::new(&scene).unwrap();
     let mut rec = Recorder::create_with(&path, &scene, RecordMode::All, 20).unwrap();
     engine.run(scene.duration, &mut rec).unwrap();
-    engine.finish(&mut rec);
+    engine
+        .finish(&mut rec)
+        .expect("the sink reports no failure");
     rec.finish().unwrap();
     let r = analyze(&path, &AnalyzeOptions::default()).unwrap();
     let m = &r.measured;

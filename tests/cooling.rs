@@ -73,7 +73,7 @@ fn one_run(seed: u64, t_cool: f64, dt: f64) -> Run {
     let mut e = Engine::new(&eq).unwrap();
     let mut count = Count { from: 0.1, n: 0 };
     e.run(eq.duration, &mut count).unwrap();
-    e.finish(&mut ());
+    e.finish(&mut ()).expect("the unit sink never fails");
     let omega0 = 2.0 * count.n as f64 / (N as f64 * (eq.duration - 0.1));
     let pos: Vec<_> = e.state().disks.iter().map(|d| d.pos).collect();
     let vel: Vec<_> = e.state().disks.iter().map(|d| d.vel).collect();

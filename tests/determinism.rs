@@ -26,7 +26,7 @@ fn digest(scene: &Scene, search: NeighbourSearch) -> Digest {
     let mut e = Engine::with_search(scene, search).unwrap();
     let mut d = Digest::default();
     assert_eq!(e.run(scene.duration, &mut d).unwrap(), RunEnd::Completed);
-    e.finish(&mut d);
+    e.finish(&mut d).expect("the sink reports no failure");
     d
 }
 

@@ -60,7 +60,9 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         let mut engine = Engine::new(&scene).unwrap();
         let mut rec = Recorder::create_with(&path, &scene, RecordMode::All, every).unwrap();
         engine.run(scene.duration, &mut rec).unwrap();
-        engine.finish(&mut rec);
+        engine
+            .finish(&mut rec)
+            .expect("the sink reports no failure");
         rec.finish().unwrap();
 
         let at = 0.1733; // between snapshots (Δt = 2.5 ms), in cycle 3

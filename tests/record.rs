@@ -40,7 +40,9 @@ fn record(scene: &Scene, path: &Path, mode: RecordMode) -> vibrobox::observe::Me
     let rec = Recorder::create(path, scene, mode).unwrap();
     let mut sink = Fanout(Observer::new(scene), rec);
     engine.run(scene.duration, &mut sink).unwrap();
-    engine.finish(&mut sink);
+    engine
+        .finish(&mut sink)
+        .expect("the sink reports no failure");
     let summary = sink.1.finish().unwrap();
     assert!(summary.bytes > 0);
     sink.0.measurements()
@@ -242,7 +244,9 @@ fn sparse_snapshots_still_replay_every_sample_exactly() {
     let rec = Recorder::create_with(&path, &scene, RecordMode::All, 20).unwrap();
     let mut sink = Fanout(Observer::new(&scene), rec);
     engine.run(scene.duration, &mut sink).unwrap();
-    engine.finish(&mut sink);
+    engine
+        .finish(&mut sink)
+        .expect("the sink reports no failure");
     let summary = sink.1.finish().unwrap();
     assert_eq!(
         summary.snapshots,

@@ -115,7 +115,7 @@ fn under_gravity_the_piston_carries_the_weight() {
     let mut e = Engine::new(&scene).unwrap();
     let mut obs = Observer::new(&scene);
     e.run(scene.duration, &mut obs).unwrap();
-    e.finish(&mut obs);
+    e.finish(&mut obs).expect("the sink reports no failure");
     let m = obs.measurements();
     let weight = scene.count as f64 * scene.mass * 9.81 / scene.width;
     let err = (m.pressure_lid_err.powi(2) + m.pressure_piston_err.powi(2)).sqrt();

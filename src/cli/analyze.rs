@@ -55,8 +55,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         phase_bins: args.phase_bins,
     };
     let start = Instant::now();
-    let r = vibrobox::observe::profiles::analyze(&args.file, &opts)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let r = vibrobox::observe::profiles::analyze(&args.file, &opts)?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(d) = &r.replay.damage {
         eprintln!("warning: {d}; analysed the intact part");

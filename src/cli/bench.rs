@@ -95,8 +95,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     std::fs::create_dir_all(&dir)?;
     let mut recs = Vec::new();
     for layers in [5.0, 10.0] {
-        let r = bench_recording(layers, if args.quick { 10.0 } else { 100.0 }, &dir)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let r = bench_recording(layers, if args.quick { 10.0 } else { 100.0 }, &dir)?;
         if !args.json {
             println!(
                 "{:<34} record all {:+.0}% wall ({:.3} s vs {:.3} s; snapshots only {:.3} s); {:.1} B/collision for collisions ({:.1} B/collision whole file); decode {:.1} M collisions/s, replay {:.1} M/s; one snapshot per cycle: record {:.3} s, analyze {:.3} s ({:.1}× faster)",

@@ -242,7 +242,7 @@ impl<S: Sink> Sink for Control<'_, S> {
         }
         self.inner.sample(s)
     }
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), vibrobox::sink::SinkError> {
         self.inner.end(s)
     }
 }

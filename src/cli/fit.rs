@@ -1,6 +1,6 @@
 //! `vibrobox fit`: power laws across recordings.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -46,17 +46,17 @@ pub(crate) struct FitPoint {
 
 pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     let point = |path: &PathBuf| -> Result<FitPoint> {
-        let reader = Reader::open(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let reader = Reader::open(path)?;
         let scene = reader
             .info
             .scene()
-            .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", path.display()))?;
+            .with_context(|| format!("{}: recorded scene", path.display()))?;
         drop(reader);
         let Some(drive) = scene.drive() else {
             anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
         };
         let mut obs = Observer::new(&scene);
-        let r = record::replay(path, &mut obs).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let r = record::replay(path, &mut obs)?;
         if let Some(d) = r.damage {
             eprintln!("warning: {}: {d}; using the intact part", path.display());
         }

@@ -1,7 +1,7 @@
 //! `vibrobox inspect`: describe and check a recording.
 
 use super::common::*;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -55,16 +55,15 @@ pub(crate) struct InspectJson {
 }
 
 pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
-    let mut reader = Reader::open(&args.file).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut reader = Reader::open(&args.file)?;
     let scene = reader
         .info
         .scene()
-        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", args.file.display()))?;
+        .with_context(|| format!("{}: recorded scene", args.file.display()))?;
     let bytes = reader.size();
     let mut kinds = KindCounts::default();
     let start = Instant::now();
-    let r = record::reader::replay_reader(&mut reader, &mut kinds)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let r = record::reader::replay_reader(&mut reader, &mut kinds)?;
     let read_seconds = start.elapsed().as_secs_f64();
     let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
     let info = &reader.info;

@@ -1,7 +1,7 @@
 //! `vibrobox simulate`: run a scene, record it, print what it measured.
 
 use super::common::*;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::io::IsTerminal;
@@ -95,7 +95,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
     }
-    let mut engine = Engine::new(&scene).map_err(|e| anyhow::anyhow!("initial state: {e}"))?;
+    let mut engine = Engine::new(&scene).context("initial state")?;
     let show = !args.quiet && std::io::stderr().is_terminal();
     let progress = show.then(|| Progress {
         start: Instant::now(),
@@ -115,10 +115,12 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
             } else {
                 RecordMode::Snapshots
             };
-            Some(
-                Recorder::create_with(&path, &scene, mode, args.snapshot_every)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?,
-            )
+            Some(Recorder::create_with(
+                &path,
+                &scene,
+                mode,
+                args.snapshot_every,
+            )?)
         }
     };
     let mut control = Control {
@@ -130,19 +132,20 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     let start = Instant::now();
     let end = engine.run(scene.duration, &mut control);
     let wall = start.elapsed().as_secs_f64();
-    engine.finish(&mut control);
+    let ended = engine.finish(&mut control);
     if let Some(p) = &mut control.progress {
         p.draw(engine.now(), control.collisions, true);
         eprintln!();
     }
     let Fanout(observer, mut recorder) = control.inner;
     let recorded = recorder.as_mut().map(|r| r.finish());
-    let end = end.map_err(|e| anyhow::anyhow!("{e}"))?;
+    let end = end?;
     let recorded = match recorded {
         Some(Ok(s)) => Some(s),
-        Some(Err(e)) => anyhow::bail!("recording failed, run stopped: {e}"),
+        Some(Err(e)) => return Err(anyhow::Error::new(e).context("recording failed, run stopped")),
         None => None,
     };
+    ended?;
     let stopped = end == RunEnd::Stopped;
     let measured = observer.measurements();
     let stats = *engine.stats();

@@ -60,7 +60,7 @@ pub fn hand_over(args: Vec<OsString>) -> Result<()> {
     {
         let status = cmd
             .status()
-            .map_err(|e| anyhow::anyhow!("cannot run {}: {e}", tool.display()))?;
+            .map_err(|e| anyhow::anyhow!(e).context(format!("cannot run {}", tool.display())))?;
         std::process::exit(status.code().unwrap_or(1));
     }
 }

@@ -112,7 +112,7 @@ impl Cells {
 
     /// Linear index of (possibly out-of-range, periodic) cell coordinates.
     #[inline(always)]
-    /// ([`wrap_cell`], not `rem_euclid`: no integer division on every crossing.)
+    /// (`wrap_cell`, not `rem_euclid`: no integer division on every crossing.)
     pub fn index(&self, cx: i32, cy: i32) -> u32 {
         let x = wrap_cell(cx, self.nx);
         let y = if self.periodic_y {

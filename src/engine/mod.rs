@@ -21,11 +21,11 @@
 //!   ([`crate::model::drive`]); all roots use [`first_contact`];
 //! - memory, which decides the speed once N outgrows the caches: disks are renumbered in cell
 //!   order from time to time, so a block's disks are adjacent in memory
-//!   ([`Engine::renumber`]); the big arrays sit on transparent huge pages ([`huge`]); and
+//!   (`Engine::renumber`); the big arrays sit on transparent huge pages ([`huge`]); and
 //!   from `PREFETCH_MIN_DISKS` disks on, the next events' records, cells and partners are
-//!   requested an event ahead ([`Engine::prefetch_upcoming`]), and a collision writes only
+//!   requested an event ahead (`Engine::prefetch_upcoming`), and a collision writes only
 //!   the flight origin, the public state catching up at samples and at the end of a run
-//!   ([`Engine::publish`]). None of these changes an event: page advice and prefetches are
+//!   (`Engine::publish`). None of these changes an event: page advice and prefetches are
 //!   hints that change no value, and tests compare the event streams with renumbering,
 //!   prefetching and the lazy public state on and off.
 //!
@@ -564,7 +564,7 @@ impl Engine {
 
     /// Switch the prefetching pipeline for upcoming events' data on or off (on by default from
     /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it; off, only the next
-    /// records are hinted, [`Engine::prefetch_next_records`]). Changes no event.
+    /// records are hinted, `Engine::prefetch_next_records`). Changes no event.
     pub fn set_prefetch(&mut self, on: bool) {
         self.prefetch = on && self.search == NeighbourSearch::Cells;
     }
@@ -805,12 +805,13 @@ impl Engine {
         self.queue.renumber(&new_of_old, self.now);
     }
 
-    /// Synchronise at the current time and hand the final state to `sink.end`.
-    pub fn finish<S: Sink>(&mut self, sink: &mut S) {
+    /// Synchronise at the current time and hand the final state to `sink.end`; returns what
+    /// the sink reports (a recorder that failed to write, say).
+    pub fn finish<S: Sink>(&mut self, sink: &mut S) -> Result<(), crate::sink::SinkError> {
         let t = self.now;
         self.synchronise(t);
         let k = self.next_sample;
-        sink.end(&self.sample_view(k, t));
+        sink.end(&self.sample_view(k, t))
     }
 
     // -----------------------------------------------------------------------------------------
@@ -1631,7 +1632,7 @@ pub fn predict_disk_lid(di: &Disk, g: Real, lid: Real, sigma: Real) -> Option<Re
 }
 
 /// Contact time of a disk with the piston: the first root, piece by parabola piece, of the gap
-/// between the disk's lower edge and the piston. Scans at most [`PISTON_PIECES`] pieces and
+/// between the disk's lower edge and the piston. Scans at most `PISTON_PIECES` pieces and
 /// stops at `limit` (the disk's earliest other event). Returns `(t, true)` when it gave up and
 /// asks to be called again at `t` (never in practice: a falling disk meets the piston within
 /// one period).
@@ -1717,7 +1718,7 @@ mod tests {
         let mut e = Engine::with_search(scene, search).unwrap();
         let mut d = Digest::default();
         e.run(scene.duration, &mut d).unwrap();
-        e.finish(&mut d);
+        e.finish(&mut d).expect("the sink reports no failure");
         (d, *e.stats())
     }
 
@@ -1775,7 +1776,7 @@ mod tests {
         setup(&mut e);
         let mut d = Digest::default();
         e.run(scene.duration, &mut d).unwrap();
-        e.finish(&mut d);
+        e.finish(&mut d).expect("the sink reports no failure");
         d
     }
 
@@ -1819,7 +1820,7 @@ mod tests {
                     .map(Real::to_bits)
                     .collect();
                 e.run(scene.duration, &mut d).unwrap();
-                e.finish(&mut d);
+                e.finish(&mut d).expect("the sink reports no failure");
                 (d.hash, d.collisions, d.samples, bits)
             };
             let (eager, lazy) = (run(false), run(true));

@@ -384,9 +384,9 @@ impl Sink for Observer {
         Flow::Continue
     }
 
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
         if s.time + 0.5 * self.sample_interval < self.skip {
-            return;
+            return Ok(());
         }
         if self.t_start.is_none() {
             self.t_start = Some(s.time);
@@ -394,6 +394,7 @@ impl Sink for Observer {
         }
         self.t_end = s.time;
         self.energy_end = Some(s.kinetic_energy() + s.state.potential_energy_at(s.time));
+        Ok(())
     }
 }
 

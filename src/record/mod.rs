@@ -24,6 +24,7 @@ use crate::model::scene::{Scene, Walls};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 pub use reader::{replay, Item, Reader, Replay};
 pub use writer::{default_path, RecordSummary, Recorder};
@@ -58,11 +59,36 @@ pub enum RecordMode {
     Snapshots,
 }
 
-/// Recording errors.
-#[derive(Debug, thiserror::Error)]
+/// Recording errors. Cheap to clone (sources are shared), so that the writer thread, the
+/// recorder's [`Sink::end`](crate::Sink::end) and its `finish` can all report the same failure.
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum RecordError {
-    #[error("{path}: {why}")]
-    Io { path: PathBuf, why: String },
+    /// The file or its folder could not be opened, created, written or flushed.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: Arc<std::io::Error>,
+    },
+    /// The MCAP layer refused a write. The message spells out the whole source chain (MCAP's
+    /// own message is only "I/O error from writing, or reading a file"), so that
+    /// "No space left on device" reaches whoever prints just the message.
+    #[error("{path}: {}", crate::error_chain(&**source))]
+    Mcap {
+        path: PathBuf,
+        #[source]
+        source: Arc<mcap::McapError>,
+    },
+    /// A payload could not be encoded.
+    #[error("{path}: {source}")]
+    Codec {
+        path: PathBuf,
+        #[source]
+        source: Arc<schema::CodecError>,
+    },
+    /// The recorder's writer thread could not be started, or panicked.
+    #[error("{path}: the recorder thread {what}")]
+    Thread { path: PathBuf, what: &'static str },
     #[error("{path}: not a vibrobox recording: {why}")]
     NotARecording { path: PathBuf, why: String },
     #[error("{path}: damaged at byte {offset} of {size}: {why} ({messages} messages read intact before it)")]
@@ -75,6 +101,19 @@ pub enum RecordError {
     },
     #[error("{path}: inconsistent recording: {why}")]
     Inconsistent { path: PathBuf, why: String },
+    /// A sink fed by a replay failed.
+    #[error(transparent)]
+    Sink(#[from] crate::sink::SinkError),
+}
+
+impl RecordError {
+    /// An I/O failure on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        RecordError::Io {
+            path: path.into(),
+            source: Arc::new(source),
+        }
+    }
 }
 
 /// The `/run` message: provenance and static data.

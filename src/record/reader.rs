@@ -57,10 +57,7 @@ pub struct Reader {
 impl Reader {
     /// Open a recording and read its `/run` message.
     pub fn open(path: &Path) -> Result<Reader, RecordError> {
-        let file = std::fs::File::open(path).map_err(|e| RecordError::Io {
-            path: path.into(),
-            why: e.to_string(),
-        })?;
+        let file = std::fs::File::open(path).map_err(|e| RecordError::io(path, e))?;
         let size = file.metadata().map(|m| m.len()).unwrap_or(0);
         let consumed = Arc::new(AtomicU64::new(0));
         let options = mcap::sans_io::LinearReaderOptions::default()
@@ -495,7 +492,7 @@ pub fn replay_with_probes<S: Sink>(
                             piston: drive.map(|d| d.state(s.time)),
                             phase: drive.map(|d| d.phase(s.time)),
                         };
-                        sink.end(&sample);
+                        sink.end(&sample)?;
                     } else {
                         next_k = s.sample + 1;
                         if emit(rb, s.sample, s.time, sink) == Flow::Stop {

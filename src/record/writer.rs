@@ -77,7 +77,7 @@ pub struct Recorder {
     next_index: u64,
     tx: Option<SyncSender<Msg>>,
     thread: Option<JoinHandle<Result<RecordSummary, RecordError>>>,
-    failed: Arc<Mutex<Option<String>>>,
+    failed: Arc<Mutex<Option<RecordError>>>,
     // Per-cycle statistics.
     block: f64,
     width: f64,
@@ -105,23 +105,17 @@ impl Recorder {
     ) -> Result<Recorder, RecordError> {
         let snapshot_every = snapshot_every.max(1);
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| RecordError::Io {
-                path: dir.to_path_buf(),
-                why: e.to_string(),
-            })?;
+            std::fs::create_dir_all(dir).map_err(|e| RecordError::io(dir, e))?;
         }
-        let file = std::fs::File::create(path).map_err(|e| RecordError::Io {
-            path: path.to_path_buf(),
-            why: e.to_string(),
-        })?;
+        let file = std::fs::File::create(path).map_err(|e| RecordError::io(path, e))?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
         let (tx, rx) = sync_channel::<Msg>(8);
         let failed = Arc::new(Mutex::new(None));
         let writer = open_writer(BufWriter::with_capacity(1 << 20, file), &info).map_err(|e| {
-            RecordError::Io {
+            RecordError::Mcap {
                 path: path.to_path_buf(),
-                why: chain(&e),
+                source: Arc::new(e),
             }
         })?;
         let thread_failed = failed.clone();
@@ -129,9 +123,9 @@ impl Recorder {
         let thread = std::thread::Builder::new()
             .name("vibrobox-recorder".into())
             .spawn(move || writer_thread(writer, rx, thread_failed, thread_path))
-            .map_err(|e| RecordError::Io {
+            .map_err(|_| RecordError::Thread {
                 path: path.to_path_buf(),
-                why: e.to_string(),
+                what: "could not be started",
             })?;
         let block = scene.drive().map_or(scene.sample_interval, |d| d.period());
         Ok(Recorder {
@@ -160,7 +154,7 @@ impl Recorder {
     }
 
     /// The first write error, if any.
-    pub fn error(&self) -> Option<String> {
+    pub fn error(&self) -> Option<RecordError> {
         self.failed.lock().ok().and_then(|g| g.clone())
     }
 
@@ -243,16 +237,13 @@ impl Recorder {
                     Ok(s)
                 }
                 Ok(Err(e)) => Err(e),
-                Err(_) => Err(RecordError::Io {
+                Err(_) => Err(RecordError::Thread {
                     path: self.path.clone(),
-                    why: "the recorder thread panicked".into(),
+                    what: "panicked",
                 }),
             },
             None => match self.error() {
-                Some(why) => Err(RecordError::Io {
-                    path: self.path.clone(),
-                    why,
-                }),
+                Some(e) => Err(e),
                 None => Ok(self.counts.clone()),
             },
         }
@@ -340,9 +331,15 @@ impl Sink for Recorder {
         self.snapshot(s, false)
     }
 
-    fn end(&mut self, s: &Sample) {
+    /// Writes the final snapshot and the last batch; a write that failed at any time in the
+    /// run is reported here (and again by [`Recorder::finish`]).
+    fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
         let _ = self.snapshot(s, true);
         let _ = self.flush_batch();
+        match self.error() {
+            Some(e) => Err(crate::sink::SinkError::new(e)),
+            None => Ok(()),
+        }
     }
 }
 
@@ -454,19 +451,24 @@ impl<W: Write + Seek> Writers<W> {
 fn writer_thread<W: Write + Seek>(
     mut w: Writers<W>,
     rx: Receiver<Msg>,
-    failed: Arc<Mutex<Option<String>>>,
+    failed: Arc<Mutex<Option<RecordError>>>,
     path: PathBuf,
 ) -> Result<RecordSummary, RecordError> {
-    let fail = |why: String| {
+    let fail = |e: RecordError| {
         if let Ok(mut g) = failed.lock() {
             if g.is_none() {
-                *g = Some(why.clone());
+                *g = Some(e.clone());
             }
         }
-        RecordError::Io {
-            path: path.clone(),
-            why,
-        }
+        e
+    };
+    let mcap = |e: mcap::McapError| RecordError::Mcap {
+        path: path.clone(),
+        source: Arc::new(e),
+    };
+    let codec = |e: schema::CodecError| RecordError::Codec {
+        path: path.clone(),
+        source: Arc::new(e),
     };
     let mut first_error: Option<RecordError> = None;
     for msg in rx {
@@ -477,33 +479,27 @@ fn writer_thread<W: Write + Seek>(
             Msg::Collisions(b) => {
                 let t = b.time.first().copied().unwrap_or(0.0);
                 schema::encode(&b)
-                    .map_err(|e| e.to_string())
-                    .and_then(|bytes| {
-                        w.put(0, w.collisions, to_ns(t), &bytes)
-                            .map_err(|e| chain(&e))
-                    })
+                    .map_err(codec)
+                    .and_then(|bytes| w.put(0, w.collisions, to_ns(t), &bytes).map_err(mcap))
             }
             Msg::Snapshot(s) => schema::encode(&*s)
-                .map_err(|e| e.to_string())
-                .and_then(|bytes| {
-                    w.put(1, w.snapshots, to_ns(s.time), &bytes)
-                        .map_err(|e| chain(&e))
-                }),
-            Msg::Stats { log_time, json } => w
-                .put(2, w.stats, log_time, json.as_bytes())
-                .map_err(|e| chain(&e)),
+                .map_err(codec)
+                .and_then(|bytes| w.put(1, w.snapshots, to_ns(s.time), &bytes).map_err(mcap)),
+            Msg::Stats { log_time, json } => {
+                w.put(2, w.stats, log_time, json.as_bytes()).map_err(mcap)
+            }
         };
-        if let Err(why) = r {
-            first_error = Some(fail(why));
+        if let Err(e) = r {
+            first_error = Some(fail(e));
         }
     }
     if let Some(e) = first_error {
         // No summary over a damaged file: the chunks already written stay readable.
         return Err(e);
     }
-    w.writer.finish().map_err(|e| fail(chain(&e)))?;
+    w.writer.finish().map_err(|e| fail(mcap(e)))?;
     let mut inner = w.writer.into_inner();
-    inner.flush().map_err(|e| fail(e.to_string()))?;
+    inner.flush().map_err(|e| fail(RecordError::io(&path, e)))?;
     drop(inner);
     let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
     Ok(RecordSummary {
@@ -526,19 +522,4 @@ pub fn default_path(scene: &Scene) -> PathBuf {
         "{kind}-N{}-{:08x}-seed{}.mcap",
         scene.count, h as u32, scene.seed
     ))
-}
-
-/// An error with its sources ("I/O error …: No space left on device (os error 28)").
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut src = e.source();
-    while let Some(c) = src {
-        let t = c.to_string();
-        if !s.contains(&t) {
-            s.push_str(": ");
-            s.push_str(&t);
-        }
-        src = c.source();
-    }
-    s
 }

@@ -1,6 +1,6 @@
-//! The command-line arguments that name a scene and a run, shared by `vibrobox` and
-//! `vibrobox-view` (`tools/view`), so that both commands read a scene the same way and say the
-//! same thing about it in `--help`.
+//! What the two command lines, `vibrobox` and `vibrobox-view` (`tools/view`), share: the
+//! arguments that name a scene and a run, so that both read a scene the same way and say the
+//! same thing about it in `--help`,.
 //!
 //! [`SceneInput`] is a scene file (or the built-in paper scene) with `--set` overrides;
 //! [`RunInput`] the run's length, transient and seed, which are scene keys too

@@ -213,7 +213,7 @@ struct Line {
 /// Chase `loads` pointers through one random cycle over the lines of a `bytes`-long region (on
 /// huge pages, as the engine's arrays are), in `chains` independent chains started at evenly
 /// spaced points of the cycle; returns nanoseconds per load. The cycle comes from a fixed
-/// ChaCha8 seed ([`random_cycle`]), so every run chases the same one.
+/// ChaCha8 seed (`random_cycle`), so every run chases the same one.
 pub fn chase(bytes: usize, chains: usize, loads: usize) -> f64 {
     let n = (bytes / 64).max(2);
     let chains = chains.clamp(1, n);
@@ -326,7 +326,7 @@ pub fn bench_recording(
         };
         let mut sink = Fanout(Observer::new(&scene), rec);
         engine.run(scene.duration, &mut sink).expect("guarded run");
-        engine.finish(&mut sink);
+        engine.finish(&mut sink)?;
         let bytes = match sink.1.as_mut() {
             Some(r) => r.finish()?.bytes,
             None => 0,
@@ -379,7 +379,7 @@ pub fn bench_recording(
         let rec = Recorder::create_with(&sparse_path, &scene, RecordMode::All, per_cycle)?;
         let mut sink = Fanout(Observer::new(&scene), rec);
         engine.run(scene.duration, &mut sink).expect("guarded run");
-        engine.finish(&mut sink);
+        engine.finish(&mut sink)?;
         sink.1.finish()?;
         wall_record_sparse = wall_record_sparse.min(start.elapsed().as_secs_f64());
         let start = Instant::now();

@@ -3,7 +3,7 @@
 //!
 //! - [`sweep`]: grids of runs over scene keys, resumable and splittable;
 //! - [`reproduce`]: the paper's protocol, its claims checked from recordings, figures, report;
-//! - [`bench`]: standard benchmark workloads (timings live here, never in tests);
+//! - [`bench`](mod@bench): standard benchmark workloads (timings live here, never in tests);
 //! - [`plot`]: SVG/PNG figures with the bundled font;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.

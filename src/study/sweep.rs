@@ -50,8 +50,20 @@ pub const RESULT_FORMAT: u32 = 1;
 /// Errors of a sweep, each naming what is wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    #[error("{path}: {why}")]
-    File { path: PathBuf, why: String },
+    #[error("{path}: cannot read the sweep file: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Write(#[from] FileError),
+    #[error("{path}: {source}")]
+    Json {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
     #[error("sweep file {path}: {why}")]
     Invalid { path: PathBuf, why: String },
     #[error("sweep file {path}: point {index} ({params}): {why}")]
@@ -171,9 +183,9 @@ impl Sweep {
     /// Read and validate a sweep file: every point's scene is resolved and checked before
     /// anything runs.
     pub fn load(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::File {
+        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read {
             path: path.into(),
-            why: format!("cannot read the sweep file: {e}"),
+            source,
         })?;
         let file: SweepFile = toml::from_str(&text).map_err(|e| SweepError::Invalid {
             path: path.into(),
@@ -481,17 +493,70 @@ impl<S: Sink> Sink for Watch<'_, S> {
         }
         self.inner.sample(s)
     }
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
         self.collisions.fetch_add(self.pending, Ordering::Relaxed);
         self.pending = 0;
         self.inner.end(s)
     }
 }
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+/// A file operation that failed: what was being done, to which path, and the OS's reason.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot {what} {}: {source}", path.display())]
+pub struct FileError {
+    pub what: &'static str,
+    pub path: PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl FileError {
+    fn new<'a>(
+        what: &'static str,
+        path: &'a Path,
+    ) -> impl FnOnce(std::io::Error) -> FileError + 'a {
+        move |source| FileError {
+            what,
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Why one point of a sweep failed. Its message is what `sweep` prints after the point's name.
+#[derive(Debug, thiserror::Error)]
+pub enum PointError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("initial state: {0}")]
+    Init(#[source] crate::engine::init::InitError),
+    #[error("{0}")]
+    Recorder(#[source] crate::record::RecordError),
+    #[error("the run failed: {0}")]
+    Run(#[source] crate::engine::EngineError),
+    #[error("recording failed: {0}")]
+    Recording(#[source] crate::record::RecordError),
+    #[error("the recording did not verify: complete {complete}, damage {damage:?}, {mismatches} snapshot mismatches")]
+    Unverified {
+        complete: bool,
+        damage: Option<String>,
+        mismatches: usize,
+    },
+    #[error("analysis failed: {0}")]
+    Analysis(#[source] crate::record::RecordError),
+    /// Reading the `/stats` channel of a snapshots-only recording failed.
+    #[error("{0}")]
+    Stats(String),
+    #[error("result: {0}")]
+    Json(#[source] serde_json::Error),
+}
+
+/// Write `bytes` to `path` through a `.part` file and a rename, so that the file is either
+/// whole or absent.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let part = path.with_extension("json.part");
-    std::fs::write(&part, bytes).map_err(|e| format!("cannot write {}: {e}", part.display()))?;
-    std::fs::rename(&part, path).map_err(|e| format!("cannot rename to {}: {e}", path.display()))
+    std::fs::write(&part, bytes).map_err(FileError::new("write", &part))?;
+    std::fs::rename(&part, path).map_err(FileError::new("rename to", path))
 }
 
 /// What happened to one point.
@@ -500,7 +565,7 @@ pub enum Outcome {
     Skipped(Box<PointResult>),
     Ran(Box<PointResult>),
     Interrupted,
-    Failed(String),
+    Failed(PointError),
 }
 
 /// Progress counters shared with a progress display.
@@ -550,16 +615,14 @@ fn run_point(
     collisions: &AtomicU64,
 ) -> Outcome {
     let dir = sweep.point_dir(p);
-    let fail = |why: String| Outcome::Failed(why);
+    let fail = |e: PointError| Outcome::Failed(e);
     if let Err(e) = std::fs::create_dir_all(&dir) {
-        return fail(format!("cannot create {}: {e}", dir.display()));
+        return fail(FileError::new("create", &dir)(e).into());
     }
     let _ = std::fs::remove_file(dir.join("result.json"));
-    if let Err(e) = std::fs::write(dir.join("scene.toml"), p.scene.to_toml()) {
-        return fail(format!(
-            "cannot write {}: {e}",
-            dir.join("scene.toml").display()
-        ));
+    let scene_toml = dir.join("scene.toml");
+    if let Err(e) = std::fs::write(&scene_toml, p.scene.to_toml()) {
+        return fail(FileError::new("write", &scene_toml)(e).into());
     }
     let part = dir.join("recording.mcap.part");
     let rec = dir.join("recording.mcap");
@@ -567,12 +630,12 @@ fn run_point(
     let start = std::time::Instant::now();
     let mut engine = match Engine::new(&p.scene) {
         Ok(e) => e,
-        Err(e) => return fail(format!("initial state: {e}")),
+        Err(e) => return fail(PointError::Init(e)),
     };
     let recorder = match Recorder::create_with(&part, &p.scene, sweep.record, sweep.snapshot_every)
     {
         Ok(r) => r,
-        Err(e) => return fail(e.to_string()),
+        Err(e) => return fail(PointError::Recorder(e)),
     };
     let mut watch = Watch {
         inner: recorder,
@@ -582,20 +645,21 @@ fn run_point(
         pending: 0,
     };
     let end = engine.run(p.scene.duration, &mut watch);
-    engine.finish(&mut watch);
+    // A recorder failure is reported by its `finish` below, with the file named.
+    let _ = engine.finish(&mut watch);
     let summary = watch.inner.finish();
     let wall = start.elapsed().as_secs_f64();
     match end {
-        Err(e) => return fail(format!("the run failed: {e}")),
+        Err(e) => return fail(PointError::Run(e)),
         Ok(RunEnd::Stopped) => return Outcome::Interrupted,
         Ok(_) => {}
     }
     let summary = match summary {
         Ok(s) => s,
-        Err(e) => return fail(format!("recording failed: {e}")),
+        Err(e) => return fail(PointError::Recording(e)),
     };
     if let Err(e) = std::fs::rename(&part, &rec) {
-        return fail(format!("cannot rename {}: {e}", part.display()));
+        return fail(FileError::new("rename", &part)(e).into());
     }
     let t_analysis = std::time::Instant::now();
     let (measured, phase_data, verified) = match sweep.record {
@@ -605,12 +669,11 @@ fn run_point(
                     || a.replay.damage.is_some()
                     || !a.replay.mismatches.is_empty()
                 {
-                    return fail(format!(
-                        "the recording did not verify: complete {}, damage {:?}, {} snapshot mismatches",
-                        a.replay.complete,
-                        a.replay.damage,
-                        a.replay.mismatches.len()
-                    ));
+                    return fail(PointError::Unverified {
+                        complete: a.replay.complete,
+                        damage: a.replay.damage.clone(),
+                        mismatches: a.replay.mismatches.len(),
+                    });
                 }
                 let pd = PhaseData {
                     phase: a.phase.clone(),
@@ -620,17 +683,17 @@ fn run_point(
                 };
                 (a.measured, Some(pd), a.replay.verified)
             }
-            Err(e) => return fail(format!("analysis failed: {e}")),
+            Err(e) => return fail(PointError::Analysis(e)),
         },
         RecordMode::Snapshots => match measure_from_stats(&rec) {
             Ok(m) => (m, None, 0),
-            Err(e) => return fail(e),
+            Err(e) => return fail(PointError::Stats(e)),
         },
     };
     let analysis_seconds = t_analysis.elapsed().as_secs_f64();
     let checksum = match file_checksum(&rec) {
         Ok(c) => c,
-        Err(e) => return fail(format!("cannot read {}: {e}", rec.display())),
+        Err(e) => return fail(FileError::new("read", &rec)(e).into()),
     };
     let drive = p.scene.drive().expect("sweeps are vibrated");
     let (layers, gap) = scene_columns(&p.scene);
@@ -666,10 +729,10 @@ fn run_point(
     };
     let json = match serde_json::to_string_pretty(&result) {
         Ok(j) => j,
-        Err(e) => return fail(e.to_string()),
+        Err(e) => return fail(PointError::Json(e)),
     };
     if let Err(e) = write_atomic(&dir.join("result.json"), json.as_bytes()) {
-        return fail(e);
+        return fail(e.into());
     }
     Outcome::Ran(Box::new(result))
 }
@@ -773,7 +836,7 @@ pub struct RunOptions<'a> {
 pub struct RunReport {
     pub ran: Vec<String>,
     pub skipped: Vec<String>,
-    pub failed: Vec<(String, String)>,
+    pub failed: Vec<(String, PointError)>,
     pub interrupted: Vec<String>,
     /// The table, when every point of the sweep (all shards) is complete.
     pub table: Option<Table>,
@@ -1005,16 +1068,14 @@ pub fn collect(sweep: &Sweep) -> Result<Table, SweepError> {
         rows,
         results,
     };
-    let err = |p: &Path, e: String| SweepError::File {
-        path: p.into(),
-        why: e,
-    };
     let csv = table.csv();
-    let csv_path = sweep.out.join("results.csv");
-    write_atomic(&csv_path, csv.as_bytes()).map_err(|e| err(&csv_path, e))?;
+    write_atomic(&sweep.out.join("results.csv"), csv.as_bytes())?;
     let json_path = sweep.out.join("results.json");
-    let json = serde_json::to_string_pretty(&table).map_err(|e| err(&json_path, e.to_string()))?;
-    write_atomic(&json_path, json.as_bytes()).map_err(|e| err(&json_path, e))?;
+    let json = serde_json::to_string_pretty(&table).map_err(|source| SweepError::Json {
+        path: json_path.clone(),
+        source,
+    })?;
+    write_atomic(&json_path, json.as_bytes())?;
     Ok(table)
 }
 

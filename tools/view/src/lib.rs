@@ -23,8 +23,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use stream::{BoxSpec, FrameOptions, Sent, Streamer};
 use vibrobox::engine::{Engine, RunEnd};
-use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
 use vibrobox::model::scene::Scene;
+use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
 use vibrobox::sink::Fanout;
 
 /// Where the stream goes.
@@ -241,9 +241,9 @@ pub fn view_recording(
     settings.validate()?;
     let mut reader = Reader::open(path)?;
     let info = reader.info.clone();
-    let scene = info.scene().map_err(|e| ViewError::Scene {
+    let scene = info.scene().map_err(|source| ViewError::Scene {
         what: format!("{}: recorded scene", path.display()),
-        why: e.to_string(),
+        source,
     })?;
     let (geometry, drive) = geometry_of(&info);
     let mut spec = spec_of(&scene);
@@ -305,16 +305,15 @@ pub fn view_live(
         ])
     );
     let name = format!("live run, seed {}", scene.seed);
-    let mut engine =
-        Engine::new(scene).map_err(|e| ViewError::Engine(format!("initial state: {e}")))?;
+    let mut engine = Engine::new(scene).map_err(ViewError::Init)?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
     let mut streamer = start(target, &id, &name, scene, spec, settings, true)?;
     let recorder = match mcap {
         Some(p) => Some(
-            Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|e| {
+            Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|source| {
                 ViewError::Recording {
                     path: p.into(),
-                    why: e.to_string(),
+                    source,
                 }
             })?,
         ),
@@ -325,20 +324,24 @@ pub fn view_live(
         let live = live::LiveSink::new(&mut streamer, block, stop);
         let mut sink = Fanout(live, recorder);
         let end = engine.run(scene.duration, &mut sink);
-        engine.finish(&mut sink);
+        // The first failure of either sink: the live stream's, then the recorder's.
+        let ended = engine.finish(&mut sink);
         let Fanout(live, mut recorder) = sink;
         let recorded = recorder.as_mut().map(|r| r.finish());
-        (end, live.collisions, live.end, live.error, recorded)
+        (end, live.collisions, live.end, ended, recorded)
     };
     close(streamer.recording())?;
-    if let Some(e) = error {
-        return Err(e);
+    // A failed stream is reported as itself; a failed recording below, with its file named.
+    if let Err(e) = error {
+        if e.inner().is::<ViewError>() {
+            return Err(ViewError::Sink(e));
+        }
     }
-    let end = end.map_err(|e| ViewError::Engine(e.to_string()))?;
-    if let (Some(Err(e)), Some(p)) = (recorded, mcap) {
+    let end = end.map_err(ViewError::Engine)?;
+    if let (Some(Err(source)), Some(p)) = (recorded, mcap) {
         return Err(ViewError::Recording {
             path: p.into(),
-            why: e.to_string(),
+            source,
         });
     }
     Ok(Report {

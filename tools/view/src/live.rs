@@ -8,9 +8,9 @@ use crate::error::ViewError;
 use crate::stream::{CycleRow, Streamer};
 use std::sync::atomic::{AtomicBool, Ordering};
 use vibrobox::model::event::{Collision, CollisionKind, Sample, WALL};
-use vibrobox::observe::CycleStats;
-use vibrobox::sink::{Flow, Sink};
 use vibrobox::model::state::{Disk, State};
+use vibrobox::observe::CycleStats;
+use vibrobox::sink::{Flow, Sink, SinkError};
 
 /// Per-cycle accumulators, closed at the sample on each cycle boundary (the recorder's rule).
 struct CycleAccumulator {
@@ -46,8 +46,8 @@ pub struct LiveSink<'a> {
     mirror: Option<State>,
     cycles: CycleAccumulator,
     stop: &'a AtomicBool,
-    /// The first streaming error; the run stops on it.
-    pub error: Option<ViewError>,
+    /// The first streaming error; the run stops on it, and [`Sink::end`] reports it.
+    error: Option<ViewError>,
     pub collisions: u64,
     pub end: f64,
 }
@@ -140,20 +140,24 @@ impl Sink for LiveSink<'_> {
         self.check(Ok(()))
     }
 
-    fn end(&mut self, s: &Sample) {
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
         let r = match &self.mirror {
             Some(m) => self.streamer.before(s.time, m),
             None => Ok(()),
         };
-        if r.is_err() {
+        if r.is_ok() {
+            self.mirror = Some(s.state.clone());
+            self.end = s.time;
+            let r = self
+                .streamer
+                .finish(s.time, self.mirror.as_ref().expect("set above"));
             self.check(r);
-            return;
+        } else {
+            self.check(r);
         }
-        self.mirror = Some(s.state.clone());
-        self.end = s.time;
-        let r = self
-            .streamer
-            .finish(s.time, self.mirror.as_ref().expect("set above"));
-        self.check(r);
+        match self.error.take() {
+            Some(e) => Err(SinkError::new(e)),
+            None => Ok(()),
+        }
     }
 }

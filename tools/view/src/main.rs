@@ -235,7 +235,8 @@ fn load_scene(a: &LiveArgs) -> Result<Scene> {
         Err(e)
             if short
                 && a.run.skip_cycles.is_none()
-                && e.scene_error().is_some_and(|e| e.to_string().contains("run.skip_cycles")) =>
+                && e.scene_error()
+                    .is_some_and(|e| e.to_string().contains("run.skip_cycles")) =>
         {
             let mut sets = a.run.sets();
             sets.push("run.skip_cycles=0".into());
@@ -283,18 +284,14 @@ fn bench_cmd(a: BenchArgs) -> Result<i32> {
         ),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &[format!("run.cycles={}", a.cycles)])
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &[format!("run.cycles={}", a.cycles)])?;
     let mcap = dir.join("bench.mcap");
     let t0 = Instant::now();
-    let mut engine = Engine::new(&scene).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut rec =
-        Recorder::create(&mcap, &scene, RecordMode::All).map_err(|e| anyhow::anyhow!("{e}"))?;
-    engine
-        .run(scene.duration, &mut rec)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    engine.finish(&mut rec);
-    let summary = rec.finish().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut engine = Engine::new(&scene)?;
+    let mut rec = Recorder::create(&mcap, &scene, RecordMode::All)?;
+    engine.run(scene.duration, &mut rec)?;
+    engine.finish(&mut rec)?;
+    let summary = rec.finish()?;
     let simulate = t0.elapsed().as_secs_f64();
     println!(
         "vibrobox-view bench: default scene (n = 5, N = {}), {} cycles: {} collisions, recording {} bytes, simulated and recorded in {:.3} s",
@@ -368,7 +365,7 @@ fn main() {
     match result {
         Ok(code) => std::process::exit(code),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", vibrobox::error_chain(e.as_ref()));
             std::process::exit(2);
         }
     }

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use vibrobox::engine::Engine;
-use vibrobox::record::{RecordMode, Recorder};
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::record::{RecordMode, Recorder};
 
 const VIEW: &str = env!("CARGO_BIN_EXE_vibrobox-view");
 
