@@ -104,7 +104,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &args.plots {
-        let files = vibrobox::observe::profiles::plot(&args.file, &r, dir)
+        let files = vibrobox::study::figures::analyze(&args.file, &r, dir)
             .map_err(|e| anyhow::anyhow!("--plots: {e}"))?;
         if !args.json {
             println!("figures in {}: {}", dir.display(), files.join(", "));

@@ -4,12 +4,14 @@
 //! - [`sweep`]: grids of runs over scene keys, resumable and splittable;
 //! - [`reproduce`]: the paper's protocol, its claims checked from recordings, figures, report;
 //! - [`bench`]: standard benchmark workloads (timings live here, never in tests);
+//! - [`figures`]: the figures `analyze --plots` and `reproduce` share, defined once;
 //! - [`plot`]: SVG/PNG figures with the bundled font;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
 
 pub mod args;
 pub mod bench;
+pub mod figures;
 pub mod par;
 pub mod plot;
 pub mod reproduce;

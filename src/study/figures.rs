@@ -1,0 +1,350 @@
+//! The figures that `vibrobox analyze --plots` and `vibrobox reproduce` both draw, defined once:
+//! kinetic energy against phase (and divided by V), profiles against height, the hydrodynamic /
+//! thermal split, and snapshots of the box (the paper's Figs. 4, 9, 10 and 11). Each takes the
+//! curves to draw and the words that differ between the two (title, labels, axis range);
+//! [`analyze`] is the set `analyze --plots` writes for one recording.
+//!
+//! The computation lives in [`observe::profiles`](crate::observe::profiles); this module only
+//! draws, with the toolkit of [`plot`](crate::study::plot).
+
+use crate::observe::profiles::{AnalysisReport, Profile};
+use crate::study::plot::{save, snapshot_svg, Plot, Series, PALETTE};
+use std::path::Path;
+
+/// The figures written into a folder, each as `stem.svg` and `stem.png`, with a caption.
+pub struct FigureDir<'a> {
+    dir: &'a Path,
+    /// (stem, caption) of each figure written, in order.
+    pub written: Vec<(String, String)>,
+}
+
+impl<'a> FigureDir<'a> {
+    pub fn new(dir: &'a Path) -> Self {
+        FigureDir {
+            dir,
+            written: Vec::new(),
+        }
+    }
+
+    /// Write `svg` as `stem.svg` and `stem.png`, and record it with its caption.
+    pub fn put(&mut self, svg: String, stem: &str, caption: String) -> Result<(), String> {
+        save(&svg, self.dir, stem).map_err(|e| e.to_string())?;
+        self.written.push((stem.to_string(), caption));
+        Ok(())
+    }
+}
+
+/// A solid curve without markers in colour `color` of the palette (taken modulo its length).
+pub fn line(label: String, x: Vec<f64>, y: Vec<f64>, color: usize, dashed: bool) -> Series {
+    Series {
+        label,
+        x,
+        y,
+        color: PALETTE[color % PALETTE.len()].into(),
+        dashed,
+        markers: false,
+    }
+}
+
+/// One curve of a quantity against drive phase: `values[k]` at `phase[k]` over one cycle.
+pub struct PhaseCurve<'a> {
+    pub label: String,
+    pub phase: &'a [f64],
+    pub values: Vec<f64>,
+    /// Palette index.
+    pub color: usize,
+}
+
+/// What a kinetic-energy-against-phase figure shows.
+#[derive(Clone, Copy)]
+pub enum PhaseEnergy {
+    /// The total kinetic energy (Fig. 9).
+    Total,
+    /// The total kinetic energy divided by the drive's top speed V (Fig. 9 inset).
+    OverV,
+}
+
+/// Kinetic energy against drive phase, each curve closed over the cycle (its first value
+/// repeated at φ = 1); `subject` ends the title ("n = 5", "n = 5, V = 2 m/s").
+pub fn kinetic_vs_phase(what: PhaseEnergy, subject: &str, curves: Vec<PhaseCurve>) -> String {
+    let (title, xlabel, ylabel) = match what {
+        PhaseEnergy::Total => (
+            "Total kinetic energy against phase",
+            "drive phase φ (0: piston lowest, 1/2: highest)",
+            "kinetic energy (J)",
+        ),
+        PhaseEnergy::OverV => (
+            "Kinetic energy divided by V",
+            "drive phase φ",
+            "kinetic energy / V (J·s/m)",
+        ),
+    };
+    let series = curves
+        .into_iter()
+        .map(|c| {
+            let mut x = c.phase.to_vec();
+            x.push(1.0);
+            let mut y = c.values;
+            y.push(y[0]);
+            line(c.label, x, y, c.color, false)
+        })
+        .collect();
+    Plot {
+        title: format!("{title}, {subject}"),
+        xlabel: xlabel.into(),
+        ylabel: ylabel.into(),
+        series,
+        xrange: Some((0.0, 1.0)),
+    }
+    .svg()
+}
+
+const HEIGHT: &str = "height above the piston's lowest position (mm)";
+
+/// Strip heights of a profile in mm above the piston's lowest position (`amplitude` below the
+/// piston frame's origin).
+fn heights_mm(p: &Profile, amplitude: f64) -> Vec<f64> {
+    p.y.iter().map(|y| 1e3 * (y + amplitude)).collect()
+}
+
+/// Which profile a height figure shows.
+#[derive(Clone, Copy)]
+pub enum ProfileOf {
+    /// Kinetic energy per strip (Fig. 10).
+    Kinetic,
+    /// Disks per strip.
+    Density,
+}
+
+/// One profile against height.
+pub struct HeightCurve<'a> {
+    pub label: String,
+    pub profile: &'a Profile,
+    /// Palette index.
+    pub color: usize,
+}
+
+/// Profiles against height above the piston's lowest position (mm); `xrange` in mm, or the
+/// data's range.
+pub fn height_profiles(
+    of: ProfileOf,
+    title: String,
+    amplitude: f64,
+    curves: Vec<HeightCurve>,
+    xrange: Option<(f64, f64)>,
+) -> String {
+    let ylabel = match of {
+        ProfileOf::Kinetic => "kinetic energy per strip (J)",
+        ProfileOf::Density => "disks per strip (area-weighted)",
+    };
+    let series = curves
+        .into_iter()
+        .map(|c| {
+            let y = match of {
+                ProfileOf::Kinetic => c.profile.kinetic.clone(),
+                ProfileOf::Density => c.profile.density.clone(),
+            };
+            line(c.label, heights_mm(c.profile, amplitude), y, c.color, false)
+        })
+        .collect();
+    Plot {
+        title,
+        xlabel: HEIGHT.into(),
+        ylabel: ylabel.into(),
+        series,
+        xrange,
+    }
+    .svg()
+}
+
+/// Hydrodynamic (solid) and thermal (dashed) energy against height at each profile's phase,
+/// one colour per phase; `phase` labels a phase ("φ = 0.30").
+pub fn hydro_thermal(
+    title: String,
+    amplitude: f64,
+    profiles: &[Profile],
+    phase: &dyn Fn(f64) -> String,
+    xrange: Option<(f64, f64)>,
+) -> String {
+    let mut series = Vec::new();
+    for (k, p) in profiles.iter().enumerate() {
+        let x = heights_mm(p, amplitude);
+        let at = phase(p.phase);
+        series.push(line(
+            format!("hydrodynamic, {at}"),
+            x.clone(),
+            p.hydrodynamic.clone(),
+            k,
+            false,
+        ));
+        series.push(line(
+            format!("thermal, {at}"),
+            x,
+            p.thermal.clone(),
+            k,
+            true,
+        ));
+    }
+    Plot {
+        title,
+        xlabel: HEIGHT.into(),
+        ylabel: "energy per strip (J)".into(),
+        series,
+        xrange,
+    }
+    .svg()
+}
+
+/// The box a snapshot is drawn in (lengths in metres, piston frame).
+pub struct BoxShape {
+    pub width: f64,
+    pub lid: f64,
+    pub amplitude: f64,
+    pub diameter: f64,
+}
+
+/// A snapshot of the box (Fig. 4): disks at (`x`, `y`), the piston at `piston_y`.
+pub fn snapshot(title: &str, shape: &BoxShape, piston_y: f64, x: &[f64], y: &[f64]) -> String {
+    snapshot_svg(
+        title,
+        shape.width,
+        shape.lid,
+        piston_y,
+        shape.amplitude,
+        shape.diameter,
+        x,
+        y,
+    )
+}
+
+/// Write the analysis figures (SVG and PNG) of the recording at `path`, analysed as `r`, into
+/// `dir`: kinetic energy against phase (and divided by V), energy and density against height at
+/// the profile phases, hydrodynamic against thermal energy, and a snapshot of the box at the
+/// piston's lowest point (the paper's Figs. 4, 9, 10 and 11). Returns the files written.
+pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let scene = crate::model::scene::SceneFile::validate(&r.scene).map_err(|e| e.to_string())?;
+    let drive = scene.drive().ok_or("not a vibrated box")?;
+    let lid = match scene.walls {
+        crate::model::scene::Walls::Vibrated { lid, .. } => lid,
+        crate::model::scene::Walls::Periodic { .. } => return Err("not a vibrated box".into()),
+    };
+    let a = drive.amplitude;
+    let tag = format!(
+        "n = {}, V = {} m/s",
+        trim(scene.layers()),
+        trim(drive.top_speed())
+    );
+    let mut figs = FigureDir::new(dir);
+    let one = |label: &str, values: &[f64], color: usize| {
+        vec![PhaseCurve {
+            label: label.into(),
+            phase: &r.phase,
+            values: values.to_vec(),
+            color,
+        }]
+    };
+    figs.put(
+        kinetic_vs_phase(
+            PhaseEnergy::Total,
+            &tag,
+            one("⟨E_kin⟩ over cycles", &r.kinetic_vs_phase, 0),
+        ),
+        "kinetic_vs_phase",
+        String::new(),
+    )?;
+    figs.put(
+        kinetic_vs_phase(
+            PhaseEnergy::OverV,
+            &tag,
+            one("⟨E_kin⟩ / V", &r.kinetic_vs_phase_over_v, 1),
+        ),
+        "kinetic_vs_phase_over_v",
+        String::new(),
+    )?;
+    let at_phases = || {
+        r.profiles
+            .iter()
+            .enumerate()
+            .map(|(k, p)| HeightCurve {
+                label: format!("φ = {:.2}", p.phase),
+                profile: p,
+                color: k,
+            })
+            .collect()
+    };
+    let box_mm = Some((0.0, 1e3 * (lid + a)));
+    let strip = trim(1e3 * scene_strip(r));
+    for (of, title, stem) in [
+        (
+            ProfileOf::Kinetic,
+            format!("Kinetic energy in {strip} mm strips, {tag}"),
+            "energy_profiles",
+        ),
+        (
+            ProfileOf::Density,
+            format!("Disks per strip against height, {tag}"),
+            "density_profiles",
+        ),
+    ] {
+        figs.put(
+            height_profiles(of, title, a, at_phases(), box_mm),
+            stem,
+            String::new(),
+        )?;
+    }
+    figs.put(
+        hydro_thermal(
+            format!("Hydrodynamic (solid), thermal (dashed), {tag}"),
+            a,
+            &r.profiles,
+            &|p| format!("φ = {p:.2}"),
+            box_mm,
+        ),
+        "hydro_thermal",
+        String::new(),
+    )?;
+    // Snapshot at the piston's lowest point in the last complete cycle.
+    let t = ((r.replay.end * drive.frequency - 1e-9).floor().max(0.0)) / drive.frequency;
+    let (state, _) = crate::record::reader::state_at(path, t).map_err(|e| e.to_string())?;
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..state.len())
+        .map(|i| state.wrapped_at(i, t).0)
+        .map(|p| (p.x, p.y))
+        .unzip();
+    let (py, _) = drive.state(t);
+    let shape = BoxShape {
+        width: scene.width,
+        lid,
+        amplitude: a,
+        diameter: scene.diameter,
+    };
+    figs.put(
+        snapshot(
+            &format!("Piston at its lowest point, t = {t:.3} s, {tag}"),
+            &shape,
+            py,
+            &x,
+            &y,
+        ),
+        "snapshot",
+        String::new(),
+    )?;
+    Ok(figs
+        .written
+        .iter()
+        .flat_map(|(stem, _)| [format!("{stem}.svg"), format!("{stem}.png")])
+        .collect())
+}
+
+/// A number without trailing zeros ("5", "2.5").
+fn trim(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// The strip height of the report's profiles (m).
+fn scene_strip(r: &AnalysisReport) -> f64 {
+    r.profiles
+        .first()
+        .map_or(2e-3, |p| if p.y.len() > 1 { p.y[1] - p.y[0] } else { 2e-3 })
+}

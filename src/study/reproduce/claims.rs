@@ -1,0 +1,371 @@
+//! The claims of the paper's text about the wall quantities (Figs. 4–8 and Sec. 4.2), each
+//! measured from the sweeps with the criterion it is judged by; the phase-resolved claims
+//! (Figs. 9–11) are in [`phase_claims`](super::phase_claims).
+
+use super::points::{close, fit, num, Points, Q};
+use crate::observe::fit::PowerLaw;
+use crate::study::sweep::PointResult;
+
+/// One claim of the paper, measured.
+#[derive(Debug, Clone)]
+pub struct Claim {
+    pub figure: &'static str,
+    pub paper: &'static str,
+    pub measured: String,
+    pub criterion: &'static str,
+    /// `None`: not enough data in this protocol to judge.
+    pub holds: Option<bool>,
+}
+
+pub(super) fn pm(f: &Option<PowerLaw>) -> String {
+    match f {
+        Some(f) => format!("{:.3} ± {:.3}", f.exponent, f.exponent_err),
+        None => "—".into(),
+    }
+}
+
+pub(super) fn within(f: &Option<PowerLaw>, target: f64, tol: f64) -> Option<bool> {
+    f.map(|f| (f.exponent - target).abs() <= tol)
+}
+
+fn all_of(v: impl IntoIterator<Item = Option<bool>>) -> Option<bool> {
+    let mut any = false;
+    for x in v {
+        match x {
+            Some(false) => return Some(false),
+            Some(true) => any = true,
+            None => {}
+        }
+    }
+    any.then_some(true)
+}
+
+/// Per-gap fits as text: "h − h0 = 1.5 cm: θ_n = …; …".
+fn gap_text(v: &[(f64, Option<PowerLaw>)]) -> String {
+    v.iter()
+        .map(|(g, f)| format!("h − h0 = {} cm: θ_n = {}", num(100.0 * g), pm(f)))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Fig. 4, from the area fraction near the lid at each n of the snapshots.
+pub(super) fn snapshot_claim(fractions: &[(f64, f64)]) -> Claim {
+    Claim {
+        figure: "4",
+        paper: "At n = 1 the particles are well separated (a granular gas); at n = 5 and 10 a dense cluster forms against the stationary wall, and thickens as particles are added.",
+        measured: format!(
+            "area fraction within 4 mm of the lid, phase 0, V = 2 m/s: {}",
+            fractions
+                .iter()
+                .map(|(n, f)| format!("n = {}: {}", num(*n), num(*f)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+        // A hard-disk fluid at area fraction 0.2 is dilute (Henderson Z = 1.6), at 0.4
+        // dense (Z = 2.8, collisions dominate transport).
+        criterion: "< 0.2 (a gas) at n ≈ 1 and > 0.4 (dense) at n ≈ 5 and 10",
+        holds: Some(fractions.iter().all(|(n, f)| if *n < 3.0 { *f < 0.2 } else { *f > 0.4 })),
+    }
+}
+
+impl<'a> Points<'a> {
+    /// Every claim but Fig. 4's (which the snapshots add first), in the report's order.
+    pub(super) fn claims(&self, out: &mut Vec<Claim>) {
+        self.pressure_claims(out);
+        self.gap_pressure_claims(out);
+        self.exponent_claims(out);
+        self.piston_rate_claims(out);
+        self.lid_rate_claims(out);
+        // Phase-resolved claims.
+        self.phase_claims(out);
+    }
+
+    /// A power law of `q` against n over n ≥ 3 at V = `v`.
+    fn dense(rows: &'a [PointResult], v: f64, q: Q) -> Option<PowerLaw> {
+        let pts = Self::at(rows, |r| close(r.velocity, v) && r.layers >= 3.0 - 1e-9);
+        fit(&pts, |r| r.layers, q)
+    }
+
+    /// The points at n = `n` with V in the fit range.
+    fn at_n(&self, rows: &'a [PointResult], n: Option<f64>) -> Vec<&'a PointResult> {
+        Self::at(rows, |r| {
+            n.is_some_and(|n| close(r.layers, n)) && self.in_fit_range(r.velocity)
+        })
+    }
+
+    /// θ_n of a quantity over n ≥ 3 at each gap.
+    fn by_gap(&self, q: Q) -> Vec<(f64, Option<PowerLaw>)> {
+        let gaps = Self::values(self.gap, |r| r.gap);
+        gaps.iter()
+            .map(|&g| {
+                let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
+                (g, fit(&pts, |r| r.layers, q))
+            })
+            .collect()
+    }
+
+    /// The layer count of the gap sweep nearest 10, and its points.
+    fn gap_at_n10(&self) -> (Option<f64>, Vec<&'a PointResult>) {
+        let gn10 = Self::nearest(self.gap, 10.0);
+        let at_gn = Self::at(self.gap, |r| gn10.is_some_and(|n| close(r.layers, n)));
+        (gn10, at_gn)
+    }
+
+    /// Fig. 5a: the pressure peak near n ≈ 1, P independent of n above n ≈ 3, P ∝ V.
+    fn pressure_claims(&self, out: &mut Vec<Claim>) {
+        // Pressure peak near n ≈ 1.
+        let vs = Self::values(self.velocity_law, |r| r.velocity);
+        let mut peaks = Vec::new();
+        for &v in &vs {
+            let pts = Self::at(self.velocity_law, |r| close(r.velocity, v));
+            if let Some(best) = pts.iter().max_by(|a, b| Q::P.of(a).total_cmp(&Q::P.of(b))) {
+                let last = pts
+                    .iter()
+                    .max_by(|a, b| a.layers.total_cmp(&b.layers))
+                    .unwrap();
+                peaks.push((v, best.layers, Q::P.of(best) / Q::P.of(last)));
+            }
+        }
+        out.push(Claim {
+            figure: "5a",
+            paper: "The dominant feature is the pressure peak observed near n ≈ 1.",
+            measured: format!(
+                "P(n) is largest at n = {} (V from {} to {} m/s); peak / P(largest n) = {}–{}",
+                {
+                    let mut n: Vec<String> = peaks.iter().map(|p| num(p.1)).collect();
+                    n.dedup();
+                    n.join(", ")
+                },
+                num(vs.first().copied().unwrap_or(f64::NAN)),
+                num(vs.last().copied().unwrap_or(f64::NAN)),
+                num(peaks.iter().map(|p| p.2).fold(f64::INFINITY, f64::min)),
+                num(peaks.iter().map(|p| p.2).fold(0.0, f64::max)),
+            ),
+            criterion: "the maximum over n lies at 0.5 ≤ n ≤ 2 for every V, and exceeds P at the largest n",
+            holds: (!peaks.is_empty())
+                .then(|| peaks.iter().all(|p| (0.5..=2.0).contains(&p.1) && p.2 > 1.0)),
+        });
+        // P independent of n above n ≈ 3.
+        let pn: Vec<(f64, Option<PowerLaw>)> = vs
+            .iter()
+            .map(|&v| (v, Self::dense(self.velocity_law, v, Q::P)))
+            .collect();
+        let worst = pn
+            .iter()
+            .filter_map(|(_, f)| f.map(|f| f.exponent.abs()))
+            .fold(0.0, f64::max);
+        out.push(Claim {
+            figure: "5a",
+            paper:
+                "For n > 3, the pressure is approximately independent of the number of particles.",
+            measured: format!(
+                "P ∝ n^θ over n ≥ 3: θ = {} at V = 2 m/s; largest |θ| over all V: {}",
+                pm(&Self::dense(self.velocity_law, 2.0, Q::P)),
+                num(worst)
+            ),
+            criterion: "|θ| ≤ 0.1 for every V",
+            holds: all_of(pn.iter().map(|(_, f)| within(f, 0.0, 0.1))),
+        });
+        let n10 = Self::nearest(self.velocity_law, 10.0);
+        let p_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::P);
+        out.push(Claim {
+            figure: "5a inset",
+            paper: "For n > 3 the pressure is proportional to the piston velocity (inset: P against V at n = 10).",
+            measured: format!("P ∝ V^θ at n = {}: θ = {}", num(n10.unwrap_or(f64::NAN)), pm(&p_v)),
+            criterion: "|θ − 1| ≤ 0.1",
+            holds: within(&p_v, 1.0, 0.1),
+        });
+    }
+
+    /// Fig. 5b: P independent of n at every gap but the smallest, P ∝ (h − h0)^−1.
+    fn gap_pressure_claims(&self, out: &mut Vec<Claim>) {
+        let per_gap = self.by_gap(Q::P);
+        out.push(Claim {
+            figure: "5b",
+            paper: "The independence of the pressure on n holds for all values of h − h0 except the smallest (0.5 cm).",
+            measured: gap_text(&per_gap),
+            criterion: "|θ_n| ≤ 0.1 over n ≥ 3 for every h − h0 ≥ 1 cm",
+            holds: all_of(per_gap.iter().filter(|(g, _)| *g >= 0.01 - 1e-9).map(|(_, f)| within(f, 0.0, 0.1))),
+        });
+        let (gn10, at_gn) = self.gap_at_n10();
+        let p_gap = fit(&at_gn, |r| r.gap, Q::P);
+        out.push(Claim {
+            figure: "5b inset",
+            paper: "P ∝ (h − h0)^−1 (inset: P against 1/(h − h0) at n = 10).",
+            measured: format!(
+                "P ∝ (h − h0)^θ at n = {}: θ = {}",
+                num(gn10.unwrap_or(f64::NAN)),
+                pm(&p_gap)
+            ),
+            criterion: "|θ + 1| ≤ 0.15",
+            holds: within(&p_gap, -1.0, 0.15),
+        });
+    }
+
+    /// Fig. 6: the exponents of T, C_up and P against V, at constant r and with r(v).
+    fn exponent_claims(&self, out: &mut Vec<Claim>) {
+        let ec = self.exponents(self.constant_r);
+        let targets = [2.0, 1.0, 2.0];
+        let dev = ec
+            .iter()
+            .flat_map(|(_, f)| {
+                f.iter()
+                    .zip(targets)
+                    .filter_map(|(f, t)| f.map(|f| (f.exponent - t).abs()))
+            })
+            .fold(0.0, f64::max);
+        out.push(Claim {
+            figure: "6a",
+            paper: "For a constant r = 0.95 the exponents are independent of n: C_up ∼ V^1, P and T ∼ V^2 (dimensional analysis).",
+            measured: format!(
+                "θ_T, θ_Cup, θ_P at n = {}: {}; largest deviation from 2, 1, 2 over all n: {}",
+                ec.first().map_or("—".into(), |e| num(e.0)),
+                ec.first().map_or("—".into(), |e| e.1.iter().map(pm).collect::<Vec<_>>().join(", ")),
+                num(dev)
+            ),
+            criterion: "every exponent within 0.1 of 2, 1, 2",
+            holds: all_of(ec.iter().flat_map(|(_, f)| f.iter().zip(targets).map(|(f, t)| within(f, t, 0.1)))),
+        });
+        let ev = self.exponents(self.velocity_law);
+        if let (Some(small), Some(large)) = (ev.first(), ev.last()) {
+            out.push(Claim {
+                figure: "6b",
+                paper: "With r(v), when n is small the exponents approach those of constant r (2, 1, 2).",
+                measured: format!(
+                    "θ_T, θ_Cup, θ_P at n = {}: {}",
+                    num(small.0),
+                    small.1.iter().map(pm).collect::<Vec<_>>().join(", ")
+                ),
+                criterion: "each within 0.25 of 2, 1, 2",
+                holds: all_of(small.1.iter().zip(targets).map(|(f, t)| within(f, t, 0.25))),
+            });
+            out.push(Claim {
+                figure: "6b",
+                paper: "With r(v), when the number of particles becomes large, all exponents approach unity.",
+                measured: format!(
+                    "θ_T, θ_Cup, θ_P at n = {}: {}",
+                    num(large.0),
+                    large.1.iter().map(pm).collect::<Vec<_>>().join(", ")
+                ),
+                criterion: "each within 0.15 of 1",
+                holds: all_of(large.1.iter().map(|f| within(f, 1.0, 0.15))),
+            });
+        }
+        let resid = ev
+            .iter()
+            .chain(&ec)
+            .flat_map(|(_, f)| f.iter().filter_map(|f| f.map(|f| f.max_log10_residual)))
+            .fold(0.0, f64::max);
+        out.push(Claim {
+            figure: "6",
+            paper: "log X against log V is nearly a straight line: |log X_observed − log X_fitted| < 0.1 for all points.",
+            measured: format!("largest |log10 X − fit| over every fit of Fig. 6: {}", num(resid)),
+            criterion: "< 0.1",
+            holds: (!ev.is_empty()).then_some(resid < 0.1),
+        });
+    }
+
+    /// Fig. 7: the piston collision rate C_low, independent of n and V, ∝ (h − h0)^−1.
+    fn piston_rate_claims(&self, out: &mut Vec<Claim>) {
+        let vs = Self::values(self.velocity_law, |r| r.velocity);
+        let n10 = Self::nearest(self.velocity_law, 10.0);
+        let (gn10, at_gn) = self.gap_at_n10();
+        let cn: Vec<(f64, Option<PowerLaw>)> = vs
+            .iter()
+            .map(|&v| (v, Self::dense(self.velocity_law, v, Q::Clow)))
+            .collect();
+        out.push(Claim {
+            figure: "7a",
+            paper: "C_low is roughly independent of n when n > 3.",
+            measured: format!(
+                "C_low ∝ n^θ over n ≥ 3: θ = {} at V = 2 m/s; largest |θ| over V: {}",
+                pm(&Self::dense(self.velocity_law, 2.0, Q::Clow)),
+                num(cn
+                    .iter()
+                    .filter_map(|(_, f)| f.map(|f| f.exponent.abs()))
+                    .fold(0.0, f64::max))
+            ),
+            criterion: "|θ| ≤ 0.15 for every V",
+            holds: all_of(cn.iter().map(|(_, f)| within(f, 0.0, 0.15))),
+        });
+        let clow_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::Clow);
+        out.push(Claim {
+            figure: "7a inset",
+            paper: "C_low does not significantly depend on V (n = 10).",
+            measured: format!(
+                "C_low ∝ V^θ at n = {}: θ = {}",
+                num(n10.unwrap_or(f64::NAN)),
+                pm(&clow_v)
+            ),
+            criterion: "|θ| ≤ 0.15",
+            holds: within(&clow_v, 0.0, 0.15),
+        });
+        let clow_gap = fit(&at_gn, |r| r.gap, Q::Clow);
+        out.push(Claim {
+            figure: "7b inset",
+            paper: "C_low ∝ (h − h0)^−1 (n = 10).",
+            measured: format!(
+                "C_low ∝ (h − h0)^θ at n = {}: θ = {}",
+                num(gn10.unwrap_or(f64::NAN)),
+                pm(&clow_gap)
+            ),
+            criterion: "|θ + 1| ≤ 0.15",
+            holds: within(&clow_gap, -1.0, 0.15),
+        });
+        let gdense = self.by_gap(Q::Clow);
+        out.push(Claim {
+            figure: "7b",
+            paper: "C_low independent of n (n > 3) holds for other values of h − h0.",
+            measured: gap_text(&gdense),
+            criterion: "|θ_n| ≤ 0.15 over n ≥ 3 for every h − h0 ≥ 1 cm (the paper's Fig. 7b spans 1 to 5 cm)",
+            holds: all_of(gdense.iter().filter(|(g, _)| *g >= 0.01 - 1e-9).map(|(_, f)| within(f, 0.0, 0.15))),
+        });
+    }
+
+    /// Fig. 8 and Sec. 4.2: the lid collision rate C_up ∝ n V when dense, and the mean impulse
+    /// per lid hit ∝ 1/n.
+    fn lid_rate_claims(&self, out: &mut Vec<Claim>) {
+        let v2 = |r: &PointResult| close(r.velocity, 2.0);
+        let n10 = Self::nearest(self.velocity_law, 10.0);
+        let cup_n = Self::dense(self.velocity_law, 2.0, Q::Cup);
+        out.push(Claim {
+            figure: "8",
+            paper: "In the dense regime, n > 3, C_up is proportional to the number of layers n.",
+            measured: format!("C_up ∝ n^θ over n ≥ 3 at V = 2 m/s: θ = {}", pm(&cup_n)),
+            criterion: "|θ − 1| ≤ 0.1",
+            holds: within(&cup_n, 1.0, 0.1),
+        });
+        let cup_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::Cup);
+        out.push(Claim {
+            figure: "8 inset",
+            paper: "C_up is proportional to V (n = 10).",
+            measured: format!(
+                "C_up ∝ V^θ at n = {}: θ = {}",
+                num(n10.unwrap_or(f64::NAN)),
+                pm(&cup_v)
+            ),
+            criterion: "|θ − 1| ≤ 0.1",
+            holds: within(&cup_v, 1.0, 0.1),
+        });
+        let dilute = Self::at(self.velocity_law, |r| v2(r) && r.layers <= 2.0 + 1e-9);
+        let cup_dilute = fit(&dilute, |r| r.layers, Q::Cup);
+        out.push(Claim {
+            figure: "8",
+            paper: "In the dilute limit (n < 2), C_up increases more slowly than n.",
+            measured: format!(
+                "C_up ∝ n^θ over n ≤ 2 at V = 2 m/s: θ = {}",
+                pm(&cup_dilute)
+            ),
+            criterion: "θ < 1 by more than twice its error",
+            holds: cup_dilute.map(|f| f.exponent + 2.0 * f.exponent_err < 1.0),
+        });
+        let imp = Self::dense(self.velocity_law, 2.0, Q::Impulse);
+        out.push(Claim {
+            figure: "§4.2",
+            paper: "Near the lid ⟨v_up⟩ ∝ v0/N, so the mean impulse per lid hit ΔI_up = P/C_up ∝ N^−1 (with C_up ∝ N V, P ∝ N^0 V).",
+            measured: format!("ΔI_up ∝ n^θ over n ≥ 3 at V = 2 m/s: θ = {}", pm(&imp)),
+            criterion: "|θ + 1| ≤ 0.15",
+            holds: within(&imp, -1.0, 0.15),
+        });
+    }
+}

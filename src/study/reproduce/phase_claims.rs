@@ -1,0 +1,317 @@
+//! The claims of the phase-resolved runs (n = 5, V = 1, 2, 3 m/s): kinetic energy against
+//! phase (Fig. 9), against height (Fig. 10), and its hydrodynamic / thermal split (Fig. 11).
+
+use super::claims::{pm, within, Claim};
+use super::points::{fit, num, Points, Q};
+use crate::study::sweep::PointResult;
+
+impl<'a> Points<'a> {
+    /// Every phase-resolved claim, in the report's order; none without phase-resolved points.
+    pub(super) fn phase_claims(&self, out: &mut Vec<Claim>) {
+        if !self.kinetic_claims(out) {
+            return;
+        }
+        self.profile_claims(out);
+        // Hydrodynamic share near the piston, V = 3.
+        if let Some(c) = self.piston_claim() {
+            out.push(c);
+        }
+    }
+
+    /// Fig. 9: the swing of the kinetic energy over a cycle, the phase of its maximum, and the
+    /// collapse of E(φ)/V. False (and no claim) when no point is phase-resolved.
+    fn kinetic_claims(&self, out: &mut Vec<Claim>) -> bool {
+        let mut swings = Vec::new();
+        let mut maxima = Vec::new();
+        let mut curves = Vec::new();
+        for r in self.profiles {
+            let Some(pd) = &r.phase_data else { continue };
+            let ke = &pd.kinetic_vs_phase;
+            let (mut lo, mut hi, mut at) = (f64::INFINITY, 0.0, 0.0);
+            for (k, &e) in ke.iter().enumerate() {
+                lo = lo.min(e);
+                if e > hi {
+                    hi = e;
+                    at = pd.phase[k];
+                }
+            }
+            swings.push((r.velocity, hi / lo));
+            maxima.push((r.velocity, at));
+            curves.push((
+                r.velocity,
+                ke.iter().map(|e| e / r.velocity).collect::<Vec<f64>>(),
+            ));
+        }
+        if swings.is_empty() {
+            return false;
+        }
+        out.push(Claim {
+            figure: "9",
+            paper: "The kinetic energy varies by a factor of about six over a cycle for each V (n = 5).",
+            measured: swings
+                .iter()
+                .map(|(v, s)| format!("V = {} m/s: max/min = {}", num(*v), num(*s)))
+                .collect::<Vec<_>>()
+                .join("; "),
+            criterion: "between 4 and 8 for every V",
+            holds: Some(swings.iter().all(|(_, s)| (4.0..=8.0).contains(s))),
+        });
+        out.push(Claim {
+            figure: "9",
+            paper: "The maximum occurs around φ ≈ 0.3, just after the piston has attained its maximum velocity (φ = 1/4).",
+            measured: maxima
+                .iter()
+                .map(|(v, p)| format!("V = {} m/s: φ_max = {}", num(*v), num(*p)))
+                .collect::<Vec<_>>()
+                .join("; "),
+            criterion: "0.25 ≤ φ_max ≤ 0.4 for every V",
+            holds: Some(maxima.iter().all(|(_, p)| (0.25..=0.4).contains(p))),
+        });
+        // Collapse of E(φ)/V: rms over φ of the relative spread between the V curves.
+        let m = curves.iter().map(|c| c.1.len()).min().unwrap_or(0);
+        let mut s2 = 0.0;
+        for k in 0..m {
+            let vals: Vec<f64> = curves.iter().map(|c| c.1[k]).collect();
+            let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+            let spread = vals.iter().fold(0.0f64, |a, v| a.max((v - mean).abs())) / mean;
+            s2 += spread * spread;
+        }
+        let rms = (s2 / m.max(1) as f64).sqrt();
+        let mean_ke: Vec<&PointResult> = self.profiles.iter().collect();
+        let t_v = fit(&mean_ke, |r| r.velocity, Q::T);
+        out.push(Claim {
+            figure: "9 inset",
+            paper: "The curves lie on one another if rescaled with V: T(φ) = g(φ)·V.",
+            measured: format!(
+                "rms over φ of the largest relative deviation of E(φ)/V from the mean over V: {}; cycle-mean T ∝ V^θ with θ = {}",
+                num(rms),
+                pm(&t_v)
+            ),
+            criterion: "rms deviation ≤ 0.15 and |θ − 1| ≤ 0.15",
+            holds: Some(rms <= 0.15 && within(&t_v, 1.0, 0.15) == Some(true)),
+        });
+        true
+    }
+
+    /// Fig. 11: the hydrodynamic share of the energy next to the piston, at the largest V.
+    fn piston_claim(&self) -> Option<Claim> {
+        let r = self
+            .profiles
+            .iter()
+            .max_by(|a, b| a.velocity.total_cmp(&b.velocity))?;
+        let pd = r.phase_data.as_ref()?;
+        let drive = crate::model::drive::Drive {
+            amplitude: 0.025,
+            frequency: r.frequency,
+        };
+        let mut shares = Vec::new();
+        for p in &pd.profiles {
+            let (py, _) = drive.state(p.phase / r.frequency);
+            // "Near the piston": the strips from the piston upward until they hold 5%
+            // of the disks (at least two strips), i.e. the gas the piston acts on.
+            let total: f64 = p.density.iter().sum();
+            let (mut h, mut k, mut held, mut strips) = (0.0, 0.0, 0.0, 0);
+            for (j, &y) in p.y.iter().enumerate() {
+                if y + 1e-3 <= py {
+                    continue;
+                }
+                if strips >= 2 && held >= 0.05 * total {
+                    break;
+                }
+                h += p.hydrodynamic[j];
+                k += p.kinetic[j];
+                held += p.density[j];
+                strips += 1;
+            }
+            shares.push((p.phase, if k > 0.0 { h / k } else { f64::NAN }));
+        }
+        Some(Claim {
+            figure: "11",
+            paper: "Near the piston, most of the energy is in the mean motion of the particles, even when the piston is descending (φ = 2/3).",
+            measured: format!(
+                "hydrodynamic / kinetic energy in the strips next to the piston that hold 5% of the disks, V = {} m/s: {}",
+                num(r.velocity),
+                shares
+                    .iter()
+                    .map(|(p, s)| format!("φ = {}: {}", num(*p), num(*s)))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ),
+            criterion: "> 0.5 at every phase",
+            holds: Some(shares.iter().all(|(_, s)| *s > 0.5)),
+        })
+    }
+
+    /// Claims of Sec. 4.3 about the height profiles (Fig. 10), the injection window, and the
+    /// thermal cluster at the lid (Fig. 11).
+    fn profile_claims(&self, out: &mut Vec<Claim>) {
+        let prof = self.phase_resolved();
+        if prof.is_empty() {
+            return;
+        }
+        out.push(cold_profile_claim(&prof));
+        out.extend(injected_peak_claims(&prof));
+        out.push(injection_window_claim(&prof));
+        out.push(lid_claim(&prof));
+    }
+}
+
+/// "unit = a: b; …".
+fn list(v: &[(f64, f64)], unit: &str) -> String {
+    v.iter()
+        .map(|(a, b)| format!("{unit} = {}: {}", num(*a), num(*b)))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Fig. 10 at φ = 0: energy against height resembles density (Pearson correlation of the
+/// profiles).
+fn cold_profile_claim(prof: &[&PointResult]) -> Claim {
+    let mut corr = Vec::new();
+    for r in prof {
+        for p in &r.phase_data.as_ref().unwrap().profiles {
+            if p.phase.abs() < 1e-9 {
+                corr.push((r.velocity, pearson(&p.density, &p.kinetic)));
+            }
+        }
+    }
+    Claim {
+        figure: "10",
+        paper: "At φ = 0 the energy is very low and its distribution against height resembles that of the density.",
+        measured: format!("correlation of energy and density profiles at φ = 0: {}", list(&corr, "V")),
+        criterion: "correlation ≥ 0.8 for every V",
+        holds: (!corr.is_empty()).then(|| corr.iter().all(|(_, c)| *c >= 0.8)),
+    }
+}
+
+/// Fig. 10 at φ ≈ 0.3: the peak's height (above the piston's lowest position), and its energy
+/// against the cluster's.
+fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
+    let a = 0.025;
+    let mut peaks = Vec::new();
+    for r in prof {
+        for p in &r.phase_data.as_ref().unwrap().profiles {
+            if (p.phase - 0.3).abs() < 0.05 {
+                let (k, &e) = p
+                    .kinetic
+                    .iter()
+                    .enumerate()
+                    .max_by(|x, y| x.1.total_cmp(y.1))
+                    .unwrap_or((0, &0.0));
+                // The cluster: strips holding at least half the largest density.
+                let dmax = p.density.iter().cloned().fold(0.0, f64::max);
+                let cl: Vec<f64> = p
+                    .density
+                    .iter()
+                    .zip(&p.kinetic)
+                    .filter(|(d, _)| **d >= 0.5 * dmax)
+                    .map(|(_, e)| *e)
+                    .collect();
+                let cluster = cl.iter().sum::<f64>() / cl.len().max(1) as f64;
+                peaks.push((r.velocity, 1e3 * (p.y[k] + a), e / cluster));
+            }
+        }
+    }
+    [
+        Claim {
+            figure: "10",
+            paper: "Just past the piston's top speed (φ ≈ 0.3) there is a peak near y ≈ 22 mm, due to the energy just injected by the piston.",
+            measured: format!(
+                "height of the largest strip energy at φ = 0.3, above the piston's lowest position: {} mm",
+                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.1))).collect::<Vec<_>>().join("; ")
+            ),
+            criterion: "within 4 mm (two strips) of 22 mm for every V",
+            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (p.1 - 22.0).abs() <= 4.0)),
+        },
+        Claim {
+            figure: "10",
+            paper: "This kinetic energy is ten times larger than the kinetic energy found in the cluster, in spite of the small density.",
+            measured: format!(
+                "peak strip energy / mean strip energy in the cluster (strips with at least half the largest density), φ = 0.3: {}",
+                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.2))).collect::<Vec<_>>().join("; ")
+            ),
+            criterion: "between 5 and 20 for every V",
+            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (5.0..=20.0).contains(&p.2))),
+        },
+    ]
+}
+
+/// Figs. 9–10: where the kinetic energy rises, the share of the cycle's total rise (the sum of
+/// positive increments of E(φ)) that falls in 0.2 ≤ φ ≤ 0.4.
+fn injection_window_claim(prof: &[&PointResult]) -> Claim {
+    let mut windows = Vec::new();
+    for r in prof {
+        let pd = r.phase_data.as_ref().unwrap();
+        let ke = &pd.kinetic_vs_phase;
+        let m = ke.len();
+        let (mut all, mut inside) = (0.0, 0.0);
+        for k in 0..m {
+            let d = ke[(k + 1) % m] - ke[k];
+            if d > 0.0 {
+                all += d;
+                let mid = (pd.phase[k] + 0.5 / m as f64) % 1.0;
+                if (0.2..=0.4).contains(&mid) {
+                    inside += d;
+                }
+            }
+        }
+        windows.push((r.velocity, inside / all));
+    }
+    Claim {
+        figure: "9–10",
+        paper: "Energy is injected for 0.2 ≤ φ ≤ 0.4, as the piston moves upward; by the time it moves upward again most of the energy has been dissipated.",
+        measured: format!("share of the cycle's rise of E(φ) inside 0.2 ≤ φ ≤ 0.4: {}", list(&windows, "V")),
+        criterion: "≥ 0.7 for every V",
+        holds: (!windows.is_empty()).then(|| windows.iter().all(|(_, w)| *w >= 0.7)),
+    }
+}
+
+/// Fig. 11 near the lid: the hydrodynamic share of the energy in the strips holding the densest
+/// half of the disks, at each phase, at the largest V.
+fn lid_claim(prof: &[&PointResult]) -> Claim {
+    let mut lid_shares = Vec::new();
+    if let Some(r) = prof.last() {
+        for p in &r.phase_data.as_ref().unwrap().profiles {
+            let total: f64 = p.density.iter().sum();
+            let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);
+            for j in (0..p.y.len()).rev() {
+                if held >= 0.5 * total {
+                    break;
+                }
+                h += p.hydrodynamic[j];
+                k += p.kinetic[j];
+                held += p.density[j];
+            }
+            lid_shares.push((p.phase, if k > 0.0 { h / k } else { f64::NAN }));
+        }
+    }
+    Claim {
+        figure: "11",
+        paper: "Near the fixed wall, where most of the particles are located, most of the energy is thermal.",
+        measured: format!(
+            "hydrodynamic / kinetic energy in the strips next to the lid that hold half the disks, V = {} m/s: {}",
+            num(prof.last().map_or(f64::NAN, |r| r.velocity)),
+            list(&lid_shares, "φ")
+        ),
+        criterion: "< 0.5 at every phase",
+        holds: (!lid_shares.is_empty()).then(|| lid_shares.iter().all(|(_, s)| *s < 0.5)),
+    }
+}
+
+/// Pearson correlation of two equally long series.
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n < 2 {
+        return f64::NAN;
+    }
+    let ma = a[..n].iter().sum::<f64>() / n as f64;
+    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let (x, y) = (a[k] - ma, b[k] - mb);
+        sab += x * y;
+        saa += x * x;
+        sbb += y * y;
+    }
+    sab / (saa * sbb).sqrt()
+}

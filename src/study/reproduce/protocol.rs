@@ -1,0 +1,127 @@
+//! The protocol: the paper's grids (or a reduced version of them) as four sweep files.
+
+use crate::study::sweep::{self, SweepFile};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct Protocol {
+    pub name: &'static str,
+    pub cycles: f64,
+    pub skip_cycles: f64,
+    /// Layers n of the V and constant-r sweeps.
+    pub layers: Vec<f64>,
+    /// V of the r(v) sweep (Figs. 5, 7, 8).
+    pub velocities: Vec<f64>,
+    /// V of the exponent fits, 1 to 3 m/s (Fig. 6); also the constant-r sweep's V.
+    pub fit_velocities: Vec<f64>,
+    /// h − h0 (m) and layers of the gap sweep.
+    pub gaps: Vec<f64>,
+    pub gap_layers: Vec<f64>,
+    /// Cycles of the phase-resolved runs (the paper averages its profiles over 100 cycles).
+    pub profile_cycles: f64,
+}
+
+fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
+    let n = ((b - a) / d).round() as usize;
+    (0..=n)
+        .map(|k| ((a + k as f64 * d) * 1e6).round() / 1e6)
+        .collect()
+}
+
+impl Protocol {
+    /// The paper's protocol: 6400 cycles a point, V from 0.8 to 3 m/s in steps of 0.2,
+    /// h − h0 from 0.5 to 5 cm in steps of 0.5 cm.
+    pub fn full() -> Protocol {
+        Protocol {
+            name: "full",
+            cycles: 6400.0,
+            skip_cycles: 100.0,
+            layers: vec![
+                0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0,
+            ],
+            velocities: steps(0.8, 3.0, 0.2),
+            fit_velocities: steps(1.0, 3.0, 0.2),
+            gaps: steps(0.005, 0.05, 0.005),
+            gap_layers: vec![0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 10.0],
+            profile_cycles: 400.0,
+        }
+    }
+
+    /// A reduced version that runs in a few minutes on two cores (CI).
+    pub fn quick() -> Protocol {
+        Protocol {
+            name: "quick",
+            cycles: 100.0,
+            skip_cycles: 20.0,
+            layers: vec![0.5, 1.0, 2.0, 3.0, 5.0, 10.0],
+            velocities: vec![1.0, 1.5, 2.0, 2.5, 3.0],
+            fit_velocities: vec![1.0, 1.5, 2.0, 2.5, 3.0],
+            gaps: vec![0.005, 0.015, 0.03, 0.05],
+            gap_layers: vec![1.0, 3.0, 5.0, 10.0],
+            profile_cycles: 100.0,
+        }
+    }
+
+    /// The four sweep files.
+    pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
+        let axis = |key: &str, v: &[f64]| sweep::Axis {
+            key: key.into(),
+            values: v.iter().map(|&x| toml::Value::Float(x)).collect(),
+        };
+        // Snapshots-only sweeps keep one snapshot in five cycles (for Fig. 4); the
+        // phase-resolved sweep one per cycle (every sample is rebuilt from the collisions).
+        let base = |out: &str, record: &str, cycles: f64| SweepFile {
+            cycles: Some(cycles),
+            skip_cycles: Some(self.skip_cycles.min(0.25 * cycles).round()),
+            out: Some(out.into()),
+            record: Some(record.into()),
+            snapshot_every: Some(if record == "all" { 20 } else { 100 }),
+            ..Default::default()
+        };
+        vec![
+            (
+                "velocity-law",
+                SweepFile {
+                    grid: vec![
+                        axis("particles.layers", &self.layers),
+                        axis("drive.velocity", &self.velocities),
+                    ],
+                    ..base("velocity-law", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "constant-r",
+                SweepFile {
+                    set: vec![
+                        "restitution.law=constant".into(),
+                        "restitution.r=0.95".into(),
+                    ],
+                    grid: vec![
+                        axis("particles.layers", &self.layers),
+                        axis("drive.velocity", &self.fit_velocities),
+                    ],
+                    ..base("constant-r", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "gap",
+                SweepFile {
+                    set: vec!["drive.velocity=2.0".into()],
+                    grid: vec![
+                        axis("particles.layers", &self.gap_layers),
+                        axis("box.gap", &self.gaps),
+                    ],
+                    ..base("gap", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "profiles",
+                SweepFile {
+                    set: vec!["particles.layers=5".into()],
+                    grid: vec![axis("drive.velocity", &[1.0, 2.0, 3.0])],
+                    ..base("profiles", "all", self.profile_cycles)
+                },
+            ),
+        ]
+    }
+}

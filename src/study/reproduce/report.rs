@@ -1,0 +1,171 @@
+//! `REPRODUCTION.md`: the protocol, the claims with their verdicts, how they are measured, the
+//! figures and the sweep tables.
+
+use super::points::num;
+use super::{Claim, Options};
+use crate::study::sweep::{PointResult, Sweep};
+use std::fmt::Write as _;
+
+/// The counts and times of a reproduction, for the report.
+pub(super) struct Totals {
+    /// Points of all sweeps, and those simulated by this invocation.
+    pub(super) points: usize,
+    pub(super) ran_now: usize,
+    pub(super) collisions: u64,
+    /// The points' simulation wall times summed, and this invocation's wall time (s).
+    pub(super) simulation_seconds: f64,
+    pub(super) wall_seconds: f64,
+}
+
+/// The report, in Markdown; `figures` are (stem, caption) of each figure in `figures/`.
+pub(super) fn markdown(
+    opts: &Options,
+    tables: &[(&'static str, Sweep, Vec<PointResult>)],
+    claims: &[Claim],
+    figures: &[(String, String)],
+    totals: &Totals,
+) -> String {
+    let Totals {
+        points,
+        ran_now,
+        collisions,
+        simulation_seconds,
+        wall_seconds,
+    } = *totals;
+    let p = &opts.protocol;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# McNamara & Falcon, reproduced with vibrobox ({} protocol)\n",
+        p.name
+    );
+    let _ = writeln!(
+        s,
+        "Made by `{}` (vibrobox {}, git {}). Every number below is measured from the recordings in `sweeps/`; the sweep files there rerun any part with `vibrobox sweep`.\n",
+        opts.command,
+        env!("CARGO_PKG_VERSION"),
+        option_env!("VIBROBOX_GIT_REV").unwrap_or("unknown"),
+    );
+    let _ = writeln!(s, "## Protocol\n");
+    let _ = writeln!(s, "| | this run | the paper |\n|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| cycles per point | {} (first {} skipped) | 6400 |",
+        num(p.cycles),
+        num(p.skip_cycles.min(0.25 * p.cycles).round())
+    );
+    let _ = writeln!(
+        s,
+        "| layers n | {} | about 0.25 to 12 |",
+        nums(&p.layers, 1.0)
+    );
+    let _ = writeln!(
+        s,
+        "| V (m/s), Figs. 5, 7, 8 | {} | 0.8 to 3, steps of 0.2 |",
+        nums(&p.velocities, 1.0)
+    );
+    let _ = writeln!(
+        s,
+        "| V (m/s), exponent fits | {} | eleven, 1 to 3 |",
+        nums(&p.fit_velocities, 1.0)
+    );
+    let _ = writeln!(
+        s,
+        "| h − h0 (cm) | {} at n = {} | 0.5 to 5, steps of 0.5 |",
+        nums(&p.gaps, 100.0),
+        nums(&p.gap_layers, 1.0)
+    );
+    let _ = writeln!(s, "| phase-resolved runs | n = 5, V = 1, 2, 3 m/s, {} cycles, every collision recorded | 100 cycles |", num(p.profile_cycles));
+    let _ = writeln!(
+        s,
+        "\n{points} runs, {:.3e} collisions simulated; the points' simulations took {:.0} s of worker time (each point's wall time, summed), and this invocation {:.0} s of wall time on {} worker(s) ({}), running {ran_now} of the {points} points (the others were complete from an earlier invocation and were reused, not rerun).\n",
+        collisions as f64,
+        simulation_seconds,
+        wall_seconds,
+        opts.jobs,
+        machine()
+    );
+    let _ = writeln!(s, "## Claims\n");
+    let _ = writeln!(s, "Each claim of the paper's text, what was measured (± one standard error: block averages over cycles for the quantities, least squares for the exponents), the criterion used, and whether it holds. A claim that does not hold is a finding, reported as measured.\n");
+    let _ = writeln!(
+        s,
+        "| Fig. | the paper says | measured | criterion | holds |\n|---|---|---|---|---|"
+    );
+    for c in claims {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} |",
+            cell(c.figure),
+            cell(c.paper),
+            cell(&c.measured),
+            cell(c.criterion),
+            match c.holds {
+                Some(true) => "**yes**",
+                Some(false) => "**no**",
+                None => "not judged (no data)",
+            }
+        );
+    }
+    let held = claims.iter().filter(|c| c.holds == Some(true)).count();
+    let _ = writeln!(
+        s,
+        "\n{held} of {} claims hold by their criterion.\n",
+        claims.len()
+    );
+    let _ = writeln!(s, "{}", DEFINITIONS);
+    let _ = writeln!(s, "## Figures\n");
+    for (stem, caption) in figures {
+        let _ = writeln!(s, "{caption}\n\n![{stem}](figures/{stem}.png)\n");
+    }
+    let _ = writeln!(s, "## Tables\n");
+    for (name, sw, rows) in tables {
+        let _ = writeln!(
+            s,
+            "- `{name}`: {} points, `{}` (sweep file `sweeps/{name}.toml`)",
+            rows.len(),
+            sw.out
+                .join("results.csv")
+                .strip_prefix(&opts.out)
+                .unwrap_or(&sw.out)
+                .display()
+        );
+    }
+    s
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{cores} cores, {cpu}")
+}
+
+/// How the report measures what the paper describes in words.
+const DEFINITIONS: &str = "## How the claims are measured
+
+- **Quantities** (per point): P is the momentum the lid receives per unit time and length; C_up and C_low the lid and piston collision rates; T the mean kinetic energy per disk, sampled 20 times per cycle; ΔI_up = P·L/C_up. The first three sweeps record snapshots and per-cycle statistics only and take these from the `/stats` channel (equal to the full replay to 1e-9); the phase-resolved sweep records every collision and replays it exactly.
+- **Exponents** θ are least-squares slopes of log X against log p over the points named, with the slope's standard error from the residuals; \"n ≥ 3\" fits use every layer count from 3 up.
+- **Fig. 4**: the mean area fraction of disks whose centres lie within 4 mm (two diameters) of the lid, over the snapshots after the transient (all at phase 0, the piston's lowest point). A hard-disk fluid at area fraction 0.2 is dilute (Henderson's Z = 1.6) and at 0.4 dense (Z = 2.8).
+- **Figs. 9–11**: kinetic energy at 50 phases per cycle from the exact state at those instants; strips of 2 mm, each disk's energy split between strips by the area of the disk in each. The hydrodynamic energy of a strip is ½·|Σ w·m·v|²/Σ w·m at each instant (the strip's mean velocity, as the paper's caption says: \"averaging the velocities of all particles found in each strip\"), then averaged over cycles; thermal = kinetic − hydrodynamic. \"Near the piston\" is the strips from the piston upward that together hold 5% of the disks (at least two strips).
+- **Criteria** are fixed in the code (`src/reproduce.rs`), not tuned to the data; each is stated beside its claim.
+";
+
+/// A Markdown table cell: `|` escaped.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// Numbers as a comma-separated list, each multiplied by `scale`.
+fn nums(v: &[f64], scale: f64) -> String {
+    v.iter()
+        .map(|x| num(scale * x))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
