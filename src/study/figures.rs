@@ -304,7 +304,30 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         "hydro_thermal",
         String::new(),
     )?;
-    // Snapshot at the piston's lowest point in the last complete cycle.
+    let shape = BoxShape {
+        width: scene.width,
+        lid,
+        amplitude: a,
+        diameter: scene.diameter,
+    };
+    last_lowest_snapshot(&mut figs, path, r, &drive, &shape, &tag)?;
+    Ok(figs
+        .written
+        .iter()
+        .flat_map(|(stem, _)| [format!("{stem}.svg"), format!("{stem}.png")])
+        .collect())
+}
+
+/// The snapshot of the recording at `path` at the piston's lowest point in the last complete
+/// cycle, rebuilt from the recording.
+fn last_lowest_snapshot(
+    figs: &mut FigureDir,
+    path: &Path,
+    r: &AnalysisReport,
+    drive: &crate::model::drive::Drive,
+    shape: &BoxShape,
+    tag: &str,
+) -> Result<(), String> {
     let t = ((r.replay.end * drive.frequency - 1e-9).floor().max(0.0)) / drive.frequency;
     let (state, _) = crate::record::reader::state_at(path, t).map_err(|e| e.to_string())?;
     let (x, y): (Vec<f64>, Vec<f64>) = (0..state.len())
@@ -312,28 +335,17 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         .map(|p| (p.x, p.y))
         .unzip();
     let (py, _) = drive.state(t);
-    let shape = BoxShape {
-        width: scene.width,
-        lid,
-        amplitude: a,
-        diameter: scene.diameter,
-    };
     figs.put(
         snapshot(
             &format!("Piston at its lowest point, t = {t:.3} s, {tag}"),
-            &shape,
+            shape,
             py,
             &x,
             &y,
         ),
         "snapshot",
         String::new(),
-    )?;
-    Ok(figs
-        .written
-        .iter()
-        .flat_map(|(stem, _)| [format!("{stem}.svg"), format!("{stem}.png")])
-        .collect())
+    )
 }
 
 /// A number without trailing zeros ("5", "2.5").

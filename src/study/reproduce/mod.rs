@@ -32,7 +32,7 @@ pub use claims::Claim;
 pub use protocol::Protocol;
 
 use crate::study::figures::FigureDir;
-use crate::study::sweep::{self, PointResult, RunOptions, Sweep};
+use crate::study::sweep::{self, PointResult, RunOptions, Sweep, SweepFile};
 use points::Points;
 use report::{markdown, Totals};
 use std::path::{Path, PathBuf};
@@ -97,43 +97,12 @@ pub fn run(
     watch: &(dyn Fn(&str, &sweep::Progress) + Sync),
 ) -> Result<Outcome, ReproduceError> {
     let start = std::time::Instant::now();
-    let mut tables: Vec<(&'static str, Sweep, Vec<PointResult>)> = Vec::new();
+    let mut tables: Vec<Table> = Vec::new();
     let mut ran_now = 0usize;
     for (name, file) in opts.protocol.sweeps() {
-        let path = opts.out.join("sweeps").join(format!("{name}.toml"));
-        let text = format!(
-            "# Written by `vibrobox reproduce` ({} protocol); rerun with `vibrobox sweep {}`.\n{}",
-            opts.protocol.name,
-            path.display(),
-            toml::to_string(&file).map_err(|e| ReproduceError::Data(e.to_string()))?
-        );
-        write_file(&path, text.as_bytes())?;
-        let sw = Sweep::load(&path)?;
-        let report = sweep::run(
-            &sw,
-            &RunOptions {
-                jobs: opts.jobs,
-                shard: None,
-                stop: opts.stop,
-            },
-            |p| watch(name, p),
-        );
-        if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
-            return Err(ReproduceError::Interrupted);
-        }
-        if let Some((first, why)) = report.failed.first() {
-            return Err(ReproduceError::Failed {
-                name: name.into(),
-                failed: report.failed.len(),
-                first: format!("{first}: {why}"),
-            });
-        }
-        ran_now += report.ran.len();
-        let table = match report.table {
-            Some(t) => t,
-            None => sweep::collect(&sw)?,
-        };
-        tables.push((name, sw, table.results));
+        let (table, ran) = run_sweep(opts, name, &file, watch)?;
+        ran_now += ran;
+        tables.push(table);
     }
     let get = |n: &str| -> &[PointResult] {
         tables
@@ -200,4 +169,51 @@ pub fn run(
         wall_seconds,
         simulation_seconds,
     })
+}
+
+/// A sweep's name, the sweep, and its points' results.
+type Table = (&'static str, Sweep, Vec<PointResult>);
+
+/// Write sweep `name`'s file, then run (or resume) it; returns its table and how many points
+/// ran now.
+fn run_sweep(
+    opts: &Options,
+    name: &'static str,
+    file: &SweepFile,
+    watch: &(dyn Fn(&str, &sweep::Progress) + Sync),
+) -> Result<(Table, usize), ReproduceError> {
+    let path = opts.out.join("sweeps").join(format!("{name}.toml"));
+    let text = format!(
+        "# Written by `vibrobox reproduce` ({} protocol); rerun with `vibrobox sweep {}`.\n{}",
+        opts.protocol.name,
+        path.display(),
+        toml::to_string(file).map_err(|e| ReproduceError::Data(e.to_string()))?
+    );
+    write_file(&path, text.as_bytes())?;
+    let sw = Sweep::load(&path)?;
+    let report = sweep::run(
+        &sw,
+        &RunOptions {
+            jobs: opts.jobs,
+            shard: None,
+            stop: opts.stop,
+        },
+        |p| watch(name, p),
+    );
+    if opts.stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(ReproduceError::Interrupted);
+    }
+    if let Some((first, why)) = report.failed.first() {
+        return Err(ReproduceError::Failed {
+            name: name.into(),
+            failed: report.failed.len(),
+            first: format!("{first}: {why}"),
+        });
+    }
+    let ran = report.ran.len();
+    let table = match report.table {
+        Some(t) => t,
+        None => sweep::collect(&sw)?,
+    };
+    Ok(((name, sw, table.results), ran))
 }

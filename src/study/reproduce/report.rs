@@ -2,8 +2,7 @@
 //! figures and the sweep tables.
 
 use super::points::num;
-use super::{Claim, Options};
-use crate::study::sweep::{PointResult, Sweep};
+use super::{Claim, Options, Table};
 use std::fmt::Write as _;
 
 /// The counts and times of a reproduction, for the report.
@@ -20,24 +19,16 @@ pub(super) struct Totals {
 /// The report, in Markdown; `figures` are (stem, caption) of each figure in `figures/`.
 pub(super) fn markdown(
     opts: &Options,
-    tables: &[(&'static str, Sweep, Vec<PointResult>)],
+    tables: &[Table],
     claims: &[Claim],
     figures: &[(String, String)],
     totals: &Totals,
 ) -> String {
-    let Totals {
-        points,
-        ran_now,
-        collisions,
-        simulation_seconds,
-        wall_seconds,
-    } = *totals;
-    let p = &opts.protocol;
     let mut s = String::new();
     let _ = writeln!(
         s,
         "# McNamara & Falcon, reproduced with vibrobox ({} protocol)\n",
-        p.name
+        opts.protocol.name
     );
     let _ = writeln!(
         s,
@@ -46,6 +37,39 @@ pub(super) fn markdown(
         env!("CARGO_PKG_VERSION"),
         option_env!("VIBROBOX_GIT_REV").unwrap_or("unknown"),
     );
+    protocol(&mut s, opts, totals);
+    claims_table(&mut s, claims);
+    let _ = writeln!(s, "{}", DEFINITIONS);
+    let _ = writeln!(s, "## Figures\n");
+    for (stem, caption) in figures {
+        let _ = writeln!(s, "{caption}\n\n![{stem}](figures/{stem}.png)\n");
+    }
+    let _ = writeln!(s, "## Tables\n");
+    for (name, sw, rows) in tables {
+        let _ = writeln!(
+            s,
+            "- `{name}`: {} points, `{}` (sweep file `sweeps/{name}.toml`)",
+            rows.len(),
+            sw.out
+                .join("results.csv")
+                .strip_prefix(&opts.out)
+                .unwrap_or(&sw.out)
+                .display()
+        );
+    }
+    s
+}
+
+/// The protocol against the paper's, and what this invocation ran.
+fn protocol(s: &mut String, opts: &Options, totals: &Totals) {
+    let Totals {
+        points,
+        ran_now,
+        collisions,
+        simulation_seconds,
+        wall_seconds,
+    } = *totals;
+    let p = &opts.protocol;
     let _ = writeln!(s, "## Protocol\n");
     let _ = writeln!(s, "| | this run | the paper |\n|---|---|---|");
     let _ = writeln!(
@@ -85,6 +109,10 @@ pub(super) fn markdown(
         opts.jobs,
         machine()
     );
+}
+
+/// Each claim with its measurement, criterion and verdict, and how many hold.
+fn claims_table(s: &mut String, claims: &[Claim]) {
     let _ = writeln!(s, "## Claims\n");
     let _ = writeln!(s, "Each claim of the paper's text, what was measured (± one standard error: block averages over cycles for the quantities, least squares for the exponents), the criterion used, and whether it holds. A claim that does not hold is a finding, reported as measured.\n");
     let _ = writeln!(
@@ -112,25 +140,6 @@ pub(super) fn markdown(
         "\n{held} of {} claims hold by their criterion.\n",
         claims.len()
     );
-    let _ = writeln!(s, "{}", DEFINITIONS);
-    let _ = writeln!(s, "## Figures\n");
-    for (stem, caption) in figures {
-        let _ = writeln!(s, "{caption}\n\n![{stem}](figures/{stem}.png)\n");
-    }
-    let _ = writeln!(s, "## Tables\n");
-    for (name, sw, rows) in tables {
-        let _ = writeln!(
-            s,
-            "- `{name}`: {} points, `{}` (sweep file `sweeps/{name}.toml`)",
-            rows.len(),
-            sw.out
-                .join("results.csv")
-                .strip_prefix(&opts.out)
-                .unwrap_or(&sw.out)
-                .display()
-        );
-    }
-    s
 }
 
 fn machine() -> String {
