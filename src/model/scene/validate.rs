@@ -1,0 +1,573 @@
+//! Stage 2: each section of a [`SceneFile`] validated into typed settings, in the order the
+//! sections depend on each other (the box needs the particles, the run needs the drive), so
+//! that the first fault in a scene is the one reported.
+
+use super::default::{
+    defaults, given_or, PERIODIC_SAMPLES, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
+};
+use super::file::{
+    BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, Law, ParticlesFile, RestitutionFile,
+    RunFile, SceneFile,
+};
+use super::{invalid, Guard, Placement, Scene, SceneError, Walls, MAX_AREA_FRACTION};
+use crate::math::Real;
+use crate::model::drive::Drive;
+use crate::model::restitution::Restitution;
+use std::f64::consts::PI;
+
+/// Most disks a scene may hold.
+const MAX_COUNT: u64 = 50_000_000;
+
+fn positive(field: &str, v: Real) -> Result<Real, SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, "a finite number > 0", v))
+    }
+}
+
+fn non_negative(field: &str, v: Real) -> Result<Real, SceneError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, "a finite number ≥ 0", v))
+    }
+}
+
+/// A number in (0, 1] (a restitution coefficient).
+fn coefficient(field: &str, v: Real) -> Result<Real, SceneError> {
+    if v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, "a number in (0, 1]", v))
+    }
+}
+
+fn one_of<T>(a: (&str, Option<T>), b: (&str, Option<T>), why: &str) -> Result<(), SceneError> {
+    if a.1.is_some() && b.1.is_some() {
+        return Err(SceneError::Conflict {
+            a: a.0.into(),
+            b: b.0.into(),
+            why: why.into(),
+        });
+    }
+    Ok(())
+}
+
+/// Keys that must be absent (`expected` says why), each named with the value found.
+fn absent(keys: &[(&str, Option<Real>)], expected: &str) -> Result<(), SceneError> {
+    match keys.iter().find_map(|(f, v)| v.map(|v| (f, v))) {
+        Some((f, v)) => Err(invalid(f, expected, v)),
+        None => Ok(()),
+    }
+}
+
+impl SceneFile {
+    /// Validate into a [`Scene`].
+    pub fn validate(&self) -> Result<Scene, SceneError> {
+        let particles = self.particles.validate()?;
+        let gravity = self.gravity.validate()?;
+        let (width, count, walls) = self.box_.validate(&particles, &self.drive, gravity)?;
+        let diameter = particles.diameter;
+        if width < 3.0 * diameter * (1.0 + 1e-6) {
+            return Err(invalid(
+                "box.width",
+                &format!("at least 3 diameters ({} m)", 3.0 * diameter),
+                width,
+            ));
+        }
+        let restitution = self.restitution.validate()?;
+        let guard = self.collapse_guard.validate()?;
+        let drive = match walls {
+            Walls::Vibrated { drive, .. } => Some(drive),
+            Walls::Periodic { .. } => None,
+        };
+        let run = self.run.validate(drive, diameter / particles.init_speed)?;
+        let scene = Scene {
+            seed: given_or(&self.seed, &defaults().seed, "seed"),
+            count,
+            diameter,
+            mass: particles.mass,
+            init_speed: particles.init_speed,
+            placement: particles.placement,
+            width,
+            walls,
+            restitution,
+            guard,
+            gravity,
+            duration: run.duration,
+            skip: run.skip,
+            sample_interval: run.sample_interval,
+        };
+        // More disks than fit: the tightest the box gets (piston at its top).
+        let phi = scene.area_fraction();
+        if phi > MAX_AREA_FRACTION {
+            let field = if particles.count.is_some() {
+                "particles.count"
+            } else {
+                "particles.layers"
+            };
+            return Err(invalid(
+                field,
+                &format!("disks covering at most {MAX_AREA_FRACTION} of the box"),
+                format!("{count} disks covering {phi:.3}"),
+            ));
+        }
+        Ok(scene)
+    }
+}
+
+/// `[particles]`, validated except for the count, which needs the box's width.
+struct Particles {
+    diameter: Real,
+    mass: Real,
+    init_speed: Real,
+    placement: Placement,
+    /// `count` as given.
+    count: Option<u64>,
+    /// `layers` as given or by default (used when `count` is not given).
+    layers: Real,
+}
+
+impl ParticlesFile {
+    fn validate(&self) -> Result<Particles, SceneError> {
+        let d = &defaults().particles;
+        let diameter = positive(
+            "particles.diameter",
+            given_or(&self.diameter, &d.diameter, "particles.diameter"),
+        )?;
+        let mass = positive(
+            "particles.mass",
+            given_or(&self.mass, &d.mass, "particles.mass"),
+        )?;
+        let init_speed = positive(
+            "particles.init_speed",
+            given_or(&self.init_speed, &d.init_speed, "particles.init_speed"),
+        )?;
+        let placement = given_or(&self.placement, &d.placement, "particles.placement")
+            .get("particles.placement")?;
+        one_of(
+            ("particles.layers", self.layers),
+            ("particles.count", self.count.map(|c| c as Real)),
+            "give one",
+        )?;
+        Ok(Particles {
+            diameter,
+            mass,
+            init_speed,
+            placement,
+            count: self.count,
+            layers: given_or(&self.layers, &d.layers, "particles.layers"),
+        })
+    }
+}
+
+impl Particles {
+    /// The disk count: as given, or n·L/d for a box `width` wide (n = N·d/L).
+    fn count(&self, width: Real) -> Result<usize, SceneError> {
+        if let Some(c) = self.count {
+            if c == 0 || c > MAX_COUNT {
+                return Err(invalid(
+                    "particles.count",
+                    &format!("an integer in 1..={MAX_COUNT}"),
+                    c,
+                ));
+            }
+            Ok(c as usize)
+        } else {
+            let n = positive("particles.layers", self.layers)?;
+            let c = (n * width / self.diameter).round();
+            if !(1.0..=MAX_COUNT as Real).contains(&c) {
+                return Err(invalid(
+                    "particles.layers",
+                    &format!("a value giving 1..={MAX_COUNT} disks (N = n·L/d)"),
+                    n,
+                ));
+            }
+            Ok(c as usize)
+        }
+    }
+
+    fn disk_area(&self) -> Real {
+        PI * self.diameter * self.diameter / 4.0
+    }
+}
+
+impl GravityFile {
+    fn validate(&self) -> Result<Real, SceneError> {
+        let g = given_or(&self.g, &defaults().gravity.g, "gravity.g");
+        non_negative("gravity.g", g)
+    }
+}
+
+impl BoxFile {
+    /// The width, the disk count and the walls.
+    fn validate(
+        &self,
+        p: &Particles,
+        drive: &DriveFile,
+        gravity: Real,
+    ) -> Result<(Real, usize, Walls), SceneError> {
+        let kind = given_or(&self.kind, &defaults().box_.kind, "box.kind").get("box.kind")?;
+        match kind {
+            BoxKind::Vibrated => self.vibrated(p, drive),
+            BoxKind::Periodic => self.periodic(p, gravity),
+        }
+    }
+
+    fn vibrated(
+        &self,
+        p: &Particles,
+        drive: &DriveFile,
+    ) -> Result<(Real, usize, Walls), SceneError> {
+        absent(
+            &[
+                ("box.height", self.height),
+                ("box.area_fraction", self.area_fraction),
+            ],
+            "no value in a vibrated box (use box.gap or box.lid_height)",
+        )?;
+        let d = &defaults().box_;
+        let width = positive("box.width", given_or(&self.width, &d.width, "box.width"))?;
+        let count = p.count(width)?;
+        let h0 = count as Real * p.diameter * p.diameter / width;
+        one_of(
+            ("box.gap", self.gap),
+            ("box.lid_height", self.lid_height),
+            "the lid height is h = h0 + gap",
+        )?;
+        let lid = match self.lid_height {
+            Some(h) => {
+                if !(h.is_finite() && h > h0 && h >= p.diameter) {
+                    return Err(invalid(
+                        "box.lid_height",
+                        &format!("h > h0 = n·d = {h0:.6} m and h ≥ d"),
+                        h,
+                    ));
+                }
+                h
+            }
+            None => {
+                let gap = positive("box.gap", given_or(&self.gap, &d.gap, "box.gap"))?;
+                (h0 + gap).max(p.diameter)
+            }
+        };
+        let drive = drive.validate()?;
+        Ok((width, count, Walls::Vibrated { lid, drive }))
+    }
+
+    fn periodic(&self, p: &Particles, gravity: Real) -> Result<(Real, usize, Walls), SceneError> {
+        absent(
+            &[("box.gap", self.gap), ("box.lid_height", self.lid_height)],
+            "no value in a periodic box (use box.height or box.area_fraction)",
+        )?;
+        if gravity != 0.0 {
+            return Err(invalid(
+                "gravity.g",
+                "0 in a periodic box (gravity needs walls)",
+                gravity,
+            ));
+        }
+        let (width, height, count) = self.periodic_size(p)?;
+        let margin = 3.0 * p.diameter * (1.0 + 1e-6);
+        if width < margin || height < margin {
+            return Err(invalid(
+                "box.width",
+                "a periodic box at least 3 diameters wide and high",
+                format!("{width} × {height} m"),
+            ));
+        }
+        Ok((width, count, Walls::Periodic { height }))
+    }
+
+    /// A periodic box's width, height and disk count, from two of width, height and area
+    /// fraction (or the area fraction alone, for a square).
+    fn periodic_size(&self, p: &Particles) -> Result<(Real, Real, usize), SceneError> {
+        let needs_count = |why: &str| SceneError::Missing {
+            field: "particles.count".into(),
+            why: why.into(),
+        };
+        match (self.width, self.height, self.area_fraction) {
+            (Some(w), Some(h), None) => {
+                let w = positive("box.width", w)?;
+                let h = positive("box.height", h)?;
+                Ok((w, h, p.count(w)?))
+            }
+            (w, None, Some(phi)) => {
+                let phi = area_fraction(phi)?;
+                match w {
+                    Some(w) => {
+                        let w = positive("box.width", w)?;
+                        let c = p.count(w)?;
+                        Ok((w, c as Real * p.disk_area() / (phi * w), c))
+                    }
+                    None => {
+                        if p.count.is_none() {
+                            return Err(needs_count(
+                                "a square periodic box from box.area_fraction needs the disk count",
+                            ));
+                        }
+                        let c = p.count(1.0)?;
+                        let side = (c as Real * p.disk_area() / phi).sqrt();
+                        Ok((side, side, c))
+                    }
+                }
+            }
+            (None, Some(h), Some(phi)) => {
+                let h = positive("box.height", h)?;
+                if p.count.is_none() {
+                    return Err(needs_count("box.height with box.area_fraction needs the disk count"));
+                }
+                let c = p.count(1.0)?;
+                Ok((c as Real * p.disk_area() / (phi * h), h, c))
+            }
+            (Some(_), Some(_), Some(_)) => Err(SceneError::Conflict {
+                a: "box.height".into(),
+                b: "box.area_fraction".into(),
+                why: "give two of width, height, area_fraction".into(),
+            }),
+            _ => Err(SceneError::Missing {
+                field: "box.area_fraction".into(),
+                why: "a periodic box needs two of box.width, box.height, box.area_fraction (or area_fraction alone for a square)".into(),
+            }),
+        }
+    }
+}
+
+fn area_fraction(phi: Real) -> Result<Real, SceneError> {
+    if phi.is_finite() && phi > 0.0 && phi <= MAX_AREA_FRACTION {
+        Ok(phi)
+    } else {
+        Err(invalid(
+            "box.area_fraction",
+            &format!("a number in (0, {MAX_AREA_FRACTION}]"),
+            phi,
+        ))
+    }
+}
+
+impl DriveFile {
+    fn validate(&self) -> Result<Drive, SceneError> {
+        let d = &defaults().drive;
+        let amplitude = non_negative(
+            "drive.amplitude",
+            given_or(&self.amplitude, &d.amplitude, "drive.amplitude"),
+        )?;
+        one_of(
+            ("drive.velocity", self.velocity),
+            ("drive.frequency", self.frequency),
+            "V = 4·A·f",
+        )?;
+        let frequency = match self.frequency {
+            Some(f) => positive("drive.frequency", f)?,
+            None => {
+                let v = given_or(&self.velocity, &d.velocity, "drive.velocity");
+                let v = positive("drive.velocity", v)?;
+                if amplitude == 0.0 {
+                    return Err(SceneError::Missing {
+                        field: "drive.frequency".into(),
+                        why: "with drive.amplitude = 0 the velocity cannot set the frequency"
+                            .into(),
+                    });
+                }
+                v / (4.0 * amplitude)
+            }
+        };
+        Ok(Drive {
+            amplitude,
+            frequency,
+        })
+    }
+}
+
+impl RestitutionFile {
+    fn validate(&self) -> Result<Restitution, SceneError> {
+        let d = &defaults().restitution;
+        let law = given_or(&self.law, &d.law, "restitution.law").get("restitution.law")?;
+        match law {
+            Law::Velocity => {
+                absent(
+                    &[("restitution.r", self.r)],
+                    "no value with law = \"velocity\" (use r0, v0)",
+                )?;
+                let r0 = given_or(&self.r0, &d.r0, "restitution.r0");
+                let r0 = coefficient("restitution.r0", r0)?;
+                let v0 = positive(
+                    "restitution.v0",
+                    given_or(&self.v0, &d.v0, "restitution.v0"),
+                )?;
+                Ok(Restitution::Velocity { r0, v0 })
+            }
+            Law::Constant => {
+                absent(
+                    &[("restitution.r0", self.r0), ("restitution.v0", self.v0)],
+                    "no value with law = \"constant\" (use r)",
+                )?;
+                let r = self.r.ok_or_else(|| SceneError::Missing {
+                    field: "restitution.r".into(),
+                    why: "law = \"constant\" needs r in (0, 1]".into(),
+                })?;
+                Ok(Restitution::Constant(coefficient("restitution.r", r)?))
+            }
+            Law::Elastic => {
+                absent(
+                    &[
+                        ("restitution.r", self.r),
+                        ("restitution.r0", self.r0),
+                        ("restitution.v0", self.v0),
+                    ],
+                    "no value with law = \"elastic\"",
+                )?;
+                Ok(Restitution::Elastic)
+            }
+        }
+    }
+}
+
+impl GuardFile {
+    fn validate(&self) -> Result<Guard, SceneError> {
+        let d = &defaults().collapse_guard;
+        if !given_or(&self.enabled, &d.enabled, "collapse_guard.enabled") {
+            return Ok(Guard::Off);
+        }
+        let t = given_or(
+            &self.contact_time,
+            &d.contact_time,
+            "collapse_guard.contact_time",
+        );
+        Ok(Guard::Tc {
+            contact_time: positive("collapse_guard.contact_time", t)?,
+        })
+    }
+}
+
+/// `[run]`, in seconds.
+struct Run {
+    duration: Real,
+    skip: Real,
+    sample_interval: Real,
+}
+
+impl RunFile {
+    /// The run of a vibrated box (`drive`) or of a periodic one, whose time unit is `unit`.
+    fn validate(&self, drive: Option<Drive>, unit: Real) -> Result<Run, SceneError> {
+        one_of(
+            ("run.cycles", self.cycles),
+            ("run.time", self.time),
+            "give one duration",
+        )?;
+        one_of(
+            ("run.skip_cycles", self.skip_cycles),
+            ("run.skip_time", self.skip_time),
+            "give one",
+        )?;
+        one_of(
+            (
+                "run.samples_per_cycle",
+                self.samples_per_cycle.map(|s| s as Real),
+            ),
+            ("run.sample_interval", self.sample_interval),
+            "give one",
+        )?;
+        let run = match drive {
+            Some(d) => self.vibrated(d.period())?,
+            None => self.periodic(unit)?,
+        };
+        if run.skip >= run.duration {
+            return Err(match drive {
+                Some(d) => invalid(
+                    "run.skip_cycles",
+                    &format!(
+                        "fewer skipped cycles than run cycles ({:.6})",
+                        run.duration * d.frequency
+                    ),
+                    format!("{:.6}", run.skip * d.frequency),
+                ),
+                None => invalid(
+                    "run.skip_time",
+                    &format!("less than run.time ({} s)", run.duration),
+                    format!("{} s", run.skip),
+                ),
+            });
+        }
+        Ok(run)
+    }
+
+    /// Times given in s or in drive cycles of `period`.
+    fn vibrated(&self, period: Real) -> Result<Run, SceneError> {
+        let d = &defaults().run;
+        let duration = match self.time {
+            Some(t) => positive("run.time", t)?,
+            None => {
+                let c = given_or(&self.cycles, &d.cycles, "run.cycles");
+                positive("run.cycles", c)? * period
+            }
+        };
+        let skip = match self.skip_time {
+            Some(t) => non_negative("run.skip_time", t)?,
+            None => {
+                let c = given_or(&self.skip_cycles, &d.skip_cycles, "run.skip_cycles");
+                non_negative("run.skip_cycles", c)? * period
+            }
+        };
+        let sample_interval = match self.sample_interval {
+            Some(dt) => positive("run.sample_interval", dt)?,
+            None => {
+                let s = given_or(
+                    &self.samples_per_cycle,
+                    &d.samples_per_cycle,
+                    "run.samples_per_cycle",
+                );
+                if s == 0 {
+                    return Err(invalid("run.samples_per_cycle", "an integer ≥ 1", s));
+                }
+                period / s as Real
+            }
+        };
+        Ok(Run {
+            duration,
+            skip,
+            sample_interval,
+        })
+    }
+
+    /// Times in s only; by default `PERIODIC_TIME_UNITS` of `unit`, sampled
+    /// `PERIODIC_SAMPLES` times.
+    fn periodic(&self, unit: Real) -> Result<Run, SceneError> {
+        if let Some(c) = self.cycles {
+            return Err(invalid(
+                "run.cycles",
+                "no value in a periodic box (use run.time)",
+                c,
+            ));
+        }
+        if let Some(c) = self.skip_cycles {
+            return Err(invalid(
+                "run.skip_cycles",
+                "no value in a periodic box (use run.skip_time)",
+                c,
+            ));
+        }
+        if let Some(s) = self.samples_per_cycle {
+            return Err(invalid(
+                "run.samples_per_cycle",
+                "no value in a periodic box (use run.sample_interval)",
+                s,
+            ));
+        }
+        let duration = positive("run.time", self.time.unwrap_or(PERIODIC_TIME_UNITS * unit))?;
+        let skip = non_negative(
+            "run.skip_time",
+            self.skip_time.unwrap_or(PERIODIC_SKIP_TIME),
+        )?;
+        let sample_interval = positive(
+            "run.sample_interval",
+            self.sample_interval.unwrap_or(duration / PERIODIC_SAMPLES),
+        )?;
+        Ok(Run {
+            duration,
+            skip,
+            sample_interval,
+        })
+    }
+}
