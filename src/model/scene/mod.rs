@@ -1,0 +1,327 @@
+//! The scene: a TOML file (unknown keys rejected) validated into typed settings.
+//!
+//! Two stages, as in ripgrep: [`SceneFile`] is what serde reads (every key optional, every
+//! choice an enum), [`Scene`] is the validated, resolved form the engine takes.
+//! Every error names the field, the valid range and the value found.
+//!
+//! SI units throughout. The built-in default is the paper's scene, written out with comments in
+//! [`DEFAULT_SCENE_TOML`] (`vibrobox scene --default` prints it); a key a scene leaves out takes
+//! the value that text gives it.
+//!
+//! The module's files: `file.rs` (the serde structs and the choice enums), `default.rs` (the
+//! built-in scene, the one statement of every default), `validate.rs` (one validation per
+//! section), `keys.rs` (the keys the structs accept, for the unknown-key check) and `sets.rs`
+//! (`--set key=value`).
+
+mod default;
+mod file;
+mod keys;
+mod sets;
+mod validate;
+
+pub use default::DEFAULT_SCENE_TOML;
+pub use file::{
+    BoxFile, BoxKind, Choice, DriveFile, GravityFile, GuardFile, Law, ParticlesFile,
+    RestitutionFile, RunFile, SceneFile,
+};
+pub use sets::apply_set;
+
+use crate::math::Real;
+use crate::model::drive::Drive;
+use crate::model::restitution::Restitution;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Errors in a scene, each naming the field.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SceneError {
+    #[error("scene: {0}")]
+    Syntax(String),
+    #[error("scene field `{field}`: expected {expected}, found {found}")]
+    Invalid {
+        field: String,
+        expected: String,
+        found: String,
+    },
+    #[error("scene fields `{a}` and `{b}` cannot both be given ({why})")]
+    Conflict { a: String, b: String, why: String },
+    #[error("scene field `{field}` is required: {why}")]
+    Missing { field: String, why: String },
+    #[error("`--set {0}`: expected key=value, e.g. --set drive.velocity=2.5")]
+    BadSet(String),
+}
+
+fn invalid(field: &str, expected: &str, found: impl std::fmt::Display) -> SceneError {
+    SceneError::Invalid {
+        field: field.into(),
+        expected: expected.into(),
+        found: found.to_string(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The validated scene.
+
+/// How initial positions are drawn (`particles.placement`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Placement {
+    Auto,
+    Random,
+    Lattice,
+}
+
+/// The walls in y.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Walls {
+    /// Piston below (top position y = 0, lowest −A) and a fixed lid at y = `lid`.
+    Vibrated { lid: Real, drive: Drive },
+    /// Periodic in y with this height; no walls.
+    Periodic { height: Real },
+}
+
+/// The collapse guard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Guard {
+    Off,
+    /// TC model: elastic when a participant collided less than `contact_time` ago.
+    Tc {
+        contact_time: Real,
+    },
+}
+
+/// A validated scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub seed: u64,
+    pub count: usize,
+    pub diameter: Real,
+    pub mass: Real,
+    pub init_speed: Real,
+    pub placement: Placement,
+    pub width: Real,
+    pub walls: Walls,
+    pub restitution: Restitution,
+    pub guard: Guard,
+    pub gravity: Real,
+    /// Simulated time to run (s).
+    pub duration: Real,
+    /// Transient left out of averages (s).
+    pub skip: Real,
+    /// Time between state samples (s).
+    pub sample_interval: Real,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene::from_toml(DEFAULT_SCENE_TOML).expect("the built-in scene is valid")
+    }
+}
+
+/// Largest area fraction the placement accepts (the triangular close packing is 0.9069).
+pub const MAX_AREA_FRACTION: Real = 0.85;
+
+impl Scene {
+    /// Parse and validate a TOML scene.
+    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        Self::from_toml_with(text, &[])
+    }
+
+    /// Parse a TOML scene, apply `key=value` overrides (dotted keys, TOML values), validate.
+    pub fn from_toml_with(text: &str, sets: &[String]) -> Result<Scene, SceneError> {
+        let mut value: toml::Table =
+            toml::from_str(text).map_err(|e| SceneError::Syntax(e.to_string()))?;
+        for s in sets {
+            apply_set(&mut value, s)?;
+        }
+        keys::check_keys(&value)?;
+        let file: SceneFile = toml::Value::Table(value)
+            .try_into()
+            .map_err(|e: toml::de::Error| SceneError::Syntax(e.to_string()))?;
+        file.validate()
+    }
+
+    /// Area fraction of the disks in the whole box (vibrated: with the piston at its top).
+    pub fn area_fraction(&self) -> Real {
+        let area = match self.walls {
+            Walls::Vibrated { lid, .. } => self.width * lid,
+            Walls::Periodic { height } => self.width * height,
+        };
+        self.count as Real * PI * self.diameter * self.diameter / 4.0 / area
+    }
+
+    /// Number of layers n = N·d/L.
+    pub fn layers(&self) -> Real {
+        // N / (L/d), not N·d/L: at the default L/d = 100 (exact in floating point) this gives
+        // 1.5 for N = 150, where N·d/L gives 1.4999999999999998 (as it does for 30% of N).
+        self.count as Real / (self.width / self.diameter)
+    }
+
+    /// The drive, for vibrated boxes.
+    pub fn drive(&self) -> Option<Drive> {
+        match self.walls {
+            Walls::Vibrated { drive, .. } => Some(drive),
+            Walls::Periodic { .. } => None,
+        }
+    }
+
+    /// The natural time unit: the drive period, or d / init_speed for periodic boxes.
+    pub fn time_unit(&self) -> Real {
+        match self.drive() {
+            Some(d) => d.period(),
+            None => self.diameter / self.init_speed,
+        }
+    }
+
+    /// The resolved scene as a complete [`SceneFile`] (every key explicit), which reads back
+    /// to the same scene.
+    pub fn to_file(&self) -> SceneFile {
+        let (law, r0, v0, r) = match self.restitution {
+            Restitution::Elastic => (Law::Elastic, None, None, None),
+            Restitution::Constant(r) => (Law::Constant, None, None, Some(r)),
+            Restitution::Velocity { r0, v0 } => (Law::Velocity, Some(r0), Some(v0), None),
+        };
+        let (enabled, tc) = match self.guard {
+            Guard::Off => (false, None),
+            Guard::Tc { contact_time } => (true, Some(contact_time)),
+        };
+        let (box_, drive, run) = match self.walls {
+            Walls::Vibrated { lid, drive } => (
+                BoxFile {
+                    kind: Some(BoxKind::Vibrated.into()),
+                    width: Some(self.width),
+                    lid_height: Some(lid),
+                    ..Default::default()
+                },
+                DriveFile {
+                    amplitude: Some(drive.amplitude),
+                    frequency: Some(drive.frequency),
+                    velocity: None,
+                },
+                RunFile {
+                    time: Some(self.duration),
+                    skip_time: Some(self.skip),
+                    sample_interval: Some(self.sample_interval),
+                    ..Default::default()
+                },
+            ),
+            Walls::Periodic { height } => (
+                BoxFile {
+                    kind: Some(BoxKind::Periodic.into()),
+                    width: Some(self.width),
+                    height: Some(height),
+                    ..Default::default()
+                },
+                DriveFile::default(),
+                RunFile {
+                    time: Some(self.duration),
+                    skip_time: Some(self.skip),
+                    sample_interval: Some(self.sample_interval),
+                    ..Default::default()
+                },
+            ),
+        };
+        SceneFile {
+            seed: Some(self.seed),
+            particles: ParticlesFile {
+                layers: None,
+                count: Some(self.count as u64),
+                diameter: Some(self.diameter),
+                mass: Some(self.mass),
+                init_speed: Some(self.init_speed),
+                placement: Some(self.placement.into()),
+            },
+            box_,
+            drive,
+            restitution: RestitutionFile {
+                law: Some(law.into()),
+                r0,
+                v0,
+                r,
+            },
+            collapse_guard: GuardFile {
+                enabled: Some(enabled),
+                contact_time: tc,
+            },
+            gravity: GravityFile {
+                g: Some(self.gravity),
+            },
+            run,
+        }
+    }
+
+    /// The resolved scene as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.to_file()).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reported layer count is the decimal the user would write: at the default width and
+    /// diameter (L/d = 100), N disks are exactly N/100 layers as printed (`1.5`, not
+    /// `1.4999999999999998`), for every N up to 5000.
+    #[test]
+    fn layers_print_as_written() {
+        for n in 1..=5000usize {
+            let scene =
+                Scene::from_toml_with(DEFAULT_SCENE_TOML, &[format!("particles.count={n}")]);
+            let Ok(scene) = scene else { continue };
+            let want = format!("{}", n as f64 / 100.0);
+            assert_eq!(format!("{}", scene.layers()), want, "N = {n}");
+        }
+        let scene =
+            Scene::from_toml_with(DEFAULT_SCENE_TOML, &["particles.layers=1.5".to_string()])
+                .unwrap();
+        assert_eq!((scene.count, scene.layers()), (150, 1.5));
+    }
+
+    #[test]
+    fn default_scene_is_the_papers() {
+        let s = Scene::default();
+        assert_eq!(s.count, 500);
+        assert_eq!(s.diameter, 0.002);
+        let Walls::Vibrated { lid, drive } = s.walls else {
+            panic!()
+        };
+        assert!(
+            (lid - 0.025).abs() < 1e-15,
+            "n = 5 gives h = 2.5 cm (paper, Fig. 2)"
+        );
+        assert!((drive.frequency - 20.0).abs() < 1e-12 && (drive.top_speed() - 2.0).abs() < 1e-12);
+        assert_eq!(s.restitution, Restitution::Velocity { r0: 0.95, v0: 0.3 });
+    }
+
+    #[test]
+    fn resolved_scene_round_trips_through_toml() {
+        let s = Scene::default();
+        let back = Scene::from_toml(&s.to_toml()).unwrap();
+        assert_eq!(s, back);
+    }
+
+    #[test]
+    fn sets_override_and_replace_alternatives() {
+        let s = Scene::from_toml_with(
+            DEFAULT_SCENE_TOML,
+            &[
+                "particles.count=250".into(),
+                "drive.frequency=10".into(),
+                "restitution.law=elastic".into(),
+                "restitution.r0=0.95".into(),
+            ],
+        );
+        // r0 with an elastic law is an error naming the field.
+        assert!(
+            matches!(s, Err(SceneError::Invalid { ref field, .. }) if field == "restitution.r0")
+        );
+        let s = Scene::from_toml_with(
+            DEFAULT_SCENE_TOML,
+            &["particles.count=250".into(), "drive.frequency=10".into()],
+        )
+        .unwrap();
+        assert_eq!(s.count, 250);
+        assert_eq!(s.drive().unwrap().frequency, 10.0);
+    }
+}
