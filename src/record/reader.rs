@@ -16,9 +16,16 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-/// Largest MCAP record the reader accepts; a record can never be longer than the file either,
-/// so a corrupted length never makes the reader allocate more than the file's size.
+/// Largest MCAP record the reader accepts, so that a corrupted length never makes it allocate
+/// more than this.
 const RECORD_LIMIT: u64 = 256 << 20;
+
+/// The record-length limit for a file of `size` bytes. Not the file's size: a message inside a
+/// compressed chunk can be longer than the whole file (a collision batch of 7 000 collisions,
+/// 223 kB, in an interrupted sweep point's 219 kB file), and such a file is not damaged.
+fn record_limit(size: u64) -> usize {
+    RECORD_LIMIT.min(size.max(64 << 20)) as usize
+}
 
 /// One decoded message.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,7 +68,7 @@ impl Reader {
         let size = file.metadata().map(|m| m.len()).unwrap_or(0);
         let consumed = Arc::new(AtomicU64::new(0));
         let options = mcap::sans_io::LinearReaderOptions::default()
-            .with_record_length_limit(RECORD_LIMIT.min(size.max(1024)) as usize)
+            .with_record_length_limit(record_limit(size))
             .with_validate_chunk_crcs(true);
         let inner = mcap::io::MessageReader::new_with_options(
             Counting {
@@ -584,4 +591,18 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
         rebuild.ok_or_else(|| inconsistent(format!("no snapshot at or before t = {t} s")))?;
     rb.synchronise(t);
     Ok((rb.state, from))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The case that made a complete file read as damaged: an interrupted sweep point of
+    /// 219 445 bytes whose first chunk holds a 222 973-byte collision batch (the Python `mcap`
+    /// reader read it whole). A limit at the file's size refused that record.
+    #[test]
+    fn a_message_may_be_longer_than_its_compressed_file() {
+        assert!(record_limit(219_445) >= 222_973);
+        assert_eq!(record_limit(u64::MAX), RECORD_LIMIT as usize);
+    }
 }
