@@ -44,7 +44,9 @@ fn record(path: &Path, cycles: u32) {
     let mut engine = Engine::new(&scene).unwrap();
     let mut rec = Recorder::create(path, &scene, RecordMode::All).unwrap();
     engine.run(scene.duration, &mut rec).unwrap();
-    engine.finish(&mut rec);
+    engine
+        .finish(&mut rec)
+        .expect("the recorder reports no failure");
     rec.finish().unwrap();
 }
 

@@ -60,7 +60,9 @@ fn record(path: &Path, scene: &Scene, mode: RecordMode, snapshot_every: u64) {
     let mut engine = Engine::new(scene).unwrap();
     let mut rec = Recorder::create_with(path, scene, mode, snapshot_every).unwrap();
     engine.run(scene.duration, &mut rec).unwrap();
-    engine.finish(&mut rec);
+    engine
+        .finish(&mut rec)
+        .expect("the recorder reports no failure");
     rec.finish().unwrap();
 }
 
