@@ -1,5 +1,5 @@
 //! Invalid scenes are rejected with an error whose Display text names the offending field
-//! (dotted TOML path), as `src/scene.rs` promises ("Every error names the field, the valid
+//! (dotted TOML path), as `src/model/scene/` promises ("Every error names the field, the valid
 //! range and the value found"). Each case is checked to be valid once the bad key is removed
 //! or corrected, so the error really comes from that key.
 

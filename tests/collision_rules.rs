@@ -28,7 +28,7 @@ fn pair_scene(restitution: &str) -> Scene {
     Scene::from_toml(&toml).unwrap()
 }
 
-/// The paper's Eq. (1), written out independently of `src/restitution.rs`.
+/// The paper's Eq. (1), written out independently of `src/model/restitution.rs`.
 fn paper_r(v: f64, r0: f64, v0: f64) -> f64 {
     if v <= v0 {
         1.0 - (1.0 - r0) * (v / v0).powf(0.2)
@@ -247,7 +247,7 @@ fn lid_impulse_is_m_one_plus_r_v() {
 }
 
 /// Piston position and velocity from the waveform definition (§2): acceleration ±16Af²,
-/// lowest −A at phase 0, highest 0 at phase 1/2. Independent of `src/drive.rs`.
+/// lowest −A at phase 0, highest 0 at phase 1/2. Independent of `src/model/drive.rs`.
 fn piston(a: f64, f: f64, t: f64) -> (f64, f64) {
     let acc = 16.0 * a * f * f;
     let period = 1.0 / f;

@@ -6,7 +6,7 @@
 //! Z = (1 + φ²/8)/(1 − φ)², the identity Z − 1 = (√π/4)·d·ω·√(m/T), ⟨v⁴⟩/⟨v²⟩² = 2 in 2-D).
 //!
 //! Every quantity is computed here, from the event stream, by the sinks below (not by
-//! `src/observe.rs`).
+//! `src/observe/live.rs`).
 
 use vibrobox::model::event::{Collision, CollisionKind, Sample};
 use vibrobox::{Engine, Flow, RunEnd, Scene, Sink};

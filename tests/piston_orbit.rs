@@ -4,7 +4,7 @@
 //!
 //! The piston position is written here from the waveform definition (§2 of the reference and
 //! the paper: two joined parabolas, acceleration ±16Af², velocity a triangle wave of amplitude
-//! V = 4Af, lowest point −A at phase 0, highest 0 at phase 1/2), not taken from `src/drive.rs`.
+//! V = 4Af, lowest point −A at phase 0, highest 0 at phase 1/2), not taken from `src/model/drive.rs`.
 //!
 //! Brute force: from the disk state after its previous event, march along each gap function
 //! G(t) (piston: lower edge − piston; lid: lid − upper edge) with steps h chosen so that a
@@ -19,7 +19,7 @@ use vibrobox::{Engine, Flow, RunEnd, Scene, Sink};
 
 const D: f64 = 0.002;
 
-/// Piston position and velocity at time t (independent of src/drive.rs).
+/// Piston position and velocity at time t (independent of src/model/drive.rs).
 fn piston(a: f64, f: f64, t: f64) -> (f64, f64) {
     let acc = 16.0 * a * f * f;
     let period = 1.0 / f;

@@ -163,7 +163,7 @@ const DEFINITIONS: &str = "## How the claims are measured
 - **Exponents** θ are least-squares slopes of log X against log p over the points named, with the slope's standard error from the residuals; \"n ≥ 3\" fits use every layer count from 3 up.
 - **Fig. 4**: the mean area fraction of disks whose centres lie within 4 mm (two diameters) of the lid, over the snapshots after the transient (all at phase 0, the piston's lowest point). A hard-disk fluid at area fraction 0.2 is dilute (Henderson's Z = 1.6) and at 0.4 dense (Z = 2.8).
 - **Figs. 9–11**: kinetic energy at 50 phases per cycle from the exact state at those instants; strips of 2 mm, each disk's energy split between strips by the area of the disk in each. The hydrodynamic energy of a strip is ½·|Σ w·m·v|²/Σ w·m at each instant (the strip's mean velocity, as the paper's caption says: \"averaging the velocities of all particles found in each strip\"), then averaged over cycles; thermal = kinetic − hydrodynamic. \"Near the piston\" is the strips from the piston upward that together hold 5% of the disks (at least two strips).
-- **Criteria** are fixed in the code (`src/reproduce.rs`), not tuned to the data; each is stated beside its claim.
+- **Criteria** are fixed in the code (`src/study/reproduce/`), not tuned to the data; each is stated beside its claim.
 ";
 
 /// A Markdown table cell: `|` escaped.
