@@ -106,6 +106,30 @@ fn state_at_any_instant_equals_the_engine() {
     }
 }
 
+/// Past the recording's end there is nothing to rebuild: the flights would run on through
+/// the lid and the piston. `state --at` past the end used to extrapolate and exit 0 (issue 19,
+/// row 7); it must be an error that names the span, while the end itself is still readable.
+#[test]
+fn state_past_the_end_is_an_error_naming_the_span() {
+    let scene = vibrated(40, 3);
+    let path = tmp("past-end.mcap");
+    record(&scene, &path, RecordMode::All);
+    let end = scene.duration;
+    let (_, from) = record::reader::state_at(&path, end).expect("the final instant is recorded");
+    assert!(
+        (from - end).abs() < 1e-12,
+        "the final snapshot is at the end: {from} vs {end}"
+    );
+    for t in [end + 1e-9, end + 1.0, 1e300] {
+        let err = record::reader::state_at(&path, t).expect_err("past the end");
+        let text = err.to_string();
+        assert!(
+            matches!(err, record::RecordError::PastTheEnd { .. }) && text.contains("past the end"),
+            "t = {t}: {text}"
+        );
+    }
+}
+
 /// Same scene and seed: the same bytes (no wall-clock time, no thread-count dependence).
 #[test]
 fn same_scene_and_seed_give_byte_identical_files() {

@@ -101,6 +101,10 @@ pub enum RecordError {
     },
     #[error("{path}: inconsistent recording: {why}")]
     Inconsistent { path: PathBuf, why: String },
+    /// An instant after the last one the recording covers (its final snapshot, or the last
+    /// event read from a file cut short).
+    #[error("{path}: t = {at} s is past the end of the recording, which covers up to t = {end} s")]
+    PastTheEnd { path: PathBuf, at: f64, end: f64 },
     /// A sink fed by a replay failed.
     #[error(transparent)]
     Sink(#[from] crate::sink::SinkError),

@@ -558,12 +558,18 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
         path: path.into(),
         why,
     };
+    // The latest instant the recording covers, and whether an event past `t` was seen: if
+    // not, `t` may lie beyond the recording, where the flights would run through the walls.
+    let mut last = f64::NEG_INFINITY;
+    let mut passed = false;
     'outer: while let Some(item) = reader.next_item() {
         match item? {
             Item::Snapshot(s) => {
                 if s.time > t {
+                    passed = true;
                     break;
                 }
+                last = last.max(s.time);
                 rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
                 from = s.time;
                 next_k = s.sample + 1;
@@ -573,8 +579,10 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
                     for k in 0..b.len() {
                         let te = b.time[k];
                         if te > t {
+                            passed = true;
                             break 'outer;
                         }
+                        last = last.max(te);
                         // The engine synchronised every disk at each sample instant.
                         while (next_k as f64) * dt <= te {
                             rb.synchronise(next_k as f64 * dt);
@@ -589,6 +597,13 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
     }
     let mut rb =
         rebuild.ok_or_else(|| inconsistent(format!("no snapshot at or before t = {t} s")))?;
+    if !passed && t > last {
+        return Err(RecordError::PastTheEnd {
+            path: path.into(),
+            at: t,
+            end: last,
+        });
+    }
     rb.synchronise(t);
     Ok((rb.state, from))
 }
