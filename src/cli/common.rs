@@ -14,11 +14,6 @@ use vibrobox::{Collision, Flow, Sample, Sink};
 
 pub(crate) use vibrobox::study::args::{RunInput, SceneInput};
 
-/// The scene named by `input`, with `extra` overrides after its `--set`s.
-pub(crate) fn load_scene(input: &SceneInput, extra: &[String]) -> Result<Scene> {
-    Ok(input.load(extra)?)
-}
-
 pub(crate) fn describe(scene: &Scene) -> String {
     let law = match scene.restitution {
         Restitution::Elastic => "elastic".to_string(),

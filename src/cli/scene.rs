@@ -19,7 +19,7 @@ pub(crate) fn scene_cmd(args: SceneArgs) -> Result<()> {
         print!("{DEFAULT_SCENE_TOML}");
         return Ok(());
     }
-    let scene = load_scene(&args.input, &[])?;
+    let scene = args.input.load(&[])?;
     println!(
         "# resolved scene: {}",
         describe(&scene).replace('\n', "\n# ")

@@ -88,7 +88,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     if let Some(target) = &args.rerun {
         return simulate_in_rerun(&args, target);
     }
-    let scene = load_scene(&args.input, &args.run.sets())?;
+    let scene = args.input.load(&args.run.sets())?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -191,7 +191,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
 /// `simulate --rerun`: the same scene, overrides and run length, streamed by `vibrobox-view live`.
 pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()> {
     // Validate here first, so a bad scene gets the same error as without --rerun.
-    let scene = load_scene(&args.input, &[])?;
+    let scene = args.input.load(&[])?;
     if args.json || args.per_cycle {
         anyhow::bail!("--rerun streams to the viewer and prints its own summary; drop --json");
     }

@@ -86,9 +86,9 @@ pub enum RecordError {
         #[source]
         source: Arc<schema::CodecError>,
     },
-    /// The recorder's writer thread could not be started, or panicked.
-    #[error("{path}: the recorder thread {what}")]
-    Thread { path: PathBuf, what: &'static str },
+    /// The recorder's writer thread panicked.
+    #[error("{path}: the recorder thread panicked")]
+    WriterPanicked { path: PathBuf },
     #[error("{path}: not a vibrobox recording: {why}")]
     NotARecording { path: PathBuf, why: String },
     #[error("{path}: damaged at byte {offset} of {size}: {why} ({messages} messages read intact before it)")]

@@ -123,10 +123,7 @@ impl Recorder {
         let thread = std::thread::Builder::new()
             .name("vibrobox-recorder".into())
             .spawn(move || writer_thread(writer, rx, thread_failed, thread_path))
-            .map_err(|_| RecordError::Thread {
-                path: path.to_path_buf(),
-                what: "could not be started",
-            })?;
+            .map_err(|e| RecordError::io(path, e))?;
         let block = scene.drive().map_or(scene.sample_interval, |d| d.period());
         Ok(Recorder {
             mode,
@@ -237,9 +234,8 @@ impl Recorder {
                     Ok(s)
                 }
                 Ok(Err(e)) => Err(e),
-                Err(_) => Err(RecordError::Thread {
+                Err(_) => Err(RecordError::WriterPanicked {
                     path: self.path.clone(),
-                    what: "panicked",
                 }),
             },
             None => match self.error() {
