@@ -198,8 +198,9 @@ fn default_scene_prints_as_toml_that_reads_back() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Ctrl-C (SIGINT) or SIGTERM stops a long run cleanly, still prints what it measured, and leaves a
-/// complete recording that `vibrobox inspect` verifies.
+/// Ctrl-C (SIGINT) or SIGTERM stops a long run cleanly, still prints what it measured, leaves a
+/// complete recording that `vibrobox inspect` verifies, and exits with 130 or 143 (issue 19,
+/// row 13: it exited 0).
 #[cfg(unix)]
 #[test]
 fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
@@ -229,8 +230,11 @@ fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
             .unwrap();
         assert!(status.success());
         let out = child.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
+        // The conventional status of a run a signal stopped: 128 + 2 or 128 + 15.
+        let want = if signal == "-INT" { 130 } else { 143 };
+        assert_eq!(
+            out.status.code(),
+            Some(want),
             "stderr: {}",
             String::from_utf8_lossy(&out.stderr)
         );

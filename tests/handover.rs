@@ -73,9 +73,11 @@ fn view_and_simulate_rerun_hand_over_their_arguments() {
         .unwrap();
     assert_eq!(out.status.code(), Some(7));
     let args = std::fs::read_to_string(&log).unwrap();
+    // Three cycles are shorter than the default transient: the run skips half of them, as
+    // `simulate --cycles 3` does, and says so to the viewer.
     assert_eq!(
         args,
-        "live\n--set\ndrive.velocity=2.5\n--cycles\n3\n--seed\n4\n--mcap\nrun.mcap\n--save\nlive.rrd\n"
+        "live\n--set\ndrive.velocity=2.5\n--cycles\n3\n--skip-cycles\n1.5\n--seed\n4\n--mcap\nrun.mcap\n--save\nlive.rrd\n"
     );
     // `--rerun` alone spawns a viewer; `--record none` records nothing.
     let out = vibrobox()

@@ -142,8 +142,9 @@ fn same_scene_and_seed_give_byte_identical_files() {
 
 /// A file cut anywhere is read up to its last complete chunk: never a panic, the damage
 /// reported with its byte offset, and at least every collision of every chunk that ends before
-/// the cut replayed (counted independently from the full file's chunk index); the reader
-/// streams a chunk as it decompresses, so part of the cut chunk is recovered too.
+/// the cut replayed (counted independently from the full file's chunk index). A chunk is used
+/// only once its CRC holds, so the cut chunk itself is lost; at most every collision of the
+/// chunks begun before the cut is replayed.
 #[test]
 fn truncated_recordings_recover_every_complete_chunk() {
     let scene = vibrated(150, 40);

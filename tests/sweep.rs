@@ -85,9 +85,10 @@ values = [1.5]
     let result = sw.point_dir(&sw.points[0]).join("result.json");
     let old = std::fs::read_to_string(&result).unwrap();
     assert!(old.contains("\"layers\": 1.5,"), "{old}");
+    // As the older version wrote it: its own value, under its own (valid) checksum.
     std::fs::write(
         &result,
-        old.replace("\"layers\": 1.5,", "\"layers\": 1.4999999999999998,"),
+        sweep::seal(&old.replace("\"layers\": 1.5,", "\"layers\": 1.4999999999999998,")),
     )
     .unwrap();
     let r = run_all(&path, None, 1);
@@ -96,6 +97,68 @@ values = [1.5]
     let rows = physics(&csv);
     let col = rows[0].iter().position(|h| h == "layers").unwrap();
     assert_eq!(rows[1][col], "1.5", "{csv}");
+}
+
+/// A result whose text was changed after it was written (one digit of one number) fails its
+/// checksum: `--collect` refuses the sweep as incomplete, and a resumed run runs that point
+/// again and only that one, writing the same value back (issue 19, row 8).
+#[test]
+fn a_changed_result_fails_its_checksum_and_is_run_again() {
+    let d = dir("seal");
+    let text = r#"
+cycles = 4
+skip_cycles = 1
+[[grid]]
+key = "particles.layers"
+values = [1, 2]
+"#;
+    let path = write(&d, "seal.toml", text);
+    assert_eq!(run_all(&path, None, 1).ran.len(), 2);
+    let sw = Sweep::load(&path).unwrap();
+    let result = sw.point_dir(&sw.points[1]).join("result.json");
+    let good = std::fs::read_to_string(&result).unwrap();
+    assert!(
+        sweep::sealed(&good),
+        "a fresh result carries a valid checksum"
+    );
+    // Change the first digit after `"pressure_lid": ` to another digit.
+    let at = good.find("\"pressure_lid\": ").unwrap() + "\"pressure_lid\": ".len();
+    let at = at + good[at..].find(|c: char| c.is_ascii_digit()).unwrap();
+    let old = good.as_bytes()[at];
+    let new = if old == b'9' { b'1' } else { old + 1 };
+    let mut bad = good.clone().into_bytes();
+    bad[at] = new;
+    std::fs::write(&result, &bad).unwrap();
+    assert!(!sweep::sealed(std::str::from_utf8(&bad).unwrap()));
+    let collect = vibrobox()
+        .arg("sweep")
+        .arg(&path)
+        .arg("--collect")
+        .output()
+        .unwrap();
+    assert_eq!(
+        collect.status.code(),
+        Some(2),
+        "--collect refuses a changed result"
+    );
+    let r = run_all(&path, None, 1);
+    assert_eq!(
+        (r.ran.len(), r.skipped.len()),
+        (1, 1),
+        "only the changed point runs again"
+    );
+    let lid = |t: &str| {
+        serde_json::from_str::<serde_json::Value>(t).unwrap()["measured"]["pressure_lid"]
+            .as_f64()
+            .unwrap()
+    };
+    let again = std::fs::read_to_string(&result).unwrap();
+    assert!(sweep::sealed(&again));
+    assert_eq!(
+        lid(&again),
+        lid(&good),
+        "the rerun measures the same value, bit for bit"
+    );
 }
 
 /// A sweep run whole and the same sweep run as two shards then `--collect` give identical
@@ -296,7 +359,7 @@ fn bad_sweep_files_are_refused_before_anything_runs() {
         (
             "range.toml",
             "cycles = 5\nskip_cycles = 1\n[[grid]]\nkey = \"drive.velocity\"\nvalues = [1.0, -2.0]\n",
-            "point 1 (drive.velocity=-2.0): scene field `drive.velocity`: expected a finite number > 0, found -2",
+            "point 1 (drive.velocity=-2.0): scene field `drive.velocity`: expected a number in [1e-40, 1e40], found -2",
         ),
         (
             "badkey.toml",

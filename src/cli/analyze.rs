@@ -34,26 +34,19 @@ pub(crate) struct AnalyzeArgs {
 }
 
 pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
-    for &p in &args.phases {
-        if !(0.0..1.0).contains(&p) {
-            anyhow::bail!("--phases: each phase must be in [0, 1), found {p}");
-        }
-    }
-    if !(args.strip.is_finite() && args.strip > 0.0) {
-        anyhow::bail!(
-            "--strip: expected a strip height > 0 m, found {}",
-            args.strip
-        );
-    }
-    if args.phase_bins == 0 {
-        anyhow::bail!("--phase-bins: expected at least 1");
-    }
     let opts = vibrobox::observe::profiles::AnalyzeOptions {
         skip_cycles: args.skip_cycles,
         profile_phases: args.phases.clone(),
         strip: args.strip,
         phase_bins: args.phase_bins,
     };
+    // The options are checked against the recorded scene first, so that a bad one gets its
+    // own message (the library checks them again).
+    let scene = vibrobox::record::Reader::open(&args.file)?
+        .info
+        .scene()
+        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", args.file.display()))?;
+    opts.check(&scene)?;
     let start = Instant::now();
     let r = vibrobox::observe::profiles::analyze(&args.file, &opts)?;
     let wall = start.elapsed().as_secs_f64();

@@ -4,7 +4,6 @@
 use anyhow::Result;
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 use vibrobox::engine::EngineStats;
 use vibrobox::model::restitution::Restitution;
@@ -245,12 +244,7 @@ impl<S: Sink> Sink for Control<'_, S> {
 pub(crate) use vibrobox::study::par::jobs;
 
 /// Ctrl-C / SIGTERM: stop the points in flight (their partial recordings stay readable).
-pub(crate) fn stop_flag() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    let _ = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed));
-    stop
-}
+pub(crate) use super::interrupt::stop_flag;
 
 /// A one-line progress display for a sweep, on a terminal only.
 pub(crate) fn progress_bar(

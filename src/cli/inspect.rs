@@ -51,6 +51,9 @@ pub(crate) struct InspectJson {
     pub(crate) kinds: KindCounts,
     pub(crate) bytes_per_collision: f64,
     pub(crate) read_seconds: f64,
+    /// Past the first damage: every damaged part and what is intact after it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) survey: Option<record::reader::Survey>,
     pub(crate) ok: bool,
 }
 
@@ -66,6 +69,11 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
     let r = record::reader::replay_reader(&mut reader, &mut kinds)?;
     let read_seconds = start.elapsed().as_secs_f64();
     let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
+    // A replay stops at the first damage; the survey reads on, past every damaged part.
+    let survey = match r.damage {
+        Some(_) => Some(record::reader::survey(&args.file)?),
+        None => None,
+    };
     let info = &reader.info;
     if args.json {
         let out = InspectJson {
@@ -80,6 +88,7 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
             replay: r.clone(),
             kinds,
             read_seconds,
+            survey,
             ok,
         };
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -125,15 +134,33 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
                 r.mismatches.len()
             );
         }
-        match &r.damage {
-            Some(d) => println!(
-                "DAMAGED: {d}
-  intact: {} collisions and {} snapshots up to t = {:.6} s",
-                r.collisions, r.snapshots, r.end
-            ),
-            None if !r.complete => println!("INCOMPLETE: the end-of-run snapshot is missing"),
-            None if r.mismatches.is_empty() => println!("OK"),
-            None => println!("MISMATCH: snapshots {:?}", r.mismatches),
+        match (&r.damage, &survey) {
+            (Some(_), Some(sv)) => {
+                println!(
+                    "DAMAGED in {} place{}:",
+                    sv.damaged.len(),
+                    if sv.damaged.len() == 1 { "" } else { "s" }
+                );
+                for d in &sv.damaged {
+                    println!("  {d}");
+                }
+                println!(
+                    "  intact before the first: {} collisions and {} snapshots up to t = {:.6} s (replayed and checked above)",
+                    r.collisions, r.snapshots, r.end
+                );
+                if sv.collisions_after + sv.snapshots_after > 0 {
+                    println!(
+                        "  intact after it: {} collisions and {} snapshots in t = {:.6} … {:.6} s (read, not replayed: a replay needs every collision)",
+                        sv.collisions_after, sv.snapshots_after, sv.after_start, sv.after_end
+                    );
+                }
+            }
+            (Some(d), None) => println!("DAMAGED: {d}"),
+            (None, _) if !r.complete => {
+                println!("INCOMPLETE: the end-of-run snapshot is missing")
+            }
+            (None, _) if r.mismatches.is_empty() => println!("OK"),
+            (None, _) => println!("MISMATCH: snapshots {:?}", r.mismatches),
         }
     }
     if !ok {

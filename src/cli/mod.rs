@@ -9,6 +9,7 @@ mod bench;
 mod common;
 mod fit;
 mod inspect;
+pub(crate) mod interrupt;
 mod reproduce;
 mod scene;
 mod simulate;

@@ -65,7 +65,7 @@ pub fn reproduce_cmd(args: ReproduceArgs) -> Result<()> {
         protocol,
         out,
         jobs: jobs(args.jobs),
-        stop: &stop,
+        stop,
         command,
     };
     let quiet = args.quiet;

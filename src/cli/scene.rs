@@ -8,7 +8,7 @@ use vibrobox::model::scene::DEFAULT_SCENE_TOML;
 #[derive(Args)]
 pub(crate) struct SceneArgs {
     /// Print the built-in default scene, with comments.
-    #[arg(long, conflicts_with = "scene")]
+    #[arg(long, conflicts_with_all = ["scene", "sets"])]
     pub(crate) default: bool,
     #[command(flatten)]
     pub(crate) input: SceneInput,

@@ -6,8 +6,6 @@ use clap::Args;
 use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 use vibrobox::engine::{Engine, EngineStats, RunEnd};
 use vibrobox::model::scene::SceneFile;
@@ -47,7 +45,7 @@ pub(crate) struct SimulateArgs {
     #[arg(long, short)]
     pub(crate) out: Option<PathBuf>,
     /// Store a snapshot at every K-th sample only (readers rebuild the others exactly).
-    #[arg(long, value_name = "K", default_value_t = 1)]
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub(crate) snapshot_every: u64,
     /// Watch the run in Rerun as it goes: hands over to `vibrobox-view live`. TARGET is
     /// `spawn` (a new viewer, the default), OUT.rrd (save), or a viewer URL
@@ -88,13 +86,12 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     if let Some(target) = &args.rerun {
         return simulate_in_rerun(&args, target);
     }
-    let scene = args.input.load(&args.run.sets())?;
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    let (scene, note) = args.input.load_run(&args.run)?;
+    if let Some(note) = note {
+        eprintln!("{note}");
     }
+    // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
+    let stop = stop_flag();
     let mut engine = Engine::new(&scene).context("initial state")?;
     let show = !args.quiet && std::io::stderr().is_terminal();
     let progress = show.then(|| Progress {
@@ -125,7 +122,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     };
     let mut control = Control {
         inner: Fanout(Observer::new(&scene), recorder),
-        stop: &stop,
+        stop,
         progress,
         collisions: 0,
     };
@@ -190,8 +187,16 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
 
 /// `simulate --rerun`: the same scene, overrides and run length, streamed by `vibrobox-view live`.
 pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()> {
-    // Validate here first, so a bad scene gets the same error as without --rerun.
-    let scene = args.input.load(&[])?;
+    // Validate here first, so a bad scene gets the same error as without --rerun, and pass
+    // on the transient chosen for a short run.
+    let (scene, note) = args.input.load_run(&args.run)?;
+    let skip_cycles = match (&note, args.run.cycles) {
+        (Some(note), Some(c)) => {
+            eprintln!("{note}");
+            Some(c / 2.0)
+        }
+        _ => args.run.skip_cycles,
+    };
     if args.json || args.per_cycle {
         anyhow::bail!("--rerun streams to the viewer and prints its own summary; drop --json");
     }
@@ -214,7 +219,7 @@ pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()>
     };
     opt("--cycles", args.run.cycles.map(|c| c.to_string()));
     opt("--time", args.run.time.map(|c| c.to_string()));
-    opt("--skip-cycles", args.run.skip_cycles.map(|c| c.to_string()));
+    opt("--skip-cycles", skip_cycles.map(|c| c.to_string()));
     opt("--seed", args.run.seed.map(|c| c.to_string()));
     if args.record != RecordArg::None {
         let path = args

@@ -69,7 +69,7 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<()> {
     let opts = RunOptions {
         jobs: jobs(args.jobs),
         shard,
-        stop: &stop,
+        stop,
     };
     let start = Instant::now();
     let report = sweep::run(&sweep, &opts, progress_bar("sweep".into(), args.quiet));

@@ -20,6 +20,101 @@ pub enum InitError {
     },
     #[error("random placement jammed after {placed} of {count} disks; use particles.placement = \"lattice\" or \"auto\"")]
     Jammed { placed: usize, count: usize },
+    /// The scene needs more memory than the machine has (checked before anything is allocated).
+    #[error("this box needs {} for its neighbour grid ({} cells, one per diameter²) and its {count} disks, more than {}; lower box.gap, box.lid_height, box.height or drive.amplitude (the grid spans the lid height plus the amplitude), box.width or the disk count, raise box.area_fraction (periodic boxes) or particles.diameter", bytes(*.needs), count_text(*.cells), limit_text(*.limit))]
+    TooBig {
+        /// Bytes the scene needs.
+        needs: f64,
+        /// Cells of its neighbour grid.
+        cells: f64,
+        count: usize,
+        /// Bytes this machine has (`None`: the grid's own index range was exceeded).
+        limit: Option<f64>,
+    },
+}
+
+/// Bytes in SI units: `1.2 TB`.
+pub fn bytes(b: f64) -> String {
+    let units = ["B", "kB", "MB", "GB", "TB", "PB", "EB"];
+    let mut v = b;
+    for u in units {
+        if v < 999.5 {
+            return if u == "B" {
+                format!("{v:.0} {u}")
+            } else {
+                format!("{v:.1} {u}")
+            };
+        }
+        v /= 1000.0;
+    }
+    format!("{b:.2e} B")
+}
+
+/// A count, to three significant digits when large: `4.95e14`.
+fn count_text(c: f64) -> String {
+    if c < 1e6 {
+        format!("{c:.0}")
+    } else {
+        format!("{c:.2e}")
+    }
+}
+
+fn limit_text(limit: Option<f64>) -> String {
+    match limit {
+        Some(l) => format!("the {} of memory this machine has", bytes(l)),
+        None => format!("the {} cells a grid can index", count_text(MAX_CELLS)),
+    }
+}
+
+/// Most cells a grid can index (cell numbers are `u32`, coordinates `i32`).
+const MAX_CELLS: f64 = u32::MAX as f64;
+
+/// Bytes a cell costs while the run starts: the engine's grid (4 member slots of 4 bytes and
+/// a count) and the random placement's grid (an empty `Vec`, 24 bytes).
+const BYTES_PER_CELL: f64 = 17.0 + 24.0;
+
+/// Bytes a disk costs, with room to spare (the engine's records, calendar and cell slot are
+/// about 150; `simulate --json` reports `engine.bytes_per_particle`).
+const BYTES_PER_DISK: f64 = 512.0;
+
+/// The machine's memory (`MemTotal` of `/proc/meminfo`), where the system says.
+fn machine_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// The neighbour grid's cell count and the bytes a scene needs, computed in floating point
+/// (so that a box of 10¹⁰ m gives a number, not an overflow).
+pub fn memory_needed(scene: &Scene) -> (f64, f64) {
+    let min = scene.diameter * (1.0 + 1e-6);
+    let height = scene.height_span();
+    let nx = (scene.width / min).floor().max(1.0);
+    let ny = (height / min).floor().max(1.0);
+    let cells = nx * ny;
+    (
+        cells,
+        cells * BYTES_PER_CELL + scene.count as f64 * BYTES_PER_DISK,
+    )
+}
+
+/// Refuse a scene whose grid the machine cannot hold, before anything is allocated.
+pub fn check_memory(scene: &Scene) -> Result<(), InitError> {
+    let (cells, needs) = memory_needed(scene);
+    let too_big = |limit| InitError::TooBig {
+        needs,
+        cells,
+        count: scene.count,
+        limit,
+    };
+    if !(cells <= MAX_CELLS) {
+        return Err(too_big(None));
+    }
+    match machine_memory() {
+        Some(have) if needs > have => Err(too_big(Some(have))),
+        _ => Ok(()),
+    }
 }
 
 /// The region disk centres may occupy at t = 0: x ∈ [0, width), y ∈ [y_lo, y_hi].
@@ -205,6 +300,7 @@ fn lattice_positions(
 
 /// Initial positions and velocities for a scene.
 pub fn initial_state(scene: &Scene) -> Result<(Vec<Vec2>, Vec<Vec2>), InitError> {
+    check_memory(scene)?;
     let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
     let reg = region(scene);
     let pos = match scene.placement {

@@ -70,18 +70,30 @@ pub enum RunEnd {
 pub enum EngineError {
     #[error(
         "the simulation stalled at t = {time:.9e} s: {events} events advanced simulated time by less than {progress:.3e} s \
-         (inelastic collapse: collisions accumulate in finite time). Enable the collapse guard \
-         (collapse_guard.enabled = true) or raise the restitution coefficient"
+         (inelastic collapse: collisions accumulate in finite time). {}", stall_advice(*.guard)
     )]
     Stalled {
         time: Real,
         events: u64,
         progress: Real,
+        /// The collapse guard's contact time, if it was on.
+        guard: Option<Real>,
     },
     #[error("internal error: cell {cell} overflowed at t = {time:e} s (disks overlap)")]
     CellOverflow { cell: u32, time: Real },
     #[error("non-finite state for disk {particle} at t = {time:e} s")]
     NonFinite { particle: u32, time: Real },
+}
+
+/// What to change after a stall: enable the guard, or (when it was on) lengthen it.
+fn stall_advice(guard: Option<Real>) -> String {
+    match guard {
+        None => "Enable the collapse guard (collapse_guard.enabled = true) or raise the restitution coefficient".into(),
+        Some(tc) => format!(
+            "The collapse guard (contact_time = {} s) did not prevent it: raise collapse_guard.contact_time or the restitution coefficient",
+            crate::model::scene::num(tc)
+        ),
+    }
 }
 
 /// How collision partners are searched for.
@@ -708,6 +720,7 @@ impl Engine {
                     time: t_ev,
                     events: self.stall_events,
                     progress: self.stall_progress,
+                    guard: self.contact_time,
                 });
             }
             self.queue.popped();

@@ -312,6 +312,71 @@ pub struct AnalyzeOptions {
     pub phase_bins: usize,
 }
 
+/// Most strips a height profile may have (each instant keeps three values a strip for the
+/// error bars, so 10⁴ strips are 240 kB an instant).
+pub const MAX_STRIPS: f64 = 1e4;
+
+/// Most phase bins of the kinetic energy against phase.
+pub const MAX_PHASE_BINS: usize = 100_000;
+
+/// An analysis option out of its range, named as on the command line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{option}: expected {expected}, found {found}")]
+pub struct OptionError {
+    pub option: &'static str,
+    pub expected: String,
+    pub found: String,
+}
+
+impl AnalyzeOptions {
+    /// Check the options against the recorded scene before anything is allocated.
+    pub fn check(&self, scene: &crate::model::scene::Scene) -> Result<(), OptionError> {
+        use crate::model::scene::{num, Walls};
+        let err = |option, expected: String, found: String| {
+            Err(OptionError {
+                option,
+                expected,
+                found,
+            })
+        };
+        if let Some(k) = self.skip_cycles {
+            if !(k.is_finite() && k >= 0.0) {
+                return err("--skip-cycles", "a number of cycles ≥ 0".into(), num(k));
+            }
+        }
+        for &p in &self.profile_phases {
+            if !(0.0..1.0).contains(&p) {
+                return err("--phases", "phases in [0, 1)".into(), num(p));
+            }
+        }
+        if !(1..=MAX_PHASE_BINS).contains(&self.phase_bins) {
+            return err(
+                "--phase-bins",
+                format!("1 to {MAX_PHASE_BINS} bins"),
+                self.phase_bins.to_string(),
+            );
+        }
+        let span = match scene.walls {
+            Walls::Vibrated { lid, drive } => lid + drive.amplitude,
+            Walls::Periodic { height } => height,
+        };
+        let strips = span / self.strip;
+        if !(self.strip.is_finite() && self.strip > 0.0 && strips <= MAX_STRIPS) {
+            return err(
+                "--strip",
+                format!(
+                    "a strip height of at least {} m (at most {} strips over the box's {} m)",
+                    num(span / MAX_STRIPS),
+                    num(MAX_STRIPS),
+                    num(span)
+                ),
+                format!("{} m", num(self.strip)),
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Default for AnalyzeOptions {
     fn default() -> Self {
         AnalyzeOptions {
@@ -396,6 +461,7 @@ pub fn analyze(
     let drive = scene.drive().ok_or_else(|| {
         bad("analyze needs a vibrated box (it resolves quantities by drive phase)".into())
     })?;
+    opts.check(&scene).map_err(|e| bad(e.to_string()))?;
     let period = drive.period();
     if let Some(k) = opts.skip_cycles {
         scene.skip = k * period;

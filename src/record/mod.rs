@@ -91,14 +91,21 @@ pub enum RecordError {
     WriterPanicked { path: PathBuf },
     #[error("{path}: not a vibrobox recording: {why}")]
     NotARecording { path: PathBuf, why: String },
-    #[error("{path}: damaged at byte {offset} of {size}: {why} ({messages} messages read intact before it)")]
+    /// A damaged part of a file. The reader goes on after it where it can (see
+    /// [`reader::Reader`]); `lost` is the simulated time span whose messages were lost, where
+    /// the file says (the end is infinite when nothing after it could be read).
+    #[error("{path}: damaged at byte {offset} of {size}: {why} ({messages} messages read intact before it){}", lost_text(lost))]
     Damaged {
         path: PathBuf,
         offset: u64,
         size: u64,
         messages: u64,
         why: String,
+        lost: Option<(f64, f64)>,
     },
+    /// Another process holds the output file (it is recording into it).
+    #[error("{}: another run is writing this file; choose another --out, or wait for that run to end", path.display())]
+    Busy { path: PathBuf },
     #[error("{path}: inconsistent recording: {why}")]
     Inconsistent { path: PathBuf, why: String },
     /// An instant after the last one the recording covers (its final snapshot, or the last
@@ -108,6 +115,14 @@ pub enum RecordError {
     /// A sink fed by a replay failed.
     #[error(transparent)]
     Sink(#[from] crate::sink::SinkError),
+}
+
+fn lost_text(lost: &Option<(f64, f64)>) -> String {
+    match lost {
+        Some((a, b)) if b.is_finite() => format!("; lost t = {a:.6} … {b:.6} s"),
+        Some((a, _)) => format!("; lost everything after t = {a:.6} s"),
+        None => String::new(),
+    }
 }
 
 impl RecordError {

@@ -28,6 +28,16 @@ const ZSTD_LEVEL: u32 = 1;
 /// Collisions per `/collisions` message.
 pub const BATCH: usize = 8192;
 
+/// Work between forced chunk ends: collisions plus disks synchronised by samples (a sample of
+/// N disks counts N). A chunk reaches the disk only when it ends, so a process killed with
+/// SIGKILL loses the chunk being filled. Chunks end at [`CHUNK_SIZE`] bytes, which a full
+/// recording reaches every few hundredths of a second; a recording of snapshots alone, or a
+/// run with few samples, could fill one for minutes. Ending a chunk after this much work
+/// bounds the loss to about a second of the engine's time (it processes 2–3·10⁶ collisions a
+/// second on the machines of `docs/performance/`), and, unlike a wall-clock timer, keeps the
+/// file's bytes a function of the scene and seed alone.
+pub const FLUSH_WORK: u64 = 2_000_000;
+
 /// Simulated seconds to MCAP nanoseconds.
 #[inline]
 pub fn to_ns(t: f64) -> u64 {
@@ -39,9 +49,14 @@ pub fn to_ns(t: f64) -> u64 {
 }
 
 enum Msg {
+    /// End the chunk being filled and hand the file's buffer to the system.
+    Flush,
     Collisions(CollisionBatch),
     Snapshot(Box<Snapshot>),
-    Stats { log_time: u64, json: String },
+    Stats {
+        log_time: u64,
+        json: String,
+    },
 }
 
 /// What a finished recording holds.
@@ -87,6 +102,8 @@ pub struct Recorder {
     finished: bool,
     counts: RecordSummary,
     snapshot_every: u64,
+    /// Work since the last forced chunk end (see [`FLUSH_WORK`]).
+    work: u64,
 }
 
 impl Recorder {
@@ -107,7 +124,7 @@ impl Recorder {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| RecordError::io(dir, e))?;
         }
-        let file = std::fs::File::create(path).map_err(|e| RecordError::io(path, e))?;
+        let file = open_exclusive(path)?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
         let (tx, rx) = sync_channel::<Msg>(8);
@@ -143,6 +160,7 @@ impl Recorder {
             geometry: scene.geometry(),
             finished: false,
             snapshot_every,
+            work: 0,
             counts: RecordSummary {
                 path: path.to_path_buf(),
                 ..Default::default()
@@ -185,6 +203,16 @@ impl Recorder {
         std::mem::swap(&mut next, &mut self.batch);
         self.counts.collision_messages += 1;
         self.send(Msg::Collisions(next))
+    }
+
+    /// Send the collisions batched so far and end the chunk ([`FLUSH_WORK`]).
+    #[cold]
+    fn flush_chunk(&mut self) -> Flow {
+        self.work = 0;
+        if self.flush_batch() == Flow::Stop {
+            return Flow::Stop;
+        }
+        self.send(Msg::Flush)
     }
 
     fn close_cycle(&mut self, end_time: f64) -> Flow {
@@ -291,6 +319,10 @@ impl Sink for Recorder {
     fn collision(&mut self, c: &Collision) -> Flow {
         debug_assert_eq!(c.index, self.next_index);
         self.next_index += 1;
+        self.work += 1;
+        if self.work >= FLUSH_WORK && self.flush_chunk() == Flow::Stop {
+            return Flow::Stop;
+        }
         self.counts.collisions += 1;
         self.acc.add(c, &self.geometry);
         if self.mode != RecordMode::All {
@@ -321,6 +353,10 @@ impl Sink for Recorder {
         }
         self.acc.temperature_sum += s.kinetic_energy();
         self.acc.samples += 1;
+        self.work += s.state.len() as u64;
+        if self.work >= FLUSH_WORK && self.flush_chunk() == Flow::Stop {
+            return Flow::Stop;
+        }
         if !s.index.is_multiple_of(self.snapshot_every) {
             return Flow::Continue;
         }
@@ -472,6 +508,7 @@ fn writer_thread<W: Write + Seek>(
             continue; // drain, so the engine never blocks on a dead writer
         }
         let r = match msg {
+            Msg::Flush => w.writer.flush().map_err(mcap),
             Msg::Collisions(b) => {
                 let t = b.time.first().copied().unwrap_or(0.0);
                 schema::encode(&b)
@@ -503,6 +540,33 @@ fn writer_thread<W: Write + Seek>(
         bytes,
         ..Default::default()
     })
+}
+
+/// Open `path` for writing, as its only writer: the file is locked (an advisory lock, as
+/// `flock(2)` gives) before it is emptied, so a second run given the same `--out` fails with
+/// [`RecordError::Busy`] and leaves the first run's file whole. The lock ends with the file's
+/// last handle, when the recording is finished or the process ends.
+fn open_exclusive(path: &Path) -> Result<std::fs::File, RecordError> {
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(|e| RecordError::io(path, e))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(RecordError::Busy {
+                path: path.to_path_buf(),
+            })
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(RecordError::io(path, e)),
+    }
+    // Only a regular file is emptied: `--out /dev/null` (or /dev/full) is a device.
+    if file.metadata().is_ok_and(|m| m.is_file()) {
+        file.set_len(0).map_err(|e| RecordError::io(path, e))?;
+    }
+    Ok(file)
 }
 
 /// Where `vibrobox simulate` writes by default: `recordings/<kind>-N<count>-<hash>-seed<seed>.mcap`,

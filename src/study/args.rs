@@ -98,6 +98,48 @@ impl SceneInput {
         }
     }
 
+    /// The scene with the `--set`s and then the run's arguments applied, validated, and a note
+    /// for the user when the transient was shortened.
+    ///
+    /// A `--cycles` or `--time` shorter than the scene's transient (the built-in scene skips 10
+    /// cycles) would leave nothing to average. Unless `--skip-cycles` is also given, the
+    /// transient then becomes half the run, and the note says so: `simulate --cycles 10` runs
+    /// 10 cycles and averages the last 5. A scene file whose own run is shorter than its own
+    /// transient is still an error: it was written so.
+    pub fn load_run(&self, run: &RunInput) -> Result<(Scene, Option<String>), LoadError> {
+        let sets = run.sets();
+        // The override that halves the transient, and what the note says of it.
+        let halved = match (run.cycles, run.time) {
+            (Some(c), _) => Some((
+                format!("run.skip_cycles={}", c / 2.0),
+                format!("--cycles {c}: skipping {} cycles", c / 2.0),
+            )),
+            (None, Some(t)) => Some((
+                format!("run.skip_time={}", t / 2.0),
+                format!("--time {t}: skipping {} s", t / 2.0),
+            )),
+            (None, None) => None,
+        };
+        match (self.load(&sets), halved) {
+            (
+                Err(LoadError::Scene {
+                    source: SceneError::SkipTooLong { skip, .. },
+                    ..
+                }),
+                Some((set, what)),
+            ) if run.skip_cycles.is_none() => {
+                let mut sets = sets;
+                sets.push(set);
+                let scene = self.load(&sets)?;
+                let note = format!(
+                    "note: the scene's transient ({skip}) is not shorter than {what}, half the run (give --skip-cycles to choose)"
+                );
+                Ok((scene, Some(note)))
+            }
+            (r, _) => r.map(|s| (s, None)),
+        }
+    }
+
     /// The scene, with the `--set`s and then `extra` applied, validated.
     pub fn load(&self, extra: &[String]) -> Result<Scene, LoadError> {
         let text = self.text()?;

@@ -45,7 +45,41 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Version of `result.json`; a different version is not reused.
-pub const RESULT_FORMAT: u32 = 1;
+pub const RESULT_FORMAT: u32 = 2;
+
+/// How a `result.json` names its own checksum (format 2): the FNV-1a 64 of the file's text
+/// with this value empty, as `fnv1a64:` and 16 hex digits. A result whose text was changed
+/// (one digit of one number) no longer matches, and is run again on resume and refused by
+/// `--collect`.
+const SEAL_KEY: &str = "\"content_checksum\": \"";
+
+/// A result's text with its checksum's value emptied, and that value; `None` without one.
+fn unsealed(text: &str) -> Option<(String, &str)> {
+    let start = text.find(SEAL_KEY)? + SEAL_KEY.len();
+    let len = text[start..].find('"')?;
+    let blank = format!("{}{}", &text[..start], &text[start + len..]);
+    Some((blank, &text[start..start + len]))
+}
+
+fn checksum_of(blank: &str) -> String {
+    format!("fnv1a64:{:016x}", crate::hash::fnv1a(blank.as_bytes()))
+}
+
+/// A result's JSON text with its `content_checksum` filled in (whatever it held before).
+pub fn seal(text: &str) -> String {
+    match unsealed(text) {
+        Some((blank, _)) => {
+            let empty = format!("{SEAL_KEY}\"");
+            blank.replacen(&empty, &format!("{SEAL_KEY}{}\"", checksum_of(&blank)), 1)
+        }
+        None => text.to_string(),
+    }
+}
+
+/// True when a result's text matches the checksum it carries.
+pub fn sealed(text: &str) -> bool {
+    unsealed(text).is_some_and(|(blank, value)| value == checksum_of(&blank))
+}
 
 /// Errors of a sweep, each naming what is wrong.
 #[derive(Debug, thiserror::Error)]
@@ -402,6 +436,9 @@ pub struct PhaseData {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PointResult {
     pub format: u32,
+    /// Checksum of this file's own text (see `SEAL_KEY`); empty in memory.
+    #[serde(default)]
+    pub content_checksum: String,
     pub index: usize,
     pub name: String,
     /// Grid values, `[key, value]` in axis order (values as TOML text).
@@ -438,6 +475,9 @@ fn restitution_name(scene: &Scene) -> String {
 pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
     let dir = sweep.point_dir(p);
     let text = std::fs::read_to_string(dir.join("result.json")).ok()?;
+    if !sealed(&text) {
+        return None;
+    }
     let r: PointResult = serde_json::from_str(&text).ok()?;
     if r.format != RESULT_FORMAT || r.scene_hash != p.scene_hash || r.index != p.index {
         return None;
@@ -699,6 +739,7 @@ fn run_point(
     let (layers, gap) = scene_columns(&p.scene);
     let result = PointResult {
         format: RESULT_FORMAT,
+        content_checksum: String::new(),
         index: p.index,
         name: p.name.clone(),
         params: p
@@ -731,7 +772,7 @@ fn run_point(
         Ok(j) => j,
         Err(e) => return fail(PointError::Json(e)),
     };
-    if let Err(e) = write_atomic(&dir.join("result.json"), json.as_bytes()) {
+    if let Err(e) = write_atomic(&dir.join("result.json"), seal(&json).as_bytes()) {
         return fail(e.into());
     }
     Outcome::Ran(Box::new(result))

@@ -49,6 +49,26 @@ pub enum SceneError {
     Missing { field: String, why: String },
     #[error("`--set {0}`: expected key=value, e.g. --set drive.velocity=2.5")]
     BadSet(String),
+    /// The transient to skip is not shorter than the run (its own variant, so that a command
+    /// line that shortened the run can shorten the skip with it: [`crate::study::args`]).
+    #[error(
+        "scene field `{field}`: expected a transient shorter than the run ({run}), found {skip}"
+    )]
+    SkipTooLong {
+        field: String,
+        skip: String,
+        run: String,
+    },
+}
+
+/// A number as a user would write it: `0.015`, `1e-300`, `1e308` (not 300 zeros).
+pub fn num(v: Real) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 fn invalid(field: &str, expected: &str, found: impl std::fmt::Display) -> SceneError {
@@ -148,6 +168,30 @@ impl Scene {
             Walls::Periodic { height } => self.width * height,
         };
         self.count as Real * PI * self.diameter * self.diameter / 4.0 / area
+    }
+
+    /// Height the disks can move over: lid height plus amplitude, or the periodic height.
+    pub fn height_span(&self) -> Real {
+        match self.walls {
+            Walls::Vibrated { lid, drive } => lid + drive.amplitude,
+            Walls::Periodic { height } => height,
+        }
+    }
+
+    /// The speed scale of the run: the largest of the initial rms speed, the piston's top
+    /// speed and the free-fall speed over the box, √(2·g·H).
+    pub fn speed_scale(&self) -> Real {
+        let v = self.drive().map_or(0.0, |d| d.top_speed());
+        let g = (2.0 * self.gravity * self.height_span()).sqrt();
+        self.init_speed.max(v).max(g)
+    }
+
+    /// A rough count of the run's collisions, N·v·t/d (each disk crossing its diameter once
+    /// per collision at the speed scale): within a factor of a few of the measured count for
+    /// the paper's scene (2.5·10⁶ against 1.6·10⁶ for 100 cycles). Runs estimated above
+    /// 10¹³ are refused when the scene is validated.
+    pub fn collision_estimate(&self) -> Real {
+        self.count as Real * self.speed_scale() * self.duration / self.diameter
     }
 
     /// Number of layers n = N·d/L.

@@ -9,7 +9,7 @@ use super::file::{
     BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, Law, ParticlesFile, RestitutionFile,
     RunFile, SceneFile,
 };
-use super::{invalid, Guard, Placement, Scene, SceneError, Walls, MAX_AREA_FRACTION};
+use super::{invalid, num, Guard, Placement, Scene, SceneError, Walls, MAX_AREA_FRACTION};
 use crate::math::Real;
 use crate::model::drive::Drive;
 use crate::model::restitution::Restitution;
@@ -18,28 +18,61 @@ use std::f64::consts::PI;
 /// Most disks a scene may hold.
 const MAX_COUNT: u64 = 50_000_000;
 
+/// The range of magnitudes every positive value of a scene must lie in (SI units, or a count
+/// of cycles or layers). 10⁻⁴⁰ to 10⁴⁰ holds every physical system from atoms (argon:
+/// 6.6·10⁻²⁶ kg, 3.4·10⁻¹⁰ m) to planetary rings, and keeps every product and quotient of a few
+/// scene values (an energy N·m·v², a time d/v, a frequency V/4A) inside the range of f64
+/// (10⁻³⁰⁸ to 10³⁰⁸), so no derived quantity overflows to inf or underflows to 0.
+pub const MAGNITUDE: (Real, Real) = (1e-40, 1e40);
+
+/// Most state samples one run may take. Each sample synchronises every disk and adds its
+/// kinetic energy (and, when recording, writes a snapshot), so samples cost time whatever the
+/// collisions do; see [`MAX_DISK_SAMPLES`].
+pub const MAX_SAMPLES: Real = 1e9;
+
+/// Most samples × disks one run may take: the time budget of the sampling. One disk-sample
+/// costs about 5 ns (measured: 2·10⁵ samples of 500 disks in 0.47 s on the 2-core Xeon of
+/// `docs/performance/`), so this bound is about eight minutes of sampling alone; the paper's
+/// longest run (6400 cycles, 20 samples a cycle, N = 1200) is 1.5·10⁸.
+pub const MAX_DISK_SAMPLES: Real = 1e11;
+
+/// Most samples one drive cycle may take (a sample interval at least period / 10⁶).
+pub const MAX_SAMPLES_PER_CYCLE: Real = 1e6;
+
+/// Most collisions a run may be estimated to take, N·v·t/d (each disk crossing its diameter
+/// once per collision, at the larger of the initial and the piston's speed): about 40 days at
+/// 3·10⁶ collisions a second. The estimate is within a factor of a few of the measured count
+/// for the paper's scene (2.5·10⁶ against 1.6·10⁶ for 100 cycles) and below it in dense
+/// clusters; it exists to refuse scenes that would never end (`init_speed = 1e40`), not to
+/// bound real runs, of which the paper's longest is 6·10⁸ by this estimate.
+pub const MAX_COLLISIONS_ESTIMATE: Real = 1e13;
+
+fn in_range(v: Real) -> bool {
+    v.is_finite() && v >= MAGNITUDE.0 && v <= MAGNITUDE.1
+}
+
 fn positive(field: &str, v: Real) -> Result<Real, SceneError> {
-    if v.is_finite() && v > 0.0 {
+    if in_range(v) {
         Ok(v)
     } else {
-        Err(invalid(field, "a finite number > 0", v))
+        Err(invalid(field, "a number in [1e-40, 1e40]", num(v)))
     }
 }
 
 fn non_negative(field: &str, v: Real) -> Result<Real, SceneError> {
-    if v.is_finite() && v >= 0.0 {
+    if v == 0.0 || in_range(v) {
         Ok(v)
     } else {
-        Err(invalid(field, "a finite number ≥ 0", v))
+        Err(invalid(field, "0 or a number in [1e-40, 1e40]", num(v)))
     }
 }
 
-/// A number in (0, 1] (a restitution coefficient).
+/// A number in [10⁻⁴⁰, 1] (a restitution coefficient).
 fn coefficient(field: &str, v: Real) -> Result<Real, SceneError> {
-    if v > 0.0 && v <= 1.0 {
+    if v >= MAGNITUDE.0 && v <= 1.0 {
         Ok(v)
     } else {
-        Err(invalid(field, "a number in (0, 1]", v))
+        Err(invalid(field, "a number in [1e-40, 1]", num(v)))
     }
 }
 
@@ -57,7 +90,7 @@ fn one_of<T>(a: (&str, Option<T>), b: (&str, Option<T>), why: &str) -> Result<()
 /// Keys that must be absent (`expected` says why), each named with the value found.
 fn absent(keys: &[(&str, Option<Real>)], expected: &str) -> Result<(), SceneError> {
     match keys.iter().find_map(|(f, v)| v.map(|v| (f, v))) {
-        Some((f, v)) => Err(invalid(f, expected, v)),
+        Some((f, v)) => Err(invalid(f, expected, num(v))),
         None => Ok(()),
     }
 }
@@ -72,8 +105,8 @@ impl SceneFile {
         if width < 3.0 * diameter * (1.0 + 1e-6) {
             return Err(invalid(
                 "box.width",
-                &format!("at least 3 diameters ({} m)", 3.0 * diameter),
-                width,
+                &format!("at least 3 diameters ({} m)", num(3.0 * diameter)),
+                num(width),
             ));
         }
         let restitution = self.restitution.validate()?;
@@ -113,8 +146,61 @@ impl SceneFile {
                 format!("{count} disks covering {phi:.3}"),
             ));
         }
+        self.run.check_samples(&scene)?;
+        check_collisions(&scene, self)?;
         Ok(scene)
     }
+}
+
+/// Refuse a run estimated at more than [`MAX_COLLISIONS_ESTIMATE`] collisions
+/// ([`Scene::collision_estimate`]), naming the scene value furthest from the paper's (the one
+/// that made the estimate large).
+fn check_collisions(scene: &Scene, file: &SceneFile) -> Result<(), SceneError> {
+    let estimate = scene.collision_estimate();
+    if estimate <= MAX_COLLISIONS_ESTIMATE {
+        return Ok(());
+    }
+    let (v, period) = scene
+        .drive()
+        .map_or((0.0, 1.0), |d| (d.top_speed(), d.period()));
+    // The drive key that set a long period: the frequency, or the amplitude or speed (4A/V).
+    let period_key = match (file.drive.frequency, scene.drive()) {
+        (Some(_), _) => "drive.frequency",
+        (None, Some(d)) if d.amplitude / 0.025 > 2.0 / v => "drive.amplitude",
+        _ => "drive.velocity",
+    };
+    let g_speed = (2.0 * scene.gravity * scene.height_span()).sqrt();
+    // Each factor against the paper's scene (N = 500, init_speed 1 m/s, V = 2 m/s, 100
+    // cycles of 0.05 s, d = 2 mm).
+    let mut factors = vec![
+        ("particles.init_speed", scene.init_speed / 1.0),
+        ("drive.velocity", v / 2.0),
+        ("gravity.g", g_speed / 2.0),
+        ("particles.diameter", 0.002 / scene.diameter),
+        ("particles.count", scene.count as Real / 500.0),
+    ];
+    match scene.drive() {
+        Some(_) if file.run.time.is_none() => {
+            factors.push(("run.cycles", scene.duration / period / 100.0));
+            factors.push((period_key, period / 0.05));
+        }
+        _ => factors.push(("run.time", scene.duration / 5.0)),
+    }
+    let (field, _) = factors
+        .iter()
+        .fold(factors[0], |a, &b| if b.1 > a.1 { b } else { a });
+    Err(invalid(
+        field,
+        "a run of at most 1e13 collisions by the estimate N·v·t/d (about 40 days of computing)",
+        format!(
+            "a run of about {:.1e} collisions (N = {}, v = {} m/s, t = {} s, d = {} m)",
+            estimate,
+            scene.count,
+            num(scene.speed_scale()),
+            num(scene.duration),
+            num(scene.diameter)
+        ),
+    ))
 }
 
 /// `[particles]`, validated except for the count, which needs the box's width.
@@ -181,7 +267,12 @@ impl Particles {
                 return Err(invalid(
                     "particles.layers",
                     &format!("a value giving 1..={MAX_COUNT} disks (N = n·L/d)"),
-                    n,
+                    format!(
+                        "{}, which gives N = {c:.3e} with box.width L = {} m and particles.diameter d = {} m",
+                        num(n),
+                        num(width),
+                        num(self.diameter)
+                    ),
                 ));
             }
             Ok(c as usize)
@@ -238,11 +329,11 @@ impl BoxFile {
         )?;
         let lid = match self.lid_height {
             Some(h) => {
-                if !(h.is_finite() && h > h0 && h >= p.diameter) {
+                if !(in_range(h) && h > h0 && h >= p.diameter) {
                     return Err(invalid(
                         "box.lid_height",
                         &format!("h > h0 = n·d = {h0:.6} m and h ≥ d"),
-                        h,
+                        num(h),
                     ));
                 }
                 h
@@ -265,16 +356,24 @@ impl BoxFile {
             return Err(invalid(
                 "gravity.g",
                 "0 in a periodic box (gravity needs walls)",
-                gravity,
+                num(gravity),
             ));
         }
         let (width, height, count) = self.periodic_size(p)?;
         let margin = 3.0 * p.diameter * (1.0 + 1e-6);
         if width < margin || height < margin {
+            // Name the short side (derived from box.area_fraction when not given).
+            let field = match (self.width, self.height) {
+                (Some(_), Some(_)) if width < margin => "box.width",
+                (Some(_), Some(_)) => "box.height",
+                (Some(_), None) => "box.width",
+                (None, Some(_)) => "box.height",
+                (None, None) => "box.area_fraction",
+            };
             return Err(invalid(
-                "box.width",
+                field,
                 "a periodic box at least 3 diameters wide and high",
-                format!("{width} × {height} m"),
+                format!("{} × {} m", num(width), num(height)),
             ));
         }
         Ok((width, count, Walls::Periodic { height }))
@@ -335,13 +434,13 @@ impl BoxFile {
 }
 
 fn area_fraction(phi: Real) -> Result<Real, SceneError> {
-    if phi.is_finite() && phi > 0.0 && phi <= MAX_AREA_FRACTION {
+    if phi >= MAGNITUDE.0 && phi <= MAX_AREA_FRACTION {
         Ok(phi)
     } else {
         Err(invalid(
             "box.area_fraction",
-            &format!("a number in (0, {MAX_AREA_FRACTION}]"),
-            phi,
+            &format!("a number in [1e-40, {MAX_AREA_FRACTION}]"),
+            num(phi),
         ))
     }
 }
@@ -473,24 +572,80 @@ impl RunFile {
             Some(d) => self.vibrated(d.period())?,
             None => self.periodic(unit)?,
         };
+        if !(run.duration.is_finite() && run.skip.is_finite()) {
+            let field = match (drive, self.time.is_some()) {
+                (Some(_), false) => "run.cycles",
+                _ => "run.time",
+            };
+            return Err(invalid(field, "a run of finite length", "an infinite one"));
+        }
         if run.skip >= run.duration {
+            let run_key = if self.time.is_some() {
+                "run.time"
+            } else {
+                "run.cycles"
+            };
             return Err(match drive {
-                Some(d) => invalid(
-                    "run.skip_cycles",
-                    &format!(
-                        "fewer skipped cycles than run cycles ({:.6})",
-                        run.duration * d.frequency
-                    ),
-                    format!("{:.6}", run.skip * d.frequency),
-                ),
-                None => invalid(
-                    "run.skip_time",
-                    &format!("less than run.time ({} s)", run.duration),
-                    format!("{} s", run.skip),
-                ),
+                Some(d) => SceneError::SkipTooLong {
+                    field: if self.skip_time.is_some() {
+                        "run.skip_time"
+                    } else {
+                        "run.skip_cycles"
+                    }
+                    .into(),
+                    skip: format!("{} cycles", num(run.skip * d.frequency)),
+                    run: format!("{run_key}: {} cycles", num(run.duration * d.frequency)),
+                },
+                None => SceneError::SkipTooLong {
+                    field: "run.skip_time".into(),
+                    skip: format!("{} s", num(run.skip)),
+                    run: format!("run.time: {} s", num(run.duration)),
+                },
             });
         }
         Ok(run)
+    }
+
+    /// The sampling's budget ([`MAX_SAMPLES_PER_CYCLE`], [`MAX_SAMPLES`],
+    /// [`MAX_DISK_SAMPLES`]), checked before the run starts, so that a scene asking for
+    /// 10⁹ samples a cycle is refused instead of running for days.
+    fn check_samples(&self, scene: &Scene) -> Result<(), SceneError> {
+        let rate_field = if self.sample_interval.is_some() {
+            "run.sample_interval"
+        } else {
+            "run.samples_per_cycle"
+        };
+        let samples = scene.duration / scene.sample_interval;
+        if let Some(d) = scene.drive() {
+            let per_cycle = d.period() / scene.sample_interval;
+            if per_cycle > MAX_SAMPLES_PER_CYCLE * (1.0 + 1e-9) {
+                return Err(invalid(
+                    rate_field,
+                    "at most 1e6 samples a drive cycle",
+                    format!("{} samples a cycle", num(per_cycle)),
+                ));
+            }
+        }
+        let disk_samples = samples * scene.count as Real;
+        if samples > MAX_SAMPLES || disk_samples > MAX_DISK_SAMPLES {
+            let field = match scene.drive() {
+                Some(_) if self.time.is_some() => "run.time",
+                Some(_) => "run.cycles",
+                None if self.sample_interval.is_some() => "run.sample_interval",
+                None => "run.time",
+            };
+            return Err(invalid(
+                field,
+                "a run of at most 1e9 samples and 1e11 samples × disks (the sampling's time budget; lower the run's length or its sampling rate)",
+                format!(
+                    "{} samples of {} disks ({} sample-disks)",
+                    num(samples),
+                    scene.count,
+                    num(disk_samples)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Times given in s or in drive cycles of `period`.
@@ -560,8 +715,13 @@ impl RunFile {
             "run.skip_time",
             self.skip_time.unwrap_or(PERIODIC_SKIP_TIME),
         )?;
+        // By default the interval follows the run's length, which is then what is named.
         let sample_interval = positive(
-            "run.sample_interval",
+            if self.sample_interval.is_some() {
+                "run.sample_interval"
+            } else {
+                "run.time"
+            },
             self.sample_interval.unwrap_or(duration / PERIODIC_SAMPLES),
         )?;
         Ok(Run {
