@@ -69,26 +69,36 @@ pub fn first_contact(c0: Real, c1: Real, c2: Real) -> Option<Real> {
     }
 }
 
-/// Minimum-image convention on a periodic axis of length `l` (`half = l/2`).
+/// The multiple of `l` to subtract from `d` to bring it nearest to zero on a periodic axis
+/// of length `l`: 0 or ±l in one comparison for the differences that occur between neighbours,
+/// a rounding for the rest (flights that crossed the box several times).
 #[inline(always)]
-pub fn min_image(d: Real, l: Real, half: Real) -> Real {
+pub fn image_shift(d: Real, l: Real) -> Real {
+    let half = 0.5 * l;
     if d > half {
-        let d = d - l;
-        if d > half {
-            d - l * (d / l).round()
+        if d - l > half {
+            l * (d / l).round()
         } else {
-            d
+            l
         }
     } else if d < -half {
-        let d = d + l;
-        if d < -half {
-            d - l * (d / l).round()
+        if d + l < -half {
+            l * (d / l).round()
         } else {
-            d
+            -l
         }
     } else {
-        d
+        0.0
     }
+}
+
+/// Minimum-image convention on a periodic axis of length `l` (`half = l/2`): `d` less its
+/// [`image_shift`], the one definition of the wrap (the engine's predictions subtract the same
+/// shift).
+#[inline(always)]
+pub fn min_image(d: Real, l: Real, half: Real) -> Real {
+    debug_assert_eq!(half, 0.5 * l);
+    d - image_shift(d, l)
 }
 
 /// Wrap a coordinate into `[0, l)`. Exact (fmod), so a replay that applies the same wrap at the

@@ -10,7 +10,7 @@
 //! `b = dx·v_x + dy·v_y`, and a pair with `b = ±0` is rejected either way (`!(b < 0)`), while
 //! `dx²`, `dy²` and every later quantity ignore the sign.
 
-use super::nearest_shift;
+use crate::math::image_shift;
 use crate::math::Real;
 use crate::model::state::Disk;
 
@@ -22,7 +22,7 @@ pub(super) struct Lean {
     pub w: Real,
     /// Height of a periodic-in-y box (unused without periodic y).
     pub h: Real,
-    /// `0.5·w` and `0.5·h`, as `nearest_shift` computes them.
+    /// `0.5·w` and `0.5·h`, as `image_shift` computes them.
     pub hw: Real,
     pub hh: Real,
 }
@@ -65,7 +65,7 @@ impl Lean {
         let ry = (di.pos.y + di.vel.y * dti) - (dj.pos.y + dj.vel.y * dtj);
         let s = self.now - t0;
         let ex = rx + vx * s;
-        // `nearest_shift` is 0 exactly when neither `ex > half` nor `ex < −half`.
+        // `image_shift` is 0 exactly when neither `ex > half` nor `ex < −half`.
         let shifted_x = ex > self.hw || ex < -self.hw;
         let shifted_y = PY && {
             let ey = ry + vy * s;
@@ -116,9 +116,9 @@ impl Lean {
         vy: Real,
     ) -> Real {
         let s = self.now - t0;
-        let dx = rx - nearest_shift(rx + vx * s, self.w);
+        let dx = rx - image_shift(rx + vx * s, self.w);
         let dy = if PY {
-            ry - nearest_shift(ry + vy * s, self.h)
+            ry - image_shift(ry + vy * s, self.h)
         } else {
             ry - 0.0
         };

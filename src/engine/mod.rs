@@ -39,8 +39,15 @@
 pub mod cells;
 pub mod huge;
 pub mod init;
+mod layout;
 mod lean;
+mod pipeline;
+mod predict;
 pub mod queue;
+
+use layout::*;
+use pipeline::*;
+pub use predict::{pair_contact, predict_disk_disk, predict_disk_lid, predict_disk_piston, Images};
 
 use crate::math::{first_contact, Real, Vec2};
 use crate::model::drive::Drive;
@@ -131,21 +138,45 @@ impl EngineStats {
 }
 
 // Pending event kinds.
-const K_NONE: u8 = 0;
-const K_DISK: u8 = 1;
-const K_XP: u8 = 2;
-const K_XM: u8 = 3;
-const K_YP: u8 = 4;
-const K_YM: u8 = 5;
-const K_LID: u8 = 6;
-const K_PISTON: u8 = 7;
-const K_RECHECK: u8 = 8;
+/// What a disk's pending event is (one byte in [`Hot`]; [`Pending`] for a kept candidate).
+#[repr(u8)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// Nothing scheduled (an empty candidate, or no crossing: a disk at rest in y and x).
+    None,
+    /// A collision with the candidate partner.
+    Disk,
+    /// A cell crossing: to +x, −x, +y, −y.
+    Xp,
+    Xm,
+    Yp,
+    Ym,
+    /// A collision with the lid, or with the piston.
+    Lid,
+    Piston,
+    /// A piston prediction that stopped after `PISTON_PIECES` pieces: predict again then.
+    Recheck,
+}
+
+impl Kind {
+    /// The cell step of a crossing, (Δcx, Δcy); none for the other kinds.
+    #[inline(always)]
+    fn step(self) -> (i32, i32) {
+        match self {
+            Kind::Xp => (1, 0),
+            Kind::Xm => (-1, 0),
+            Kind::Yp => (0, 1),
+            Kind::Ym => (0, -1),
+            Kind::None | Kind::Disk | Kind::Lid | Kind::Piston | Kind::Recheck => (0, 0),
+        }
+    }
+}
 
 /// A kept collision candidate (24 bytes).
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     t: Real,
-    kind: u8,
+    kind: Kind,
     partner: u32,
     pcount: u32,
 }
@@ -158,7 +189,7 @@ impl Pending {
         if bt < self.t {
             Pending {
                 t: bt,
-                kind: K_DISK,
+                kind: Kind::Disk,
                 partner: bj,
                 pcount: 0,
             }
@@ -170,7 +201,7 @@ impl Pending {
 
 const NO_EVENT: Pending = Pending {
     t: Real::INFINITY,
-    kind: K_NONE,
+    kind: Kind::None,
     partner: 0,
     pcount: 0,
 };
@@ -187,8 +218,8 @@ struct Hot {
     counter: u32,
     cx: i32,
     cy: i32,
-    cand_kind: u8,
-    pending: u8,
+    cand_kind: Kind,
+    pending: Kind,
     /// A sample advanced the public state (`state.disks[ext]`) since this disk's flight
     /// origin, so the two differ in the last bits and the public one is the disk's state.
     /// Otherwise the origin, in internal order beside the other records, is the disk's state
@@ -207,7 +238,7 @@ impl Default for Hot {
             cx: 0,
             cy: 0,
             cand_kind: NO_EVENT.kind,
-            pending: K_NONE,
+            pending: Kind::None,
             synced: false,
         }
     }
@@ -232,11 +263,6 @@ impl Hot {
         self.cand_pcount = p.pcount;
     }
 }
-
-/// Renumbering in cell order pays from this many disks on (below, everything is in cache).
-const RENUMBER_MIN: usize = 1;
-/// Processed events per disk between renumberings: disks drift a few cells in that time.
-const RENUMBER_EVENTS_PER_DISK: u64 = 50;
 
 /// `if c { a } else { b }` without a branch: on SSE2 the compiler makes a select of floats a
 /// branch (even a select of their bits), which loses on coin flips; SSE2 bit masks do not.
@@ -286,55 +312,11 @@ fn later(t: Real, now: Real) -> Real {
     }
 }
 
-/// [`pick`] for small integers (a conditional move).
+/// [`pick`] for event kinds (a conditional move).
 #[inline(always)]
-fn pick_u8(c: bool, a: u8, b: u8) -> u8 {
+fn pick_kind(c: bool, a: Kind, b: Kind) -> Kind {
     std::hint::select_unpredictable(c, a, b)
 }
-
-/// Prefetching pays from this many disks on: measured on these machines (2 MiB of L2 a core),
-/// +25–38% at N = 65536 and 262144 with the huge pages, within noise (±5%) at N = 16384, where
-/// the arrays (2.9 MB) are mostly in cache and the hints only cost instructions.
-const PREFETCH_MIN_DISKS: usize = 24_000;
-/// Heap positions whose disks' own records are prefetched (positions 1..7: three heap levels,
-/// the next few events), and those whose cells and partner are prefetched too (1..3: the next
-/// event is one of them unless the events just scheduled come first).
-const PREFETCH_NEAR: usize = 7;
-const PREFETCH_NEXT: usize = 3;
-/// From this many disks on, a collision writes only the flight origin and the public state
-/// catches up at samples and at the end of a run ([`Engine::publish`]): at N = 262144 the
-/// public state's write was 3 of the 42 cache lines a collision fetched from beyond L2, and
-/// leaving it out ran +9% (best of 6 interleaved runs; +5% at 10⁶); at N = 16384, where the
-/// arrays (2.9 MB) just outgrow a core's 2 MiB of L2, 6.1 against 1.2 lines a collision from
-/// beyond L2 (callgrind) and +6–8% (best, upper quartile and median of two sets of 12
-/// interleaved runs). Below, everything sits in L2 and the write costs little, while the
-/// catching up is an extra gather at every sample: the paper's scene (500 disks, a sample
-/// every ~200 collisions) ran 3–5% slower with it.
-const LAZY_PUBLIC_MIN_DISKS: usize = 8_000;
-
-/// Ask for the cache line holding `p` (a hint: any address is allowed, none is read).
-#[inline(always)]
-fn prefetch_line(p: *const u8) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        // SAFETY: a prefetch never faults and changes no value, whatever the address.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p as *const i8) }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
-
-/// [`prefetch_line`] for both lines a record may straddle (its first and its last byte): a
-/// 40-byte flight starting in the last 24 bytes of a line ends in the next one.
-#[inline(always)]
-fn prefetch_record<T>(p: *const T) {
-    prefetch_line(p as *const u8);
-    prefetch_line((p as *const u8).wrapping_add(std::mem::size_of::<T>() - 1));
-}
-
-/// Piston pieces a prediction scans before it schedules a re-check instead.
-const PISTON_PIECES: usize = 6;
 
 /// The engine.
 pub struct Engine {
@@ -534,53 +516,6 @@ impl Engine {
         e
     }
 
-    /// The small-N hint: the records (`hot`, `ext`, calendar record) of the disks at heap
-    /// positions 1 and 2, one of which is usually the next event, and for the earlier of the
-    /// two, if it holds a collision, its partner's record and flight origin (its own record was
-    /// hinted an event ago). Below [`PREFETCH_MIN_DISKS`] everything is in L2 but not in L1, and an event
-    /// starts with a chain of dependent loads (its record, its partner's, their flights);
-    /// this takes the first links off the chain, where the full pipeline's extra work does
-    /// not pay. Measured in interleaved runs (best and upper quartile of 12 at N = 4096, of 8
-    /// at 16384): the records alone +0.5–1% and +2–4%; the partner's on top, +1–2.5% and
-    /// +1–3%; the calendar records on top, neutral (upper quartile and median +0.5–1%).
-    /// Hinting the partner's `ext` instead of its origin, all three disks' origins, or the
-    /// kept candidate's partner before a crossing measured slower.
-    #[inline(always)]
-    fn prefetch_next_records(&self) {
-        for p in self.queue.upcoming(3) {
-            let p = p as usize;
-            prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
-            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
-            prefetch_line(self.queue.record_ptr(p as u32));
-        }
-        if let Some(p) = self.queue.next_after_top() {
-            let h = self.hot[p as usize];
-            if h.pending == K_DISK {
-                let j = h.cand_partner as usize;
-                prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
-                prefetch_record(self.origin.as_ptr().wrapping_add(j));
-            }
-        }
-    }
-
-    /// Renumber the disks in cell order every `events` processed events (`None`: never). Only
-    /// the work changes, never an event (the default is a period of
-    /// `RENUMBER_EVENTS_PER_DISK` events per disk; tests use short ones).
-    pub fn set_renumber_period(&mut self, events: Option<u64>) {
-        if self.search != NeighbourSearch::Cells {
-            return;
-        }
-        self.renumber_period = events.unwrap_or(u64::MAX).max(1);
-        self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
-    }
-
-    /// Switch the prefetching pipeline for upcoming events' data on or off (on by default from
-    /// `PREFETCH_MIN_DISKS` disks; benchmarks switch it to measure it; off, only the next
-    /// records are hinted, `Engine::prefetch_next_records`). Changes no event.
-    pub fn set_prefetch(&mut self, on: bool) {
-        self.prefetch = on && self.search == NeighbourSearch::Cells;
-    }
-
     /// The scene this engine runs.
     pub fn scene(&self) -> &Scene {
         &self.scene
@@ -626,36 +561,6 @@ impl Engine {
         k as Real * self.scene.sample_interval
     }
 
-    /// Bring every disk to time `t` (the canonical update), so the stored state is
-    /// synchronised. Flight origins, and so every prediction and cell coordinate, stay as they
-    /// are.
-    fn synchronise(&mut self, t: Real) {
-        self.publish();
-        for i in 0..self.state.len() {
-            self.state.advance(i, t);
-        }
-        for h in &mut self.hot {
-            h.synced = true;
-        }
-    }
-
-    /// Copy into the public state every flight that began since the disk was last
-    /// synchronised, moving no disk. With `lazy_public` (large N) only the flight origin
-    /// (internal order) is written at a collision: writing the public state too (external
-    /// order, another random cache line) was 3 of the 42 cache lines a collision fetched from
-    /// beyond L2 at N = 262144 (callgrind's cache simulation). Runs and samples end with this,
-    /// so [`Engine::state`] and every [`Sample`] are exact. Without it there is nothing to do.
-    fn publish(&mut self) {
-        if !self.lazy_public {
-            return;
-        }
-        for i in 0..self.hot.len() {
-            if !self.hot[i].synced {
-                self.state.disks[self.ext[i] as usize] = self.origin[i];
-            }
-        }
-    }
-
     fn sample_view(&self, k: u64, t: Real) -> Sample<'_> {
         Sample {
             index: k,
@@ -664,158 +569,6 @@ impl Engine {
             piston: self.drive.map(|d| d.state(t)),
             phase: self.drive.map(|d| d.phase(t)),
         }
-    }
-
-    /// Run until simulated time `until`, feeding `sink`. Samples fall at k·Δt for every k with
-    /// k·Δt ≤ `until`; at each one every disk is synchronised first. However the run ends
-    /// (completed, stopped by the sink, or an error), [`Engine::state`] then holds every
-    /// disk's current flight.
-    pub fn run<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
-        let end = self.run_events(until, sink);
-        self.publish();
-        end
-    }
-
-    fn run_events<S: Sink>(&mut self, until: Real, sink: &mut S) -> Result<RunEnd, EngineError> {
-        let dt = self.scene.sample_interval;
-        let last_k = (until / dt * (1.0 + 1e-12)).floor() as u64;
-        // The next sample's time, kept between events (not recomputed from its index).
-        let sample_after = |e: &Engine| {
-            if e.next_sample <= last_k {
-                e.sample_time(e.next_sample)
-            } else {
-                Real::INFINITY
-            }
-        };
-        let mut t_sample = sample_after(self);
-        loop {
-            if self.stats.popped >= self.next_renumber {
-                self.renumber();
-            }
-            let (i, t_ev) = self.queue.peek();
-            if t_sample <= t_ev && t_sample.is_finite() {
-                let k = self.next_sample;
-                self.next_sample += 1;
-                self.now = t_sample.max(self.now);
-                self.synchronise(self.now);
-                t_sample = sample_after(self);
-                if sink.sample(&self.sample_view(k, self.now)) == Flow::Stop {
-                    return Ok(RunEnd::Stopped);
-                }
-                continue;
-            }
-            if t_ev > until {
-                self.now = self.now.max(until);
-                return Ok(RunEnd::Completed);
-            }
-            self.now = t_ev;
-            // Collapse detection: simulated time must advance by `stall_progress` within
-            // `stall_window` events; an inelastic collapse piles up collisions at one instant.
-            self.stall_events += 1;
-            if t_ev - self.stall_anchor > self.stall_progress {
-                self.stall_anchor = t_ev;
-                self.stall_events = 0;
-            } else if self.stall_events > self.stall_window {
-                return Err(EngineError::Stalled {
-                    time: t_ev,
-                    events: self.stall_events,
-                    progress: self.stall_progress,
-                    guard: self.contact_time,
-                });
-            }
-            self.queue.popped();
-            if self.prefetch {
-                self.queue.look_ahead();
-                self.prefetch_upcoming();
-            } else {
-                self.prefetch_next_records();
-            }
-            if self.process(i as usize, t_ev, sink)? == Flow::Stop {
-                return Ok(RunEnd::Stopped);
-            }
-        }
-    }
-
-    /// Software pipelining for large N. Events come in time order, which is random in space, so
-    /// at large N nearly everything an event reads is a cache miss, and the misses form chains
-    /// (a disk's record gives its cell, the cell its members, a member its flight) that the
-    /// processor cannot overlap on its own. The calendar's current-bucket heap says which
-    /// disks come next: their records are requested a few events ahead, and for the next one
-    /// or two, whose records have arrived by then, the cells of their block and their
-    /// candidate partner. When an event is processed its data is mostly in cache, and the
-    /// misses that remain overlap. Only hints: no value and no order depends on them.
-    #[inline(always)]
-    fn prefetch_upcoming(&self) {
-        for p in self.queue.upcoming(PREFETCH_NEAR) {
-            let p = p as usize;
-            prefetch_line(self.hot.as_ptr().wrapping_add(p) as *const u8);
-            prefetch_record(self.origin.as_ptr().wrapping_add(p));
-            prefetch_line(self.ext.as_ptr().wrapping_add(p) as *const u8);
-            prefetch_line(self.queue.record_ptr(p as u32));
-        }
-        for p in self.queue.upcoming(PREFETCH_NEXT) {
-            let p = p as usize;
-            let h = self.hot[p];
-            // The block's three rows, from the cell left of centre (no wrap at the row ends
-            // and none below the first row or above the last: a hint may miss).
-            let (nx, ny) = (self.cells.nx, self.cells.ny);
-            let y = if self.cells.periodic_y {
-                wrap_cell(h.cy, ny)
-            } else {
-                h.cy.clamp(0, ny - 1)
-            };
-            let c = (y * nx + wrap_cell(h.cx, nx)) as isize;
-            for row in [c - nx as isize, c, c + nx as isize] {
-                let (count, members) = self.cells.cell_ptrs(row - 1);
-                prefetch_line(count);
-                prefetch_line(members);
-                prefetch_line(members.wrapping_add(47));
-            }
-            if h.synced {
-                let ext = self.ext[p] as usize;
-                prefetch_line(self.state.disks.as_ptr().wrapping_add(ext) as *const u8);
-            }
-            if h.pending == K_DISK {
-                let j = h.cand_partner as usize;
-                prefetch_line(self.hot.as_ptr().wrapping_add(j) as *const u8);
-                prefetch_record(self.origin.as_ptr().wrapping_add(j));
-                prefetch_line(self.ext.as_ptr().wrapping_add(j) as *const u8);
-            }
-        }
-    }
-
-    /// Renumber the disks in cell order (cells by index, members by slot), so a prediction's
-    /// partners, which sit in three runs of adjacent cells, are close in memory. Only internal
-    /// numbers change: every array indexed by them is permuted, each cell keeps its members in
-    /// the same slots (scans visit the same disks in the same order), the queue breaks ties by
-    /// external id, and everything reported or stored in `state` uses external ids. So the
-    /// event stream is the same bit for bit, with or without renumbering.
-    fn renumber(&mut self) {
-        self.next_renumber = self.stats.popped.saturating_add(self.renumber_period);
-        let order = self.cells.order();
-        let n = order.len();
-        debug_assert_eq!(n, self.hot.len());
-        let mut new_of_old = vec![0u32; n];
-        for (new, &old) in order.iter().enumerate() {
-            new_of_old[old as usize] = new as u32;
-        }
-        let origin: Vec<Disk> = order.iter().map(|&o| self.origin[o as usize]).collect();
-        let ext: Vec<u32> = order.iter().map(|&o| self.ext[o as usize]).collect();
-        let hot: Vec<Hot> = order
-            .iter()
-            .map(|&o| {
-                let mut h = self.hot[o as usize];
-                if h.cand_kind == K_DISK {
-                    h.cand_partner = new_of_old[h.cand_partner as usize];
-                }
-                h
-            })
-            .collect();
-        self.origin[..n].copy_from_slice(&origin);
-        self.ext.copy_from_slice(&ext);
-        self.hot.copy_from_slice(&hot);
-        self.cells.renumber(&new_of_old);
-        self.queue.renumber(&new_of_old, self.now);
     }
 
     /// Synchronise at the current time and hand the final state to `sink.end`; returns what
@@ -828,420 +581,13 @@ impl Engine {
     }
 
     // -----------------------------------------------------------------------------------------
-    // Prediction.
-
-    /// Earliest collision of disk `i` with a disk in cell `c` that beats `best`.
-    #[inline(always)]
-    fn scan_cell(&self, i: usize, di: &Disk, c: u32, best: &mut Pending) {
-        let now = self.now;
-        let geometry = &self.state.geometry;
-        let images = self.images;
-        for &j in self.cells.members(c) {
-            let j = j as usize;
-            if j == i {
-                continue;
-            }
-            if let Some(t) = pair_contact(geometry, images, di, &self.origin[j], self.sigma2, now) {
-                if t < best.t {
-                    *best = Pending {
-                        t,
-                        kind: K_DISK,
-                        partner: j as u32,
-                        pcount: 0,
-                    };
-                }
-            }
-        }
-    }
-
-    /// Column indices around `cx` (periodic) and row indices around `cy` (periodic, or cut at
-    /// the walls: `-1` marks a row outside the grid).
-    #[inline(always)]
-    fn block(&self, cx: i32, cy: i32) -> ([i32; 3], [i32; 3]) {
-        let (nx, ny) = (self.cells.nx, self.cells.ny);
-        let x = wrap_cell(cx, nx);
-        let xs = [
-            if x == 0 { nx - 1 } else { x - 1 },
-            x,
-            if x + 1 == nx { 0 } else { x + 1 },
-        ];
-        let ys = if self.cells.periodic_y {
-            let y = wrap_cell(cy, ny);
-            [
-                if y == 0 { ny - 1 } else { y - 1 },
-                y,
-                if y + 1 == ny { 0 } else { y + 1 },
-            ]
-        } else {
-            [
-                if cy >= 1 { cy - 1 } else { -1 },
-                cy,
-                if cy + 1 < ny { cy + 1 } else { -1 },
-            ]
-        };
-        (xs, ys)
-    }
-
-    /// The 9 cells of the block around (cx, cy) in scan order (rows, then columns), rows
-    /// outside a walled grid replaced by the empty cell. Only for grids ≥ 3 cells a side
-    /// (the lean path: ≥ 5), where the 9 are distinct.
-    #[inline(always)]
-    fn block_cells(&self, cx: i32, cy: i32) -> [u32; 9] {
-        let (nx, ny) = (self.cells.nx, self.cells.ny);
-        if cx >= 1 && cx + 1 < nx && cy >= 1 && cy + 1 < ny {
-            // Away from every edge (most disks): no wrap, no cut.
-            let c = (cy * nx + cx) as u32;
-            let (s, n) = (c - nx as u32, c + nx as u32);
-            return [s - 1, s, s + 1, c - 1, c, c + 1, n - 1, n, n + 1];
-        }
-        let (xs, ys) = self.block(cx, cy);
-        let nx = self.cells.nx;
-        let empty = self.cells.empty();
-        let mut out = [empty; 9];
-        for (r, &y) in ys.iter().enumerate() {
-            if y >= 0 {
-                for (k, &x) in xs.iter().enumerate() {
-                    out[3 * r + k] = (y * nx + x) as u32;
-                }
-            }
-        }
-        out
-    }
-
-    /// The invariants of a lean pair check now.
-    #[inline(always)]
-    fn lean_params(&self) -> lean::Lean {
-        let w = self.state.geometry.width;
-        let h = self.state.geometry.periodic_height.unwrap_or(0.0);
-        lean::Lean {
-            now: self.now,
-            sigma2: self.sigma2,
-            w,
-            h,
-            hw: 0.5 * w,
-            hh: 0.5 * h,
-        }
-    }
-
-    /// [`Engine::scan_lean`] over the full block of an interior cell (away from every edge, a
-    /// store of 4 slots a cell), given as three runs of three adjacent cells starting at
-    /// `rows`; disk `i` is in the centre cell.
-    #[inline(always)]
-    fn scan_lean_block(&self, i: usize, di: &Disk, rows: [u32; 3], best: Pending) -> Pending {
-        let k = self.lean_params();
-        let store = self.cells.raw();
-        let own = self.cells.slot_of(i as u32);
-        let (i, o, bt) = (i as u32, &self.origin[..], best.t);
-        let (bt, bj) = if self.cells.periodic_y {
-            lean::scan_block::<true>(&k, i, di, rows, own, store, o, bt)
-        } else {
-            lean::scan_block::<false>(&k, i, di, rows, own, store, o, bt)
-        };
-        best.or_disk(bt, bj)
-    }
-
-    /// The lean scan: the earliest disk contact in `cells` that beats `best` (ties keep the
-    /// first found, as the generic scan does).
-    #[inline(always)]
-    fn scan_lean(
-        &self,
-        i: usize,
-        di: &Disk,
-        cells: &[u32],
-        own: Option<usize>,
-        best: Pending,
-    ) -> Pending {
-        let k = self.lean_params();
-        let store = self.cells.raw();
-        let (i, o, bt) = (i as u32, &self.origin[..], best.t);
-        // Disk i's own cell (at `own` in `cells`) and its slot there.
-        let own = own.map(|at| (at, self.cells.slot_of(i)));
-        let (bt, bj) = match (store.2 == 4, self.cells.periodic_y) {
-            (true, true) => lean::scan_gathered::<true>(&k, i, di, cells, own, store, o, bt),
-            (true, false) => lean::scan_gathered::<false>(&k, i, di, cells, own, store, o, bt),
-            (false, true) => lean::scan::<true>(&k, i, di, cells, store, o, bt),
-            (false, false) => lean::scan::<false>(&k, i, di, cells, store, o, bt),
-        };
-        best.or_disk(bt, bj)
-    }
-
-    /// Full prediction: the earliest collision of disk `i` (disks in its 3×3 block, lid,
-    /// piston), kept as its candidate, then its next cell crossing; schedule the earlier.
-    fn predict(&mut self, i: usize) {
-        let now = self.now;
-        let di = self.origin[i];
-        let mut best = NO_EVENT;
-        match self.search {
-            NeighbourSearch::Cells if self.lean => {
-                let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
-                let (nx, ny) = (self.cells.nx, self.cells.ny);
-                if cx >= 1 && cx + 1 < nx && cy >= 1 && cy + 1 < ny && self.cells.cap == 4 {
-                    // Away from every edge (most disks): three runs of adjacent cells.
-                    let c = (cy * nx + cx) as u32;
-                    let rows = [c - nx as u32 - 1, c - 1, c + nx as u32 - 1];
-                    best = self.scan_lean_block(i, &di, rows, best);
-                } else {
-                    let cells = self.block_cells(cx, cy);
-                    // Disk i's own cell is the block's centre.
-                    best = self.scan_lean(i, &di, &cells, Some(4), best);
-                }
-            }
-            NeighbourSearch::Cells => {
-                let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
-                let nx = self.cells.nx;
-                for &y in &ys {
-                    if y < 0 {
-                        continue;
-                    }
-                    for &x in &xs {
-                        self.scan_cell(i, &di, (y * nx + x) as u32, &mut best);
-                    }
-                }
-            }
-            NeighbourSearch::AllPairs => {
-                for j in 0..self.state.len() {
-                    if j == i {
-                        continue;
-                    }
-                    if let Some(t) = pair_contact(
-                        &self.state.geometry,
-                        Images::Three,
-                        &di,
-                        &self.origin[j],
-                        self.sigma2,
-                        now,
-                    ) {
-                        if t < best.t {
-                            best = Pending {
-                                t,
-                                kind: K_DISK,
-                                partner: j as u32,
-                                pcount: 0,
-                            };
-                        }
-                    }
-                }
-            }
-        }
-        if best.kind == K_DISK {
-            best.pcount = self.hot[best.partner as usize].counter;
-        }
-        if let Some(lid) = self.lid {
-            if let Some(t) = predict_disk_lid(&di, self.gravity, lid, self.sigma) {
-                let t = t.max(now);
-                if t < best.t {
-                    best = Pending {
-                        t,
-                        kind: K_LID,
-                        partner: WALL,
-                        pcount: 0,
-                    };
-                }
-            }
-        }
-        if let Some(drive) = self.drive {
-            if let Some((t, recheck)) =
-                predict_disk_piston(&di, self.gravity, &drive, self.sigma, now, best.t)
-            {
-                let t = t.max(now);
-                if t < best.t {
-                    best = Pending {
-                        t,
-                        kind: if recheck { K_RECHECK } else { K_PISTON },
-                        partner: WALL,
-                        pcount: 0,
-                    };
-                }
-            }
-        }
-        self.hot[i].set_candidate(best);
-        self.schedule(i, best);
-    }
-
-    /// Schedule the earlier of `candidate` and the next cell crossing.
-    #[inline(always)]
-    fn schedule(&mut self, i: usize, candidate: Pending) {
-        let (tc, kc) = if self.straight {
-            self.predict_crossing_straight(i)
-        } else {
-            self.predict_crossing(i)
-        };
-        let (t, kind) = if tc < candidate.t {
-            (tc, kc)
-        } else {
-            (candidate.t, candidate.kind)
-        };
-        self.hot[i].pending = kind;
-        self.queue.set(i as u32, t);
-    }
-
-    /// After disk `i` entered a new cell moving along `kind`: scan only the three cells that
-    /// came into its block, against its kept candidate. A kept candidate whose partner has
-    /// changed since means a full prediction.
-    fn predict_after_crossing(&mut self, i: usize, kind: u8) {
-        let mut best = self.hot[i].candidate();
-        if best.kind == K_DISK && self.hot[best.partner as usize].counter != best.pcount {
-            self.predict(i);
-            return;
-        }
-        let di = self.origin[i];
-        let before = best;
-        if self.lean {
-            let cells = self.block_cells(self.hot[i].cx, self.hot[i].cy);
-            // The entered column (x: cells 2, 5, 8 or 0, 3, 6) or row (y: 6..9 or 0..3), in the
-            // generic scan's order.
-            let entered: [u32; 3] = match kind {
-                K_XP => [cells[2], cells[5], cells[8]],
-                K_XM => [cells[0], cells[3], cells[6]],
-                K_YP => [cells[6], cells[7], cells[8]],
-                _ => [cells[0], cells[1], cells[2]],
-            };
-            best = self.scan_lean(i, &di, &entered, None, best);
-        } else {
-            self.scan_entered(i, &di, kind, &mut best);
-        }
-        if best.kind == K_DISK && (best.partner != before.partner || before.kind != K_DISK) {
-            best.pcount = self.hot[best.partner as usize].counter;
-        }
-        self.hot[i].set_candidate(best);
-        self.schedule(i, best);
-    }
-
-    /// The generic partial scan after a crossing: the three cells that entered the block.
-    fn scan_entered(&self, i: usize, di: &Disk, kind: u8, best: &mut Pending) {
-        let (xs, ys) = self.block(self.hot[i].cx, self.hot[i].cy);
-        let nx = self.cells.nx;
-        match kind {
-            K_XP | K_XM => {
-                let x = if kind == K_XP { xs[2] } else { xs[0] };
-                for &y in &ys {
-                    if y >= 0 {
-                        self.scan_cell(i, di, (y * nx + x) as u32, best);
-                    }
-                }
-            }
-            _ => {
-                let y = if kind == K_YP { ys[2] } else { ys[0] };
-                if y >= 0 {
-                    for &x in &xs {
-                        self.scan_cell(i, di, (y * nx + x) as u32, best);
-                    }
-                }
-            }
-        }
-    }
-
-    /// [`Engine::predict_crossing`] without gravity, with selects instead of branches (the
-    /// signs of a velocity are coin flips a branch predictor loses): the same expressions, so
-    /// the same times bit for bit. `.max(now)` is [`later`] (one `maxsd`; `f64::max` adds a
-    /// NaN fix-up of five instructions, and a NaN time here belongs to an axis the disk does
-    /// not move along, which the selects discard).
-    #[inline(always)]
-    fn predict_crossing_straight(&self, i: usize) -> (Real, u8) {
-        let now = self.now;
-        let Disk {
-            pos: p,
-            vel: v,
-            t: ti,
-        } = self.origin[i];
-        let c = &self.cells;
-        let (cx, cy) = (self.hot[i].cx, self.hot[i].cy);
-        let right = v.x > 0.0;
-        let moves_x = right | (v.x < 0.0);
-        let bx = (cx + right as i32) as Real * c.cw;
-        let tx = later(ti + (bx - p.x) / v.x, now);
-        let tx = pick(moves_x, tx, Real::INFINITY);
-        let kx = pick_u8(moves_x, pick_u8(right, K_XP, K_XM), K_NONE);
-        let up = c.periodic_y | (cy + 1 < c.ny);
-        let down = c.periodic_y | (cy > 0);
-        let y_lo = c.y0 + cy as Real * c.ch;
-        let y_hi = y_lo + c.ch;
-        let rising = v.y > 0.0;
-        // `&` and `|`, not `&&` and `||`: no short-circuit branches.
-        let moves_y = (rising & up) | ((v.y < 0.0) & down);
-        let by = pick(rising, y_hi, y_lo);
-        let ty = later(ti + (by - p.y) / v.y, now);
-        let ky = pick_u8(rising, K_YP, K_YM);
-        let take_y = moves_y & (ty < tx);
-        (pick(take_y, ty, tx), pick_u8(take_y, ky, kx))
-    }
-
-    /// Next cell crossing of disk `i` (time, kind), or (∞, none).
-    fn predict_crossing(&self, i: usize) -> (Real, u8) {
-        if self.search == NeighbourSearch::AllPairs {
-            return (Real::INFINITY, K_NONE);
-        }
-        let now = self.now;
-        let Disk {
-            pos: p,
-            vel: v,
-            t: ti,
-        } = self.origin[i];
-        let c = &self.cells;
-        if self.gravity == 0.0 {
-            return self.predict_crossing_straight(i);
-        }
-        let mut best = (Real::INFINITY, K_NONE);
-        if v.x > 0.0 {
-            let t = ti + ((self.hot[i].cx + 1) as Real * c.cw - p.x) / v.x;
-            best = (t.max(now), K_XP);
-        } else if v.x < 0.0 {
-            let t = ti + (self.hot[i].cx as Real * c.cw - p.x) / v.x;
-            best = (t.max(now), K_XM);
-        }
-        let cy = self.hot[i].cy;
-        let up = c.periodic_y || cy + 1 < c.ny;
-        let down = c.periodic_y || cy > 0;
-        let y_lo = c.y0 + cy as Real * c.ch;
-        let y_hi = y_lo + c.ch;
-        if self.gravity == 0.0 {
-            if v.y > 0.0 && up {
-                let t = (ti + (y_hi - p.y) / v.y).max(now);
-                if t < best.0 {
-                    best = (t, K_YP);
-                }
-            } else if v.y < 0.0 && down {
-                let t = (ti + (y_lo - p.y) / v.y).max(now);
-                if t < best.0 {
-                    best = (t, K_YM);
-                }
-            }
-        } else {
-            // A parabola crosses a row boundary twice: solving from the flight origin finds the
-            // first crossing, which may be long past (an origin just above the boundary, a disk
-            // falling back through it later swaps cells forever at one instant). Crossings do
-            // not touch the physics, so they are solved from the disk's state *now*.
-            let g = self.gravity;
-            let (p, v) = self.origin[i].at(now, g);
-            let ti = now;
-            if up {
-                if let Some(s) = first_contact(y_hi - p.y, -v.y, 0.5 * g) {
-                    let t = (ti + s).max(now);
-                    if t < best.0 {
-                        best = (t, K_YP);
-                    }
-                }
-            }
-            if down {
-                if let Some(s) = first_contact(p.y - y_lo, v.y, -0.5 * g) {
-                    let t = (ti + s).max(now);
-                    if t < best.0 {
-                        best = (t, K_YM);
-                    }
-                }
-            }
-        }
-        best
-    }
-
-    // -----------------------------------------------------------------------------------------
     // Processing.
 
     fn process<S: Sink>(&mut self, i: usize, t: Real, sink: &mut S) -> Result<Flow, EngineError> {
         self.stats.popped += 1;
         let kind = self.hot[i].pending;
         match kind {
-            K_DISK => {
+            Kind::Disk => {
                 let ev = self.hot[i].candidate();
                 let j = ev.partner as usize;
                 if self.hot[j].counter != ev.pcount {
@@ -1278,15 +624,12 @@ impl Engine {
                 self.predict(j);
                 Ok(sink.collision(&c))
             }
-            K_XP | K_XM | K_YP | K_YM => {
+            Kind::Xp | Kind::Xm | Kind::Yp | Kind::Ym => {
                 self.stats.crossings += 1;
                 let from = self.listed_cell(i);
-                match kind {
-                    K_XP => self.hot[i].cx += 1,
-                    K_XM => self.hot[i].cx -= 1,
-                    K_YP => self.hot[i].cy += 1,
-                    _ => self.hot[i].cy -= 1,
-                }
+                let (dx, dy) = kind.step();
+                self.hot[i].cx += dx;
+                self.hot[i].cy += dy;
                 let c = self.cells.index(self.hot[i].cx, self.hot[i].cy);
                 self.cells
                     .relocate(i as u32, from, c)
@@ -1301,9 +644,9 @@ impl Engine {
                 }
                 Ok(Flow::Continue)
             }
-            K_LID | K_PISTON => {
+            Kind::Lid | Kind::Piston => {
                 let (_, v) = self.flight_at(i, t);
-                let (wall_y, wall_v, kind) = if kind == K_LID {
+                let (wall_y, wall_v, kind) = if kind == Kind::Lid {
                     (self.lid.unwrap_or(0.0), 0.0, CollisionKind::Lid)
                 } else {
                     let (y, v) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
@@ -1324,13 +667,14 @@ impl Engine {
                 self.predict(i);
                 Ok(sink.collision(&c))
             }
-            K_RECHECK => {
+            Kind::Recheck => {
                 self.stats.rechecks += 1;
                 self.predict(i);
                 Ok(Flow::Continue)
             }
-            _ => {
-                // K_NONE at finite time cannot happen; re-predict defensively.
+            Kind::None => {
+                // Nothing scheduled pops only at infinite time, which a run never reaches;
+                // re-predict defensively.
                 self.predict(i);
                 Ok(Flow::Continue)
             }
@@ -1498,210 +842,6 @@ impl Engine {
         self.stats.collisions[kind as usize] += 1;
         self.stats.guarded += guarded as u64;
         Ok(c)
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Pure prediction functions (parry's naming: predict_<shape>_<shape>).
-
-/// Contact time of disk `di` (a copy of disk i) and disk `j` (absolute, s), from the later of
-/// their local times; `None` if they never touch on their current flights.
-#[inline]
-pub fn predict_disk_disk(
-    state: &State,
-    sigma2: Real,
-    di: &Disk,
-    j: usize,
-    now: Real,
-) -> Option<Real> {
-    pair_contact(
-        &state.geometry,
-        Images::Three,
-        di,
-        &state.disks[j],
-        sigma2,
-        now,
-    )
-}
-
-/// Which periodic images of a partner a pair prediction tries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Images {
-    /// The image nearest at `now` only: enough when partners come from the 3×3 cell block of
-    /// a grid at least 5 cells across (their separation is then below half the box).
-    Nearest,
-    /// The nearest image and its two neighbours along each periodic axis, earliest contact
-    /// wins: small grids and the all-pairs reference search.
-    Three,
-}
-
-/// Contact time (absolute, s, ≥ `now`) of disk `di` with partner `dj`, both given by their
-/// flight origins, or `None`.
-///
-/// The relative motion is solved from `t0 = max(t_i, t_j)` (a real instant of both flights,
-/// never a virtual past of one), so the answer depends on the two flights only, not on when it
-/// is asked. The periodic image is the one nearest at `now` (a pair that can touch soon is
-/// then unambiguous), offset by an exact multiple of the box. Bit for bit the generic
-/// [`first_contact`] with `c0 = |d|² − σ²`, `c1 = 2b`, `c2 = |v|²` (the factors 2 and 4 are
-/// exact in binary), rejections ordered cheapest first: a receding pair (`b ≥ 0`) needs no
-/// norm, a miss (negative discriminant) no square root or division.
-#[inline(always)]
-pub fn pair_contact(
-    geometry: &Geometry,
-    images: Images,
-    di: &Disk,
-    dj: &Disk,
-    sigma2: Real,
-    now: Real,
-) -> Option<Real> {
-    let g = geometry.gravity;
-    let t0 = if di.t >= dj.t { di.t } else { dj.t };
-    let (pi, vi) = if di.t == t0 {
-        (di.pos, di.vel)
-    } else {
-        di.at(t0, g)
-    };
-    let (pj, vj) = if dj.t == t0 {
-        (dj.pos, dj.vel)
-    } else {
-        dj.at(t0, g)
-    };
-    let v = vi - vj;
-    let raw = pi - pj;
-    // Nearest image at `now` (relative motion is straight even under gravity).
-    let s = now - t0;
-    let w = geometry.width;
-    let sx = nearest_shift(raw.x + v.x * s, w);
-    let (h, sy) = match geometry.periodic_height {
-        Some(h) => (h, nearest_shift(raw.y + v.y * s, h)),
-        None => (0.0, 0.0),
-    };
-    let solve = |dx: Real, dy: Real| -> Option<Real> {
-        let b = dx * v.x + dy * v.y;
-        if !(b < 0.0) {
-            return None;
-        }
-        let c0 = (dx * dx + dy * dy) - sigma2;
-        if c0 <= 0.0 {
-            // Overlapped (by round-off) and approaching: now.
-            return Some(t0.max(now));
-        }
-        let v2 = v.x * v.x + v.y * v.y;
-        let disc = b * b - v2 * c0;
-        if disc < 0.0 {
-            return None;
-        }
-        Some((t0 + c0 / (disc.sqrt() - b)).max(now))
-    };
-    match images {
-        Images::Nearest => solve(raw.x - sx, raw.y - sy),
-        Images::Three => {
-            let mut best: Option<Real> = None;
-            let ys: &[Real] = if geometry.periodic_height.is_some() {
-                &[-1.0, 0.0, 1.0]
-            } else {
-                &[0.0]
-            };
-            for kx in [-1.0, 0.0, 1.0] {
-                for &ky in ys {
-                    if let Some(t) = solve(raw.x - (sx + kx * w), raw.y - (sy + ky * h)) {
-                        if best.is_none_or(|b| t < b) {
-                            best = Some(t);
-                        }
-                    }
-                }
-            }
-            best
-        }
-    }
-}
-
-/// The multiple of `l` to subtract from `d` to bring it nearest to zero.
-#[inline(always)]
-fn nearest_shift(d: Real, l: Real) -> Real {
-    let half = 0.5 * l;
-    if d > half {
-        if d - l > half {
-            l * (d / l).round()
-        } else {
-            l
-        }
-    } else if d < -half {
-        if d + l < -half {
-            l * (d / l).round()
-        } else {
-            -l
-        }
-    } else {
-        0.0
-    }
-}
-
-/// Contact time of a disk with the lid at height `lid` (absolute, s).
-#[inline]
-pub fn predict_disk_lid(di: &Disk, g: Real, lid: Real, sigma: Real) -> Option<Real> {
-    // Gap h − (y + d/2) ≥ 0: c0 = gap, c1 = −v_y, c2 = g/2.
-    first_contact(lid - (di.pos.y + 0.5 * sigma), -di.vel.y, 0.5 * g).map(|s| di.t + s)
-}
-
-/// Contact time of a disk with the piston: the first root, piece by parabola piece, of the gap
-/// between the disk's lower edge and the piston. Scans at most `PISTON_PIECES` pieces and
-/// stops at `limit` (the disk's earliest other event). Returns `(t, true)` when it gave up and
-/// asks to be called again at `t` (never in practice: a falling disk meets the piston within
-/// one period).
-#[inline]
-pub fn predict_disk_piston(
-    di: &Disk,
-    g: Real,
-    drive: &Drive,
-    sigma: Real,
-    now: Real,
-    limit: Real,
-) -> Option<(Real, bool)> {
-    let Disk {
-        pos: p,
-        vel: v,
-        t: ti,
-    } = *di;
-    let yb = p.y - 0.5 * sigma;
-    // The piston never rises above y = 0: skip to when the lower edge gets there.
-    let mut start = ti;
-    if yb > 0.0 {
-        // yb + v_y s − g s²/2 = 0, falling through 0.
-        let s = first_contact(yb, v.y, -0.5 * g)?;
-        start = ti + s;
-    }
-    if start >= limit {
-        return None;
-    }
-    let mut m = drive.piece_index(start.max(now));
-    for _ in 0..PISTON_PIECES {
-        let piece = drive.piece(m);
-        if piece.start >= limit {
-            return None;
-        }
-        let s0 = if piece.start > start {
-            piece.start
-        } else {
-            start
-        };
-        let dt = s0 - ti;
-        let y = yb + v.y * dt - 0.5 * g * dt * dt;
-        let vy = v.y - g * dt;
-        let (yw, vw) = piece.state(s0);
-        if let Some(s) = first_contact(y - yw, vy - vw, 0.5 * (-g - piece.accel)) {
-            let t = s0 + s;
-            if t <= piece.end {
-                return Some((t, false));
-            }
-        }
-        m += 1;
-    }
-    let t = drive.piece(m).start;
-    if t >= limit {
-        None
-    } else {
-        Some((t, true))
     }
 }
 
