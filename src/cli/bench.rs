@@ -24,9 +24,79 @@ pub(crate) struct BenchArgs {
     /// each N.
     #[arg(long)]
     pub(crate) memory: bool,
+    /// Instead of the engine workloads: build the peer (the 2-D port of Smallenburg's EDMD)
+    /// from its sources and run it and `vibrobox simulate` side by side, as whole processes on
+    /// one core, for the same workload and about the same collisions; print both rates and
+    /// their ratio.
+    #[arg(long)]
+    pub(crate) vs_peer: bool,
+    /// The peer's source folder (with `mdCell.c` and its Makefile).
+    #[arg(long, value_name = "DIR", default_value = "../shared/peers/edmd-2d")]
+    pub(crate) peer: std::path::PathBuf,
+    /// Disk counts of the side-by-side runs.
+    #[arg(long, value_delimiter = ',', default_values_t = [4096usize, 16384, 262144])]
+    pub(crate) sizes: Vec<usize>,
+    /// Collisions of each side-by-side run (each program).
+    #[arg(long, default_value_t = 40_000_000, value_parser = clap::value_parser!(u64).range(1000..))]
+    pub(crate) collisions: u64,
     /// Print the results as JSON.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+/// The machine's processor, as `/proc/cpuinfo` names it.
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "an unnamed processor".into())
+}
+
+/// `bench --vs-peer`: the side-by-side table.
+fn bench_vs_peer(args: &BenchArgs) -> Result<()> {
+    use vibrobox::study::peer::Peer;
+    let peer = Peer::build(&args.peer)?;
+    let exe = std::env::current_exe()?;
+    let mut rows = Vec::new();
+    if !args.json {
+        println!(
+            "side by side on {} ({}), one core each, elastic disks at area fraction 0.5, about {} collisions each:",
+            cpu_name(),
+            vibrobox::study::bench::build_isa(),
+            args.collisions
+        );
+        println!("| N | edmd-2d (M collisions/s) | vibrobox simulate (M collisions/s) | ratio |");
+        println!("|---|---|---|---|");
+    }
+    for &n in &args.sizes {
+        let r = peer.measure(&exe, n, args.collisions)?;
+        if !args.json {
+            println!(
+                "| {} | {:.3} | {:.3} | {:.2} |",
+                n,
+                r.peer_rate() / 1e6,
+                r.vibrobox_rate() / 1e6,
+                r.ratio()
+            );
+        }
+        rows.push(r);
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "cpu": cpu_name(),
+                "isa": vibrobox::study::bench::build_isa(),
+                "runs": rows,
+            }))?
+        );
+    }
+    Ok(())
 }
 
 pub(crate) fn bench(args: BenchArgs) -> Result<()> {
@@ -36,6 +106,9 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     }
     if args.memory {
         return bench_memory(args.json);
+    }
+    if args.vs_peer {
+        return bench_vs_peer(&args);
     }
     let (warm, timed): (f64, f64) = if args.quick {
         (5.0, 10.0)

@@ -13,6 +13,7 @@ pub mod args;
 pub mod bench;
 pub mod figures;
 pub mod par;
+pub mod peer;
 pub mod plot;
 pub mod reproduce;
 pub mod sweep;
