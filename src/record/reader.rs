@@ -356,62 +356,13 @@ impl Reader {
 
     /// Decompress a chunk, check its CRC, and queue its messages.
     fn chunk(&mut self, start: u64, body: &[u8]) -> Result<(), Fault> {
-        let header = (|| {
-            let t0 = u64_at(body, 0)?;
-            let t1 = u64_at(body, 8)?;
-            let size = u64_at(body, 16)?;
-            let crc = u32_at(body, 24)?;
-            let (compression, at) = str_at(body, 28)?;
-            let n = u64_at(body, at)? as usize;
-            let data = body.get(at + 8..(at + 8).checked_add(n)?)?;
-            Some((t0, t1, size, crc, compression.to_string(), data))
-        })();
-        let Some((t0, t1, size, crc, compression, data)) = header else {
-            return Err(Fault {
-                offset: start,
-                why: "a chunk's header is damaged".into(),
-                lost: self.lost_from_here(None),
-            });
-        };
-        let span = (t0 <= t1).then(|| (ns_to_s(t0), ns_to_s(t1)));
-        let bad = |why: String| Fault {
+        let fault = |(why, span): (String, Option<(f64, f64)>)| Fault {
             offset: start,
             why,
-            lost: span,
+            lost: span.or(Some((self.last_time, f64::INFINITY))),
         };
-        if size > self.limit as u64 {
-            return Err(bad(format!("a chunk claims {size} uncompressed bytes")));
-        }
-        let content = match compression.as_str() {
-            "zstd" => zstd::bulk::decompress(data, size as usize)
-                .map_err(|e| bad(format!("a chunk does not decompress: {e}")))?,
-            "" => data.to_vec(),
-            other => return Err(bad(format!("a chunk has unknown compression {other:?}"))),
-        };
-        if content.len() as u64 != size {
-            return Err(bad(format!(
-                "a chunk decompresses to {} bytes, not the {size} it records",
-                content.len()
-            )));
-        }
-        let actual = crc32fast::hash(&content);
-        if crc != 0 && actual != crc {
-            return Err(bad(format!(
-                "a chunk's CRC does not match (stored {crc:#010x}, computed {actual:#010x})"
-            )));
-        }
-        let mut at = 0usize;
-        while at < content.len() {
-            let (Some(&op), Some(len)) = (content.get(at), u64_at(&content, at + 1)) else {
-                return Err(bad("a chunk's records are malformed".into()));
-            };
-            let from = at + 9;
-            let Some(rec) = usize::try_from(len)
-                .ok()
-                .and_then(|l| content.get(from..from.checked_add(l)?))
-            else {
-                return Err(bad("a chunk's records are malformed".into()));
-            };
+        let content = open_chunk(body, self.limit).map_err(fault)?;
+        for (op, rec) in records(&content).map_err(fault)? {
             match op {
                 OP_CHANNEL => self.channel(rec),
                 OP_MESSAGE => {
@@ -421,7 +372,6 @@ impl Reader {
                 }
                 _ => {}
             }
-            at = from + rec.len();
         }
         Ok(())
     }
@@ -506,23 +456,7 @@ impl Reader {
         if f.read_exact(&mut body).is_err() {
             return false;
         }
-        let mut probe = Reader {
-            path: self.path.clone(),
-            size: self.size,
-            file: BufReader::new(f),
-            offset: 0,
-            limit: self.limit,
-            channels: Default::default(),
-            pending: Default::default(),
-            last_time: 0.0,
-            info: self.info.clone(),
-            messages: 0,
-            done: false,
-            held: Vec::new(),
-            attachment_scene: None,
-            metadata: None,
-        };
-        probe.chunk(at, &body).is_ok()
+        open_chunk(&body, self.limit).is_ok_and(|c| records(&c).is_ok())
     }
 
     fn damaged(&self, f: Fault) -> RecordError {
@@ -581,6 +515,72 @@ impl Reader {
             }));
         }
     }
+}
+
+/// Why a chunk cannot be used, and the time span its header gives (`None` when the header
+/// itself is damaged).
+type ChunkFault = (String, Option<(f64, f64)>);
+
+/// A chunk record's content, decompressed, with its CRC-32 checked, before anything in it is
+/// used.
+fn open_chunk(body: &[u8], limit: usize) -> Result<Vec<u8>, ChunkFault> {
+    let header = (|| {
+        let t0 = u64_at(body, 0)?;
+        let t1 = u64_at(body, 8)?;
+        let size = u64_at(body, 16)?;
+        let crc = u32_at(body, 24)?;
+        let (compression, at) = str_at(body, 28)?;
+        let n = usize::try_from(u64_at(body, at)?).ok()?;
+        let data = body.get(at + 8..(at + 8).checked_add(n)?)?;
+        Some((t0, t1, size, crc, compression, data))
+    })();
+    let Some((t0, t1, size, crc, compression, data)) = header else {
+        return Err(("a chunk's header is damaged".into(), None));
+    };
+    let span = (t0 <= t1).then(|| (ns_to_s(t0), ns_to_s(t1)));
+    let bad = |why: String| (why, span);
+    if size > limit as u64 {
+        return Err(bad(format!("a chunk claims {size} uncompressed bytes")));
+    }
+    let content = match compression {
+        "zstd" => zstd::bulk::decompress(data, size as usize)
+            .map_err(|e| bad(format!("a chunk does not decompress: {e}")))?,
+        "" => data.to_vec(),
+        other => return Err(bad(format!("a chunk has unknown compression {other:?}"))),
+    };
+    if content.len() as u64 != size {
+        return Err(bad(format!(
+            "a chunk decompresses to {} bytes, not the {size} it records",
+            content.len()
+        )));
+    }
+    let actual = crc32fast::hash(&content);
+    if crc != 0 && actual != crc {
+        return Err(bad(format!(
+            "a chunk's CRC does not match (stored {crc:#010x}, computed {actual:#010x})"
+        )));
+    }
+    Ok(content)
+}
+
+/// The records of a chunk's content: (opcode, body).
+fn records(content: &[u8]) -> Result<Vec<(u8, &[u8])>, ChunkFault> {
+    let mut out = Vec::new();
+    let mut at = 0usize;
+    while at < content.len() {
+        let rec = (|| {
+            let op = *content.get(at)?;
+            let len = usize::try_from(u64_at(content, at + 1)?).ok()?;
+            let from = at + 9;
+            Some((op, content.get(from..from.checked_add(len)?)?))
+        })();
+        let Some((op, rec)) = rec else {
+            return Err(("a chunk's records are malformed".into(), None));
+        };
+        at += 9 + rec.len();
+        out.push((op, rec));
+    }
+    Ok(out)
 }
 
 /// A message record: channel, sequence, log time, publish time, data.

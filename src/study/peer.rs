@@ -174,7 +174,11 @@ impl Peer {
         let peer_collisions = text
             .rfind("Collisions: ")
             .map(|at| &text[at + "Collisions: ".len()..])
-            .map(|t| t.chars().take_while(char::is_ascii_digit).collect::<String>())
+            .map(|t| {
+                t.chars()
+                    .take_while(char::is_ascii_digit)
+                    .collect::<String>()
+            })
             .and_then(|w| w.parse::<u64>().ok())
             .ok_or_else(|| PeerError::Output {
                 program: "edmd-2d".into(),
