@@ -4,28 +4,34 @@
 //! set view properties (a time series' legend corner and x-axis window, a 2-D view's visual
 //! bounds), and gives views random ids. This module logs the same blueprint archetypes the
 //! builder logs (`viewport`, `container/<id>`, `view/<id>`, `view/<id>/ViewContents`, the panels)
-//! plus those properties (`view/<id>/PlotLegend`, `view/<id>/TimeAxis`,
-//! `view/<id>/VisualBounds2D`) into a blueprint store, with ids derived from the view names, and
+//! plus those properties (`view/<id>/PlotLegend`, `view/<id>/VisibleTimeRanges`,
+//! `view/<id>/ScalarAxis`, `view/<id>/VisualBounds2D`) into a blueprint store, with ids derived from the view names, and
 //! sends it with [`RecordingStream::send_blueprint`], as the builder does.
 //!
-//! Layout: the box (2-D view) above the scene text on the left; on the right the time series:
-//! kinetic energy and drive phase over the last four cycles before the time cursor, and the
-//! per-cycle pressures, wall rates and energies over the whole run (periodic boxes: the
-//! kinetic energy over the whole run).
+//! Layout: the box (2-D view, with axes and a colour bar) above the scene text on the left; on
+//! the right the time series: kinetic energy, piston height and drive phase over the last four
+//! cycles before the time cursor (on every timeline: `VisibleTimeRanges`, one range per
+//! timeline in its own unit), and the per-cycle pressures, wall rates, energies and energy
+//! balance from the end of the transient on (periodic boxes: the kinetic energy over the whole
+//! run). The x-axis window is a `VisibleTimeRanges` property rather than `TimeAxis.view_range`,
+//! which has one range for whichever timeline is active, so its nanoseconds were applied to
+//! the cycle count.
 
 use crate::error::ViewError;
 use crate::layout::{paths, SIM_TIME};
 use crate::stream::BoxSpec;
 use rerun::external::re_log_types::BlueprintActivationCommand;
+use crate::layout::{CYCLE, TIME_MS};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, TimeAxis, TimePanelBlueprint, ViewBlueprint,
-    ViewContents, ViewportBlueprint, VisualBounds2D,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimePanelBlueprint,
+    ViewBlueprint, ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{
-    AutoLayout, AutoViews, ColumnShare, ContainerKind, Corner2D, IncludedContent, LoopMode,
-    PanelState, PlayState, PlaybackSpeed, QueryExpression, RootContainer, RowShare, TimeRange,
-    TimelineName, ViewClass,
+    AutoLayout, AutoViews, ColumnShare, ContainerKind, Corner2D, IncludedContent,
+    LockRangeDuringZoom, LoopMode, PanelState, PlayState, PlaybackSpeed, QueryExpression,
+    RootContainer, RowShare, TimelineName, ViewClass, VisibleTimeRange,
 };
+use rerun::external::re_sdk_types::components::Range1D;
 use rerun::external::re_sdk_types::datatypes::{
     Bool, Float32, Float64, Range2D, TimeInt, TimeRangeBoundary, Uuid,
 };
@@ -63,9 +69,47 @@ fn hex(u: &Uuid) -> String {
 
 enum Property {
     Legend(Corner2D),
-    /// x axis from `before` seconds before the cursor to the cursor.
-    Window(f64),
+    /// The data shown, per timeline (`VisibleTimeRanges`): (timeline, start, end), in the
+    /// timeline's own unit (ns for `sim_time`, ms for `time_ms`, cycles for `cycle`).
+    Ranges(Vec<(&'static str, TimeRangeBoundary, TimeRangeBoundary)>),
+    /// A fixed y range.
+    YRange(f64, f64),
     Bounds([f64; 2], [f64; 2]),
+}
+
+/// The last `cycles` drive cycles before the time cursor, on each timeline.
+fn window(spec: &BoxSpec, cycles: f64) -> Property {
+    let before = cycles * spec.block;
+    let rel = |x: f64| TimeRangeBoundary::CursorRelative(TimeInt(-(x.round() as i64)));
+    let now = TimeRangeBoundary::CursorRelative(TimeInt(0));
+    let mut r = vec![
+        (SIM_TIME, rel(before * 1e9), now),
+        (CYCLE, rel(cycles), now),
+    ];
+    if spec.drive.is_some() {
+        r.push((TIME_MS, rel(before * 1e3), now));
+    }
+    Property::Ranges(r)
+}
+
+/// From the end of the transient (the first measured cycle) to the end of the run.
+fn after_transient(spec: &BoxSpec) -> Property {
+    let t = spec.transient;
+    let abs = |x: f64| TimeRangeBoundary::Absolute(TimeInt(x.round() as i64));
+    // Per-cycle rows sit at their cycle's end on `sim_time` and `time_ms`, at its number on
+    // `cycle`: cycle k ≥ K (K = transient cycles) ends at (k+1)·T > K·T.
+    let k = (t / spec.block).round();
+    let end = TimeRangeBoundary::Infinite;
+    Property::Ranges(vec![
+        (SIM_TIME, abs((t + 0.5 * spec.block) * 1e9), end),
+        (CYCLE, abs(k), end),
+        (TIME_MS, abs((t + 0.5 * spec.block) * 1e3), end),
+    ])
+}
+
+/// Transient cycles K (the first measured cycle's number).
+pub fn transient_cycles(spec: &BoxSpec) -> u64 {
+    (spec.transient / spec.block).round().max(0.0) as u64
 }
 
 struct View {
@@ -115,16 +159,26 @@ impl Node {
                             format!("{path}/PlotLegend"),
                             &PlotLegend::new().with_corner(*c),
                         )?,
-                        Property::Window(before) => bp.log(
-                            format!("{path}/TimeAxis"),
-                            &TimeAxis::new().with_view_range(TimeRange(
-                                rerun::external::re_sdk_types::datatypes::TimeRange {
-                                    start: TimeRangeBoundary::CursorRelative(TimeInt(
-                                        -(before * 1e9).round() as i64,
-                                    )),
-                                    end: TimeRangeBoundary::CursorRelative(TimeInt(0)),
-                                },
-                            )),
+                        Property::Ranges(ranges) => bp.log(
+                            format!("{path}/VisibleTimeRanges"),
+                            &VisibleTimeRanges::new(ranges.iter().map(|(tl, start, end)| {
+                                VisibleTimeRange(
+                                    rerun::external::re_sdk_types::datatypes::VisibleTimeRange {
+                                        timeline: (*tl).into(),
+                                        range:
+                                            rerun::external::re_sdk_types::datatypes::TimeRange {
+                                                start: *start,
+                                                end: *end,
+                                            },
+                                    },
+                                )
+                            })),
+                        )?,
+                        Property::YRange(lo, hi) => bp.log(
+                            format!("{path}/ScalarAxis"),
+                            &ScalarAxis::new()
+                                .with_range(Range1D::new(*lo, *hi))
+                                .with_zoom_lock(LockRangeDuringZoom(Bool(true))),
                         )?,
                         Property::Bounds(x, y) => bp.log(
                             format!("{path}/VisualBounds2D"),
@@ -176,21 +230,22 @@ fn view(name: &str, class: &'static str, origin: &str, properties: Vec<Property>
 /// The layout for a box.
 fn layout(spec: &BoxSpec) -> Node {
     let g = &spec.geometry;
-    let d = g.diameter;
     // Bounds in the view's frame, where y is mirrored (see `paths::BOX`): the box from the
-    // piston's lowest point (or 0) to the lid (or the periodic height), the legend below it.
+    // piston's lowest point (or 0) to the lid (or the periodic height), the axes and the
+    // colour bar below and left of it.
     let (y_low, y_high) = match (spec.drive, spec.lid, g.periodic_height) {
         (Some(drive), Some(lid), _) => (-drive.amplitude, lid),
         (_, _, Some(h)) => (0.0, h),
         _ => (0.0, g.width / 4.0),
     };
-    let margin = 3.0 * d;
+    let legend = crate::layout::Legend::new(spec, y_low, y_high);
+    let margin = 3.0 * legend.d;
     let bounds = Property::Bounds(
-        [-margin, g.width + margin],
-        [-(y_high + margin), -(y_low - 9.0 * d)],
+        [legend.left, g.width + 2.0 * margin],
+        [-(y_high + margin), -legend.bottom],
     );
     let box_view = view(
-        "box: x, y in m; colour: kinetic energy",
+        "box: x, y [m]; colour: kinetic energy ½mv² [J], log scale (hover a disk for v and ½mv²)",
         "2D",
         paths::WORLD,
         vec![bounds],
@@ -202,63 +257,83 @@ fn layout(spec: &BoxSpec) -> Node {
         shares: vec![1.0, 1.0],
         children: vec![box_view, text],
     };
-    let window = WINDOW_CYCLES * spec.block;
     let legend = || Property::Legend(Corner2D::RightTop);
+    let n = WINDOW_CYCLES;
+    let root = |right: Vec<Node>, shares: Vec<f32>| {
+        let right = Node::Container {
+            name: "time series".into(),
+            kind: ContainerKind::Vertical,
+            shares,
+            children: right,
+        };
+        Node::Container {
+            name: "root".into(),
+            kind: ContainerKind::Horizontal,
+            shares: vec![1.15, 1.0],
+            children: vec![left, right],
+        }
+    };
     // Periodic boxes have no cycles: their kinetic energy is shown over the whole run.
-    let mut right = vec![match spec.drive {
-        Some(_) => view(
-            &format!("kinetic energy [J], last {WINDOW_CYCLES} cycles"),
-            "TimeSeries",
-            paths::KINETIC,
-            vec![legend(), Property::Window(window)],
-        ),
-        None => view(
+    if spec.drive.is_none() {
+        let ke = view(
             "kinetic energy [J]",
             "TimeSeries",
             paths::KINETIC,
             vec![legend()],
+        );
+        return root(vec![ke], vec![1.0]);
+    }
+    let k = transient_cycles(spec);
+    let steady = if k > 0 {
+        format!("cycles ≥ {k}, after the transient")
+    } else {
+        "all cycles (no transient skipped)".to_string()
+    };
+    let right = vec![
+        view(
+            &format!("kinetic energy [J], last {n} cycles"),
+            "TimeSeries",
+            paths::KINETIC,
+            vec![legend(), window(spec, n)],
         ),
-    }];
-    let mut shares = vec![1.0];
-    if spec.drive.is_some() {
-        right.push(view(
-            &format!("drive phase, last {WINDOW_CYCLES} cycles"),
+        view(
+            &format!("piston height y [m], last {n} cycles"),
+            "TimeSeries",
+            paths::HEIGHT,
+            vec![legend(), window(spec, n)],
+        ),
+        view(
+            &format!("drive phase φ, last {n} cycles"),
             "TimeSeries",
             paths::PHASE,
-            vec![legend(), Property::Window(window)],
-        ));
-        right.push(view(
-            "pressure per cycle [N/m]",
+            vec![legend(), window(spec, n), Property::YRange(0.0, 1.0)],
+        ),
+        view(
+            &format!("pressure per cycle [N/m], {steady}"),
             "TimeSeries",
             paths::PRESSURE,
-            vec![legend()],
-        ));
-        right.push(view(
-            "wall hits per second, per cycle [1/s]",
+            vec![legend(), after_transient(spec)],
+        ),
+        view(
+            &format!("wall hits per second, per cycle [1/s], {steady}"),
             "TimeSeries",
             paths::RATE,
-            vec![legend()],
-        ));
-        right.push(view(
-            "energy per cycle [J]",
+            vec![legend(), after_transient(spec)],
+        ),
+        view(
+            &format!("energy per cycle [J], {steady}"),
             "TimeSeries",
             paths::ENERGY,
-            vec![legend()],
-        ));
-        shares = vec![1.2, 0.7, 1.0, 1.0, 1.0];
-    }
-    let right = Node::Container {
-        name: "time series".into(),
-        kind: ContainerKind::Vertical,
-        shares,
-        children: right,
-    };
-    Node::Container {
-        name: "root".into(),
-        kind: ContainerKind::Horizontal,
-        shares: vec![3.0, 2.0],
-        children: vec![left, right],
-    }
+            vec![legend(), after_transient(spec)],
+        ),
+        view(
+            &format!("energy balance per cycle [J], {steady}"),
+            "TimeSeries",
+            paths::ENERGY_BALANCE,
+            vec![legend(), after_transient(spec)],
+        ),
+    ];
+    root(right, vec![1.2, 0.8, 0.7, 1.0, 1.0, 1.0, 0.9])
 }
 
 /// Send the blueprint to `rec` and make it active (and the application's default).
@@ -299,7 +374,12 @@ pub fn send(
         "time_panel",
         &TimePanelBlueprint::new()
             .with_state(PanelState::Expanded)
-            .with_timeline(TimelineName::from(SIM_TIME))
+            // Vibrated boxes open on `time_ms`, whose tick labels are absolute.
+            .with_timeline(TimelineName::from(if spec.drive.is_some() {
+                TIME_MS
+            } else {
+                SIM_TIME
+            }))
             .with_playback_speed(PlaybackSpeed(Float64(PLAYBACK_SPEED)))
             .with_play_state(if live {
                 PlayState::Following

@@ -6,7 +6,7 @@ use crate::error::ViewError;
 use crate::stream::BoxSpec;
 use rerun::components::Radius;
 use rerun::{
-    Color, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextDocument, Transform3D,
+    Color, Image, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextDocument, Transform3D,
 };
 use vibrobox::model::event::CollisionKind;
 use vibrobox::model::restitution::Restitution;
@@ -16,6 +16,15 @@ use vibrobox::model::scene::{Guard, Scene, Walls};
 pub const SIM_TIME: &str = "sim_time";
 /// The drive-cycle timeline (sequence): ⌊t·f⌋, or ⌊t/Δt⌋ in periodic boxes.
 pub const CYCLE: &str = "cycle";
+/// Simulated time in whole milliseconds, round(10³·t) (sequence; vibrated boxes). Rerun labels
+/// the ticks of a duration timeline relative to the last whole second ("+800 ms" at 1.8 s,
+/// `re_log_types::Duration::format_subsecond_as_relative`); a sequence's ticks are absolute.
+pub const TIME_MS: &str = "time_ms";
+
+/// `t` (s) on the `time_ms` timeline.
+pub fn millis(t: f64) -> i64 {
+    (t * 1e3).round() as i64
+}
 /// Application id of every recording the tool writes.
 pub const APP_ID: &str = "vibrobox";
 
@@ -29,7 +38,13 @@ pub mod paths {
     pub const LID: &str = "world/box/lid";
     pub const PISTON: &str = "world/box/piston";
     pub const EDGES: &str = "world/box/periodic_edges";
-    pub const LEGEND: &str = "world/box/legend";
+    /// The colour bar (an image) under the box, and its ticks and labels.
+    pub const COLOUR_BAR: &str = "world/box/legend/colour_bar";
+    pub const COLOUR_TICKS: &str = "world/box/legend/ticks";
+    pub const COLOUR_LABELS: &str = "world/box/legend/labels";
+    /// Axes in metres: lines and ticks, and their labels.
+    pub const AXES: &str = "world/box/axes/lines";
+    pub const AXES_LABELS: &str = "world/box/axes/labels";
     pub const MARKERS_DISK: &str = "world/box/collisions/disk_disk";
     pub const MARKERS_LID: &str = "world/box/collisions/disk_lid";
     pub const MARKERS_PISTON: &str = "world/box/collisions/disk_piston";
@@ -43,7 +58,12 @@ pub mod paths {
     pub const ENERGY: &str = "plots/energy";
     pub const ENERGY_INJECTED: &str = "plots/energy/injected";
     pub const ENERGY_DISSIPATED: &str = "plots/energy/dissipated";
+    pub const ENERGY_BALANCE: &str = "plots/energy_balance";
+    /// Per cycle: injected − dissipated (J), the cycle's energy balance.
+    pub const ENERGY_NET: &str = "plots/energy_balance/net";
     pub const PHASE: &str = "plots/phase";
+    /// The piston's height y(t) (m).
+    pub const HEIGHT: &str = "plots/piston_height";
     pub const SCENE: &str = "scene";
 }
 
@@ -63,12 +83,18 @@ pub mod colours {
     pub const MARKER_DISK: u32 = 0x101010ff;
     pub const MARKER_LID: u32 = 0xff3cffff;
     pub const MARKER_PISTON: u32 = 0x8a2be2ff;
-    pub const SERIES_LID: u32 = 0xff3cffff;
-    pub const SERIES_PISTON: u32 = 0xff9a3cff;
-    pub const SERIES_KINETIC: u32 = 0x5ad7ffff;
-    pub const SERIES_INJECTED: u32 = 0xff9a3cff;
-    pub const SERIES_DISSIPATED: u32 = 0x7a9cffff;
-    pub const SERIES_PHASE: u32 = 0xc8c8c8ff;
+    /// Series colours: saturated, readable on the light and the dark theme.
+    pub const SERIES_LID: u32 = 0xd62be0ff;
+    pub const SERIES_PISTON: u32 = 0xf07800ff;
+    pub const SERIES_KINETIC: u32 = 0x1f77b4ff;
+    pub const SERIES_INJECTED: u32 = 0xf07800ff;
+    pub const SERIES_DISSIPATED: u32 = 0x1f77b4ff;
+    pub const SERIES_NET: u32 = 0x2ca02cff;
+    pub const SERIES_PHASE: u32 = 0x7b4fd6ff;
+    pub const SERIES_HEIGHT: u32 = 0xf07800ff;
+    /// Axes, ticks and their labels: a mid grey on both themes.
+    pub const AXES: u32 = 0x8c8c8cff;
+    pub const LABELS: u32 = 0x5a5a5aff;
 }
 
 /// The reference speed of the default colour scale: the piston's top speed V, or the initial
@@ -158,27 +184,9 @@ pub fn log_static(
             .with_radii([Radius::new_ui_points(0.75)])
             .with_draw_order(10.0),
     )?;
-    // The colour legend: five disks under the box, labelled with their energies.
-    let ly = (y0 - 4.0 * g.diameter) as f32;
-    let stops = colour::STOPS.len();
-    let mut pos = Vec::new();
-    let mut cols = Vec::new();
-    let mut labels = Vec::new();
-    for k in 0..stops {
-        let s = k as f64 / (stops - 1) as f64;
-        pos.push([(0.1 + 0.8 * s) as f32 * w, ly]);
-        let e = scale.energy_at(s);
-        cols.push(col(colour::ramp(s)));
-        labels.push(format!("{} J", sig(e, 2)));
-    }
-    rec.log_static(
-        paths::LEGEND,
-        &Points2D::new(pos)
-            .with_colors(cols)
-            .with_radii([(1.5 * r) as f32])
-            .with_labels(labels)
-            .with_show_labels(true),
-    )?;
+    let legend = Legend::new(spec, y0, y1);
+    log_axes(rec, &legend, g.width, y0, y1)?;
+    log_colour_bar(rec, &legend, scale, g.width)?;
     if collisions {
         for (kind, c) in [
             (CollisionKind::Disk, colours::MARKER_DISK),
@@ -194,13 +202,22 @@ pub fn log_static(
             )?;
         }
     }
-    let line = |name: &str, c: u32| SeriesLines::new().with_names([name]).with_colors([col(c)]);
+    let line = |name: &str, c: u32| {
+        SeriesLines::new()
+            .with_names([name])
+            .with_colors([col(c)])
+            .with_widths([2.0f32])
+    };
     rec.log_static(
         paths::KINETIC,
         &line("total kinetic energy [J]", colours::SERIES_KINETIC),
     )?;
     if spec.drive.is_some() {
         rec.log_static(paths::PHASE, &line("drive phase φ", colours::SERIES_PHASE))?;
+        rec.log_static(
+            paths::HEIGHT,
+            &line("piston height y [m]", colours::SERIES_HEIGHT),
+        )?;
         for (path, name, c) in [
             (paths::PRESSURE_LID, "lid [N/m]", colours::SERIES_LID),
             (
@@ -224,6 +241,11 @@ pub fn log_static(
                 "dissipated [J]",
                 colours::SERIES_DISSIPATED,
             ),
+            (
+                paths::ENERGY_NET,
+                "injected − dissipated [J]",
+                colours::SERIES_NET,
+            ),
         ] {
             rec.log_static(path, &line(name, c))?;
         }
@@ -233,6 +255,199 @@ pub fn log_static(
         &TextDocument::from_markdown(scene_markdown(scene, scale, fps, title)),
     )?;
     Ok(())
+}
+
+/// Where the axes and the colour bar go, in the box frame (m, y up): below the lowest point
+/// of the box (y0), in units of the disk diameter d.
+#[derive(Debug, Clone, Copy)]
+pub struct Legend {
+    pub d: f64,
+    /// The x axis line (below the box) and its tick labels.
+    pub x_axis: f64,
+    pub x_labels: f64,
+    /// The y axis line (left of the box) and its tick labels.
+    pub y_axis: f64,
+    pub y_labels: f64,
+    /// The colour bar: top and bottom edges, and its tick labels.
+    pub bar_top: f64,
+    pub bar_bottom: f64,
+    pub bar_labels: f64,
+    /// The lowest and leftmost extent of everything drawn.
+    pub bottom: f64,
+    pub left: f64,
+}
+
+impl Legend {
+    pub fn new(spec: &BoxSpec, y0: f64, _y1: f64) -> Legend {
+        let d = spec.geometry.diameter.max(spec.geometry.width / 400.0);
+        Legend {
+            d,
+            x_axis: y0 - 1.0 * d,
+            x_labels: y0 - 3.2 * d,
+            y_axis: -1.0 * d,
+            y_labels: -5.0 * d,
+            bar_top: y0 - 5.5 * d,
+            bar_bottom: y0 - 7.5 * d,
+            bar_labels: y0 - 9.7 * d,
+            bottom: y0 - 12.0 * d,
+            left: -9.0 * d,
+        }
+    }
+}
+
+/// A round tick step (1, 2 or 5 × 10^k) giving about `ticks` intervals over `span`.
+pub fn nice_step(span: f64, ticks: f64) -> f64 {
+    if !(span.is_finite() && span > 0.0) {
+        return 1.0;
+    }
+    let raw = span / ticks;
+    let p = 10f64.powf(raw.log10().floor());
+    let m = raw / p;
+    let k = if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
+    } else {
+        10.0
+    };
+    k * p
+}
+
+/// Multiples of `step` in [lo, hi] (with a little slack for round-off).
+pub fn ticks(lo: f64, hi: f64, step: f64) -> Vec<f64> {
+    let eps = 1e-9 * step;
+    let first = ((lo - eps) / step).ceil() as i64;
+    let last = ((hi + eps) / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+fn tick_label(v: f64, step: f64) -> String {
+    let decimals = (-step.log10().floor()).max(0.0) as usize;
+    let v = if v.abs() < 0.5 * step { 0.0 } else { v };
+    format!("{v:.decimals$}")
+}
+
+/// Axes in metres: x below the box from 0 to L, y left of it from y0 to y1, with ticks at
+/// round steps and labels (the last of each says "m").
+fn log_axes(
+    rec: &RecordingStream,
+    l: &Legend,
+    width: f64,
+    y0: f64,
+    y1: f64,
+) -> Result<(), ViewError> {
+    let d = l.d;
+    let mut lines: Vec<Vec<[f32; 2]>> = vec![
+        vec![[0.0, l.x_axis as f32], [width as f32, l.x_axis as f32]],
+        vec![[l.y_axis as f32, y0 as f32], [l.y_axis as f32, y1 as f32]],
+    ];
+    let mut pos = Vec::new();
+    let mut labels = Vec::new();
+    let sx = nice_step(width, 4.0);
+    let xs = ticks(0.0, width, sx);
+    for (k, &x) in xs.iter().enumerate() {
+        lines.push(vec![[x as f32, l.x_axis as f32], [x as f32, (l.x_axis - 0.8 * d) as f32]]);
+        pos.push([x as f32, l.x_labels as f32]);
+        let unit = if k + 1 == xs.len() { " m" } else { "" };
+        labels.push(format!("{}{unit}", tick_label(x, sx)));
+    }
+    let sy = nice_step(y1 - y0, 4.0);
+    let ys = ticks(y0, y1, sy);
+    for (k, &y) in ys.iter().enumerate() {
+        lines.push(vec![[l.y_axis as f32, y as f32], [(l.y_axis - 0.8 * d) as f32, y as f32]]);
+        pos.push([l.y_labels as f32, y as f32]);
+        let unit = if k + 1 == ys.len() { " m" } else { "" };
+        labels.push(format!("{}{unit}", tick_label(y, sy)));
+    }
+    rec.log_static(
+        paths::AXES,
+        &LineStrips2D::new(lines)
+            .with_colors([col(colours::AXES)])
+            .with_radii([Radius::new_ui_points(0.75)])
+            .with_draw_order(15.0),
+    )?;
+    rec.log_static(paths::AXES_LABELS, &text_points(pos, labels, d))?;
+    Ok(())
+}
+
+/// Invisible anchors (radius 0) for text labels in the neutral label colour.
+fn text_points(pos: Vec<[f32; 2]>, labels: Vec<String>, _d: f64) -> Points2D {
+    Points2D::new(pos)
+        .with_colors([col(colours::LABELS)])
+        .with_radii([0.0f32])
+        .with_labels(labels)
+        .with_show_labels(true)
+}
+
+/// Pixels along the colour bar image.
+pub const BAR_PIXELS: u32 = 128;
+
+/// The colour bar: a continuous image of the ramp from `low` (left, x = 0.1 L) to `high`
+/// (right, x = 0.9 L) under the box, ticks at every decade of energy and at the ends, labelled
+/// in J.
+fn log_colour_bar(
+    rec: &RecordingStream,
+    l: &Legend,
+    scale: &EnergyScale,
+    width: f64,
+) -> Result<(), ViewError> {
+    let (x0, x1) = (0.1 * width, 0.9 * width);
+    let mut rgb = Vec::with_capacity(3 * BAR_PIXELS as usize);
+    for k in 0..BAR_PIXELS {
+        let c = colour::ramp((k as f64 + 0.5) / BAR_PIXELS as f64);
+        rgb.extend_from_slice(&[(c >> 24) as u8, (c >> 16) as u8, (c >> 8) as u8]);
+    }
+    rec.log_static(
+        paths::COLOUR_BAR,
+        &Transform3D::from_translation_scale(
+            [x0 as f32, l.bar_bottom as f32, 0.0],
+            [
+                ((x1 - x0) / BAR_PIXELS as f64) as f32,
+                (l.bar_top - l.bar_bottom) as f32,
+                1.0,
+            ],
+        ),
+    )?;
+    rec.log_static(
+        paths::COLOUR_BAR,
+        &Image::from_rgb24(rgb, [BAR_PIXELS, 1]).with_draw_order(5.0),
+    )?;
+    let mut lines = Vec::new();
+    let mut pos = Vec::new();
+    let mut labels = Vec::new();
+    for (s, e) in colour_ticks(scale) {
+        let x = (x0 + (x1 - x0) * s) as f32;
+        lines.push([[x, l.bar_bottom as f32], [x, (l.bar_bottom - 0.8 * l.d) as f32]]);
+        pos.push([x, l.bar_labels as f32]);
+        labels.push(format!("{} J", sig(e, 2)));
+    }
+    rec.log_static(
+        paths::COLOUR_TICKS,
+        &LineStrips2D::new(lines)
+            .with_colors([col(colours::AXES)])
+            .with_radii([Radius::new_ui_points(0.75)])
+            .with_draw_order(15.0),
+    )?;
+    rec.log_static(paths::COLOUR_LABELS, &text_points(pos, labels, l.d))?;
+    Ok(())
+}
+
+/// The colour bar's ticks: (position on the bar in [0, 1], energy in J) at both ends and at
+/// every power of ten between them not closer than 0.08 of the bar to an end.
+pub fn colour_ticks(scale: &EnergyScale) -> Vec<(f64, f64)> {
+    let mut out = vec![(0.0, scale.low)];
+    let (a, b) = (scale.low.log10().ceil() as i32, scale.high.log10().floor() as i32);
+    for k in a..=b {
+        let e = 10f64.powi(k);
+        let s = scale.position(e);
+        if s > 0.08 && s < 0.92 {
+            out.push((s, e));
+        }
+    }
+    out.push((1.0, scale.high));
+    out
 }
 
 /// `x` to `digits` significant digits, in exponent notation when small or large.
@@ -309,32 +524,37 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
     let (v, what) = reference_speed(scene);
     s.push_str(&format!(
         "## Colour: kinetic energy ½mv² of each disk\n\n\
-         Logarithmic, fixed for the whole recording: **blue {} J** (|v| = {} m/s) → cyan → \
-         green {} J → yellow → **red {} J** (|v| = {} m/s); beyond the ends, the end colours. \
-         By default the ends are ½m(V/100)² and ½m(2V)², V = {} m/s ({what}). The legend under \
-         the box shows the five stops.\n\n",
+         Logarithmic, fixed for the whole recording, shown by the colour bar under the box: \
+         **blue {} J** (|v| = {} m/s) → cyan → green {} J → yellow → **red {} J** (|v| = {} \
+         m/s); beyond the ends, the end colours. By default the ends are ½m(V/{})² and \
+         ½m(V/{})², V = {} m/s ({what}); `--ke-range LOW:HIGH` (J) sets them when the view is \
+         made (Rerun 0.36 cannot recolour points in the viewer). Hover a disk for its number, \
+         velocity (m/s) and ½mv² (J): `vibrobox.Disk:*`.\n\n",
         sig(scale.low, 2),
         sig((2.0 * scale.low / scene.mass).sqrt(), 2),
         sig(scale.energy_at(0.5), 2),
         sig(scale.high, 2),
         sig((2.0 * scale.high / scene.mass).sqrt(), 2),
+        sig(colour::LOW_DIVISOR, 3),
+        sig(colour::HIGH_DIVISOR, 3),
         sig(v, 3),
     ));
     s.push_str(
         "## What is drawn\n\n\
          - `world/box/disks`: every disk at its true radius, the exact state at the frame time \
-           (rebuilt from the events, not interpolated). x, y in metres.\n",
+           (rebuilt from the events, not interpolated). Axes in metres (`world/box/axes`).\n",
     );
     match scene.drive() {
         Some(d) => s.push_str(&format!(
             "- `world/box/lid` (grey line) at y = h; `world/box/piston` (orange line), y = 0 at its \
              top; `world/box/periodic_edges` dotted (x = 0 and x = L).\n\
              - `world/box/collisions/*`: a dot at the contact point of every collision since the \
-             previous frame: disk–disk black, lid magenta, piston violet. A dot is where the \
-             collision happened, up to one frame earlier: the piston may have moved on since (by \
-             up to V/fps = {} m at {} frames/s).\n\n",
+             previous frame ({} s at {} frames/s): disk–disk black, lid magenta, piston violet. \
+             A piston hit is drawn on the piston line of the frame (at the hit's x): the piston \
+             moves up to V/fps = {} m between the hit and the frame.\n\n",
+            sig(1.0 / fps, 3),
+            sig(fps, 4),
             sig(d.top_speed() / fps, 2),
-            sig(fps, 4)
         )),
         None => s.push_str(
             "- `world/box/periodic_edges` dotted: the box is periodic in x and y.\n\
@@ -342,18 +562,38 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
              collision since the previous frame.\n\n",
         ),
     }
-    s.push_str(
-        "## Time series\n\n- `plots/kinetic_energy`: total kinetic energy at each frame (J).\n",
-    );
-    if scene.drive().is_some() {
-        s.push_str(
-            "- `plots/pressure/{lid,piston}`: momentum per unit time and wall length, per drive \
+    let rate = fps.max(crate::stream::SERIES_RATE);
+    s.push_str(&format!(
+        "## Time series\n\n- `plots/kinetic_energy`: total kinetic energy (J), {} samples per \
+         simulated second (exact states, like the frames).\n",
+        sig(rate, 4)
+    ));
+    if let Some(d) = scene.drive() {
+        let k = (scene.skip * d.frequency).round();
+        s.push_str(&format!(
+            "- `plots/piston_height`: the piston's height y(t) (m); `plots/phase`: drive phase \
+             φ = f·t mod 1. These three show the last 4 cycles before the time cursor, on every \
+             timeline.\n\
+             - `plots/pressure/{{lid,piston}}`: momentum per unit time and wall length, per drive \
              cycle (N/m), at the cycle's end.\n\
-             - `plots/rate/{lid,piston}`: wall hits per second in each cycle (1/s).\n\
-             - `plots/energy/{injected,dissipated}`: per cycle (J).\n\
-             - `plots/phase`: drive phase φ = f·t mod 1.\n\n\
-             Timelines: `sim_time` (simulated seconds) and `cycle` (drive cycle ⌊f·t⌋).\n\n",
-        );
+             - `plots/rate/{{lid,piston}}`: wall hits per second in each cycle (1/s).\n\
+             - `plots/energy/{{injected,dissipated}}`: per cycle (J); \
+             `plots/energy_balance/net`: injected − dissipated per cycle (J), the change of the \
+             kinetic energy over the cycle.\n\n\
+             The per-cycle plots start after the transient the scene leaves out of its averages \
+             ({} of {} cycles; `run.skip_cycles`), so it does not set their scale; select a \
+             plot and clear its visible time range to see it.\n\n\
+             Timelines: `time_ms` (simulated time in whole milliseconds, round(10³·t): its tick \
+             labels are absolute, unlike a duration timeline's), `sim_time` (simulated seconds, \
+             exact to the nanosecond) and `cycle` (drive cycle ⌊f·t⌋; a per-cycle row sits at its \
+             cycle's number).\n\n",
+            if k >= 1.0 {
+                format!("cycles 0–{}", k - 1.0)
+            } else {
+                "none".to_string()
+            },
+            sig(scene.duration * d.frequency, 4),
+        ));
     } else {
         s.push_str(
             "\nTimelines: `sim_time` (simulated seconds) and `cycle` (sample interval ⌊t/Δt⌋).\n\n",

@@ -194,6 +194,7 @@ fn spec_of(scene: &Scene) -> BoxSpec {
             vibrobox::model::scene::Walls::Periodic { .. } => None,
         },
         block: scene.drive().map_or(scene.sample_interval, |d| d.period()),
+        transient: scene.skip,
     }
 }
 
@@ -226,6 +227,7 @@ fn start(
         to: settings.to,
         collisions: settings.collisions,
         scale,
+        series_rate: settings.fps.max(stream::SERIES_RATE),
     };
     Ok(Streamer::new(rec, spec, opts, scene.count))
 }

@@ -12,7 +12,12 @@
 use crate::colour::EnergyScale;
 use crate::error::ViewError;
 use crate::layout::{self, paths};
-use rerun::{LineStrips2D, Points2D, RecordingStream, Scalars, TimeColumn};
+use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt32Array};
+use rerun::{
+    AsComponents, DynamicArchetype, LineStrips2D, Points2D, RecordingStream, Scalars,
+    SerializedComponentColumn, TimeColumn,
+};
+use std::sync::Arc;
 use vibrobox::model::drive::Drive;
 use vibrobox::model::event::{Collision, CollisionKind};
 use vibrobox::model::state::{Geometry, State};
@@ -26,6 +31,14 @@ pub const BATCH_FRAMES: usize = 50;
 pub const BATCH_POINTS: usize = 2_000_000;
 /// Per-cycle rows per `send_columns` call.
 pub const BATCH_CYCLES: usize = 10;
+/// Time-series samples (kinetic energy, phase, piston height) per `send_columns` call.
+pub const BATCH_SERIES: usize = 500;
+/// Time-series samples per simulated second, at least (more when `--fps` is higher): 50 per
+/// 20 Hz drive cycle, so the kinetic energy's peaks are resolved, and every sample falls on a
+/// whole millisecond (the `time_ms` timeline).
+pub const SERIES_RATE: f64 = 1000.0;
+/// The archetype name of the per-disk hover fields on `world/box/disks`.
+pub const DISK_FIELDS: &str = "vibrobox.Disk";
 
 /// The box a recording or live run happens in.
 #[derive(Debug, Clone, Copy)]
@@ -37,6 +50,8 @@ pub struct BoxSpec {
     /// Length of one "cycle" on the `cycle` timeline (s): the drive period, or the sample
     /// interval in periodic boxes.
     pub block: f64,
+    /// End of the transient (s) the scene leaves out of its averages (`run.skip_*`).
+    pub transient: f64,
 }
 
 impl BoxSpec {
@@ -56,6 +71,8 @@ pub struct FrameOptions {
     /// Collision markers on or off.
     pub collisions: bool,
     pub scale: EnergyScale,
+    /// Time-series samples per simulated second (≥ `fps`).
+    pub series_rate: f64,
 }
 
 /// One cycle's statistics, as on the recording's `/stats` channel.
@@ -75,14 +92,25 @@ pub struct CycleRow {
 #[derive(Default)]
 struct FrameBatch {
     times: Vec<f64>,
-    cycles: Vec<i64>,
     positions: Vec<[f32; 2]>,
     colours: Vec<rerun::Color>,
-    kinetic: Vec<f64>,
-    phase: Vec<f64>,
     piston: Vec<[[f32; 2]; 2]>,
+    /// Per disk: velocity components (m/s) and kinetic energy (J), shown on hover.
+    vx: Vec<f32>,
+    vy: Vec<f32>,
+    energy: Vec<f32>,
+    ids: Vec<u32>,
     markers: [Vec<[f32; 2]>; 3],
     marker_counts: [Vec<usize>; 3],
+}
+
+/// Time-series samples on their own grid (finer than the frames).
+#[derive(Default)]
+struct SeriesBatch {
+    times: Vec<f64>,
+    kinetic: Vec<f64>,
+    phase: Vec<f64>,
+    height: Vec<f64>,
 }
 
 impl FrameBatch {
@@ -91,12 +119,13 @@ impl FrameBatch {
     }
     fn clear(&mut self) {
         self.times.clear();
-        self.cycles.clear();
         self.positions.clear();
         self.colours.clear();
-        self.kinetic.clear();
-        self.phase.clear();
         self.piston.clear();
+        self.vx.clear();
+        self.vy.clear();
+        self.energy.clear();
+        self.ids.clear();
         for k in 0..3 {
             self.markers[k].clear();
             self.marker_counts[k].clear();
@@ -110,6 +139,8 @@ pub struct Sent {
     pub frames: u64,
     pub markers: u64,
     pub cycles: u64,
+    /// Time-series samples (kinetic energy, phase, piston height).
+    pub series: u64,
 }
 
 /// Frames and per-cycle rows, out to one Rerun recording stream.
@@ -120,8 +151,12 @@ pub struct Streamer {
     /// Next frame to emit, and the last frame wanted.
     next_k: i64,
     last_k: i64,
+    /// Next and last time-series sample (on the grid k / `series_rate`).
+    next_s: i64,
+    last_s: i64,
     scratch: State,
     batch: FrameBatch,
+    series: SeriesBatch,
     /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
     /// this is where they start.
     open_from: [usize; 3],
@@ -178,11 +213,14 @@ impl Streamer {
             opts,
             next_k: first_frame(opts.from, opts.fps),
             last_k: last_frame(opts.to, opts.fps),
+            next_s: first_frame(opts.from, opts.series_rate),
+            last_s: last_frame(opts.to, opts.series_rate),
             scratch: State {
                 geometry: spec.geometry,
                 disks: Vec::with_capacity(count),
             },
             batch: FrameBatch::default(),
+            series: SeriesBatch::default(),
             open_from: [0; 3],
             cycles: Vec::new(),
             batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
@@ -215,16 +253,47 @@ impl Streamer {
         if !self.grid {
             return t > self.opts.to;
         }
-        self.next_k > self.last_k || (self.last_k != i64::MAX && t > self.time_of(self.last_k))
+        let frames = self.next_k > self.last_k
+            || (self.last_k != i64::MAX && t > self.time_of(self.last_k));
+        let series = self.next_s > self.last_s
+            || (self.last_s != i64::MAX && t > self.series_time(self.last_s));
+        frames && series
+    }
+
+    fn series_time(&self, k: i64) -> f64 {
+        k as f64 / self.opts.series_rate
+    }
+
+    /// Emit, in time order, every frame and time-series sample before `t` (through `t` when
+    /// `inclusive`), from `state`.
+    fn emit_until(&mut self, t: f64, inclusive: bool, state: &State) -> Result<(), ViewError> {
+        let wanted = |x: f64| if inclusive { x <= t } else { x < t };
+        while self.grid {
+            let frame = (self.next_k <= self.last_k)
+                .then(|| self.time_of(self.next_k))
+                .filter(|&x| wanted(x));
+            let sample = (self.next_s <= self.last_s)
+                .then(|| self.series_time(self.next_s))
+                .filter(|&x| wanted(x));
+            match (frame, sample) {
+                (None, None) => break,
+                (Some(tf), ts) if ts.is_none_or(|ts| tf <= ts) => {
+                    self.emit(tf, state)?;
+                    self.next_k += 1;
+                }
+                (_, Some(ts)) => {
+                    self.emit_series(ts, state)?;
+                    self.next_s += 1;
+                }
+                (Some(_), None) => unreachable!("the first arm takes a frame without a sample"),
+            }
+        }
+        Ok(())
     }
 
     /// An event at time `t` is about to change `state`: emit every frame earlier than `t`.
     pub fn before(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
-        while self.grid && self.next_k <= self.last_k && self.time_of(self.next_k) < t {
-            self.emit(self.time_of(self.next_k), state)?;
-            self.next_k += 1;
-        }
-        Ok(())
+        self.emit_until(t, false, state)
     }
 
     /// A frame at a snapshot instant (snapshot-only recordings).
@@ -232,6 +301,7 @@ impl Streamer {
         let later = self.last_snapshot_frame.is_none_or(|last| t > last);
         if !self.grid && later && t >= self.opts.from && t <= self.opts.to {
             self.emit(t, state)?;
+            self.emit_series(t, state)?;
             self.last_snapshot_frame = Some(t);
         }
         Ok(())
@@ -240,11 +310,9 @@ impl Streamer {
     /// The stream ends at `t` with `state`: emit the frames up to and including `t`, then send
     /// everything buffered.
     pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
-        while self.grid && self.next_k <= self.last_k && self.time_of(self.next_k) <= t {
-            self.emit(self.time_of(self.next_k), state)?;
-            self.next_k += 1;
-        }
+        self.emit_until(t, true, state)?;
         self.flush_frames()?;
+        self.flush_series()?;
         self.flush_cycles()?;
         Ok(())
     }
@@ -258,7 +326,12 @@ impl Streamer {
         if c.time <= self.time_of(self.next_k - 1) {
             return; // before the first frame's interval
         }
-        let p = contact_point(&self.spec.geometry, c);
+        let mut p = contact_point(&self.spec.geometry, c);
+        // A piston hit is drawn on the piston line of the frame that shows it (the piston
+        // moves up to V/fps between the hit and the frame): at the hit's x, the frame's y.
+        if let (CollisionKind::Piston, Some(d)) = (c.kind, self.spec.drive) {
+            p.1 = d.state(self.time_of(self.next_k)).0;
+        }
         self.batch.markers[c.kind as usize].push([p.0 as f32, p.1 as f32]);
     }
 
@@ -289,12 +362,13 @@ impl Streamer {
             let e = 0.5 * m * v.norm_squared();
             b.colours
                 .push(rerun::Color::from_u32(self.opts.scale.colour(e)));
+            b.vx.push(v.x as f32);
+            b.vy.push(v.y as f32);
+            b.energy.push(e as f32);
+            b.ids.push(i as u32);
         }
         b.times.push(t);
-        b.cycles.push(self.spec.cycle_of(t));
-        b.kinetic.push(self.scratch.kinetic_energy_at(t));
         if let Some(d) = self.spec.drive {
-            b.phase.push(d.phase(t));
             let y = d.state(t).0 as f32;
             b.piston
                 .push([[0.0, y], [self.spec.geometry.width as f32, y]]);
@@ -311,6 +385,72 @@ impl Streamer {
         Ok(())
     }
 
+    /// One time-series sample at `t`: the total kinetic energy (the state brought to `t`
+    /// exactly as for a frame), the drive phase and the piston's height.
+    fn emit_series(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        self.scratch.disks.clone_from(&state.disks);
+        for i in 0..self.scratch.len() {
+            self.scratch.advance(i, t);
+        }
+        let s = &mut self.series;
+        s.times.push(t);
+        s.kinetic.push(self.scratch.kinetic_energy_at(t));
+        if let Some(d) = self.spec.drive {
+            s.phase.push(d.phase(t));
+            s.height.push(d.state(t).0);
+        }
+        self.sent.series += 1;
+        if self.series.times.len() >= BATCH_SERIES {
+            self.flush_series()?;
+        }
+        Ok(())
+    }
+
+    /// The time columns of rows at `times`: `sim_time`, `cycle`, and (vibrated boxes)
+    /// `time_ms`.
+    fn index(&self, times: &[f64]) -> Vec<TimeColumn> {
+        let mut cols = vec![
+            TimeColumn::new_duration_secs(layout::SIM_TIME, times.iter().copied()),
+            TimeColumn::new_sequence(
+                layout::CYCLE,
+                times.iter().map(|&t| self.spec.cycle_of(t)),
+            ),
+        ];
+        if self.spec.drive.is_some() {
+            cols.push(TimeColumn::new_sequence(
+                layout::TIME_MS,
+                times.iter().map(|&t| layout::millis(t)),
+            ));
+        }
+        cols
+    }
+
+    fn flush_series(&mut self) -> Result<(), ViewError> {
+        if self.series.times.is_empty() {
+            return Ok(());
+        }
+        let s = std::mem::take(&mut self.series);
+        let index = self.index(&s.times);
+        self.rec.send_columns(
+            paths::KINETIC,
+            index.clone(),
+            Scalars::new(s.kinetic.iter().copied()).columns_of_unit_batches()?,
+        )?;
+        if self.spec.drive.is_some() {
+            self.rec.send_columns(
+                paths::PHASE,
+                index.clone(),
+                Scalars::new(s.phase.iter().copied()).columns_of_unit_batches()?,
+            )?;
+            self.rec.send_columns(
+                paths::HEIGHT,
+                index,
+                Scalars::new(s.height.iter().copied()).columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+
     fn flush_frames(&mut self) -> Result<(), ViewError> {
         let b = &mut self.batch;
         let frames = b.len();
@@ -318,31 +458,31 @@ impl Streamer {
             return Ok(());
         }
         let n = b.positions.len() / frames;
-        let times = TimeColumn::new_duration_secs(layout::SIM_TIME, b.times.iter().copied());
-        let cycles = TimeColumn::new_sequence(layout::CYCLE, b.cycles.iter().copied());
-        let index = || [times.clone(), cycles.clone()];
-        self.rec.send_columns(
-            paths::DISKS,
-            index(),
-            Points2D::new(b.positions.iter().copied())
-                .with_colors(b.colours.iter().copied())
-                .columns(std::iter::repeat_n(n, frames))?,
-        )?;
-        self.rec.send_columns(
-            paths::KINETIC,
-            index(),
-            Scalars::new(b.kinetic.iter().copied()).columns_of_unit_batches()?,
-        )?;
+        let times = std::mem::take(&mut b.times);
+        let index_cols = self.index(&times);
+        let b = &mut self.batch;
+        b.times = times;
+        let index = || index_cols.clone();
+        let lengths = || std::iter::repeat_n(n, frames);
+        let f32s = |v: &[f32]| -> ArrayRef { Arc::new(Float32Array::from(v.to_vec())) };
+        let fields = DynamicArchetype::new(DISK_FIELDS)
+            .with_component_from_data("disk", Arc::new(UInt32Array::from(b.ids.clone())))
+            .with_component_from_data("vx_m_per_s", f32s(&b.vx))
+            .with_component_from_data("vy_m_per_s", f32s(&b.vy))
+            .with_component_from_data("kinetic_energy_J", f32s(&b.energy));
+        let mut columns: Vec<SerializedComponentColumn> = Points2D::new(b.positions.iter().copied())
+            .with_colors(b.colours.iter().copied())
+            .columns(lengths())?
+            .collect();
+        for batch in fields.as_serialized_batches() {
+            columns.push(batch.partitioned(lengths())?);
+        }
+        self.rec.send_columns(paths::DISKS, index(), columns)?;
         if self.spec.drive.is_some() {
             self.rec.send_columns(
                 paths::PISTON,
                 index(),
                 LineStrips2D::new(b.piston.iter().copied()).columns_of_unit_batches()?,
-            )?;
-            self.rec.send_columns(
-                paths::PHASE,
-                index(),
-                Scalars::new(b.phase.iter().copied()).columns_of_unit_batches()?,
             )?;
         }
         if self.opts.collisions {
@@ -373,20 +513,23 @@ impl Streamer {
             return Ok(());
         }
         let rows = std::mem::take(&mut self.cycles);
-        let times = TimeColumn::new_duration_secs(layout::SIM_TIME, rows.iter().map(|r| r.time));
-        let cycles = TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
-        let series: [Series; 6] = [
+        let times: Vec<f64> = rows.iter().map(|r| r.time).collect();
+        let mut index = self.index(&times);
+        // A row sits at its cycle's number on `cycle` (its end time lies in the next cycle).
+        index[1] = TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
+        let series: [Series; 7] = [
             (paths::PRESSURE_LID, |r| r.pressure_lid),
             (paths::PRESSURE_PISTON, |r| r.pressure_piston),
             (paths::RATE_LID, |r| r.rate_lid),
             (paths::RATE_PISTON, |r| r.rate_piston),
             (paths::ENERGY_INJECTED, |r| r.energy_injected),
             (paths::ENERGY_DISSIPATED, |r| r.energy_dissipated),
+            (paths::ENERGY_NET, |r| r.energy_injected - r.energy_dissipated),
         ];
         for (path, f) in series {
             self.rec.send_columns(
                 path,
-                [times.clone(), cycles.clone()],
+                index.clone(),
                 Scalars::new(rows.iter().map(f)).columns_of_unit_batches()?,
             )?;
         }
