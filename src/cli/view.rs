@@ -38,10 +38,46 @@ pub fn find_tool() -> Option<PathBuf> {
     candidates.into_iter().find(|p| p.is_file())
 }
 
+/// What `vibrobox view --help` prints when `vibrobox-view` is not built (when it is, the
+/// tool prints its own help).
+pub const HELP: &str = "\
+Stream a recording (or, with `live`, a run as it goes) to the Rerun viewer.
+
+`vibrobox view` hands over to `vibrobox-view` (tools/view), which is not built:
+  cargo build --release --manifest-path tools/view/Cargo.toml
+(it compiles the Rerun SDK: 15–20 minutes on two cores), then put it on PATH, beside
+vibrobox, or name it in VIBROBOX_VIEW. Its help is then `vibrobox view --help`.
+
+Usage:
+  vibrobox view REC.mcap [--spawn | --connect [URL] | --save OUT.rrd]
+                [--from T] [--to T] [--fps F] [--no-collisions] [--ke-range LOW:HIGH]
+  vibrobox view live [SCENE.toml] [--set KEY=VALUE]... [--cycles N | --time T] [--seed S]
+                [--mcap FILE.mcap] [--spawn | --connect [URL] | --save OUT.rrd]
+  vibrobox simulate --rerun [spawn | OUT.rrd | URL]   (a live run, the same scene arguments)
+
+See docs/viewing.md and tools/view/README.md.
+";
+
+/// True when the arguments ask for help (`-h`, `--help`, `help`).
+pub fn wants_help(args: &[OsString]) -> bool {
+    args.iter()
+        .any(|a| a == "--help" || a == "-h" || (a == "help" && args.len() == 1))
+}
+
 /// Run `vibrobox-view` with these arguments, in place of this process where the platform allows
 /// (so Ctrl-C and exit codes are the tool's own).
 pub fn hand_over(args: Vec<OsString>) -> Result<()> {
-    let Some(tool) = find_tool() else {
+    hand_over_to(find_tool(), args)
+}
+
+/// [`hand_over`] to `tool`; without it, help is still printed (status 0), anything else fails
+/// with how to build the tool.
+pub fn hand_over_to(tool: Option<PathBuf>, args: Vec<OsString>) -> Result<()> {
+    let Some(tool) = tool else {
+        if wants_help(&args) {
+            print!("{HELP}");
+            return Ok(());
+        }
         bail!(
             "{TOOL} is not built. Build it once with\n  cargo build --release --manifest-path tools/view/Cargo.toml\n\
              (it compiles the Rerun SDK: 15–20 minutes on two cores), then put it on PATH, beside \
@@ -82,5 +118,28 @@ pub fn target_args(target: &str) -> Result<Vec<OsString>> {
         bail!(
             "--rerun: expected `spawn`, a file name ending in .rrd, or a viewer URL such as rerun+http://127.0.0.1:9876/proxy, found {t:?}"
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn help_works_without_the_tool_and_anything_else_says_how_to_build_it() {
+        for args in [vec!["--help"], vec!["-h"], vec!["help"], vec!["REC.mcap", "--help"]] {
+            let args: Vec<OsString> = args.into_iter().map(OsString::from).collect();
+            assert!(wants_help(&args), "{args:?}");
+            assert!(hand_over_to(None, args).is_ok());
+        }
+        for args in [vec![], vec!["REC.mcap"], vec!["live", "--cycles", "2"]] {
+            let args: Vec<OsString> = args.into_iter().map(OsString::from).collect();
+            assert!(!wants_help(&args), "{args:?}");
+            let e = hand_over_to(None, args).unwrap_err().to_string();
+            assert!(e.contains("vibrobox-view is not built"), "{e}");
+            assert!(e.contains("--manifest-path tools/view/Cargo.toml"), "{e}");
+        }
+        assert!(HELP.contains("--manifest-path tools/view/Cargo.toml"));
+        assert!(HELP.contains("vibrobox view REC.mcap"));
     }
 }

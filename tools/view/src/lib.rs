@@ -24,6 +24,7 @@ use std::sync::atomic::AtomicBool;
 use stream::{BoxSpec, FrameOptions, Sent, Streamer};
 use vibrobox::engine::{Engine, RunEnd};
 use vibrobox::model::scene::Scene;
+use vibrobox::observe::{Measurements, Observer};
 use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
 use vibrobox::sink::Fanout;
 
@@ -115,6 +116,9 @@ pub struct Report {
     pub interrupted: bool,
     /// Collisions are not in the recording (snapshot-only): frames at the snapshots only.
     pub snapshots_only: bool,
+    /// Live runs: what the run measured after its transient, as `vibrobox simulate` prints it
+    /// (the core's [`Observer`], on the same event stream).
+    pub measured: Option<Measurements>,
 }
 
 /// FNV-1a ([`vibrobox::hash`]) of the parts, each closed by a 0xff byte (which no UTF-8 text
@@ -126,6 +130,31 @@ fn fnv(parts: &[&[u8]]) -> u64 {
         h.write_u8(0xff);
     }
     h.finish()
+}
+
+/// The recording id of the view of a recording: a hash of its scene, seed and the frame
+/// options. A live run recorded to an MCAP file takes the id its replay will have, so that
+/// `rerun rrd compare` of the two compares their data, not their identities.
+fn replay_id(scene_toml: &str, seed: u64, settings: &ViewSettings) -> String {
+    format!(
+        "{:016x}",
+        fnv(&[
+            b"vibrobox-view replay 1",
+            scene_toml.as_bytes(),
+            &seed.to_le_bytes(),
+            &settings.fps.to_bits().to_le_bytes(),
+            &settings.from.to_bits().to_le_bytes(),
+            &settings.to.to_bits().to_le_bytes(),
+            &[settings.collisions as u8],
+        ])
+    )
+}
+
+/// The recording's name in the viewer: the MCAP file's name.
+fn recording_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording".into())
 }
 
 /// The batcher: one chunk per row, never on a timer, so the `.rrd` does not depend on timing.
@@ -253,22 +282,8 @@ pub fn view_recording(
     spec.geometry = geometry;
     spec.drive = drive;
     spec.lid = info.lid;
-    let id = format!(
-        "{:016x}",
-        fnv(&[
-            b"vibrobox-view replay 1",
-            info.scene_toml.as_bytes(),
-            &info.seed.to_le_bytes(),
-            &settings.fps.to_bits().to_le_bytes(),
-            &settings.from.to_bits().to_le_bytes(),
-            &settings.to.to_bits().to_le_bytes(),
-            &[settings.collisions as u8],
-        ])
-    );
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording".into());
+    let id = replay_id(&info.scene_toml, info.seed, settings);
+    let name = recording_name(path);
     let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
     let end = replay::stream(path, &mut reader, &mut streamer, stop)?;
     close(streamer.recording())?;
@@ -280,6 +295,7 @@ pub fn view_recording(
         complete: end.complete,
         interrupted: end.interrupted,
         snapshots_only: info.record != RecordMode::All,
+        measured: None,
     })
 }
 
@@ -297,16 +313,23 @@ pub fn view_live(
     settings.validate()?;
     let spec = spec_of(scene);
     let toml = scene.to_toml();
-    let id = format!(
-        "live-{:016x}",
-        fnv(&[
-            b"vibrobox-view live 1",
-            toml.as_bytes(),
-            &settings.fps.to_bits().to_le_bytes(),
-            &[settings.collisions as u8],
-        ])
-    );
-    let name = format!("live run, seed {}", scene.seed);
+    // Recorded: the id and name of the recording's replay (the same data, so the same
+    // identity). Not recorded: a live id and a name saying so.
+    let (id, name) = match mcap {
+        Some(p) => (replay_id(&toml, scene.seed, settings), recording_name(p)),
+        None => (
+            format!(
+                "live-{:016x}",
+                fnv(&[
+                    b"vibrobox-view live 1",
+                    toml.as_bytes(),
+                    &settings.fps.to_bits().to_le_bytes(),
+                    &[settings.collisions as u8],
+                ])
+            ),
+            format!("live run, seed {}", scene.seed),
+        ),
+    };
     let mut engine = Engine::new(scene).map_err(ViewError::Init)?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
     let mut streamer = start(target, &id, &name, scene, spec, settings, true)?;
@@ -322,15 +345,16 @@ pub fn view_live(
         None => None,
     };
     let block = spec.block;
-    let (end, collisions, t_end, error, recorded) = {
+    let (end, collisions, t_end, error, recorded, measured) = {
         let live = live::LiveSink::new(&mut streamer, block, stop);
-        let mut sink = Fanout(live, recorder);
+        let mut sink = Fanout(Fanout(live, Observer::new(scene)), recorder);
         let end = engine.run(scene.duration, &mut sink);
         // The first failure of either sink: the live stream's, then the recorder's.
         let ended = engine.finish(&mut sink);
-        let Fanout(live, mut recorder) = sink;
+        let Fanout(Fanout(live, observer), mut recorder) = sink;
         let recorded = recorder.as_mut().map(|r| r.finish());
-        (end, live.collisions, live.end, ended, recorded)
+        let measured = observer.measurements();
+        (end, live.collisions, live.end, ended, recorded, measured)
     };
     close(streamer.recording())?;
     // A failed stream is reported as itself; a failed recording below, with its file named.
@@ -354,5 +378,6 @@ pub fn view_live(
         complete: end == RunEnd::Completed,
         interrupted: stop.load(std::sync::atomic::Ordering::Relaxed),
         snapshots_only: false,
+        measured: Some(measured),
     })
 }

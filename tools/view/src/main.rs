@@ -264,6 +264,9 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
         &stop,
     )?;
     summary(&r, &target, t0.elapsed().as_secs_f64());
+    if let Some(m) = &r.measured {
+        print_measured(&scene, m, r.end);
+    }
     if let Some(p) = &a.mcap {
         eprintln!("recording: {}", p.display());
     }
@@ -271,6 +274,82 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
         eprintln!("stopped at t = {:.6} s", r.end);
     }
     Ok(0)
+}
+
+/// `v ± e` as `vibrobox simulate` prints it (5 significant digits, the error to 3).
+fn pm(v: f64, e: f64) -> String {
+    if e.is_finite() {
+        format!("{v:>12.5e} ± {e:.2e}")
+    } else {
+        format!("{v:>12.5e}")
+    }
+}
+
+/// What a live run measured, on stdout, in the rows and keys of `vibrobox simulate`'s table.
+fn print_measured(scene: &Scene, m: &vibrobox::observe::Measurements, now: f64) {
+    let row = |name: &str, key: &str, val: String, unit: &str| {
+        println!("  {name:<34} {key:<18} {val} {unit}")
+    };
+    match scene.drive() {
+        Some(_) => println!(
+            "measured: {:.2} cycles ({:.4} s) after skipping {:.4} s",
+            m.measured_cycles,
+            m.measured_time,
+            scene.skip.min(now)
+        ),
+        None => println!(
+            "measured: {:.4e} s after skipping {:.4e} s",
+            m.measured_time,
+            scene.skip.min(now)
+        ),
+    }
+    if scene.drive().is_some() {
+        row("pressure on lid", "pressure_lid", pm(m.pressure_lid, m.pressure_lid_err), "N/m");
+        row(
+            "pressure on piston",
+            "pressure_piston",
+            pm(m.pressure_piston, m.pressure_piston_err),
+            "N/m",
+        );
+        row("lid collision rate C_up", "rate_lid", pm(m.rate_lid, m.rate_lid_err), "1/s");
+        row(
+            "piston collision rate C_low",
+            "rate_piston",
+            pm(m.rate_piston, m.rate_piston_err),
+            "1/s",
+        );
+        row(
+            "mean impulse per lid hit",
+            "mean_impulse_lid",
+            pm(m.mean_impulse_lid, f64::NAN),
+            "kg·m/s",
+        );
+    } else {
+        row(
+            "pressure (collision virial)",
+            "pressure_virial",
+            pm(m.pressure_virial, f64::NAN),
+            "N/m",
+        );
+    }
+    row(
+        "granular temperature T",
+        "temperature",
+        pm(m.temperature, m.temperature_err),
+        "J",
+    );
+    row(
+        "energy injected by piston",
+        "energy_injected",
+        pm(m.energy_injected, f64::NAN),
+        "J",
+    );
+    row(
+        "energy dissipated",
+        "energy_dissipated",
+        pm(m.energy_dissipated, f64::NAN),
+        "J",
+    );
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<i32> {
