@@ -127,7 +127,12 @@ mod tests {
 
     #[test]
     fn help_works_without_the_tool_and_anything_else_says_how_to_build_it() {
-        for args in [vec!["--help"], vec!["-h"], vec!["help"], vec!["REC.mcap", "--help"]] {
+        for args in [
+            vec!["--help"],
+            vec!["-h"],
+            vec!["help"],
+            vec!["REC.mcap", "--help"],
+        ] {
             let args: Vec<OsString> = args.into_iter().map(OsString::from).collect();
             assert!(wants_help(&args), "{args:?}");
             assert!(hand_over_to(None, args).is_ok());

@@ -19,12 +19,12 @@
 
 use crate::error::ViewError;
 use crate::layout::{paths, SIM_TIME};
+use crate::layout::{CYCLE, TIME_MS};
 use crate::stream::BoxSpec;
 use rerun::external::re_log_types::BlueprintActivationCommand;
-use crate::layout::{CYCLE, TIME_MS};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimePanelBlueprint,
-    ViewBlueprint, ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimePanelBlueprint, ViewBlueprint,
+    ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{
     AutoLayout, AutoViews, ColumnShare, ContainerKind, Corner2D, IncludedContent,
@@ -238,7 +238,7 @@ fn layout(spec: &BoxSpec) -> Node {
         (_, _, Some(h)) => (0.0, h),
         _ => (0.0, g.width / 4.0),
     };
-    let legend = crate::layout::Legend::new(spec, y_low, y_high);
+    let legend = crate::layout::Legend::new(spec, y_low);
     let margin = 3.0 * legend.d;
     let bounds = Property::Bounds(
         [legend.left, g.width + 2.0 * margin],

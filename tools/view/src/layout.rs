@@ -184,7 +184,7 @@ pub fn log_static(
             .with_radii([Radius::new_ui_points(0.75)])
             .with_draw_order(10.0),
     )?;
-    let legend = Legend::new(spec, y0, y1);
+    let legend = Legend::new(spec, y0);
     log_axes(rec, &legend, g.width, y0, y1)?;
     log_colour_bar(rec, &legend, scale, g.width)?;
     if collisions {
@@ -278,13 +278,13 @@ pub struct Legend {
 }
 
 impl Legend {
-    pub fn new(spec: &BoxSpec, y0: f64, _y1: f64) -> Legend {
+    pub fn new(spec: &BoxSpec, y0: f64) -> Legend {
         let d = spec.geometry.diameter.max(spec.geometry.width / 400.0);
         Legend {
             d,
             x_axis: y0 - 1.0 * d,
             x_labels: y0 - 3.2 * d,
-            y_axis: -1.0 * d,
+            y_axis: -d,
             y_labels: -5.0 * d,
             bar_top: y0 - 5.5 * d,
             bar_bottom: y0 - 7.5 * d,
@@ -348,7 +348,10 @@ fn log_axes(
     let sx = nice_step(width, 4.0);
     let xs = ticks(0.0, width, sx);
     for (k, &x) in xs.iter().enumerate() {
-        lines.push(vec![[x as f32, l.x_axis as f32], [x as f32, (l.x_axis - 0.8 * d) as f32]]);
+        lines.push(vec![
+            [x as f32, l.x_axis as f32],
+            [x as f32, (l.x_axis - 0.8 * d) as f32],
+        ]);
         pos.push([x as f32, l.x_labels as f32]);
         let unit = if k + 1 == xs.len() { " m" } else { "" };
         labels.push(format!("{}{unit}", tick_label(x, sx)));
@@ -356,7 +359,10 @@ fn log_axes(
     let sy = nice_step(y1 - y0, 4.0);
     let ys = ticks(y0, y1, sy);
     for (k, &y) in ys.iter().enumerate() {
-        lines.push(vec![[l.y_axis as f32, y as f32], [(l.y_axis - 0.8 * d) as f32, y as f32]]);
+        lines.push(vec![
+            [l.y_axis as f32, y as f32],
+            [(l.y_axis - 0.8 * d) as f32, y as f32],
+        ]);
         pos.push([l.y_labels as f32, y as f32]);
         let unit = if k + 1 == ys.len() { " m" } else { "" };
         labels.push(format!("{}{unit}", tick_label(y, sy)));
@@ -368,12 +374,12 @@ fn log_axes(
             .with_radii([Radius::new_ui_points(0.75)])
             .with_draw_order(15.0),
     )?;
-    rec.log_static(paths::AXES_LABELS, &text_points(pos, labels, d))?;
+    rec.log_static(paths::AXES_LABELS, &text_points(pos, labels))?;
     Ok(())
 }
 
 /// Invisible anchors (radius 0) for text labels in the neutral label colour.
-fn text_points(pos: Vec<[f32; 2]>, labels: Vec<String>, _d: f64) -> Points2D {
+fn text_points(pos: Vec<[f32; 2]>, labels: Vec<String>) -> Points2D {
     Points2D::new(pos)
         .with_colors([col(colours::LABELS)])
         .with_radii([0.0f32])
@@ -419,7 +425,10 @@ fn log_colour_bar(
     let mut labels = Vec::new();
     for (s, e) in colour_ticks(scale) {
         let x = (x0 + (x1 - x0) * s) as f32;
-        lines.push([[x, l.bar_bottom as f32], [x, (l.bar_bottom - 0.8 * l.d) as f32]]);
+        lines.push([
+            [x, l.bar_bottom as f32],
+            [x, (l.bar_bottom - 0.8 * l.d) as f32],
+        ]);
         pos.push([x, l.bar_labels as f32]);
         labels.push(format!("{} J", sig(e, 2)));
     }
@@ -430,7 +439,7 @@ fn log_colour_bar(
             .with_radii([Radius::new_ui_points(0.75)])
             .with_draw_order(15.0),
     )?;
-    rec.log_static(paths::COLOUR_LABELS, &text_points(pos, labels, l.d))?;
+    rec.log_static(paths::COLOUR_LABELS, &text_points(pos, labels))?;
     Ok(())
 }
 
@@ -438,7 +447,10 @@ fn log_colour_bar(
 /// every power of ten between them not closer than 0.08 of the bar to an end.
 pub fn colour_ticks(scale: &EnergyScale) -> Vec<(f64, f64)> {
     let mut out = vec![(0.0, scale.low)];
-    let (a, b) = (scale.low.log10().ceil() as i32, scale.high.log10().floor() as i32);
+    let (a, b) = (
+        scale.low.log10().ceil() as i32,
+        scale.high.log10().floor() as i32,
+    );
     for k in a..=b {
         let e = 10f64.powi(k);
         let s = scale.position(e);

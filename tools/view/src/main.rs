@@ -304,14 +304,24 @@ fn print_measured(scene: &Scene, m: &vibrobox::observe::Measurements, now: f64) 
         ),
     }
     if scene.drive().is_some() {
-        row("pressure on lid", "pressure_lid", pm(m.pressure_lid, m.pressure_lid_err), "N/m");
+        row(
+            "pressure on lid",
+            "pressure_lid",
+            pm(m.pressure_lid, m.pressure_lid_err),
+            "N/m",
+        );
         row(
             "pressure on piston",
             "pressure_piston",
             pm(m.pressure_piston, m.pressure_piston_err),
             "N/m",
         );
-        row("lid collision rate C_up", "rate_lid", pm(m.rate_lid, m.rate_lid_err), "1/s");
+        row(
+            "lid collision rate C_up",
+            "rate_lid",
+            pm(m.rate_lid, m.rate_lid_err),
+            "1/s",
+        );
         row(
             "piston collision rate C_low",
             "rate_piston",

@@ -253,8 +253,8 @@ impl Streamer {
         if !self.grid {
             return t > self.opts.to;
         }
-        let frames = self.next_k > self.last_k
-            || (self.last_k != i64::MAX && t > self.time_of(self.last_k));
+        let frames =
+            self.next_k > self.last_k || (self.last_k != i64::MAX && t > self.time_of(self.last_k));
         let series = self.next_s > self.last_s
             || (self.last_s != i64::MAX && t > self.series_time(self.last_s));
         frames && series
@@ -411,10 +411,7 @@ impl Streamer {
     fn index(&self, times: &[f64]) -> Vec<TimeColumn> {
         let mut cols = vec![
             TimeColumn::new_duration_secs(layout::SIM_TIME, times.iter().copied()),
-            TimeColumn::new_sequence(
-                layout::CYCLE,
-                times.iter().map(|&t| self.spec.cycle_of(t)),
-            ),
+            TimeColumn::new_sequence(layout::CYCLE, times.iter().map(|&t| self.spec.cycle_of(t))),
         ];
         if self.spec.drive.is_some() {
             cols.push(TimeColumn::new_sequence(
@@ -470,10 +467,11 @@ impl Streamer {
             .with_component_from_data("vx_m_per_s", f32s(&b.vx))
             .with_component_from_data("vy_m_per_s", f32s(&b.vy))
             .with_component_from_data("kinetic_energy_J", f32s(&b.energy));
-        let mut columns: Vec<SerializedComponentColumn> = Points2D::new(b.positions.iter().copied())
-            .with_colors(b.colours.iter().copied())
-            .columns(lengths())?
-            .collect();
+        let mut columns: Vec<SerializedComponentColumn> =
+            Points2D::new(b.positions.iter().copied())
+                .with_colors(b.colours.iter().copied())
+                .columns(lengths())?
+                .collect();
         for batch in fields.as_serialized_batches() {
             columns.push(batch.partitioned(lengths())?);
         }
@@ -524,7 +522,9 @@ impl Streamer {
             (paths::RATE_PISTON, |r| r.rate_piston),
             (paths::ENERGY_INJECTED, |r| r.energy_injected),
             (paths::ENERGY_DISSIPATED, |r| r.energy_dissipated),
-            (paths::ENERGY_NET, |r| r.energy_injected - r.energy_dissipated),
+            (paths::ENERGY_NET, |r| {
+                r.energy_injected - r.energy_dissipated
+            }),
         ];
         for (path, f) in series {
             self.rec.send_columns(

@@ -148,3 +148,70 @@ fn spawning_without_a_viewer_says_how_to_get_one() {
     assert!(err.contains("rerun-sdk==0.36.3"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_live_run_prints_what_it_measured() {
+    use vibrobox::observe::Observer;
+    let d = dir("measured");
+    let rrd = d.join("live.rrd");
+    let out = Command::new(VIEW)
+        .args([
+            "live",
+            "--cycles",
+            "4",
+            "--skip-cycles",
+            "2",
+            "--seed",
+            "1",
+            "--set",
+            "particles.count=200",
+            "--save",
+            rrd.to_str().unwrap(),
+        ])
+        .env("RERUN_ANALYTICS", "false")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    // The same scene through the core's observer, as `vibrobox simulate` runs it.
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "run.cycles=4".into(),
+            "run.skip_cycles=2".into(),
+            "seed=1".into(),
+            "particles.count=200".into(),
+        ],
+    )
+    .unwrap();
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut obs = Observer::new(&scene);
+    engine.run(scene.duration, &mut obs).unwrap();
+    engine.finish(&mut obs).unwrap();
+    let m = obs.measurements();
+    assert!(m.pressure_lid > 0.0 && m.rate_lid > 0.0);
+    for (key, v, e) in [
+        ("pressure_lid", m.pressure_lid, Some(m.pressure_lid_err)),
+        (
+            "pressure_piston",
+            m.pressure_piston,
+            Some(m.pressure_piston_err),
+        ),
+        ("rate_lid", m.rate_lid, Some(m.rate_lid_err)),
+        ("rate_piston", m.rate_piston, Some(m.rate_piston_err)),
+        ("temperature", m.temperature, Some(m.temperature_err)),
+        ("energy_injected", m.energy_injected, None),
+        ("energy_dissipated", m.energy_dissipated, None),
+    ] {
+        let want = match e {
+            Some(e) => format!("{key:<18} {v:>12.5e} ± {e:.2e}"),
+            None => format!("{key:<18} {v:>12.5e}"),
+        };
+        assert!(stdout.contains(&want), "{want:?} not in\n{stdout}");
+    }
+    assert!(
+        stdout.contains("measured: 2.00 cycles (0.1000 s) after skipping 0.1000 s"),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -128,13 +128,22 @@ fn frames_equal_state_at(
         let (state, _) = state_at(mcap, t).unwrap();
         let xs = f64s(&disks["x"][f]);
         let ys = f64s(&disks["y"][f]);
+        // The hover fields: disk number, velocity (m/s) and ½mv² (J), as f32.
+        let vx = f64s(&disks["vibrobox.Disk:vx_m_per_s"][f]);
+        let vy = f64s(&disks["vibrobox.Disk:vy_m_per_s"][f]);
+        let ke = f64s(&disks["vibrobox.Disk:kinetic_energy_J"][f]);
+        let ids = &disks["vibrobox.Disk:disk"][f];
+        let m = state.geometry.mass;
         for i in 0..n_disks {
-            let (p, _) = state.wrapped_at(i, t);
+            let (p, v) = state.wrapped_at(i, t);
             assert_eq!(
                 (xs[i] as f32, ys[i] as f32),
                 (p.x as f32, p.y as f32),
                 "disk {i} at t = {t} s (frame {f})"
             );
+            assert_eq!((vx[i] as f32, vy[i] as f32), (v.x as f32, v.y as f32));
+            assert_eq!(ke[i] as f32, (0.5 * m * v.norm_squared()) as f32);
+            assert_eq!(ids[i].as_u64(), Some(i as u64));
         }
     }
     times.len()
@@ -188,7 +197,11 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             "/world/box/lid",
             "/world/box/piston",
             "/world/box/periodic_edges",
-            "/world/box/legend",
+            "/world/box/axes/lines",
+            "/world/box/axes/labels",
+            "/world/box/legend/colour_bar",
+            "/world/box/legend/ticks",
+            "/world/box/legend/labels",
             "/world/box/collisions/disk_disk",
             "/world/box/collisions/disk_lid",
             "/world/box/collisions/disk_piston",
@@ -200,6 +213,8 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             "/plots/energy/injected",
             "/plots/energy/dissipated",
             "/plots/phase",
+            "/plots/piston_height",
+            "/plots/energy_balance/net",
             "/scene",
         ] {
             assert!(entities.contains(&e), "{e} missing from {entities:?}");
@@ -209,8 +224,6 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
         assert_eq!(n, 31, "{name}: frames");
         let t = &r["temporal"];
         for e in [
-            "/plots/kinetic_energy",
-            "/plots/phase",
             "/world/box/piston",
             "/world/box/collisions/disk_disk",
             "/world/box/collisions/disk_lid",
@@ -250,12 +263,37 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             t["/plots/pressure/lid"]["cycles"],
             serde_json::json!([0, 1, 2])
         );
-        // Kinetic energy at each frame: the core's total at that instant (f64, exact).
+        // Kinetic energy, phase and piston height at 1000 samples per simulated second (50 per
+        // cycle; the frames are 10 per cycle): the core's total kinetic energy at that instant
+        // (f64, exact), φ = f·t mod 1 and the piston's y(t) (exact).
         let ke = f64s(&t["/plots/kinetic_energy"]["scalars"]);
-        for (f, e) in ke.iter().enumerate() {
-            let tt = f as f64 / 200.0;
+        assert_eq!(ke.len(), 151, "{name}: samples k / 1000 s, k = 0..=150");
+        let drive = sc.drive().unwrap();
+        let phase = f64s(&t["/plots/phase"]["scalars"]);
+        let height = f64s(&t["/plots/piston_height"]["scalars"]);
+        for (k, e) in ke.iter().enumerate() {
+            let tt = k as f64 / 1000.0;
+            assert_eq!(
+                t["/plots/kinetic_energy"]["times_ns"][k].as_i64().unwrap(),
+                (tt * 1e9).round() as i64
+            );
+            assert_eq!(
+                t["/plots/kinetic_energy"]["time_ms"][k].as_i64().unwrap(),
+                k as i64,
+                "time_ms is whole milliseconds"
+            );
             let (state, _) = state_at(&mcap, tt).unwrap();
             assert_eq!(*e, state.kinetic_energy_at(tt), "kinetic energy at {tt} s");
+            assert_eq!(phase[k], drive.phase(tt));
+            assert_eq!(height[k], drive.state(tt).0, "piston height at {tt} s");
+        }
+        // The energy balance per cycle is injected − dissipated (f64, exact).
+        let inj = f64s(&t["/plots/energy/injected"]["scalars"]);
+        let dis = f64s(&t["/plots/energy/dissipated"]["scalars"]);
+        let net = f64s(&t["/plots/energy_balance/net"]["scalars"]);
+        assert_eq!(net.len(), 3);
+        for c in 0..3 {
+            assert_eq!(net[c], inj[c] - dis[c], "cycle {c}");
         }
     }
     let _ = std::fs::remove_dir_all(&d);
@@ -399,6 +437,248 @@ fn a_live_run_shows_the_frames_of_its_own_replay() {
             .len(),
         21
     );
+    // The same identity (recording id and name), so `rerun rrd compare` compares the data
+    // itself, every chunk, static and temporal; and it can fail: a replay at another frame
+    // rate differs.
+    assert_eq!(a["recording_ids"], b["recording_ids"]);
+    assert_eq!(
+        a["static_data"]["/__properties"],
+        b["static_data"]["/__properties"]
+    );
+    let cmp = run(Command::new(rerun_cli(&py))
+        .args(["rrd", "compare"])
+        .arg(&live)
+        .arg(&replay));
+    assert!(
+        cmp.status.success(),
+        "rerun rrd compare: the live run and its replay differ"
+    );
+    let other = d.join("replay-100fps.rrd");
+    let out = view(&[
+        mcap.to_str().unwrap(),
+        "--save",
+        other.to_str().unwrap(),
+        "--fps",
+        "100",
+    ]);
+    assert!(out.status.success());
+    let cmp = run(Command::new(rerun_cli(&py))
+        .args(["rrd", "compare"])
+        .arg(&live)
+        .arg(&other));
+    assert!(
+        !cmp.status.success(),
+        "rerun rrd compare must tell 200 from 100 frames/s"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A view's visible range on one timeline, (start, end), `None` for an infinite end.
+fn range(view: &Value, timeline: &str) -> (Option<i64>, Option<i64>) {
+    let r = &view["ranges"][timeline];
+    assert!(r.is_object(), "no range on {timeline}: {view}");
+    (r["start"].as_i64(), r["end"].as_i64())
+}
+
+/// Rows of `entity` whose `column` value lies in `start..=end` (relative to `cursor` when
+/// given).
+fn rows_in(
+    e: &Value,
+    column: &str,
+    (start, end): (Option<i64>, Option<i64>),
+    cursor: Option<i64>,
+) -> usize {
+    let c = cursor.unwrap_or(0);
+    let lo = start.map_or(i64::MIN, |s| s + c);
+    let hi = end.map_or(i64::MAX, |s| s + c);
+    e[column]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v.as_i64().is_some_and(|v| v >= lo && v <= hi))
+        .count()
+}
+
+#[test]
+fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3");
+        return;
+    };
+    let d = dir("windows");
+    // 6 cycles of the paper's scene, the first 2 a transient (skipped), seed 1.
+    let sc = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "run.cycles=6".to_string(),
+            "run.skip_cycles=2".to_string(),
+            "seed=1".to_string(),
+        ],
+    )
+    .unwrap();
+    let mcap = d.join("w.mcap");
+    record(&mcap, &sc, RecordMode::All, 1);
+    let rrd = d.join("w.rrd");
+    assert!(
+        view(&[mcap.to_str().unwrap(), "--save", rrd.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let r = read_rrd(&py, &rrd);
+    let views = r["views"].as_object().unwrap();
+    let find = |prefix: &str| -> &Value {
+        views
+            .iter()
+            .find(|(k, _)| k.starts_with(prefix))
+            .map(|(_, v)| v)
+            .unwrap_or_else(|| panic!("no view {prefix:?} in {:?}", views.keys()))
+    };
+    let t = &r["temporal"];
+    // Item 1: the 4-cycle window is set per timeline in that timeline's unit: 0.2 s in ns on
+    // sim_time, 200 ms on time_ms, 4 cycles on cycle (the old single `TimeAxis` range of
+    // −2·10⁸ was read as 2·10⁸ cycles on `cycle`: an x axis so wide the line vanished).
+    for name in ["kinetic energy", "piston height", "drive phase"] {
+        let v = find(name);
+        assert_eq!(
+            range(v, "sim_time"),
+            (Some(-200_000_000), Some(0)),
+            "{name}"
+        );
+        assert_eq!(range(v, "time_ms"), (Some(-200), Some(0)), "{name}");
+        assert_eq!(range(v, "cycle"), (Some(-4), Some(0)), "{name}");
+    }
+    let ke = &t["/plots/kinetic_energy"];
+    let n = ke["times_ns"].as_array().unwrap().len();
+    assert_eq!(n, 301, "k / 1000 s for 0 ≤ t ≤ 0.3 s");
+    let v = find("kinetic energy");
+    // Cursor at t = 0.25 s (cycle 5, 250 ms): [0.05, 0.25] s holds 201 samples on sim_time
+    // and time_ms; on cycle, cycles 1..=5 hold 251: 50 each, and the last sample, t = 0.3 s,
+    // whose ⌊t/T⌋ rounds to 5 (0.3 / 0.05 = 5.999… in f64).
+    assert_eq!(
+        rows_in(ke, "times_ns", range(v, "sim_time"), Some(250_000_000)),
+        201
+    );
+    assert_eq!(rows_in(ke, "time_ms", range(v, "time_ms"), Some(250)), 201);
+    assert_eq!(rows_in(ke, "cycles", range(v, "cycle"), Some(5)), 251);
+    // The phase axis is fixed at [0, 1].
+    assert_eq!(
+        find("drive phase")["y_range"],
+        serde_json::json!([[0.0, 1.0]])
+    );
+    // Item 2: per-cycle plots start at the first measured cycle (2) on every timeline, so the
+    // transient (cycles 0, 1) neither shows nor sets the y scale; their names say so.
+    for (name, entity) in [
+        ("pressure per cycle", "/plots/pressure/lid"),
+        ("wall hits", "/plots/rate/lid"),
+        ("energy per cycle", "/plots/energy/injected"),
+        ("energy balance", "/plots/energy_balance/net"),
+    ] {
+        let (k, v) = views.iter().find(|(k, _)| k.starts_with(name)).unwrap();
+        assert!(k.contains("cycles ≥ 2, after the transient"), "{k}");
+        let e = &t[entity];
+        assert_eq!(e["cycles"], serde_json::json!([0, 1, 2, 3, 4, 5]));
+        for (col, tl) in [
+            ("times_ns", "sim_time"),
+            ("time_ms", "time_ms"),
+            ("cycles", "cycle"),
+        ] {
+            assert_eq!(rows_in(e, col, range(v, tl), None), 4, "{name} on {tl}");
+            assert_eq!(range(v, tl).1, None, "{name}: to the end of the run");
+        }
+    }
+    // What the transient did to the scale: the first cycle's lid pressure is several times
+    // the largest of the measured cycles (fixed seed; the issue saw 1.8 against 0.33 N/m).
+    let p = f64s(&t["/plots/pressure/lid"]["scalars"]);
+    let steady = p[2..].iter().cloned().fold(0.0, f64::max);
+    assert!(
+        p[0] > 2.0 * steady,
+        "cycle 0: {} N/m, cycles 2–5 ≤ {steady} N/m",
+        p[0]
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn the_box_has_axes_a_colour_bar_and_piston_hits_on_the_piston() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3");
+        return;
+    };
+    let d = dir("legend");
+    let sc = scene(2, &[]);
+    let mcap = d.join("l.mcap");
+    record(&mcap, &sc, RecordMode::All, 1);
+    let rrd = d.join("l.rrd");
+    assert!(
+        view(&[mcap.to_str().unwrap(), "--save", rrd.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let r = read_rrd(&py, &rrd);
+    let s = &r["static_data"];
+    // Item 3: a continuous colour bar, an image of 128 × 1 RGB pixels, pixel k the ramp at
+    // (k + ½)/128, labelled at its ends (½m(V/60)², ½m(V/2)²) and the decades between, in J.
+    let bar = &s["/world/box/legend/colour_bar"];
+    assert_eq!(bar["Image:format"][0]["width"], 128);
+    assert_eq!(bar["Image:format"][0]["height"], 1);
+    let px: Vec<u64> = bar["Image:buffer"][0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(px.len(), 3 * 128);
+    for k in [0usize, 37, 64, 127] {
+        let c = vibrobox_view::colour::ramp((k as f64 + 0.5) / 128.0);
+        assert_eq!(
+            px[3 * k..3 * k + 3],
+            [
+                (c >> 24) as u64,
+                (c >> 16 & 0xff) as u64,
+                (c >> 8 & 0xff) as u64
+            ],
+            "pixel {k}"
+        );
+    }
+    assert_eq!(
+        s["/world/box/legend/labels"]["Points2D:labels"],
+        serde_json::json!(["1.7e-8 J", "1.0e-7 J", "1.0e-6 J", "1.5e-5 J"])
+    );
+    // The labels are drawn in one neutral grey, not in the ramp's colours (the yellow label
+    // was unreadable on the light theme).
+    let grey = u64::from(vibrobox_view::layout::colours::LABELS);
+    for e in ["/world/box/legend/labels", "/world/box/axes/labels"] {
+        assert_eq!(s[e]["Points2D:colors"], serde_json::json!([grey]), "{e}");
+    }
+    // Item 4: axes in metres: x from 0 to L = 0.2 m every 0.05 m, y from −A to h every 0.01 m.
+    assert_eq!(
+        s["/world/box/axes/labels"]["Points2D:labels"],
+        serde_json::json!([
+            "0.00", "0.05", "0.10", "0.15", "0.20 m", "-0.02", "-0.01", "0.00", "0.01", "0.02 m"
+        ])
+    );
+    // Item 5: every piston hit is drawn on the piston line of the frame that shows it.
+    let t = &r["temporal"];
+    let hits = &t["/world/box/collisions/disk_piston"];
+    let piston = &t["/world/box/piston"];
+    assert_eq!(hits["times_ns"], piston["times_ns"]);
+    let mut n = 0;
+    for (f, ys) in hits["y"].as_array().unwrap().iter().enumerate() {
+        let line_y = piston["strips"][f][0][0][1].as_f64().unwrap();
+        for y in ys.as_array().unwrap() {
+            assert_eq!(y.as_f64().unwrap(), line_y, "frame {f}");
+            n += 1;
+        }
+    }
+    assert!(n > 20, "{n} piston hits in 2 cycles");
+    // The series are 2 px wide (they were 1 px, and injected and dissipated hid each other).
+    for e in [
+        "/plots/kinetic_energy",
+        "/plots/energy/injected",
+        "/plots/phase",
+    ] {
+        assert_eq!(s[e]["SeriesLines:widths"], serde_json::json!([2.0]), "{e}");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }
 

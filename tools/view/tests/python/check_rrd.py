@@ -1,7 +1,8 @@
 """Read an .rrd written by vibrobox-view with rerun-sdk 0.36.3 (rerun.experimental.RrdReader)
 and print, as JSON, what the Rust test checks: the stores, the entity paths, every frame of
 /world/box/disks (time, number of points, positions as float32, colours), and the rows of the
-other temporal entities. Usage: check_rrd.py FILE.rrd"""
+other temporal entities (with their `cycle` and `time_ms` time columns), and the blueprint's
+views (name, origin, visible time ranges per timeline, fixed y range). Usage: check_rrd.py FILE.rrd"""
 
 import json
 import sys
@@ -17,12 +18,19 @@ def main(path):
     chunks = reader.stream().to_chunks()
     entities = set()
     static = set()
+    static_data = {}  # entity -> {component: value}
     rows = {}  # entity -> list of (time_ns, cycle, {component: value})
     for chunk in chunks:
         entity = chunk.entity_path
         entities.add(entity)
         if chunk.is_static:
             static.add(entity)
+            batch = chunk.to_record_batch()
+            for i, f in enumerate(batch.schema):
+                if ":" in f.name:
+                    vals = batch.column(i).to_pylist()
+                    if vals:
+                        static_data.setdefault(entity, {})[f.name] = vals[-1]
             continue
         batch = chunk.to_record_batch()
         cols = {f.name: batch.column(i) for i, f in enumerate(batch.schema)}
@@ -30,21 +38,26 @@ def main(path):
             raise SystemExit(f"{entity}: temporal chunk without sim_time: {list(cols)}")
         times = cols["sim_time"].cast("int64").to_pylist()  # nanoseconds
         cycles = cols["cycle"].to_pylist() if "cycle" in cols else [None] * len(times)
+        millis = cols["time_ms"].to_pylist() if "time_ms" in cols else [None] * len(times)
         data = {name: col.to_pylist() for name, col in cols.items()
                 if ":" in name}
         for k, t in enumerate(times):
-            rows.setdefault(entity, []).append((t, cycles[k], {n: v[k] for n, v in data.items()}))
+            rows.setdefault(entity, []).append(
+                (t, cycles[k], {n: v[k] for n, v in data.items()}, millis[k]))
     out = {
         "rerun_version": rerun.__version__,
         "recordings": [str(r.application_id) for r in recordings],
         "blueprints": len(blueprints),
         "entities": sorted(entities),
         "static": sorted(static),
+        "static_data": static_data,
+        "recording_ids": [str(r.recording_id) for r in recordings],
         "temporal": {},
     }
     for entity, rs in rows.items():
         rs.sort(key=lambda r: r[0])
-        e = {"times_ns": [r[0] for r in rs], "cycles": [r[1] for r in rs]}
+        e = {"times_ns": [r[0] for r in rs], "cycles": [r[1] for r in rs],
+             "time_ms": [r[3] for r in rs]}
         comps = sorted({n for r in rs for n in r[2]})
         for n in comps:
             vals = [r[2].get(n) for r in rs]
@@ -61,7 +74,37 @@ def main(path):
             else:
                 e[n] = vals
         out["temporal"][entity] = e
+    out["views"] = blueprint_views(reader, blueprints)
     json.dump(out, sys.stdout)
+
+
+def blueprint_views(reader, blueprints):
+    """The blueprint's views by display name: origin, class, and their properties."""
+    if not blueprints:
+        return {}
+    props = {}  # view entity path -> {field: value}
+    for chunk in reader.stream(store=blueprints[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        for i, f in enumerate(batch.schema):
+            if ":" not in f.name:
+                continue
+            vals = batch.column(i).to_pylist()
+            if vals:
+                props.setdefault(chunk.entity_path, {})[f.name] = vals[-1]
+    views = {}
+    for path, p in props.items():
+        name = p.get("ViewBlueprint:display_name")
+        if name is None:
+            continue
+        ranges = props.get(path + "/VisibleTimeRanges", {}).get("VisibleTimeRanges:ranges")
+        y = props.get(path + "/ScalarAxis", {}).get("ScalarAxis:range")
+        views[name[0] if isinstance(name, list) else name] = {
+            "class": p.get("ViewBlueprint:class_identifier"),
+            "origin": p.get("ViewBlueprint:space_origin"),
+            "ranges": {r["timeline"]: r["range"] for r in (ranges or [])},
+            "y_range": y,
+        }
+    return views
 
 
 if __name__ == "__main__":
