@@ -4,7 +4,7 @@
 use crate::colour::{self, EnergyScale};
 use crate::error::ViewError;
 use crate::stream::BoxSpec;
-use rerun::components::Radius;
+use rerun::components::{AggregationPolicy, Radius};
 use rerun::{
     Color, Image, LineStrips2D, Points2D, RecordingStream, SeriesLines, TextDocument, Transform3D,
 };
@@ -49,6 +49,11 @@ pub mod paths {
     pub const MARKERS_LID: &str = "world/box/collisions/disk_lid";
     pub const MARKERS_PISTON: &str = "world/box/collisions/disk_piston";
     pub const KINETIC: &str = "plots/kinetic_energy";
+    /// Per cycle, on the `cycle` timeline only: the kinetic energy's min, mean and max over
+    /// the cycle's samples.
+    pub const KINETIC_CYCLE_MIN: &str = "plots/kinetic_energy/cycle_min";
+    pub const KINETIC_CYCLE_MEAN: &str = "plots/kinetic_energy/cycle_mean";
+    pub const KINETIC_CYCLE_MAX: &str = "plots/kinetic_energy/cycle_max";
     pub const PRESSURE: &str = "plots/pressure";
     pub const PRESSURE_LID: &str = "plots/pressure/lid";
     pub const PRESSURE_PISTON: &str = "plots/pressure/piston";
@@ -208,15 +213,41 @@ pub fn log_static(
             .with_colors([col(c)])
             .with_widths([2.0f32])
     };
+    // Where several samples share a pixel column (zoomed out), draw their range, not their
+    // mean: the peaks stay.
+    let ranged =
+        |name: &str, c: u32| line(name, c).with_aggregation_policy(AggregationPolicy::MinMax);
     rec.log_static(
         paths::KINETIC,
-        &line("total kinetic energy [J]", colours::SERIES_KINETIC),
+        &ranged("total kinetic energy [J]", colours::SERIES_KINETIC),
     )?;
+    for (path, name, c) in [
+        (
+            paths::KINETIC_CYCLE_MAX,
+            "max over the cycle [J]",
+            colours::SERIES_LID,
+        ),
+        (
+            paths::KINETIC_CYCLE_MEAN,
+            "mean over the cycle [J]",
+            colours::SERIES_KINETIC,
+        ),
+        (
+            paths::KINETIC_CYCLE_MIN,
+            "min over the cycle [J]",
+            colours::SERIES_NET,
+        ),
+    ] {
+        rec.log_static(path, &line(name, c))?;
+    }
     if spec.drive.is_some() {
-        rec.log_static(paths::PHASE, &line("drive phase φ", colours::SERIES_PHASE))?;
+        rec.log_static(
+            paths::PHASE,
+            &ranged("drive phase φ", colours::SERIES_PHASE),
+        )?;
         rec.log_static(
             paths::HEIGHT,
-            &line("piston height y [m]", colours::SERIES_HEIGHT),
+            &ranged("piston height y [m]", colours::SERIES_HEIGHT),
         )?;
         for (path, name, c) in [
             (paths::PRESSURE_LID, "lid [N/m]", colours::SERIES_LID),
@@ -547,8 +578,8 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
         sig(scale.energy_at(0.5), 2),
         sig(scale.high, 2),
         sig((2.0 * scale.high / scene.mass).sqrt(), 2),
-        sig(colour::LOW_DIVISOR, 3),
-        sig(colour::HIGH_DIVISOR, 3),
+        colour::LOW_DIVISOR,
+        colour::HIGH_DIVISOR,
         sig(v, 3),
     ));
     s.push_str(
@@ -584,8 +615,10 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
         let k = (scene.skip * d.frequency).round();
         s.push_str(&format!(
             "- `plots/piston_height`: the piston's height y(t) (m); `plots/phase`: drive phase \
-             φ = f·t mod 1. These three show the last 4 cycles before the time cursor, on every \
-             timeline.\n\
+             φ = f·t mod 1. These three show the last 4 cycles before the time cursor. They \
+             vary within a cycle, so they are not on the `cycle` timeline, where a cycle is one \
+             x value: there the kinetic-energy plot shows, per cycle, the min, mean and max of \
+             its samples (`plots/kinetic_energy/cycle_*`), and the other two are empty.\n\
              - `plots/pressure/{{lid,piston}}`: momentum per unit time and wall length, per drive \
              cycle (N/m), at the cycle's end.\n\
              - `plots/rate/{{lid,piston}}`: wall hits per second in each cycle (1/s).\n\

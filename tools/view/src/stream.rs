@@ -111,6 +111,18 @@ struct SeriesBatch {
     kinetic: Vec<f64>,
     phase: Vec<f64>,
     height: Vec<f64>,
+    /// Closed cycles' kinetic energy: (cycle, min, mean, max) over the cycle's samples.
+    ke_cycles: Vec<(i64, f64, f64, f64)>,
+}
+
+/// The kinetic-energy samples of the open cycle.
+#[derive(Debug, Clone, Copy)]
+struct CycleKinetic {
+    cycle: i64,
+    min: f64,
+    max: f64,
+    sum: f64,
+    n: u64,
 }
 
 impl FrameBatch {
@@ -157,6 +169,8 @@ pub struct Streamer {
     scratch: State,
     batch: FrameBatch,
     series: SeriesBatch,
+    /// The kinetic-energy samples of the cycle being sampled.
+    open_cycle: Option<CycleKinetic>,
     /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
     /// this is where they start.
     open_from: [usize; 3],
@@ -221,6 +235,7 @@ impl Streamer {
             },
             batch: FrameBatch::default(),
             series: SeriesBatch::default(),
+            open_cycle: None,
             open_from: [0; 3],
             cycles: Vec::new(),
             batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
@@ -311,6 +326,7 @@ impl Streamer {
     /// everything buffered.
     pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
         self.emit_until(t, true, state)?;
+        self.close_cycle_kinetic();
         self.flush_frames()?;
         self.flush_series()?;
         self.flush_cycles()?;
@@ -392,18 +408,54 @@ impl Streamer {
         for i in 0..self.scratch.len() {
             self.scratch.advance(i, t);
         }
+        let ke = self.scratch.kinetic_energy_at(t);
+        let cycle = self.spec.cycle_of(t);
+        if self.open_cycle.is_some_and(|o| o.cycle != cycle) {
+            self.close_cycle_kinetic();
+        }
+        let o = self.open_cycle.get_or_insert(CycleKinetic {
+            cycle,
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            sum: 0.0,
+            n: 0,
+        });
+        o.min = o.min.min(ke);
+        o.max = o.max.max(ke);
+        o.sum += ke;
+        o.n += 1;
         let s = &mut self.series;
         s.times.push(t);
-        s.kinetic.push(self.scratch.kinetic_energy_at(t));
+        s.kinetic.push(ke);
         if let Some(d) = self.spec.drive {
             s.phase.push(d.phase(t));
             s.height.push(d.state(t).0);
         }
         self.sent.series += 1;
-        if self.series.times.len() >= BATCH_SERIES {
+        if self.series.times.len() >= BATCH_SERIES || self.series.ke_cycles.len() >= BATCH_CYCLES {
             self.flush_series()?;
         }
         Ok(())
+    }
+
+    /// The open cycle's kinetic energy (min, mean, max over its samples), to be sent on the
+    /// `cycle` timeline alone.
+    fn close_cycle_kinetic(&mut self) {
+        if let Some(o) = self.open_cycle.take() {
+            self.series
+                .ke_cycles
+                .push((o.cycle, o.min, o.sum / o.n as f64, o.max));
+        }
+    }
+
+    /// The time columns of time-series samples: `sim_time` and (vibrated boxes) `time_ms`,
+    /// not `cycle`: on that integer timeline every sample of a cycle would share one x, so the
+    /// kinetic energy is shown there by cycle (min, mean, max) instead, and phase and piston
+    /// height (which vary within a cycle) not at all.
+    fn series_index(&self, times: &[f64]) -> Vec<TimeColumn> {
+        let mut cols = self.index(times);
+        cols.remove(1);
+        cols
     }
 
     /// The time columns of rows at `times`: `sim_time`, `cycle`, and (vibrated boxes)
@@ -423,11 +475,31 @@ impl Streamer {
     }
 
     fn flush_series(&mut self) -> Result<(), ViewError> {
-        if self.series.times.is_empty() {
+        let s = std::mem::take(&mut self.series);
+        if !s.ke_cycles.is_empty() {
+            let cycles = || {
+                [TimeColumn::new_sequence(
+                    layout::CYCLE,
+                    s.ke_cycles.iter().map(|c| c.0),
+                )]
+            };
+            let parts: [(&str, fn(&(i64, f64, f64, f64)) -> f64); 3] = [
+                (paths::KINETIC_CYCLE_MIN, |c| c.1),
+                (paths::KINETIC_CYCLE_MEAN, |c| c.2),
+                (paths::KINETIC_CYCLE_MAX, |c| c.3),
+            ];
+            for (path, f) in parts {
+                self.rec.send_columns(
+                    path,
+                    cycles(),
+                    Scalars::new(s.ke_cycles.iter().map(f)).columns_of_unit_batches()?,
+                )?;
+            }
+        }
+        if s.times.is_empty() {
             return Ok(());
         }
-        let s = std::mem::take(&mut self.series);
-        let index = self.index(&s.times);
+        let index = self.series_index(&s.times);
         self.rec.send_columns(
             paths::KINETIC,
             index.clone(),

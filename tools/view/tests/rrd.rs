@@ -551,15 +551,48 @@ fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
     let n = ke["times_ns"].as_array().unwrap().len();
     assert_eq!(n, 301, "k / 1000 s for 0 ≤ t ≤ 0.3 s");
     let v = find("kinetic energy");
-    // Cursor at t = 0.25 s (cycle 5, 250 ms): [0.05, 0.25] s holds 201 samples on sim_time
-    // and time_ms; on cycle, cycles 1..=5 hold 251: 50 each, and the last sample, t = 0.3 s,
-    // whose ⌊t/T⌋ rounds to 5 (0.3 / 0.05 = 5.999… in f64).
+    // Cursor at t = 0.25 s (250 ms): [0.05, 0.25] s holds 201 samples on sim_time and time_ms.
     assert_eq!(
         rows_in(ke, "times_ns", range(v, "sim_time"), Some(250_000_000)),
         201
     );
     assert_eq!(rows_in(ke, "time_ms", range(v, "time_ms"), Some(250)), 201);
-    assert_eq!(rows_in(ke, "cycles", range(v, "cycle"), Some(5)), 251);
+    // The samples are not on `cycle` (a cycle's 50 would share one x there): that timeline
+    // has the kinetic energy per cycle instead, min ≤ mean ≤ max of the cycle's samples, and
+    // the window at cycle 5 holds cycles 1..=5.
+    assert!(ke["cycles"].as_array().unwrap().iter().all(Value::is_null));
+    let kc = |p: &str| f64s(&t[format!("/plots/kinetic_energy/cycle_{p}").as_str()]["scalars"]);
+    let (lo, mean, hi) = (kc("min"), kc("mean"), kc("max"));
+    let cyc = &t["/plots/kinetic_energy/cycle_mean"];
+    let cycles: Vec<i64> = cyc["cycles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_i64().unwrap())
+        .collect();
+    // Cycles 0–5 (t = 0.3 s, where ⌊t/T⌋ rounds to 5 in f64, joins cycle 5).
+    assert_eq!(cycles, vec![0, 1, 2, 3, 4, 5]);
+    assert!(cyc["times_ns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(Value::is_null));
+    assert_eq!(rows_in(cyc, "cycles", range(v, "cycle"), Some(5)), 5);
+    let all = f64s(&ke["scalars"]);
+    let period = sc.drive().unwrap().period();
+    for c in 0..6 {
+        // The samples whose ⌊t/T⌋ is c, with t = k / 1000 as the streamer computes it.
+        let s: Vec<f64> = (0..301)
+            .filter(|&k| (k as f64 / 1000.0 / period).floor() as usize == c)
+            .map(|k| all[k])
+            .collect();
+        assert!(s.len() >= 49, "cycle {c}: {} samples", s.len());
+        assert_eq!(lo[c], s.iter().cloned().fold(f64::INFINITY, f64::min));
+        assert_eq!(hi[c], s.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+        let m = s.iter().sum::<f64>() / s.len() as f64;
+        assert!((mean[c] - m).abs() <= 1e-12 * m, "cycle {c}");
+        assert!(lo[c] < mean[c] && mean[c] < hi[c], "cycle {c}");
+    }
     // The phase axis is fixed at [0, 1].
     assert_eq!(
         find("drive phase")["y_range"],

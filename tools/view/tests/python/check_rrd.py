@@ -34,9 +34,11 @@ def main(path):
             continue
         batch = chunk.to_record_batch()
         cols = {f.name: batch.column(i) for i, f in enumerate(batch.schema)}
-        if "sim_time" not in cols:
-            raise SystemExit(f"{entity}: temporal chunk without sim_time: {list(cols)}")
-        times = cols["sim_time"].cast("int64").to_pylist()  # nanoseconds
+        if "sim_time" not in cols and "cycle" not in cols:
+            raise SystemExit(f"{entity}: temporal chunk without sim_time or cycle: {list(cols)}")
+        n = batch.num_rows
+        # nanoseconds; None for rows on the cycle timeline alone
+        times = cols["sim_time"].cast("int64").to_pylist() if "sim_time" in cols else [None] * n
         cycles = cols["cycle"].to_pylist() if "cycle" in cols else [None] * len(times)
         millis = cols["time_ms"].to_pylist() if "time_ms" in cols else [None] * len(times)
         data = {name: col.to_pylist() for name, col in cols.items()
@@ -55,7 +57,7 @@ def main(path):
         "temporal": {},
     }
     for entity, rs in rows.items():
-        rs.sort(key=lambda r: r[0])
+        rs.sort(key=lambda r: (r[0] is None, r[0] or 0, r[1] or 0))
         e = {"times_ns": [r[0] for r in rs], "cycles": [r[1] for r in rs],
              "time_ms": [r[3] for r in rs]}
         comps = sorted({n for r in rs for n in r[2]})
