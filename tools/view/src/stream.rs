@@ -111,9 +111,12 @@ struct SeriesBatch {
     kinetic: Vec<f64>,
     phase: Vec<f64>,
     height: Vec<f64>,
-    /// Closed cycles' kinetic energy: (cycle, min, mean, max) over the cycle's samples.
-    ke_cycles: Vec<(i64, f64, f64, f64)>,
+    /// Closed cycles' kinetic energy over the cycle's samples.
+    ke_cycles: Vec<CycleRange>,
 }
+
+/// A cycle's kinetic energy: (cycle, min, mean, max) over its samples.
+type CycleRange = (i64, f64, f64, f64);
 
 /// The kinetic-energy samples of the open cycle.
 #[derive(Debug, Clone, Copy)]
@@ -483,7 +486,7 @@ impl Streamer {
                     s.ke_cycles.iter().map(|c| c.0),
                 )]
             };
-            let parts: [(&str, fn(&(i64, f64, f64, f64)) -> f64); 3] = [
+            let parts: [(&str, fn(&CycleRange) -> f64); 3] = [
                 (paths::KINETIC_CYCLE_MIN, |c| c.1),
                 (paths::KINETIC_CYCLE_MEAN, |c| c.2),
                 (paths::KINETIC_CYCLE_MAX, |c| c.3),
