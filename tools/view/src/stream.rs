@@ -486,16 +486,17 @@ impl Streamer {
                     s.ke_cycles.iter().map(|c| c.0),
                 )]
             };
-            let parts: [(&str, fn(&CycleRange) -> f64); 3] = [
-                (paths::KINETIC_CYCLE_MIN, |c| c.1),
-                (paths::KINETIC_CYCLE_MEAN, |c| c.2),
-                (paths::KINETIC_CYCLE_MAX, |c| c.3),
+            let parts = [
+                (paths::KINETIC_CYCLE_MIN, 0),
+                (paths::KINETIC_CYCLE_MEAN, 1),
+                (paths::KINETIC_CYCLE_MAX, 2),
             ];
-            for (path, f) in parts {
+            for (path, part) in parts {
+                let value = |c: &CycleRange| [c.1, c.2, c.3][part];
                 self.rec.send_columns(
                     path,
                     cycles(),
-                    Scalars::new(s.ke_cycles.iter().map(f)).columns_of_unit_batches()?,
+                    Scalars::new(s.ke_cycles.iter().map(value)).columns_of_unit_batches()?,
                 )?;
             }
         }
