@@ -76,7 +76,7 @@ struct FrameArgs {
     /// No collision markers.
     #[arg(long)]
     no_collisions: bool,
-    /// Kinetic-energy colour range LOW:HIGH in J (log scale; default ½m(V/100)² : ½m(2V)²).
+    /// Kinetic-energy colour range LOW:HIGH in J (log scale; default ½m(V/60)² : ½m(V/2)²).
     #[arg(long, value_name = "LOW:HIGH", value_parser = parse_range)]
     ke_range: Option<(f64, f64)>,
 }
