@@ -594,7 +594,8 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
              - `world/box/collisions/*`: a dot at the contact point of every collision since the \
              previous frame ({} s at {} frames/s): disk–disk black, lid magenta, piston violet. \
              A piston hit is drawn on the piston line of the frame (at the hit's x): the piston \
-             moves up to V/fps = {} m between the hit and the frame.\n\n",
+             moves up to V/fps = {} m between the hit and the frame; a disk–disk hit between \
+             the pair's centres in the frame.\n\n",
             sig(1.0 / fps, 3),
             sig(fps, 4),
             sig(d.top_speed() / fps, 2),

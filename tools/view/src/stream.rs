@@ -174,6 +174,8 @@ pub struct Streamer {
     series: SeriesBatch,
     /// The kinetic-energy samples of the cycle being sampled.
     open_cycle: Option<CycleKinetic>,
+    /// Disk–disk collisions of the open frame: the pairs, placed when the frame is drawn.
+    open_pairs: Vec<(usize, usize)>,
     /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
     /// this is where they start.
     open_from: [usize; 3],
@@ -239,6 +241,7 @@ impl Streamer {
             batch: FrameBatch::default(),
             series: SeriesBatch::default(),
             open_cycle: None,
+            open_pairs: Vec::new(),
             open_from: [0; 3],
             cycles: Vec::new(),
             batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
@@ -345,6 +348,13 @@ impl Streamer {
         if c.time <= self.time_of(self.next_k - 1) {
             return; // before the first frame's interval
         }
+        // A disk–disk collision is drawn between the pair where the frame shows them (they
+        // moved on since the contact, by up to |v|/fps: drawn at the contact, a marker could
+        // fall below the piston that has risen since).
+        if c.kind == CollisionKind::Disk {
+            self.open_pairs.push((c.i as usize, c.j as usize));
+            return;
+        }
         let mut p = contact_point(&self.spec.geometry, c);
         // A piston hit is drawn on the piston line of the frame that shows it (the piston
         // moves up to V/fps between the hit and the frame): at the hit's x, the frame's y.
@@ -385,6 +395,13 @@ impl Streamer {
             b.vy.push(v.y as f32);
             b.energy.push(e as f32);
             b.ids.push(i as u32);
+        }
+        let g = self.spec.geometry;
+        for (i, j) in self.open_pairs.drain(..) {
+            let (pi, _) = self.scratch.wrapped_at(i, t);
+            let (pj, _) = self.scratch.wrapped_at(j, t);
+            let m = midpoint(&g, pi, pj);
+            b.markers[CollisionKind::Disk as usize].push([m.0 as f32, m.1 as f32]);
         }
         b.times.push(t);
         if let Some(d) = self.spec.drive {
@@ -612,6 +629,17 @@ impl Streamer {
         self.sent.cycles += rows.len() as u64;
         Ok(())
     }
+}
+
+/// The midpoint of two disk centres (minimum image), wrapped into the box.
+pub fn midpoint(g: &Geometry, a: vibrobox::math::Vec2, b: vibrobox::math::Vec2) -> (f64, f64) {
+    let d = g.separation(a, b);
+    let x = vibrobox::math::wrap(a.x - 0.5 * d.x, g.width);
+    let mut y = a.y - 0.5 * d.y;
+    if let Some(h) = g.periodic_height {
+        y = vibrobox::math::wrap(y, h);
+    }
+    (x, y)
 }
 
 /// Where a collision touched: the midpoint of the two centres (minimum image, wrapped into

@@ -704,6 +704,30 @@ fn the_box_has_axes_a_colour_bar_and_piston_hits_on_the_piston() {
         }
     }
     assert!(n > 20, "{n} piston hits in 2 cycles");
+    // Disk–disk markers are drawn between the pair where the frame shows it: inside the box,
+    // at least a radius above the frame's piston and below the lid (f32 rounding aside).
+    let pairs = &t["/world/box/collisions/disk_disk"];
+    assert_eq!(pairs["times_ns"], piston["times_ns"]);
+    let r = 0.5 * sc.diameter;
+    let lid = match sc.walls {
+        vibrobox::model::scene::Walls::Vibrated { lid, .. } => lid,
+        vibrobox::model::scene::Walls::Periodic { .. } => unreachable!("a vibrated box"),
+    };
+    let mut m = 0;
+    for (f, ys) in pairs["y"].as_array().unwrap().iter().enumerate() {
+        let line_y = piston["strips"][f][0][0][1].as_f64().unwrap();
+        let xs = pairs["x"][f].as_array().unwrap();
+        for (k, y) in ys.as_array().unwrap().iter().enumerate() {
+            let (x, y) = (xs[k].as_f64().unwrap(), y.as_f64().unwrap());
+            assert!(
+                y >= line_y + r - 1e-6 && y <= lid - r + 1e-6,
+                "frame {f}: y = {y}"
+            );
+            assert!((0.0..=sc.width).contains(&x), "frame {f}: x = {x}");
+            m += 1;
+        }
+    }
+    assert!(m > 1000, "{m} disk–disk markers in 2 cycles");
     // The series are 2 px wide (they were 1 px, and injected and dissipated hid each other).
     for e in [
         "/plots/kinetic_energy",
