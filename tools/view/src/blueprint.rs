@@ -306,7 +306,7 @@ fn layout(spec: &BoxSpec) -> Node {
             &format!("drive phase φ, last {n} cycles"),
             "TimeSeries",
             paths::PHASE,
-            vec![legend(), window(spec, n), Property::YRange(0.0, 1.0)],
+            vec![legend(), window(spec, n), Property::YRange(-0.05, 1.05)],
         ),
         view(
             &format!("pressure per cycle [N/m], {steady}"),
@@ -333,7 +333,7 @@ fn layout(spec: &BoxSpec) -> Node {
             vec![legend(), after_transient(spec)],
         ),
     ];
-    root(right, vec![1.2, 0.8, 0.7, 1.0, 1.0, 1.0, 0.9])
+    root(right, vec![1.1, 0.8, 0.8, 1.0, 1.0, 1.0, 0.9])
 }
 
 /// Send the blueprint to `rec` and make it active (and the application's default).

@@ -593,10 +593,10 @@ fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
         assert!((mean[c] - m).abs() <= 1e-12 * m, "cycle {c}");
         assert!(lo[c] < mean[c] && mean[c] < hi[c], "cycle {c}");
     }
-    // The phase axis is fixed at [0, 1].
+    // The phase axis is fixed at [0, 1], with a margin so that both end labels show.
     assert_eq!(
         find("drive phase")["y_range"],
-        serde_json::json!([[0.0, 1.0]])
+        serde_json::json!([[-0.05, 1.05]])
     );
     // Item 2: per-cycle plots start at the first measured cycle (2) on every timeline, so the
     // transient (cycles 0, 1) neither shows nor sets the y scale; their names say so.
