@@ -2,6 +2,7 @@
 //! `vibrobox` command runs them. They are users of the public API, not part of the model:
 //!
 //! - [`sweep`]: grids of runs over scene keys, resumable and splittable;
+//! - [`slurm`]: sweeps and the reproduction as Slurm job arrays, packed into balanced tasks;
 //! - [`reproduce`]: the paper's protocol, its claims checked from recordings, figures, report;
 //! - [`bench`](mod@bench): standard benchmark workloads (timings live here, never in tests);
 //! - [`figures`]: the figures `analyze --plots` and `reproduce` share, defined once;
@@ -15,4 +16,5 @@ pub mod figures;
 pub mod par;
 pub mod plot;
 pub mod reproduce;
+pub mod slurm;
 pub mod sweep;

@@ -593,8 +593,17 @@ pub enum PointError {
 
 /// Write `bytes` to `path` through a `.part` file and a rename, so that the file is either
 /// whole or absent.
+///
+/// The `.part` name carries the file's whole name and the writing process's id
+/// (`results.csv.4711.part`), so that two processes finishing at once on a shared file system
+/// (the last shards of a sweep, each gathering the table) never write through the same
+/// temporary file.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    let part = path.with_extension("json.part");
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let part = path.with_file_name(format!("{name}.{}.part", std::process::id()));
     std::fs::write(&part, bytes).map_err(FileError::new("write", &part))?;
     std::fs::rename(&part, path).map_err(FileError::new("rename to", path))
 }
@@ -896,7 +905,20 @@ pub fn shard_points(sweep: &Sweep, shard: Option<(usize, usize)>) -> Vec<&Point>
 /// write the table if every point of the sweep is complete. `watch` is called with the
 /// progress counters five times a second (e.g. to draw a progress bar) and once at the end.
 pub fn run(sweep: &Sweep, opts: &RunOptions, watch: impl Fn(&Progress) + Sync) -> RunReport {
-    let mine = shard_points(sweep, opts.shard);
+    run_points(sweep, shard_points(sweep, opts.shard), true, opts, watch)
+}
+
+/// Run the given points of a sweep (a shard's, or a Slurm task's from its plan) by the same
+/// path as [`run`] (`opts.shard` is not consulted): skip complete points, run the others in
+/// parallel, and, when `gather` is set, write the table if every point of the sweep is
+/// complete. A Slurm task does not gather: its collect job does, once, after every task.
+pub fn run_points(
+    sweep: &Sweep,
+    mine: Vec<&Point>,
+    gather: bool,
+    opts: &RunOptions,
+    watch: impl Fn(&Progress) + Sync,
+) -> RunReport {
     let progress = Progress {
         reached: mine.iter().map(|_| AtomicU64::new(0)).collect(),
         duration: mine.iter().map(|p| p.scene.duration).collect(),
@@ -968,7 +990,7 @@ pub fn run(sweep: &Sweep, opts: &RunOptions, watch: impl Fn(&Progress) + Sync) -
             Outcome::Failed(why) => report.failed.push((name, why)),
         }
     }
-    if report.failed.is_empty() && !opts.stop.load(Ordering::Relaxed) {
+    if gather && report.failed.is_empty() && !opts.stop.load(Ordering::Relaxed) {
         if let Ok(t) = collect(sweep) {
             report.table = Some(t);
         }

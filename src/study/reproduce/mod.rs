@@ -182,15 +182,7 @@ fn run_sweep(
     file: &SweepFile,
     watch: &(dyn Fn(&str, &sweep::Progress) + Sync),
 ) -> Result<(Table, usize), ReproduceError> {
-    let path = opts.out.join("sweeps").join(format!("{name}.toml"));
-    let text = format!(
-        "# Written by `vibrobox reproduce` ({} protocol); rerun with `vibrobox sweep {}`.\n{}",
-        opts.protocol.name,
-        path.display(),
-        toml::to_string(file).map_err(|e| ReproduceError::Data(e.to_string()))?
-    );
-    write_file(&path, text.as_bytes())?;
-    let sw = Sweep::load(&path)?;
+    let sw = sweep_file(&opts.protocol, &opts.out, name, file, true)?;
     let report = sweep::run(
         &sw,
         &RunOptions {
@@ -216,4 +208,38 @@ fn run_sweep(
         None => sweep::collect(&sw)?,
     };
     Ok(((name, sw, table.results), ran))
+}
+
+/// Sweep `name` of the protocol as `DIR/sweeps/NAME.toml` holds it; with `write`, that file is
+/// written (as `run` writes it) and read back.
+fn sweep_file(
+    protocol: &Protocol,
+    out: &Path,
+    name: &str,
+    file: &SweepFile,
+    write: bool,
+) -> Result<Sweep, ReproduceError> {
+    let path = out.join("sweeps").join(format!("{name}.toml"));
+    if !write {
+        return Ok(Sweep::from_file(&path, file)?);
+    }
+    let text = format!(
+        "# Written by `vibrobox reproduce` ({} protocol); rerun with `vibrobox sweep {}`.\n{}",
+        protocol.name,
+        path.display(),
+        toml::to_string(file).map_err(|e| ReproduceError::Data(e.to_string()))?
+    );
+    write_file(&path, text.as_bytes())?;
+    Ok(Sweep::load(&path)?)
+}
+
+/// The protocol's sweeps, in the order `run` runs them, for running elsewhere (`reproduce
+/// --slurm` packs their points into one job array). With `write`, their files are written to
+/// `DIR/sweeps/` as `run` writes them; without, nothing is written.
+pub fn sweeps(protocol: &Protocol, out: &Path, write: bool) -> Result<Vec<Sweep>, ReproduceError> {
+    protocol
+        .sweeps()
+        .iter()
+        .map(|(name, file)| sweep_file(protocol, out, name, file, write))
+        .collect()
 }
