@@ -18,13 +18,13 @@ fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))
 }
 
-fn on_path(program: &str) -> bool {
-    std::env::var_os("PATH").is_some_and(|p| {
-        std::env::split_paths(&p).any(|d| d.join(program).is_file())
-            || ["/usr/sbin", "/sbin"]
-                .iter()
-                .any(|d| Path::new(d).join(program).is_file())
-    })
+/// A program on the PATH, or in /usr/sbin or /sbin (daemons, not on every user's PATH).
+fn which(program: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .chain(["/usr/sbin", "/sbin"].map(PathBuf::from))
+        .map(|d| d.join(program))
+        .find(|p| p.is_file())
 }
 
 /// A daemon this test started: stopped by its PID (SIGTERM, then SIGKILL after 10 s).
@@ -98,7 +98,7 @@ fn start_munge() -> Option<Daemon> {
         std::fs::set_permissions(key, std::fs::Permissions::from_mode(0o400)).unwrap();
     }
     use std::os::unix::process::CommandExt;
-    let child = Command::new("munged")
+    let child = Command::new(which("munged").expect("munged"))
         .arg("-F")
         .uid(uid)
         .gid(gid)
@@ -185,7 +185,7 @@ fn start_cluster(dir: &Path) -> Cluster {
     );
     std::fs::write(&conf, text).unwrap();
     for name in ["slurmctld", "slurmd"] {
-        let child = Command::new(name)
+        let child = Command::new(which(name).unwrap_or_else(|| panic!("{name} not found")))
             .args(["-D", "-f"])
             .arg(&conf)
             .stdout(Stdio::null())

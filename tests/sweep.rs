@@ -470,3 +470,128 @@ fn snapshot_sweeps_measure_from_stats_like_full_ones() {
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// `--slurm`'s arguments are checked before anything is written or submitted: each bad one
+/// is named, with exit 2; a dry run needs no Slurm, prints both job scripts and the packing,
+/// and writes nothing (issue 16).
+#[test]
+fn slurm_arguments_are_checked_and_a_dry_run_writes_nothing() {
+    let d = dir("slurm-args");
+    let path = write(&d, "small.toml", SMALL);
+    let run = |args: &[&str]| {
+        let out = vibrobox()
+            .arg("sweep")
+            .arg(&path)
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    for (args, names) in [
+        (
+            &["--slurm", "--sbatch=--array=1-4"][..],
+            "--sbatch --array=1-4",
+        ),
+        (
+            &["--slurm", "--sbatch=partition=debug"][..],
+            "--sbatch partition=debug",
+        ),
+        (
+            &["--slurm", "--sbatch=--partition debug"][..],
+            "--sbatch --partition debug",
+        ),
+        (&["--slurm", "--tasks", "0"][..], "--tasks"),
+        (&["--slurm", "--tasks", "x"][..], "--tasks"),
+        (&["--wait"][..], "--slurm"),
+        (&["--slurm", "--shard", "1/2"][..], "--shard"),
+        (&["--slurm", "--wait", "--dry-run"][..], "--dry-run"),
+        (&["--plan", "p.json"][..], "--task"),
+    ] {
+        let (code, _, err) = run(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(names),
+            "{args:?}: the error does not name {names}: {err}"
+        );
+    }
+    let (code, out, err) = run(&["--slurm", "--dry-run", "--tasks", "4", "--sbatch=--time=5"]);
+    assert_eq!(code, Some(0), "{err}");
+    for want in [
+        "6 points to run",
+        "packed into 4 tasks",
+        "#SBATCH --array=1-4",
+        "#SBATCH --time=5",
+        "--plan \"$plan\" --task \"$SLURM_ARRAY_TASK_ID\"",
+        "--dependency=afterok:ARRAY --kill-on-invalid-dep=yes",
+        "--collect",
+    ] {
+        assert!(out.contains(want), "dry run lacks {want:?}:\n{out}");
+    }
+    assert!(
+        !d.join("small").exists(),
+        "a dry run wrote into the sweep's folder"
+    );
+    // A plan naming another sweep file is refused by a task, naming the plan.
+    let plan = vibrobox::study::slurm::Plan::new(
+        &[Sweep::load(&write(&d, "other.toml", SMALL)).unwrap()],
+        2,
+        1,
+    )
+    .unwrap();
+    let plan_path = d.join("plan.json");
+    std::fs::write(&plan_path, serde_json::to_string(&plan).unwrap()).unwrap();
+    let (code, _, err) = run(&["--plan", plan_path.to_str().unwrap(), "--task", "1"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("does not name the sweep file"), "{err}");
+    let (code, _, err) = run(&["--plan", plan_path.to_str().unwrap(), "--task", "3"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("`--task 3`"), "{err}");
+}
+
+/// The paper's full protocol (349 points) packs evenly: into 16 tasks the longest holds at
+/// most 1% more than an even share of the estimated collisions; into 256 the longest is the
+/// single most expensive point (no packing can do better); every point is in exactly one task,
+/// and the packing is the same every time.
+#[test]
+fn the_full_protocol_packs_into_balanced_tasks() {
+    use vibrobox::study::reproduce::{sweeps, Protocol};
+    use vibrobox::study::slurm::{cost, Plan};
+    let d = dir("pack");
+    let sw = sweeps(&Protocol::full(), &d, false).unwrap();
+    assert!(!d.join("sweeps").exists(), "sweeps(…, false) wrote files");
+    let all: usize = sw.iter().map(|s| s.points.len()).sum();
+    assert_eq!(all, 349);
+    let heaviest = sw
+        .iter()
+        .flat_map(|s| &s.points)
+        .map(|p| cost(&p.scene))
+        .fold(0.0, f64::max);
+    let p16 = Plan::new(&sw, 16, 1).unwrap();
+    let total = p16.total_cost();
+    let longest = p16.longest().unwrap().cost;
+    assert!(
+        longest <= 1.01 * total / 16.0,
+        "16 tasks: longest {longest:.4e} > 1.01 × {:.4e}",
+        total / 16.0
+    );
+    let p256 = Plan::new(&sw, 256, 1).unwrap();
+    assert_eq!(p256.tasks.len(), 256);
+    assert_eq!(p256.longest().unwrap().cost, heaviest);
+    let mut seen: Vec<(usize, usize)> = p256
+        .tasks
+        .iter()
+        .flat_map(|t| t.points.iter().map(|p| (p.sweep, p.index)))
+        .collect();
+    seen.sort();
+    seen.dedup();
+    assert_eq!(seen.len(), 349);
+    assert_eq!(
+        Plan::new(&sw, 16, 1).unwrap(),
+        p16,
+        "packing is not deterministic"
+    );
+}
