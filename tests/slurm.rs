@@ -199,7 +199,6 @@ fn start_cluster(dir: &Path) -> Cluster {
         conf,
         _daemons: daemons,
     };
-    let start = Instant::now();
     loop {
         let out = cluster
             .cmd("sinfo")
@@ -328,7 +327,7 @@ fn sweeps_through_slurm_match_local_runs_and_resume_only_what_is_missing() {
         "munged",
     ]
     .iter()
-    .all(|p| on_path(p));
+    .all(|p| which(p).is_some());
     if !have {
         assert!(
             std::env::var("CI").as_deref() != Ok("true"),
@@ -372,6 +371,7 @@ fn sweeps_through_slurm_match_local_runs_and_resume_only_what_is_missing() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    eprint!("{text}");
     assert!(text.contains("predicted longest: task"), "{text}");
     assert!(text.contains("measured: longest task"), "{text}");
     let got = std::fs::read_to_string(remote.join("small/results.csv")).unwrap();
@@ -513,6 +513,7 @@ fn sweeps_through_slurm_match_local_runs_and_resume_only_what_is_missing() {
         String::from_utf8_lossy(&out.stderr)
     );
     let resumed = format!("resuming: {} of 6 points are complete", 6 - cancelled.len());
+    eprint!("{text}");
     assert!(text.contains(&resumed), "{text}");
     let plan2 = Plan::load(&slurm_dir.join("plan-2.json")).unwrap();
     let mut rerun: Vec<String> = plan2
