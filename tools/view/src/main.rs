@@ -115,7 +115,7 @@ struct LiveArgs {
     #[command(flatten)]
     input: SceneInput,
     /// The run (with --mcap, the transient is recorded as skipped; the view shows all). A
-    /// --cycles or --time shorter than the scene's transient skips nothing.
+    /// --cycles or --time no longer than the scene's transient skips half the run.
     #[command(flatten)]
     run: RunInput,
     /// Also record the run to this MCAP file (every collision and snapshot).
@@ -227,23 +227,13 @@ fn stop_on_signal() -> Arc<AtomicBool> {
 }
 
 fn load_scene(a: &LiveArgs) -> Result<Scene> {
-    let short = a.run.cycles.is_some() || a.run.time.is_some();
-    match a.input.load(&a.run.sets()) {
-        Ok(s) => Ok(s),
-        // A short live run: the transient only matters to averages, which the view does not
-        // take, so skip nothing rather than refuse (an explicit --skip-cycles is kept).
-        Err(e)
-            if short
-                && a.run.skip_cycles.is_none()
-                && e.scene_error()
-                    .is_some_and(|e| e.to_string().contains("run.skip_cycles")) =>
-        {
-            let mut sets = a.run.sets();
-            sets.push("run.skip_cycles=0".into());
-            Ok(a.input.load(&sets)?)
-        }
-        Err(e) => Err(e.into()),
+    // A --cycles or --time no longer than the scene's transient skips half the run, as
+    // `vibrobox simulate` does (the measured quantities printed at the end are averages).
+    let (scene, note) = a.input.load_run(&a.run)?;
+    if let Some(note) = note {
+        eprintln!("{note}");
     }
+    Ok(scene)
 }
 
 fn live_cmd(a: LiveArgs) -> Result<i32> {

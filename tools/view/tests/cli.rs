@@ -109,13 +109,16 @@ fn bad_options_are_refused_with_their_name() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A file cut short streams every chunk before the cut (the reader uses a chunk only once its
+/// CRC holds, so the cut chunk itself is lost: 16 cycles make several chunks, and each cut
+/// below leaves at least one whole).
 #[test]
 fn a_truncated_recording_is_streamed_up_to_the_damage() {
     let d = dir("damage");
     let mcap = d.join("run.mcap");
-    record(&mcap, 4);
+    record(&mcap, 16);
     let bytes = std::fs::read(&mcap).unwrap();
-    for cut in [bytes.len() / 3, bytes.len() * 2 / 3, bytes.len() - 100] {
+    for cut in [bytes.len() / 2, bytes.len() * 3 / 4, bytes.len() - 100] {
         let part = d.join(format!("cut{cut}.mcap"));
         std::fs::write(&part, &bytes[..cut]).unwrap();
         let rrd = d.join(format!("cut{cut}.rrd"));
