@@ -289,8 +289,8 @@ pub(crate) fn print_bench(r: &vibrobox::study::bench::BenchResult) {
         r.collisions_per_second / 1e6,
         r.ns_per_collision,
         r.bytes_per_particle,
-        vs(r.vs_smallenburg, "Smallenburg-2D"),
-        vs(r.vs_dynamo, "DynamO"),
+        vs(r.vs_smallenburg, "Smallenburg-2D (quoted rate from another machine; --vs-peer measures)"),
+        vs(r.vs_dynamo, "DynamO (quoted rate)"),
     );
     if r.segments > 1 {
         println!(
