@@ -1,6 +1,5 @@
 //! `vibrobox analyze`: the paper's quantities recomputed from a recording.
 
-use super::common::*;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -113,13 +112,13 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         m.measured_cycles,
         wall
     );
-    print_wall_rows(m);
-    row(
-        "granular temperature T",
-        "temperature",
-        pm(m.temperature, m.temperature_err),
-        "J",
-    );
+    use vibrobox::observe::table;
+    for r in table::wall_rows(m)
+        .into_iter()
+        .chain([table::temperature_row(m)])
+    {
+        println!("{r}");
+    }
     let ke = &r.kinetic_vs_phase;
     let (imax, kmax) = ke
         .iter()

@@ -48,53 +48,6 @@ pub(crate) fn describe(scene: &Scene) -> String {
     )
 }
 
-pub(crate) fn pm(v: f64, e: f64) -> String {
-    if e.is_finite() {
-        format!("{v:>12.5e} ± {e:.2e}")
-    } else {
-        format!("{v:>12.5e}")
-    }
-}
-
-/// One row of a results table.
-pub(crate) fn row(name: &str, key: &str, val: String, unit: &str) {
-    println!("  {name:<34} {key:<18} {val} {unit}")
-}
-
-/// The wall rows shared by `simulate` and `analyze`.
-pub(crate) fn print_wall_rows(m: &Measurements) {
-    row(
-        "pressure on lid",
-        "pressure_lid",
-        pm(m.pressure_lid, m.pressure_lid_err),
-        "N/m",
-    );
-    row(
-        "pressure on piston",
-        "pressure_piston",
-        pm(m.pressure_piston, m.pressure_piston_err),
-        "N/m",
-    );
-    row(
-        "lid collision rate C_up",
-        "rate_lid",
-        pm(m.rate_lid, m.rate_lid_err),
-        "1/s",
-    );
-    row(
-        "piston collision rate C_low",
-        "rate_piston",
-        pm(m.rate_piston, m.rate_piston_err),
-        "1/s",
-    );
-    row(
-        "mean impulse per lid hit",
-        "mean_impulse_lid",
-        pm(m.mean_impulse_lid, f64::NAN),
-        "kg·m/s",
-    );
-}
-
 pub(crate) fn print_table(
     scene: &Scene,
     m: &Measurements,
@@ -118,46 +71,13 @@ pub(crate) fn print_table(
         ),
     };
     println!("{span}{}\n", if stopped { " — STOPPED EARLY" } else { "" });
-    if scene.drive().is_some() {
-        print_wall_rows(m);
-    } else {
-        row(
-            "pressure (collision virial)",
-            "pressure_virial",
-            pm(m.pressure_virial, f64::NAN),
-            "N/m",
-        );
+    use vibrobox::observe::table;
+    for r in table::measured_rows(m, scene.drive().is_some())
+        .into_iter()
+        .chain(table::check_rows(m))
+    {
+        println!("{r}");
     }
-    row(
-        "granular temperature T",
-        "temperature",
-        pm(m.temperature, m.temperature_err),
-        "J",
-    );
-    row(
-        "energy injected by piston",
-        "energy_injected",
-        pm(m.energy_injected, f64::NAN),
-        "J",
-    );
-    row(
-        "energy dissipated",
-        "energy_dissipated",
-        pm(m.energy_dissipated, f64::NAN),
-        "J",
-    );
-    row(
-        "energy balance residual",
-        "energy_balance_error",
-        pm(m.energy_balance_error, f64::NAN),
-        "J",
-    );
-    row(
-        "largest overlap",
-        "max_overlap",
-        pm(m.max_overlap, f64::NAN),
-        "m",
-    );
     let c = &m.collisions;
     println!(
         "\n  collisions (measured)   disk–disk {}   disk–lid {}   disk–piston {}   total {}   (guarded elastic {})",

@@ -9,5 +9,6 @@
 pub mod fit;
 pub mod live;
 pub mod profiles;
+pub mod table;
 
 pub use live::*;

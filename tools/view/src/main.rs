@@ -267,19 +267,8 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
 }
 
 /// `v ± e` as `vibrobox simulate` prints it (5 significant digits, the error to 3).
-fn pm(v: f64, e: f64) -> String {
-    if e.is_finite() {
-        format!("{v:>12.5e} ± {e:.2e}")
-    } else {
-        format!("{v:>12.5e}")
-    }
-}
-
 /// What a live run measured, on stdout, in the rows and keys of `vibrobox simulate`'s table.
 fn print_measured(scene: &Scene, m: &vibrobox::observe::Measurements, now: f64) {
-    let row = |name: &str, key: &str, val: String, unit: &str| {
-        println!("  {name:<34} {key:<18} {val} {unit}")
-    };
     match scene.drive() {
         Some(_) => println!(
             "measured: {:.2} cycles ({:.4} s) after skipping {:.4} s",
@@ -293,63 +282,9 @@ fn print_measured(scene: &Scene, m: &vibrobox::observe::Measurements, now: f64) 
             scene.skip.min(now)
         ),
     }
-    if scene.drive().is_some() {
-        row(
-            "pressure on lid",
-            "pressure_lid",
-            pm(m.pressure_lid, m.pressure_lid_err),
-            "N/m",
-        );
-        row(
-            "pressure on piston",
-            "pressure_piston",
-            pm(m.pressure_piston, m.pressure_piston_err),
-            "N/m",
-        );
-        row(
-            "lid collision rate C_up",
-            "rate_lid",
-            pm(m.rate_lid, m.rate_lid_err),
-            "1/s",
-        );
-        row(
-            "piston collision rate C_low",
-            "rate_piston",
-            pm(m.rate_piston, m.rate_piston_err),
-            "1/s",
-        );
-        row(
-            "mean impulse per lid hit",
-            "mean_impulse_lid",
-            pm(m.mean_impulse_lid, f64::NAN),
-            "kg·m/s",
-        );
-    } else {
-        row(
-            "pressure (collision virial)",
-            "pressure_virial",
-            pm(m.pressure_virial, f64::NAN),
-            "N/m",
-        );
+    for r in vibrobox::observe::table::measured_rows(m, scene.drive().is_some()) {
+        println!("{r}");
     }
-    row(
-        "granular temperature T",
-        "temperature",
-        pm(m.temperature, m.temperature_err),
-        "J",
-    );
-    row(
-        "energy injected by piston",
-        "energy_injected",
-        pm(m.energy_injected, f64::NAN),
-        "J",
-    );
-    row(
-        "energy dissipated",
-        "energy_dissipated",
-        pm(m.energy_dissipated, f64::NAN),
-        "J",
-    );
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<i32> {
