@@ -7,12 +7,14 @@
 //!
 //! Where `sbatch` is absent the test prints that it was skipped; under CI (`CI=true`) it fails.
 
+mod common;
+use common::physics;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use vibrobox::study::slurm::Plan;
-use vibrobox::study::sweep::{self, Sweep, TIMING_COLUMNS};
+use vibrobox::study::sweep::{self, Sweep};
 
 fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))
@@ -258,20 +260,6 @@ fn dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// The table without the timing columns.
-fn physics(csv: &str) -> Vec<Vec<String>> {
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&i| !TIMING_COLUMNS.contains(&header[i]))
-        .collect();
-    csv.lines()
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&i| cells[i].to_string()).collect()
-        })
-        .collect()
 }
 
 /// Run a sweep file locally and return its table.

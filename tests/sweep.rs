@@ -2,9 +2,11 @@
 //! the same table, damaged points are redone, bad sweep files are refused before anything
 //! runs, and the constant-r exponents come out as dimensional analysis says.
 
+mod common;
+use common::physics;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use vibrobox::study::sweep::{self, RunOptions, Sweep, TIMING_COLUMNS};
+use vibrobox::study::sweep::{self, RunOptions, Sweep};
 
 fn vibrobox() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vibrobox"))
@@ -33,23 +35,6 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// The table without the columns that time the machine (wall seconds, collisions per second):
-/// every other cell is a pure function of the recordings.
-fn physics(csv: &str) -> Vec<Vec<String>> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let keep: Vec<usize> = (0..header.len())
-        .filter(|&i| !TIMING_COLUMNS.contains(&header[i]))
-        .collect();
-    std::iter::once(csv.lines().next().unwrap())
-        .chain(lines)
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            keep.iter().map(|&i| cells[i].to_string()).collect()
-        })
-        .collect()
 }
 
 fn run_all(path: &Path, shard: Option<(usize, usize)>, jobs: usize) -> sweep::RunReport {
