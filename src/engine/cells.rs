@@ -36,6 +36,18 @@ pub fn cell_capacity(s: f64, d: f64) -> usize {
     (k * k).clamp(4, 255)
 }
 
+/// Cells along x and y of a grid over `width × height` for disks of diameter `d`: as many as
+/// fit at least one diameter (times 1 + 10⁻⁶) on a side, at least one. In floating point, so
+/// that the memory check ([`super::init::check_memory`]) can size a box of 10¹⁰ m before
+/// anything is allocated.
+pub fn grid_size(width: f64, height: f64, d: f64) -> (f64, f64) {
+    let min = d * (1.0 + 1e-6);
+    (
+        (width / min).floor().max(1.0),
+        (height / min).floor().max(1.0),
+    )
+}
+
 /// The grid.
 #[derive(Debug, Clone)]
 pub struct Cells {
@@ -69,9 +81,8 @@ pub struct CellOverflow {
 impl Cells {
     /// A grid over `[0, width) × [y0, y0 + height)` for disks of diameter `d`.
     pub fn new(width: f64, y0: f64, height: f64, d: f64, periodic_y: bool, n: usize) -> Cells {
-        let min = d * (1.0 + 1e-6);
-        let nx = ((width / min).floor() as i32).max(1);
-        let ny = ((height / min).floor() as i32).max(1);
+        let (nx, ny) = grid_size(width, height, d);
+        let (nx, ny) = (nx as i32, ny as i32);
         let ncell = (nx as usize) * (ny as usize);
         let (cw, ch) = (width / nx as f64, height / ny as f64);
         let cap = cell_capacity(cw.max(ch), d);

@@ -88,10 +88,7 @@ fn machine_memory() -> Option<f64> {
 /// The neighbour grid's cell count and the bytes a scene needs, computed in floating point
 /// (so that a box of 10¹⁰ m gives a number, not an overflow).
 pub fn memory_needed(scene: &Scene) -> (f64, f64) {
-    let min = scene.diameter * (1.0 + 1e-6);
-    let height = scene.height_span();
-    let nx = (scene.width / min).floor().max(1.0);
-    let ny = (height / min).floor().max(1.0);
+    let (nx, ny) = super::cells::grid_size(scene.width, scene.height_span(), scene.diameter);
     let cells = nx * ny;
     (
         cells,

@@ -178,12 +178,16 @@ impl Scene {
         }
     }
 
+    /// The free-fall speed over the box, √(2·g·H).
+    pub fn free_fall_speed(&self) -> Real {
+        (2.0 * self.gravity * self.height_span()).sqrt()
+    }
+
     /// The speed scale of the run: the largest of the initial rms speed, the piston's top
-    /// speed and the free-fall speed over the box, √(2·g·H).
+    /// speed and the free-fall speed over the box.
     pub fn speed_scale(&self) -> Real {
         let v = self.drive().map_or(0.0, |d| d.top_speed());
-        let g = (2.0 * self.gravity * self.height_span()).sqrt();
-        self.init_speed.max(v).max(g)
+        self.init_speed.max(v).max(self.free_fall_speed())
     }
 
     /// A rough count of the run's collisions, N·v·t/d (each disk crossing its diameter once

@@ -169,13 +169,12 @@ fn check_collisions(scene: &Scene, file: &SceneFile) -> Result<(), SceneError> {
         (None, Some(d)) if d.amplitude / 0.025 > 2.0 / v => "drive.amplitude",
         _ => "drive.velocity",
     };
-    let g_speed = (2.0 * scene.gravity * scene.height_span()).sqrt();
     // Each factor against the paper's scene (N = 500, init_speed 1 m/s, V = 2 m/s, 100
     // cycles of 0.05 s, d = 2 mm).
     let mut factors = vec![
         ("particles.init_speed", scene.init_speed / 1.0),
         ("drive.velocity", v / 2.0),
-        ("gravity.g", g_speed / 2.0),
+        ("gravity.g", scene.free_fall_speed() / 2.0),
         ("particles.diameter", 0.002 / scene.diameter),
         ("particles.count", scene.count as Real / 500.0),
     ];
