@@ -105,7 +105,7 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         assert_eq!(report["snapshots"].as_u64(), Some(r.snapshots));
 
         // State at `at`: bit for bit the Rust reader's, and the engine's to 1e-12.
-        let (state, _) = record::reader::state_at(&path, at).unwrap();
+        let (state, _) = record::state_at(&path, at).unwrap();
         let mut live = Engine::new(&scene).unwrap();
         live.run(at, &mut ()).unwrap();
         let col = |c: &str| -> Vec<f64> {

@@ -91,7 +91,7 @@ fn state_at_any_instant_equals_the_engine() {
     record(&scene, &path, RecordMode::All);
     let period = scene.drive().unwrap().period();
     for t in [0.0, 0.37 * period, 2.513 * period, 5.999 * period] {
-        let (state, from) = record::reader::state_at(&path, t).unwrap();
+        let (state, from) = record::state_at(&path, t).unwrap();
         assert!(from <= t);
         let mut engine = Engine::new(&scene).unwrap();
         engine.run(t, &mut ()).unwrap();
@@ -115,13 +115,13 @@ fn state_past_the_end_is_an_error_naming_the_span() {
     let path = tmp("past-end.mcap");
     record(&scene, &path, RecordMode::All);
     let end = scene.duration;
-    let (_, from) = record::reader::state_at(&path, end).expect("the final instant is recorded");
+    let (_, from) = record::state_at(&path, end).expect("the final instant is recorded");
     assert!(
         (from - end).abs() < 1e-12,
         "the final snapshot is at the end: {from} vs {end}"
     );
     for t in [end + 1e-9, end + 1.0, 1e300] {
-        let err = record::reader::state_at(&path, t).expect_err("past the end");
+        let err = record::state_at(&path, t).expect_err("past the end");
         let text = err.to_string();
         assert!(
             matches!(err, record::RecordError::PastTheEnd { .. }) && text.contains("past the end"),
@@ -287,7 +287,7 @@ fn sparse_snapshots_still_replay_every_sample_exactly() {
     assert_eq!(live.samples, 8 * 20, "8 measured cycles of 20 samples");
     // And the state between snapshots is the engine's.
     let t = 0.3377;
-    let (state, from) = record::reader::state_at(&path, t).unwrap();
+    let (state, from) = record::state_at(&path, t).unwrap();
     assert!(t - from <= 0.05 + 1e-12);
     let mut e2 = Engine::new(&scene).unwrap();
     e2.run(t, &mut ()).unwrap();

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use vibrobox::engine::Engine;
 use vibrobox::hash::Fnv1a;
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
-use vibrobox::record::{self, reader::state_at, RecordMode, Recorder};
+use vibrobox::record::{self, state_at, RecordMode, Recorder};
 use vibrobox::{Collision, Flow, Sample, Sink};
 
 fn tmp(name: &str) -> PathBuf {

@@ -58,15 +58,16 @@ pub(crate) struct InspectJson {
 }
 
 pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
-    let mut reader = Reader::open(&args.file)?;
+    let reader = Reader::open(&args.file)?;
     let scene = reader
         .info
         .scene()
         .with_context(|| format!("{}: recorded scene", args.file.display()))?;
     let bytes = reader.size();
+    let info = reader.info.clone();
     let mut kinds = KindCounts::default();
     let start = Instant::now();
-    let r = record::reader::replay_reader(&mut reader, &mut kinds)?;
+    let r = record::source::replay_reader(reader, &mut kinds)?;
     let read_seconds = start.elapsed().as_secs_f64();
     let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
     // A replay stops at the first damage; the survey reads on, past every damaged part.
@@ -74,7 +75,7 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
         Some(_) => Some(record::reader::survey(&args.file)?),
         None => None,
     };
-    let info = &reader.info;
+    let info = &info;
     if args.json {
         let out = InspectJson {
             file: args.file.clone(),

@@ -44,8 +44,10 @@ pub(crate) struct SimulateArgs {
     /// Recording path (default: recordings/<kind>-N<count>-<scene hash>-seed<seed>.mcap).
     #[arg(long, short)]
     pub(crate) out: Option<PathBuf>,
-    /// Store a snapshot at every K-th sample only (readers rebuild the others exactly).
-    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Also store a snapshot at every K-th sample (0, the default: keyframes only, about one
+    /// per 2¹⁸ units of work; readers rebuild every other sample exactly). A recording of
+    /// snapshots alone stores every K-th sample (0 counts as 1).
+    #[arg(long, value_name = "K", default_value_t = 0)]
     pub(crate) snapshot_every: u64,
     /// Watch the run in Rerun as it goes: hands over to `vibrobox-view live`. TARGET is
     /// `spawn` (a new viewer, the default), OUT.rrd (save), or a viewer URL
@@ -227,7 +229,7 @@ pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()>
             .clone()
             .unwrap_or_else(|| record::default_path(&scene));
         opt("--mcap", Some(path.display().to_string()));
-        if args.snapshot_every != 1 {
+        if args.snapshot_every != 0 {
             opt("--snapshot-every", Some(args.snapshot_every.to_string()));
         }
     }

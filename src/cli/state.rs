@@ -25,7 +25,7 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
     if !args.at.is_finite() || args.at < 0.0 {
         anyhow::bail!("--at: expected a time ≥ 0 s, found {}", args.at);
     }
-    let (state, from) = record::reader::state_at(&args.file, args.at)?;
+    let (state, from) = record::state_at(&args.file, args.at)?;
     let t = args.at;
     if args.csv {
         println!("id,x,y,vx,vy");

@@ -18,6 +18,7 @@
 
 pub mod reader;
 pub mod schema;
+pub mod source;
 pub mod writer;
 
 use crate::model::scene::{Scene, Walls};
@@ -26,7 +27,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-pub use reader::{replay, Item, Reader, Replay};
+pub use reader::{Item, Reader};
+pub use source::{replay, state_at, Event, Replay, Source};
 pub use writer::{default_path, RecordSummary, Recorder};
 
 /// Message encoding of the binary channels: bincode's legacy wire format.
@@ -36,7 +38,7 @@ pub const SCHEMA_ENCODING: &str = "vibrobox-layout";
 /// Target uncompressed chunk size.
 pub const CHUNK_SIZE: u64 = 2 << 20;
 /// Recording format version (the `/run` message).
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 pub const COLLISIONS_SCHEMA: &str = include_str!("../../schemas/collisions.md");
 pub const SNAPSHOT_SCHEMA: &str = include_str!("../../schemas/snapshots.md");
@@ -158,8 +160,14 @@ pub struct RunInfo {
     pub sample_interval: f64,
     /// A snapshot is stored at every `snapshot_every`-th sample (and at the end); the samples
     /// in between are rebuilt exactly by the reader.
+    /// Format 2: 0 means keyframes only.
     #[serde(default = "one")]
     pub snapshot_every: u64,
+    /// Format 2: a keyframe (a snapshot opening a chunk) at the first sample after this much
+    /// work since the last one (collisions, plus N per sample; [`writer::KEYFRAME_WORK`]).
+    /// Absent (0) in format 1, whose every sample was a snapshot.
+    #[serde(default)]
+    pub keyframe_work: u64,
     pub time_unit: String,
 }
 
@@ -208,7 +216,14 @@ impl RunInfo {
             frequency,
             gravity: scene.gravity,
             sample_interval: scene.sample_interval,
-            snapshot_every: 1,
+            snapshot_every: match record {
+                RecordMode::All => 0,
+                RecordMode::Snapshots => 1,
+            },
+            keyframe_work: match record {
+                RecordMode::All => writer::KEYFRAME_WORK,
+                RecordMode::Snapshots => 0,
+            },
             time_unit: "log_time is simulated time in nanoseconds".into(),
         }
     }
@@ -228,6 +243,7 @@ impl RunInfo {
         );
         m.insert("scene_toml".into(), self.scene_toml.clone());
         m.insert("snapshot_every".into(), self.snapshot_every.to_string());
+        m.insert("keyframe_work".into(), self.keyframe_work.to_string());
         m.insert("time_unit".into(), self.time_unit.clone());
         m
     }

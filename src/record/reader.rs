@@ -2,16 +2,10 @@
 //! skips a damaged chunk (saying which time span it lost) and goes on, and [`replay`], which turns a recording into the event stream
 //! the engine emitted (collisions and samples), rebuilding every disk without the engine.
 
-use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
+use super::schema::{self, CollisionBatch, Snapshot};
 use super::{RecordError, RecordMode, RunInfo, MESSAGE_ENCODING};
-use crate::math::Vec2;
-use crate::model::drive::Drive;
-use crate::model::event::{Collision, CollisionKind, Sample, WALL};
-use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
 use crate::model::scene::Scene;
-use crate::model::state::{Disk, Geometry, State};
-use crate::sink::{Flow, Sink};
-use std::io::{BufReader, Read};
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 /// Largest MCAP record the reader accepts, so that a corrupted length never makes it allocate
@@ -40,6 +34,7 @@ const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 // Opcodes of the MCAP records the reader acts on (the others are skipped by their length).
 const OP_FOOTER: u8 = 0x02;
 const OP_CHANNEL: u8 = 0x04;
+const OP_CHUNK_INDEX: u8 = 0x08;
 const OP_MESSAGE: u8 = 0x05;
 const OP_CHUNK: u8 = 0x06;
 const OP_ATTACHMENT: u8 = 0x09;
@@ -238,6 +233,31 @@ impl Reader {
         self.size
     }
 
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The id of the channel on `topic`, once its Channel record was read.
+    pub fn channel_id(&self, topic: &str) -> Option<u16> {
+        self.channels
+            .iter()
+            .find(|(_, (t, _))| t == topic)
+            .map(|(&id, _)| id)
+    }
+
+    /// Go on reading at the chunk record that starts at byte `at` (from the chunk index),
+    /// dropping what is queued of the current chunk.
+    pub fn seek_chunk(&mut self, at: u64) -> Result<(), RecordError> {
+        self.file
+            .seek(SeekFrom::Start(at))
+            .map_err(|e| RecordError::io(&self.path, e))?;
+        self.offset = at;
+        self.pending.clear();
+        self.done = false;
+        Ok(())
+    }
+
     /// Messages read so far (including `/run`).
     pub fn messages(&self) -> u64 {
         self.messages
@@ -294,7 +314,7 @@ impl Reader {
         match op {
             OP_FOOTER => {
                 self.done = true;
-                Ok(())
+                self.footer(start, &body)
             }
             OP_CHANNEL => {
                 self.channel(&body);
@@ -316,6 +336,54 @@ impl Reader {
                 Ok(())
             }
             _ => Ok(()),
+        }
+    }
+
+    /// After the footer record (at `start`): the closing magic must end the file, and the
+    /// summary section must match the footer's CRC. Either failing is damage after every
+    /// message was read: bytes appended (a second recording written onto the end), or an
+    /// index that cannot be trusted (readers then read the file linearly).
+    fn footer(&mut self, start: u64, body: &[u8]) -> Result<(), Fault> {
+        let fault = |why: String| Fault {
+            offset: start,
+            why,
+            lost: None,
+        };
+        let mut tail = Vec::new();
+        if let Err(e) = self.file.read_to_end(&mut tail) {
+            return Err(fault(format!("read error after the footer: {e}")));
+        }
+        if tail.get(..8) != Some(MAGIC.as_slice()) {
+            return Err(fault("the footer is not followed by the closing magic".into()));
+        }
+        if tail.len() > 8 {
+            return Err(fault(format!(
+                "{} bytes after the recording's end (a second recording appended?)",
+                tail.len() - 8
+            )));
+        }
+        let (Some(summary), Some(crc)) = (u64_at(body, 0), u32_at(body, 16)) else {
+            return Err(fault("the footer is too short".into()));
+        };
+        if summary == 0 || crc == 0 {
+            return Ok(());
+        }
+        match summary_bytes(&self.path, summary, start) {
+            Some(mut bytes) => {
+                bytes.push(OP_FOOTER);
+                bytes.extend_from_slice(&20u64.to_le_bytes());
+                bytes.extend_from_slice(&body[..16]);
+                let actual = crc32fast::hash(&bytes);
+                if actual != crc {
+                    return Err(fault(format!(
+                        "the summary's CRC does not match (stored {crc:#010x}, computed {actual:#010x}): its index is not used"
+                    )));
+                }
+                Ok(())
+            }
+            None => Err(fault(format!(
+                "the footer points to a summary at byte {summary}, which cannot be read"
+            ))),
         }
     }
 
@@ -394,7 +462,6 @@ impl Reader {
     /// After a record whose length is impossible: search the bytes after `start` for the next
     /// chunk whose CRC holds, and stand there.
     fn resync(&mut self, start: u64, why: String) -> Fault {
-        use std::io::{Seek, SeekFrom};
         const WINDOW: usize = 1 << 20;
         let mut from = start + 1;
         let mut buf = vec![0u8; WINDOW];
@@ -440,7 +507,6 @@ impl Reader {
 
     /// True when a chunk record starting at `at` reads whole with its CRC holding.
     fn chunk_is_whole(&mut self, at: u64) -> bool {
-        use std::io::{Seek, SeekFrom};
         let Ok(mut f) = self.file.get_ref().try_clone() else {
             return false;
         };
@@ -611,6 +677,89 @@ fn metadata(body: &[u8]) -> Option<BTreeMap<String, String>> {
     Some(map)
 }
 
+/// The bytes of the summary section, from `from` to the footer at `footer`.
+fn summary_bytes(path: &Path, from: u64, footer: u64) -> Option<Vec<u8>> {
+    if from >= footer || footer - from > RECORD_LIMIT {
+        return None;
+    }
+    let mut f = std::fs::File::open(path).ok()?;
+    f.seek(SeekFrom::Start(from)).ok()?;
+    let mut bytes = vec![0u8; (footer - from) as usize];
+    f.read_exact(&mut bytes).ok()?;
+    Some(bytes)
+}
+
+/// One entry of the MCAP chunk index: a chunk's time span, where it starts, and the channels
+/// it holds messages of.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChunkEntry {
+    pub start_ns: u64,
+    pub end_ns: u64,
+    pub offset: u64,
+    pub channels: Vec<u16>,
+}
+
+/// The chunk index of a complete file, from its summary section (checked against the
+/// footer's CRC), in file order. An error when the file has no footer, no summary, or a
+/// summary that does not match its CRC: such a file is read linearly.
+pub fn chunk_index(path: &Path) -> Result<Vec<ChunkEntry>, String> {
+    let mut f = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let size = f.metadata().map_err(|e| e.to_string())?.len();
+    const FOOTER: u64 = 1 + 8 + 20 + 8;
+    if size < FOOTER + 8 {
+        return Err("too short for a footer".into());
+    }
+    let mut end = [0u8; FOOTER as usize];
+    f.seek(SeekFrom::Start(size - FOOTER))
+        .and_then(|_| f.read_exact(&mut end))
+        .map_err(|e| e.to_string())?;
+    if end[0] != OP_FOOTER || u64_at(&end, 1) != Some(20) || &end[29..] != MAGIC {
+        return Err("no footer (the file was cut short)".into());
+    }
+    let summary = u64_at(&end, 9).unwrap_or(0);
+    let crc = u32_at(&end, 25).unwrap_or(0);
+    let footer = size - FOOTER;
+    let mut bytes = summary_bytes(path, summary, footer).ok_or("no summary section")?;
+    let records_end = bytes.len();
+    if crc != 0 {
+        bytes.extend_from_slice(&end[..25]);
+        if crc32fast::hash(&bytes) != crc {
+            return Err("the summary's CRC does not match".into());
+        }
+    }
+    let mut out = Vec::new();
+    let mut at = 0usize;
+    while at + 9 <= records_end {
+        let op = bytes[at];
+        let len = u64_at(&bytes, at + 1).ok_or("summary record")? as usize;
+        let body = bytes
+            .get(at + 9..(at + 9).saturating_add(len).min(records_end))
+            .filter(|b| b.len() == len)
+            .ok_or("a summary record runs past its section")?;
+        if op == OP_CHUNK_INDEX {
+            let entry = (|| {
+                let start_ns = u64_at(body, 0)?;
+                let end_ns = u64_at(body, 8)?;
+                let offset = u64_at(body, 16)?;
+                let map_len = u32_at(body, 32)? as usize;
+                let map = body.get(36..36usize.checked_add(map_len)?)?;
+                let channels = map.chunks_exact(10).filter_map(|e| u16_at(e, 0)).collect();
+                Some(ChunkEntry {
+                    start_ns,
+                    end_ns,
+                    offset,
+                    channels,
+                })
+            })()
+            .ok_or("a chunk index record is malformed")?;
+            out.push(entry);
+        }
+        at += 9 + len;
+    }
+    out.sort_by_key(|c| c.offset);
+    Ok(out)
+}
+
 /// Read until `buf` is full or the file ends; the bytes read.
 fn read_full(f: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
     let mut n = 0;
@@ -621,380 +770,6 @@ fn read_full(f: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
         }
     }
     Ok(n)
-}
-
-/// What a replay found.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
-pub struct Replay {
-    pub collisions: u64,
-    pub collision_messages: u64,
-    pub snapshots: u64,
-    pub stats: u64,
-    /// Snapshots rebuilt from their predecessor and the collisions between, compared bit for bit.
-    pub verified: u64,
-    /// Snapshots whose rebuild differed (sample number, disks that differed).
-    pub mismatches: Vec<(u64, usize)>,
-    /// First and last snapshot time (s).
-    pub start: f64,
-    pub end: f64,
-    /// True when the final (end-of-run) snapshot was read.
-    pub complete: bool,
-    /// Where the file broke, if it did (everything before was replayed).
-    pub damage: Option<String>,
-    /// True when a sink stopped the replay.
-    pub stopped: bool,
-}
-
-/// The replay state: disks rebuilt from snapshots and collisions.
-pub struct Rebuild {
-    pub state: State,
-    pub mass: f64,
-    pub drive: Option<Drive>,
-    pub lid: f64,
-    pub next_index: u64,
-}
-
-impl Rebuild {
-    /// Start from a snapshot.
-    pub fn from_snapshot(
-        geometry: Geometry,
-        drive: Option<Drive>,
-        lid: Option<f64>,
-        s: &Snapshot,
-    ) -> Rebuild {
-        let disks = (0..s.x.len())
-            .map(|k| Disk {
-                pos: Vec2::new(s.x[k], s.y[k]),
-                vel: Vec2::new(s.vx[k], s.vy[k]),
-                t: s.time,
-            })
-            .collect();
-        Rebuild {
-            state: State { geometry, disks },
-            mass: geometry.mass,
-            drive,
-            lid: lid.unwrap_or(f64::NAN),
-            next_index: s.collisions_before,
-        }
-    }
-
-    /// Apply collision `k` of a batch with the engine's own rules ([`crate::model::resolve`]; the
-    /// layout and rule for other readers are in `schemas/collisions.md`), and return the event
-    /// as the engine reported it.
-    pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {
-        let t = b.time[k];
-        let kind_byte = b.kind[k];
-        let guarded = kind_byte & KIND_GUARDED != 0;
-        let (i, j) = (b.i[k] as usize, b.j[k]);
-        let n_disks = self.state.len();
-        if i >= n_disks || (j != WALL && j as usize >= n_disks) {
-            return Err(format!(
-                "collision {} names disk {} or {} of {n_disks}",
-                b.first_index + k as u64,
-                i,
-                j
-            ));
-        }
-        let w = b.impact_speed[k];
-        let r = b.restitution[k];
-        let m = self.mass;
-        let index = b.first_index + k as u64;
-        let contact = |j: u32| Contact {
-            index,
-            time: t,
-            i: i as u32,
-            j,
-            restitution: r,
-            guarded,
-            mass: m,
-        };
-        let c = match kind_byte & !KIND_GUARDED {
-            0 => {
-                let j = j as usize;
-                self.state.advance(i, t);
-                self.state.advance(j, t);
-                let Disk {
-                    pos: pi, vel: vi, ..
-                } = self.state.disks[i];
-                let Disk {
-                    pos: pj, vel: vj, ..
-                } = self.state.disks[j];
-                let d = self.state.geometry.separation(pi, pj);
-                let n = d / d.norm();
-                let gn = -w;
-                let c = collide_disk_disk(contact(j as u32), pi, vi, pj, vj, n, gn);
-                self.state.disks[i].vel = c.vel_i;
-                self.state.disks[j].vel = c.vel_j;
-                c
-            }
-            kind @ (1 | 2) => {
-                self.state.advance(i, t);
-                let Disk { pos: p, vel: v, .. } = self.state.disks[i];
-                let (kind, wall_y, wall_v) = if kind == 1 {
-                    (CollisionKind::Lid, self.lid, 0.0)
-                } else {
-                    let (y, vw) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
-                    (CollisionKind::Piston, y, vw)
-                };
-                let c = collide_disk_wall(contact(WALL), kind, p, v, w, wall_y, wall_v);
-                self.state.disks[i].vel = c.vel_i;
-                c
-            }
-            other => return Err(format!("collision {index} has unknown kind {other}")),
-        };
-        self.next_index = index + 1;
-        Ok(c)
-    }
-
-    /// Bring every disk to `t` (the engine's synchronisation at a sample).
-    pub fn synchronise(&mut self, t: f64) {
-        for i in 0..self.state.len() {
-            self.state.advance(i, t);
-        }
-    }
-
-    /// Number of disks whose position or velocity differs, bit for bit, from the snapshot.
-    pub fn compare(&self, s: &Snapshot) -> usize {
-        (0..self.state.len())
-            .filter(|&k| {
-                let d = &self.state.disks[k];
-                d.pos.x.to_bits() != s.x[k].to_bits()
-                    || d.pos.y.to_bits() != s.y[k].to_bits()
-                    || d.vel.x.to_bits() != s.vx[k].to_bits()
-                    || d.vel.y.to_bits() != s.vy[k].to_bits()
-                    || d.t.to_bits() != s.time.to_bits()
-            })
-            .count()
-    }
-}
-
-/// The geometry and drive a recording was made with.
-pub fn geometry_of(info: &RunInfo) -> (Geometry, Option<Drive>) {
-    let geometry = Geometry {
-        width: info.width,
-        periodic_height: info.periodic_height,
-        diameter: info.diameter,
-        mass: info.mass,
-        gravity: info.gravity,
-    };
-    let drive = match (info.amplitude, info.frequency) {
-        (Some(amplitude), Some(frequency)) => Some(Drive {
-            amplitude,
-            frequency,
-        }),
-        _ => None,
-    };
-    (geometry, drive)
-}
-
-/// Replay a recording into `sink`: every collision as the engine reported it and every
-/// snapshot as a sample (the final one as `end`). Each snapshot after the first is first rebuilt
-/// from its predecessor and the collisions in between and compared bit for bit. A damaged file
-/// is replayed up to the damage, which the returned [`Replay`] describes.
-pub fn replay<S: Sink>(path: &Path, sink: &mut S) -> Result<Replay, RecordError> {
-    let mut reader = Reader::open(path)?;
-    replay_reader(&mut reader, sink)
-}
-
-/// [`replay`] on an open reader.
-pub fn replay_reader<S: Sink>(reader: &mut Reader, sink: &mut S) -> Result<Replay, RecordError> {
-    replay_with_probes(reader, &[], sink)
-}
-
-/// [`replay_reader`], also handing `sink.probe` the exact state at each of `probes` (sorted
-/// times, s): the state after every collision before that instant, disks not synchronised.
-pub fn replay_with_probes<S: Sink>(
-    reader: &mut Reader,
-    probes: &[f64],
-    sink: &mut S,
-) -> Result<Replay, RecordError> {
-    let (geometry, drive) = geometry_of(&reader.info);
-    let mut next_probe = 0usize;
-    let probe = |rb: &Rebuild, t: f64, sink: &mut S| {
-        let s = Sample {
-            index: u64::MAX,
-            time: t,
-            state: &rb.state,
-            piston: drive.map(|d| d.state(t)),
-            phase: drive.map(|d| d.phase(t)),
-        };
-        sink.probe(&s);
-    };
-    let lid = reader.info.lid;
-    let dt = reader.info.sample_interval;
-    let with_collisions = reader.info.record == RecordMode::All;
-    let mut out = Replay::default();
-    let mut rebuild: Option<Rebuild> = None;
-    // The next sample the engine emitted (samples fall at k·Δt; the engine synchronised every
-    // disk at each, so the replay does the same at the same instants, snapshot or not).
-    let mut next_k: u64 = 0;
-    let path = reader.path.clone();
-    let inconsistent = |why: String| RecordError::Inconsistent {
-        path: path.clone(),
-        why,
-    };
-    let emit = |rb: &Rebuild, k: u64, t: f64, sink: &mut S| -> Flow {
-        let sample = Sample {
-            index: k,
-            time: t,
-            state: &rb.state,
-            piston: drive.map(|d| d.state(t)),
-            phase: drive.map(|d| d.phase(t)),
-        };
-        sink.sample(&sample)
-    };
-    // Emit the samples without a snapshot up to (and including) time `upto`, or those with
-    // index < `below`.
-    macro_rules! catch_up {
-        ($rb:expr, $cond:expr) => {{
-            let mut stop = false;
-            while with_collisions {
-                let k = next_k;
-                let t = k as f64 * dt;
-                if !$cond(k, t) {
-                    break;
-                }
-                $rb.synchronise(t);
-                next_k += 1;
-                if emit($rb, k, t, sink) == Flow::Stop {
-                    stop = true;
-                    break;
-                }
-            }
-            stop
-        }};
-    }
-    // Decompression and decoding run on a second thread, one bounded channel ahead of the
-    // rebuild (the two take about the same time, so the replay runs nearly twice as fast).
-    let info_count = reader.info.count;
-    std::thread::scope(|scope| -> Result<Replay, RecordError> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Item, RecordError>>(32);
-        let producer = &mut *reader;
-        scope.spawn(move || {
-            while let Some(item) = producer.next_item() {
-                if tx.send(item).is_err() {
-                    break;
-                }
-            }
-        });
-        for item in rx.iter() {
-            let item = match item {
-                Ok(i) => i,
-                // Before the first snapshot the rebuild has not started, so damage there
-                // (the first chunk, holding `/run` only) loses nothing: reported, read past.
-                Err(e) if rebuild.is_none() => {
-                    out.damage.get_or_insert(e.to_string());
-                    continue;
-                }
-                Err(e) => {
-                    out.damage = Some(e.to_string());
-                    break;
-                }
-            };
-            match item {
-                Item::Snapshot(s) => {
-                    if s.x.len() != info_count {
-                        return Err(inconsistent(format!(
-                            "snapshot {} has {} disks, not {}",
-                            s.sample,
-                            s.x.len(),
-                            info_count
-                        )));
-                    }
-                    let last_k = (s.time / dt * (1.0 + 1e-12)).floor() as u64;
-                    match &mut rebuild {
-                        Some(rb) if with_collisions => {
-                            if rb.next_index != s.collisions_before {
-                                return Err(inconsistent(format!(
-                                    "snapshot {} follows collision {} but expects {}",
-                                    s.sample, rb.next_index, s.collisions_before
-                                )));
-                            }
-                            let below = if s.is_final == 1 {
-                                last_k + 1
-                            } else {
-                                s.sample
-                            };
-                            if catch_up!(rb, |k: u64, _t: f64| k < below) {
-                                out.stopped = true;
-                                break;
-                            }
-                            rb.synchronise(s.time);
-                            let bad = rb.compare(&s);
-                            out.verified += 1;
-                            if bad > 0 {
-                                out.mismatches.push((s.sample, bad));
-                                *rb = Rebuild::from_snapshot(geometry, drive, lid, &s);
-                            }
-                        }
-                        _ => {
-                            rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
-                            if out.snapshots == 0 {
-                                out.start = s.time;
-                            }
-                        }
-                    }
-                    out.snapshots += 1;
-                    out.end = s.time;
-                    let rb = rebuild.as_ref().expect("set above");
-                    while next_probe < probes.len() && probes[next_probe] <= s.time {
-                        if probes[next_probe] >= out.start {
-                            probe(rb, probes[next_probe], sink);
-                        }
-                        next_probe += 1;
-                    }
-                    if s.is_final == 1 {
-                        out.complete = true;
-                        let sample = Sample {
-                            index: s.sample,
-                            time: s.time,
-                            state: &rb.state,
-                            piston: drive.map(|d| d.state(s.time)),
-                            phase: drive.map(|d| d.phase(s.time)),
-                        };
-                        sink.end(&sample)?;
-                    } else {
-                        next_k = s.sample + 1;
-                        if emit(rb, s.sample, s.time, sink) == Flow::Stop {
-                            out.stopped = true;
-                            break;
-                        }
-                    }
-                }
-                Item::Collisions(b) => {
-                    out.collision_messages += 1;
-                    let Some(rb) = rebuild.as_mut() else {
-                        return Err(inconsistent("collisions before the first snapshot".into()));
-                    };
-                    if b.first_index != rb.next_index {
-                        return Err(inconsistent(format!(
-                            "batch starts at collision {}, expected {}",
-                            b.first_index, rb.next_index
-                        )));
-                    }
-                    for k in 0..b.len() {
-                        let te = b.time[k];
-                        while next_probe < probes.len() && probes[next_probe] < te {
-                            probe(rb, probes[next_probe], sink);
-                            next_probe += 1;
-                        }
-                        if catch_up!(rb, |_k: u64, t: f64| t <= te) {
-                            out.stopped = true;
-                            return Ok(out);
-                        }
-                        let c = rb.apply(&b, k).map_err(inconsistent)?;
-                        out.collisions += 1;
-                        if sink.collision(&c) == Flow::Stop {
-                            out.stopped = true;
-                            return Ok(out);
-                        }
-                    }
-                }
-                Item::Stats(..) => out.stats += 1,
-            }
-        }
-        Ok(out)
-    })
 }
 
 /// What a whole damaged file still holds: every damaged part, and the messages in the intact
@@ -1050,87 +825,6 @@ pub fn survey(path: &Path) -> Result<Survey, RecordError> {
         }
     }
     Ok(out)
-}
-
-/// Every disk at time `t`: the last snapshot at or before `t`, the collisions after it up to
-/// `t`, then ballistic flight to `t`. Also returns the time of the snapshot it started from.
-/// Damage before `t` costs nothing when an intact snapshot lies between it and `t`; otherwise
-/// the damage is the error.
-pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
-    let mut reader = Reader::open(path)?;
-    let (geometry, drive) = geometry_of(&reader.info);
-    let lid = reader.info.lid;
-    let mut rebuild: Option<Rebuild> = None;
-    let mut from = f64::NAN;
-    let dt = reader.info.sample_interval;
-    let mut next_k: u64 = 0;
-    let inconsistent = |why: String| RecordError::Inconsistent {
-        path: path.into(),
-        why,
-    };
-    // The latest instant the recording covers, and whether an event past `t` was seen: if
-    // not, `t` may lie beyond the recording, where the flights would run through the walls.
-    let mut last = f64::NEG_INFINITY;
-    let mut passed = false;
-    // Damage before `t`: the rebuild must start again from the next snapshot after it.
-    let mut damage: Option<RecordError> = None;
-    'outer: while let Some(item) = reader.next_item() {
-        let item = match item {
-            Ok(item) => item,
-            Err(e @ RecordError::Damaged { .. }) => {
-                rebuild = None;
-                damage = Some(e);
-                continue;
-            }
-            Err(e) => return Err(e),
-        };
-        match item {
-            Item::Snapshot(s) => {
-                if s.time > t {
-                    passed = true;
-                    break;
-                }
-                last = last.max(s.time);
-                rebuild = Some(Rebuild::from_snapshot(geometry, drive, lid, &s));
-                from = s.time;
-                next_k = s.sample + 1;
-            }
-            Item::Collisions(b) => {
-                if let Some(rb) = rebuild.as_mut() {
-                    for k in 0..b.len() {
-                        let te = b.time[k];
-                        if te > t {
-                            passed = true;
-                            break 'outer;
-                        }
-                        last = last.max(te);
-                        // The engine synchronised every disk at each sample instant.
-                        while (next_k as f64) * dt <= te {
-                            rb.synchronise(next_k as f64 * dt);
-                            next_k += 1;
-                        }
-                        rb.apply(&b, k).map_err(inconsistent)?;
-                    }
-                }
-            }
-            Item::Stats(..) => {}
-        }
-    }
-    let mut rb = match (rebuild, damage) {
-        (Some(rb), _) => rb,
-        // `t` falls in (or after) a damaged part, with no intact snapshot between it and `t`.
-        (None, Some(e)) => return Err(e),
-        (None, None) => return Err(inconsistent(format!("no snapshot at or before t = {t} s"))),
-    };
-    if !passed && t > last {
-        return Err(RecordError::PastTheEnd {
-            path: path.into(),
-            at: t,
-            end: last,
-        });
-    }
-    rb.synchronise(t);
-    Ok((rb.state, from))
 }
 
 #[cfg(test)]

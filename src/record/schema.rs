@@ -5,15 +5,21 @@
 
 use wincode::{SchemaRead, SchemaWrite};
 
-/// Layout version of [`CollisionBatch`].
-pub const COLLISIONS_VERSION: u16 = 1;
+/// Layout version of the `/collisions` messages the writer emits (see [`encode_collisions`]).
+pub const COLLISIONS_VERSION: u16 = 2;
+/// The first layout, which stored the impact speed and the restitution of every collision.
+/// Still read; no longer written.
+pub const COLLISIONS_V1: u16 = 1;
 /// Layout version of [`Snapshot`].
 pub const SNAPSHOT_VERSION: u16 = 1;
 
 /// Kind byte: low 7 bits the kind, bit 7 the collapse-guard flag.
 pub const KIND_GUARDED: u8 = 0x80;
 
-/// A batch of consecutive collisions, as columns.
+/// A batch of consecutive collisions, as columns: the in-memory form of both layouts. Version 1
+/// wrote this struct as it is; version 2 ([`CollisionBatchV2`]) stores only what the reader
+/// cannot recompute bit for bit, and decodes to this struct with `impact_speed` and
+/// `restitution` empty (the rebuild recomputes them).
 #[derive(Debug, Clone, Default, PartialEq, SchemaWrite, SchemaRead)]
 pub struct CollisionBatch {
     pub version: u16,
@@ -41,15 +47,124 @@ impl CollisionBatch {
         self.impact_speed.clear();
         self.restitution.clear();
     }
-    /// True when every column has the same length.
+    /// True when every column has the same length (version 2: the two recomputed columns
+    /// empty).
     pub fn is_consistent(&self) -> bool {
         let n = self.time.len();
+        let stored = if self.version == COLLISIONS_V1 { n } else { 0 };
         self.kind.len() == n
             && self.i.len() == n
             && self.j.len() == n
-            && self.impact_speed.len() == n
-            && self.restitution.len() == n
+            && self.impact_speed.len() == stored
+            && self.restitution.len() == stored
     }
+}
+
+/// The wire layout of `/collisions` version 2 (`schemas/collisions.md`): the times as
+/// differences of their IEEE-754 bit patterns, and the disk ids, each column split into byte
+/// planes (byte 0 of every value, then byte 1, ...), so that the chunk's zstd sees the
+/// constant high bytes as long runs; the partner id only for disk–disk collisions.
+#[derive(Debug, Clone, Default, PartialEq, SchemaWrite, SchemaRead)]
+pub struct CollisionBatchV2 {
+    pub version: u16,
+    pub first_index: u64,
+    pub count: u32,
+    /// Bit pattern of the first collision's time.
+    pub first_time: u64,
+    /// Bytes per time difference (1–8) and per disk id (1–4).
+    pub time_width: u8,
+    pub id_width: u8,
+    /// `count × time_width` bytes: plane b holds byte b of each difference
+    /// `bits(t_k) − bits(t_{k−1})` (wrapping, little-endian bytes; 0 for k = 0).
+    pub time: Vec<u8>,
+    pub kind: Vec<u8>,
+    /// `count × id_width` bytes, planes as for `time`.
+    pub i: Vec<u8>,
+    /// `disk–disk count × id_width` bytes: the partners of the disk–disk collisions, in order.
+    pub j: Vec<u8>,
+}
+
+/// Bytes needed for every value up to `max` (at least 1).
+fn width_of(max: u64) -> u8 {
+    (((64 - max.leading_zeros()) as u8).div_ceil(8)).max(1)
+}
+
+/// The id width of a recording of `count` disks.
+pub fn id_width(count: usize) -> u8 {
+    width_of(count.saturating_sub(1) as u64).min(4)
+}
+
+/// Append the byte planes of `values` (`width` bytes each) to `out`.
+fn put_planes(values: &[u64], width: u8, out: &mut Vec<u8>) {
+    let n = values.len();
+    let at = out.len();
+    out.resize(at + n * width as usize, 0);
+    for b in 0..width as usize {
+        let plane = &mut out[at + b * n..at + (b + 1) * n];
+        for (o, v) in plane.iter_mut().zip(values) {
+            *o = (v >> (8 * b)) as u8;
+        }
+    }
+}
+
+/// Value `k` of `n` in byte planes of `width` bytes.
+#[inline]
+fn plane_value(planes: &[u8], n: usize, width: usize, k: usize) -> u64 {
+    let mut v = 0u64;
+    for b in 0..width {
+        v |= (planes[b * n + k] as u64) << (8 * b);
+    }
+    v
+}
+
+/// Encode a batch in layout version 2, for a recording whose disk ids need `id_width` bytes.
+/// The impact speeds and restitutions are not written: they are recomputed on reading.
+pub fn encode_collisions(b: &CollisionBatch, id_width: u8) -> Result<Vec<u8>, CodecError> {
+    let n = b.time.len();
+    if b.kind.len() != n || b.i.len() != n || b.j.len() != n {
+        return Err(CodecError::Encode("columns of different lengths".into()));
+    }
+    let count = u32::try_from(n).map_err(|_| CodecError::Encode("batch too long".into()))?;
+    let bits: Vec<u64> = b.time.iter().map(|t| t.to_bits()).collect();
+    let mut deltas = Vec::with_capacity(n);
+    let mut last = bits.first().copied().unwrap_or(0);
+    for &x in &bits {
+        deltas.push(x.wrapping_sub(last));
+        last = x;
+    }
+    let time_width = width_of(deltas.iter().copied().max().unwrap_or(0));
+    let mut time = Vec::with_capacity(n * time_width as usize);
+    put_planes(&deltas, time_width, &mut time);
+    let ids: Vec<u64> = b.i.iter().map(|&i| i as u64).collect();
+    let partners: Vec<u64> = b
+        .kind
+        .iter()
+        .zip(&b.j)
+        .filter(|(k, _)| *k & !KIND_GUARDED == 0)
+        .map(|(_, &j)| j as u64)
+        .collect();
+    let limit = 1u64 << (8 * id_width as u32);
+    if ids.iter().chain(&partners).any(|&v| v >= limit) {
+        return Err(CodecError::Encode(format!(
+            "a disk id does not fit in {id_width} bytes"
+        )));
+    }
+    let mut i = Vec::with_capacity(n * id_width as usize);
+    put_planes(&ids, id_width, &mut i);
+    let mut j = Vec::with_capacity(partners.len() * id_width as usize);
+    put_planes(&partners, id_width, &mut j);
+    encode(&CollisionBatchV2 {
+        version: COLLISIONS_VERSION,
+        first_index: b.first_index,
+        count,
+        first_time: bits.first().copied().unwrap_or(0),
+        time_width,
+        id_width,
+        time,
+        kind: b.kind.clone(),
+        i,
+        j,
+    })
 }
 
 /// Every disk at one instant.
@@ -93,8 +208,82 @@ pub fn encode<T: SchemaWrite<wincode::config::DefaultConfig, Src = T>>(
     wincode::serialize(value).map_err(|e| CodecError::Encode(e.to_string()))
 }
 
-/// Decode a collision batch, checking its columns and that the message is used exactly.
+/// Decode a collision batch of either layout (by its leading version), checking its columns
+/// and that the message is used exactly.
 pub fn decode_collisions(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
+    let bad = |why: String| CodecError::Decode {
+        what: "collision batch",
+        why,
+    };
+    match bytes.get(..2).map(|v| u16::from_le_bytes([v[0], v[1]])) {
+        Some(COLLISIONS_V1) => decode_collisions_v1(bytes),
+        Some(COLLISIONS_VERSION) => decode_collisions_v2(bytes),
+        Some(v) => Err(bad(format!("unknown layout version {v}"))),
+        None => Err(bad("message shorter than its version".into())),
+    }
+}
+
+fn decode_collisions_v2(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
+    let bad = |why: String| CodecError::Decode {
+        what: "collision batch",
+        why,
+    };
+    check_lengths(bytes, &[2, 8, 4, 8, 1, 1], &[1, 1, 1, 1], "collision batch")?;
+    let w: CollisionBatchV2 =
+        wincode::config::deserialize(bytes, config()).map_err(|e| bad(e.to_string()))?;
+    let n = w.count as usize;
+    let (tw, iw) = (w.time_width as usize, w.id_width as usize);
+    if !(1..=8).contains(&tw) || !(1..=4).contains(&iw) {
+        return Err(bad(format!("widths {tw} and {iw} out of range")));
+    }
+    if w.time.len() != n * tw || w.kind.len() != n || w.i.len() != n * iw {
+        return Err(bad("columns of different lengths".into()));
+    }
+    let pairs = w.kind.iter().filter(|&&k| k & !KIND_GUARDED == 0).count();
+    if w.j.len() != pairs * iw {
+        return Err(bad(format!(
+            "{} partner bytes for {pairs} disk–disk collisions",
+            w.j.len()
+        )));
+    }
+    if let Some(k) = w.kind.iter().find(|&&k| k & !KIND_GUARDED > 2) {
+        return Err(bad(format!("unknown collision kind {k}")));
+    }
+    let mut time = Vec::with_capacity(n);
+    let mut bits = w.first_time;
+    for k in 0..n {
+        bits = bits.wrapping_add(plane_value(&w.time, n, tw, k));
+        time.push(f64::from_bits(bits));
+    }
+    let i = (0..n)
+        .map(|k| plane_value(&w.i, n, iw, k) as u32)
+        .collect();
+    let mut p = 0usize;
+    let j = w
+        .kind
+        .iter()
+        .map(|&k| {
+            if k & !KIND_GUARDED == 0 {
+                p += 1;
+                plane_value(&w.j, pairs, iw, p - 1) as u32
+            } else {
+                crate::model::event::WALL
+            }
+        })
+        .collect();
+    Ok(CollisionBatch {
+        version: w.version,
+        first_index: w.first_index,
+        time,
+        kind: w.kind,
+        i,
+        j,
+        impact_speed: Vec::new(),
+        restitution: Vec::new(),
+    })
+}
+
+fn decode_collisions_v1(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
     // A length prefix larger than the message is corruption: refuse before allocating.
     check_lengths(bytes, &[2, 8], &[8, 1, 4, 4, 8, 8], "collision batch")?;
     let b: CollisionBatch =

@@ -38,6 +38,15 @@ pub const BATCH: usize = 8192;
 /// file's bytes a function of the scene and seed alone.
 pub const FLUSH_WORK: u64 = 2_000_000;
 
+/// Work between keyframes (snapshots every reader can restart from), counted as for
+/// [`FLUSH_WORK`]. Every instant between two keyframes is rebuilt from the first of them and
+/// the collisions after it, so this bounds the cost of `state --at`: at the rebuild's 10⁷
+/// collisions a second, 2¹⁸ units take about 25 ms. A keyframe costs 32 bytes a disk, about
+/// 0.1–0.3 byte a collision at this spacing in the paper's scenes (`docs/recording.md`), where
+/// 20 snapshots a cycle cost two thirds of a format-1 file. Each keyframe opens a chunk, so the
+/// MCAP chunk index is the seek index.
+pub const KEYFRAME_WORK: u64 = 1 << 18;
+
 /// Simulated seconds to MCAP nanoseconds.
 #[inline]
 pub fn to_ns(t: f64) -> u64 {
@@ -104,29 +113,40 @@ pub struct Recorder {
     snapshot_every: u64,
     /// Work since the last forced chunk end (see [`FLUSH_WORK`]).
     work: u64,
+    /// Work since the last keyframe (see [`KEYFRAME_WORK`]), and the keyframe spacing.
+    keyframe_work: u64,
+    keyframe_every: u64,
 }
 
 impl Recorder {
     /// Create `path` (and its folder) and write the header, schemas, channels and provenance.
     pub fn create(path: &Path, scene: &Scene, mode: RecordMode) -> Result<Recorder, RecordError> {
-        Self::create_with(path, scene, mode, 1)
+        Self::create_with(path, scene, mode, 0)
     }
 
-    /// [`Recorder::create`], storing a snapshot at every `snapshot_every`-th sample only (and
-    /// at the start and end); readers rebuild the samples in between exactly.
+    /// [`Recorder::create`], storing a snapshot at every `snapshot_every`-th sample as well as
+    /// the keyframes (0: keyframes only, the default of a full recording); readers rebuild the
+    /// samples in between exactly. A recording of snapshots alone stores every sample.
     pub fn create_with(
         path: &Path,
         scene: &Scene,
         mode: RecordMode,
         snapshot_every: u64,
     ) -> Result<Recorder, RecordError> {
-        let snapshot_every = snapshot_every.max(1);
+        // Without collisions nothing between snapshots can be rebuilt: every stored
+        // snapshot stands alone, and there are no keyframes.
+        let snapshot_every = if mode == RecordMode::Snapshots {
+            snapshot_every.max(1)
+        } else {
+            snapshot_every
+        };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| RecordError::io(dir, e))?;
         }
         let file = open_exclusive(path)?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
+        let id_width = schema::id_width(scene.count);
         let (tx, rx) = sync_channel::<Msg>(8);
         let failed = Arc::new(Mutex::new(None));
         let writer = open_writer(BufWriter::with_capacity(1 << 20, file), &info).map_err(|e| {
@@ -139,7 +159,7 @@ impl Recorder {
         let thread_path = path.to_path_buf();
         let thread = std::thread::Builder::new()
             .name("vibrobox-recorder".into())
-            .spawn(move || writer_thread(writer, rx, thread_failed, thread_path))
+            .spawn(move || writer_thread(writer, rx, thread_failed, thread_path, id_width))
             .map_err(|e| RecordError::io(path, e))?;
         let block = scene.drive().map_or(scene.sample_interval, |d| d.period());
         Ok(Recorder {
@@ -161,6 +181,8 @@ impl Recorder {
             finished: false,
             snapshot_every,
             work: 0,
+            keyframe_work: 0,
+            keyframe_every: info.keyframe_work,
             counts: RecordSummary {
                 path: path.to_path_buf(),
                 ..Default::default()
@@ -323,6 +345,7 @@ impl Sink for Recorder {
         if self.work >= FLUSH_WORK && self.flush_chunk() == Flow::Stop {
             return Flow::Stop;
         }
+        self.keyframe_work += 1;
         self.counts.collisions += 1;
         self.acc.add(c, &self.geometry);
         if self.mode != RecordMode::All {
@@ -334,8 +357,6 @@ impl Sink for Recorder {
             .push(c.kind as u8 | if c.guarded { KIND_GUARDED } else { 0 });
         b.i.push(c.i);
         b.j.push(c.j);
-        b.impact_speed.push(c.impact_speed);
-        b.restitution.push(c.restitution);
         if b.len() >= BATCH {
             return self.flush_batch();
         }
@@ -354,10 +375,21 @@ impl Sink for Recorder {
         self.acc.temperature_sum += s.kinetic_energy();
         self.acc.samples += 1;
         self.work += s.state.len() as u64;
+        self.keyframe_work += s.state.len() as u64;
+        // A keyframe opens a chunk: the first sample, then the first after KEYFRAME_WORK.
+        if self.mode == RecordMode::All
+            && (s.index == 0 || self.keyframe_work >= self.keyframe_every)
+        {
+            self.keyframe_work = 0;
+            if s.index > 0 && self.flush_chunk() == Flow::Stop {
+                return Flow::Stop;
+            }
+            return self.snapshot(s, false);
+        }
         if self.work >= FLUSH_WORK && self.flush_chunk() == Flow::Stop {
             return Flow::Stop;
         }
-        if !s.index.is_multiple_of(self.snapshot_every) {
+        if self.snapshot_every == 0 || !s.index.is_multiple_of(self.snapshot_every) {
             return Flow::Continue;
         }
         self.snapshot(s, false)
@@ -485,6 +517,7 @@ fn writer_thread<W: Write + Seek>(
     rx: Receiver<Msg>,
     failed: Arc<Mutex<Option<RecordError>>>,
     path: PathBuf,
+    id_width: u8,
 ) -> Result<RecordSummary, RecordError> {
     let fail = |e: RecordError| {
         if let Ok(mut g) = failed.lock() {
@@ -511,7 +544,7 @@ fn writer_thread<W: Write + Seek>(
             Msg::Flush => w.writer.flush().map_err(mcap),
             Msg::Collisions(b) => {
                 let t = b.time.first().copied().unwrap_or(0.0);
-                schema::encode(&b)
+                schema::encode_collisions(&b, id_width)
                     .map_err(codec)
                     .and_then(|bytes| w.put(0, w.collisions, to_ns(t), &bytes).map_err(mcap))
             }

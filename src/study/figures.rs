@@ -329,7 +329,7 @@ fn last_lowest_snapshot(
     tag: &str,
 ) -> Result<(), String> {
     let t = ((r.replay.end * drive.frequency - 1e-9).floor().max(0.0)) / drive.frequency;
-    let (state, _) = crate::record::reader::state_at(path, t).map_err(|e| e.to_string())?;
+    let (state, _) = crate::record::state_at(path, t).map_err(|e| e.to_string())?;
     let (x, y): (Vec<f64>, Vec<f64>) = (0..state.len())
         .map(|i| state.wrapped_at(i, t).0)
         .map(|p| (p.x, p.y))

@@ -10,7 +10,8 @@
 //! skip_cycles = 40             # transient cycles (default: the scene's)
 //! out = "runs/v-n"             # output folder, relative to the sweep file (default: its stem)
 //! record = "all"               # "all" (every collision) or "snapshots" (snapshots and /stats)
-//! snapshot_every = 20          # store every K-th sample as a snapshot (default 20)
+//! snapshot_every = 20          # also store every K-th sample as a snapshot (default: 0, keyframes
+//!                               # only, with record = "all"; 20 with record = "snapshots")
 //!
 //! [[grid]]                     # axes of a Cartesian product, first axis slowest
 //! key = "particles.layers"
@@ -305,12 +306,11 @@ impl Sweep {
                 )));
             }
         }
-        let snapshot_every = file.snapshot_every.unwrap_or(20);
-        if snapshot_every == 0 {
-            return Err(bad(
-                "`snapshot_every`: expected an integer ≥ 1, found 0".into()
-            ));
-        }
+        // A full recording keeps its keyframes only unless told; snapshots alone, one in 20.
+        let snapshot_every = file.snapshot_every.unwrap_or(match file.record.as_deref() {
+            Some("snapshots") => 20,
+            _ => 0,
+        });
         let out = match &file.out {
             Some(o) => dir.join(o),
             None => dir.join(

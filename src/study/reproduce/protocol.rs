@@ -69,13 +69,13 @@ impl Protocol {
             values: v.iter().map(|&x| toml::Value::Float(x)).collect(),
         };
         // Snapshots-only sweeps keep one snapshot in five cycles (for Fig. 4); the
-        // phase-resolved sweep one per cycle (every sample is rebuilt from the collisions).
+        // phase-resolved sweep its keyframes only (every sample is rebuilt from the collisions).
         let base = |out: &str, record: &str, cycles: f64| SweepFile {
             cycles: Some(cycles),
             skip_cycles: Some(self.skip_cycles.min(0.25 * cycles).round()),
             out: Some(out.into()),
             record: Some(record.into()),
-            snapshot_every: Some(if record == "all" { 20 } else { 100 }),
+            snapshot_every: Some(if record == "all" { 0 } else { 100 }),
             ..Default::default()
         };
         vec![

@@ -121,8 +121,9 @@ struct LiveArgs {
     /// Also record the run to this MCAP file (every collision and snapshot).
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
-    /// With --mcap: store a snapshot at every K-th sample only (as `vibrobox simulate`).
-    #[arg(long, value_name = "K", default_value_t = 1, requires = "mcap")]
+    /// With --mcap: also store a snapshot at every K-th sample (0: keyframes only, as
+    /// `vibrobox simulate`).
+    #[arg(long, value_name = "K", default_value_t = 0, requires = "mcap")]
     snapshot_every: u64,
     #[command(flatten)]
     frames: FrameArgs,
@@ -242,9 +243,6 @@ fn live_cmd(a: LiveArgs) -> Result<i32> {
     let s = settings(&a.frames, 0.0, None);
     let stop = stop_on_signal();
     let t0 = Instant::now();
-    if a.snapshot_every == 0 {
-        anyhow::bail!("--snapshot-every: expected K ≥ 1, found 0");
-    }
     let r = view_live(
         &scene,
         &target,

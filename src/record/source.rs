@@ -1,0 +1,766 @@
+//! The one replay source: a recording turned back into the event stream the engine emitted.
+//!
+//! [`Source`] owns the rebuild. It reads the file through a [`Reader`] (decompression and
+//! decoding on a second thread, one bounded channel ahead), starts from a snapshot, applies
+//! every collision with the engine's own rules ([`crate::model::resolve`]), recomputing what
+//! format 2 does not store (the impact speed and the restitution), synchronises every disk at
+//! each sample instant as the engine did, and checks each later snapshot against the rebuild
+//! bit for bit. `inspect`, `analyze`, `state`, the sweep's readers and `vibrobox-view` all read
+//! through it: [`replay`] feeds a [`Sink`], [`state_at`] seeks to the keyframe before an
+//! instant and stops there, and the view pulls [`Event`]s itself.
+
+use super::reader::{chunk_index, Reader};
+use super::schema::{CollisionBatch, Snapshot, COLLISIONS_V1, KIND_GUARDED};
+use super::{Item, RecordError, RecordMode, RunInfo};
+use crate::math::Vec2;
+use crate::model::drive::Drive;
+use crate::model::event::{Collision, CollisionKind, Sample, WALL};
+use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
+use crate::model::restitution::Restitution;
+use crate::model::state::{Disk, Geometry, State};
+use crate::sink::{Flow, Sink};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, Receiver};
+use std::thread::JoinHandle;
+
+/// What a replay found.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Replay {
+    pub collisions: u64,
+    pub collision_messages: u64,
+    pub snapshots: u64,
+    pub stats: u64,
+    /// Snapshots rebuilt from their predecessor and the collisions between, compared bit for bit.
+    pub verified: u64,
+    /// Snapshots whose rebuild differed (sample number, disks that differed).
+    pub mismatches: Vec<(u64, usize)>,
+    /// First and last snapshot time (s).
+    pub start: f64,
+    pub end: f64,
+    /// True when the final (end-of-run) snapshot was read.
+    pub complete: bool,
+    /// Where the file broke, if it did (everything before was replayed).
+    pub damage: Option<String>,
+    /// True when a sink stopped the replay.
+    pub stopped: bool,
+}
+
+/// The replay state: disks rebuilt from snapshots and collisions.
+pub struct Rebuild {
+    pub state: State,
+    pub mass: f64,
+    pub drive: Option<Drive>,
+    pub lid: f64,
+    /// The restitution law, for the collisions whose restitution format 2 recomputes.
+    pub law: Restitution,
+    pub next_index: u64,
+}
+
+impl Rebuild {
+    /// Start from a snapshot.
+    pub fn from_snapshot(
+        geometry: Geometry,
+        drive: Option<Drive>,
+        lid: Option<f64>,
+        law: Restitution,
+        s: &Snapshot,
+    ) -> Rebuild {
+        let disks = (0..s.x.len())
+            .map(|k| Disk {
+                pos: Vec2::new(s.x[k], s.y[k]),
+                vel: Vec2::new(s.vx[k], s.vy[k]),
+                t: s.time,
+            })
+            .collect();
+        Rebuild {
+            state: State { geometry, disks },
+            mass: geometry.mass,
+            drive,
+            lid: lid.unwrap_or(f64::NAN),
+            law,
+            next_index: s.collisions_before,
+        }
+    }
+
+    /// Apply collision `k` of a batch with the engine's own rules and return the event as the
+    /// engine reported it. The rule for other readers is in `schemas/collisions.md`: the impact
+    /// speed is the engine's own expression of the rebuilt states at the contact (`−(v_i −
+    /// v_j)·n` between disks, `v_y` on the lid, `v_w − v_y` on the piston), and the restitution
+    /// the law's value there (1 when the collapse guard acted). Format 1 stored both; they are
+    /// then taken from the file.
+    #[inline]
+    pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {
+        let t = b.time[k];
+        let kind_byte = b.kind[k];
+        let guarded = kind_byte & KIND_GUARDED != 0;
+        let (i, j) = (b.i[k] as usize, b.j[k]);
+        let n_disks = self.state.len();
+        if i >= n_disks || (j != WALL && j as usize >= n_disks) {
+            return Err(format!(
+                "collision {} names disk {} or {} of {n_disks}",
+                b.first_index + k as u64,
+                i,
+                j
+            ));
+        }
+        let stored = b.version == COLLISIONS_V1;
+        let law = self.law;
+        let restitution = |w: f64| {
+            if stored {
+                b.restitution[k]
+            } else if guarded {
+                1.0
+            } else {
+                law.coefficient(w)
+            }
+        };
+        let m = self.mass;
+        let index = b.first_index + k as u64;
+        let contact = |j: u32, r: f64| Contact {
+            index,
+            time: t,
+            i: i as u32,
+            j,
+            restitution: r,
+            guarded,
+            mass: m,
+        };
+        let c = match kind_byte & !KIND_GUARDED {
+            0 => {
+                let j = j as usize;
+                self.state.advance(i, t);
+                self.state.advance(j, t);
+                let Disk {
+                    pos: pi, vel: vi, ..
+                } = self.state.disks[i];
+                let Disk {
+                    pos: pj, vel: vj, ..
+                } = self.state.disks[j];
+                let d = self.state.geometry.separation(pi, pj);
+                let n = d / d.norm();
+                // The engine's expression (`Engine::collide_disks`), on the same bits.
+                let gn = if stored {
+                    -b.impact_speed[k]
+                } else {
+                    (vi - vj).dot(&n)
+                };
+                let r = restitution(-gn);
+                let c = collide_disk_disk(contact(j as u32, r), pi, vi, pj, vj, n, gn);
+                self.state.disks[i].vel = c.vel_i;
+                self.state.disks[j].vel = c.vel_j;
+                c
+            }
+            kind @ (1 | 2) => {
+                self.state.advance(i, t);
+                let Disk { pos: p, vel: v, .. } = self.state.disks[i];
+                let (kind, wall_y, wall_v) = if kind == 1 {
+                    (CollisionKind::Lid, self.lid, 0.0)
+                } else {
+                    let (y, vw) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
+                    (CollisionKind::Piston, y, vw)
+                };
+                // The engine's normal approach speed: lid, w = v_y; piston, w = v_wall − v_y.
+                let w = if stored {
+                    b.impact_speed[k]
+                } else if kind == CollisionKind::Lid {
+                    v.y
+                } else {
+                    wall_v - v.y
+                };
+                let r = restitution(w);
+                let c = collide_disk_wall(contact(WALL, r), kind, p, v, w, wall_y, wall_v);
+                self.state.disks[i].vel = c.vel_i;
+                c
+            }
+            other => return Err(format!("collision {index} has unknown kind {other}")),
+        };
+        self.next_index = index + 1;
+        Ok(c)
+    }
+
+    /// Bring every disk to `t` (the engine's synchronisation at a sample).
+    pub fn synchronise(&mut self, t: f64) {
+        for i in 0..self.state.len() {
+            self.state.advance(i, t);
+        }
+    }
+
+    /// Number of disks whose position or velocity differs, bit for bit, from the snapshot.
+    pub fn compare(&self, s: &Snapshot) -> usize {
+        (0..self.state.len())
+            .filter(|&k| {
+                let d = &self.state.disks[k];
+                d.pos.x.to_bits() != s.x[k].to_bits()
+                    || d.pos.y.to_bits() != s.y[k].to_bits()
+                    || d.vel.x.to_bits() != s.vx[k].to_bits()
+                    || d.vel.y.to_bits() != s.vy[k].to_bits()
+                    || d.t.to_bits() != s.time.to_bits()
+            })
+            .count()
+    }
+}
+
+/// The geometry and drive a recording was made with.
+pub fn geometry_of(info: &RunInfo) -> (Geometry, Option<Drive>) {
+    let geometry = Geometry {
+        width: info.width,
+        periodic_height: info.periodic_height,
+        diameter: info.diameter,
+        mass: info.mass,
+        gravity: info.gravity,
+    };
+    let drive = match (info.amplitude, info.frequency) {
+        (Some(amplitude), Some(frequency)) => Some(Drive {
+            amplitude,
+            frequency,
+        }),
+        _ => None,
+    };
+    (geometry, drive)
+}
+
+/// One event of a replay. After each, [`Source::state`] is the rebuilt state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// A collision, as the engine reported it; the state holds its outcome.
+    Collision(Collision),
+    /// A sample instant `index·Δt` (or, with `last`, the end of the run): every disk has been
+    /// brought to `time`, as the engine did. `snapshot` when the file stored this sample (and
+    /// the rebuild was checked against it, or, for the first, started from it).
+    Sample {
+        index: u64,
+        time: f64,
+        snapshot: bool,
+        last: bool,
+    },
+    /// One of the instants asked for with [`Source::probes`]: the state after every collision
+    /// before `time`, its disks not brought to `time`.
+    Probe { time: f64 },
+}
+
+/// The snapshot being reached: the samples before it are emitted first.
+struct Pending {
+    snapshot: Box<Snapshot>,
+    /// True once the rebuild has reached it (checked or started from it).
+    reached: bool,
+}
+
+/// A recording read back as the engine's event stream (see the module's documentation).
+pub struct Source {
+    path: PathBuf,
+    /// The `/run` message.
+    pub info: RunInfo,
+    geometry: Geometry,
+    drive: Option<Drive>,
+    lid: Option<f64>,
+    law: Restitution,
+    dt: f64,
+    with_collisions: bool,
+    rx: Option<Receiver<Result<Item, RecordError>>>,
+    thread: Option<JoinHandle<()>>,
+    rebuild: Option<Rebuild>,
+    batch: Option<CollisionBatch>,
+    at: usize,
+    pending: Option<Pending>,
+    /// The next sample the engine emitted (samples fall at k·Δt).
+    next_k: u64,
+    probes: Vec<f64>,
+    next_probe: usize,
+    /// No event after this instant is applied (see [`Source::stop_after`]).
+    horizon: f64,
+    passed: bool,
+    /// Time of the snapshot the current rebuild started from.
+    origin: f64,
+    seen_damage: bool,
+    /// Opened at a chunk in the middle of the file.
+    seeked: bool,
+    ended: bool,
+    summary: Replay,
+}
+
+impl Source {
+    /// Open a recording at its start.
+    pub fn open(path: &Path) -> Result<Source, RecordError> {
+        Ok(Source::from_reader(Reader::open(path)?))
+    }
+
+    /// Open a recording at the last keyframe before `t` (s), found in the MCAP chunk index:
+    /// every instant from `t` on is then rebuilt as from the file's start, bit for bit. A file
+    /// without a usable index (cut short, or its summary damaged) is read from the start.
+    pub fn open_before(path: &Path, t: f64) -> Result<Source, RecordError> {
+        let mut reader = Reader::open(path)?;
+        let at = keyframe_before(path, &reader, t);
+        if let Some(at) = at {
+            reader.seek_chunk(at)?;
+        }
+        let mut src = Source::from_reader(reader);
+        // Collisions before the first snapshot of the chunk belong to an earlier keyframe.
+        src.seeked = at.is_some();
+        Ok(src)
+    }
+
+    /// Read from an open reader (whose `/run` has been read).
+    pub fn from_reader(mut reader: Reader) -> Source {
+        let info = reader.info.clone();
+        let path = reader.path().to_path_buf();
+        let (geometry, drive) = geometry_of(&info);
+        let law = info
+            .scene()
+            .map(|s| s.restitution)
+            .unwrap_or(Restitution::Elastic);
+        let (tx, rx) = sync_channel::<Result<Item, RecordError>>(32);
+        let thread = std::thread::Builder::new()
+            .name("vibrobox-reader".into())
+            .spawn(move || {
+                while let Some(item) = reader.next_item() {
+                    if tx.send(item).is_err() {
+                        break;
+                    }
+                }
+            })
+            .ok();
+        Source {
+            path,
+            geometry,
+            drive,
+            lid: info.lid,
+            law,
+            dt: info.sample_interval,
+            with_collisions: info.record == RecordMode::All,
+            info,
+            rx: Some(rx),
+            thread,
+            rebuild: None,
+            batch: None,
+            at: 0,
+            pending: None,
+            next_k: 0,
+            probes: Vec::new(),
+            next_probe: 0,
+            horizon: f64::INFINITY,
+            passed: false,
+            origin: f64::NAN,
+            seen_damage: false,
+            seeked: false,
+            ended: false,
+            summary: Replay::default(),
+        }
+    }
+
+    /// Also stop at each of these instants (sorted, s) with an [`Event::Probe`].
+    pub fn probes(mut self, probes: &[f64]) -> Source {
+        self.probes = probes.to_vec();
+        self
+    }
+
+    /// Apply nothing after `t`: the stream ends before the first event later than `t`.
+    pub fn stop_after(mut self, t: f64) -> Source {
+        self.horizon = t;
+        self
+    }
+
+    /// The rebuilt state (empty before the first snapshot).
+    pub fn state(&self) -> Option<&State> {
+        self.rebuild.as_ref().map(|r| &r.state)
+    }
+
+    /// The rebuild, once started.
+    pub fn rebuild(&self) -> Option<&Rebuild> {
+        self.rebuild.as_ref()
+    }
+
+    /// The rebuild, taken out of the source.
+    pub fn into_rebuild(mut self) -> Option<Rebuild> {
+        self.rebuild.take()
+    }
+
+    /// Piston position and velocity, and drive phase, at `t` (vibrated boxes).
+    pub fn drive_at(&self, t: f64) -> (Option<(f64, f64)>, Option<f64>) {
+        (
+            self.drive.map(|d| d.state(t)),
+            self.drive.map(|d| d.phase(t)),
+        )
+    }
+
+    /// The sample record of the current state at `t`, for a sink.
+    pub fn sample(&self, index: u64, t: f64) -> Option<Sample<'_>> {
+        let (piston, phase) = self.drive_at(t);
+        Some(Sample {
+            index,
+            time: t,
+            state: self.state()?,
+            piston,
+            phase,
+        })
+    }
+
+    /// Counts so far: collisions, snapshots checked, damage.
+    pub fn summary(&self) -> &Replay {
+        &self.summary
+    }
+
+    /// True once a snapshot started the rebuild.
+    pub fn started(&self) -> bool {
+        self.summary.snapshots > 0 || self.pending.is_some()
+    }
+
+    /// True when the stream ended at the horizon (an event after it exists).
+    pub fn passed(&self) -> bool {
+        self.passed
+    }
+
+    /// Time of the snapshot the current rebuild started from (s).
+    pub fn origin(&self) -> f64 {
+        self.origin
+    }
+
+    fn inconsistent(&mut self, why: String) -> Option<Result<Event, RecordError>> {
+        self.ended = true;
+        Some(Err(RecordError::Inconsistent {
+            path: self.path.clone(),
+            why,
+        }))
+    }
+
+    /// The next event; `None` at the end. Damage is an `Err`, after which the stream goes on
+    /// from the next intact snapshot (callers that need every event stop at the first `Err`
+    /// after [`Source::started`]); an inconsistent file is an `Err` that ends the stream.
+    pub fn next_event(&mut self) -> Option<Result<Event, RecordError>> {
+        loop {
+            if self.ended {
+                return None;
+            }
+            if self.pending.is_some() {
+                return self.reach_snapshot();
+            }
+            if let Some(b) = &self.batch {
+                if self.at < b.len() {
+                    let te = b.time[self.at];
+                    let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
+                    if self.next_probe < self.probes.len() && self.probes[self.next_probe] < te {
+                        let time = self.probes[self.next_probe];
+                        self.next_probe += 1;
+                        return Some(Ok(Event::Probe { time }));
+                    }
+                    let ts = self.next_k as f64 * self.dt;
+                    if ts <= te {
+                        if ts > self.horizon {
+                            self.passed = true;
+                            self.ended = true;
+                            return None;
+                        }
+                        rb.synchronise(ts);
+                        self.next_k += 1;
+                        return Some(Ok(Event::Sample {
+                            index: self.next_k - 1,
+                            time: ts,
+                            snapshot: false,
+                            last: false,
+                        }));
+                    }
+                    if te > self.horizon {
+                        self.passed = true;
+                        self.ended = true;
+                        return None;
+                    }
+                    let c = match rb.apply(b, self.at) {
+                        Ok(c) => c,
+                        Err(why) => return self.inconsistent(why),
+                    };
+                    self.at += 1;
+                    self.summary.collisions += 1;
+                    return Some(Ok(Event::Collision(c)));
+                }
+                self.batch = None;
+            }
+            let item = match self.rx.as_ref().and_then(|rx| rx.recv().ok()) {
+                Some(item) => item,
+                None => {
+                    self.ended = true;
+                    return None;
+                }
+            };
+            let item = match item {
+                Ok(item) => item,
+                Err(e) => {
+                    // The rebuild cannot cross the damage: it starts again at the next snapshot.
+                    self.summary.damage.get_or_insert_with(|| e.to_string());
+                    self.seen_damage = true;
+                    self.rebuild = None;
+                    self.batch = None;
+                    return Some(Err(e));
+                }
+            };
+            match item {
+                Item::Snapshot(s) => {
+                    if s.x.len() != self.info.count {
+                        return self.inconsistent(format!(
+                            "snapshot {} has {} disks, not {}",
+                            s.sample,
+                            s.x.len(),
+                            self.info.count
+                        ));
+                    }
+                    if self.rebuild.is_none() && s.time > self.horizon {
+                        self.passed = true;
+                        self.ended = true;
+                        return None;
+                    }
+                    if let Some(rb) = &self.rebuild {
+                        if self.with_collisions && rb.next_index != s.collisions_before {
+                            return self.inconsistent(format!(
+                                "snapshot {} follows collision {} but expects {}",
+                                s.sample, rb.next_index, s.collisions_before
+                            ));
+                        }
+                    }
+                    self.pending = Some(Pending {
+                        snapshot: s,
+                        reached: false,
+                    });
+                }
+                Item::Collisions(b) => {
+                    self.summary.collision_messages += 1;
+                    let Some(rb) = &self.rebuild else {
+                        if self.seen_damage || self.seeked || !self.with_collisions {
+                            continue; // after damage: wait for the next snapshot
+                        }
+                        return self.inconsistent("collisions before the first snapshot".into());
+                    };
+                    if b.first_index != rb.next_index {
+                        let why = format!(
+                            "batch starts at collision {}, expected {}",
+                            b.first_index, rb.next_index
+                        );
+                        return self.inconsistent(why);
+                    }
+                    self.batch = Some(b);
+                    self.at = 0;
+                }
+                Item::Stats(..) => self.summary.stats += 1,
+            }
+        }
+    }
+
+    /// Emit the samples before the pending snapshot, then check the rebuild against it (or
+    /// start from it), then the probes up to it, then the snapshot's own sample.
+    fn reach_snapshot(&mut self) -> Option<Result<Event, RecordError>> {
+        let mut p = self.pending.take().expect("called with a pending snapshot");
+        let last = p.snapshot.is_final == 1;
+        if !p.reached {
+            let s = &p.snapshot;
+            match self.rebuild.as_mut() {
+                Some(rb) if self.with_collisions => {
+                    let last_k = (s.time / self.dt * (1.0 + 1e-12)).floor() as u64;
+                    let below = if last { last_k + 1 } else { s.sample };
+                    if self.next_k < below {
+                        let ts = self.next_k as f64 * self.dt;
+                        if ts > self.horizon {
+                            self.passed = true;
+                            self.ended = true;
+                            return None;
+                        }
+                        rb.synchronise(ts);
+                        self.next_k += 1;
+                        self.pending = Some(p);
+                        return Some(Ok(Event::Sample {
+                            index: self.next_k - 1,
+                            time: ts,
+                            snapshot: false,
+                            last: false,
+                        }));
+                    }
+                    if s.time > self.horizon {
+                        self.passed = true;
+                        self.ended = true;
+                        return None;
+                    }
+                    rb.synchronise(s.time);
+                    let bad = rb.compare(s);
+                    self.summary.verified += 1;
+                    if bad > 0 {
+                        self.summary.mismatches.push((s.sample, bad));
+                        self.start_from(&p.snapshot);
+                    }
+                }
+                _ => {
+                    self.start_from(&p.snapshot);
+                    if self.summary.snapshots == 0 {
+                        self.summary.start = p.snapshot.time;
+                    }
+                }
+            }
+            p.reached = true;
+            self.summary.snapshots += 1;
+            self.summary.end = p.snapshot.time;
+        }
+        let (time, index) = (p.snapshot.time, p.snapshot.sample);
+        while self.next_probe < self.probes.len() && self.probes[self.next_probe] <= time {
+            let probe = self.probes[self.next_probe];
+            self.next_probe += 1;
+            if probe >= self.summary.start {
+                self.pending = Some(p);
+                return Some(Ok(Event::Probe { time: probe }));
+            }
+        }
+        if last {
+            self.summary.complete = true;
+        } else {
+            self.next_k = index + 1;
+        }
+        Some(Ok(Event::Sample {
+            index,
+            time,
+            snapshot: true,
+            last,
+        }))
+    }
+
+    /// Start the rebuild from a snapshot.
+    fn start_from(&mut self, s: &Snapshot) {
+        self.rebuild = Some(Rebuild::from_snapshot(
+            self.geometry,
+            self.drive,
+            self.lid,
+            self.law,
+            s,
+        ));
+        self.origin = s.time;
+    }
+}
+
+impl Drop for Source {
+    fn drop(&mut self) {
+        self.rx = None; // the reader thread stops at its next send
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The chunk offset of the last keyframe before `t`, from the file's chunk index: the last
+/// chunk that holds a snapshot and whose first message is earlier than `t` (strictly, so that
+/// a snapshot rounded to the same nanosecond as `t` but later than it is never the start).
+/// `None` when the file has no usable index.
+fn keyframe_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
+    let snapshots = reader.channel_id("/snapshots")?;
+    let index = chunk_index(path).ok()?;
+    let ns = super::writer::to_ns(t);
+    index
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots) && c.start_ns < ns)
+        .map(|c| c.offset)
+        .next_back()
+}
+
+/// Replay a recording into `sink`: every collision as the engine reported it and every sample
+/// (the final one as `end`). Each snapshot after the first is first rebuilt from its predecessor
+/// and the collisions in between and compared bit for bit. A damaged file is replayed up to the
+/// damage, which the returned [`Replay`] describes.
+pub fn replay<S: Sink>(path: &Path, sink: &mut S) -> Result<Replay, RecordError> {
+    replay_source(Source::open(path)?, sink)
+}
+
+/// [`replay`] on an open reader.
+pub fn replay_reader<S: Sink>(reader: Reader, sink: &mut S) -> Result<Replay, RecordError> {
+    replay_source(Source::from_reader(reader), sink)
+}
+
+/// [`replay`], also handing `sink.probe` the exact state at each of `probes` (sorted times,
+/// s): the state after every collision before that instant, disks not synchronised.
+pub fn replay_with_probes<S: Sink>(
+    reader: Reader,
+    probes: &[f64],
+    sink: &mut S,
+) -> Result<Replay, RecordError> {
+    replay_source(Source::from_reader(reader).probes(probes), sink)
+}
+
+/// Drive `sink` from a source, stopping at the first damage after the rebuild started.
+pub fn replay_source<S: Sink>(mut src: Source, sink: &mut S) -> Result<Replay, RecordError> {
+    while let Some(ev) = src.next_event() {
+        let flow = match ev {
+            // Before the first snapshot the rebuild has not started, so damage there (the
+            // first chunk, holding `/run` only) loses nothing: reported, read past.
+            Err(RecordError::Damaged { .. }) if !src.started() => continue,
+            Err(RecordError::Damaged { .. }) => break,
+            Err(e) => return Err(e),
+            Ok(Event::Collision(c)) => sink.collision(&c),
+            Ok(Event::Probe { time }) => {
+                if let Some(s) = src.sample(u64::MAX, time) {
+                    sink.probe(&s);
+                }
+                Flow::Continue
+            }
+            Ok(Event::Sample {
+                index, time, last, ..
+            }) => {
+                let s = src.sample(index, time).expect("a sample has a state");
+                if last {
+                    sink.end(&s)?;
+                    Flow::Continue
+                } else {
+                    sink.sample(&s)
+                }
+            }
+        };
+        if flow == Flow::Stop {
+            let mut out = src.summary().clone();
+            out.stopped = true;
+            return Ok(out);
+        }
+    }
+    Ok(src.summary().clone())
+}
+
+/// Every disk at time `t`: the last keyframe before `t` (found in the chunk index), the
+/// samples and collisions after it up to `t`, then ballistic flight to `t`. Also returns the
+/// time of the snapshot it started from. Damage before `t` costs nothing when an intact
+/// snapshot lies between it and `t`; otherwise the damage is the error.
+pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
+    match state_from(Source::open_before(path, t)?, path, t) {
+        // A format-1 chunk may begin before its first snapshot, which may then be later
+        // than `t`: read from the start instead.
+        Err(RecordError::Inconsistent { .. }) => state_from(Source::open(path)?, path, t),
+        r => r,
+    }
+}
+
+fn state_from(src: Source, path: &Path, t: f64) -> Result<(State, f64), RecordError> {
+    let mut src = src.stop_after(t);
+    let mut damage: Option<RecordError> = None;
+    // The latest instant the recording covers: if no event past `t` was seen, `t` may lie
+    // beyond the recording, where the flights would run through the walls.
+    let mut last = f64::NEG_INFINITY;
+    while let Some(ev) = src.next_event() {
+        match ev {
+            Ok(Event::Collision(c)) => last = last.max(c.time),
+            Ok(Event::Sample { time, .. }) => last = last.max(time),
+            Ok(Event::Probe { .. }) => {}
+            Err(e @ RecordError::Damaged { .. }) => damage = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    let passed = src.passed();
+    let from = src.origin();
+    let mut rb = match (src.into_rebuild(), damage) {
+        (Some(rb), _) => rb,
+        // `t` falls in (or after) a damaged part, with no intact snapshot between it and `t`.
+        (None, Some(e)) => return Err(e),
+        (None, None) => {
+            return Err(RecordError::Inconsistent {
+                path: path.into(),
+                why: format!("no snapshot at or before t = {t} s"),
+            })
+        }
+    };
+    if !passed && t > last {
+        return Err(RecordError::PastTheEnd {
+            path: path.into(),
+            at: t,
+            end: last,
+        });
+    }
+    rb.synchronise(t);
+    Ok((rb.state, from))
+}
