@@ -81,7 +81,7 @@ fn a_file_size_limit_is_an_error_and_the_chunks_before_it_read() {
     let out = Command::new("sh")
         .arg("-c")
         .arg(format!(
-            "ulimit -f 20000; exec {} simulate --cycles 200 --quiet --out {}",
+            "ulimit -f 4000; exec {} simulate --cycles 400 --quiet --out {}",
             env!("CARGO_BIN_EXE_vibrobox"),
             rec.display()
         ))
@@ -105,7 +105,7 @@ fn a_file_size_limit_is_an_error_and_the_chunks_before_it_read() {
         .unwrap();
     assert!(
         collisions > 100_000,
-        "the 20 MB before the limit hold most of their collisions: {intact}"
+        "the 2–4 MB before the limit (format 2: about 8 bytes a collision) hold most of their collisions: {intact}"
     );
 }
 
@@ -219,7 +219,7 @@ fn options_out_of_range_are_refused_naming_the_option() {
         ),
         (vec!["analyze", rec, "--phases", "1.5"], "--phases"),
         (
-            vec!["simulate", "--snapshot-every", "0"],
+            vec!["simulate", "--snapshot-every", "-1"],
             "--snapshot-every",
         ),
         (vec!["scene", "--default", "--set", "seed=2"], "--set"),

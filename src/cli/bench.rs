@@ -30,6 +30,12 @@ pub(crate) struct BenchArgs {
     /// their ratio.
     #[arg(long)]
     pub(crate) vs_peer: bool,
+    /// Instead of the engine workloads: the recording's costs at n = 5 and 10 (200 cycles; 20
+    /// with --quick): bytes per collision (whole file and by channel), the recording's wall
+    /// time against a run without one, decode and rebuild rates, and `analyze` against the run
+    /// — all measured in this call.
+    #[arg(long)]
+    pub(crate) recording: bool,
     /// The peer's source folder (with `mdCell.c` and its Makefile).
     #[arg(long, value_name = "DIR", default_value = "../shared/peers/edmd-2d")]
     pub(crate) peer: std::path::PathBuf,
@@ -110,6 +116,9 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     if args.vs_peer {
         return bench_vs_peer(&args);
     }
+    if args.recording {
+        return bench_recording_only(args.quick, args.json);
+    }
     let (warm, timed): (f64, f64) = if args.quick {
         (5.0, 10.0)
     } else {
@@ -164,31 +173,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         }
         results.push(r);
     }
-    let dir = std::env::temp_dir().join(format!("vibrobox-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let mut recs = Vec::new();
-    for layers in [5.0, 10.0] {
-        let r = bench_recording(layers, if args.quick { 10.0 } else { 100.0 }, &dir)?;
-        if !args.json {
-            println!(
-                "{:<34} record all {:+.0}% wall ({:.3} s vs {:.3} s; snapshots only {:.3} s); {:.1} B/collision for collisions ({:.1} B/collision whole file); decode {:.1} M collisions/s, replay {:.1} M/s; one snapshot per cycle: record {:.3} s, analyze {:.3} s ({:.1}× faster)",
-                r.name,
-                100.0 * r.overhead_all,
-                r.wall_all,
-                r.wall_none,
-                r.wall_snapshots,
-                r.bytes_per_collision,
-                r.file_bytes_per_collision,
-                r.decode_per_second / 1e6,
-                r.replay_per_second / 1e6,
-                r.wall_record_sparse,
-                r.wall_analyze_sparse,
-                r.wall_record_sparse / r.wall_analyze_sparse
-            );
-        }
-        recs.push(r);
-    }
-    let _ = std::fs::remove_dir_all(&dir);
+    let recs = recording_rows(args.quick, args.json)?;
     if args.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -204,6 +189,61 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
                 recording: &recs
             })?
         );
+    }
+    Ok(())
+}
+
+/// The recording rows of `vibrobox bench` (and all of `bench --recording`): n = 5 and 10.
+fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench::RecordBench>> {
+    let dir = std::env::temp_dir().join(format!("vibrobox-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut recs = Vec::new();
+    for layers in [5.0, 10.0] {
+        let r = vibrobox::study::bench::bench_recording(
+            layers,
+            if quick { 20.0 } else { 200.0 },
+            &dir,
+        );
+        let r = match r {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = std::fs::remove_dir_all(&dir);
+                return Err(e.into());
+            }
+        };
+        if !json {
+            let by: Vec<String> = r
+                .channels
+                .iter()
+                .map(|(t, raw, z)| format!("{t} {z:.2} ({raw:.2} raw)"))
+                .collect();
+            println!(
+                "{}: {} collisions, {} keyframes\n  file {:.2} B/collision; by channel, compressed alone (raw): {}\n  record all ×{:.3} wall ({:.3} s against {:.3} s with --record none)\n  decode {:.1} M collisions/s, rebuild {:.1} M/s; analyze {:.3} s, {:.1}× faster than the run",
+                r.name,
+                r.collisions,
+                r.snapshots,
+                r.file_bytes_per_collision,
+                by.join(", "),
+                r.overhead_ratio,
+                r.wall_all,
+                r.wall_none,
+                r.decode_per_second / 1e6,
+                r.rebuild_per_second / 1e6,
+                r.wall_analyze,
+                r.analyze_speedup
+            );
+        }
+        recs.push(r);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(recs)
+}
+
+/// `vibrobox bench --recording`: what a full recording costs, and what reading it costs.
+pub(crate) fn bench_recording_only(quick: bool, json: bool) -> Result<()> {
+    let recs = recording_rows(quick, json)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&recs)?);
     }
     Ok(())
 }

@@ -1,20 +1,26 @@
-//! MCAP recordings: every collision in columnar batches, every sample as a snapshot, per-cycle
+//! MCAP recordings (format 2): every collision in columnar batches, keyframe snapshots, per-cycle
 //! statistics as JSON, and the provenance to rerun it. The layouts are in `schemas/`; each
 //! channel's schema record carries that text, so a file explains itself.
 //!
 //! | channel | message encoding | schema | rate |
 //! |---|---|---|---|
 //! | `/run` | json | `vibrobox.Run` (jsonschema) | once, first |
-//! | `/collisions` | bincode-legacy | `vibrobox.CollisionBatch` | one message per 8192 collisions (and before each snapshot) |
-//! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | every sample (20 per cycle by default) and the end |
+//! | `/collisions` | bincode-legacy | `vibrobox.CollisionBatch` v2 | one message per 8192 collisions (and before each keyframe) |
+//! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | keyframes: sample 0, then one per [`writer::KEYFRAME_WORK`] units of work, each opening a chunk; and the end |
 //! | `/stats` | json | `vibrobox.CycleStats` (jsonschema) | one per completed cycle |
 //!
-//! **Why collisions carry impact speed and restitution rather than post-collision velocities.**
-//! Those two numbers are required in every record anyway, and with the positions rebuilt from
-//! the previous snapshot they determine the outgoing velocities exactly (the rule is in
-//! `schemas/collisions.md`): storing velocities too would add 32 bytes of nearly
-//! incompressible mantissas per collision for nothing a reader cannot compute in a few flops.
-//! The Rust reader applies the same arithmetic as the engine, so replays are bit for bit.
+//! **Why a collision stores only its time, kind and disks.** Everything else follows from the
+//! rebuilt states: the impact speed is the engine's own expression of the two states at the
+//! contact, the restitution the scene's law there (the rule is in `schemas/collisions.md`), and
+//! the outgoing velocities follow. The reader ([`source::Source`]) applies the engine's
+//! arithmetic ([`crate::model::resolve`]), so replays are bit for bit, and each keyframe after
+//! the first checks that. What is left is about 7 bytes a collision after zstd, where storing
+//! the impact speed and restitution (format 1) cost 16 bytes raw and the 20 snapshots a cycle
+//! two thirds of the file (`docs/recording.md` has the measurements).
+//!
+//! **Reading.** [`reader::Reader`] walks the MCAP records and checks each chunk's CRC before its
+//! messages are used; [`source::Source`] turns them into the engine's event stream. Format-1
+//! files are read as they are.
 
 pub mod reader;
 pub mod schema;
@@ -46,7 +52,7 @@ pub const RUN_SCHEMA_TEXT: &str = include_str!("../../schemas/run.md");
 pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
 
 /// JSON Schema of the `/run` message.
-pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
 
 /// JSON Schema of the `/stats` messages.
 pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
@@ -158,9 +164,9 @@ pub struct RunInfo {
     pub frequency: Option<f64>,
     pub gravity: f64,
     pub sample_interval: f64,
-    /// A snapshot is stored at every `snapshot_every`-th sample (and at the end); the samples
-    /// in between are rebuilt exactly by the reader.
-    /// Format 2: 0 means keyframes only.
+    /// Besides the keyframes, a snapshot is stored at every `snapshot_every`-th sample (0:
+    /// none; format 1 stored every `snapshot_every`-th sample and nothing else); the samples in
+    /// between are rebuilt exactly by the reader.
     #[serde(default = "one")]
     pub snapshot_every: u64,
     /// Format 2: a keyframe (a snapshot opening a chunk) at the first sample after this much

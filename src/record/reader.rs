@@ -1,6 +1,6 @@
 //! Reading recordings back: a linear reader that checks every chunk's CRC before using it,
-//! skips a damaged chunk (saying which time span it lost) and goes on, and [`replay`], which turns a recording into the event stream
-//! the engine emitted (collisions and samples), rebuilding every disk without the engine.
+//! skips a damaged chunk (saying which time span it lost) and goes on, and the chunk index of
+//! a complete file (the seek index). The rebuild is [`super::source`].
 
 use super::schema::{self, CollisionBatch, Snapshot};
 use super::{RecordError, RecordMode, RunInfo, MESSAGE_ENCODING};
@@ -223,6 +223,11 @@ impl Reader {
         };
         let mut info = RunInfo::new(&scene, record);
         info.snapshot_every = meta.get("snapshot_every")?.parse().ok()?;
+        info.keyframe_work = meta
+            .get("keyframe_work")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
+        info.format_version = meta.get("format_version")?.parse().ok()?;
         info.program_version = meta.get("program_version")?.clone();
         info.git_revision = meta.get("git_revision")?.clone();
         Some(info)

@@ -360,6 +360,7 @@ fn check_lengths(
 #[cfg(test)]
 mod tests {
     use super::*;
+    const WALL_ID: u32 = crate::model::event::WALL;
 
     /// Golden bytes: the layout of `schemas/collisions.md`, written out by hand. If this fails,
     /// the on-disk format changed: never fix the expected bytes, fix the encoder (or add a new
@@ -394,6 +395,64 @@ mod tests {
         let got = encode(&b).unwrap();
         assert_eq!(got, want);
         assert_eq!(decode_collisions(&got).unwrap(), b);
+    }
+
+    /// Golden bytes of layout version 2 (`schemas/collisions.md`), written out by hand: two
+    /// collisions, a disk–disk one and a guarded lid hit, in a recording of 300 disks (ids of
+    /// two bytes).
+    #[test]
+    fn collision_batch_v2_golden_bytes() {
+        let t0 = 1.5f64;
+        let t1 = f64::from_bits(t0.to_bits() + 300); // 300 ulps later: two bytes
+        let b = CollisionBatch {
+            version: COLLISIONS_VERSION,
+            first_index: 7,
+            time: vec![t0, t1],
+            kind: vec![0x00, 0x81],
+            i: vec![0x0102, 3],
+            j: vec![299, WALL_ID],
+            ..Default::default()
+        };
+        let mut want = vec![0x02, 0x00];
+        want.extend_from_slice(&7u64.to_le_bytes());
+        want.extend_from_slice(&2u32.to_le_bytes());
+        want.extend_from_slice(&t0.to_bits().to_le_bytes());
+        want.extend_from_slice(&[2, 2]); // time width 2, id width 2
+        want.extend_from_slice(&4u64.to_le_bytes());
+        want.extend_from_slice(&[0, 0x2c, 0, 0x01]); // δ = 0, 300 = 0x012c: low plane, high plane
+        want.extend_from_slice(&2u64.to_le_bytes());
+        want.extend_from_slice(&[0x00, 0x81]);
+        want.extend_from_slice(&4u64.to_le_bytes());
+        want.extend_from_slice(&[0x02, 0x03, 0x01, 0x00]); // low plane, then high plane
+        want.extend_from_slice(&2u64.to_le_bytes());
+        want.extend_from_slice(&[0x2b, 0x01]); // 299 = 0x012b; the wall has no partner
+        let got = encode_collisions(&b, id_width(300)).unwrap();
+        assert_eq!(got, want);
+        assert_eq!(decode_collisions(&got).unwrap(), b);
+        // Every truncation and every length change fails cleanly.
+        for cut in 0..got.len() {
+            assert!(decode_collisions(&got[..cut]).is_err(), "cut at {cut}");
+        }
+        let mut bad = got.clone();
+        bad[22] = 9; // time width 9
+        assert!(decode_collisions(&bad).is_err());
+        let mut bad = got.clone();
+        bad[24 + 8 + 4 + 8] = 0x83; // the first kind byte (after the header and the times): kind 3
+        assert!(decode_collisions(&bad).is_err());
+        let mut bad = got.clone();
+        bad[24 + 8 + 4 + 8] = 0x01; // a lid hit instead: the partner column is then too long
+        assert!(decode_collisions(&bad).is_err());
+    }
+
+    #[test]
+    fn id_width_is_the_fewest_bytes_for_the_largest_id() {
+        assert_eq!(id_width(1), 1);
+        assert_eq!(id_width(256), 1);
+        assert_eq!(id_width(257), 2);
+        assert_eq!(id_width(65_536), 2);
+        assert_eq!(id_width(65_537), 3);
+        assert_eq!(id_width(1 << 24), 3);
+        assert_eq!(id_width((1 << 24) + 1), 4);
     }
 
     #[test]

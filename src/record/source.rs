@@ -220,7 +220,7 @@ pub fn geometry_of(info: &RunInfo) -> (Geometry, Option<Drive>) {
 }
 
 /// One event of a replay. After each, [`Source::state`] is the rebuilt state.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Event {
     /// A collision, as the engine reported it; the state holds its outcome.
     Collision(Collision),
@@ -236,6 +236,13 @@ pub enum Event {
     /// One of the instants asked for with [`Source::probes`]: the state after every collision
     /// before `time`, its disks not brought to `time`.
     Probe { time: f64 },
+    /// With [`Source::announce`]: the state is about to change at `time` (a collision, a
+    /// sample's synchronisation, or a check against a snapshot); until then it holds every
+    /// event before `time`, so any instant before `time` is the state's ballistic flight, as
+    /// [`state_at`] rebuilds it.
+    Before { time: f64 },
+    /// A `/stats` message (one per drive cycle).
+    Stats(serde_json::Value),
 }
 
 /// The snapshot being reached: the samples before it are emitted first.
@@ -274,6 +281,10 @@ pub struct Source {
     seen_damage: bool,
     /// Opened at a chunk in the middle of the file.
     seeked: bool,
+    /// Emit [`Event::Before`] before each change of the state, and whether it was emitted for
+    /// the next one.
+    announce: bool,
+    announced: bool,
     ended: bool,
     summary: Replay,
 }
@@ -342,6 +353,8 @@ impl Source {
             origin: f64::NAN,
             seen_damage: false,
             seeked: false,
+            announce: false,
+            announced: false,
             ended: false,
             summary: Replay::default(),
         }
@@ -351,6 +364,23 @@ impl Source {
     pub fn probes(mut self, probes: &[f64]) -> Source {
         self.probes = probes.to_vec();
         self
+    }
+
+    /// Emit an [`Event::Before`] before each change of the state (for a viewer that draws
+    /// frames between events).
+    pub fn announce(mut self) -> Source {
+        self.announce = true;
+        self
+    }
+
+    /// True (once) when an [`Event::Before`] is due before the next change of the state.
+    fn due(&mut self) -> bool {
+        if self.announce && !self.announced {
+            self.announced = true;
+            return true;
+        }
+        self.announced = false;
+        false
     }
 
     /// Apply nothing after `t`: the stream ends before the first event later than `t`.
@@ -436,7 +466,6 @@ impl Source {
             if let Some(b) = &self.batch {
                 if self.at < b.len() {
                     let te = b.time[self.at];
-                    let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
                     if self.next_probe < self.probes.len() && self.probes[self.next_probe] < te {
                         let time = self.probes[self.next_probe];
                         self.next_probe += 1;
@@ -449,6 +478,10 @@ impl Source {
                             self.ended = true;
                             return None;
                         }
+                        if self.due() {
+                            return Some(Ok(Event::Before { time: ts }));
+                        }
+                        let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
                         rb.synchronise(ts);
                         self.next_k += 1;
                         return Some(Ok(Event::Sample {
@@ -463,6 +496,11 @@ impl Source {
                         self.ended = true;
                         return None;
                     }
+                    if self.due() {
+                        return Some(Ok(Event::Before { time: te }));
+                    }
+                    let b = self.batch.as_ref().expect("checked above");
+                    let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
                     let c = match rb.apply(b, self.at) {
                         Ok(c) => c,
                         Err(why) => return self.inconsistent(why),
@@ -537,7 +575,10 @@ impl Source {
                     self.batch = Some(b);
                     self.at = 0;
                 }
-                Item::Stats(..) => self.summary.stats += 1,
+                Item::Stats(v, _) => {
+                    self.summary.stats += 1;
+                    return Some(Ok(Event::Stats(v)));
+                }
             }
         }
     }
@@ -560,6 +601,12 @@ impl Source {
                             self.ended = true;
                             return None;
                         }
+                        if self.announce && !self.announced {
+                            self.announced = true;
+                            self.pending = Some(p);
+                            return Some(Ok(Event::Before { time: ts }));
+                        }
+                        self.announced = false;
                         rb.synchronise(ts);
                         self.next_k += 1;
                         self.pending = Some(p);
@@ -575,6 +622,13 @@ impl Source {
                         self.ended = true;
                         return None;
                     }
+                    if self.announce && !self.announced {
+                        self.announced = true;
+                        let time = s.time;
+                        self.pending = Some(p);
+                        return Some(Ok(Event::Before { time }));
+                    }
+                    self.announced = false;
                     rb.synchronise(s.time);
                     let bad = rb.compare(s);
                     self.summary.verified += 1;
@@ -686,6 +740,7 @@ pub fn replay_source<S: Sink>(mut src: Source, sink: &mut S) -> Result<Replay, R
             Err(RecordError::Damaged { .. }) => break,
             Err(e) => return Err(e),
             Ok(Event::Collision(c)) => sink.collision(&c),
+            Ok(Event::Before { .. } | Event::Stats(_)) => Flow::Continue,
             Ok(Event::Probe { time }) => {
                 if let Some(s) = src.sample(u64::MAX, time) {
                     sink.probe(&s);
@@ -736,7 +791,7 @@ fn state_from(src: Source, path: &Path, t: f64) -> Result<(State, f64), RecordEr
         match ev {
             Ok(Event::Collision(c)) => last = last.max(c.time),
             Ok(Event::Sample { time, .. }) => last = last.max(time),
-            Ok(Event::Probe { .. }) => {}
+            Ok(Event::Probe { .. } | Event::Before { .. } | Event::Stats(_)) => {}
             Err(e @ RecordError::Damaged { .. }) => damage = Some(e),
             Err(e) => return Err(e),
         }

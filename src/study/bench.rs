@@ -273,35 +273,38 @@ pub fn memory_probe(bytes: usize) -> MemoryProbe {
     }
 }
 
-/// Recording costs at one scene, measured in one go (see `vibrobox bench`).
+/// Recording costs at one scene, measured in one go (see `vibrobox bench --recording`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordBench {
     pub name: String,
+    pub cycles: f64,
     pub collisions: u64,
-    /// Wall time of the run with the live observer only, and with the recorder too.
+    /// Wall time of the run with the live observer only (`simulate --record none`), and with
+    /// the recorder too (`--record all`); best of the interleaved repeats.
     pub wall_none: f64,
     pub wall_all: f64,
-    pub wall_snapshots: f64,
-    /// wall_all / wall_none − 1.
-    pub overhead_all: f64,
-    pub file_bytes_all: u64,
-    pub file_bytes_snapshots: u64,
-    /// (bytes with collisions − bytes without) / collisions: what the collision stream costs.
-    pub bytes_per_collision: f64,
+    /// wall_all / wall_none.
+    pub overhead_ratio: f64,
+    pub file_bytes: u64,
     /// Whole file / collisions.
     pub file_bytes_per_collision: f64,
-    /// Collisions decoded per second (decompress + decode, no rebuild).
+    /// Per channel: (topic, payload bytes as stored before compression, the same payloads
+    /// compressed alone with the writer's zstd level in 2 MiB pieces), each per collision.
+    pub channels: Vec<(String, f64, f64)>,
+    pub snapshots: u64,
+    /// Collisions decoded per second (decompress, check CRC, decode; no rebuild).
     pub decode_per_second: f64,
-    /// Collisions replayed per second (decode + rebuild every disk + check every snapshot).
-    pub replay_per_second: f64,
-    /// Wall time of `analyze` on the file written with `--snapshot-every` one cycle, and of the
-    /// recording run that made it.
-    pub wall_analyze_sparse: f64,
-    pub wall_record_sparse: f64,
+    /// Collisions rebuilt per second (decode + rebuild every disk and every sample + check every
+    /// keyframe: what `inspect` does).
+    pub rebuild_per_second: f64,
+    /// Wall time of `analyze` (default options) on the file, and `wall_none / wall_analyze`.
+    pub wall_analyze: f64,
+    pub analyze_speedup: f64,
 }
 
-/// Time `simulate` at `layers` layers for `cycles` cycles without a recording, with
-/// everything recorded, and with snapshots only; then read the full recording back.
+/// Time `simulate` of the paper's scene at `layers` layers for `cycles` cycles without a
+/// recording and with everything recorded, then read the recording back: bytes by channel,
+/// decoding, rebuilding and `analyze`.
 pub fn bench_recording(
     layers: f64,
     cycles: f64,
@@ -312,17 +315,16 @@ pub fn bench_recording(
     let sets = [
         format!("particles.layers={layers}"),
         format!("run.cycles={cycles}"),
-        "run.skip_cycles=1".to_string(),
+        format!("run.skip_cycles={}", (0.1 * cycles).round()),
     ];
     let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).expect("valid");
-    let run = |mode: Option<RecordMode>,
-               path: &std::path::Path|
-     -> Result<(f64, u64, u64), crate::record::RecordError> {
+    let path = dir.join(format!("bench-n{layers}.mcap"));
+    let run = |record: bool| -> Result<(f64, u64, u64), crate::record::RecordError> {
         let mut engine = Engine::new(&scene).expect("placement");
         let start = Instant::now();
-        let rec = match mode {
-            Some(m) => Some(Recorder::create(path, &scene, m)?),
-            None => None,
+        let rec = match record {
+            true => Some(Recorder::create(&path, &scene, RecordMode::All)?),
+            false => None,
         };
         let mut sink = Fanout(Observer::new(&scene), rec);
         engine.run(scene.duration, &mut sink).expect("guarded run");
@@ -337,76 +339,91 @@ pub fn bench_recording(
             bytes,
         ))
     };
-    let all_path = dir.join(format!("bench-n{layers}-all.mcap"));
-    let snap_path = dir.join(format!("bench-n{layers}-snapshots.mcap"));
-    // Interleave and keep the best of two, so a noisy neighbour hurts both alike.
-    let mut best = [f64::INFINITY; 3];
-    let mut collisions = 0;
-    let mut bytes = [0u64; 2];
-    for _ in 0..2 {
-        let (t, c, _) = run(None, &all_path)?;
-        best[0] = best[0].min(t);
+    // Interleave and keep the best of three, so a noisy neighbour hurts both alike.
+    let (mut none, mut all) = (f64::INFINITY, f64::INFINITY);
+    let (mut collisions, mut file_bytes) = (0, 0);
+    for _ in 0..3 {
+        let (t, c, _) = run(false)?;
+        none = none.min(t);
         collisions = c;
-        let (t, _, b) = run(Some(RecordMode::All), &all_path)?;
-        best[1] = best[1].min(t);
-        bytes[0] = b;
-        let (t, _, b) = run(Some(RecordMode::Snapshots), &snap_path)?;
-        best[2] = best[2].min(t);
-        bytes[1] = b;
+        let (t, _, b) = run(true)?;
+        all = all.min(t);
+        file_bytes = b;
     }
-    // Decode only.
-    let start = Instant::now();
-    let mut reader = Reader::open(&all_path)?;
-    let mut decoded = 0u64;
-    while let Some(item) = reader.next_item() {
-        if let Item::Collisions(b) = item? {
-            decoded += b.len() as u64;
+    // Decode only, keeping each channel's payloads.
+    let mut decode = f64::INFINITY;
+    let mut payloads: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut snapshots = 0;
+    for round in 0..2 {
+        let start = Instant::now();
+        let mut reader = Reader::open(&path)?;
+        let mut n = 0u64;
+        while let Some(item) = reader.next_item() {
+            match item? {
+                Item::Collisions(b) => n += b.len() as u64,
+                Item::Snapshot(_) if round == 0 => snapshots += 1,
+                _ => {}
+            }
+        }
+        decode = decode.min(start.elapsed().as_secs_f64());
+        debug_assert_eq!(n, collisions);
+    }
+    {
+        // The raw payloads by channel, through the mcap crate (an independent reader).
+        let bytes = std::fs::read(&path).map_err(|e| crate::record::RecordError::io(&path, e))?;
+        if let Ok(stream) = mcap::MessageStream::new(&bytes) {
+            for m in stream.flatten() {
+                let topic = m.channel.topic.clone();
+                match payloads.iter_mut().find(|(t, _)| *t == topic) {
+                    Some((_, v)) => v.extend_from_slice(&m.data),
+                    None => payloads.push((topic, m.data.to_vec())),
+                }
+            }
         }
     }
-    let decode = start.elapsed().as_secs_f64();
-    let start = Instant::now();
-    let replay = crate::record::replay(&all_path, &mut ())?;
-    let replay_t = start.elapsed().as_secs_f64();
-    // Sparse snapshots (one per cycle), and `analyze` on that file.
-    let sparse_path = dir.join(format!("bench-n{layers}-sparse.mcap"));
-    let per_cycle =
-        (scene.drive().map_or(1.0, |d| d.period()) / scene.sample_interval).round() as u64;
-    let mut wall_record_sparse = f64::INFINITY;
-    let mut wall_analyze_sparse = f64::INFINITY;
+    let per = |b: usize| b as f64 / collisions.max(1) as f64;
+    let channels = payloads
+        .iter()
+        .map(|(t, v)| {
+            let packed: usize = v
+                .chunks(crate::record::CHUNK_SIZE as usize)
+                .map(|c| zstd::bulk::compress(c, 1).map_or(c.len(), |z| z.len()))
+                .sum();
+            (t.clone(), per(v.len()), per(packed))
+        })
+        .collect();
+    let mut rebuild = f64::INFINITY;
     for _ in 0..2 {
-        let mut engine = Engine::new(&scene).expect("placement");
         let start = Instant::now();
-        let rec = Recorder::create_with(&sparse_path, &scene, RecordMode::All, per_cycle)?;
-        let mut sink = Fanout(Observer::new(&scene), rec);
-        engine.run(scene.duration, &mut sink).expect("guarded run");
-        engine.finish(&mut sink)?;
-        sink.1.finish()?;
-        wall_record_sparse = wall_record_sparse.min(start.elapsed().as_secs_f64());
+        let r = crate::record::replay(&path, &mut ())?;
+        rebuild = rebuild.min(start.elapsed().as_secs_f64());
+        debug_assert!(r.mismatches.is_empty());
+    }
+    let mut wall_analyze = f64::INFINITY;
+    for _ in 0..2 {
         let start = Instant::now();
         crate::observe::profiles::analyze(
-            &sparse_path,
+            &path,
             &crate::observe::profiles::AnalyzeOptions::default(),
         )?;
-        wall_analyze_sparse = wall_analyze_sparse.min(start.elapsed().as_secs_f64());
+        wall_analyze = wall_analyze.min(start.elapsed().as_secs_f64());
     }
-    let _ = std::fs::remove_file(&sparse_path);
-    let _ = std::fs::remove_file(&snap_path);
-    let _ = std::fs::remove_file(&all_path);
+    let _ = std::fs::remove_file(&path);
     Ok(RecordBench {
         name: format!("paper scene n={layers} V=2 m/s, {cycles} cycles"),
+        cycles,
         collisions,
-        wall_none: best[0],
-        wall_all: best[1],
-        wall_snapshots: best[2],
-        overhead_all: best[1] / best[0] - 1.0,
-        file_bytes_all: bytes[0],
-        file_bytes_snapshots: bytes[1],
-        bytes_per_collision: (bytes[0] as f64 - bytes[1] as f64) / collisions as f64,
-        file_bytes_per_collision: bytes[0] as f64 / collisions as f64,
-        decode_per_second: decoded as f64 / decode,
-        replay_per_second: replay.collisions as f64 / replay_t,
-        wall_analyze_sparse,
-        wall_record_sparse,
+        wall_none: none,
+        wall_all: all,
+        overhead_ratio: all / none,
+        file_bytes,
+        file_bytes_per_collision: per(file_bytes as usize),
+        channels,
+        snapshots,
+        decode_per_second: collisions as f64 / decode,
+        rebuild_per_second: collisions as f64 / rebuild,
+        wall_analyze,
+        analyze_speedup: none / wall_analyze,
     })
 }
 

@@ -1,15 +1,18 @@
 """An independent reader of vibrobox recordings, written from schemas/*.md alone.
 
 Reads a recording with the Python `mcap` package (1.6.0), decodes the binary channels with
-`struct` from the layouts in schemas/, counts each kind of collision, rebuilds every disk at one
-instant from the last snapshot before it and the collisions after that snapshot, and prints a
-JSON report. Usage: check_recording.py FILE.mcap T
+`struct` from the layouts in schemas/ (collision layouts 1 and 2), counts each kind of
+collision, rebuilds every disk at one instant from the last snapshot before it and the
+collisions after that snapshot (recomputing, for layout 2, each impact speed and restitution
+from the rebuilt states and the scene's law), and prints a JSON report.
+Usage: check_recording.py FILE.mcap T
 """
 
 import json
 import math
 import struct
 import sys
+import tomllib
 
 from mcap.reader import make_reader
 
@@ -24,7 +27,22 @@ def vec(buf, off, code, size):
     return list(struct.unpack_from("<%d%s" % (n, code), buf, off)), off + n * size
 
 
+def planes(buf, n, width):
+    """Values stored as byte planes: byte b of value k at buf[b*n + k]."""
+    if len(buf) != n * width:
+        raise ValueError("plane column of the wrong length")
+    out = [0] * n
+    for b in range(width):
+        plane = buf[b * n:(b + 1) * n]
+        for k in range(n):
+            out[k] |= plane[k] << (8 * b)
+    return out
+
+
 def decode_collisions(b):
+    (version,) = struct.unpack_from("<H", b, 0)
+    if version == 2:
+        return decode_collisions_v2(b)
     version, first = struct.unpack_from("<HQ", b, 0)
     off = 10
     cols = {}
@@ -33,6 +51,46 @@ def decode_collisions(b):
         cols[name], off = vec(b, off, code, size)
     assert off == len(b), "trailing bytes"
     return version, first, cols
+
+
+def decode_collisions_v2(b):
+    head = "<HQIQBB"
+    version, first, count, first_time, tw, iw = struct.unpack_from(head, b, 0)
+    off = struct.calcsize(head)
+    raw = {}
+    for name in ["time", "kind", "i", "j"]:
+        (n,) = struct.unpack_from("<Q", b, off)
+        off += 8
+        raw[name] = b[off:off + n]
+        off += n
+    assert off == len(b), "trailing bytes"
+    kind = list(raw["kind"])
+    bits, times = first_time, []
+    for d in planes(raw["time"], count, tw):
+        bits = (bits + d) % (1 << 64)
+        times.append(struct.unpack("<d", struct.pack("<Q", bits))[0])
+    ids = planes(raw["i"], count, iw)
+    pairs = sum(1 for k in kind if k & 0x7F == 0)
+    partners = iter(planes(raw["j"], pairs, iw))
+    j = [next(partners) if k & 0x7F == 0 else WALL for k in kind]
+    cols = {"time": times, "kind": kind, "i": ids, "j": j,
+            "impact_speed": [None] * count, "restitution": [None] * count}
+    return version, first, cols
+
+
+def restitution_law(scene):
+    """r(w) from the scene's [restitution] table (schemas/collisions.md)."""
+    r = scene["restitution"]
+    if r["law"] == "elastic":
+        return lambda w: 1.0
+    if r["law"] == "constant":
+        return lambda w: r["r"]
+    r0, v0 = r["r0"], r["v0"]
+
+    def law(w):
+        x = w / v0
+        return 1.0 - (1.0 - r0) * math.pow(x, 0.2) if x <= 1.0 else r0 * math.pow(x, -0.25)
+    return law
 
 
 def decode_snapshot(b):
@@ -78,6 +136,7 @@ class Rebuild:
         self.g = run["gravity"]
         self.A = run["amplitude"]
         self.f = run["frequency"]
+        self.law = restitution_law(tomllib.loads(run["scene_toml"]))
         n = len(snap["x"])
         self.x, self.y = list(snap["x"]), list(snap["y"])
         self.vx, self.vy = list(snap["vx"]), list(snap["vy"])
@@ -118,16 +177,23 @@ class Rebuild:
                 dy = min_image(dy, self.H)
             norm = math.sqrt(dx * dx + dy * dy)
             nx, ny = dx / norm, dy / norm
-            gn = -w
+            # Layout 2: the engine's gn = (v_i - v_j).n, and r = law(-gn) (1 if guarded).
+            gn = -w if w is not None else (self.vx[i] - self.vx[j]) * nx + (self.vy[i] - self.vy[j]) * ny
+            r = r if r is not None else (1.0 if kind & 0x80 else self.law(-gn))
             delta = 0.5 * (1.0 + r) * gn
             self.vx[i], self.vy[i] = self.vx[i] - nx * delta, self.vy[i] - ny * delta
             self.vx[j], self.vy[j] = self.vx[j] + nx * delta, self.vy[j] + ny * delta
         elif k == 1:
             self.advance(i, t)
+            w = w if w is not None else self.vy[i]
+            r = r if r is not None else (1.0 if kind & 0x80 else self.law(w))
             self.vy[i] = -r * w
         elif k == 2:
             self.advance(i, t)
-            self.vy[i] = self.piston_velocity(t) + r * w
+            vw = self.piston_velocity(t)
+            w = w if w is not None else vw - self.vy[i]
+            r = r if r is not None else (1.0 if kind & 0x80 else self.law(w))
+            self.vy[i] = vw + r * w
         else:
             raise ValueError("unknown kind %d" % k)
 

@@ -2,7 +2,7 @@
 //!
 //! The core crate never links the Rerun SDK; this crate is its own Cargo workspace so the core
 //! build never compiles it. Frames are the exact state at each frame time, rebuilt with the
-//! core's reader ([`vibrobox::record::reader::Rebuild`]) or mirrored from a live engine's
+//! core's reader ([`vibrobox::record::source::Rebuild`]) or mirrored from a live engine's
 //! events; see [`stream`] for the rule and [`layout`] for what is shown where.
 //!
 //! Units: SI throughout (metres, seconds, joules); the `.rrd` stores positions as f32.
@@ -25,7 +25,7 @@ use stream::{BoxSpec, FrameOptions, Sent, Streamer};
 use vibrobox::engine::{Engine, RunEnd};
 use vibrobox::model::scene::Scene;
 use vibrobox::observe::{Measurements, Observer};
-use vibrobox::record::{reader::geometry_of, Reader, RecordMode, Recorder};
+use vibrobox::record::{source::geometry_of, Reader, RecordMode, Recorder};
 use vibrobox::sink::Fanout;
 
 /// Where the stream goes.
@@ -270,7 +270,7 @@ pub fn view_recording(
     stop: &AtomicBool,
 ) -> Result<Report, ViewError> {
     settings.validate()?;
-    let mut reader = Reader::open(path)?;
+    let reader = Reader::open(path)?;
     let info = reader.info.clone();
     let scene = info.scene().map_err(|source| ViewError::Scene {
         what: format!("{}: recorded scene", path.display()),
@@ -285,7 +285,7 @@ pub fn view_recording(
     let id = replay_id(&info.scene_toml, info.seed, settings);
     let name = recording_name(path);
     let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
-    let end = replay::stream(path, &mut reader, &mut streamer, stop)?;
+    let end = replay::stream(path, reader, &mut streamer, stop)?;
     close(streamer.recording())?;
     Ok(Report {
         sent: streamer.sent,

@@ -2,7 +2,7 @@
 //!
 //! A frame is the **exact state at the frame time** t_k = k / fps: every disk is brought from
 //! its last event to t_k with the core's canonical flight law ([`State::advance`]), exactly as
-//! `vibrobox state --at t_k` does ([`vibrobox::record::reader::state_at`]). The streamer is
+//! `vibrobox state --at t_k` does ([`vibrobox::record::state_at`]). The streamer is
 //! told about each event *before* it is applied ([`Streamer::before`]), emits every frame
 //! earlier than the event from the state it is given, and so never looks ahead.
 //!
