@@ -22,50 +22,7 @@ use crate::model::state::Geometry;
 use crate::sink::{Flow, Sink};
 use serde::{Deserialize, Serialize};
 
-/// Accumulators for one block of time (a drive cycle, or a sample interval in periodic boxes).
-#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
-pub struct CycleStats {
-    /// Block number (cycle index for vibrated boxes).
-    pub cycle: u64,
-    /// Momentum received by the lid (kg·m/s).
-    pub lid_momentum: Real,
-    /// Momentum given by the piston (kg·m/s).
-    pub piston_momentum: Real,
-    pub lid_hits: u64,
-    pub piston_hits: u64,
-    pub disk_collisions: u64,
-    /// Σ r_ij·Δp_i over disk–disk collisions (kg·m²/s), for the virial pressure.
-    pub virial: Real,
-    pub energy_injected: Real,
-    pub energy_dissipated: Real,
-    /// Sum of the samples' kinetic energy per disk, and their number.
-    pub temperature_sum: Real,
-    pub samples: u64,
-}
-
-impl CycleStats {
-    /// Account one collision: wall momenta and hits, disk–disk count and virial, energies.
-    #[inline]
-    pub fn add(&mut self, c: &Collision, geometry: &Geometry) {
-        match c.kind {
-            CollisionKind::Disk => {
-                self.disk_collisions += 1;
-                self.energy_dissipated -= c.delta_ke;
-                self.virial += geometry.separation(c.pos_i, c.pos_j).dot(&c.impulse);
-            }
-            CollisionKind::Lid => {
-                self.lid_hits += 1;
-                self.lid_momentum -= c.impulse.y;
-                self.energy_dissipated -= c.delta_ke;
-            }
-            CollisionKind::Piston => {
-                self.piston_hits += 1;
-                self.piston_momentum += c.impulse.y;
-                self.energy_injected += c.delta_ke;
-            }
-        }
-    }
-}
+use super::cycle::CycleStats;
 
 /// JSON has no NaN: serde_json writes NaN (an error estimate from fewer than two blocks, a
 /// quantity a snapshots-only recording cannot give) as `null`. These read `null` back as NaN,
@@ -252,18 +209,19 @@ impl Observer {
         let lid_n = self.blocks.iter().map(|b| b.lid_hits).sum::<u64>();
         let pis_n = self.blocks.iter().map(|b| b.piston_hits).sum::<u64>();
         let dd_n = self.blocks.iter().map(|b| b.disk_collisions).sum::<u64>();
-        let t_sum = sum(&|b| b.temperature_sum);
+        let ke_sum = sum(&|b| b.kinetic_energy_sum);
         let samples = self.blocks.iter().map(|b| b.samples).sum::<u64>();
         let per = |x: Real| if tau > 0.0 { x / tau } else { 0.0 };
+        let n = self.n as Real;
         let temperature = if samples > 0 {
-            t_sum / samples as Real
+            ke_sum / samples as Real / n
         } else {
             0.0
         };
         let area = l * self.geometry.periodic_height.unwrap_or(Real::NAN);
         let virial = sum(&|b| b.virial);
         let pressure_virial = if tau > 0.0 && area.is_finite() {
-            (self.n as Real * temperature + virial / (2.0 * tau)) / area
+            (n * temperature + virial / (2.0 * tau)) / area
         } else {
             0.0
         };
@@ -288,7 +246,7 @@ impl Observer {
             temperature,
             temperature_err: self.block_error(|b| {
                 if b.samples > 0 {
-                    b.temperature_sum / b.samples as Real
+                    b.kinetic_energy_sum / b.samples as Real / n
                 } else {
                     Real::NAN
                 }
@@ -376,10 +334,7 @@ impl Sink for Observer {
         }
         self.t_end = s.time;
         if s.time < self.duration - half {
-            let t = s.kinetic_energy() / self.n as Real;
-            let b = self.block_mut(s.time);
-            b.temperature_sum += t;
-            b.samples += 1;
+            self.block_mut(s.time).add_sample(s);
         }
         Flow::Continue
     }

@@ -30,8 +30,8 @@ fn record_limit(size: u64) -> usize {
 pub enum Item {
     Collisions(CollisionBatch),
     Snapshot(Box<Snapshot>),
-    /// A `/stats` message (JSON) and its log time (ns).
-    Stats(serde_json::Value, u64),
+    /// A `/stats` message (JSON, decoded) and its log time (ns).
+    Stats(crate::observe::CycleRecord, u64),
 }
 
 /// The MCAP magic that opens (and closes) a file.
@@ -496,7 +496,7 @@ impl Reader {
                 "/snapshots" if binary => {
                     schema::decode_snapshot(&m.data).map(|s| Item::Snapshot(Box::new(s)))
                 }
-                "/stats" => match serde_json::from_slice(&m.data) {
+                "/stats" => match serde_json::from_slice::<crate::observe::CycleRecord>(&m.data) {
                     Ok(v) => Ok(Item::Stats(v, m.log_time)),
                     Err(e) => Err(schema::CodecError::Decode {
                         what: "stats",

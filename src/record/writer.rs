@@ -70,20 +70,6 @@ pub struct RecordSummary {
     pub bytes: u64,
 }
 
-#[derive(Serialize)]
-struct CycleJson {
-    cycle: u64,
-    time: f64,
-    pressure_lid: f64,
-    pressure_piston: f64,
-    rate_lid: f64,
-    rate_piston: f64,
-    disk_collisions: u64,
-    kinetic_energy: f64,
-    energy_injected: f64,
-    energy_dissipated: f64,
-}
-
 /// The MCAP recorder.
 pub struct Recorder {
     mode: RecordMode,
@@ -216,28 +202,13 @@ impl Recorder {
     }
 
     fn close_cycle(&mut self, end_time: f64) -> Flow {
-        let a = self.acc;
-        let dt = self.block;
-        let json = CycleJson {
-            cycle: self.cycle,
-            time: end_time,
-            pressure_lid: a.lid_momentum / (dt * self.width),
-            pressure_piston: a.piston_momentum / (dt * self.width),
-            rate_lid: a.lid_hits as f64 / dt,
-            rate_piston: a.piston_hits as f64 / dt,
-            disk_collisions: a.disk_collisions,
-            kinetic_energy: if a.samples > 0 {
-                a.temperature_sum / a.samples as f64
-            } else {
-                0.0
-            },
-            energy_injected: a.energy_injected,
-            energy_dissipated: a.energy_dissipated,
-        };
+        let record = self
+            .acc
+            .record(self.cycle, end_time, self.width, self.block);
         self.acc = CycleStats::default();
         self.cycle += 1;
         self.counts.stats += 1;
-        let json = serde_json::to_string(&json).unwrap_or_default();
+        let json = serde_json::to_string(&record).unwrap_or_default();
         self.send(Msg::Stats {
             log_time: to_ns(end_time),
             json,
@@ -351,8 +322,7 @@ impl Sink for Recorder {
                 return Flow::Stop;
             }
         }
-        self.acc.temperature_sum += s.kinetic_energy();
-        self.acc.samples += 1;
+        self.acc.add_sample(s);
         self.work += s.state.len() as u64;
         if self.work >= FLUSH_WORK && self.flush_chunk() == Flow::Stop {
             return Flow::Stop;

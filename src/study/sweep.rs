@@ -804,20 +804,19 @@ pub fn measure_from_stats(path: &Path) -> Result<Measurements, String> {
     let mut rows: Vec<[f64; 8]> = Vec::new();
     while let Some(item) = reader.next_item() {
         match item {
-            Ok(Item::Stats(v, _)) => {
-                let g = |k: &str| v.get(k).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
-                if (g("cycle") as u64) < first {
+            Ok(Item::Stats(r, _)) => {
+                if r.cycle < first {
                     continue;
                 }
                 rows.push([
-                    g("pressure_lid"),
-                    g("pressure_piston"),
-                    g("rate_lid"),
-                    g("rate_piston"),
-                    g("disk_collisions"),
-                    g("kinetic_energy") / scene.count as f64,
-                    g("energy_injected"),
-                    g("energy_dissipated"),
+                    r.pressure_lid,
+                    r.pressure_piston,
+                    r.rate_lid,
+                    r.rate_piston,
+                    r.disk_collisions as f64,
+                    r.kinetic_energy / scene.count as f64,
+                    r.energy_injected,
+                    r.energy_dissipated,
                 ]);
             }
             Ok(_) => {}
