@@ -5,11 +5,11 @@
 //! writes them to `/stats`.
 
 use crate::error::ViewError;
-use crate::stream::{CycleRow, Streamer};
+use crate::stream::Streamer;
 use std::sync::atomic::{AtomicBool, Ordering};
 use vibrobox::model::event::{Collision, CollisionKind, Sample, WALL};
 use vibrobox::model::state::{Disk, State};
-use vibrobox::observe::CycleStats;
+use vibrobox::observe::{CycleRecord, CycleStats};
 use vibrobox::sink::{Flow, Sink, SinkError};
 
 /// Per-cycle accumulators, closed at the sample on each cycle boundary (the recorder's rule).
@@ -21,22 +21,11 @@ struct CycleAccumulator {
 }
 
 impl CycleAccumulator {
-    fn close(&mut self, end: f64) -> CycleRow {
-        let a = self.acc;
-        let dt = self.block;
-        let row = CycleRow {
-            cycle: self.cycle,
-            time: end,
-            pressure_lid: a.lid_momentum / (dt * self.width),
-            pressure_piston: a.piston_momentum / (dt * self.width),
-            rate_lid: a.lid_hits as f64 / dt,
-            rate_piston: a.piston_hits as f64 / dt,
-            energy_injected: a.energy_injected,
-            energy_dissipated: a.energy_dissipated,
-        };
+    fn close(&mut self, end: f64) -> CycleRecord {
+        let record = self.acc.record(self.cycle, end, self.width, self.block);
         self.acc = CycleStats::default();
         self.cycle += 1;
-        row
+        record
     }
 }
 
@@ -137,6 +126,7 @@ impl Sink for LiveSink<'_> {
                 return self.check(Err(e));
             }
         }
+        self.cycles.acc.add_sample(s);
         self.check(Ok(()))
     }
 

@@ -8,7 +8,7 @@
 //! synchronisations before each of them), then ballistic flight to t.
 
 use crate::error::ViewError;
-use crate::stream::{CycleRow, Streamer};
+use crate::stream::Streamer;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use vibrobox::record::reader::{geometry_of, Rebuild};
@@ -29,20 +29,6 @@ pub struct ReplayEnd {
     pub stopped_early: bool,
     /// The user stopped the replay (Ctrl-C).
     pub interrupted: bool,
-}
-
-fn stats_row(v: &serde_json::Value) -> Option<CycleRow> {
-    let f = |k: &str| v.get(k).and_then(|x| x.as_f64());
-    Some(CycleRow {
-        cycle: v.get("cycle")?.as_u64()?,
-        time: f("time")?,
-        pressure_lid: f("pressure_lid")?,
-        pressure_piston: f("pressure_piston")?,
-        rate_lid: f("rate_lid")?,
-        rate_piston: f("rate_piston")?,
-        energy_injected: f("energy_injected")?,
-        energy_dissipated: f("energy_dissipated")?,
-    })
 }
 
 /// Stream an open recording into `streamer`.
@@ -151,11 +137,7 @@ pub fn stream(
                     out.end = te;
                 }
             }
-            Item::Stats(v, _) => {
-                if let Some(row) = stats_row(&v) {
-                    streamer.cycle(row)?;
-                }
-            }
+            Item::Stats(r, _) => streamer.cycle(r)?,
         }
     }
     match &rebuild {

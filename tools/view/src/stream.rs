@@ -21,9 +21,10 @@ use std::sync::Arc;
 use vibrobox::model::drive::Drive;
 use vibrobox::model::event::{Collision, CollisionKind};
 use vibrobox::model::state::{Geometry, State};
+use vibrobox::observe::CycleRecord;
 
 /// A per-cycle series: entity path and the value it plots.
-type Series = (&'static str, fn(&CycleRow) -> f64);
+type Series = (&'static str, fn(&CycleRecord) -> f64);
 
 /// Frames per `send_columns` call (fewer for large N: at most [`BATCH_POINTS`] disks a call).
 pub const BATCH_FRAMES: usize = 50;
@@ -73,20 +74,6 @@ pub struct FrameOptions {
     pub scale: EnergyScale,
     /// Time-series samples per simulated second (≥ `fps`).
     pub series_rate: f64,
-}
-
-/// One cycle's statistics, as on the recording's `/stats` channel.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CycleRow {
-    pub cycle: u64,
-    /// End of the cycle (s).
-    pub time: f64,
-    pub pressure_lid: f64,
-    pub pressure_piston: f64,
-    pub rate_lid: f64,
-    pub rate_piston: f64,
-    pub energy_injected: f64,
-    pub energy_dissipated: f64,
 }
 
 #[derive(Default)]
@@ -179,7 +166,7 @@ pub struct Streamer {
     /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
     /// this is where they start.
     open_from: [usize; 3],
-    cycles: Vec<CycleRow>,
+    cycles: Vec<CycleRecord>,
     /// Frames per `send_columns` call for this N.
     batch_frames: usize,
     /// False for snapshot-only recordings: frames only at the snapshot instants.
@@ -364,8 +351,9 @@ impl Streamer {
         self.batch.markers[c.kind as usize].push([p.0 as f32, p.1 as f32]);
     }
 
-    /// One cycle's statistics (kept when its end lies in the frame window; vibrated boxes).
-    pub fn cycle(&mut self, row: CycleRow) -> Result<(), ViewError> {
+    /// One cycle's statistics, as on the recording's `/stats` channel (kept when its end lies
+    /// in the frame window; vibrated boxes).
+    pub fn cycle(&mut self, row: CycleRecord) -> Result<(), ViewError> {
         // Periodic boxes have no walls: their per-interval rows hold no pressure or rate.
         if self.spec.drive.is_none() || row.time < self.opts.from || row.time > self.opts.to {
             return Ok(());
