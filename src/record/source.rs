@@ -242,7 +242,7 @@ pub enum Event {
     /// [`state_at`] rebuilds it.
     Before { time: f64 },
     /// A `/stats` message (one per drive cycle).
-    Stats(serde_json::Value),
+    Stats(crate::observe::CycleRecord),
 }
 
 /// The snapshot being reached: the samples before it are emitted first.
