@@ -110,13 +110,14 @@ fn bad_options_are_refused_with_their_name() {
 }
 
 /// A file cut short streams every chunk before the cut (the reader uses a chunk only once its
-/// CRC holds, so the cut chunk itself is lost: 16 cycles make several chunks, and each cut
-/// below leaves at least one whole).
+/// CRC holds, so the cut chunk itself is lost: 120 cycles make several chunks (a keyframe opens
+/// one about every 18 cycles, and 2 MiB of format-2 collisions close one about every 40), and
+/// each cut below leaves at least one whole).
 #[test]
 fn a_truncated_recording_is_streamed_up_to_the_damage() {
     let d = dir("damage");
     let mcap = d.join("run.mcap");
-    record(&mcap, 16);
+    record(&mcap, 120);
     let bytes = std::fs::read(&mcap).unwrap();
     for cut in [bytes.len() / 2, bytes.len() * 3 / 4, bytes.len() - 100] {
         let part = d.join(format!("cut{cut}.mcap"));

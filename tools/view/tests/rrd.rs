@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use vibrobox::engine::Engine;
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
-use vibrobox::record::{reader::state_at, RecordMode, Recorder};
+use vibrobox::record::{state_at, RecordMode, Recorder};
 
 const VIEW: &str = env!("CARGO_BIN_EXE_vibrobox-view");
 
