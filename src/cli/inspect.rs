@@ -7,7 +7,6 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
 use vibrobox::record::{self, Reader, RecordMode, Replay};
-use vibrobox::{Collision, Flow, Sink};
 
 #[derive(Args)]
 pub(crate) struct InspectArgs {
@@ -16,26 +15,6 @@ pub(crate) struct InspectArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub(crate) json: bool,
-}
-
-#[derive(Default, Serialize)]
-pub(crate) struct KindCounts {
-    pub(crate) disk_disk: u64,
-    pub(crate) disk_lid: u64,
-    pub(crate) disk_piston: u64,
-    pub(crate) guarded: u64,
-}
-
-impl Sink for KindCounts {
-    fn collision(&mut self, c: &Collision) -> Flow {
-        match c.kind {
-            vibrobox::CollisionKind::Disk => self.disk_disk += 1,
-            vibrobox::CollisionKind::Lid => self.disk_lid += 1,
-            vibrobox::CollisionKind::Piston => self.disk_piston += 1,
-        }
-        self.guarded += c.guarded as u64;
-        Flow::Continue
-    }
 }
 
 #[derive(Serialize)]
@@ -48,7 +27,7 @@ pub(crate) struct InspectJson {
     pub(crate) seed: u64,
     pub(crate) scene_toml: String,
     pub(crate) replay: Replay,
-    pub(crate) kinds: KindCounts,
+    pub(crate) kinds: vibrobox::record::source::Tally,
     pub(crate) bytes_per_collision: f64,
     pub(crate) read_seconds: f64,
     /// Past the first damage: every damaged part and what is intact after it.
@@ -65,9 +44,9 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
         .with_context(|| format!("{}: recorded scene", args.file.display()))?;
     let bytes = reader.size();
     let info = reader.info.clone();
-    let mut kinds = KindCounts::default();
     let start = Instant::now();
-    let r = record::source::replay_reader(reader, &mut kinds)?;
+    drop(reader);
+    let (r, kinds) = record::source::check(&args.file)?;
     let read_seconds = start.elapsed().as_secs_f64();
     let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
     // A replay stops at the first damage; the survey reads on, past every damaged part.

@@ -1,5 +1,5 @@
 //! Replay analysis (in progress): phase- and height-resolved kinetic energy from the exact
-//! state at chosen instants, rebuilt from a recording (see [`crate::record::source::replay_with_probes`]).
+//! state at chosen instants, rebuilt from a recording (see [`crate::record::source::replay_path`]).
 //!
 //! - Kinetic energy against drive phase φ, averaged over cycles (McNamara & Falcon, Fig. 9).
 //! - Kinetic energy and density against height at chosen phases, in strips: each disk's share
@@ -442,7 +442,7 @@ pub fn analyze(
     path: &std::path::Path,
     opts: &AnalyzeOptions,
 ) -> Result<AnalysisReport, crate::record::RecordError> {
-    use crate::record::{source::replay_with_probes, Reader, RecordError};
+    use crate::record::{source::replay_path, Reader, RecordError};
     let reader = Reader::open(path)?;
     let bad = |why: String| RecordError::Inconsistent {
         path: path.into(),
@@ -487,7 +487,8 @@ pub fn analyze(
     );
     let probes = prof.probe_times(first, last);
     let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
-    let replay = replay_with_probes(reader, &probes, &mut sink)?;
+    drop(reader);
+    let replay = replay_path(path, &probes, &mut sink)?;
     let measured = sink.0.measurements();
     let v = drive.top_speed();
     let ke = prof.kinetic_mean();

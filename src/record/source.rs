@@ -250,6 +250,8 @@ struct Pending {
     snapshot: Box<Snapshot>,
     /// True once the rebuild has reached it (checked or started from it).
     reached: bool,
+    /// True when the rebuild was checked against it (not started from it).
+    checked: bool,
 }
 
 /// A recording read back as the engine's event stream (see the module's documentation).
@@ -265,6 +267,8 @@ pub struct Source {
     with_collisions: bool,
     rx: Option<Receiver<Result<Item, RecordError>>>,
     thread: Option<JoinHandle<()>>,
+    /// The reader, when decoding on this thread.
+    inline: Option<Box<Reader>>,
     rebuild: Option<Rebuild>,
     batch: Option<CollisionBatch>,
     at: usize,
@@ -285,6 +289,9 @@ pub struct Source {
     /// the next one.
     announce: bool,
     announced: bool,
+    /// End at the first snapshot checked against the rebuild, after its probes and before its
+    /// sample (one segment of a parallel replay).
+    segment: bool,
     ended: bool,
     summary: Replay,
 }
@@ -310,8 +317,18 @@ impl Source {
         Ok(src)
     }
 
-    /// Read from an open reader (whose `/run` has been read).
-    pub fn from_reader(mut reader: Reader) -> Source {
+    /// Read from an open reader (whose `/run` has been read), decoding on a second thread.
+    pub fn from_reader(reader: Reader) -> Source {
+        Source::with_feed(reader, true)
+    }
+
+    /// [`Source::from_reader`] decoding on the caller's thread (for work already spread over
+    /// every core).
+    pub fn from_reader_inline(reader: Reader) -> Source {
+        Source::with_feed(reader, false)
+    }
+
+    fn with_feed(mut reader: Reader, threaded: bool) -> Source {
         let info = reader.info.clone();
         let path = reader.path().to_path_buf();
         let (geometry, drive) = geometry_of(&info);
@@ -319,17 +336,23 @@ impl Source {
             .scene()
             .map(|s| s.restitution)
             .unwrap_or(Restitution::Elastic);
-        let (tx, rx) = sync_channel::<Result<Item, RecordError>>(32);
-        let thread = std::thread::Builder::new()
-            .name("vibrobox-reader".into())
-            .spawn(move || {
-                while let Some(item) = reader.next_item() {
-                    if tx.send(item).is_err() {
-                        break;
+        let (mut rx, mut thread, mut inline) = (None, None, None);
+        if threaded {
+            let (tx, r) = sync_channel::<Result<Item, RecordError>>(32);
+            rx = Some(r);
+            thread = std::thread::Builder::new()
+                .name("vibrobox-reader".into())
+                .spawn(move || {
+                    while let Some(item) = reader.next_item() {
+                        if tx.send(item).is_err() {
+                            break;
+                        }
                     }
-                }
-            })
-            .ok();
+                })
+                .ok();
+        } else {
+            inline = Some(Box::new(reader));
+        }
         Source {
             path,
             geometry,
@@ -339,8 +362,9 @@ impl Source {
             dt: info.sample_interval,
             with_collisions: info.record == RecordMode::All,
             info,
-            rx: Some(rx),
+            rx,
             thread,
+            inline,
             rebuild: None,
             batch: None,
             at: 0,
@@ -355,6 +379,7 @@ impl Source {
             seeked: false,
             announce: false,
             announced: false,
+            segment: false,
             ended: false,
             summary: Replay::default(),
         }
@@ -511,7 +536,11 @@ impl Source {
                 }
                 self.batch = None;
             }
-            let item = match self.rx.as_ref().and_then(|rx| rx.recv().ok()) {
+            let next = match self.inline.as_mut() {
+                Some(reader) => reader.next_item(),
+                None => self.rx.as_ref().and_then(|rx| rx.recv().ok()),
+            };
+            let item = match next {
                 Some(item) => item,
                 None => {
                     self.ended = true;
@@ -555,6 +584,7 @@ impl Source {
                     self.pending = Some(Pending {
                         snapshot: s,
                         reached: false,
+                        checked: false,
                     });
                 }
                 Item::Collisions(b) => {
@@ -632,6 +662,7 @@ impl Source {
                     rb.synchronise(s.time);
                     let bad = rb.compare(s);
                     self.summary.verified += 1;
+                    p.checked = true;
                     if bad > 0 {
                         self.summary.mismatches.push((s.sample, bad));
                         self.start_from(&p.snapshot);
@@ -656,6 +687,10 @@ impl Source {
                 self.pending = Some(p);
                 return Some(Ok(Event::Probe { time: probe }));
             }
+        }
+        if self.segment && p.checked {
+            self.ended = true;
+            return None;
         }
         if last {
             self.summary.complete = true;
@@ -712,22 +747,205 @@ fn keyframe_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
 /// and the collisions in between and compared bit for bit. A damaged file is replayed up to the
 /// damage, which the returned [`Replay`] describes.
 pub fn replay<S: Sink>(path: &Path, sink: &mut S) -> Result<Replay, RecordError> {
-    replay_source(Source::open(path)?, sink)
-}
-
-/// [`replay`] on an open reader.
-pub fn replay_reader<S: Sink>(reader: Reader, sink: &mut S) -> Result<Replay, RecordError> {
-    replay_source(Source::from_reader(reader), sink)
+    replay_path(path, &[], sink)
 }
 
 /// [`replay`], also handing `sink.probe` the exact state at each of `probes` (sorted times,
 /// s): the state after every collision before that instant, disks not synchronised.
-pub fn replay_with_probes<S: Sink>(
-    reader: Reader,
+pub fn replay_path<S: Sink>(
+    path: &Path,
     probes: &[f64],
     sink: &mut S,
 ) -> Result<Replay, RecordError> {
-    replay_source(Source::from_reader(reader).probes(probes), sink)
+    replay_source(Source::open(path)?.probes(probes), sink)
+}
+
+/// Collisions by kind, and those the collapse guard made elastic: what `inspect` counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Tally {
+    pub disk_disk: u64,
+    pub disk_lid: u64,
+    pub disk_piston: u64,
+    pub guarded: u64,
+}
+
+impl Tally {
+    fn add(&mut self, o: &Tally) {
+        self.disk_disk += o.disk_disk;
+        self.disk_lid += o.disk_lid;
+        self.disk_piston += o.disk_piston;
+        self.guarded += o.guarded;
+    }
+}
+
+impl Sink for Tally {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        match c.kind {
+            CollisionKind::Disk => self.disk_disk += 1,
+            CollisionKind::Lid => self.disk_lid += 1,
+            CollisionKind::Piston => self.disk_piston += 1,
+        }
+        self.guarded += c.guarded as u64;
+        Flow::Continue
+    }
+}
+
+/// The segments of a format-2 recording that holds keyframes only: the byte offsets of the
+/// chunks every snapshot after the first opens (`schemas/snapshots.md`), or `None` when the
+/// file cannot be split (format 1, extra snapshots, snapshots only, or no chunk index).
+fn segment_starts(path: &Path, reader: &Reader) -> Option<Vec<u64>> {
+    let info = &reader.info;
+    if info.format_version < 2 || info.snapshot_every != 0 || info.record != RecordMode::All {
+        return None;
+    }
+    let snapshots = reader.channel_id("/snapshots")?;
+    let index = chunk_index(path).ok()?;
+    let mut with: Vec<u64> = index
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots))
+        .map(|c| c.offset)
+        .collect();
+    // The first snapshot (sample 0) is read from the file's start.
+    if with.is_empty() {
+        return None;
+    }
+    with.remove(0);
+    Some(with)
+}
+
+/// What one segment's rebuild found.
+struct Segment {
+    summary: Replay,
+    tally: Tally,
+    damaged: bool,
+}
+
+/// Rebuild one segment: from the file's start (`at = None`) or from the keyframe opening the
+/// chunk at `at`, up to the next snapshot, which is checked against the rebuild (the next
+/// segment starts from it).
+fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
+    let mut reader = Reader::open(path)?;
+    if let Some(at) = at {
+        reader.seek_chunk(at)?;
+    }
+    let mut src = Source::from_reader_inline(reader);
+    src.seeked = at.is_some();
+    src.segment = true;
+    let mut tally = Tally::default();
+    let mut damaged = false;
+    while let Some(ev) = src.next_event() {
+        match ev {
+            Err(RecordError::Damaged { .. }) if !src.started() && at.is_none() => continue,
+            Err(RecordError::Damaged { .. }) => {
+                damaged = true;
+                break;
+            }
+            Err(e) => return Err(e),
+            Ok(Event::Collision(c)) => {
+                tally.collision(&c);
+            }
+            Ok(_) => {}
+        }
+    }
+    Ok(Segment {
+        summary: src.summary().clone(),
+        tally,
+        damaged,
+    })
+}
+
+/// Rebuild every collision and sample of a recording and check every snapshot against the
+/// rebuild, bit for bit (what `inspect` does), counting the collisions by kind. A complete
+/// format-2 file is split at its keyframes and the segments rebuilt on every core: each
+/// starts from a keyframe, which the segment before checks, so the counts are those of one
+/// [`Source`]. Any other file, or one with damage, is read by one [`Source`].
+pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
+    if let Some(r) = check_parallel(path) {
+        return r;
+    }
+    let mut tally = Tally::default();
+    let r = replay(path, &mut tally)?;
+    Ok((r, tally))
+}
+
+fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
+    let reader = Reader::open(path).ok()?;
+    let starts = segment_starts(path, &reader)?;
+    drop(reader);
+    if starts.is_empty() {
+        return None;
+    }
+    let segments: Vec<Option<u64>> = std::iter::once(None)
+        .chain(starts.iter().map(|&a| Some(a)))
+        .collect();
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
+    std::thread::scope(|scope| {
+        // Worker w rebuilds segments w, w + W, …, handing each over in order.
+        let mut rxs = Vec::new();
+        for w in 0..workers {
+            let (tx, rx) = sync_channel::<Result<Segment, RecordError>>(4);
+            rxs.push(rx);
+            let mine: Vec<Option<u64>> =
+                segments.iter().copied().skip(w).step_by(workers).collect();
+            scope.spawn(move || {
+                for at in mine {
+                    let seg = check_segment(path, at);
+                    let stop = seg.as_ref().map_or(true, |s| s.damaged);
+                    if tx.send(seg).is_err() || stop {
+                        break;
+                    }
+                }
+            });
+        }
+        let mut out = Replay::default();
+        let mut tally = Tally::default();
+        for k in 0..segments.len() {
+            let seg = match rxs[k % workers].recv() {
+                Ok(Ok(seg)) => seg,
+                Ok(Err(e)) => return Some(Err(e)),
+                Err(_) => return None,
+            };
+            let r = seg.summary;
+            tally.add(&seg.tally);
+            out.collisions += r.collisions;
+            out.collision_messages += r.collision_messages;
+            // Each segment's opening keyframe was counted by the segment before, too.
+            out.snapshots += r.snapshots - u64::from(k > 0 && r.snapshots > 0);
+            out.stats += r.stats;
+            out.verified += r.verified;
+            out.mismatches.extend(r.mismatches);
+            if k == 0 {
+                out.start = r.start;
+            }
+            out.end = r.end;
+            out.complete = r.complete;
+            if seg.damaged {
+                // One reader from the start meets the same damage first: its words are the
+                // report (a worker's reader, started mid-file, counts from its segment).
+                out.damage = Some(first_damage(path));
+                drop(rxs);
+                return Some(Ok((out, tally)));
+            }
+        }
+        Some(Ok((out, tally)))
+    })
+}
+
+/// The first damage a reader from the start of the file reports.
+fn first_damage(path: &Path) -> String {
+    let mut reader = match Reader::open(path) {
+        Ok(r) => r,
+        Err(e) => return e.to_string(),
+    };
+    while let Some(item) = reader.next_item() {
+        if let Err(e) = item {
+            return e.to_string();
+        }
+    }
+    "damaged".into()
 }
 
 /// Drive `sink` from a source, stopping at the first damage after the rebuild started.

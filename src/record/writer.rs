@@ -368,6 +368,11 @@ impl Sink for Recorder {
     /// Writes the final snapshot and the last batch; a write that failed at any time in the
     /// run is reported here (and again by [`Recorder::finish`]).
     fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
+        // The final snapshot opens a chunk too (a full recording): every snapshot after the
+        // first then starts its chunk, and a reader can split the file at any of them.
+        if self.mode == RecordMode::All {
+            let _ = self.flush_chunk();
+        }
         let _ = self.snapshot(s, true);
         let _ = self.flush_batch();
         match self.error() {
