@@ -218,10 +218,7 @@ fn options_out_of_range_are_refused_naming_the_option() {
             "--skip-cycles",
         ),
         (vec!["analyze", rec, "--phases", "1.5"], "--phases"),
-        (
-            vec!["simulate", "--snapshot-every", "-1"],
-            "--snapshot-every",
-        ),
+        (vec!["simulate", "--snapshot-every=-1"], "--snapshot-every"),
         (vec!["scene", "--default", "--set", "seed=2"], "--set"),
     ] {
         let out = vibrobox().args(&args).output().unwrap();

@@ -149,7 +149,12 @@ fn same_scene_and_seed_give_byte_identical_files() {
 fn truncated_recordings_recover_every_complete_chunk() {
     let scene = vibrated(150, 40);
     let path = tmp("full.mcap");
-    record(&scene, &path, RecordMode::All);
+    // Keyframes (each opening a chunk) every 2^15 units of work: several chunks in a short run.
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create_keyframed(&path, &scene, RecordMode::All, 0, 1 << 15).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec).unwrap();
+    rec.finish().unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let full = record::replay(&path, &mut ()).unwrap();
     // Collisions per chunk, from the summary of the intact file.
@@ -295,5 +300,127 @@ fn sparse_snapshots_still_replay_every_sample_exactly() {
         let (p, v) = state.wrapped_at(i, t);
         let (q, w) = e2.state().wrapped_at(i, t);
         assert!((p - q).norm() < 1e-12 && (v - w).norm() < 1e-12, "disk {i}");
+    }
+}
+
+/// The bits of a state, for exact comparisons.
+fn bits(state: &vibrobox::model::state::State) -> Vec<u64> {
+    state
+        .disks
+        .iter()
+        .flat_map(|d| [d.pos.x, d.pos.y, d.vel.x, d.vel.y, d.t])
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// Format 2 stores keyframes only, and `state --at` starts from the last one before the
+/// instant, found in the chunk index: the state is then bit for bit the one rebuilt from a
+/// file that stores every sample (where the last sample before t is itself a snapshot).
+#[test]
+fn state_at_seeks_to_the_last_keyframe_and_rebuilds_the_same_bits() {
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &["run.cycles=40".into(), "run.skip_cycles=2".into()],
+    )
+    .unwrap();
+    let sparse = tmp("keyframes.mcap");
+    let dense = tmp("every-sample.mcap");
+    record(&scene, &sparse, RecordMode::All);
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create_with(&dense, &scene, RecordMode::All, 1).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec).unwrap();
+    rec.finish().unwrap();
+    let index = record::reader::chunk_index(&sparse).unwrap();
+    let snapshots = record::Reader::open(&sparse)
+        .unwrap()
+        .channel_id("/snapshots")
+        .unwrap();
+    let keyframes = index
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots))
+        .count();
+    // 500 disks, 20 samples and about 4 000 collisions a cycle: 2^18 units of work every
+    // ~18 cycles, so sample 0, two more, and the final snapshot.
+    assert!((3..=5).contains(&keyframes), "{keyframes} keyframe chunks");
+    let period = scene.drive().unwrap().period();
+    for t in [0.3 * period, 17.77 * period, 30.0 * period, 39.9 * period] {
+        let (a, from) = record::state_at(&sparse, t).unwrap();
+        let (b, _) = record::state_at(&dense, t).unwrap();
+        assert_eq!(bits(&a), bits(&b), "t = {t}");
+        if t > 20.0 * period {
+            assert!(from > 10.0 * period, "t = {t} rebuilt from {from}: no seek");
+        }
+    }
+}
+
+/// Format 1 (stored impact speed and restitution, a snapshot at every sample) is still read:
+/// a file written by the format-1 writer (`tests/data/format1-n150.mcap`, made by vibrobox at
+/// cb576a4 with `simulate --set particles.count=150 --cycles 3 --skip-cycles 1
+/// --snapshot-every 4`) replays with every snapshot rebuilt bit for bit, and gives the events
+/// and the states of the same scene run today.
+#[test]
+fn format_1_recordings_are_still_read_bit_for_bit() {
+    use vibrobox::sink::Digest;
+    let old = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/format1-n150.mcap");
+    let info = record::Reader::open(&old).unwrap().info;
+    assert_eq!(info.format_version, 1);
+    let mut d_old = Digest::default();
+    let r = record::replay(&old, &mut d_old).unwrap();
+    assert!(r.complete && r.damage.is_none(), "{r:?}");
+    assert!(r.mismatches.is_empty(), "{:?}", r.mismatches);
+    assert_eq!(r.verified + 1, r.snapshots);
+    assert!(r.snapshots >= 15 && r.collisions > 2_000, "{r:?}");
+    // The same scene today: the same events, in a format-2 file.
+    let scene = info.scene().unwrap();
+    let new = tmp("format2-of-format1.mcap");
+    record(&scene, &new, RecordMode::All);
+    let mut d_new = Digest::default();
+    let r2 = record::replay(&new, &mut d_new).unwrap();
+    assert_eq!(r2.collisions, r.collisions);
+    let mut d_live = Digest::default();
+    let mut engine = Engine::new(&scene).unwrap();
+    engine.run(scene.duration, &mut d_live).unwrap();
+    engine.finish(&mut d_live).unwrap();
+    assert_eq!(
+        (d_old.hash, d_old.collisions),
+        (d_live.hash, d_live.collisions),
+        "the old file's events are today's"
+    );
+    assert_eq!(d_new.hash, d_live.hash);
+    for t in [0.0137, 0.0833, 0.149] {
+        let (a, _) = record::state_at(&old, t).unwrap();
+        let (b, _) = record::state_at(&new, t).unwrap();
+        assert_eq!(bits(&a), bits(&b), "t = {t}");
+    }
+}
+
+/// Bytes after the footer (a second recording written onto the end, say) are damage that
+/// `inspect` reports; the recording before them still replays whole.
+#[test]
+fn bytes_after_the_footer_are_reported() {
+    let scene = vibrated(60, 3);
+    let path = tmp("appended.mcap");
+    record(&scene, &path, RecordMode::All);
+    let whole = std::fs::read(&path).unwrap();
+    let mut d = vibrobox::sink::Digest::default();
+    let intact = record::replay(&path, &mut d).unwrap();
+    assert!(intact.damage.is_none());
+    for extra in [whole.clone(), b"x".to_vec()] {
+        let twice = tmp("appended-twice.mcap");
+        let mut bytes = whole.clone();
+        bytes.extend_from_slice(&extra);
+        std::fs::write(&twice, &bytes).unwrap();
+        let mut d2 = vibrobox::sink::Digest::default();
+        let r = record::replay(&twice, &mut d2).unwrap();
+        let why = r.damage.clone().expect("appended bytes are damage");
+        assert!(why.contains("after the recording's end"), "{why}");
+        assert!(r.complete && r.collisions == intact.collisions);
+        assert_eq!((d2.hash, d2.collisions), (d.hash, d.collisions));
+        let (_, tally) = record::source::check(&twice).unwrap();
+        assert_eq!(
+            tally.disk_disk + tally.disk_lid + tally.disk_piston,
+            intact.collisions
+        );
     }
 }

@@ -448,9 +448,13 @@ fn snapshot_sweeps_measure_from_stats_like_full_ones() {
         assert!(close(m.pressure_lid_err, s.pressure_lid_err));
         assert_eq!(m.collisions, s.collisions);
         assert!(y.phase_data.is_none() && x.phase_data.is_some());
+        // Format 2 made the full recording small (8 bytes a collision and keyframes), so a
+        // snapshots-only one (a snapshot a cycle) is only somewhat smaller.
         assert!(
-            y.recording.bytes * 3 < x.recording.bytes,
-            "snapshots-only is smaller"
+            y.recording.bytes < x.recording.bytes,
+            "snapshots-only is smaller: {} against {}",
+            y.recording.bytes,
+            x.recording.bytes
         );
     }
     std::fs::remove_dir_all(&d).ok();

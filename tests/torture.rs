@@ -90,6 +90,22 @@ fn replay_output(path: &Path) -> Output {
     ))
 }
 
+/// `inspect`'s check (`record::source::check`, split at the keyframes over every core): its
+/// counts.
+fn check_output(path: &Path) -> Output {
+    let (r, tally) = record::source::check(path).ok()?;
+    assert!(
+        r.mismatches.is_empty(),
+        "{}: {:?}",
+        path.display(),
+        r.mismatches
+    );
+    Some(format!(
+        "{tally:?} {} {} {} {}",
+        r.collisions, r.snapshots, r.verified, r.complete
+    ))
+}
+
 /// Every disk at `t`, as bits.
 fn state_output(path: &Path, t: f64) -> Output {
     let (state, from) = state_at(path, t).ok()?;
@@ -203,7 +219,7 @@ fn damages(bytes: &[u8], starts: &[usize], rng: &mut ChaCha8Rng, random: usize) 
     out
 }
 
-/// A small recording of several chunks: 150 disks, 45 cycles, named `name`.
+/// A small recording of several chunks: 150 disks, 45 cycles, close keyframes, named `name`.
 fn recording(name: &str) -> (PathBuf, Vec<u8>) {
     let scene = Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
@@ -216,7 +232,9 @@ fn recording(name: &str) -> (PathBuf, Vec<u8>) {
     .unwrap();
     let path = tmp(&format!("{name}.mcap"));
     let mut engine = Engine::new(&scene).unwrap();
-    let mut rec = Recorder::create(&path, &scene, RecordMode::All).unwrap();
+    // Keyframes every 2^15 units of work (one about every 6 cycles) instead of 2^18: a
+    // format-2 chunk ends at each, so the short run makes several chunks.
+    let mut rec = Recorder::create_keyframed(&path, &scene, RecordMode::All, 0, 1 << 15).unwrap();
     engine.run(scene.duration, &mut rec).unwrap();
     engine.finish(&mut rec).unwrap();
     rec.finish().unwrap();
@@ -237,8 +255,8 @@ fn damaged_recordings_give_an_error_or_an_intact_prefix() {
     let cases = damages(&bytes, &starts, &mut rng, 1600);
     let instants = [0.3, 1.2, 2.2];
     // Outputs of the intact prefixes, computed once each.
-    let mut prefixes: HashMap<usize, [Output; 5]> = HashMap::new();
-    let mut outputs_of = |end: usize| -> [Output; 5] {
+    let mut prefixes: HashMap<usize, [Output; 6]> = HashMap::new();
+    let mut outputs_of = |end: usize| -> [Output; 6] {
         prefixes
             .entry(end)
             .or_insert_with(|| {
@@ -255,6 +273,7 @@ fn damaged_recordings_give_an_error_or_an_intact_prefix() {
                     state_output(&p, instants[1]),
                     state_output(&p, instants[2]),
                     analyze_output(&p),
+                    check_output(&p),
                 ]
             })
             .clone()
@@ -262,7 +281,7 @@ fn damaged_recordings_give_an_error_or_an_intact_prefix() {
     let whole = outputs_of(bytes.len());
     assert!(whole.iter().all(Option::is_some), "the intact file reads");
     let start = Instant::now();
-    let (mut replays, mut states, mut analyses, mut errors) = (0, 0, 0, 0);
+    let (mut replays, mut states, mut analyses, mut checks, mut errors) = (0, 0, 0, 0, 0);
     let mut failures = vec![];
     let path = tmp("damaged.mcap");
     for (k, case) in cases.iter().enumerate() {
@@ -292,6 +311,10 @@ fn damaged_recordings_give_an_error_or_an_intact_prefix() {
             check(4, std::panic::catch_unwind(|| analyze_output(&path)));
             analyses += 1;
         }
+        if k % 4 == 1 {
+            check(5, std::panic::catch_unwind(|| check_output(&path)));
+            checks += 1;
+        }
         assert!(
             t0.elapsed() < Duration::from_secs(20),
             "{}: the readers took {:?} (a hang?)",
@@ -300,7 +323,7 @@ fn damaged_recordings_give_an_error_or_an_intact_prefix() {
         );
     }
     println!(
-        "{} damaged files ({replays} replays, {states} states, {analyses} analyses) in {:.1} s: {} errors, {} panics or silent differences",
+        "{} damaged files ({replays} replays, {states} states, {analyses} analyses, {checks} checks) in {:.1} s: {} errors, {} panics or silent differences",
         cases.len(),
         start.elapsed().as_secs_f64(),
         errors,

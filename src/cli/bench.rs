@@ -199,11 +199,8 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
     std::fs::create_dir_all(&dir)?;
     let mut recs = Vec::new();
     for layers in [5.0, 10.0] {
-        let r = vibrobox::study::bench::bench_recording(
-            layers,
-            if quick { 20.0 } else { 200.0 },
-            &dir,
-        );
+        let r =
+            vibrobox::study::bench::bench_recording(layers, if quick { 20.0 } else { 200.0 }, &dir);
         let r = match r {
             Ok(r) => r,
             Err(e) => {

@@ -359,7 +359,9 @@ impl Reader {
             return Err(fault(format!("read error after the footer: {e}")));
         }
         if tail.get(..8) != Some(MAGIC.as_slice()) {
-            return Err(fault("the footer is not followed by the closing magic".into()));
+            return Err(fault(
+                "the footer is not followed by the closing magic".into(),
+            ));
         }
         if tail.len() > 8 {
             return Err(fault(format!(

@@ -255,9 +255,7 @@ fn decode_collisions_v2(bytes: &[u8]) -> Result<CollisionBatch, CodecError> {
         bits = bits.wrapping_add(plane_value(&w.time, n, tw, k));
         time.push(f64::from_bits(bits));
     }
-    let i = (0..n)
-        .map(|k| plane_value(&w.i, n, iw, k) as u32)
-        .collect();
+    let i = (0..n).map(|k| plane_value(&w.i, n, iw, k) as u32).collect();
     let mut p = 0usize;
     let j = w
         .kind

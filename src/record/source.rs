@@ -292,6 +292,9 @@ pub struct Source {
     /// End at the first snapshot checked against the rebuild, after its probes and before its
     /// sample (one segment of a parallel replay).
     segment: bool,
+    /// A replay of the whole run: unless seeked, the first snapshot must be the run's first
+    /// sample; if damage took that one, the stream ends there, with no events.
+    whole_run: bool,
     ended: bool,
     summary: Replay,
 }
@@ -380,6 +383,7 @@ impl Source {
             announce: false,
             announced: false,
             segment: false,
+            whole_run: false,
             ended: false,
             summary: Replay::default(),
         }
@@ -406,6 +410,13 @@ impl Source {
         }
         self.announced = false;
         false
+    }
+
+    /// Require the whole run: a stream whose first snapshot is not sample 0 (damage took the
+    /// start) ends before it, with no events.
+    pub fn whole_run(mut self) -> Source {
+        self.whole_run = true;
+        self
     }
 
     /// Apply nothing after `t`: the stream ends before the first event later than `t`.
@@ -506,7 +517,10 @@ impl Source {
                         if self.due() {
                             return Some(Ok(Event::Before { time: ts }));
                         }
-                        let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
+                        let rb = self
+                            .rebuild
+                            .as_mut()
+                            .expect("a batch is applied to a rebuild");
                         rb.synchronise(ts);
                         self.next_k += 1;
                         return Some(Ok(Event::Sample {
@@ -525,7 +539,10 @@ impl Source {
                         return Some(Ok(Event::Before { time: te }));
                     }
                     let b = self.batch.as_ref().expect("checked above");
-                    let rb = self.rebuild.as_mut().expect("a batch is applied to a rebuild");
+                    let rb = self
+                        .rebuild
+                        .as_mut()
+                        .expect("a batch is applied to a rebuild");
                     let c = match rb.apply(b, self.at) {
                         Ok(c) => c,
                         Err(why) => return self.inconsistent(why),
@@ -667,8 +684,14 @@ impl Source {
                         self.summary.mismatches.push((s.sample, bad));
                         self.start_from(&p.snapshot);
                     }
+                    // Checked or reset, the state is now this snapshot's, bit for bit.
+                    self.origin = p.snapshot.time;
                 }
                 _ => {
+                    if self.whole_run && !self.seeked && p.snapshot.sample != 0 {
+                        self.ended = true;
+                        return None;
+                    }
                     self.start_from(&p.snapshot);
                     if self.summary.snapshots == 0 {
                         self.summary.start = p.snapshot.time;
@@ -757,7 +780,7 @@ pub fn replay_path<S: Sink>(
     probes: &[f64],
     sink: &mut S,
 ) -> Result<Replay, RecordError> {
-    replay_source(Source::open(path)?.probes(probes), sink)
+    replay_source(Source::open(path)?.probes(probes).whole_run(), sink)
 }
 
 /// Collisions by kind, and those the collapse guard made elastic: what `inspect` counts.
@@ -829,7 +852,7 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
     if let Some(at) = at {
         reader.seek_chunk(at)?;
     }
-    let mut src = Source::from_reader_inline(reader);
+    let mut src = Source::from_reader_inline(reader).whole_run();
     src.seeked = at.is_some();
     src.segment = true;
     let mut tally = Tally::default();
@@ -847,6 +870,10 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
             }
             Ok(_) => {}
         }
+    }
+    // Damage took the run's first snapshot: the file cannot be checked from its start.
+    if at.is_none() && !src.started() && src.summary().damage.is_some() {
+        damaged = true;
     }
     Ok(Segment {
         summary: src.summary().clone(),

@@ -112,12 +112,27 @@ impl Recorder {
 
     /// [`Recorder::create`], storing a snapshot at every `snapshot_every`-th sample as well as
     /// the keyframes (0: keyframes only, the default of a full recording); readers rebuild the
-    /// samples in between exactly. A recording of snapshots alone stores every sample.
+    /// samples in between exactly. A recording of snapshots alone stores every
+    /// `snapshot_every`-th sample (0 counts as 1).
     pub fn create_with(
         path: &Path,
         scene: &Scene,
         mode: RecordMode,
         snapshot_every: u64,
+    ) -> Result<Recorder, RecordError> {
+        Self::create_keyframed(path, scene, mode, snapshot_every, KEYFRAME_WORK)
+    }
+
+    /// [`Recorder::create_with`] with keyframes every `keyframe_work` units of work instead of
+    /// [`KEYFRAME_WORK`] (at least one a sample; `/run` records the value). Closer keyframes
+    /// make `state --at` cheaper and the file larger; the tests use them to make many chunks
+    /// of a short run.
+    pub fn create_keyframed(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframe_work: u64,
     ) -> Result<Recorder, RecordError> {
         // Without collisions nothing between snapshots can be rebuilt: every stored
         // snapshot stands alone, and there are no keyframes.
@@ -132,6 +147,9 @@ impl Recorder {
         let file = open_exclusive(path)?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
+        if mode == RecordMode::All {
+            info.keyframe_work = keyframe_work.max(1);
+        }
         let id_width = schema::id_width(scene.count);
         let (tx, rx) = sync_channel::<Msg>(8);
         let failed = Arc::new(Mutex::new(None));
