@@ -424,3 +424,28 @@ fn bytes_after_the_footer_are_reported() {
         );
     }
 }
+
+/// A flipped bit in the scene attachment is damage that is reported, and costs nothing else:
+/// the scene is also in `/run`, and the replay reads past it.
+#[test]
+fn a_damaged_attachment_is_reported_and_read_past() {
+    let scene = vibrated(60, 3);
+    let path = tmp("attachment.mcap");
+    record(&scene, &path, RecordMode::All);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let mut d = vibrobox::sink::Digest::default();
+    let intact = record::replay(&path, &mut d).unwrap();
+    let name = bytes.windows(10).position(|w| w == b"scene.toml").unwrap();
+    let text = name + bytes[name..].windows(11).position(|w| w == b"[particles]").unwrap();
+    bytes[text + 3] ^= 0x01;
+    let bad = tmp("attachment-bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let mut d2 = vibrobox::sink::Digest::default();
+    let r = record::replay(&bad, &mut d2).unwrap();
+    let why = r.damage.clone().expect("reported");
+    assert!(why.contains("attachment") && why.contains("CRC"), "{why}");
+    assert!(r.complete);
+    assert_eq!((d2.hash, r.collisions), (d.hash, intact.collisions));
+    let (c, _) = record::source::check(&bad).unwrap();
+    assert!(c.complete && c.damage.is_some_and(|w| w.contains("attachment")));
+}

@@ -215,7 +215,7 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
                 .map(|(t, raw, z)| format!("{t} {z:.2} ({raw:.2} raw)"))
                 .collect();
             println!(
-                "{}: {} collisions, {} keyframes\n  file {:.2} B/collision; by channel, compressed alone (raw): {}\n  record all ×{:.3} wall ({:.3} s against {:.3} s with --record none)\n  decode {:.1} M collisions/s, rebuild {:.1} M/s; analyze {:.3} s, {:.1}× faster than the run",
+                "{}: {} collisions, {} keyframes\n  file {:.2} B/collision; by channel, compressed alone (raw): {}\n  record all ×{:.3} wall ({:.3} s against {:.3} s with --record none)\n  decode {:.1} M collisions/s; rebuild and check (inspect, every core) {:.1} M/s, one source {:.1} M/s; analyze {:.3} s, {:.1}× faster than the run",
                 r.name,
                 r.collisions,
                 r.snapshots,
@@ -226,6 +226,7 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
                 r.wall_none,
                 r.decode_per_second / 1e6,
                 r.rebuild_per_second / 1e6,
+                r.replay_per_second / 1e6,
                 r.wall_analyze,
                 r.analyze_speedup
             );

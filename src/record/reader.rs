@@ -332,10 +332,7 @@ impl Reader {
                 Ok(())
             }
             OP_CHUNK => self.chunk(start, &body),
-            OP_ATTACHMENT if self.info_pending() => {
-                self.attachment(&body);
-                Ok(())
-            }
+            OP_ATTACHMENT => self.attachment(start, &body),
             OP_METADATA if self.info_pending() => {
                 self.metadata = metadata(&body);
                 Ok(())
@@ -411,8 +408,9 @@ impl Reader {
         }
     }
 
-    /// The scene attachment, if its CRC holds.
-    fn attachment(&mut self, body: &[u8]) {
+    /// An attachment: its CRC is checked (a mismatch is damage, reported and read past); the
+    /// scene's is kept while `/run` is missing.
+    fn attachment(&mut self, start: u64, body: &[u8]) -> Result<(), Fault> {
         let parsed = (|| {
             let (name, at) = str_at(body, 16)?;
             let (_media, at) = str_at(body, at)?;
@@ -420,12 +418,25 @@ impl Reader {
             let data = body.get(at + 8..(at + 8).checked_add(n)?)?;
             let crc = u32_at(body, at + 8 + n)?;
             let whole = crc32fast::hash(&body[..at + 8 + n]);
-            (name == "scene.toml" && (crc == 0 || crc == whole))
-                .then(|| String::from_utf8(data.to_vec()).ok())
-                .flatten()
+            Some((name.to_string(), data, crc == 0 || crc == whole))
         })();
-        if parsed.is_some() {
-            self.attachment_scene = parsed;
+        match parsed {
+            Some((name, data, true)) => {
+                if name == "scene.toml" && self.info_pending() {
+                    self.attachment_scene = String::from_utf8(data.to_vec()).ok();
+                }
+                Ok(())
+            }
+            Some((name, _, false)) => Err(Fault {
+                offset: start,
+                why: format!("the attachment {name:?} does not match its CRC"),
+                lost: None,
+            }),
+            None => Err(Fault {
+                offset: start,
+                why: "an attachment record is malformed".into(),
+                lost: None,
+            }),
         }
     }
 

@@ -712,6 +712,8 @@ impl Source {
             }
         }
         if self.segment && p.checked {
+            // The next segment starts from this snapshot; the run's last ends here.
+            self.summary.complete |= last;
             self.ended = true;
             return None;
         }
@@ -946,9 +948,11 @@ fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
             out.mismatches.extend(r.mismatches);
             if k == 0 {
                 out.start = r.start;
+                // Damage before the run's first snapshot (the attachment, say), read past.
+                out.damage = r.damage;
             }
             out.end = r.end;
-            out.complete = r.complete;
+            out.complete |= r.complete;
             if seg.damaged {
                 // One reader from the start meets the same damage first: its words are the
                 // report (a worker's reader, started mid-file, counts from its segment).

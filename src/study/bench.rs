@@ -294,9 +294,11 @@ pub struct RecordBench {
     pub snapshots: u64,
     /// Collisions decoded per second (decompress, check CRC, decode; no rebuild).
     pub decode_per_second: f64,
-    /// Collisions rebuilt per second (decode + rebuild every disk and every sample + check every
-    /// keyframe: what `inspect` does).
+    /// Collisions rebuilt per second by `inspect`'s check (decode + rebuild every disk and
+    /// every sample + check every keyframe, split at the keyframes over every core).
     pub rebuild_per_second: f64,
+    /// The same through one [`crate::record::Source`] (what `analyze` reads with), no sink.
+    pub replay_per_second: f64,
     /// Wall time of `analyze` (default options) on the file, and `wall_none / wall_analyze`.
     pub wall_analyze: f64,
     pub analyze_speedup: f64,
@@ -339,10 +341,10 @@ pub fn bench_recording(
             bytes,
         ))
     };
-    // Interleave and keep the best of three, so a noisy neighbour hurts both alike.
+    // Interleave and keep the best of five, so a noisy neighbour hurts both alike.
     let (mut none, mut all) = (f64::INFINITY, f64::INFINITY);
     let (mut collisions, mut file_bytes) = (0, 0);
-    for _ in 0..3 {
+    for _ in 0..5 {
         let (t, c, _) = run(false)?;
         none = none.min(t);
         collisions = c;
@@ -392,15 +394,18 @@ pub fn bench_recording(
             (t.clone(), per(v.len()), per(packed))
         })
         .collect();
-    let mut rebuild = f64::INFINITY;
-    for _ in 0..2 {
+    let (mut rebuild, mut replay) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
         let start = Instant::now();
-        let r = crate::record::replay(&path, &mut ())?;
+        let (r, _) = crate::record::source::check(&path)?;
         rebuild = rebuild.min(start.elapsed().as_secs_f64());
         debug_assert!(r.mismatches.is_empty());
+        let start = Instant::now();
+        crate::record::replay(&path, &mut ())?;
+        replay = replay.min(start.elapsed().as_secs_f64());
     }
     let mut wall_analyze = f64::INFINITY;
-    for _ in 0..2 {
+    for _ in 0..3 {
         let start = Instant::now();
         crate::observe::profiles::analyze(
             &path,
@@ -422,6 +427,7 @@ pub fn bench_recording(
         snapshots,
         decode_per_second: collisions as f64 / decode,
         rebuild_per_second: collisions as f64 / rebuild,
+        replay_per_second: collisions as f64 / replay,
         wall_analyze,
         analyze_speedup: none / wall_analyze,
     })
