@@ -221,9 +221,10 @@ pub fn geometry_of(info: &RunInfo) -> (Geometry, Option<Drive>) {
 
 /// One event of a replay. After each, [`Source::state`] is the rebuilt state.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Event {
-    /// A collision, as the engine reported it; the state holds its outcome.
-    Collision(Collision),
+pub enum Event<'a> {
+    /// A collision, as the engine reported it (held by the source until the next event); the
+    /// state holds its outcome.
+    Collision(&'a Collision),
     /// A sample instant `index·Δt` (or, with `last`, the end of the run): every disk has been
     /// brought to `time`, as the engine did. `snapshot` when the file stored this sample (and
     /// the rebuild was checked against it, or, for the first, started from it).
@@ -242,7 +243,7 @@ pub enum Event {
     /// [`state_at`] rebuilds it.
     Before { time: f64 },
     /// A `/stats` message (one per drive cycle).
-    Stats(crate::observe::CycleRecord),
+    Stats(Box<crate::observe::CycleRecord>),
 }
 
 /// The snapshot being reached: the samples before it are emitted first.
@@ -270,6 +271,8 @@ pub struct Source {
     /// The reader, when decoding on this thread.
     inline: Option<Box<Reader>>,
     rebuild: Option<Rebuild>,
+    /// The collision last applied (an [`Event::Collision`] lends it).
+    last: Option<Collision>,
     batch: Option<CollisionBatch>,
     at: usize,
     pending: Option<Pending>,
@@ -369,6 +372,7 @@ impl Source {
             thread,
             inline,
             rebuild: None,
+            last: None,
             batch: None,
             at: 0,
             pending: None,
@@ -480,7 +484,7 @@ impl Source {
         self.origin
     }
 
-    fn inconsistent(&mut self, why: String) -> Option<Result<Event, RecordError>> {
+    fn inconsistent(&mut self, why: String) -> Option<Result<Event<'static>, RecordError>> {
         self.ended = true;
         Some(Err(RecordError::Inconsistent {
             path: self.path.clone(),
@@ -491,7 +495,7 @@ impl Source {
     /// The next event; `None` at the end. Damage is an `Err`, after which the stream goes on
     /// from the next intact snapshot (callers that need every event stop at the first `Err`
     /// after [`Source::started`]); an inconsistent file is an `Err` that ends the stream.
-    pub fn next_event(&mut self) -> Option<Result<Event, RecordError>> {
+    pub fn next_event(&mut self) -> Option<Result<Event<'_>, RecordError>> {
         loop {
             if self.ended {
                 return None;
@@ -549,7 +553,7 @@ impl Source {
                     };
                     self.at += 1;
                     self.summary.collisions += 1;
-                    return Some(Ok(Event::Collision(c)));
+                    return Some(Ok(Event::Collision(self.last.insert(c))));
                 }
                 self.batch = None;
             }
@@ -624,7 +628,7 @@ impl Source {
                 }
                 Item::Stats(v, _) => {
                     self.summary.stats += 1;
-                    return Some(Ok(Event::Stats(v)));
+                    return Some(Ok(Event::Stats(Box::new(v))));
                 }
             }
         }
@@ -632,7 +636,7 @@ impl Source {
 
     /// Emit the samples before the pending snapshot, then check the rebuild against it (or
     /// start from it), then the probes up to it, then the snapshot's own sample.
-    fn reach_snapshot(&mut self) -> Option<Result<Event, RecordError>> {
+    fn reach_snapshot(&mut self) -> Option<Result<Event<'static>, RecordError>> {
         let mut p = self.pending.take().expect("called with a pending snapshot");
         let last = p.snapshot.is_final == 1;
         if !p.reached {
@@ -861,14 +865,16 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
     let mut damaged = false;
     while let Some(ev) = src.next_event() {
         match ev {
-            Err(RecordError::Damaged { .. }) if !src.started() && at.is_none() => continue,
             Err(RecordError::Damaged { .. }) => {
+                if !src.started() && at.is_none() {
+                    continue;
+                }
                 damaged = true;
                 break;
             }
             Err(e) => return Err(e),
             Ok(Event::Collision(c)) => {
-                tally.collision(&c);
+                tally.collision(c);
             }
             Ok(_) => {}
         }
@@ -985,10 +991,14 @@ pub fn replay_source<S: Sink>(mut src: Source, sink: &mut S) -> Result<Replay, R
         let flow = match ev {
             // Before the first snapshot the rebuild has not started, so damage there (the
             // first chunk, holding `/run` only) loses nothing: reported, read past.
-            Err(RecordError::Damaged { .. }) if !src.started() => continue,
-            Err(RecordError::Damaged { .. }) => break,
+            Err(RecordError::Damaged { .. }) => {
+                if !src.started() {
+                    continue;
+                }
+                break;
+            }
             Err(e) => return Err(e),
-            Ok(Event::Collision(c)) => sink.collision(&c),
+            Ok(Event::Collision(c)) => sink.collision(c),
             Ok(Event::Before { .. } | Event::Stats(_)) => Flow::Continue,
             Ok(Event::Probe { time }) => {
                 if let Some(s) = src.sample(u64::MAX, time) {

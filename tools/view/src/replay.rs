@@ -50,10 +50,11 @@ pub fn stream(
             break;
         }
         match ev {
-            Err(e @ RecordError::Damaged { .. }) if !src.started() => {
-                out.damage.get_or_insert(e.to_string());
-            }
             Err(e @ RecordError::Damaged { .. }) => {
+                if !src.started() {
+                    out.damage.get_or_insert(e.to_string());
+                    continue;
+                }
                 out.damage = Some(e.to_string());
                 break;
             }
@@ -68,7 +69,7 @@ pub fn stream(
                 }
             }
             Ok(Event::Collision(c)) => {
-                streamer.collision(&c);
+                streamer.collision(c);
                 out.collisions += 1;
                 out.end = c.time;
             }
@@ -93,7 +94,7 @@ pub fn stream(
                 out.complete |= last;
             }
             Ok(Event::Sample { .. } | Event::Probe { .. }) => {}
-            Ok(Event::Stats(r)) => streamer.cycle(r)?,
+            Ok(Event::Stats(r)) => streamer.cycle(*r)?,
         }
     }
     match src.state() {
