@@ -436,7 +436,11 @@ fn a_damaged_attachment_is_reported_and_read_past() {
     let mut d = vibrobox::sink::Digest::default();
     let intact = record::replay(&path, &mut d).unwrap();
     let name = bytes.windows(10).position(|w| w == b"scene.toml").unwrap();
-    let text = name + bytes[name..].windows(11).position(|w| w == b"[particles]").unwrap();
+    let text = name
+        + bytes[name..]
+            .windows(11)
+            .position(|w| w == b"[particles]")
+            .unwrap();
     bytes[text + 3] ^= 0x01;
     let bad = tmp("attachment-bad.mcap");
     std::fs::write(&bad, &bytes).unwrap();
