@@ -406,6 +406,15 @@ impl Source {
         self
     }
 
+    /// True when `t` is past the horizon ([`Source::stop_after`]): the stream then ends.
+    fn beyond(&mut self, t: f64) -> bool {
+        if t > self.horizon {
+            self.passed = true;
+            self.ended = true;
+        }
+        self.ended
+    }
+
     /// True (once) when an [`Event::Before`] is due before the next change of the state.
     fn due(&mut self) -> bool {
         if self.announce && !self.announced {
@@ -513,9 +522,7 @@ impl Source {
                     }
                     let ts = self.next_k as f64 * self.dt;
                     if ts <= te {
-                        if ts > self.horizon {
-                            self.passed = true;
-                            self.ended = true;
+                        if self.beyond(ts) {
                             return None;
                         }
                         if self.due() {
@@ -534,9 +541,7 @@ impl Source {
                             last: false,
                         }));
                     }
-                    if te > self.horizon {
-                        self.passed = true;
-                        self.ended = true;
+                    if self.beyond(te) {
                         return None;
                     }
                     if self.due() {
@@ -589,9 +594,7 @@ impl Source {
                             self.info.count
                         ));
                     }
-                    if self.rebuild.is_none() && s.time > self.horizon {
-                        self.passed = true;
-                        self.ended = true;
+                    if self.rebuild.is_none() && self.beyond(s.time) {
                         return None;
                     }
                     if let Some(rb) = &self.rebuild {
@@ -640,71 +643,60 @@ impl Source {
         let mut p = self.pending.take().expect("called with a pending snapshot");
         let last = p.snapshot.is_final == 1;
         if !p.reached {
-            let s = &p.snapshot;
-            match self.rebuild.as_mut() {
-                Some(rb) if self.with_collisions => {
-                    let last_k = (s.time / self.dt * (1.0 + 1e-12)).floor() as u64;
-                    let below = if last { last_k + 1 } else { s.sample };
-                    if self.next_k < below {
-                        let ts = self.next_k as f64 * self.dt;
-                        if ts > self.horizon {
-                            self.passed = true;
-                            self.ended = true;
-                            return None;
-                        }
-                        if self.announce && !self.announced {
-                            self.announced = true;
-                            self.pending = Some(p);
-                            return Some(Ok(Event::Before { time: ts }));
-                        }
-                        self.announced = false;
-                        rb.synchronise(ts);
-                        self.next_k += 1;
-                        self.pending = Some(p);
-                        return Some(Ok(Event::Sample {
-                            index: self.next_k - 1,
-                            time: ts,
-                            snapshot: false,
-                            last: false,
-                        }));
-                    }
-                    if s.time > self.horizon {
-                        self.passed = true;
-                        self.ended = true;
+            let (time, sample) = (p.snapshot.time, p.snapshot.sample);
+            if self.with_collisions && self.rebuild.is_some() {
+                let last_k = (time / self.dt * (1.0 + 1e-12)).floor() as u64;
+                let below = if last { last_k + 1 } else { sample };
+                if self.next_k < below {
+                    let ts = self.next_k as f64 * self.dt;
+                    if self.beyond(ts) {
                         return None;
                     }
-                    if self.announce && !self.announced {
-                        self.announced = true;
-                        let time = s.time;
+                    if self.due() {
                         self.pending = Some(p);
-                        return Some(Ok(Event::Before { time }));
+                        return Some(Ok(Event::Before { time: ts }));
                     }
-                    self.announced = false;
-                    rb.synchronise(s.time);
-                    let bad = rb.compare(s);
-                    self.summary.verified += 1;
-                    p.checked = true;
-                    if bad > 0 {
-                        self.summary.mismatches.push((s.sample, bad));
-                        self.start_from(&p.snapshot);
-                    }
-                    // Checked or reset, the state is now this snapshot's, bit for bit.
-                    self.origin = p.snapshot.time;
+                    self.rebuild.as_mut().expect("continuing").synchronise(ts);
+                    self.next_k += 1;
+                    self.pending = Some(p);
+                    return Some(Ok(Event::Sample {
+                        index: self.next_k - 1,
+                        time: ts,
+                        snapshot: false,
+                        last: false,
+                    }));
                 }
-                _ => {
-                    if self.whole_run && !self.seeked && p.snapshot.sample != 0 {
-                        self.ended = true;
-                        return None;
-                    }
+                if self.beyond(time) {
+                    return None;
+                }
+                if self.due() {
+                    self.pending = Some(p);
+                    return Some(Ok(Event::Before { time }));
+                }
+                let rb = self.rebuild.as_mut().expect("continuing");
+                rb.synchronise(time);
+                let bad = rb.compare(&p.snapshot);
+                self.summary.verified += 1;
+                p.checked = true;
+                if bad > 0 {
+                    self.summary.mismatches.push((sample, bad));
                     self.start_from(&p.snapshot);
-                    if self.summary.snapshots == 0 {
-                        self.summary.start = p.snapshot.time;
-                    }
+                }
+                // Checked or reset, the state is now this snapshot's, bit for bit.
+                self.origin = time;
+            } else {
+                if self.whole_run && !self.seeked && sample != 0 {
+                    self.ended = true;
+                    return None;
+                }
+                self.start_from(&p.snapshot);
+                if self.summary.snapshots == 0 {
+                    self.summary.start = time;
                 }
             }
             p.reached = true;
             self.summary.snapshots += 1;
-            self.summary.end = p.snapshot.time;
+            self.summary.end = time;
         }
         let (time, index) = (p.snapshot.time, p.snapshot.sample);
         while self.next_probe < self.probes.len() && self.probes[self.next_probe] <= time {
