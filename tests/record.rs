@@ -422,6 +422,10 @@ fn bytes_after_the_footer_are_reported() {
             tally.disk_disk + tally.disk_lid + tally.disk_piston,
             intact.collisions
         );
+        // Damage outside the messages costs no state, up to the end.
+        let (a, _) = record::state_at(&twice, scene.duration).unwrap();
+        let (b, _) = record::state_at(&path, scene.duration).unwrap();
+        assert_eq!(bits(&a), bits(&b));
     }
 }
 
@@ -452,4 +456,28 @@ fn a_damaged_attachment_is_reported_and_read_past() {
     assert_eq!((d2.hash, r.collisions), (d.hash, intact.collisions));
     let (c, _) = record::source::check(&bad).unwrap();
     assert!(c.complete && c.damage.is_some_and(|w| w.contains("attachment")));
+}
+
+/// A recording of snapshots alone (no collisions) replays every stored snapshot to the end,
+/// and `state --at t` is the last snapshot at or before t, flown to t.
+#[test]
+fn snapshot_only_recordings_replay_whole_and_state_at_stops_at_t() {
+    let scene = vibrated(60, 4);
+    let path = tmp("snapshots-only.mcap");
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create_with(&path, &scene, RecordMode::Snapshots, 5).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec).unwrap();
+    let summary = rec.finish().unwrap();
+    let r = record::replay(&path, &mut ()).unwrap();
+    assert!(r.complete && r.damage.is_none(), "{r:?}");
+    assert_eq!(r.snapshots, summary.snapshots);
+    assert_eq!(r.stats, 4, "one /stats a cycle");
+    let (c, _) = record::source::check(&path).unwrap();
+    assert!(c.complete && c.snapshots == summary.snapshots, "{c:?}");
+    let dt = 5.0 * scene.sample_interval;
+    for t in [0.013, 0.1, 0.17] {
+        let (_, from) = record::state_at(&path, t).unwrap();
+        assert!(from <= t && t - from < dt + 1e-12, "t = {t} from {from}");
+    }
 }

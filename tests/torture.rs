@@ -379,6 +379,7 @@ fn one_flipped_bit_cannot_take_the_scene_with_it() {
     let p = tmp("bad-attachment.mcap");
     std::fs::write(&p, &bad).unwrap();
     assert_eq!(replay_output(&p), whole, "the attachment is not needed");
+    assert_eq!(check_output(&p), check_output(&intact));
     // The first chunk holds /run: damage it, and the reader opens the file from the copies.
     let starts = record_starts(&bytes);
     let first = *starts.iter().find(|&&s| bytes[s] == 0x06).unwrap();
@@ -391,8 +392,10 @@ fn one_flipped_bit_cannot_take_the_scene_with_it() {
     assert_eq!(reader.info.scene_toml, good.info.scene_toml);
     assert_eq!(reader.info.record, good.info.record);
     assert_eq!(reader.info.scene().unwrap(), good.info.scene().unwrap());
-    // And the chunk lost held no event: the whole run replays.
+    // And the chunk lost held no event: the whole run replays, and is checked whole (each
+    // segment's reader meets that damage on opening, before the chunk it starts at).
     assert_eq!(replay_output(&p), whole);
+    assert_eq!(check_output(&p), check_output(&intact));
 }
 
 /// Every numeric scene key, at every extreme value, through the real `vibrobox simulate`.

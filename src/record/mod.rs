@@ -110,6 +110,9 @@ pub enum RecordError {
         messages: u64,
         why: String,
         lost: Option<(f64, f64)>,
+        /// False for damage outside the messages (an attachment, bytes after the footer, a
+        /// summary that fails its CRC): every message was still read.
+        messages_lost: bool,
     },
     /// Another process holds the output file (it is recording into it).
     #[error("{}: another run is writing this file; choose another --out, or wait for that run to end", path.display())]
@@ -134,6 +137,17 @@ fn lost_text(lost: &Option<(f64, f64)>) -> String {
 }
 
 impl RecordError {
+    /// True for damage that cost messages (a replay cannot go on across it).
+    pub fn loses_messages(&self) -> bool {
+        matches!(
+            self,
+            RecordError::Damaged {
+                messages_lost: true,
+                ..
+            }
+        )
+    }
+
     /// An I/O failure on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         RecordError::Io {

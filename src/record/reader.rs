@@ -67,6 +67,9 @@ struct Fault {
     why: String,
     /// The simulated time span whose messages were lost (s), where the file says.
     lost: Option<(f64, f64)>,
+    /// False for damage outside the messages (an attachment, the footer, the summary): every
+    /// message was still read.
+    messages_lost: bool,
 }
 
 /// A linear reader over a recording that survives damage.
@@ -78,9 +81,10 @@ struct Fault {
 /// time span it held, and reading goes on with the next record; a record whose length cannot
 /// be true (past the end of the file, or beyond the record-length limit) is resynchronised by
 /// searching the bytes after it for the next chunk whose CRC holds. Records the reader does
-/// not use (the attachment, metadata, indexes, summary) are skipped by their length, so a
-/// damaged attachment costs nothing. A file cut short ends at its last complete record; a
-/// chunk cut short is reported and lost.
+/// not use (metadata, indexes) are skipped by their length; an attachment's CRC is checked, and
+/// a damaged one is reported as damage that lost no message, as bytes after the footer and a
+/// summary that fails its CRC are. A file cut short ends at its last complete record; a chunk
+/// cut short is reported and lost.
 ///
 /// The `/run` message (in the first chunk) gives the scene. If that chunk is lost, the scene
 /// is taken from the `scene.toml` attachment (which has its own CRC) and the recording mode
@@ -259,6 +263,8 @@ impl Reader {
             .map_err(|e| RecordError::io(&self.path, e))?;
         self.offset = at;
         self.pending.clear();
+        // Damage found while opening lies before `at`, outside what is read from here.
+        self.held.clear();
         self.done = false;
         Ok(())
     }
@@ -305,6 +311,7 @@ impl Reader {
                         "the file ends inside a chunk ({remaining} of its {len} bytes present)"
                     ),
                     lost,
+                    messages_lost: true,
                 });
             }
             return Err(self.resync(
@@ -350,6 +357,7 @@ impl Reader {
             offset: start,
             why,
             lost: None,
+            messages_lost: false,
         };
         let mut tail = Vec::new();
         if let Err(e) = self.file.read_to_end(&mut tail) {
@@ -375,7 +383,7 @@ impl Reader {
         match summary_bytes(&self.path, summary, start) {
             Some(mut bytes) => {
                 bytes.push(OP_FOOTER);
-                bytes.extend_from_slice(&20u64.to_le_bytes());
+                bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
                 bytes.extend_from_slice(&body[..16]);
                 let actual = crc32fast::hash(&bytes);
                 if actual != crc {
@@ -431,11 +439,13 @@ impl Reader {
                 offset: start,
                 why: format!("the attachment {name:?} does not match its CRC"),
                 lost: None,
+                messages_lost: false,
             }),
             None => Err(Fault {
                 offset: start,
                 why: "an attachment record is malformed".into(),
                 lost: None,
+                messages_lost: false,
             }),
         }
     }
@@ -446,6 +456,7 @@ impl Reader {
             offset: start,
             why,
             lost: span.or(Some((self.last_time, f64::INFINITY))),
+            messages_lost: true,
         };
         let content = open_chunk(body, self.limit).map_err(fault)?;
         for (op, rec) in records(&content).map_err(fault)? {
@@ -474,6 +485,7 @@ impl Reader {
             offset,
             why,
             lost: self.lost_from_here(None),
+            messages_lost: true,
         }
     }
 
@@ -510,6 +522,7 @@ impl Reader {
                         offset: start,
                         why: format!("{why}; reading resumed at byte {at}"),
                         lost: self.lost_from_here(next_t0),
+                        messages_lost: true,
                     };
                 }
             }
@@ -520,6 +533,7 @@ impl Reader {
             offset: start,
             why: format!("{why}; no intact chunk after it"),
             lost: self.lost_from_here(None),
+            messages_lost: true,
         }
     }
 
@@ -551,6 +565,7 @@ impl Reader {
             messages: self.messages,
             why: f.why,
             lost: f.lost,
+            messages_lost: f.messages_lost,
         }
     }
 
@@ -595,6 +610,7 @@ impl Reader {
                     offset: self.offset,
                     why: format!("a message that passed its chunk's CRC does not decode: {e}"),
                     lost: None,
+                    messages_lost: true,
                 })
             }));
         }
@@ -736,6 +752,9 @@ pub fn chunk_index(path: &Path) -> Result<Vec<ChunkEntry>, String> {
     }
     let summary = u64_at(&end, 9).unwrap_or(0);
     let crc = u32_at(&end, 25).unwrap_or(0);
+    if summary == 0 {
+        return Err("no summary section".into());
+    }
     let footer = size - FOOTER;
     let mut bytes = summary_bytes(path, summary, footer).ok_or("no summary section")?;
     let records_end = bytes.len();

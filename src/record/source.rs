@@ -95,7 +95,8 @@ impl Rebuild {
         let guarded = kind_byte & KIND_GUARDED != 0;
         let (i, j) = (b.i[k] as usize, b.j[k]);
         let n_disks = self.state.len();
-        if i >= n_disks || (j != WALL && j as usize >= n_disks) {
+        let pair = kind_byte & !KIND_GUARDED == 0;
+        if i >= n_disks || (pair && j as usize >= n_disks) || (pair && j as usize == i) {
             return Err(format!(
                 "collision {} names disk {} or {} of {n_disks}",
                 b.first_index + k as u64,
@@ -305,7 +306,7 @@ pub struct Source {
 impl Source {
     /// Open a recording at its start.
     pub fn open(path: &Path) -> Result<Source, RecordError> {
-        Ok(Source::from_reader(Reader::open(path)?))
+        Source::from_reader(Reader::open(path)?)
     }
 
     /// Open a recording at the last keyframe before `t` (s), found in the MCAP chunk index:
@@ -317,31 +318,39 @@ impl Source {
         if let Some(at) = at {
             reader.seek_chunk(at)?;
         }
-        let mut src = Source::from_reader(reader);
+        let mut src = Source::from_reader(reader)?;
         // Collisions before the first snapshot of the chunk belong to an earlier keyframe.
         src.seeked = at.is_some();
         Ok(src)
     }
 
     /// Read from an open reader (whose `/run` has been read), decoding on a second thread.
-    pub fn from_reader(reader: Reader) -> Source {
+    pub fn from_reader(reader: Reader) -> Result<Source, RecordError> {
         Source::with_feed(reader, true)
     }
 
     /// [`Source::from_reader`] decoding on the caller's thread (for work already spread over
     /// every core).
-    pub fn from_reader_inline(reader: Reader) -> Source {
+    pub fn from_reader_inline(reader: Reader) -> Result<Source, RecordError> {
         Source::with_feed(reader, false)
     }
 
-    fn with_feed(mut reader: Reader, threaded: bool) -> Source {
+    fn with_feed(mut reader: Reader, threaded: bool) -> Result<Source, RecordError> {
         let info = reader.info.clone();
         let path = reader.path().to_path_buf();
         let (geometry, drive) = geometry_of(&info);
-        let law = info
-            .scene()
-            .map(|s| s.restitution)
-            .unwrap_or(Restitution::Elastic);
+        // Format 2 recomputes every restitution from the scene's law: without the scene there
+        // is no rebuild (format 1 stored the restitutions, so its scene is only a description).
+        let law = match info.scene() {
+            Ok(s) => s.restitution,
+            Err(_) if info.format_version < 2 => Restitution::Elastic,
+            Err(e) => {
+                return Err(RecordError::Inconsistent {
+                    path,
+                    why: format!("the recorded scene does not read back: {e}"),
+                })
+            }
+        };
         let (mut rx, mut thread, mut inline) = (None, None, None);
         if threaded {
             let (tx, r) = sync_channel::<Result<Item, RecordError>>(32);
@@ -359,7 +368,7 @@ impl Source {
         } else {
             inline = Some(Box::new(reader));
         }
-        Source {
+        Ok(Source {
             path,
             geometry,
             drive,
@@ -390,7 +399,7 @@ impl Source {
             whole_run: false,
             ended: false,
             summary: Replay::default(),
-        }
+        })
     }
 
     /// Also stop at each of these instants (sorted, s) with an [`Event::Probe`].
@@ -576,11 +585,15 @@ impl Source {
             let item = match item {
                 Ok(item) => item,
                 Err(e) => {
-                    // The rebuild cannot cross the damage: it starts again at the next snapshot.
                     self.summary.damage.get_or_insert_with(|| e.to_string());
-                    self.seen_damage = true;
-                    self.rebuild = None;
-                    self.batch = None;
+                    // The rebuild cannot cross lost messages: it starts again at the next
+                    // snapshot. Damage outside the messages (an attachment, the footer) costs
+                    // nothing.
+                    if e.loses_messages() {
+                        self.seen_damage = true;
+                        self.rebuild = None;
+                        self.batch = None;
+                    }
                     return Some(Err(e));
                 }
             };
@@ -685,7 +698,10 @@ impl Source {
                 // Checked or reset, the state is now this snapshot's, bit for bit.
                 self.origin = time;
             } else {
-                if self.whole_run && !self.seeked && sample != 0 {
+                if self.beyond(time) {
+                    return None;
+                }
+                if self.whole_run && !self.seeked && self.summary.snapshots == 0 && sample != 0 {
                     self.ended = true;
                     return None;
                 }
@@ -850,7 +866,7 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
     if let Some(at) = at {
         reader.seek_chunk(at)?;
     }
-    let mut src = Source::from_reader_inline(reader).whole_run();
+    let mut src = Source::from_reader_inline(reader)?.whole_run();
     src.seeked = at.is_some();
     src.segment = true;
     let mut tally = Tally::default();

@@ -42,7 +42,7 @@ pub fn stream(
     if !with_collisions {
         streamer.snapshot_frames_only();
     }
-    let mut src = Source::from_reader(reader).announce();
+    let mut src = Source::from_reader(reader)?.announce();
     let mut out = ReplayEnd::default();
     while let Some(ev) = src.next_event() {
         if stop.load(Ordering::Relaxed) {
