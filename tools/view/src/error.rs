@@ -27,12 +27,13 @@ pub enum ViewError {
     /// The engine failed during a live run.
     #[error("simulation: {0}")]
     Engine(#[source] EngineError),
-    /// A live run's MCAP recording failed.
+    /// A live run's MCAP recording failed (boxed: it is the largest error, and every
+    /// `Result` of the crate carries its size).
     #[error("recording {path}: {source}")]
     Recording {
         path: PathBuf,
         #[source]
-        source: RecordError,
+        source: Box<RecordError>,
     },
     /// The live stream failed during a run (reported by the live sink at the run's end).
     #[error(transparent)]

@@ -338,7 +338,7 @@ pub fn view_live(
             Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|source| {
                 ViewError::Recording {
                     path: p.into(),
-                    source,
+                    source: Box::new(source),
                 }
             })?,
         ),
@@ -367,7 +367,7 @@ pub fn view_live(
     if let (Some(Err(source)), Some(p)) = (recorded, mcap) {
         return Err(ViewError::Recording {
             path: p.into(),
-            source,
+            source: Box::new(source),
         });
     }
     Ok(Report {
