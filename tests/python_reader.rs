@@ -8,10 +8,8 @@
 use std::path::PathBuf;
 use std::process::Command;
 use vibrobox::engine::Engine;
-use vibrobox::model::event::{Collision, CollisionKind};
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::record::{self, RecordMode, Recorder};
-use vibrobox::sink::{Flow, Sink};
 
 fn python() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("VIBROBOX_PYTHON") {
@@ -25,16 +23,6 @@ fn python() -> Option<PathBuf> {
         panic!("CI must provide the Python venv (.venv or VIBROBOX_PYTHON)");
     }
     None
-}
-
-#[derive(Default)]
-struct Kinds([u64; 3], u64);
-impl Sink for Kinds {
-    fn collision(&mut self, c: &Collision) -> Flow {
-        self.0[c.kind as usize] += 1;
-        self.1 += c.guarded as u64;
-        Flow::Continue
-    }
 }
 
 #[test]
@@ -82,26 +70,14 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
 
         // Counts against the Rust replay.
-        let mut kinds = Kinds::default();
+        let mut kinds = vibrobox::record::source::Tally::default();
         let r = record::replay(&path, &mut kinds).unwrap();
         assert!(r.damage.is_none());
         let k = &report["kinds"];
-        assert_eq!(
-            k["disk_disk"].as_u64(),
-            Some(kinds.0[CollisionKind::Disk as usize]),
-            "{name}"
-        );
-        assert_eq!(
-            k["disk_lid"].as_u64(),
-            Some(kinds.0[CollisionKind::Lid as usize]),
-            "{name}"
-        );
-        assert_eq!(
-            k["disk_piston"].as_u64(),
-            Some(kinds.0[CollisionKind::Piston as usize]),
-            "{name}"
-        );
-        assert_eq!(k["guarded"].as_u64(), Some(kinds.1), "{name}");
+        assert_eq!(k["disk_disk"].as_u64(), Some(kinds.disk_disk), "{name}");
+        assert_eq!(k["disk_lid"].as_u64(), Some(kinds.disk_lid), "{name}");
+        assert_eq!(k["disk_piston"].as_u64(), Some(kinds.disk_piston), "{name}");
+        assert_eq!(k["guarded"].as_u64(), Some(kinds.guarded), "{name}");
         assert_eq!(report["snapshots"].as_u64(), Some(r.snapshots));
 
         // State at `at`: bit for bit the Rust reader's, and the engine's to 1e-12.

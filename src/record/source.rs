@@ -531,24 +531,7 @@ impl Source {
                     }
                     let ts = self.next_k as f64 * self.dt;
                     if ts <= te {
-                        if self.beyond(ts) {
-                            return None;
-                        }
-                        if self.due() {
-                            return Some(Ok(Event::Before { time: ts }));
-                        }
-                        let rb = self
-                            .rebuild
-                            .as_mut()
-                            .expect("a batch is applied to a rebuild");
-                        rb.synchronise(ts);
-                        self.next_k += 1;
-                        return Some(Ok(Event::Sample {
-                            index: self.next_k - 1,
-                            time: ts,
-                            snapshot: false,
-                            last: false,
-                        }));
+                        return self.sample_step(ts);
                     }
                     if self.beyond(te) {
                         return None;
@@ -661,23 +644,11 @@ impl Source {
                 let last_k = (time / self.dt * (1.0 + 1e-12)).floor() as u64;
                 let below = if last { last_k + 1 } else { sample };
                 if self.next_k < below {
-                    let ts = self.next_k as f64 * self.dt;
-                    if self.beyond(ts) {
-                        return None;
-                    }
-                    if self.due() {
+                    let ev = self.sample_step(self.next_k as f64 * self.dt);
+                    if ev.is_some() {
                         self.pending = Some(p);
-                        return Some(Ok(Event::Before { time: ts }));
                     }
-                    self.rebuild.as_mut().expect("continuing").synchronise(ts);
-                    self.next_k += 1;
-                    self.pending = Some(p);
-                    return Some(Ok(Event::Sample {
-                        index: self.next_k - 1,
-                        time: ts,
-                        snapshot: false,
-                        last: false,
-                    }));
+                    return ev;
                 }
                 if self.beyond(time) {
                     return None;
@@ -739,6 +710,29 @@ impl Source {
             time,
             snapshot: true,
             last,
+        }))
+    }
+
+    /// The next sample instant `ts = next_k·Δt`, due before the next collision or snapshot:
+    /// the stream ends there if it is past the horizon; else it is announced (with
+    /// [`Source::announce`]), then every disk is brought to it and its sample emitted.
+    fn sample_step(&mut self, ts: f64) -> Option<Result<Event<'static>, RecordError>> {
+        if self.beyond(ts) {
+            return None;
+        }
+        if self.due() {
+            return Some(Ok(Event::Before { time: ts }));
+        }
+        self.rebuild
+            .as_mut()
+            .expect("samples are synchronised on a rebuild")
+            .synchronise(ts);
+        self.next_k += 1;
+        Some(Ok(Event::Sample {
+            index: self.next_k - 1,
+            time: ts,
+            snapshot: false,
+            last: false,
         }))
     }
 
