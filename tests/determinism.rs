@@ -9,7 +9,10 @@ use vibrobox::model::scene::DEFAULT_SCENE_TOML;
 use vibrobox::sink::Digest;
 use vibrobox::{Engine, RunEnd, Scene};
 
-/// The paper's default scene (500 disks, r(v), TC guard), shortened to `cycles` cycles.
+/// The paper's default scene (500 disks, r(v)), shortened to `cycles` cycles, with the TC
+/// guard at t_c = 1e-5 s that was the default when the golden digests were pinned (the
+/// default is now no guard for r(v)); pinned here so the digests keep checking the same
+/// events, guarded collisions included.
 fn default_scene(seed: u64, cycles: f64) -> Scene {
     Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
@@ -17,6 +20,8 @@ fn default_scene(seed: u64, cycles: f64) -> Scene {
             format!("seed={seed}"),
             format!("run.cycles={cycles}"),
             "run.skip_cycles=0".into(),
+            "collapse_guard.enabled=true".into(),
+            "collapse_guard.contact_time=1e-5".into(),
         ],
     )
     .unwrap()
@@ -126,6 +131,8 @@ fn golden_digests() {
             "run.cycles=3".into(),
             "run.skip_cycles=0".into(),
             "gravity.g=9.81".into(),
+            "collapse_guard.enabled=true".into(),
+            "collapse_guard.contact_time=1e-5".into(),
         ],
     )
     .unwrap();

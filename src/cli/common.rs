@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use vibrobox::engine::EngineStats;
 use vibrobox::model::restitution::Restitution;
-use vibrobox::model::scene::{Guard, Scene, Walls};
+use vibrobox::model::scene::{Scene, Walls};
 use vibrobox::observe::Measurements;
 use vibrobox::{Collision, Flow, Sample, Sink};
 
@@ -18,10 +18,6 @@ pub(crate) fn describe(scene: &Scene) -> String {
         Restitution::Elastic => "elastic".to_string(),
         Restitution::Constant(r) => format!("constant r = {r}"),
         Restitution::Velocity { r0, v0 } => format!("r(v), r0 = {r0}, v0 = {v0} m/s"),
-    };
-    let guard = match scene.guard {
-        Guard::Off => "off".to_string(),
-        Guard::Tc { contact_time } => format!("TC, t_c = {contact_time:e} s"),
     };
     let walls = match scene.walls {
         Walls::Vibrated { lid, drive } => format!(
@@ -38,13 +34,14 @@ pub(crate) fn describe(scene: &Scene) -> String {
         }
     };
     format!(
-        "{walls}\nN = {} disks (n = {:.3} layers), d = {} m, m = {} kg; restitution {law}; collapse guard {guard}; g = {} m/s²; seed {}",
+        "{walls}\nN = {} disks (n = {:.3} layers), d = {} m, m = {} kg; restitution {law}; g = {} m/s²; seed {}\ncollapse guard: {}",
         scene.count,
         scene.layers(),
         scene.diameter,
         scene.mass,
         scene.gravity,
-        scene.seed
+        scene.seed,
+        scene.guard_note()
     )
 }
 

@@ -4,6 +4,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod accuracy;
 mod analyze;
 mod bench;
 mod common;
@@ -52,6 +53,11 @@ enum Command {
     /// Run the sweeps behind every figure of McNamara & Falcon and write REPRODUCTION.md: each
     /// claim of the paper measured from the recordings, with its error and a verdict.
     Reproduce(reproduce::ReproduceArgs),
+    /// Chart speed against accuracy (collapse guards, run length, soft-sphere DEM in LAMMPS),
+    /// find where each method fails, and write ACCURACY.md: the evidence for the defaults.
+    Accuracy(accuracy::AccuracyArgs),
+    /// Write a scene for another engine: `export lammps` (soft-sphere DEM input).
+    Export(accuracy::ExportArgs),
     /// Stream a recording (or, with `live`, a run as it goes) to the Rerun viewer: hands over
     /// to `vibrobox-view` (tools/view), e.g. `vibrobox view REC.mcap --save out.rrd`.
     #[command(disable_help_flag = true)]
@@ -75,6 +81,8 @@ impl Cli {
             Command::Fit(a) => fit::fit_cmd(a),
             Command::Sweep(a) => sweep::sweep_cmd(a),
             Command::Reproduce(a) => reproduce::reproduce_cmd(a),
+            Command::Accuracy(a) => accuracy::accuracy_cmd(a),
+            Command::Export(a) => accuracy::export_cmd(a),
             Command::View { args } => view::hand_over(args),
         }
     }

@@ -83,8 +83,8 @@ pub enum EngineError {
         time: Real,
         events: u64,
         progress: Real,
-        /// The collapse guard's contact time, if it was on.
-        guard: Option<Real>,
+        /// The collapse guard the run had.
+        guard: Guard,
     },
     #[error("internal error: cell {cell} overflowed at t = {time:e} s (disks overlap)")]
     CellOverflow { cell: u32, time: Real },
@@ -92,13 +92,17 @@ pub enum EngineError {
     NonFinite { particle: u32, time: Real },
 }
 
-/// What to change after a stall: enable the guard, or (when it was on) lengthen it.
-fn stall_advice(guard: Option<Real>) -> String {
+/// What to change after a stall: enable the guard, or (when it was on) strengthen it.
+fn stall_advice(guard: Guard) -> String {
     match guard {
-        None => "Enable the collapse guard (collapse_guard.enabled = true) or raise the restitution coefficient".into(),
-        Some(tc) => format!(
-            "The collapse guard (contact_time = {} s) did not prevent it: raise collapse_guard.contact_time or the restitution coefficient",
-            crate::model::scene::num(tc)
+        Guard::Off => "Enable the collapse guard (collapse_guard.enabled = \"auto\" or true) or raise the restitution coefficient".into(),
+        Guard::Tc { contact_time } => format!(
+            "The collapse guard (TC rule, contact_time = {} s) did not prevent it: use rule = \"speed\" (docs/accuracy.md), raise collapse_guard.contact_time or the restitution coefficient",
+            crate::model::scene::num(contact_time)
+        ),
+        Guard::Speed { threshold } => format!(
+            "The collapse guard (speed rule, threshold = {} m/s) did not prevent it: raise collapse_guard.speed_fraction or the restitution coefficient",
+            crate::model::scene::num(threshold)
         ),
     }
 }
@@ -366,6 +370,8 @@ pub struct Engine {
     gravity: Real,
     law: Restitution,
     contact_time: Option<Real>,
+    /// The speed guard's threshold (m/s): impacts slower than this are elastic (0: off).
+    elastic_below: Real,
     lid: Option<Real>,
     drive: Option<Drive>,
     // Stall (collapse) detection.
@@ -431,9 +437,10 @@ impl Engine {
             state.advance(i, 0.0);
         }
         let time_unit = scene.time_unit();
-        let guard = match scene.guard {
-            Guard::Off => None,
-            Guard::Tc { contact_time } => Some(contact_time),
+        let (guard, elastic_below) = match scene.guard {
+            Guard::Off => (None, 0.0),
+            Guard::Tc { contact_time } => (Some(contact_time), 0.0),
+            Guard::Speed { threshold } => (None, threshold),
         };
         // One more record after the disks: the gathered scans' padding partner.
         let origin = huge::collected(
@@ -485,6 +492,7 @@ impl Engine {
             gravity: scene.gravity,
             law: scene.restitution,
             contact_time: guard,
+            elastic_below,
             lid,
             drive,
             stall_anchor: 0.0,
@@ -740,10 +748,13 @@ impl Engine {
             })
     }
 
-    /// Restitution for an impact of speed `v`, with the TC collapse guard (disks by external
-    /// id).
+    /// Restitution for an impact of speed `v`, with the collapse guard: the speed rule
+    /// (elastic below a threshold), or the TC rule (disks by external id).
     #[inline]
     fn restitution(&self, v: Real, t: Real, i: usize, j: Option<usize>) -> (Real, bool) {
+        if v < self.elastic_below {
+            return (1.0, !self.law.is_elastic());
+        }
         if let Some(tc) = self.contact_time {
             let recent = t - self.last_collision[i] < tc
                 || j.is_some_and(|j| t - self.last_collision[j] < tc);

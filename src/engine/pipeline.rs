@@ -99,7 +99,7 @@ impl Engine {
                     time: t_ev,
                     events: self.stall_events,
                     progress: self.stall_progress,
-                    guard: self.contact_time,
+                    guard: self.scene.guard,
                 });
             }
             self.queue.popped();

@@ -39,6 +39,14 @@ impl Restitution {
         matches!(self, Restitution::Elastic)
             || matches!(self, Restitution::Constant(r) if *r == 1.0)
     }
+
+    /// Whether the law allows inelastic collapse, infinitely many collisions in finite time:
+    /// only when r stays below 1 as the impact speed vanishes, that is a constant r < 1.
+    /// The paper's r(v) tends to 1 as v → 0, which prevents collapse (McNamara & Falcon,
+    /// Sec. II, citing Goldman et al. 1998), and elastic disks lose no energy.
+    pub fn can_collapse(&self) -> bool {
+        matches!(self, Restitution::Constant(r) if *r < 1.0)
+    }
 }
 
 #[cfg(test)]

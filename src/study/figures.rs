@@ -95,6 +95,7 @@ pub fn kinetic_vs_phase(what: PhaseEnergy, subject: &str, curves: Vec<PhaseCurve
         ylabel: ylabel.into(),
         series,
         xrange: Some((0.0, 1.0)),
+        ..Default::default()
     }
     .svg()
 }
@@ -153,6 +154,7 @@ pub fn height_profiles(
         ylabel: ylabel.into(),
         series,
         xrange,
+        ..Default::default()
     }
     .svg()
 }
@@ -191,6 +193,7 @@ pub fn hydro_thermal(
         ylabel: "energy per strip (J)".into(),
         series,
         xrange,
+        ..Default::default()
     }
     .svg()
 }

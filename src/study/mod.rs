@@ -4,12 +4,14 @@
 //! - [`sweep`]: grids of runs over scene keys, resumable and splittable;
 //! - [`slurm`]: sweeps and the reproduction as Slurm job arrays, packed into balanced tasks;
 //! - [`reproduce`]: the paper's protocol, its claims checked from recordings, figures, report;
+//! - [`accuracy`]: speed against accuracy, where methods fail, the guard's defaults;
 //! - [`bench`](mod@bench): standard benchmark workloads (timings live here, never in tests);
 //! - [`figures`]: the figures `analyze --plots` and `reproduce` share, defined once;
 //! - [`plot`]: SVG/PNG figures with the bundled font;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
 
+pub mod accuracy;
 pub mod args;
 pub mod bench;
 pub mod figures;

@@ -38,6 +38,9 @@ pub struct Plot {
     pub ylabel: String,
     pub series: Vec<Series>,
     pub xrange: Option<(f64, f64)>,
+    /// Logarithmic axes (decade ticks; non-positive values are not drawn).
+    pub xlog: bool,
+    pub ylog: bool,
 }
 
 /// "Nice" tick positions covering [lo, hi].
@@ -86,9 +89,55 @@ fn header(out: &mut String, w: f64, h: f64) {
     );
 }
 
+/// Ticks of an axis: decades (in log10 units) on a log axis, "nice" steps otherwise.
+fn axis_ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
+    if log {
+        let t: Vec<f64> = ((lo.ceil() as i64)..=(hi.floor() as i64)).map(|k| k as f64).collect();
+        if t.len() >= 2 {
+            return t;
+        }
+    }
+    ticks(lo, hi, 6)
+}
+
+/// A tick's label: 10^t on a log axis.
+fn axis_label(t: f64, step: f64, log: bool) -> String {
+    if log {
+        let v = 10f64.powf(t);
+        if (t - t.round()).abs() < 1e-9 {
+            return label(v, v);
+        }
+        return format!("{v:.2e}");
+    }
+    label(t, step)
+}
+
 impl Plot {
     /// The figure as SVG.
     pub fn svg(&self) -> String {
+        if self.xlog || self.ylog {
+            // Draw the log10 of the data on linear axes, labelled in the data's units.
+            let tf = |v: f64, log: bool| {
+                if !log {
+                    v
+                } else if v > 0.0 {
+                    v.log10()
+                } else {
+                    f64::NAN
+                }
+            };
+            let mut p = self.clone();
+            for s in &mut p.series {
+                s.x = s.x.iter().map(|&x| tf(x, self.xlog)).collect();
+                s.y = s.y.iter().map(|&y| tf(y, self.ylog)).collect();
+            }
+            p.xrange = self.xrange.map(|(a, b)| (tf(a, self.xlog), tf(b, self.xlog)));
+            return p.svg_axes(self.xlog, self.ylog);
+        }
+        self.svg_axes(false, false)
+    }
+
+    fn svg_axes(&self, xlog: bool, ylog: bool) -> String {
         let pts = self
             .series
             .iter()
@@ -113,14 +162,17 @@ impl Plot {
         if !x0.is_finite() {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
         }
-        if y0 > 0.0 && y0 < 0.5 * y1 {
+        if !ylog && y0 > 0.0 && y0 < 0.5 * y1 {
             y0 = 0.0;
+        }
+        if xlog && x1 <= x0 {
+            (x0, x1) = (x0 - 0.5, x0 + 0.5);
         }
         if y1 <= y0 {
             y1 = y0 + 1.0;
         }
         let pad = 0.05 * (y1 - y0);
-        let (y0, y1) = (if y0 == 0.0 { 0.0 } else { y0 - pad }, y1 + pad);
+        let (y0, y1) = (if y0 == 0.0 && !ylog { 0.0 } else { y0 - pad }, y1 + pad);
         let pw = W - LEFT - RIGHT;
         let ph = H - TOP - BOTTOM;
         let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
@@ -134,7 +186,7 @@ impl Plot {
             esc(&self.title)
         );
         // Grid and ticks.
-        let xt = ticks(x0, x1, 6);
+        let xt = axis_ticks(x0, x1, xlog);
         let xs = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
         for &t in &xt {
             let x = sx(t);
@@ -147,10 +199,10 @@ impl Plot {
                 o,
                 r#"<text x="{x}" y="{}" font-size="15" text-anchor="middle">{}</text>"#,
                 TOP + ph + 22.0,
-                label(t, xs)
+                axis_label(t, xs, xlog)
             );
         }
-        let yt = ticks(y0, y1, 6);
+        let yt = axis_ticks(y0, y1, ylog);
         let ys = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
         for &t in &yt {
             let y = sy(t);
@@ -164,7 +216,7 @@ impl Plot {
                 r#"<text x="{}" y="{}" font-size="15" text-anchor="end">{}</text>"#,
                 LEFT - 8.0,
                 y + 5.0,
-                label(t, ys)
+                axis_label(t, ys, ylog)
             );
         }
         let _ = write!(

@@ -49,10 +49,19 @@ r0 = 0.95
 v0 = 0.3                # m/s
 
 [collapse_guard]
-# TC model (Luding & McNamara 1998): a collision is elastic when one of its particles
-# collided (with anything) less than `contact_time` seconds before.
-enabled = true
-contact_time = 1e-5     # t_c (s)
+# Inelastic collapse (infinitely many collisions in finite time) needs a restitution that stays
+# below 1 as the impact speed vanishes. "auto": the guard is on only then, for a constant r < 1;
+# r(v) tends to 1 as v → 0, which prevents collapse (as the paper says), so r(v) and elastic
+# runs alter no collision. true / false force it on or off. docs/accuracy.md measures the rules.
+enabled = "auto"
+# "speed": an impact slower than the threshold is elastic, the regularisation r(v) has built
+# in; threshold = speed_fraction × V (init_speed in periodic boxes), or give `threshold` (m/s).
+# "tc" (Luding & McNamara 1998): elastic when a disk collided less than t_c before;
+# t_c = `contact_fraction` (default 1e-6) × the drive period (d / init_speed in periodic
+# boxes), or give `contact_time` (s). Both scale with the scene, so constant-r runs keep
+# their exact scaling with V.
+rule = "speed"
+speed_fraction = 1e-4
 
 [gravity]
 g = 0.0                 # m/s², along −y (vibrated boxes only)
@@ -64,6 +73,9 @@ samples_per_cycle = 20  # state samples per cycle (temperature, kinetic energy)
 # Periodic boxes run for `time` (s), skip `skip_time` and sample every `sample_interval` (s).
 "#;
 
+/// The TC rule's t_c in units of the scene's time unit when neither `contact_time` nor
+/// `contact_fraction` is given (the speed rule is the default; its value is in the text).
+pub(super) const TC_CONTACT_FRACTION: Real = 1e-6;
 /// Periodic boxes run for this many time units d / init_speed unless `run.time` is given.
 pub(super) const PERIODIC_TIME_UNITS: Real = 1000.0;
 /// Periodic boxes take this many samples over the run unless `run.sample_interval` is given.

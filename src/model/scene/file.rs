@@ -91,9 +91,82 @@ pub struct RestitutionFile {
 #[serde(deny_unknown_fields)]
 pub struct GuardFile {
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub enabled: Option<bool>,
+    pub enabled: Option<Switch>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rule: Option<Choice<GuardRule>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed_fraction: Option<Real>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_time: Option<Real>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_fraction: Option<Real>,
+}
+
+/// `collapse_guard.rule`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GuardRule {
+    /// Elastic when the impact speed is below a threshold.
+    Speed,
+    /// Elastic when a participant collided less than t_c before (Luding & McNamara 1998).
+    Tc,
+}
+
+/// `collapse_guard.enabled`: `true`, `false` or `"auto"` (on only where the restitution law
+/// can collapse). Anything else is kept, and reported when the section is validated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Switch {
+    On,
+    Off,
+    Auto,
+    Unknown(String),
+}
+
+impl From<bool> for Switch {
+    fn from(on: bool) -> Self {
+        if on {
+            Switch::On
+        } else {
+            Switch::Off
+        }
+    }
+}
+
+impl Serialize for Switch {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Switch::On => s.serialize_bool(true),
+            Switch::Off => s.serialize_bool(false),
+            Switch::Auto => s.serialize_str("auto"),
+            Switch::Unknown(name) => s.serialize_str(name),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Switch {
+    /// A boolean, or a string (`"auto"`, or an unknown name kept for the error).
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Switch;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("true, false or \"auto\"")
+            }
+            fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<Switch, E> {
+                Ok(b.into())
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<Switch, E> {
+                Ok(if s == "auto" {
+                    Switch::Auto
+                } else {
+                    Switch::Unknown(s.to_string())
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]

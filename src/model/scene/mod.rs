@@ -22,7 +22,7 @@ mod validate;
 pub use default::DEFAULT_SCENE_TOML;
 pub use file::{
     BoxFile, BoxKind, Choice, DriveFile, GravityFile, GuardFile, Law, ParticlesFile,
-    RestitutionFile, RunFile, SceneFile,
+    RestitutionFile, RunFile, SceneFile, Switch, GuardRule,
 };
 pub use sets::apply_set;
 
@@ -100,13 +100,18 @@ pub enum Walls {
     Periodic { height: Real },
 }
 
-/// The collapse guard.
+/// The collapse guard, as the scene resolved it (`collapse_guard.enabled = "auto"` is on
+/// only for a law that can collapse, [`Restitution::can_collapse`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Guard {
     Off,
     /// TC model: elastic when a participant collided less than `contact_time` ago.
     Tc {
         contact_time: Real,
+    },
+    /// Speed rule: elastic when the impact speed is below `threshold` (m/s).
+    Speed {
+        threshold: Real,
     },
 }
 
@@ -221,6 +226,50 @@ impl Scene {
         }
     }
 
+    /// Which collapse guard this scene runs with, and why, in one line (what `simulate`
+    /// prints). Read from the resolved scene alone, so a recorded scene says the same.
+    pub fn guard_note(&self) -> String {
+        let (time, speed) = match self.drive() {
+            Some(_) => ("drive periods", "V"),
+            None => ("d/init_speed", "init_speed"),
+        };
+        let collapses = self.restitution.can_collapse();
+        let why = if collapses {
+            ": a constant r < 1 collapses without one"
+        } else {
+            ", as the scene asks (this law cannot collapse and needs none)"
+        };
+        match self.guard {
+            Guard::Off if collapses => "off, as the scene asks: a constant r < 1 can collapse, \
+                                        and a collapse stops the run with an error"
+                .into(),
+            Guard::Off if self.restitution.is_elastic() => {
+                "off: elastic disks cannot collapse".into()
+            }
+            Guard::Off => "off: r(v) tends to 1 as v → 0, which prevents inelastic collapse, \
+                           so no collision is altered"
+                .into(),
+            Guard::Tc { contact_time } => format!(
+                "TC rule, t_c = {} s ({} {time}){why}",
+                num(contact_time),
+                num(contact_time / self.time_unit()),
+            ),
+            Guard::Speed { threshold } => format!(
+                "speed rule, impacts below {} m/s ({} {speed}) are elastic{why}",
+                num(threshold),
+                num(threshold / self.speed_unit()),
+            ),
+        }
+    }
+
+    /// The natural speed unit: the piston's top speed V, or init_speed for periodic boxes.
+    pub fn speed_unit(&self) -> Real {
+        match self.drive() {
+            Some(d) => d.top_speed(),
+            None => self.init_speed,
+        }
+    }
+
     /// The resolved scene as a complete [`SceneFile`] (every key explicit), which reads back
     /// to the same scene.
     pub fn to_file(&self) -> SceneFile {
@@ -229,9 +278,10 @@ impl Scene {
             Restitution::Constant(r) => (Law::Constant, None, None, Some(r)),
             Restitution::Velocity { r0, v0 } => (Law::Velocity, Some(r0), Some(v0), None),
         };
-        let (enabled, tc) = match self.guard {
-            Guard::Off => (false, None),
-            Guard::Tc { contact_time } => (true, Some(contact_time)),
+        let (enabled, rule, tc, threshold) = match self.guard {
+            Guard::Off => (false, None, None, None),
+            Guard::Tc { contact_time } => (true, Some(GuardRule::Tc), Some(contact_time), None),
+            Guard::Speed { threshold } => (true, Some(GuardRule::Speed), None, Some(threshold)),
         };
         let (box_, drive, run) = match self.walls {
             Walls::Vibrated { lid, drive } => (
@@ -288,8 +338,12 @@ impl Scene {
                 r,
             },
             collapse_guard: GuardFile {
-                enabled: Some(enabled),
+                enabled: Some(enabled.into()),
+                rule: rule.map(Into::into),
                 contact_time: tc,
+                contact_fraction: None,
+                threshold,
+                speed_fraction: None,
             },
             gravity: GravityFile {
                 g: Some(self.gravity),

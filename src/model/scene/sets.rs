@@ -5,13 +5,15 @@ use super::{invalid, keys, SceneError};
 
 /// Pairs of alternative keys: setting one removes the other, so `--set particles.count=400`
 /// works on a scene that gives `layers`.
-const ALTERNATIVES: [(&str, &str); 6] = [
+const ALTERNATIVES: [(&str, &str); 8] = [
     ("layers", "count"),
     ("velocity", "frequency"),
     ("gap", "lid_height"),
     ("cycles", "time"),
     ("skip_cycles", "skip_time"),
     ("samples_per_cycle", "sample_interval"),
+    ("contact_time", "contact_fraction"),
+    ("threshold", "speed_fraction"),
 ];
 
 /// Apply one `key=value` override to a TOML table; the value is parsed as TOML (number, bool,
@@ -65,6 +67,22 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
             for k in parameters.filter(|k| **k != "law" && !law.parameters().contains(k)) {
                 cur.remove(*k);
             }
+        }
+    }
+    // The guard's rule and its keys go together: choosing a rule drops the other rule's
+    // keys, and giving a rule's key drops the other rule (which is then inferred).
+    if let Some(section) = key.strip_prefix("collapse_guard.") {
+        const SPEED: [&str; 2] = ["threshold", "speed_fraction"];
+        const TC: [&str; 2] = ["contact_time", "contact_fraction"];
+        let drop: &[&str] = match (section, value.as_str()) {
+            ("rule", Some("speed")) => &TC,
+            ("rule", Some("tc")) => &SPEED,
+            (k, _) if SPEED.contains(&k) => &["rule", "contact_time", "contact_fraction"],
+            (k, _) if TC.contains(&k) => &["rule", "threshold", "speed_fraction"],
+            _ => &[],
+        };
+        for k in drop {
+            cur.remove(*k);
         }
     }
     cur.insert(last.to_string(), value);

@@ -3,11 +3,11 @@
 //! that the first fault in a scene is the one reported.
 
 use super::default::{
-    defaults, given_or, PERIODIC_SAMPLES, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
+    defaults, given_or, PERIODIC_SAMPLES, TC_CONTACT_FRACTION, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
 };
 use super::file::{
     BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, Law, ParticlesFile, RestitutionFile,
-    RunFile, SceneFile,
+    RunFile, SceneFile, Switch, GuardRule,
 };
 use super::{invalid, num, Guard, Placement, Scene, SceneError, Walls, MAX_AREA_FRACTION};
 use crate::math::Real;
@@ -110,11 +110,15 @@ impl SceneFile {
             ));
         }
         let restitution = self.restitution.validate()?;
-        let guard = self.collapse_guard.validate()?;
         let drive = match walls {
             Walls::Vibrated { drive, .. } => Some(drive),
             Walls::Periodic { .. } => None,
         };
+        let time_unit = drive.map_or(diameter / particles.init_speed, |d| d.period());
+        let speed_unit = drive.map_or(particles.init_speed, |d| d.top_speed());
+        let guard = self
+            .collapse_guard
+            .validate(&restitution, time_unit, speed_unit)?;
         let run = self.run.validate(drive, diameter / particles.init_speed)?;
         let scene = Scene {
             seed: given_or(&self.seed, &defaults().seed, "seed"),
@@ -523,18 +527,103 @@ impl RestitutionFile {
 }
 
 impl GuardFile {
-    fn validate(&self) -> Result<Guard, SceneError> {
+    /// The guard for `law`. `time_unit` (the drive period, or d / init_speed) scales
+    /// `contact_fraction` into t_c, and `speed_unit` (V, or init_speed) scales
+    /// `speed_fraction` into the threshold, so that both follow the scene's own scales.
+    fn validate(
+        &self,
+        law: &Restitution,
+        time_unit: Real,
+        speed_unit: Real,
+    ) -> Result<Guard, SceneError> {
         let d = &defaults().collapse_guard;
-        if !given_or(&self.enabled, &d.enabled, "collapse_guard.enabled") {
+        let on = match given_or(&self.enabled, &d.enabled, "collapse_guard.enabled") {
+            Switch::On => true,
+            Switch::Off => false,
+            Switch::Auto => law.can_collapse(),
+            Switch::Unknown(name) => {
+                return Err(invalid(
+                    "collapse_guard.enabled",
+                    r#"true, false or "auto""#,
+                    format!("{name:?}"),
+                ))
+            }
+        };
+        one_of(
+            ("collapse_guard.contact_time", self.contact_time),
+            ("collapse_guard.contact_fraction", self.contact_fraction),
+            "t_c = contact_fraction × the scene's time unit",
+        )?;
+        one_of(
+            ("collapse_guard.threshold", self.threshold),
+            ("collapse_guard.speed_fraction", self.speed_fraction),
+            "threshold = speed_fraction × the scene's speed unit",
+        )?;
+        let tc_keys = self.contact_time.is_some() || self.contact_fraction.is_some();
+        let speed_keys = self.threshold.is_some() || self.speed_fraction.is_some();
+        // The rule: as given, else the one whose keys are given, else the default.
+        let rule = match &self.rule {
+            Some(r) => r.get("collapse_guard.rule")?,
+            None if tc_keys && !speed_keys => GuardRule::Tc,
+            None if speed_keys && !tc_keys => GuardRule::Speed,
+            None => given_or(&None, &d.rule, "collapse_guard.rule").get("collapse_guard.rule")?,
+        };
+        let (wrong, key) = match rule {
+            GuardRule::Tc => (speed_keys, "collapse_guard.threshold or speed_fraction"),
+            GuardRule::Speed => (tc_keys, "collapse_guard.contact_time or contact_fraction"),
+        };
+        if wrong {
+            return Err(invalid(
+                key,
+                &format!("no value with rule = {:?}", format!("{rule:?}").to_lowercase()),
+                "a value",
+            ));
+        }
+        if !on {
             return Ok(Guard::Off);
         }
-        let t = given_or(
-            &self.contact_time,
-            &d.contact_time,
-            "collapse_guard.contact_time",
-        );
-        Ok(Guard::Tc {
-            contact_time: positive("collapse_guard.contact_time", t)?,
+        let scaled = |given: Option<Real>,
+                      given_key: &str,
+                      fraction: Option<Real>,
+                      default: &Option<Real>,
+                      key: &str,
+                      unit: Real|
+         -> Result<Real, SceneError> {
+            if let Some(v) = given {
+                return positive(given_key, v);
+            }
+            let k = positive(key, given_or(&fraction, default, key))?;
+            let v = k * unit;
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(invalid(
+                    key,
+                    "a fraction that, times the scene's unit, is positive and finite",
+                    num(k),
+                ));
+            }
+            Ok(v)
+        };
+        Ok(match rule {
+            GuardRule::Tc => Guard::Tc {
+                contact_time: scaled(
+                    self.contact_time,
+                    "collapse_guard.contact_time",
+                    self.contact_fraction,
+                    &d.contact_fraction.or(Some(TC_CONTACT_FRACTION)),
+                    "collapse_guard.contact_fraction",
+                    time_unit,
+                )?,
+            },
+            GuardRule::Speed => Guard::Speed {
+                threshold: scaled(
+                    self.threshold,
+                    "collapse_guard.threshold",
+                    self.speed_fraction,
+                    &d.speed_fraction,
+                    "collapse_guard.speed_fraction",
+                    speed_unit,
+                )?,
+            },
         })
     }
 }

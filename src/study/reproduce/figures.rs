@@ -41,6 +41,7 @@ fn plot(title: String, xl: &str, yl: &str, series: Vec<Series>) -> String {
         ylabel: yl.into(),
         series,
         xrange: None,
+        ..Default::default()
     }
     .svg()
 }

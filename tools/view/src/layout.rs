@@ -10,7 +10,7 @@ use rerun::{
 };
 use vibrobox::model::event::CollisionKind;
 use vibrobox::model::restitution::Restitution;
-use vibrobox::model::scene::{Guard, Scene, Walls};
+use vibrobox::model::scene::{Scene, Walls};
 
 /// The simulated-time timeline (a duration timeline, seconds).
 pub const SIM_TIME: &str = "sim_time";
@@ -552,11 +552,7 @@ pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str)
         Restitution::Velocity { r0, v0 } => format!("r(v), r0 = {r0}, v0 = {v0} m/s"),
     };
     s.push_str(&format!("| restitution | {law} |\n"));
-    let guard = match scene.guard {
-        Guard::Off => "off".to_string(),
-        Guard::Tc { contact_time } => format!("TC, t_c = {contact_time:e} s"),
-    };
-    s.push_str(&format!("| collapse guard | {guard} |\n"));
+    s.push_str(&format!("| collapse guard | {} |\n", scene.guard_note()));
     s.push_str(&format!("| gravity | g = {} m/s² |\n", scene.gravity));
     s.push_str(&format!(
         "| run | {} s, samples every {} s; seed {} |\n\n",
