@@ -88,6 +88,26 @@ fn non_positive_sizes() {
         &with(VIBRATED, "collapse_guard", "contact_time = 0.0"),
         "collapse_guard.contact_time",
     );
+    rejects(
+        &with(VIBRATED, "collapse_guard", "speed_fraction = -1e-4"),
+        "collapse_guard.speed_fraction",
+    );
+    rejects(
+        &with(VIBRATED, "collapse_guard", "enabled = \"sometimes\""),
+        "collapse_guard.enabled",
+    );
+    rejects(
+        &with(VIBRATED, "collapse_guard", "rule = \"luding\""),
+        "collapse_guard.rule",
+    );
+    rejects(
+        &with(VIBRATED, "collapse_guard", "rule = \"speed\"\ncontact_time = 1e-6"),
+        "collapse_guard.contact_time",
+    );
+    rejects(
+        &with(VIBRATED, "collapse_guard", "threshold = 1e-4\nspeed_fraction = 1e-4"),
+        "collapse_guard.threshold",
+    );
     rejects(&with(VIBRATED, "run", "cycles = 0"), "run.cycles");
     rejects(
         &with(VIBRATED, "run", "samples_per_cycle = 0"),

@@ -97,6 +97,11 @@ fn periodic_collapse_stalls_without_guard_and_runs_with_it() {
     eprintln!("guard on (t_c = 1e-6 s): {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
     assert_eq!(r, Ok(RunEnd::Completed));
     assert!(g.guarded > 0, "the guard did act");
+    // The default ("auto": on for a constant r < 1), the speed rule, prevents it too.
+    let (r, g, now, wall) = run_bounded(scene("", "periodic", t_end), Duration::from_secs(60));
+    eprintln!("default guard (speed rule): {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
+    assert_eq!(r, Ok(RunEnd::Completed));
+    assert!(g.guarded > 0, "the guard did act");
 }
 
 /// The vibrated box collapses even faster, against the piston: a disk landing softly on the
@@ -125,4 +130,10 @@ fn vibrated_collapse_stalls_without_guard_and_runs_with_it() {
     );
     eprintln!("vibrated, guard on: {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
     assert_eq!(r, Ok(RunEnd::Completed));
+    // The default speed rule: the bouncing disk's speed stops falling at the threshold, so
+    // its bounces stay 2·w/a ≥ 2r·λV/a apart instead of summing to a finite time.
+    let (r, g, now, wall) = run_bounded(scene("", "vibrated", t_end), Duration::from_secs(60));
+    eprintln!("vibrated, default guard: {r:?} after {} collisions ({} guarded), t = {now:.3e} s, wall {wall:?}", g.total, g.guarded);
+    assert_eq!(r, Ok(RunEnd::Completed));
+    assert!(g.guarded > 0, "the guard did act");
 }

@@ -99,7 +99,8 @@ fn event_stream_does_not_depend_on_neighbour_search() {
             "cells {:016x} / all-pairs {:016x}, {} / {} collisions",
             a.hash, b.hash, a.collisions, b.collisions
         );
-        assert!(a.collisions > 5_000);
+        // Enough events to compare (the vibrated scene has 4 939 with r(v) and no guard).
+        assert!(a.collisions > 4_000);
         assert_eq!(
             (a.collisions, a.hash),
             (b.collisions, b.hash),

@@ -27,6 +27,8 @@ struct Books {
     m: f64,
     width: f64,
     tc: Option<f64>,
+    /// The speed rule's threshold (m/s; 0 when off).
+    threshold: f64,
     law: Option<(f64, f64)>,
     vel: Vec<Vec2>,
     last: Vec<f64>,
@@ -50,9 +52,11 @@ struct Books {
 
 impl Books {
     fn new(scene: &Scene) -> Books {
-        let tc = match scene.guard {
-            vibrobox::model::scene::Guard::Tc { contact_time } => Some(contact_time),
-            vibrobox::model::scene::Guard::Off => None,
+        use vibrobox::model::scene::Guard;
+        let (tc, threshold) = match scene.guard {
+            Guard::Tc { contact_time } => (Some(contact_time), 0.0),
+            Guard::Speed { threshold } => (None, threshold),
+            Guard::Off => (None, 0.0),
         };
         let law = match scene.restitution {
             vibrobox::model::restitution::Restitution::Velocity { r0, v0 } => Some((r0, v0)),
@@ -62,6 +66,7 @@ impl Books {
             m: scene.mass,
             width: scene.width,
             tc,
+            threshold,
             law,
             vel: vec![],
             last: vec![f64::NEG_INFINITY; scene.count],
@@ -93,9 +98,12 @@ impl Sink for Books {
         self.counts[c.kind as usize] += 1;
         let vi = self.vel[i];
         let scale = self.ke(vi).max(1e-30);
-        // TC guard: elastic exactly when a participant collided less than t_c ago.
+        // TC guard: elastic exactly when a participant collided less than t_c ago; speed
+        // guard: exactly when the impact is slower than the threshold.
         let recent = |k: usize| self.tc.is_some_and(|tc| t - self.last[k] < tc);
-        let expect_guard = recent(i) || (c.j != WALL && recent(c.j as usize));
+        let expect_guard = recent(i)
+            || (c.j != WALL && recent(c.j as usize))
+            || c.impact_speed < self.threshold;
         if expect_guard != c.guarded {
             self.guard_mismatch += 1;
         }
@@ -257,6 +265,29 @@ fn vibrated_energy_and_momentum_bookkeeping() {
         "vertical momentum balance off by {:e}",
         b.worst_py
     );
+}
+
+/// Constant r = 0.95 with the default guard (the speed rule at 1e-4·V): every impact slower
+/// than the threshold, and only those, is elastic; the energy identity and momenta hold as
+/// with r(v). A dense 100-cycle run at n = 8 meets the threshold (a disk carried by the piston).
+#[test]
+fn constant_r_speed_guard_bookkeeping() {
+    let scene = vibrated(
+        "[drive]\namplitude = 0.025\nvelocity = 2.0\n[restitution]\nlaw = \"constant\"\nr = 0.95\n",
+        400,
+        100.0,
+    );
+    assert!(matches!(scene.guard, vibrobox::model::scene::Guard::Speed { .. }));
+    let (b, e) = run_books(&scene);
+    eprintln!(
+        "collisions {:?} (guarded {}), worst: energy {:.2e}, event {:.2e}, px {:.2e}, py {:.2e}",
+        b.counts, b.guarded, b.worst_energy, b.worst_event, b.worst_px, b.worst_py
+    );
+    assert_eq!(e.stats().collisions, b.counts);
+    assert_eq!(b.guard_mismatch, 0, "speed guard applied where it should not be (or missed)");
+    assert!(b.worst_energy < 1e-9, "{:e}", b.worst_energy);
+    assert!(b.worst_event < 1e-10, "{:e}", b.worst_event);
+    assert!(b.worst_px < 1e-10 && b.worst_py < 1e-10);
 }
 
 /// §5.3 #4: r = 1 and a piston at rest (A = 0, f = 10 Hz): KE constant to round-off

@@ -1,13 +1,13 @@
 //! The collapse guard's defaults (issue 15; `docs/accuracy.md`): on only where the law can
-//! collapse, with t_c a fixed fraction of the drive period, so that
+//! collapse, as the speed rule (an impact slower than λ·V is elastic, λ = 1e-4), so that
 //!
 //! - r(v) runs alter no collision (r → 1 as v → 0 prevents collapse: McNamara & Falcon,
 //!   Sec. II, citing Goldman et al. 1998);
 //! - constant-r runs keep the exact scaling of dimensional analysis, T, P ∝ V² and C_up ∝ V
 //!   (McNamara & Falcon, Sec. IV and Fig. 6a: with constant r the drive period is the only
-//!   time scale), which a guard fixed in seconds breaks;
-//! - the guard's bias is below the statistics of these runs, while the old fixed
-//!   t_c = 1e-5 s is not;
+//!   time scale), which a guard with a time or speed fixed in SI units breaks;
+//! - the guard's bias is below the statistics of these runs, while the old TC guard at a
+//!   fixed t_c = 1e-5 s is not;
 //! - without a guard, constant r stalls, and says so naming the key that fixes it.
 
 use std::process::Command;
@@ -35,17 +35,24 @@ fn auto_guard_is_off_for_r_of_v_and_elastic_and_on_for_constant_r() {
     assert_eq!(scene(&[]).guard, Guard::Off, "the paper's scene, r(v)");
     assert_eq!(scene(&["restitution.law=elastic"]).guard, Guard::Off);
     let c = scene(&CONSTANT);
-    let Guard::Tc { contact_time } = c.guard else {
-        panic!("constant r < 1 needs the guard")
+    let Guard::Speed { threshold } = c.guard else {
+        panic!("constant r < 1 needs the guard: {:?}", c.guard)
     };
-    let period = c.drive().unwrap().period();
-    assert!((contact_time / period - 1e-7).abs() < 1e-20, "{contact_time}");
-    // t_c follows the drive period: at V = 1 m/s (f = 10 Hz) it is twice that at 2 m/s.
-    let Guard::Tc { contact_time: slow } = scene(&[CONSTANT[0], CONSTANT[1], "drive.velocity=1"]).guard
+    assert!((threshold - 1e-4 * 2.0).abs() < 1e-18, "{threshold}");
+    // The threshold follows the piston's speed: at V = 1 m/s it is half that at 2 m/s.
+    let Guard::Speed { threshold: slow } =
+        scene(&[CONSTANT[0], CONSTANT[1], "drive.velocity=1"]).guard
     else {
         panic!()
     };
-    assert!((slow / contact_time - 2.0).abs() < 1e-12);
+    assert!((slow / threshold - 0.5).abs() < 1e-12);
+    // The TC rule is chosen by its keys, its t_c by the drive period.
+    let Guard::Tc { contact_time } =
+        scene(&[CONSTANT[0], CONSTANT[1], "collapse_guard.contact_fraction=1e-6"]).guard
+    else {
+        panic!()
+    };
+    assert!((contact_time - 1e-6 * 0.05).abs() < 1e-20);
     // The default r(v) run records no guarded collision.
     let m = measure(&scene(&["run.cycles=20", "run.skip_cycles=2"]));
     assert_eq!(m.guarded_collisions, 0);
@@ -114,9 +121,10 @@ fn constant_r_scales_exactly_with_v_under_the_default_guard() {
     assert!((t_old.0 - 2.0).abs() > 4.0 * t_old.1, "{t_old:?}");
 }
 
-/// The default's bias on P_lid, C_up and T at n = 5, V = 3 m/s against a guard ten times
-/// shorter: within 3 combined standard errors of two 400-cycle runs (about 0.5% for P);
-/// the old fixed t_c = 1e-5 s is 4.4% off here (docs/accuracy.md) and fails the same bound.
+/// The default's bias on P_lid, C_up and T at n = 5, V = 3 m/s against a threshold ten times
+/// lower: within 3 combined standard errors of two 400-cycle runs (about 0.5% for P); the
+/// old TC guard at a fixed t_c = 1e-5 s is 4.4% off here (docs/accuracy.md) and fails the
+/// same bound.
 /// C_low is left out: with constant r a disk carried by the piston chatters, and the number
 /// of its (guarded) bounces grows without bound as t_c → 0 (docs/accuracy.md).
 #[test]
@@ -131,7 +139,7 @@ fn default_guard_bias_is_below_the_statistics_and_the_old_one_is_not() {
             guard,
         ]))
     };
-    let reference = run("collapse_guard.contact_fraction=1e-8");
+    let reference = run("collapse_guard.speed_fraction=1e-5");
     let within = |m: &Measurements| {
         let q = [
             (m.pressure_lid, m.pressure_lid_err, reference.pressure_lid, reference.pressure_lid_err),

@@ -417,6 +417,9 @@ fn extreme_scene_values_exit_2_or_run_within_budget() {
         "restitution.r0",
         "restitution.v0",
         "collapse_guard.contact_time",
+        "collapse_guard.contact_fraction",
+        "collapse_guard.threshold",
+        "collapse_guard.speed_fraction",
         "gravity.g",
         "run.cycles",
         "run.time",
@@ -472,6 +475,10 @@ fn extreme_scene_values_exit_2_or_run_within_budget() {
             } else {
                 vec!["run.cycles=2".into(), "run.skip_cycles=1".into()]
             };
+            // The guard acts only where the law can collapse.
+            if k.starts_with("collapse_guard.") {
+                sets.extend(["restitution.law=constant".into(), "restitution.r=0.95".into()]);
+            }
             sets.push(format!("{k}={v}"));
             cases.push(sets);
         }

@@ -445,6 +445,7 @@ mod tests {
                 markers: true,
             }],
             xrange: None,
+            ..Default::default()
         };
         let dir = std::env::temp_dir().join(format!("vibrobox-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -465,5 +466,31 @@ mod tests {
             .filter(|&(x, y)| pm.pixel(x, y).unwrap().red() < 100)
             .count();
         assert!(dark > 50, "title text rendered ({dark} dark pixels)");
+    }
+
+    /// Log axes: decade ticks labelled in the data's units, the data placed by its log10, and
+    /// non-positive values left out.
+    #[test]
+    fn log_axes_have_decade_ticks() {
+        let p = Plot {
+            title: "t".into(),
+            series: vec![Series {
+                label: "a".into(),
+                x: vec![1e-3, 1e-2, 1e-1, 0.0],
+                y: vec![1e-6, 1e-4, 1e-2, 1.0],
+                color: PALETTE[0].into(),
+                dashed: false,
+                markers: true,
+            }],
+            xlog: true,
+            ylog: true,
+            ..Default::default()
+        };
+        let svg = p.svg();
+        for label in [">0.001<", ">0.01<", ">0.1<", ">1.0e-6<", ">1.0e-4<", ">0.01<"] {
+            assert!(svg.contains(label), "{label} missing");
+        }
+        // Three markers: the point at x = 0 has no logarithm.
+        assert_eq!(svg.matches("<circle").count(), 3);
     }
 }

@@ -579,6 +579,17 @@ impl GuardFile {
                 "a value",
             ));
         }
+        // Values given are checked even when the guard is off, so a bad one is never ignored.
+        for (key, v) in [
+            ("collapse_guard.contact_time", self.contact_time),
+            ("collapse_guard.contact_fraction", self.contact_fraction),
+            ("collapse_guard.threshold", self.threshold),
+            ("collapse_guard.speed_fraction", self.speed_fraction),
+        ] {
+            if let Some(v) = v {
+                positive(key, v)?;
+            }
+        }
         if !on {
             return Ok(Guard::Off);
         }
@@ -597,13 +608,17 @@ impl GuardFile {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(invalid(
                     key,
-                    "a fraction that, times the scene's unit, is positive and finite",
+                    &format!(
+                        "a fraction whose product with the scene's unit ({}) is positive and \
+                         finite (give {given_key} instead)",
+                        num(unit)
+                    ),
                     num(k),
                 ));
             }
             Ok(v)
         };
-        Ok(match rule {
+        let guard = match rule {
             GuardRule::Tc => Guard::Tc {
                 contact_time: scaled(
                     self.contact_time,
@@ -624,7 +639,8 @@ impl GuardFile {
                     speed_unit,
                 )?,
             },
-        })
+        };
+        Ok(guard)
     }
 }
 

@@ -78,8 +78,8 @@ const FULL: Sizes = Sizes {
     collapse_cycles: 400.0,
     dem_cycles: 30.0,
     dem_skip: 5.0,
-    // About 10⁹ collisions at n = 12 (42 000 a cycle).
-    fp_cycles: 24000.0,
+    // About 10⁹ collisions with r(v) at n = 12, V = 3 m/s (15 600 a cycle).
+    fp_cycles: 65000.0,
 };
 
 const QUICK: Sizes = Sizes {
@@ -603,10 +603,12 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
             j.command
         );
     }
-    let lengths: Vec<usize> = [100usize, 400, 1600, 6400]
+    let whole = rv.per_cycle.len().min(cr.per_cycle.len());
+    let mut lengths: Vec<usize> = [100usize, 400, 1600]
         .into_iter()
-        .filter(|&k| k <= rv.per_cycle.len())
+        .filter(|&k| k < whole)
         .collect();
+    lengths.push(whole);
     let _ = writeln!(md, "\nThe statistical error (relative standard error) of an event-driven run of K cycles, from the first K cycles of each reference:\n");
     let _ = writeln!(md, "| law | K | CPU s | P_lid | C_up | C_low | T |\n|---|---|---|---|---|---|---|");
     for (name, o) in [("r(v)", rv), ("constant r", cr)] {
@@ -703,13 +705,43 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
         .filter(|(_, o)| o.stall_time.is_some())
         .map(|(l, _)| *l)
         .fold(Real::NEG_INFINITY, Real::max);
-    let _ = writeln!(md, "\n**What this says about the defaults.** A guard is needed only where r stays below 1 at vanishing speed, a constant r (the collapse table below); r(v) runs with none, so its runs are the model exactly, while the old fixed TC guard biased them (the table above). With constant r the speed rule's results do not move over four decades of λ (1e-1 to 1e-4 V, within the errors above), and its runs with λ ≤ 1e-4 that met no impact below the threshold are the reference's own trajectory bit for bit. {} The TC rule biases P_lid and T by several per cent at t_c ≥ 1e-5 s and, at short t_c, lets a disk carried by the piston bounce at the rounding scale of its position until the engine stalls. The default is therefore the speed rule at λ = 1e-4 V, a decade inside the flat range and {} decades above the first stall.\n",
+    // The bias bound: the largest |bias| + 2σ of P_lid, C_up and T at the largest threshold,
+    // scaled down linearly in λ to the default (an altered impact is slower than λ·V, so the
+    // energy it fails to dissipate falls at least as fast as λ; linear is the cautious choice).
+    let largest = speed_rows
+        .iter()
+        .filter(|(_, o)| o.measured.is_some())
+        .map(|(l, _)| *l)
+        .fold(Real::NEG_INFINITY, Real::max);
+    let default_lambda = 1e-4;
+    let bound_at_largest = speed_rows
+        .iter()
+        .find(|(l, _)| *l == largest)
+        .and_then(|(_, o)| o.values())
+        .map(|v| {
+            [0usize, 1, 3]
+                .iter()
+                .map(|&q| {
+                    let (b, e) = rel(v[q], cr_ref[q]);
+                    b.abs() + 2.0 * e
+                })
+                .fold(0.0, Real::max)
+        })
+        .unwrap_or(Real::NAN);
+    let bound = bound_at_largest * default_lambda / largest;
+    let smallest_ok = speed_rows
+        .iter()
+        .filter(|(_, o)| o.measured.is_some())
+        .map(|(l, _)| *l)
+        .fold(Real::INFINITY, Real::min);
+    let _ = writeln!(md, "\n**What this says about the defaults.** A guard is needed only where r stays below 1 at vanishing speed, a constant r (the collapse table below); r(v) runs with none, so its runs are the model itself, while the old fixed TC guard biased them (the table above: t_c = 1e-5 s moves P_lid and T by about +1%, several times their error). With constant r the speed rule's P_lid, C_up and T do not move from λ = {largest:e} V down to {smallest_ok:e} V, within the errors above. At λ = {largest:e} V their bias is below {bound_at_largest:.1e} (|bias| + 2σ); an altered impact is slower than λ·V, so the energy it fails to dissipate falls at least linearly with λ, and at the default λ = {default_lambda:e} V the bias is below {bound:.1e}, under a third of a 6400-cycle run's error ({:.1e} for P_lid). {} The TC rule biases P_lid and T by several per cent at t_c ≥ 1e-5 s, and at short t_c a disk carried by the piston bounces at the rounding scale of its position until the engine stalls. The default is therefore the speed rule at λ = {default_lambda:e} V, {} decade(s) above the first stall.\n",
+        se_6400[0] / 3.0,
         if stalled_below.is_finite() {
-            format!("Below λ = {stalled_below:e} V a disk on the accelerating piston bounces with heights near the rounding error of its position (λ²A/2), and the run stalls (table).")
+            format!("At λ = {stalled_below:e} V a disk on the accelerating piston bounces with heights near the rounding error of its position (λ²A/2 = {:.0e} m) and the run stalls as if unguarded (table).", stalled_below * stalled_below * 0.025 / 2.0)
         } else {
             "No speed-rule run stalled at this length.".to_string()
         },
-        if stalled_below.is_finite() { format!("{:.0}", (1e-4 / stalled_below).log10()) } else { "at least 3".into() }
+        if stalled_below.is_finite() { format!("{:.0}", (default_lambda / stalled_below).log10()) } else { "at least 3".into() }
     );
     let _ = writeln!(md, "**C_low has no rigid limit with constant r.** A disk pressed on the accelerating piston undergoes infinitely many ever smaller bounces in finite time (the inelastic collapse of a ball on a plate); any guard turns them into finitely many, and their number grows as the guard shrinks (C_low in the speed and TC rows). P, C_up and T converge; C_low with constant r is a property of the regularisation, and the reproduction's constant-r claims (Fig. 6a) use only T, C_up and P. With r(v) every collision is counted exactly.\n");
 

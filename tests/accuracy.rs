@@ -1,0 +1,158 @@
+//! `vibrobox accuracy --quick` and `vibrobox export lammps` as a user runs them: the report is
+//! written with its figures, and what it measured agrees with known facts:
+//!
+//! - the soft-sphere DEM (LAMMPS, Hookean contacts of the same constant r) extrapolated to
+//!   the rigid limit agrees with the event-driven reference on P_lid, C_up and T within 3 of
+//!   its standard errors plus 2% (both model the same hard-disk scene; the quick run's
+//!   errors are 1–2% per quantity);
+//! - a stiffer DEM contact overlaps less: the largest overlap scales as k_n^(−1/2) at fixed
+//!   impact speed (δ_max = v·√(m_eff/k)), so 1e4 → 1e5 N/m must shrink it by more than 2;
+//! - constant r with no guard collapses at r = 0.5 for every n (McNamara & Young 1992: a
+//!   dense inelastic gas collapses readily at small r);
+//! - the old TC guard (t_c = 1e-5 s) biases r(v)'s P_lid by more than its error.
+//!
+//! Without `lmp` the DEM series is skipped with a note (and under CI, `CI=true`, this fails).
+
+use std::path::Path;
+use std::process::Command;
+
+fn vibrobox() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vibrobox"))
+}
+
+fn have_lmp() -> bool {
+    let ok = Command::new("lmp")
+        .arg("-h")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but LAMMPS (lmp) is not installed: .ci/run installs Debian's lammps"
+        );
+        eprintln!("lmp not found: the DEM checks are skipped");
+    }
+    ok
+}
+
+/// The value of a "± " cell: (value, error).
+fn cell(s: &str) -> (f64, f64) {
+    let mut it = s.split('±').map(|x| x.trim().parse::<f64>().unwrap());
+    (it.next().unwrap(), it.next().unwrap())
+}
+
+/// The row of a Markdown table whose first cells start with `prefix`.
+fn row<'a>(md: &'a str, prefix: &str) -> Vec<&'a str> {
+    let line = md
+        .lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no row {prefix:?}"));
+    line.trim_matches('|').split('|').map(str::trim).collect()
+}
+
+#[test]
+fn quick_accuracy_report_agrees_with_known_facts() {
+    let dem = have_lmp();
+    let dir = tempdir("accuracy-quick");
+    let out = vibrobox()
+        .args(["accuracy", "--quick", "--quiet", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("ACCURACY.md")).unwrap();
+    for stem in ["cost-plid", "cost-t", "guard-speed", "guard-tc", "collapse"] {
+        let png = dir.join("figures").join(format!("{stem}.png"));
+        assert!(std::fs::metadata(&png).is_ok_and(|m| m.len() > 5000), "{png:?}");
+    }
+    // Collapse at r = 0.5 for every n: a stall time in each cell of the r = 0.5 column.
+    for n in ["1", "2", "5", "12"] {
+        let r = row(&md, &format!("| {n} |"));
+        assert!(r[1].parse::<f64>().is_ok(), "n = {n}: r = 0.5 did not stall: {r:?}");
+    }
+    // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run.
+    let tc = row(&md, "| 1e-5 | ");
+    let (e, s) = cell(tc[3]);
+    assert!(e > 2.0 * s && e > 0.01, "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}");
+    if !dem {
+        assert!(md.contains("Skipped: `lmp` was not found"));
+        return;
+    }
+    let rigid = md
+        .lines()
+        .find(|l| l.starts_with("**Rigid limit.**"))
+        .expect("the rigid-limit line");
+    for q in ["P_lid", "C_up", "T"] {
+        let after = rigid.split(&format!(" {q} ")).nth(1).unwrap();
+        let (v, s) = cell(after.split(',').next().unwrap().trim_end_matches('.'));
+        assert!(
+            v.abs() < 0.02 + 3.0 * s,
+            "DEM rigid limit of {q}: {v:+} ± {s} relative ({rigid})"
+        );
+    }
+    let soft = row(&md, "| 2 | 1e4 | 25 |");
+    let stiff = row(&md, "| 2 | 1e5 | 25 |");
+    let ov = |r: &[&str]| r[8].parse::<f64>().unwrap();
+    assert!(ov(&soft) > 2.0 * ov(&stiff), "{soft:?} {stiff:?}");
+}
+
+#[test]
+fn export_lammps_writes_a_runnable_input_or_refuses_with_the_field() {
+    let dir = tempdir("export-lammps");
+    // r(v) has no Hookean counterpart: refused, saying which law to use.
+    let out = vibrobox()
+        .args(["export", "lammps", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("restitution.law = \"constant\""), "{err}");
+    if !have_lmp() {
+        return;
+    }
+    let out = vibrobox()
+        .args([
+            "export",
+            "lammps",
+            "--run-lammps",
+            "--set",
+            "restitution.law=constant",
+            "--set",
+            "restitution.r=0.9",
+            "--set",
+            "particles.layers=1",
+            "--cycles",
+            "2",
+            "--skip-cycles",
+            "1",
+            "--stiffness",
+            "1e4",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let json: serde_json::Value =
+        serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap();
+    assert_eq!(json["cycles"].as_u64(), Some(1));
+    assert!(json["pressure_lid"].as_f64().unwrap() > 0.0);
+    assert!(Path::new(&dir).join("cycles.txt").exists());
+}
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vibrobox-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
