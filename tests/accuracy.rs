@@ -67,17 +67,26 @@ fn quick_accuracy_report_agrees_with_known_facts() {
     let md = std::fs::read_to_string(dir.join("ACCURACY.md")).unwrap();
     for stem in ["cost-plid", "cost-t", "guard-speed", "guard-tc", "collapse"] {
         let png = dir.join("figures").join(format!("{stem}.png"));
-        assert!(std::fs::metadata(&png).is_ok_and(|m| m.len() > 5000), "{png:?}");
+        assert!(
+            std::fs::metadata(&png).is_ok_and(|m| m.len() > 5000),
+            "{png:?}"
+        );
     }
     // Collapse at r = 0.5 for every n: a stall time in each cell of the r = 0.5 column.
     for n in ["1", "2", "5", "12"] {
         let r = row(&md, &format!("| {n} |"));
-        assert!(r[1].parse::<f64>().is_ok(), "n = {n}: r = 0.5 did not stall: {r:?}");
+        assert!(
+            r[1].parse::<f64>().is_ok(),
+            "n = {n}: r = 0.5 did not stall: {r:?}"
+        );
     }
     // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run.
     let tc = row(&md, "| 1e-5 | ");
     let (e, s) = cell(tc[3]);
-    assert!(e > 2.0 * s && e > 0.01, "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}");
+    assert!(
+        e > 2.0 * s && e > 0.01,
+        "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}"
+    );
     if !dem {
         assert!(md.contains("Skipped: `lmp` was not found"));
         return;
@@ -143,8 +152,7 @@ fn export_lammps_writes_a_runnable_input_or_refuses_with_the_field() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8_lossy(&out.stdout);
-    let json: serde_json::Value =
-        serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap();
     assert_eq!(json["cycles"].as_u64(), Some(1));
     assert!(json["pressure_lid"].as_f64().unwrap() > 0.0);
     assert!(Path::new(&dir).join("cycles.txt").exists());

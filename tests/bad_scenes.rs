@@ -101,11 +101,19 @@ fn non_positive_sizes() {
         "collapse_guard.rule",
     );
     rejects(
-        &with(VIBRATED, "collapse_guard", "rule = \"speed\"\ncontact_time = 1e-6"),
+        &with(
+            VIBRATED,
+            "collapse_guard",
+            "rule = \"speed\"\ncontact_time = 1e-6",
+        ),
         "collapse_guard.contact_time",
     );
     rejects(
-        &with(VIBRATED, "collapse_guard", "threshold = 1e-4\nspeed_fraction = 1e-4"),
+        &with(
+            VIBRATED,
+            "collapse_guard",
+            "threshold = 1e-4\nspeed_fraction = 1e-4",
+        ),
         "collapse_guard.threshold",
     );
     rejects(&with(VIBRATED, "run", "cycles = 0"), "run.cycles");

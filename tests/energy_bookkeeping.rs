@@ -101,9 +101,8 @@ impl Sink for Books {
         // TC guard: elastic exactly when a participant collided less than t_c ago; speed
         // guard: exactly when the impact is slower than the threshold.
         let recent = |k: usize| self.tc.is_some_and(|tc| t - self.last[k] < tc);
-        let expect_guard = recent(i)
-            || (c.j != WALL && recent(c.j as usize))
-            || c.impact_speed < self.threshold;
+        let expect_guard =
+            recent(i) || (c.j != WALL && recent(c.j as usize)) || c.impact_speed < self.threshold;
         if expect_guard != c.guarded {
             self.guard_mismatch += 1;
         }
@@ -277,14 +276,20 @@ fn constant_r_speed_guard_bookkeeping() {
         400,
         100.0,
     );
-    assert!(matches!(scene.guard, vibrobox::model::scene::Guard::Speed { .. }));
+    assert!(matches!(
+        scene.guard,
+        vibrobox::model::scene::Guard::Speed { .. }
+    ));
     let (b, e) = run_books(&scene);
     eprintln!(
         "collisions {:?} (guarded {}), worst: energy {:.2e}, event {:.2e}, px {:.2e}, py {:.2e}",
         b.counts, b.guarded, b.worst_energy, b.worst_event, b.worst_px, b.worst_py
     );
     assert_eq!(e.stats().collisions, b.counts);
-    assert_eq!(b.guard_mismatch, 0, "speed guard applied where it should not be (or missed)");
+    assert_eq!(
+        b.guard_mismatch, 0,
+        "speed guard applied where it should not be (or missed)"
+    );
     assert!(b.worst_energy < 1e-9, "{:e}", b.worst_energy);
     assert!(b.worst_event < 1e-10, "{:e}", b.worst_event);
     assert!(b.worst_px < 1e-10 && b.worst_py < 1e-10);

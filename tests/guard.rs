@@ -1,8 +1,9 @@
-//! The collapse guard's defaults (issue 15; `docs/accuracy.md`): on only where the law can
-//! collapse, as the speed rule (an impact slower than λ·V is elastic, λ = 1e-4), so that
+//! The collapse guard's defaults (issue 15; `docs/accuracy.md`): on for every inelastic law,
+//! as the speed rule (an impact slower than λ·V is elastic, λ = 1e-4), so that
 //!
-//! - r(v) runs alter no collision (r → 1 as v → 0 prevents collapse: McNamara & Falcon,
-//!   Sec. II, citing Goldman et al. 1998);
+//! - r(v) runs alter almost no collision (r → 1 as v → 0 keeps clusters from collapsing:
+//!   McNamara & Falcon, Sec. II, citing Goldman et al. 1998; only a disk carried by the piston
+//!   meets the threshold, where unguarded r(v) runs stall);
 //! - constant-r runs keep the exact scaling of dimensional analysis, T, P ∝ V² and C_up ∝ V
 //!   (McNamara & Falcon, Sec. IV and Fig. 6a: with constant r the drive period is the only
 //!   time scale), which a guard with a time or speed fixed in SI units breaks;
@@ -31,8 +32,14 @@ fn measure(scene: &Scene) -> Measurements {
 const CONSTANT: [&str; 2] = ["restitution.law=constant", "restitution.r=0.95"];
 
 #[test]
-fn auto_guard_is_off_for_r_of_v_and_elastic_and_on_for_constant_r() {
-    assert_eq!(scene(&[]).guard, Guard::Off, "the paper's scene, r(v)");
+fn auto_guard_is_off_for_elastic_and_the_speed_rule_otherwise() {
+    let Guard::Speed { threshold } = scene(&[]).guard else {
+        panic!("the paper's scene, r(v): the speed rule")
+    };
+    assert!(
+        (threshold - 2e-4).abs() < 1e-18,
+        "1e-4 × V = 2 m/s: {threshold}"
+    );
     assert_eq!(scene(&["restitution.law=elastic"]).guard, Guard::Off);
     let c = scene(&CONSTANT);
     let Guard::Speed { threshold } = c.guard else {
@@ -47,16 +54,23 @@ fn auto_guard_is_off_for_r_of_v_and_elastic_and_on_for_constant_r() {
     };
     assert!((slow / threshold - 0.5).abs() < 1e-12);
     // The TC rule is chosen by its keys, its t_c by the drive period.
-    let Guard::Tc { contact_time } =
-        scene(&[CONSTANT[0], CONSTANT[1], "collapse_guard.contact_fraction=1e-6"]).guard
+    let Guard::Tc { contact_time } = scene(&[
+        CONSTANT[0],
+        CONSTANT[1],
+        "collapse_guard.contact_fraction=1e-6",
+    ])
+    .guard
     else {
         panic!()
     };
     assert!((contact_time - 1e-6 * 0.05).abs() < 1e-20);
-    // The default r(v) run records no guarded collision.
-    let m = measure(&scene(&["run.cycles=20", "run.skip_cycles=2"]));
-    assert_eq!(m.guarded_collisions, 0);
-    assert!(m.collisions.total > 100_000, "{:?}", m.collisions);
+    // The default r(v) run alters hardly any collision (none in these 40 cycles).
+    let m = measure(&scene(&["run.cycles=40", "run.skip_cycles=2"]));
+    assert!(
+        m.guarded_collisions as f64 <= 1e-5 * m.collisions.total as f64,
+        "{m:?}"
+    );
+    assert!(m.collisions.total > 140_000, "{:?}", m.collisions);
 }
 
 /// θ = ln(q(3)/q(1)) / ln 3 from two runs at V = 1 and 3 m/s, with its standard error.
@@ -142,9 +156,24 @@ fn default_guard_bias_is_below_the_statistics_and_the_old_one_is_not() {
     let reference = run("collapse_guard.speed_fraction=1e-5");
     let within = |m: &Measurements| {
         let q = [
-            (m.pressure_lid, m.pressure_lid_err, reference.pressure_lid, reference.pressure_lid_err),
-            (m.rate_lid, m.rate_lid_err, reference.rate_lid, reference.rate_lid_err),
-            (m.temperature, m.temperature_err, reference.temperature, reference.temperature_err),
+            (
+                m.pressure_lid,
+                m.pressure_lid_err,
+                reference.pressure_lid,
+                reference.pressure_lid_err,
+            ),
+            (
+                m.rate_lid,
+                m.rate_lid_err,
+                reference.rate_lid,
+                reference.rate_lid_err,
+            ),
+            (
+                m.temperature,
+                m.temperature_err,
+                reference.temperature,
+                reference.temperature_err,
+            ),
         ];
         q.iter()
             .map(|&(a, ea, b, eb)| (a - b).abs() / (ea * ea + eb * eb).sqrt())
@@ -155,6 +184,31 @@ fn default_guard_bias_is_below_the_statistics_and_the_old_one_is_not() {
     eprintln!("|bias| / σ: default {default:.2?}, old t_c = 1e-5 s {old:.2?}");
     assert!(default.iter().all(|z| *z < 3.0), "{default:?}");
     assert!(old[0] > 3.0 && old[2] > 3.0, "{old:?}");
+}
+
+/// r(v) with the guard off stalls at the reproduction's dilute corner (n = 0.5, V = 1 m/s,
+/// seed 1, t = 12.5 s: a disk carried by the piston, its bounce speed falling to 1e-8 m/s), and
+/// the default guard runs the same scene to the end.
+#[test]
+fn r_of_v_stalls_on_the_piston_without_a_guard_and_not_with_the_default() {
+    let sets = [
+        "particles.layers=0.5",
+        "drive.velocity=1",
+        "run.cycles=130",
+        "run.skip_cycles=10",
+    ];
+    let unguarded = [&sets[..], &["collapse_guard.enabled=false"]].concat();
+    let s = scene(&unguarded);
+    let mut e = Engine::new(&s).unwrap();
+    let mut obs = Observer::new(&s);
+    match e.run(s.duration, &mut obs) {
+        Err(vibrobox::EngineError::Stalled { time, .. }) => {
+            assert!((time - 12.506).abs() < 0.01, "stalled at {time}")
+        }
+        other => panic!("expected the stall at t = 12.5 s, got {other:?}"),
+    }
+    let m = measure(&scene(&sets));
+    assert!(m.guarded_collisions > 0, "the guard held the carried disk");
 }
 
 /// Constant r = 0.95 with the guard off collapses in the paper's scene (t ≈ 21.8 s at n = 5,

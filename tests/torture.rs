@@ -477,7 +477,10 @@ fn extreme_scene_values_exit_2_or_run_within_budget() {
             };
             // The guard acts only where the law can collapse.
             if k.starts_with("collapse_guard.") {
-                sets.extend(["restitution.law=constant".into(), "restitution.r=0.95".into()]);
+                sets.extend([
+                    "restitution.law=constant".into(),
+                    "restitution.r=0.95".into(),
+                ]);
             }
             sets.push(format!("{k}={v}"));
             cases.push(sets);

@@ -26,7 +26,11 @@ pub struct AccuracyArgs {
 
 pub fn accuracy_cmd(args: AccuracyArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from(if args.quick { "accuracy-quick" } else { "accuracy" })
+        PathBuf::from(if args.quick {
+            "accuracy-quick"
+        } else {
+            "accuracy"
+        })
     });
     let mut command = String::from("vibrobox accuracy");
     if args.quick {

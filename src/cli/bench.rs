@@ -50,18 +50,7 @@ pub(crate) struct BenchArgs {
     pub(crate) json: bool,
 }
 
-/// The machine's processor, as `/proc/cpuinfo` names it.
-fn cpu_name() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
-        })
-        .unwrap_or_else(|| "an unnamed processor".into())
-}
+use vibrobox::study::bench::cpu_name;
 
 /// `bench --vs-peer`: the side-by-side table.
 fn bench_vs_peer(args: &BenchArgs) -> Result<()> {

@@ -40,12 +40,16 @@ impl Restitution {
             || matches!(self, Restitution::Constant(r) if *r == 1.0)
     }
 
-    /// Whether the law allows inelastic collapse, infinitely many collisions in finite time:
-    /// only when r stays below 1 as the impact speed vanishes, that is a constant r < 1.
-    /// The paper's r(v) tends to 1 as v → 0, which prevents collapse (McNamara & Falcon,
-    /// Sec. II, citing Goldman et al. 1998), and elastic disks lose no energy.
+    /// Whether the law allows inelastic collapse, infinitely many collisions in finite time.
+    /// A constant r < 1 does, in clusters and against the piston. So does the paper's r(v):
+    /// it tends to 1 as v → 0, which prevents the collapse of clusters (McNamara & Falcon,
+    /// Sec. II, citing Goldman et al. 1998), but not that of a disk carried by the
+    /// accelerating piston. There each bounce returns at w' = r(w)·w after 2w/a, and with
+    /// r = 1 − c·w^(1/5) the speeds fall as w_k ∝ k^(−5), whose sum, the time of all bounces,
+    /// is finite (the reproduction's r(v) runs stalled so at n = 0.5, docs/accuracy.md).
+    /// Only elastic disks cannot collapse.
     pub fn can_collapse(&self) -> bool {
-        matches!(self, Restitution::Constant(r) if *r < 1.0)
+        !self.is_elastic()
     }
 }
 

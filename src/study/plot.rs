@@ -92,7 +92,9 @@ fn header(out: &mut String, w: f64, h: f64) {
 /// Ticks of an axis: decades (in log10 units) on a log axis, "nice" steps otherwise.
 fn axis_ticks(lo: f64, hi: f64, log: bool) -> Vec<f64> {
     if log {
-        let t: Vec<f64> = ((lo.ceil() as i64)..=(hi.floor() as i64)).map(|k| k as f64).collect();
+        let t: Vec<f64> = ((lo.ceil() as i64)..=(hi.floor() as i64))
+            .map(|k| k as f64)
+            .collect();
         if t.len() >= 2 {
             return t;
         }
@@ -131,7 +133,9 @@ impl Plot {
                 s.x = s.x.iter().map(|&x| tf(x, self.xlog)).collect();
                 s.y = s.y.iter().map(|&y| tf(y, self.ylog)).collect();
             }
-            p.xrange = self.xrange.map(|(a, b)| (tf(a, self.xlog), tf(b, self.xlog)));
+            p.xrange = self
+                .xrange
+                .map(|(a, b)| (tf(a, self.xlog), tf(b, self.xlog)));
             return p.svg_axes(self.xlog, self.ylog);
         }
         self.svg_axes(false, false)
@@ -487,7 +491,9 @@ mod tests {
             ..Default::default()
         };
         let svg = p.svg();
-        for label in [">0.001<", ">0.01<", ">0.1<", ">1.0e-6<", ">1.0e-4<", ">0.01<"] {
+        for label in [
+            ">0.001<", ">0.01<", ">0.1<", ">1.0e-6<", ">1.0e-4<", ">0.01<",
+        ] {
             assert!(svg.contains(label), "{label} missing");
         }
         // Three markers: the point at x = 0 has no logarithm.

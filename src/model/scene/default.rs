@@ -49,13 +49,14 @@ r0 = 0.95
 v0 = 0.3                # m/s
 
 [collapse_guard]
-# Inelastic collapse (infinitely many collisions in finite time) needs a restitution that stays
-# below 1 as the impact speed vanishes. "auto": the guard is on only then, for a constant r < 1;
-# r(v) tends to 1 as v → 0, which prevents collapse (as the paper says), so r(v) and elastic
-# runs alter no collision. true / false force it on or off. docs/accuracy.md measures the rules.
+# Inelastic collapse: infinitely many collisions in finite time. "auto": on for every
+# inelastic law, off for elastic disks. r(v) → 1 as v → 0 keeps clusters from collapsing (as
+# the paper says), but a disk carried by the accelerating piston still bounces infinitely often
+# in finite time (its speeds fall as k^-5). true / false force it. docs/accuracy.md measures it.
 enabled = "auto"
-# "speed": an impact slower than the threshold is elastic, the regularisation r(v) has built
-# in; threshold = speed_fraction × V (init_speed in periodic boxes), or give `threshold` (m/s).
+# "speed": an impact slower than the threshold is elastic (it alters only the slowest impacts,
+# whose energy is ~λ² of the drive's); threshold = speed_fraction × V (init_speed in periodic
+# boxes), or give `threshold` (m/s).
 # "tc" (Luding & McNamara 1998): elastic when a disk collided less than t_c before;
 # t_c = `contact_fraction` (default 1e-6) × the drive period (d / init_speed in periodic
 # boxes), or give `contact_time` (s). Both scale with the scene, so constant-r runs keep

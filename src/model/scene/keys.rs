@@ -211,7 +211,10 @@ mod tests {
                 ("box", "kind, width, gap, lid_height, height, area_fraction"),
                 ("drive", "amplitude, velocity, frequency"),
                 ("restitution", "law, r0, v0, r"),
-                ("collapse_guard", "enabled, rule, threshold, speed_fraction, contact_time, contact_fraction"),
+                (
+                    "collapse_guard",
+                    "enabled, rule, threshold, speed_fraction, contact_time, contact_fraction"
+                ),
                 ("gravity", "g"),
                 (
                     "run",

@@ -21,8 +21,8 @@ mod validate;
 
 pub use default::DEFAULT_SCENE_TOML;
 pub use file::{
-    BoxFile, BoxKind, Choice, DriveFile, GravityFile, GuardFile, Law, ParticlesFile,
-    RestitutionFile, RunFile, SceneFile, Switch, GuardRule,
+    BoxFile, BoxKind, Choice, DriveFile, GravityFile, GuardFile, GuardRule, Law, ParticlesFile,
+    RestitutionFile, RunFile, SceneFile, Switch,
 };
 pub use sets::apply_set;
 
@@ -233,21 +233,20 @@ impl Scene {
             Some(_) => ("drive periods", "V"),
             None => ("d/init_speed", "init_speed"),
         };
-        let collapses = self.restitution.can_collapse();
-        let why = if collapses {
-            ": a constant r < 1 collapses without one"
-        } else {
-            ", as the scene asks (this law cannot collapse and needs none)"
+        let why = match self.restitution {
+            Restitution::Constant(_) => ": a constant r < 1 collapses without one",
+            Restitution::Velocity { .. } => {
+                ": r(v) → 1 as v → 0 keeps clusters from collapsing, but a disk carried by the \
+                 piston still bounces infinitely often in finite time"
+            }
+            Restitution::Elastic => ", as the scene asks (elastic disks cannot collapse)",
         };
         match self.guard {
-            Guard::Off if collapses => "off, as the scene asks: a constant r < 1 can collapse, \
-                                        and a collapse stops the run with an error"
-                .into(),
             Guard::Off if self.restitution.is_elastic() => {
                 "off: elastic disks cannot collapse".into()
             }
-            Guard::Off => "off: r(v) tends to 1 as v → 0, which prevents inelastic collapse, \
-                           so no collision is altered"
+            Guard::Off => "off, as the scene asks: inelastic disks can collapse, and a collapse \
+                           stops the run with an error"
                 .into(),
             Guard::Tc { contact_time } => format!(
                 "TC rule, t_c = {} s ({} {time}){why}",

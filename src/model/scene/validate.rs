@@ -3,11 +3,12 @@
 //! that the first fault in a scene is the one reported.
 
 use super::default::{
-    defaults, given_or, PERIODIC_SAMPLES, TC_CONTACT_FRACTION, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
+    defaults, given_or, PERIODIC_SAMPLES, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
+    TC_CONTACT_FRACTION,
 };
 use super::file::{
-    BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, Law, ParticlesFile, RestitutionFile,
-    RunFile, SceneFile, Switch, GuardRule,
+    BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, GuardRule, Law, ParticlesFile,
+    RestitutionFile, RunFile, SceneFile, Switch,
 };
 use super::{invalid, num, Guard, Placement, Scene, SceneError, Walls, MAX_AREA_FRACTION};
 use crate::math::Real;
@@ -575,7 +576,10 @@ impl GuardFile {
         if wrong {
             return Err(invalid(
                 key,
-                &format!("no value with rule = {:?}", format!("{rule:?}").to_lowercase()),
+                &format!(
+                    "no value with rule = {:?}",
+                    format!("{rule:?}").to_lowercase()
+                ),
                 "a value",
             ));
         }

@@ -348,7 +348,10 @@ pub fn run(scene: &Scene, s: DemSettings, dir: &Path) -> Result<DemResult, DemEr
         source,
     })?;
     let mut rows: Vec<[Real; 5]> = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
+    for line in text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+    {
         let v: Vec<Real> = line
             .split_whitespace()
             .skip(1)
@@ -463,10 +466,16 @@ mod tests {
             steps_per_contact: 25.0,
         };
         let e = export(&Scene::default(), s).unwrap_err();
-        assert!(e.to_string().contains("r(v) has no LAMMPS counterpart"), "{e}");
+        assert!(
+            e.to_string().contains("r(v) has no LAMMPS counterpart"),
+            "{e}"
+        );
         let c = Scene::from_toml("[restitution]\nlaw = \"constant\"\nr = 0.95\n").unwrap();
         let x = export(&c, s).unwrap();
-        assert_eq!(x.data.lines().filter(|l| l.ends_with(" 0 0 0 0")).count(), 500);
+        assert_eq!(
+            x.data.lines().filter(|l| l.ends_with(" 0 0 0 0")).count(),
+            500
+        );
         assert!((x.dt * x.steps_per_cycle as Real - 0.05).abs() < 1e-15);
         assert!(x.contact_disk / x.dt >= 25.0 && x.contact_disk / x.dt < 25.1);
         assert!((x.contact_wall / x.contact_disk - 2f64.sqrt()).abs() < 1e-3);
@@ -474,6 +483,9 @@ mod tests {
             stiffness: -1.0,
             ..s
         };
-        assert!(export(&c, bad).unwrap_err().to_string().contains("stiffness"));
+        assert!(export(&c, bad)
+            .unwrap_err()
+            .to_string()
+            .contains("stiffness"));
     }
 }

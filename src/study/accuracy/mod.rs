@@ -117,17 +117,35 @@ fn dem_quantities(d: &DemResult) -> [(Real, Real); 4] {
 /// Which series a run belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kind {
-    Reference { constant: bool },
+    Reference {
+        constant: bool,
+    },
     Speed,
     Tc,
-    /// r(v) with the TC rule at t_c (s).
+    /// r(v) with the TC rule at t_c (s), and with the speed rule at λ.
     VelocityTc,
+    VelocitySpeed,
+    /// r(v) at (n, V) of the reproduction's grid, with the default guard or none.
+    VelocityCheck {
+        n: Real,
+        v: Real,
+        guard: bool,
+    },
     /// No guard, constant r, for the time to collapse.
-    Collapse { r: Real, n: Real },
+    Collapse {
+        r: Real,
+        n: Real,
+    },
     /// The default guard against the reference guard, at (n, V).
-    Check { n: Real, v: Real, reference: bool },
+    Check {
+        n: Real,
+        v: Real,
+        reference: bool,
+    },
     FloatingPoint,
-    Dem { v: Real },
+    Dem {
+        v: Real,
+    },
 }
 
 struct Job {
@@ -178,7 +196,10 @@ fn scene(sets: &[String], what: &str) -> Result<Scene, AccuracyError> {
 
 /// The `--set` list and the command line of a run.
 fn sets(base: &[&str], extra: &[String]) -> Vec<String> {
-    base.iter().map(|s| s.to_string()).chain(extra.iter().cloned()).collect()
+    base.iter()
+        .map(|s| s.to_string())
+        .chain(extra.iter().cloned())
+        .collect()
 }
 
 fn command_of(sets: &[String]) -> String {
@@ -198,24 +219,32 @@ fn fmt_cycles(c: f64) -> String {
 /// Every run of the protocol.
 fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
     let mut jobs = Vec::new();
-    let mut ed = |kind: Kind, param: Real, label: String, s: Vec<String>| -> Result<(), AccuracyError> {
-        let sc = scene(&s, &label)?;
-        jobs.push(Job {
-            kind,
-            param,
-            command: command_of(&s),
-            label,
-            scene: Some(sc),
-            dem: None,
-        });
-        Ok(())
-    };
+    let mut ed =
+        |kind: Kind, param: Real, label: String, s: Vec<String>| -> Result<(), AccuracyError> {
+            let sc = scene(&s, &label)?;
+            jobs.push(Job {
+                kind,
+                param,
+                command: command_of(&s),
+                label,
+                scene: Some(sc),
+                dem: None,
+            });
+            Ok(())
+        };
     let cyc = |c: f64| vec![fmt_cycles(c), "run.skip_cycles=10".to_string()];
     ed(
         Kind::Reference { constant: false },
         0.0,
         "reference, r(v), no guard".into(),
-        sets(&[], &cyc(z.reference_cycles)),
+        sets(
+            &[],
+            &[
+                cyc(z.reference_cycles),
+                vec!["collapse_guard.enabled=false".into()],
+            ]
+            .concat(),
+        ),
     )?;
     ed(
         Kind::Reference { constant: true },
@@ -223,7 +252,11 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
         "reference, constant r, speed rule λ = 1e-5".into(),
         sets(
             &CONSTANT,
-            &[cyc(z.reference_cycles), vec!["collapse_guard.speed_fraction=1e-5".into()]].concat(),
+            &[
+                cyc(z.reference_cycles),
+                vec!["collapse_guard.speed_fraction=1e-5".into()],
+            ]
+            .concat(),
         ),
     )?;
     for lam in [1e-1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-7] {
@@ -233,8 +266,11 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
             format!("constant r, speed rule λ = {lam:e}"),
             sets(
                 &CONSTANT,
-                &[cyc(z.guard_cycles), vec![format!("collapse_guard.speed_fraction={lam:e}")]]
-                    .concat(),
+                &[
+                    cyc(z.guard_cycles),
+                    vec![format!("collapse_guard.speed_fraction={lam:e}")],
+                ]
+                .concat(),
             ),
         )?;
     }
@@ -245,7 +281,11 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
             format!("constant r, TC rule t_c = {tc:e} s"),
             sets(
                 &CONSTANT,
-                &[cyc(z.guard_cycles), vec![format!("collapse_guard.contact_time={tc:e}")]].concat(),
+                &[
+                    cyc(z.guard_cycles),
+                    vec![format!("collapse_guard.contact_time={tc:e}")],
+                ]
+                .concat(),
             ),
         )?;
     }
@@ -266,6 +306,44 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
                 .concat(),
             ),
         )?;
+    }
+    for lam in [1e-2, 1e-3, 1e-4, 1e-6] {
+        ed(
+            Kind::VelocitySpeed,
+            lam,
+            format!("r(v), speed rule λ = {lam:e}"),
+            sets(
+                &[],
+                &[
+                    cyc(z.guard_cycles),
+                    vec![format!("collapse_guard.speed_fraction={lam:e}")],
+                ]
+                .concat(),
+            ),
+        )?;
+    }
+    // The reproduction's r(v) grid at its dilute corner (where unguarded runs stall: a disk
+    // carried by the piston) and its dense one.
+    for n in [0.25, 0.5, 12.0] {
+        for v in [0.8, 1.0, 3.0] {
+            for guard in [true, false] {
+                let mut s = cyc(z.check_cycles);
+                s.push(format!("particles.layers={n}"));
+                s.push(format!("drive.velocity={v}"));
+                if !guard {
+                    s.push("collapse_guard.enabled=false".into());
+                }
+                ed(
+                    Kind::VelocityCheck { n, v, guard },
+                    n,
+                    format!(
+                        "r(v), n = {n}, V = {v} m/s, {}",
+                        if guard { "default" } else { "no guard" }
+                    ),
+                    s,
+                )?;
+            }
+        }
     }
     for n in [1.0, 2.0, 5.0, 12.0] {
         for r in [0.5, 0.7, 0.8, 0.9, 0.95, 0.99] {
@@ -319,7 +397,13 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
     )?;
     if lammps {
         // The overlap runs at V = 3 m/s measure extremes, not means: a third of the cycles.
-        let dem_cycles = |v: Real| if v > 2.0 { (z.dem_cycles / 3.0).max(3.0).round() } else { z.dem_cycles };
+        let dem_cycles = |v: Real| {
+            if v > 2.0 {
+                (z.dem_cycles / 3.0).max(3.0).round()
+            } else {
+                z.dem_cycles
+            }
+        };
         let dem_scene = |v: Real| -> Result<Scene, AccuracyError> {
             scene(
                 &sets(
@@ -419,7 +503,12 @@ fn cycle_values(c: &CycleStats, scene: &Scene) -> [Real; 4] {
 fn run_job(job: &Job, dir: &Path) -> Outcome {
     let scene = job.scene.as_ref().expect("every job has a scene");
     if let Some(s) = job.dem {
-        let d = dir.join(format!("dem-v{}-k{:e}-s{}", scene.speed_unit(), s.stiffness, s.steps_per_contact));
+        let d = dir.join(format!(
+            "dem-v{}-k{:e}-s{}",
+            scene.speed_unit(),
+            s.stiffness,
+            s.steps_per_contact
+        ));
         return match lammps::run(scene, s, &d) {
             Ok(r) => Outcome {
                 cycles: r.cycles as Real,
@@ -503,7 +592,14 @@ fn statistical(per_cycle: &[[Real; 4]], k: usize, q: usize) -> Real {
     block_error(&v) / mean
 }
 
-fn series(label: &str, x: Vec<Real>, y: Vec<Real>, color: usize, dashed: bool, markers: bool) -> Series {
+fn series(
+    label: &str,
+    x: Vec<Real>,
+    y: Vec<Real>,
+    color: usize,
+    dashed: bool,
+    markers: bool,
+) -> Series {
     Series {
         label: label.into(),
         x,
@@ -515,7 +611,10 @@ fn series(label: &str, x: Vec<Real>, y: Vec<Real>, color: usize, dashed: bool, m
 }
 
 /// Run the study and write the report.
-pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Result<Report, AccuracyError> {
+pub fn run(
+    opts: &Options,
+    progress: impl Fn(usize, usize, &str) + Sync,
+) -> Result<Report, AccuracyError> {
     let z = if opts.quick { QUICK } else { FULL };
     let jobs = plan(&z, opts.lammps)?;
     let figdir = opts.out.join("figures");
@@ -568,16 +667,22 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
     let mut figs = FigureDir::new(&figdir);
     let mut md = String::new();
     let total_cpu: Real = out.iter().map(|o| o.cpu_seconds).sum();
-    let _ = writeln!(md, "# Accuracy: speed against accuracy, where methods fail, and the guard's defaults\n");
     let _ = writeln!(
         md,
-        "Made by `{}` (vibrobox {}, git {}) in {:.0} s of wall time ({:.0} CPU s, {} runs, {} at once). \
+        "# Accuracy: speed against accuracy, where methods fail, and the guard's defaults\n"
+    );
+    let _ = writeln!(
+        md,
+        "Made by `{}` (vibrobox {}, git {}) on {} ({} cores), {}, in {:.0} s of wall time ({:.0} CPU s, {} runs, {} at once). \
          Every number below was measured in that invocation; each run's command is in the tables. \
          The scene is the paper's: n = 5, V = 2 m/s, h − h0 = 1.5 cm, L = 20 cm, with r(v) \
          (r0 = 0.95, v0 = 0.3 m/s) or a constant r = 0.95.\n",
         opts.command,
         env!("CARGO_PKG_VERSION"),
         option_env!("VIBROBOX_GIT_REV").unwrap_or("unknown"),
+        crate::study::bench::cpu_name(),
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        today(),
         wall,
         total_cpu,
         jobs.len(),
@@ -610,7 +715,10 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
         .collect();
     lengths.push(whole);
     let _ = writeln!(md, "\nThe statistical error (relative standard error) of an event-driven run of K cycles, from the first K cycles of each reference:\n");
-    let _ = writeln!(md, "| law | K | CPU s | P_lid | C_up | C_low | T |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| law | K | CPU s | P_lid | C_up | C_low | T |\n|---|---|---|---|---|---|---|"
+    );
     for (name, o) in [("r(v)", rv), ("constant r", cr)] {
         for &k in &lengths {
             let _ = writeln!(
@@ -625,7 +733,9 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
         }
     }
     let k_max = *lengths.last().unwrap_or(&100);
-    let se_long: Vec<Real> = (0..4).map(|q| statistical(&cr.per_cycle, k_max, q)).collect();
+    let se_long: Vec<Real> = (0..4)
+        .map(|q| statistical(&cr.per_cycle, k_max, q))
+        .collect();
     let se_6400: Vec<Real> = se_long
         .iter()
         .map(|s| s * (k_max as Real / 6400.0).sqrt())
@@ -674,14 +784,23 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
     guard_rows(&mut md, Kind::Tc, &cr_ref, "s");
     let _ = writeln!(md, "\nThe reference is the speed rule at λ = 1e-5; the standard error of a 6400-cycle run is {} (relative; P_lid, C_up, C_low, T), and a third of it is the bound a default must meet.\n",
         se_6400.iter().map(|s| format!("{s:.1e}")).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(md, "With r(v) the default is no guard. The old default, the TC rule at a fixed t_c, against the unguarded r(v) reference:\n");
-    let _ = writeln!(md, "| t_c (s) | CPU s/cycle | guarded | P_lid | C_up | C_low | T |\n|---|---|---|---|---|---|---|");
-    for (j, o) in jobs.iter().zip(&out).filter(|(j, _)| j.kind == Kind::VelocityTc) {
+    let _ = writeln!(md, "With r(v), against the unguarded r(v) reference: the old default, the TC rule at a fixed t_c, and the speed rule (the default at λ = 1e-4):\n");
+    let _ = writeln!(md, "| rule | parameter | CPU s/cycle | guarded | P_lid | C_up | C_low | T |\n|---|---|---|---|---|---|---|---|");
+    for (j, o) in jobs
+        .iter()
+        .zip(&out)
+        .filter(|(j, _)| matches!(j.kind, Kind::VelocityTc | Kind::VelocitySpeed))
+    {
         if let Some(m) = &o.measured {
             let v = quantities(m);
+            let (rule, unit) = if j.kind == Kind::VelocityTc {
+                ("TC", "s")
+            } else {
+                ("speed", "V")
+            };
             let _ = writeln!(
                 md,
-                "| {:e} | {:.4} | {:.1e} | {} |",
+                "| {rule} | {:e} {unit} | {:.4} | {:.1e} | {} |",
                 j.param,
                 o.cpu_per_cycle(),
                 m.guarded_collisions as Real / m.collisions.total.max(1) as Real,
@@ -734,7 +853,7 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
         .filter(|(_, o)| o.measured.is_some())
         .map(|(l, _)| *l)
         .fold(Real::INFINITY, Real::min);
-    let _ = writeln!(md, "\n**What this says about the defaults.** A guard is needed only where r stays below 1 at vanishing speed, a constant r (the collapse table below); r(v) runs with none, so its runs are the model itself, while the old fixed TC guard biased them (the table above: t_c = 1e-5 s moves P_lid and T by about +1%, several times their error). With constant r the speed rule's P_lid, C_up and T do not move from λ = {largest:e} V down to {smallest_ok:e} V, within the errors above. At λ = {largest:e} V their bias is below {bound_at_largest:.1e} (|bias| + 2σ); an altered impact is slower than λ·V, so the energy it fails to dissipate falls at least linearly with λ, and at the default λ = {default_lambda:e} V the bias is below {bound:.1e}, under a third of a 6400-cycle run's error ({:.1e} for P_lid). {} The TC rule biases P_lid and T by several per cent at t_c ≥ 1e-5 s, and at short t_c a disk carried by the piston bounces at the rounding scale of its position until the engine stalls. The default is therefore the speed rule at λ = {default_lambda:e} V, {} decade(s) above the first stall.\n",
+    let _ = writeln!(md, "\n**What this says about the defaults.** Every inelastic law needs a guard: a constant r collapses in clusters and on the piston (the collapse table below), and r(v), though it keeps clusters from collapsing, lets a disk carried by the piston stall the run (the r(v) grid table below). The old fixed TC guard biased r(v)'s results (the table above: t_c = 1e-5 s moves P_lid and T by about +1%, several times their error); the speed rule does not resolve any bias with r(v) at any λ above. With constant r the speed rule's P_lid, C_up and T do not move from λ = {largest:e} V down to {smallest_ok:e} V, within the errors above. At λ = {largest:e} V their bias is below {bound_at_largest:.1e} (|bias| + 2σ); an altered impact is slower than λ·V, so the energy it fails to dissipate falls at least linearly with λ, and at the default λ = {default_lambda:e} V the bias is below {bound:.1e}, under a third of a 6400-cycle run's error ({:.1e} for P_lid). {} The TC rule biases P_lid and T by several per cent at t_c ≥ 1e-5 s, and at short t_c a disk carried by the piston bounces at the rounding scale of its position until the engine stalls. The default is therefore the speed rule at λ = {default_lambda:e} V, {} decade(s) above the first stall.\n",
         se_6400[0] / 3.0,
         if stalled_below.is_finite() {
             format!("At λ = {stalled_below:e} V a disk on the accelerating piston bounces with heights near the rounding error of its position (λ²A/2 = {:.0e} m) and the run stalls as if unguarded (table).", stalled_below * stalled_below * 0.025 / 2.0)
@@ -772,9 +891,11 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                 .unzip()
         };
         let (x, y) = pts(Kind::Speed);
-        plot.series.push(series("event-driven, speed rule (λ)", x, y, 0, false, true));
+        plot.series
+            .push(series("event-driven, speed rule (λ)", x, y, 0, false, true));
         let (x, y) = pts(Kind::Tc);
-        plot.series.push(series("event-driven, TC rule (t_c)", x, y, 1, false, true));
+        plot.series
+            .push(series("event-driven, TC rule (t_c)", x, y, 1, false, true));
         for (c, by_k) in [(2, true), (3, false)] {
             let (x, y): (Vec<Real>, Vec<Real>) = jobs
                 .iter()
@@ -825,8 +946,18 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
 
     // Guard bias against its parameter.
     for (kind, stem, xlabel, title) in [
-        (Kind::Speed, "guard-speed", "speed threshold λ (fraction of V)", "Speed rule: bias against the threshold"),
-        (Kind::Tc, "guard-tc", "TC contact time t_c (s)", "TC rule: bias against t_c"),
+        (
+            Kind::Speed,
+            "guard-speed",
+            "speed threshold λ (fraction of V)",
+            "Speed rule: bias against the threshold",
+        ),
+        (
+            Kind::Tc,
+            "guard-tc",
+            "TC contact time t_c (s)",
+            "TC rule: bias against t_c",
+        ),
     ] {
         let mut plot = Plot {
             title: format!("{title} (constant r = 0.95)"),
@@ -841,13 +972,22 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                 .iter()
                 .zip(&out)
                 .filter(|(j, _)| j.kind == kind)
-                .filter_map(|(j, o)| Some((j.param, rel(o.values()?[q], cr_ref[q]).0.abs().max(1e-6))))
+                .filter_map(|(j, o)| {
+                    Some((j.param, rel(o.values()?[q], cr_ref[q]).0.abs().max(1e-6)))
+                })
                 .unzip();
             plot.series.push(series(name, x, y, q, false, true));
         }
         let (x0, x1) = plot_x_range(&plot);
         let bound = se_6400[0] / 3.0;
-        plot.series.push(series("a third of P_lid's 6400-cycle error", vec![x0, x1], vec![bound, bound], 5, true, false));
+        plot.series.push(series(
+            "a third of P_lid's 6400-cycle error",
+            vec![x0, x1],
+            vec![bound, bound],
+            5,
+            true,
+            false,
+        ));
         figs.put(
             plot.svg(),
             stem,
@@ -857,11 +997,19 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
     }
 
     // Collapse without a guard.
-    let _ = writeln!(md, "\n## Where event-driven fails: collapse with no guard\n");
+    let _ = writeln!(
+        md,
+        "\n## Where event-driven fails: collapse with no guard\n"
+    );
     let _ = writeln!(md, "Constant r, no guard, up to {} cycles; the time (in cycles) at which the engine reported a stall, or — if it ran to the end. Command: `vibrobox simulate --set restitution.law=constant --set restitution.r=R --set collapse_guard.enabled=false --set particles.layers=N --cycles {}`.\n", z.collapse_cycles, z.collapse_cycles);
     let rs = [0.5, 0.7, 0.8, 0.9, 0.95, 0.99];
     let ns = [1.0, 2.0, 5.0, 12.0];
-    let _ = writeln!(md, "| n \\ r | {} |\n|---|{}", rs.map(|r| r.to_string()).join(" | "), "---|".repeat(rs.len()));
+    let _ = writeln!(
+        md,
+        "| n \\ r | {} |\n|---|{}",
+        rs.map(|r| r.to_string()).join(" | "),
+        "---|".repeat(rs.len())
+    );
     let mut plot = Plot {
         title: "Constant r, no guard: time to collapse".into(),
         xlabel: "restitution r".into(),
@@ -886,13 +1034,17 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                     format!(" {:.1} |", o.cycles)
                 }
                 Some(o) if o.measured.is_some() => " — |".into(),
-                Some(o) => format!(" failed: {} |", o.failure.as_deref().map(first_sentence).unwrap_or_default()),
+                Some(o) => format!(
+                    " failed: {} |",
+                    o.failure.as_deref().map(first_sentence).unwrap_or_default()
+                ),
                 None => " |".into(),
             };
             row.push_str(&cell);
         }
         let _ = writeln!(md, "{row}");
-        plot.series.push(series(&format!("n = {n}"), x, y, c, false, true));
+        plot.series
+            .push(series(&format!("n = {n}"), x, y, c, false, true));
     }
     figs.put(
         plot.svg(),
@@ -902,7 +1054,10 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
     .map_err(AccuracyError::Figure)?;
 
     // The default at the corners of the reproduction's constant-r grid.
-    let _ = writeln!(md, "\n## The default guard across the reproduction's constant-r grid\n");
+    let _ = writeln!(
+        md,
+        "\n## The default guard across the reproduction's constant-r grid\n"
+    );
     let _ = writeln!(md, "The default (speed rule, λ = 1e-4) against a threshold ten times lower (λ = 1e-5), {} cycles each; the difference in units of its standard error, z. |z| < 2 everywhere means no bias resolved at this length; the bound the default must meet is set by the guard series above. C_low is listed but has no rigid limit with constant r (see below).\n", z.check_cycles);
     let _ = writeln!(md, "| n | V (m/s) | guarded | z(P_lid) | z(C_up) | z(C_low) | z(T) | stalled |\n|---|---|---|---|---|---|---|---|");
     for n in [0.25, 1.0, 5.0, 12.0] {
@@ -913,13 +1068,20 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                     .find(|(j, _)| j.kind == (Kind::Check { n, v, reference }))
                     .map(|(_, o)| o)
             };
-            let (Some(a), Some(b)) = (get(false), get(true)) else { continue };
+            let (Some(a), Some(b)) = (get(false), get(true)) else {
+                continue;
+            };
             match (&a.measured, &b.measured) {
                 (Some(ma), Some(mb)) => {
                     let qa = quantities(ma);
                     let qb = quantities(mb);
                     let z: Vec<String> = (0..4)
-                        .map(|q| format!("{:+.1}", (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()))
+                        .map(|q| {
+                            format!(
+                                "{:+.1}",
+                                (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()
+                            )
+                        })
                         .collect();
                     let _ = writeln!(
                         md,
@@ -932,7 +1094,62 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                     let _ = writeln!(
                         md,
                         "| {n} | {v} | | | | | | {} |",
-                        a.failure.as_deref().or(b.failure.as_deref()).map(first_sentence).unwrap_or_default()
+                        a.failure
+                            .as_deref()
+                            .or(b.failure.as_deref())
+                            .map(first_sentence)
+                            .unwrap_or_default()
+                    );
+                }
+            }
+        }
+    }
+
+    let _ = writeln!(md, "\nWith r(v), the default guard against none at the dilute and dense ends of the reproduction's grid, {} cycles: z as above when both complete; an unguarded run that stalled gives its time. The unguarded stalls are a disk carried by the accelerating piston: its bounce speeds fall as w_k ∝ k^(−5) under r = 1 − c·w^(1/5), so infinitely many bounces take a finite time.\n", z.check_cycles);
+    let _ = writeln!(md, "| n | V (m/s) | guarded (default) | z(P_lid) | z(C_up) | z(C_low) | z(T) | no guard |\n|---|---|---|---|---|---|---|---|");
+    for n in [0.25, 0.5, 12.0] {
+        for v in [0.8, 1.0, 3.0] {
+            let get = |guard| {
+                jobs.iter()
+                    .zip(&out)
+                    .find(|(j, _)| j.kind == (Kind::VelocityCheck { n, v, guard }))
+                    .map(|(_, o)| o)
+            };
+            let (Some(a), Some(b)) = (get(true), get(false)) else {
+                continue;
+            };
+            let Some(ma) = &a.measured else {
+                let _ = writeln!(
+                    md,
+                    "| {n} | {v} | default failed: {} | | | | | |",
+                    a.failure.as_deref().map(first_sentence).unwrap_or_default()
+                );
+                continue;
+            };
+            let g = ma.guarded_collisions as Real / ma.collisions.total.max(1) as Real;
+            match &b.measured {
+                Some(mb) => {
+                    let qa = quantities(ma);
+                    let qb = quantities(mb);
+                    let z: Vec<String> = (0..4)
+                        .map(|q| {
+                            format!(
+                                "{:+.1}",
+                                (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()
+                            )
+                        })
+                        .collect();
+                    let _ = writeln!(
+                        md,
+                        "| {n} | {v} | {g:.1e} | {} | completed |",
+                        z.join(" | ")
+                    );
+                }
+                None => {
+                    let _ = writeln!(
+                        md,
+                        "| {n} | {v} | {g:.1e} | | | | | stalled at t = {:.2} s |",
+                        b.stall_time.unwrap_or(Real::NAN)
                     );
                 }
             }
@@ -957,7 +1174,12 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                 );
             }
             None => {
-                let _ = writeln!(md, "`{}` failed: {}\n", j.command, o.failure.clone().unwrap_or_default());
+                let _ = writeln!(
+                    md,
+                    "`{}` failed: {}\n",
+                    j.command,
+                    o.failure.clone().unwrap_or_default()
+                );
             }
         }
     }
@@ -975,7 +1197,10 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                 Some(d) => {
                     let q = dem_quantities(d);
                     let cells = if *v == 2.0 {
-                        (0..4).map(|k| pm_rel(rel(q[k], cr_ref[k]))).collect::<Vec<_>>().join(" | ")
+                        (0..4)
+                            .map(|k| pm_rel(rel(q[k], cr_ref[k])))
+                            .collect::<Vec<_>>()
+                            .join(" | ")
                     } else {
                         (0..4).map(|k| pm(q[k])).collect::<Vec<_>>().join(" | ")
                     };
@@ -997,7 +1222,13 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                         s.steps_per_contact,
                         o.failure
                             .as_deref()
-                            .map(|f| f.rsplit("): ").next().unwrap_or(f).chars().take(140).collect::<String>())
+                            .map(|f| f
+                                .rsplit("): ")
+                                .next()
+                                .unwrap_or(f)
+                                .chars()
+                                .take(140)
+                                .collect::<String>())
                             .unwrap_or_default(),
                         j.command
                     );
@@ -1020,7 +1251,9 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
             let lim: Vec<String> = (0..4)
                 .map(|k| {
                     let inf = qb[k].0 - (qa[k].0 - qb[k].0) / (xa - xb) * xb;
-                    let err = ((qa[k].1 * xb / (xa - xb)).powi(2) + (qb[k].1 * xa / (xa - xb)).powi(2)).sqrt();
+                    let err = ((qa[k].1 * xb / (xa - xb)).powi(2)
+                        + (qb[k].1 * xa / (xa - xb)).powi(2))
+                    .sqrt();
                     pm_rel(rel((inf, err), cr_ref[k]))
                 })
                 .collect();
@@ -1038,9 +1271,15 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
         let (x, y): (Vec<Real>, Vec<Real>) = dem_rows
             .iter()
             .filter(|(j, _, v)| *v == 2.0 && j.param == 1e5)
-            .filter_map(|(j, o, _)| Some((j.dem?.steps_per_contact, o.dem.as_ref()?.temperature / cr_ref[3].0)))
+            .filter_map(|(j, o, _)| {
+                Some((
+                    j.dem?.steps_per_contact,
+                    o.dem.as_ref()?.temperature / cr_ref[3].0,
+                ))
+            })
             .unzip();
-        plot.series.push(series("k_n = 1e5 N/m, V = 2 m/s", x, y, 0, false, true));
+        plot.series
+            .push(series("k_n = 1e5 N/m, V = 2 m/s", x, y, 0, false, true));
         figs.put(plot.svg(), "dem-dt", "**DEM: temperature against the time step** (k_n = 1e5 N/m): runs that lost atoms or blew up are missing (table).".into())
             .map_err(AccuracyError::Figure)?;
         let mut plot = Plot {
@@ -1060,7 +1299,8 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
                     Some((j.param, d.max_wall_overlap.max(d.max_disk_overlap) / 0.002))
                 })
                 .unzip();
-            plot.series.push(series(&format!("V = {vv} m/s"), x, y, c, false, true));
+            plot.series
+                .push(series(&format!("V = {vv} m/s"), x, y, c, false, true));
         }
         figs.put(plot.svg(), "dem-overlap", "**DEM: the largest overlap against k_n** (t_c/dt = 25), at V = 2 and 3 m/s (impacts up to 2V).".into())
             .map_err(AccuracyError::Figure)?;
@@ -1082,9 +1322,33 @@ pub fn run(opts: &Options, progress: impl Fn(usize, usize, &str) + Sync) -> Resu
     })
 }
 
+/// Today's date (UTC), as YYYY-MM-DD.
+fn today() -> String {
+    let days = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() / 86_400) as i64;
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + (m <= 2) as i64;
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
 fn plot_x_range(p: &Plot) -> (Real, Real) {
-    let xs = p.series.iter().flat_map(|s| s.x.iter().copied()).filter(|x| x.is_finite() && *x > 0.0);
-    let (lo, hi) = xs.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let xs = p
+        .series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .filter(|x| x.is_finite() && *x > 0.0);
+    let (lo, hi) = xs.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
     if lo.is_finite() {
         (lo, hi)
     } else {
@@ -1101,5 +1365,11 @@ fn pm_rel(v: (Real, Real)) -> String {
 }
 
 fn first_sentence(s: &str) -> String {
-    s.split(": ").take(2).collect::<Vec<_>>().join(": ").chars().take(160).collect()
+    s.split(": ")
+        .take(2)
+        .collect::<Vec<_>>()
+        .join(": ")
+        .chars()
+        .take(160)
+        .collect()
 }
