@@ -653,7 +653,6 @@ pub fn run(
         jobs.iter()
             .zip(&out)
             .find(|(j, _)| j.kind == k)
-            .map(|(j, o)| (j, o))
     };
     let (rv_job, rv) = find(Kind::Reference { constant: false }).expect("planned");
     let (cr_job, cr) = find(Kind::Reference { constant: true }).expect("planned");
@@ -862,7 +861,7 @@ pub fn run(
         },
         if stalled_below.is_finite() { format!("{:.0}", (default_lambda / stalled_below).log10()) } else { "at least 3".into() }
     );
-    let _ = writeln!(md, "**C_low has no rigid limit with constant r.** A disk pressed on the accelerating piston undergoes infinitely many ever smaller bounces in finite time (the inelastic collapse of a ball on a plate); any guard turns them into finitely many, and their number grows as the guard shrinks (C_low in the speed and TC rows). P, C_up and T converge; C_low with constant r is a property of the regularisation, and the reproduction's constant-r claims (Fig. 6a) use only T, C_up and P. With r(v) every collision is counted exactly.\n");
+    let _ = writeln!(md, "**C_low has no rigid limit with constant r.** A disk pressed on the accelerating piston undergoes infinitely many ever smaller bounces in finite time (the inelastic collapse of a ball on a plate); any guard turns them into finitely many, and their number grows as the guard shrinks (C_low in the speed and TC rows). P, C_up and T converge; C_low with constant r is a property of the regularisation, and the reproduction's constant-r claims (Fig. 6a) use only T, C_up and P. With r(v) the same holds whenever the piston carries a disk, which is rare (at most about one impact in 10⁵ is guarded in the r(v) grid table below), so C_low moves there by a few standard errors at most.\n");
 
     // Figures: error against cost.
     let mut dem_rows = Vec::new();
