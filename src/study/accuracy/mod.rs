@@ -649,11 +649,7 @@ pub fn run(
     );
     let wall = start.elapsed().as_secs_f64();
     let out: Vec<Outcome> = outcomes.into_iter().map(|(_, o)| o).collect();
-    let find = |k: Kind| {
-        jobs.iter()
-            .zip(&out)
-            .find(|(j, _)| j.kind == k)
-    };
+    let find = |k: Kind| jobs.iter().zip(&out).find(|(j, _)| j.kind == k);
     let (rv_job, rv) = find(Kind::Reference { constant: false }).expect("planned");
     let (cr_job, cr) = find(Kind::Reference { constant: true }).expect("planned");
     for (j, o) in [(rv_job, rv), (cr_job, cr)] {
