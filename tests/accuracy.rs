@@ -80,9 +80,17 @@ fn quick_accuracy_report_agrees_with_known_facts() {
             "n = {n}: r = 0.5 did not stall: {r:?}"
         );
     }
-    // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run.
-    let tc = row(&md, "| 1e-5 | ");
-    let (e, s) = cell(tc[3]);
+    // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run (the
+    // r(v) table comes after the constant-r one, whose rows start alike).
+    let tc: Vec<&str> = md
+        .lines()
+        .rfind(|l| l.starts_with("| TC | 1e-5 s |"))
+        .expect("the r(v) TC row")
+        .trim_matches('|')
+        .split('|')
+        .map(str::trim)
+        .collect();
+    let (e, s) = cell(tc[4]);
     assert!(
         e > 2.0 * s && e > 0.01,
         "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}"
