@@ -41,28 +41,39 @@ fn cell(s: &str) -> (f64, f64) {
     (it.next().unwrap(), it.next().unwrap())
 }
 
-/// The row of a Markdown table whose first cells start with `prefix`.
-fn row<'a>(md: &'a str, prefix: &str) -> Vec<&'a str> {
-    let line = md
-        .lines()
-        .find(|l| l.starts_with(prefix))
-        .unwrap_or_else(|| panic!("no row {prefix:?}"));
+/// The cells of a Markdown table row.
+fn cells(line: &str) -> Vec<&str> {
     line.trim_matches('|').split('|').map(str::trim).collect()
+}
+
+/// The first row of a Markdown table whose first cells start with `prefix`.
+fn row<'a>(md: &'a str, prefix: &str) -> Vec<&'a str> {
+    cells(
+        md.lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no row {prefix:?}")),
+    )
+}
+
+/// Run `cmd`; it must succeed (its stderr is the failure message).
+fn run_ok(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }
 
 #[test]
 fn quick_accuracy_report_agrees_with_known_facts() {
     let dem = have_lmp();
     let dir = tempdir("accuracy-quick");
-    let out = vibrobox()
-        .args(["accuracy", "--quick", "--quiet", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    run_ok(
+        vibrobox()
+            .args(["accuracy", "--quick", "--quiet", "--out"])
+            .arg(&dir),
     );
     let md = std::fs::read_to_string(dir.join("ACCURACY.md")).unwrap();
     for stem in ["cost-plid", "cost-t", "guard-speed", "guard-tc", "collapse"] {
@@ -82,14 +93,11 @@ fn quick_accuracy_report_agrees_with_known_facts() {
     }
     // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run (the
     // r(v) table comes after the constant-r one, whose rows start alike).
-    let tc: Vec<&str> = md
-        .lines()
-        .rfind(|l| l.starts_with("| TC | 1e-5 s |"))
-        .expect("the r(v) TC row")
-        .trim_matches('|')
-        .split('|')
-        .map(str::trim)
-        .collect();
+    let tc = cells(
+        md.lines()
+            .rfind(|l| l.starts_with("| TC | 1e-5 s |"))
+            .expect("the r(v) TC row"),
+    );
     let (e, s) = cell(tc[4]);
     assert!(
         e > 2.0 * s && e > 0.01,
@@ -132,32 +140,27 @@ fn export_lammps_writes_a_runnable_input_or_refuses_with_the_field() {
     if !have_lmp() {
         return;
     }
-    let out = vibrobox()
-        .args([
-            "export",
-            "lammps",
-            "--run-lammps",
-            "--set",
-            "restitution.law=constant",
-            "--set",
-            "restitution.r=0.9",
-            "--set",
-            "particles.layers=1",
-            "--cycles",
-            "2",
-            "--skip-cycles",
-            "1",
-            "--stiffness",
-            "1e4",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        vibrobox()
+            .arg("export")
+            .args([
+                "lammps",
+                "--run-lammps",
+                "--set",
+                "restitution.law=constant",
+                "--set",
+                "restitution.r=0.9",
+                "--set",
+                "particles.layers=1",
+                "--cycles",
+                "2",
+                "--skip-cycles",
+                "1",
+                "--stiffness",
+                "1e4",
+                "--out",
+            ])
+            .arg(&dir),
     );
     let text = String::from_utf8_lossy(&out.stdout);
     let json: serde_json::Value = serde_json::from_str(&text[text.find('{').unwrap()..]).unwrap();

@@ -433,17 +433,19 @@ pub fn bench_recording(
     })
 }
 
-/// The machine's processor, as `/proc/cpuinfo` names it.
+/// The machine's processor, as `/proc/cpuinfo` names it, if it does.
+pub fn cpu_model() -> Option<String> {
+    std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("model name"))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|s| s.trim().to_string())
+    })
+}
+
+/// The machine's processor, or "an unnamed processor".
 pub fn cpu_name() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_string())
-        })
-        .unwrap_or_else(|| "an unnamed processor".into())
+    cpu_model().unwrap_or_else(|| "an unnamed processor".into())
 }
 
 #[cfg(test)]

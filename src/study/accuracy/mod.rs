@@ -650,6 +650,7 @@ pub fn run(
     let wall = start.elapsed().as_secs_f64();
     let out: Vec<Outcome> = outcomes.into_iter().map(|(_, o)| o).collect();
     let find = |k: Kind| jobs.iter().zip(&out).find(|(j, _)| j.kind == k);
+    let outcome = |k: Kind| find(k).map(|(_, o)| o);
     let (rv_job, rv) = find(Kind::Reference { constant: false }).expect("planned");
     let (cr_job, cr) = find(Kind::Reference { constant: true }).expect("planned");
     for (j, o) in [(rv_job, rv), (cr_job, cr)] {
@@ -754,11 +755,8 @@ pub fn run(
                         "| {rule} | {:e} {unit} | {:.4} | {:.1e} | {} |",
                         j.param,
                         o.cpu_per_cycle(),
-                        m.guarded_collisions as Real / m.collisions.total.max(1) as Real,
-                        (0..4)
-                            .map(|q| pm_rel(rel(v[q], reference[q])))
-                            .collect::<Vec<_>>()
-                            .join(" | ")
+                        guarded_share(m),
+                        rel_cells(&v, reference)
                     );
                 }
                 (_, Some(f)) => {
@@ -798,11 +796,8 @@ pub fn run(
                 "| {rule} | {:e} {unit} | {:.4} | {:.1e} | {} |",
                 j.param,
                 o.cpu_per_cycle(),
-                m.guarded_collisions as Real / m.collisions.total.max(1) as Real,
-                (0..4)
-                    .map(|q| pm_rel(rel(v[q], rv_ref[q])))
-                    .collect::<Vec<_>>()
-                    .join(" | ")
+                guarded_share(m),
+                rel_cells(&v, &rv_ref)
             );
         }
     }
@@ -1017,11 +1012,7 @@ pub fn run(
         let mut x = Vec::new();
         let mut y = Vec::new();
         for r in rs {
-            let o = jobs
-                .iter()
-                .zip(&out)
-                .find(|(j, _)| j.kind == (Kind::Collapse { r, n: *n }))
-                .map(|(_, o)| o);
+            let o = outcome(Kind::Collapse { r, n: *n });
             let cell = match o {
                 Some(o) if o.stall_time.is_some() => {
                     x.push(r);
@@ -1057,32 +1048,17 @@ pub fn run(
     let _ = writeln!(md, "| n | V (m/s) | guarded | z(P_lid) | z(C_up) | z(C_low) | z(T) | stalled |\n|---|---|---|---|---|---|---|---|");
     for n in [0.25, 1.0, 5.0, 12.0] {
         for v in [1.0, 3.0] {
-            let get = |reference| {
-                jobs.iter()
-                    .zip(&out)
-                    .find(|(j, _)| j.kind == (Kind::Check { n, v, reference }))
-                    .map(|(_, o)| o)
-            };
+            let get = |reference| outcome(Kind::Check { n, v, reference });
             let (Some(a), Some(b)) = (get(false), get(true)) else {
                 continue;
             };
             match (&a.measured, &b.measured) {
                 (Some(ma), Some(mb)) => {
-                    let qa = quantities(ma);
-                    let qb = quantities(mb);
-                    let z: Vec<String> = (0..4)
-                        .map(|q| {
-                            format!(
-                                "{:+.1}",
-                                (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()
-                            )
-                        })
-                        .collect();
                     let _ = writeln!(
                         md,
                         "| {n} | {v} | {:.1e} | {} | no |",
-                        ma.guarded_collisions as Real / ma.collisions.total.max(1) as Real,
-                        z.join(" | ")
+                        guarded_share(ma),
+                        z_cells(ma, mb)
                     );
                 }
                 _ => {
@@ -1104,12 +1080,7 @@ pub fn run(
     let _ = writeln!(md, "| n | V (m/s) | guarded (default) | z(P_lid) | z(C_up) | z(C_low) | z(T) | no guard |\n|---|---|---|---|---|---|---|---|");
     for n in [0.25, 0.5, 12.0] {
         for v in [0.8, 1.0, 3.0] {
-            let get = |guard| {
-                jobs.iter()
-                    .zip(&out)
-                    .find(|(j, _)| j.kind == (Kind::VelocityCheck { n, v, guard }))
-                    .map(|(_, o)| o)
-            };
+            let get = |guard| outcome(Kind::VelocityCheck { n, v, guard });
             let (Some(a), Some(b)) = (get(true), get(false)) else {
                 continue;
             };
@@ -1121,23 +1092,13 @@ pub fn run(
                 );
                 continue;
             };
-            let g = ma.guarded_collisions as Real / ma.collisions.total.max(1) as Real;
+            let g = guarded_share(ma);
             match &b.measured {
                 Some(mb) => {
-                    let qa = quantities(ma);
-                    let qb = quantities(mb);
-                    let z: Vec<String> = (0..4)
-                        .map(|q| {
-                            format!(
-                                "{:+.1}",
-                                (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()
-                            )
-                        })
-                        .collect();
                     let _ = writeln!(
                         md,
                         "| {n} | {v} | {g:.1e} | {} | completed |",
-                        z.join(" | ")
+                        z_cells(ma, mb)
                     );
                 }
                 None => {
@@ -1192,10 +1153,7 @@ pub fn run(
                 Some(d) => {
                     let q = dem_quantities(d);
                     let cells = if *v == 2.0 {
-                        (0..4)
-                            .map(|k| pm_rel(rel(q[k], cr_ref[k])))
-                            .collect::<Vec<_>>()
-                            .join(" | ")
+                        rel_cells(&q, &cr_ref)
                     } else {
                         (0..4).map(|k| pm(q[k])).collect::<Vec<_>>().join(" | ")
                     };
@@ -1349,6 +1307,34 @@ fn plot_x_range(p: &Plot) -> (Real, Real) {
     } else {
         (1e-3, 1.0)
     }
+}
+
+/// Share of a run's collisions the guard made elastic.
+fn guarded_share(m: &Measurements) -> Real {
+    m.guarded_collisions as Real / m.collisions.total.max(1) as Real
+}
+
+/// The four quantities' relative errors against `reference`, as table cells.
+fn rel_cells(v: &[(Real, Real); 4], reference: &[(Real, Real); 4]) -> String {
+    (0..4)
+        .map(|q| pm_rel(rel(v[q], reference[q])))
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// The four quantities' differences between two runs in units of their combined standard
+/// error, as table cells.
+fn z_cells(a: &Measurements, b: &Measurements) -> String {
+    let (qa, qb) = (quantities(a), quantities(b));
+    (0..4)
+        .map(|q| {
+            format!(
+                "{:+.1}",
+                (qa[q].0 - qb[q].0) / (qa[q].1.powi(2) + qb[q].1.powi(2)).sqrt()
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 fn pm(v: (Real, Real)) -> String {
