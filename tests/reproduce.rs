@@ -11,7 +11,8 @@ fn vibrobox() -> Command {
 /// The full protocol is the paper's: 6400 cycles (Sec. 3.2), V = 0.8 to 3 m/s in steps of
 /// 0.2 (Fig. 5 caption: 12 values), eleven fits V from 1 to 3 (Sec. 3.3), h − h0 from 0.5 to
 /// 5 cm in steps of 0.5 cm (Fig. 5b caption: 10 values), phase-resolved runs at n = 5 for
-/// V = 1, 2, 3 m/s (Figs. 9–11).
+/// V = 1, 2, 3 m/s (Figs. 9–11), and the box widths of Sec. 2 (L = 10 and 40 cm, beside the
+/// paper's 20 cm).
 #[test]
 fn the_full_protocol_is_the_papers() {
     let p = Protocol::full();
@@ -27,10 +28,20 @@ fn the_full_protocol_is_the_papers() {
     assert!(p.layers.contains(&1.0) && p.layers.contains(&5.0) && p.layers.contains(&10.0));
     let sweeps = p.sweeps();
     let names: Vec<&str> = sweeps.iter().map(|s| s.0).collect();
-    assert_eq!(names, ["velocity-law", "constant-r", "gap", "profiles"]);
+    assert_eq!(
+        names,
+        ["velocity-law", "constant-r", "gap", "profiles", "box-width"]
+    );
     let profiles = &sweeps[3].1;
     assert_eq!(profiles.record.as_deref(), Some("all"));
     assert_eq!(profiles.set, vec!["particles.layers=5".to_string()]);
+    assert_eq!(p.widths, [0.1, 0.4]);
+    // The 20 cm points of the width check are velocity-law's own: each width layer and
+    // V = 2 m/s are on its grid.
+    for n in &p.width_layers {
+        assert!(p.layers.contains(n), "{n}");
+    }
+    assert!(p.velocities.iter().any(|v| (v - 2.0).abs() < 1e-12));
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -55,14 +66,47 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
     };
     let first = run();
     let report = std::fs::read_to_string(dir.join("REPRODUCTION.md")).unwrap();
-    // 27 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
-    // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2, 9 ×3,
-    // 10 ×3, 9–10, 11 ×2.
+    // 28 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
+    // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2,
+    // §2 (box width), 9 ×3, 10 ×3, 9–10, 11 ×2.
     let rows = report
         .lines()
         .filter(|l| l.ends_with("| **yes** |") || l.ends_with("| **no** |"))
         .count();
-    assert_eq!(rows, 27, "{report}");
+    assert_eq!(rows, 28, "{report}");
+    assert!(
+        report.lines().any(|l| l.starts_with("| §2 | ")
+            && l.contains("L = 10 cm")
+            && l.contains("L = 40 cm")),
+        "{report}"
+    );
+    // Every claim that fails (at 8 cycles, several) has its diagnosis, with a conclusion.
+    let failing: Vec<String> = report
+        .lines()
+        .filter(|l| l.ends_with("| **no** |"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split(" | ").collect();
+            format!(
+                "### Fig. {}: {}",
+                cells[0].trim_start_matches("| "),
+                cells[1]
+            )
+        })
+        .collect();
+    assert!(!failing.is_empty());
+    let headings: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("### Fig. "))
+        .collect();
+    assert_eq!(headings.len(), failing.len(), "{report}");
+    for (h, f) in headings.iter().zip(&failing) {
+        assert_eq!(*h, f.replace("\\|", "|"));
+    }
+    assert_eq!(
+        report.matches("**Conclusion.**").count(),
+        failing.len(),
+        "{report}"
+    );
     let figures: Vec<&str> = report
         .lines()
         .filter_map(|l| l.strip_prefix("![").and_then(|l| l.split("](").nth(1)))
@@ -73,7 +117,7 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         let png = std::fs::read(dir.join(f)).unwrap();
         assert_eq!(&png[1..4], b"PNG", "{f}");
     }
-    for name in ["velocity-law", "constant-r", "gap", "profiles"] {
+    for name in ["velocity-law", "constant-r", "gap", "profiles", "box-width"] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));
         let out = vibrobox()
             .args(["sweep", "--dry-run"])

@@ -141,6 +141,13 @@ impl Plot {
         self.svg_axes(false, false)
     }
 
+    /// Width added right of the plot for the legend (px): the longest label at about 0.57 em
+    /// a character (DejaVu Sans at 15 px), its line sample and margins; none without series.
+    fn legend_width(&self) -> f64 {
+        let chars = self.series.iter().map(|s| s.label.chars().count()).max();
+        chars.map_or(0.0, |c| 16.0 + 36.0 + 8.5 * c as f64 + 10.0)
+    }
+
     fn svg_axes(&self, xlog: bool, ylog: bool) -> String {
         let pts = self
             .series
@@ -182,7 +189,7 @@ impl Plot {
         let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
         let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
         let mut o = String::new();
-        header(&mut o, W, H);
+        header(&mut o, W + self.legend_width(), H);
         let _ = write!(
             o,
             r#"<text x="{}" y="30" font-size="16" text-anchor="middle">{}</text>"#,
@@ -283,10 +290,17 @@ impl Plot {
                 }
             }
         }
-        // Legend, top right.
-        let lx = LEFT + pw - 230.0;
+        // Legend: a column right of the plot area, so it never covers a curve; rows shrink
+        // when many series would not fit the plot's height.
+        let lx = LEFT + pw + 16.0;
+        let rows = self.series.len().max(1) as f64;
+        let (step, size) = if 24.0 * rows <= ph {
+            (24.0, 15.0)
+        } else {
+            ((ph / rows).max(10.0), 12.0)
+        };
         for (k, s) in self.series.iter().enumerate() {
-            let y = TOP + 22.0 + 24.0 * k as f64;
+            let y = TOP + 12.0 + step * k as f64;
             let dash = if s.dashed {
                 r#" stroke-dasharray="7,5""#
             } else {
@@ -295,13 +309,13 @@ impl Plot {
             let _ = write!(
                 o,
                 r#"<line x1="{lx}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="2.5"{dash}/>"#,
-                lx + 32.0,
+                lx + 28.0,
                 s.color
             );
             let _ = write!(
                 o,
-                r#"<text x="{}" y="{}" font-size="15">{}</text>"#,
-                lx + 40.0,
+                r#"<text x="{}" y="{}" font-size="{size}">{}</text>"#,
+                lx + 36.0,
                 y + 5.0,
                 esc(&s.label)
             );
@@ -459,7 +473,9 @@ mod tests {
         let mut opt = resvg::usvg::Options::default();
         opt.fontdb_mut().load_font_data(FONT.to_vec());
         let tree = resvg::usvg::Tree::from_str(&p.svg(), &opt).unwrap();
-        let mut pm = resvg::tiny_skia::Pixmap::new(800, 560).unwrap();
+        let size = tree.size();
+        let mut pm =
+            resvg::tiny_skia::Pixmap::new(size.width() as u32, size.height() as u32).unwrap();
         resvg::render(
             &tree,
             resvg::tiny_skia::Transform::default(),
@@ -470,6 +486,43 @@ mod tests {
             .filter(|&(x, y)| pm.pixel(x, y).unwrap().red() < 100)
             .count();
         assert!(dark > 50, "title text rendered ({dark} dark pixels)");
+    }
+
+    /// The legend sits right of the plot area (so it covers no curve), and the canvas widens
+    /// to hold its longest label.
+    #[test]
+    fn the_legend_is_outside_the_plot_area() {
+        let series = |label: &str| Series {
+            label: label.into(),
+            x: vec![0.0, 1.0],
+            y: vec![1.0, 2.0],
+            color: PALETTE[0].into(),
+            dashed: false,
+            markers: false,
+        };
+        let p = Plot {
+            title: "t".into(),
+            series: (0..12).map(|k| series(&format!("V = {k} m/s"))).collect(),
+            ..Default::default()
+        };
+        let svg = p.svg();
+        let right = W - RIGHT;
+        let width: f64 = svg
+            .split("width=\"")
+            .nth(1)
+            .and_then(|s| s.split('"').next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(width > W + 8.5 * 10.0, "canvas {width}");
+        let legend: Vec<f64> = svg
+            .split("<text x=\"")
+            .skip(1)
+            .filter(|t| t.contains("m/s</text>"))
+            .map(|t| t.split('"').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(legend.len(), 12);
+        assert!(legend.iter().all(|&x| x > right && x < width), "{legend:?}");
     }
 
     /// Log axes: decade ticks labelled in the data's units, the data placed by its log10, and

@@ -76,6 +76,9 @@ impl<'a> Points<'a> {
         self.exponent_claims(out);
         self.piston_rate_claims(out);
         self.lid_rate_claims(out);
+        if let Some(c) = self.width_claim() {
+            out.push(c);
+        }
         // Phase-resolved claims.
         self.phase_claims(out);
     }
@@ -214,17 +217,28 @@ impl<'a> Points<'a> {
                     .filter_map(|(f, t)| f.map(|f| (f.exponent - t).abs()))
             })
             .fold(0.0, f64::max);
+        // The same deviations in units of each fit's standard error.
+        let z = ec
+            .iter()
+            .flat_map(|(_, f)| {
+                f.iter().zip(targets).filter_map(|(f, t)| {
+                    f.map(|f| (f.exponent - t).abs() / f.exponent_err.max(1e-12))
+                })
+            })
+            .fold(0.0, f64::max);
         out.push(Claim {
             figure: "6a",
             paper: "For a constant r = 0.95 the exponents are independent of n: C_up ∼ V^1, P and T ∼ V^2 (dimensional analysis).",
             measured: format!(
-                "θ_T, θ_Cup, θ_P at n = {}: {}; largest deviation from 2, 1, 2 over all n: {}",
+                "θ_T, θ_Cup, θ_P at n = {}: {}; largest deviation from 2, 1, 2 over all n: {}, and {:.1} standard errors of its fit at most",
                 ec.first().map_or("—".into(), |e| num(e.0)),
                 ec.first().map_or("—".into(), |e| e.1.iter().map(pm).collect::<Vec<_>>().join(", ")),
-                num(dev)
+                num(dev),
+                z
             ),
-            criterion: "every exponent within 0.1 of 2, 1, 2",
-            holds: all_of(ec.iter().flat_map(|(_, f)| f.iter().zip(targets).map(|(f, t)| within(f, t, 0.1)))),
+            criterion: "every exponent within 0.1 of 2, 1, 2, and within four standard errors of its fit (three exponents at each n: four, not two, so that one of some forty fits does not fail by chance)",
+            holds: all_of(ec.iter().flat_map(|(_, f)| f.iter().zip(targets).map(|(f, t)| within(f, t, 0.1))))
+                .map(|ok| ok && z <= 4.0),
         });
         let ev = self.exponents(self.velocity_law);
         if let (Some(small), Some(large)) = (ev.first(), ev.last()) {
@@ -367,5 +381,81 @@ impl<'a> Points<'a> {
             criterion: "|θ + 1| ≤ 0.15",
             holds: within(&imp, -1.0, 0.15),
         });
+    }
+
+    /// Sec. 2: no result depends significantly on the box width L. At V = 2 m/s and each n of
+    /// the width sweep, P, C_up/N, C_low/N and T at L = 10 and 40 cm against the 20 cm point of
+    /// `velocity-law` (the rates per disk: at fixed n, N ∝ L, so this is the rate per unit
+    /// length). `None` without a width sweep.
+    fn width_claim(&self) -> Option<Claim> {
+        let width = |r: &PointResult| {
+            r.params
+                .iter()
+                .find(|(k, _)| k == "box.width")
+                .and_then(|(_, v)| v.parse::<f64>().ok())
+        };
+        // (X, its standard error) per quantity: P, C_up/N, C_low/N, T.
+        let quantities = |r: &PointResult| {
+            let m = &r.measured;
+            let n = r.count as f64;
+            [
+                ("P", m.pressure_lid, m.pressure_lid_err),
+                ("C_up/N", m.rate_lid / n, m.rate_lid_err / n),
+                ("C_low/N", m.rate_piston / n, m.rate_piston_err / n),
+                ("T", m.temperature, m.temperature_err),
+            ]
+        };
+        let mut parts = Vec::new();
+        // The largest |difference|, the largest |difference| less two standard errors, and the
+        // largest |difference| in standard errors.
+        let (mut worst, mut resolved, mut worst_z) = (0.0f64, f64::NEG_INFINITY, 0.0f64);
+        let mut any = false;
+        for n in Self::layers(self.box_width) {
+            let reference = self
+                .velocity_law
+                .iter()
+                .find(|r| close(r.layers, n) && close(r.velocity, 2.0))?;
+            let mut rows: Vec<&PointResult> = Self::at(self.box_width, |r| {
+                close(r.layers, n) && close(r.velocity, 2.0)
+            });
+            rows.sort_by(|a, b| width(a).unwrap_or(0.0).total_cmp(&width(b).unwrap_or(0.0)));
+            for r in rows {
+                let l = width(r)?;
+                let cells: Vec<String> = quantities(r)
+                    .iter()
+                    .zip(quantities(reference))
+                    .map(|(&(name, x, e), (_, x0, e0))| {
+                        let rel = x / x0 - 1.0;
+                        let err = (x / x0) * ((e / x).powi(2) + (e0 / x0).powi(2)).sqrt();
+                        worst = worst.max(rel.abs());
+                        resolved = resolved.max(rel.abs() - 2.0 * err);
+                        if err > 0.0 {
+                            worst_z = worst_z.max(rel.abs() / err);
+                        }
+                        format!("{name} {:+.2} ± {:.2}%", 100.0 * rel, 100.0 * err)
+                    })
+                    .collect();
+                any = true;
+                parts.push(format!(
+                    "n = {}, L = {} cm: {}",
+                    num(n),
+                    num(100.0 * l),
+                    cells.join(", ")
+                ));
+            }
+        }
+        any.then(|| Claim {
+            figure: "§2",
+            paper: "n is an appropriate way to measure the number of particles (runs at L = 10 cm and L = 40 cm): none of this paper's results depend significantly on L.",
+            measured: format!(
+                "against L = 20 cm, V = 2 m/s: {}; largest |difference| {:.2}%, {:.1} standard errors at most; largest |difference| less two standard errors {:.2}%",
+                parts.join("; "),
+                100.0 * worst,
+                worst_z,
+                100.0 * resolved
+            ),
+            criterion: "every |difference| ≤ 3% + two standard errors (\"significantly\" read as a difference visible in the paper's log–log figures; a long run resolves smaller finite-size effects, so their standard errors are given)",
+            holds: Some(resolved <= 0.03),
+        })
     }
 }

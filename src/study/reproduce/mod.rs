@@ -3,11 +3,13 @@
 //! every claim of the paper's text measured from the recordings, with its uncertainty and a
 //! plain verdict, in `REPRODUCTION.md` with its figures.
 //!
-//! Four sweeps, written to `DIR/sweeps/*.toml`:
+//! Five sweeps, written to `DIR/sweeps/*.toml`:
 //! - `velocity-law`: r(v), layers × V (Figs. 5a, 6b, 7a, 8; Fig. 4 snapshots);
 //! - `constant-r`: r = 0.95, layers × V from 1 to 3 m/s (Fig. 6a);
 //! - `gap`: r(v), V = 2 m/s, layers × h − h0 (Figs. 5b, 7b);
-//! - `profiles`: r(v), n = 5, V = 1, 2, 3 m/s, every collision recorded (Figs. 9–11).
+//! - `profiles`: r(v), n = 5, V = 1, 2, 3 m/s, every collision recorded (Figs. 9–11);
+//! - `box-width`: r(v), V = 2 m/s, layers × L = 10 and 40 cm (the paper's Sec. 2 check that no
+//!   result depends on L; the 20 cm points are `velocity-law`'s).
 //!
 //! The first three record snapshots and per-cycle statistics only (`record = "snapshots"`): the
 //! wall quantities come from the `/stats` channel, which carries the same per-cycle sums as the
@@ -15,12 +17,14 @@
 //! Only the phase-resolved figures need every collision.
 //!
 //! The code: `protocol` (the grids, as sweep files); `points` (the sweeps' results, and how
-//! they are selected and fitted); `claims` (Figs. 4–8 and Sec. 4.2) and `phase_claims`
-//! (Figs. 9–11), each claim with its criterion; `figures` and `snapshots` (the report's
+//! they are selected and fitted); `claims` (Figs. 4–8, Sec. 4.2 and the box width) and
+//! `phase_claims` (Figs. 9–11), each claim with its criterion; `diagnosis` (for each claim that
+//! fails, the evidence on its cause); `figures` and `snapshots` (the report's
 //! figures, the phase-resolved ones drawn by [`study::figures`](crate::study::figures) as
 //! `analyze --plots` draws them); `report` (the Markdown). This file runs them in order.
 
 mod claims;
+mod diagnosis;
 mod figures;
 mod phase_claims;
 mod points;
@@ -124,6 +128,7 @@ pub fn run(
         constant_r: get("constant-r"),
         gap: get("gap"),
         profiles: get("profiles"),
+        box_width: get("box-width"),
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);
@@ -134,6 +139,7 @@ pub fn run(
         snapshots::snapshot_figures(sw, measured.velocity_law, &mut figures, &mut claims)
             .map_err(ReproduceError::Data)?;
     }
+    let diagnoses = measured.diagnose(&claims);
     let points: usize = tables.iter().map(|t| t.2.len()).sum();
     let collisions: u64 = tables
         .iter()
@@ -151,6 +157,7 @@ pub fn run(
         opts,
         &tables,
         &claims,
+        &diagnoses,
         &figures.written,
         &Totals {
             points,

@@ -1,4 +1,4 @@
-//! The measured points of the four sweeps, and how the claims and figures select and fit them.
+//! The measured points of the five sweeps, and how the claims and figures select and fit them.
 
 use super::Protocol;
 use crate::observe::fit::{power_law, PowerLaw};
@@ -67,7 +67,7 @@ pub(super) fn fit(
     power_law(&p, &y)
 }
 
-/// The results of the four sweeps of a [`Protocol`].
+/// The results of the five sweeps of a [`Protocol`].
 pub(super) struct Points<'a> {
     /// `velocity-law`: r(v), layers × V.
     pub(super) velocity_law: &'a [PointResult],
@@ -77,6 +77,8 @@ pub(super) struct Points<'a> {
     pub(super) gap: &'a [PointResult],
     /// `profiles`: n = 5, V = 1, 2, 3 m/s, phase-resolved.
     pub(super) profiles: &'a [PointResult],
+    /// `box-width`: r(v), V = 2 m/s, layers × L (the 20 cm points are `velocity_law`'s).
+    pub(super) box_width: &'a [PointResult],
     pub(super) protocol: &'a Protocol,
 }
 

@@ -1,4 +1,4 @@
-//! The protocol: the paper's grids (or a reduced version of them) as four sweep files.
+//! The protocol: the paper's grids (or a reduced version of them) as five sweep files.
 
 use crate::study::sweep::{self, SweepFile};
 
@@ -19,6 +19,10 @@ pub struct Protocol {
     pub gap_layers: Vec<f64>,
     /// Cycles of the phase-resolved runs (the paper averages its profiles over 100 cycles).
     pub profile_cycles: f64,
+    /// Box widths L (m) besides the paper's 20 cm, and the layers they run at (V = 2 m/s): the
+    /// paper's check that its results do not depend on L (Sec. 2: "L = 10 cm and L = 40 cm").
+    pub widths: Vec<f64>,
+    pub width_layers: Vec<f64>,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -44,6 +48,8 @@ impl Protocol {
             gaps: steps(0.005, 0.05, 0.005),
             gap_layers: vec![0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 10.0],
             profile_cycles: 400.0,
+            widths: vec![0.1, 0.4],
+            width_layers: vec![1.0, 5.0, 10.0],
         }
     }
 
@@ -59,10 +65,13 @@ impl Protocol {
             gaps: vec![0.005, 0.015, 0.03, 0.05],
             gap_layers: vec![1.0, 3.0, 5.0, 10.0],
             profile_cycles: 100.0,
+            widths: vec![0.1, 0.4],
+            width_layers: vec![5.0],
         }
     }
 
-    /// The four sweep files.
+    /// The five sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
             key: key.into(),
@@ -120,6 +129,17 @@ impl Protocol {
                     set: vec!["particles.layers=5".into()],
                     grid: vec![axis("drive.velocity", &[1.0, 2.0, 3.0])],
                     ..base("profiles", "all", self.profile_cycles)
+                },
+            ),
+            (
+                "box-width",
+                SweepFile {
+                    set: vec!["drive.velocity=2.0".into()],
+                    grid: vec![
+                        axis("particles.layers", &self.width_layers),
+                        axis("box.width", &self.widths),
+                    ],
+                    ..base("box-width", "snapshots", self.cycles)
                 },
             ),
         ]

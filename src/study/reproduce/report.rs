@@ -1,6 +1,7 @@
 //! `REPRODUCTION.md`: the protocol, the claims with their verdicts, how they are measured, the
 //! figures and the sweep tables.
 
+use super::diagnosis::Diagnosis;
 use super::points::num;
 use super::{Claim, Options, Table};
 use std::fmt::Write as _;
@@ -21,6 +22,7 @@ pub(super) fn markdown(
     opts: &Options,
     tables: &[Table],
     claims: &[Claim],
+    diagnoses: &[Diagnosis],
     figures: &[(String, String)],
     totals: &Totals,
 ) -> String {
@@ -39,6 +41,7 @@ pub(super) fn markdown(
     );
     protocol(&mut s, opts, totals);
     claims_table(&mut s, claims);
+    diagnosis_section(&mut s, diagnoses);
     let _ = writeln!(s, "{}", DEFINITIONS);
     let _ = writeln!(s, "## Figures\n");
     for (stem, caption) in figures {
@@ -140,6 +143,22 @@ fn claims_table(s: &mut String, claims: &[Claim]) {
         "\n{held} of {} claims hold by their criterion.\n",
         claims.len()
     );
+}
+
+/// For each claim that does not hold: the evidence on its cause, and the conclusion.
+fn diagnosis_section(s: &mut String, diagnoses: &[Diagnosis]) {
+    if diagnoses.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "## Why the claims that fail do not hold\n");
+    let _ = writeln!(s, "For each claim that fails, the evidence that separates its possible causes: the criterion (how the paper's words were made a test), the statistics (run length, and distance from the criterion in standard errors), our model (the share of impacts the collapse guard altered, and the box width), or a real disagreement with the paper. The evidence is measured from the same sweeps; the conclusion follows from it by the rule stated in `src/study/reproduce/diagnosis.rs`.\n");
+    for d in diagnoses {
+        let _ = writeln!(s, "### Fig. {}: {}\n", d.figure, d.paper);
+        for e in &d.evidence {
+            let _ = writeln!(s, "- {e}");
+        }
+        let _ = writeln!(s, "\n**Conclusion.** {}\n", d.conclusion);
+    }
 }
 
 fn machine() -> String {

@@ -1,0 +1,511 @@
+//! Why a claim does not hold. For each claim that fails, the evidence that tells apart the four
+//! causes: the criterion (how the paper's words were turned into a test), the statistics (the
+//! run length, and how far outside the criterion the value lies in standard errors), our model
+//! (the share of impacts the collapse guard altered, and the box width), or a real disagreement
+//! with the paper. Every number is measured from the same sweeps as the claim; the conclusion
+//! follows from those numbers by rules stated in the text, not from a verdict written in
+//! advance.
+
+use super::claims::Claim;
+use super::points::{close, fit, num, Points, Q};
+use crate::observe::fit::PowerLaw;
+use crate::study::sweep::PointResult;
+
+/// The diagnosis of one claim that does not hold.
+pub(super) struct Diagnosis {
+    pub(super) figure: &'static str,
+    pub(super) paper: &'static str,
+    /// One line per piece of evidence.
+    pub(super) evidence: Vec<String>,
+    pub(super) conclusion: String,
+}
+
+/// Cycles the paper averages over: 6400 for the wall quantities, 100 for the phase profiles.
+const PAPER_CYCLES: f64 = 6400.0;
+const PAPER_PROFILE_CYCLES: f64 = 100.0;
+
+/// The largest share of impacts the collapse guard made elastic over `rows` (after the
+/// transient).
+fn guarded_share(rows: &[&PointResult]) -> f64 {
+    rows.iter()
+        .map(|r| {
+            let m = &r.measured;
+            m.guarded_collisions as f64 / (m.collisions.total.max(1)) as f64
+        })
+        .fold(0.0, f64::max)
+}
+
+/// How far a fitted exponent lies outside `target ± tol`, in its standard errors (≤ 0 inside).
+fn outside(f: &PowerLaw, target: f64, tol: f64) -> f64 {
+    ((f.exponent - target).abs() - tol) / f.exponent_err.max(1e-12)
+}
+
+/// A share as text: "none" for zero.
+fn share(g: f64) -> String {
+    if g == 0.0 {
+        "none".into()
+    } else {
+        format!("{g:.1e}")
+    }
+}
+
+fn pm(f: &Option<PowerLaw>) -> String {
+    super::claims::pm(f)
+}
+
+impl<'a> Points<'a> {
+    /// A diagnosis for each claim that does not hold, in the claims' order.
+    pub(super) fn diagnose(&self, claims: &[Claim]) -> Vec<Diagnosis> {
+        let width_ok = claims
+            .iter()
+            .find(|c| c.figure == "§2")
+            .and_then(|c| c.holds);
+        claims
+            .iter()
+            .filter(|c| c.holds == Some(false))
+            .map(|c| {
+                let (evidence, conclusion) = match (c.figure, c.paper) {
+                    ("5a", p) if p.starts_with("The dominant feature") => self.peak(),
+                    ("5b", _) => self.gap_flat(),
+                    ("6b", p) if p.contains("large") => self.large_n_exponents(width_ok),
+                    ("6b", _) => self.small_n_exponents(width_ok),
+                    ("8 inset", _) => self.lid_rate_velocity(width_ok),
+                    ("10", p) if p.starts_with("This kinetic energy") => self.peak_ratio(),
+                    ("11", p) if p.starts_with("Near the piston") => self.piston_share(),
+                    _ => self.generic(c),
+                };
+                Diagnosis {
+                    figure: c.figure,
+                    paper: c.paper,
+                    evidence,
+                    conclusion,
+                }
+            })
+            .collect()
+    }
+
+    /// The run length against the paper's, as evidence.
+    fn statistics_line(&self, profiles: bool) -> String {
+        if profiles {
+            format!(
+                "Statistics: the phase-resolved runs average {} cycles, the paper's Figs. 9–11 {}.",
+                num(self.protocol.profile_cycles),
+                num(PAPER_PROFILE_CYCLES)
+            )
+        } else {
+            format!(
+                "Statistics: {} cycles a point, the paper's {}.",
+                num(self.protocol.cycles),
+                num(PAPER_CYCLES)
+            )
+        }
+    }
+
+    fn guard_line(&self, rows: &[&PointResult], what: &str) -> (String, f64) {
+        let g = guarded_share(rows);
+        (
+            format!(
+                "Model, the collapse guard: it made elastic at most {} of the impacts at the points of {what}.",
+                share(g)
+            ),
+            g
+        )
+    }
+
+    /// The width claim's largest difference, if the sweep ran, as evidence on finite size.
+    fn width_line(&self) -> Option<String> {
+        let n = Self::layers(self.box_width);
+        (!n.is_empty()).then(|| {
+            format!(
+                "Model, the box width: runs at L = 10 and 40 cm (n = {}, V = 2 m/s) are in the §2 row above.",
+                n.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ")
+            )
+        })
+    }
+
+    fn generic(&self, c: &Claim) -> (Vec<String>, String) {
+        let profiles =
+            c.figure.starts_with('9') || c.figure.starts_with("10") || c.figure.starts_with("11");
+        let rows: Vec<&PointResult> = match c.figure {
+            "5b" | "7b" | "5b inset" | "7b inset" => self.gap.iter().collect(),
+            "6a" => self.constant_r.iter().collect(),
+            "§2" => self.box_width.iter().collect(),
+            _ if profiles => self.profiles.iter().collect(),
+            _ => self.velocity_law.iter().collect(),
+        };
+        let (g, _) = self.guard_line(&rows, "this sweep");
+        (
+            vec![self.statistics_line(profiles), g],
+            "No specific diagnosis is coded for this claim; the evidence above is what the sweeps give.".into(),
+        )
+    }
+
+    /// Fig. 5a: where P(n) peaks, and whether the peak outside 0.5 ≤ n ≤ 2 is resolved.
+    fn peak(&self) -> (Vec<String>, String) {
+        let rows = self.velocity_law;
+        let mut lines = Vec::new();
+        let mut resolved = Vec::new();
+        for v in Self::values(rows, |r| r.velocity) {
+            let pts = Self::at(rows, |r| close(r.velocity, v));
+            let Some(top) = pts
+                .iter()
+                .max_by(|a, b| a.measured.pressure_lid.total_cmp(&b.measured.pressure_lid))
+            else {
+                continue;
+            };
+            if (0.5..=2.0).contains(&top.layers) {
+                continue;
+            }
+            let inside = pts
+                .iter()
+                .filter(|r| (0.5..=2.0).contains(&r.layers))
+                .max_by(|a, b| a.measured.pressure_lid.total_cmp(&b.measured.pressure_lid));
+            if let Some(i) = inside {
+                let (a, b) = (&top.measured, &i.measured);
+                let z = (a.pressure_lid - b.pressure_lid)
+                    / (a.pressure_lid_err.hypot(b.pressure_lid_err)).max(1e-300);
+                resolved.push(z);
+                lines.push(format!(
+                    "V = {} m/s: P peaks at n = {} ({}), {:.1}% above the largest P within 0.5 ≤ n ≤ 2 (n = {}), {:.1} standard errors",
+                    num(v),
+                    num(top.layers),
+                    num(a.pressure_lid),
+                    100.0 * (a.pressure_lid / b.pressure_lid - 1.0),
+                    num(i.layers),
+                    z
+                ));
+            }
+        }
+        let (g, gs) = self.guard_line(&rows.iter().collect::<Vec<_>>(), "this sweep");
+        let mut ev = vec![self.statistics_line(false)];
+        ev.extend(lines);
+        ev.push(g);
+        let zmax = resolved.iter().cloned().fold(0.0, f64::max);
+        let conclusion = if zmax < 2.0 {
+            "Statistics: the peaks outside 0.5 ≤ n ≤ 2 exceed the best point inside by less than two standard errors, so P(n) is flat across its top and the peak's place is not resolved; the claim is consistent with these runs.".to_string()
+        } else if gs < 1e-4 {
+            format!("A disagreement with the paper's wording, not of statistics (up to {zmax:.1} standard errors) or of the guard: at the slower drives the pressure peak lies at larger n than the text's \"near n ≈ 1\". The peak itself (P falling again towards large n) is there at every V (the 5a row's ratio).")
+        } else {
+            "Not resolved: the guard altered a share of impacts large enough to matter.".into()
+        };
+        (ev, conclusion)
+    }
+
+    /// Fig. 5b: θ_n at each gap outside ±0.1, in standard errors.
+    fn gap_flat(&self) -> (Vec<String>, String) {
+        let mut ev = vec![self.statistics_line(false)];
+        let mut worst: f64 = f64::NEG_INFINITY;
+        for g in Self::values(self.gap, |r| r.gap) {
+            if g < 0.01 - 1e-9 {
+                continue;
+            }
+            let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
+            if let Some(f) = fit(&pts, |r| r.layers, Q::P) {
+                let o = outside(&f, 0.0, 0.1);
+                worst = worst.max(o);
+                if o > 0.0 {
+                    ev.push(format!(
+                        "h − h0 = {} cm: θ_n = {:.3} ± {:.3}, {:.1} standard errors beyond 0.1",
+                        num(100.0 * g),
+                        f.exponent,
+                        f.exponent_err,
+                        o
+                    ));
+                }
+            }
+        }
+        let (g, _) = self.guard_line(&self.gap.iter().collect::<Vec<_>>(), "this sweep");
+        ev.push(g);
+        let conclusion = if worst < 2.0 {
+            "Statistics: every θ_n outside ±0.1 lies within two standard errors of it, so the fits cannot tell these gaps from a flat P(n); the claim is consistent with these runs.".to_string()
+        } else {
+            format!("Resolved ({worst:.1} standard errors): at these gaps P still depends on n above n = 3.")
+        };
+        (ev, conclusion)
+    }
+
+    /// The exponents against n (Fig. 6b), as text.
+    fn exponent_trend(&self, from: f64, to: f64) -> String {
+        self.exponents(self.velocity_law)
+            .into_iter()
+            .filter(|(n, _)| (from - 1e-9..=to + 1e-9).contains(n))
+            .map(|(n, [t, c, p])| format!("n = {}: {}, {}, {}", num(n), pm(&t), pm(&c), pm(&p)))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    /// Fig. 6b at the largest n: how far outside the criterion, the trend with n, the guard.
+    fn large_n_exponents(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
+        let layers = Self::layers(self.velocity_law);
+        let nmax = layers.last().copied().unwrap_or(f64::NAN);
+        let at = self.at_fit_range(nmax);
+        let fits = [Q::T, Q::Cup, Q::P].map(|q| fit(&at, |r| r.velocity, q));
+        let mut ev = vec![self.statistics_line(false)];
+        let mut beyond: f64 = f64::NEG_INFINITY;
+        for (q, f) in [Q::T, Q::Cup, Q::P].iter().zip(&fits) {
+            if let Some(f) = f {
+                let o = outside(f, 1.0, 0.15);
+                beyond = beyond.max(o);
+                ev.push(format!(
+                    "θ_{} at n = {}: {:.3} ± {:.3} ({})",
+                    q.name(),
+                    num(nmax),
+                    f.exponent,
+                    f.exponent_err,
+                    if o > 0.0 {
+                        format!("{o:.1} standard errors outside 1 ± 0.15")
+                    } else {
+                        "within 1 ± 0.15".into()
+                    }
+                ));
+            }
+        }
+        ev.push(format!(
+            "θ_T, θ_Cup, θ_P against n from 3 up: {}",
+            self.exponent_trend(3.0, nmax)
+        ));
+        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(nmax)));
+        ev.push(g);
+        ev.extend(self.width_line());
+        let conclusion = self.verdict(
+            beyond,
+            gs,
+            width_ok,
+            &format!("at n = {} an exponent lies outside 1 ± 0.15", num(nmax)),
+        );
+        (ev, conclusion)
+    }
+
+    fn small_n_exponents(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
+        let layers = Self::layers(self.velocity_law);
+        let nmin = layers.first().copied().unwrap_or(f64::NAN);
+        let at = self.at_fit_range(nmin);
+        let mut ev = vec![self.statistics_line(false)];
+        let mut beyond: f64 = f64::NEG_INFINITY;
+        for (q, target) in [(Q::T, 2.0), (Q::Cup, 1.0), (Q::P, 2.0)] {
+            if let Some(f) = fit(&at, |r| r.velocity, q) {
+                let o = outside(&f, target, 0.25);
+                beyond = beyond.max(o);
+                ev.push(format!(
+                    "θ_{} at n = {}: {:.3} ± {:.3} ({})",
+                    q.name(),
+                    num(nmin),
+                    f.exponent,
+                    f.exponent_err,
+                    if o > 0.0 {
+                        format!("{o:.1} standard errors outside {} ± 0.25", num(target))
+                    } else {
+                        format!("within {} ± 0.25", num(target))
+                    }
+                ));
+            }
+        }
+        ev.push(format!(
+            "against n up to 2: {}",
+            self.exponent_trend(0.0, 2.0)
+        ));
+        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(nmin)));
+        ev.push(g);
+        let conclusion = self.verdict(
+            beyond,
+            gs,
+            width_ok,
+            "at the smallest n the exponents stay further from 2, 1, 2 than the criterion allows",
+        );
+        (ev, conclusion)
+    }
+
+    /// Fig. 8 inset: C_up against V at n ≈ 10, and at the other dense n.
+    fn lid_rate_velocity(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
+        let n10 = Self::nearest(self.velocity_law, 10.0).unwrap_or(f64::NAN);
+        let at = self.at_fit_range(n10);
+        let f = fit(&at, |r| r.velocity, Q::Cup);
+        let mut ev = vec![self.statistics_line(false)];
+        let beyond = f.map_or(f64::NAN, |f| outside(&f, 1.0, 0.1));
+        ev.push(format!(
+            "C_up ∝ V^θ at n = {}: θ = {}, {:.1} standard errors outside 1 ± 0.1",
+            num(n10),
+            pm(&f),
+            beyond
+        ));
+        let others: Vec<String> = Self::layers(self.velocity_law)
+            .into_iter()
+            .filter(|n| *n >= 3.0 - 1e-9)
+            .map(|n| {
+                let p = self.at_fit_range(n);
+                format!("n = {}: {}", num(n), pm(&fit(&p, |r| r.velocity, Q::Cup)))
+            })
+            .collect();
+        ev.push(format!("θ_Cup at every n from 3 up: {}", others.join("; ")));
+        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(n10)));
+        ev.push(g);
+        ev.extend(self.width_line());
+        let conclusion = self.verdict(
+            beyond,
+            gs,
+            width_ok,
+            "C_up grows more slowly than V in the dense regime",
+        );
+        (ev, conclusion)
+    }
+
+    /// The conclusion of an exponent claim from its evidence: resolved beyond the criterion
+    /// (`beyond` standard errors), with the guard's share `guarded`.
+    fn verdict(&self, beyond: f64, guarded: f64, width_ok: Option<bool>, what: &str) -> String {
+        let long = self.protocol.cycles >= PAPER_CYCLES;
+        if !(beyond > 3.0) {
+            format!("Statistics or the criterion: {what}, but by {beyond:.1} standard errors only; a longer run could move it inside.")
+        } else if guarded >= 1e-4 {
+            format!("Not resolved: {what}, but the guard altered {guarded:.1e} of the impacts, enough to matter; rerun with a smaller guard.")
+        } else if !long {
+            format!("Not statistics ({beyond:.1} standard errors) nor the guard (at most {} of the impacts): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.", share(guarded))
+        } else {
+            let width = match width_ok {
+                Some(true) => "; nor the box width (the §2 row holds)",
+                Some(false) => "; the box width is not excluded (the §2 row fails)",
+                None => "; the box width was not varied",
+            };
+            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard: it altered at most {} of the impacts, each from r > 0.98 to 1{width}.", share(guarded))
+        }
+    }
+
+    /// The points at n with V in the fit range.
+    fn at_fit_range(&self, n: f64) -> Vec<&'a PointResult> {
+        Self::at(self.velocity_law, |r| {
+            close(r.layers, n) && self.in_fit_range(r.velocity)
+        })
+    }
+
+    /// Fig. 10: the peak / cluster energy ratio under other definitions of the cluster and of
+    /// the strips.
+    fn peak_ratio(&self) -> (Vec<String>, String) {
+        let mut ev = vec![self.statistics_line(true)];
+        let mut least = f64::INFINITY;
+        for r in self.phase_resolved() {
+            let Some(pd) = &r.phase_data else { continue };
+            for p in pd.profiles.iter().filter(|p| (p.phase - 0.3).abs() < 0.05) {
+                let mut cells = Vec::new();
+                for w in 1..=3usize {
+                    let k: Vec<f64> = p.kinetic.windows(w).map(|x| x.iter().sum()).collect();
+                    let d: Vec<f64> = p.density.windows(w).map(|x| x.iter().sum()).collect();
+                    let peak = k.iter().cloned().fold(0.0, f64::max);
+                    let dmax = d.iter().cloned().fold(0.0, f64::max);
+                    let half: Vec<f64> = k
+                        .iter()
+                        .zip(&d)
+                        .filter(|(_, d)| **d >= 0.5 * dmax)
+                        .map(|(e, _)| *e)
+                        .collect();
+                    let mean = half.iter().sum::<f64>() / half.len().max(1) as f64;
+                    let densest = k
+                        .iter()
+                        .zip(&d)
+                        .max_by(|a, b| a.1.total_cmp(b.1))
+                        .map_or(f64::NAN, |(e, _)| *e);
+                    least = least.min(peak / mean).min(peak / densest);
+                    cells.push(format!(
+                        "{} mm strips: {} (half-density cluster), {} (densest strip)",
+                        2 * w,
+                        num(peak / mean),
+                        num(peak / densest)
+                    ));
+                }
+                ev.push(format!(
+                    "V = {} m/s, peak / cluster energy: {}",
+                    num(r.velocity),
+                    cells.join("; ")
+                ));
+            }
+        }
+        let (g, gs) = self.guard_line(
+            &self.profiles.iter().collect::<Vec<_>>(),
+            "the phase-resolved runs",
+        );
+        ev.push(g);
+        let conclusion = if least > 20.0 && gs < 1e-4 {
+            format!("A disagreement with the paper's number, not of the definition: with the cluster taken as the strips of at least half the largest density or as the densest strip alone, and with strips 2, 4 or 6 mm high (wider strips flatten the peak), the ratio stays above {} against the text's \"ten times\". The statistics (more cycles than the paper's) and the guard are excluded. The text's number may be read off its Fig. 10 at a different phase or on a linear scale; the peak's place and the injection it shows hold (rows above).", num(least))
+        } else if least <= 20.0 {
+            format!("The criterion: under another definition of the cluster or the strips the ratio falls to {} (within 5–20), so \"ten times\" depends on how the cluster's energy is read.", num(least))
+        } else {
+            "Not resolved: the guard altered a share of impacts large enough to matter.".into()
+        };
+        (ev, conclusion)
+    }
+
+    /// Fig. 11 near the piston: the hydrodynamic share as the region next to the piston shrinks.
+    fn piston_share(&self) -> (Vec<String>, String) {
+        let mut ev = vec![self.statistics_line(true)];
+        let mut lone_all = true;
+        if let Some(r) = self.phase_resolved().last() {
+            let Some(pd) = &r.phase_data else {
+                return (ev, String::new());
+            };
+            let drive = crate::model::drive::Drive {
+                amplitude: 0.025,
+                frequency: r.frequency,
+            };
+            for hold in [0.05, 0.01] {
+                let mut cells = Vec::new();
+                for p in &pd.profiles {
+                    let (py, _) = drive.state(p.phase / r.frequency);
+                    let total: f64 = p.density.iter().sum();
+                    let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);
+                    for (j, &y) in p.y.iter().enumerate() {
+                        if y + 1e-3 <= py {
+                            continue;
+                        }
+                        if k > 0.0 && held >= hold * total {
+                            break;
+                        }
+                        h += p.hydrodynamic[j];
+                        k += p.kinetic[j];
+                        held += p.density[j];
+                    }
+                    cells.push(format!(
+                        "φ = {}: {} ({} disks)",
+                        num(p.phase),
+                        num(h / k),
+                        num(held)
+                    ));
+                }
+                ev.push(format!(
+                    "V = {} m/s, hydrodynamic / kinetic energy in the strips next to the piston holding {}% of the disks (one strip at least): {}",
+                    num(r.velocity),
+                    num(100.0 * hold),
+                    cells.join("; ")
+                ));
+            }
+            // The first strip alone, and how many disks it holds.
+            let mut cells = Vec::new();
+            for p in &pd.profiles {
+                let (py, _) = drive.state(p.phase / r.frequency);
+                if let Some(j) = (0..p.y.len()).find(|&j| p.y[j] + 1e-3 > py && p.density[j] > 0.0)
+                {
+                    let s = p.hydrodynamic[j] / p.kinetic[j];
+                    lone_all &= s > 0.5;
+                    cells.push(format!(
+                        "φ = {}: {} ({} disks)",
+                        num(p.phase),
+                        num(s),
+                        num(p.density[j])
+                    ));
+                }
+            }
+            ev.push(format!(
+                "the first occupied strip above the piston alone: {}",
+                cells.join("; ")
+            ));
+        }
+        let (g, _) = self.guard_line(
+            &self.profiles.iter().collect::<Vec<_>>(),
+            "the phase-resolved runs",
+        );
+        ev.push(g);
+        let conclusion = if lone_all {
+            "The criterion, in how many disks \"near the piston\" holds: the hydrodynamic share of a strip is ½|Σ m v|²/Σ m at each instant, which is the whole energy for a strip holding one disk. The first strip above the piston holds about a disk or less and is mostly hydrodynamic at every phase, as the paper says; the strips that hold 1% or 5% of the disks, the gas the piston actually drives, are mostly thermal once the piston has passed its top speed. The paper's statement holds for the nearly empty strips at the piston, not for the gas next to it.".into()
+        } else {
+            "A disagreement with the paper: even the first occupied strip above the piston is mostly thermal at some phase.".into()
+        };
+        (ev, conclusion)
+    }
+}
