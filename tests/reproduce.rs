@@ -12,7 +12,7 @@ fn vibrobox() -> Command {
 /// 0.2 (Fig. 5 caption: 12 values), eleven fits V from 1 to 3 (Sec. 3.3), h − h0 from 0.5 to
 /// 5 cm in steps of 0.5 cm (Fig. 5b caption: 10 values), phase-resolved runs at n = 5 for
 /// V = 1, 2, 3 m/s (Figs. 9–11), and the box widths of Sec. 2 (L = 10 and 40 cm, beside the
-/// paper's 20 cm).
+/// paper's 20 cm), and the guard check (r(v) with the guard's threshold ten times lower).
 #[test]
 fn the_full_protocol_is_the_papers() {
     let p = Protocol::full();
@@ -30,7 +30,14 @@ fn the_full_protocol_is_the_papers() {
     let names: Vec<&str> = sweeps.iter().map(|s| s.0).collect();
     assert_eq!(
         names,
-        ["velocity-law", "constant-r", "gap", "profiles", "box-width"]
+        [
+            "velocity-law",
+            "constant-r",
+            "gap",
+            "profiles",
+            "box-width",
+            "guard-check"
+        ]
     );
     let profiles = &sweeps[3].1;
     assert_eq!(profiles.record.as_deref(), Some("all"));
@@ -42,6 +49,14 @@ fn the_full_protocol_is_the_papers() {
         assert!(p.layers.contains(n), "{n}");
     }
     assert!(p.velocities.iter().any(|v| (v - 2.0).abs() < 1e-12));
+    // The guard check compares with velocity-law's points: the same layers and V are there.
+    for n in &p.guard_layers {
+        assert!(p.layers.contains(n), "{n}");
+    }
+    for v in &p.guard_velocities {
+        assert!(p.velocities.iter().any(|x| (x - v).abs() < 1e-12), "{v}");
+    }
+    assert_eq!(sweeps[5].1.set, ["collapse_guard.speed_fraction=1e-5"]);
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -117,7 +132,14 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         let png = std::fs::read(dir.join(f)).unwrap();
         assert_eq!(&png[1..4], b"PNG", "{f}");
     }
-    for name in ["velocity-law", "constant-r", "gap", "profiles", "box-width"] {
+    for name in [
+        "velocity-law",
+        "constant-r",
+        "gap",
+        "profiles",
+        "box-width",
+        "guard-check",
+    ] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));
         let out = vibrobox()
             .args(["sweep", "--dry-run"])

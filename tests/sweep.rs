@@ -460,6 +460,23 @@ fn snapshot_sweeps_measure_from_stats_like_full_ones() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// The collapse guard's count after the transient is the same in a snapshots-only sweep (from
+/// the run: `/stats` has no guard column) as in the full analysis of every recorded collision.
+/// Constant r = 0.9 with a threshold of 0.01 V makes a few hundred impacts elastic.
+#[test]
+fn snapshot_sweeps_count_guarded_impacts_like_full_ones() {
+    let d = dir("guarded");
+    let body = "cycles = 20\nskip_cycles = 4\nset = [\"restitution.law=constant\", \"restitution.r=0.9\", \"collapse_guard.speed_fraction=0.01\"]\n[[grid]]\nkey = \"particles.layers\"\nvalues = [3]\n";
+    let full = write(&d, "full.toml", body);
+    let light = write(&d, "light.toml", &format!("record = \"snapshots\"\n{body}"));
+    let a = run_all(&full, None, 1).table.unwrap();
+    let b = run_all(&light, None, 1).table.unwrap();
+    let (m, s) = (&a.results[0].measured, &b.results[0].measured);
+    assert!(m.guarded_collisions > 10, "{}", m.guarded_collisions);
+    assert_eq!(m.guarded_collisions, s.guarded_collisions);
+    std::fs::remove_dir_all(&d).ok();
+}
+
 /// `--slurm`'s arguments are checked before anything is written or submitted: each bad one
 /// is named, with exit 2; a dry run needs no Slurm, prints both job scripts and the packing,
 /// and writes nothing (issue 16).
@@ -541,7 +558,7 @@ fn slurm_arguments_are_checked_and_a_dry_run_writes_nothing() {
     assert!(err.contains("`--task 3`"), "{err}");
 }
 
-/// The paper's full protocol (355 points) packs evenly: into 16 tasks the longest holds at
+/// The paper's full protocol (370 points) packs evenly: into 16 tasks the longest holds at
 /// most 1% more than an even share of the estimated collisions; into 256 the longest is the
 /// single most expensive point (no packing can do better); every point is in exactly one task,
 /// and the packing is the same every time.
@@ -553,7 +570,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
     let sw = sweeps(&Protocol::full(), &d, false).unwrap();
     assert!(!d.join("sweeps").exists(), "sweeps(…, false) wrote files");
     let all: usize = sw.iter().map(|s| s.points.len()).sum();
-    assert_eq!(all, 355);
+    assert_eq!(all, 370);
     let heaviest = sw
         .iter()
         .flat_map(|s| &s.points)
@@ -577,7 +594,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
         .collect();
     seen.sort();
     seen.dedup();
-    assert_eq!(seen.len(), 355);
+    assert_eq!(seen.len(), 370);
     assert_eq!(
         Plan::new(&sw, 16, 1).unwrap(),
         p16,

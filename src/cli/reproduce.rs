@@ -143,7 +143,7 @@ pub fn reproduce_cmd(args: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
-/// `reproduce --slurm`: the protocol's five sweeps packed into one job array; the dependent job
+/// `reproduce --slurm`: the protocol's six sweeps packed into one job array; the dependent job
 /// runs `vibrobox reproduce` with the same protocol and folder, which finds every point
 /// complete and writes the report.
 fn reproduce_slurm(args: &ReproduceArgs, protocol: &Protocol, out: &std::path::Path) -> Result<()> {

@@ -511,12 +511,17 @@ struct Watch<'a, S> {
     done: &'a AtomicU64,
     collisions: &'a AtomicU64,
     pending: u64,
+    /// Collisions the collapse guard made elastic after `skip` (s): the one count a
+    /// snapshots-only recording does not carry (its `/stats` records have no guard column).
+    guarded: u64,
+    skip: f64,
 }
 
 impl<S: Sink> Sink for Watch<'_, S> {
     #[inline]
     fn collision(&mut self, c: &Collision) -> Flow {
         self.pending += 1;
+        self.guarded += (c.guarded && c.time >= self.skip) as u64;
         if self.pending == 4096 {
             self.collisions.fetch_add(self.pending, Ordering::Relaxed);
             self.pending = 0;
@@ -692,6 +697,8 @@ fn run_point(
         done,
         collisions,
         pending: 0,
+        guarded: 0,
+        skip: p.scene.skip,
     };
     let end = engine.run(p.scene.duration, &mut watch);
     // A recorder failure is reported by its `finish` below, with the file named.
@@ -734,8 +741,17 @@ fn run_point(
             }
             Err(e) => return fail(PointError::Analysis(e)),
         },
+        // The guard count is the live run's: `/stats` has no guard column (results written
+        // before this count was kept say 0).
         RecordMode::Snapshots => match measure_from_stats(&rec) {
-            Ok(m) => (m, None, 0),
+            Ok(m) => (
+                Measurements {
+                    guarded_collisions: watch.guarded,
+                    ..m
+                },
+                None,
+                0,
+            ),
             Err(e) => return fail(PointError::Stats(e)),
         },
     };

@@ -1,7 +1,8 @@
 //! Why a claim does not hold. For each claim that fails, the evidence that tells apart the four
 //! causes: the criterion (how the paper's words were turned into a test), the statistics (the
 //! run length, and how far outside the criterion the value lies in standard errors), our model
-//! (the share of impacts the collapse guard altered, and the box width), or a real disagreement
+//! (the guard check: the same points with the collapse guard's threshold ten times lower; the
+//! share of impacts the guard altered where the recording holds every collision; the box width), or a real disagreement
 //! with the paper. Every number is measured from the same sweeps as the claim; the conclusion
 //! follows from those numbers by rules stated in the text, not from a verdict written in
 //! advance.
@@ -101,14 +102,90 @@ impl<'a> Points<'a> {
         }
     }
 
+    /// The guard check at layer count `n`: the end-to-end exponents ln(X(3)/X(1))/ln 3 of T,
+    /// C_up and P with the guard's threshold ten times lower, against the default's. Returns the
+    /// evidence line and the largest |Δθ| in standard errors, or `None` without the points.
+    fn guard_check(&self, n: f64) -> Option<(String, f64)> {
+        let point = |rows: &'a [PointResult], v: f64| {
+            rows.iter()
+                .find(|r| close(r.layers, n) && close(r.velocity, v))
+        };
+        let ends = |rows: &'a [PointResult]| Some((point(rows, 1.0)?, point(rows, 3.0)?));
+        let (c1, c3) = ends(self.guard_check)?;
+        let (d1, d3) = ends(self.velocity_law)?;
+        let theta = |a: &PointResult, b: &PointResult, q: Q| {
+            let (xa, xb) = (q.of(a), q.of(b));
+            let (ea, eb) = (q.err(a), q.err(b));
+            (
+                (xb / xa).ln() / 3f64.ln(),
+                ((ea / xa).powi(2) + (eb / xb).powi(2)).sqrt() / 3f64.ln(),
+            )
+        };
+        let mut zmax: f64 = 0.0;
+        let cells: Vec<String> = [Q::T, Q::Cup, Q::P]
+            .iter()
+            .map(|&q| {
+                let (tc, ec) = theta(c1, c3, q);
+                let (td, ed) = theta(d1, d3, q);
+                let e = ec.hypot(ed);
+                let z = (tc - td).abs() / e.max(1e-300);
+                zmax = zmax.max(z);
+                format!("Δθ_{} = {:+.4} ± {:.4}", q.name(), tc - td, e)
+            })
+            .collect();
+        let identical = [c1, c3].iter().zip([d1, d3]).all(|(c, d)| {
+            let (c, d) = (&c.measured, &d.measured);
+            c.pressure_lid == d.pressure_lid
+                && c.rate_lid == d.rate_lid
+                && c.rate_piston == d.rate_piston
+                && c.temperature == d.temperature
+        });
+        Some((
+            format!(
+                "Model, the collapse guard: with its threshold ten times lower ({:e} V), the end-to-end exponents (V = 1 to 3 m/s) at n = {} move by {}{}.",
+                super::protocol::GUARD_CHECK_FRACTION,
+                num(n),
+                cells.join(", "),
+                if identical {
+                    " (both runs identical to the last bit: no impact fell between the two thresholds)"
+                } else {
+                    ""
+                }
+            ),
+            zmax,
+        ))
+    }
+
+    /// The guard check at `n` as evidence lines, and whether it shows the guard moving the
+    /// result (more than three standard errors); `None` when it did not run there.
+    fn guard_evidence(&self, n: f64, ev: &mut Vec<String>) -> Option<bool> {
+        match self.guard_check(n) {
+            Some((line, z)) => {
+                ev.push(line);
+                Some(z > 3.0)
+            }
+            None => {
+                ev.push(format!(
+                    "Model, the collapse guard: not checked at n = {} (no guard-check points).",
+                    num(n)
+                ));
+                None
+            }
+        }
+    }
+
     fn guard_line(&self, rows: &[&PointResult], what: &str) -> (String, f64) {
         let g = guarded_share(rows);
         (
-            format!(
-                "Model, the collapse guard: it made elastic at most {} of the impacts at the points of {what}.",
-                share(g)
-            ),
-            g
+            if g == 0.0 {
+                format!("Model, the collapse guard: it made no impact elastic in {what}.")
+            } else {
+                format!(
+                    "Model, the collapse guard: it made at most {} of the impacts elastic at the points of {what}.",
+                    share(g)
+                )
+            },
+            g,
         )
     }
 
@@ -133,9 +210,18 @@ impl<'a> Points<'a> {
             _ if profiles => self.profiles.iter().collect(),
             _ => self.velocity_law.iter().collect(),
         };
-        let (g, _) = self.guard_line(&rows, "this sweep");
+        let mut ev = vec![self.statistics_line(profiles)];
+        if profiles {
+            ev.push(self.guard_line(&rows, "this sweep").0);
+        } else if c.figure == "6a" {
+            ev.push("Model, the collapse guard: with constant r its bias against the threshold is measured in `accuracy/ACCURACY.md` (flat from 0.1 V to 1e-6 V).".into());
+        } else if rows.first().is_some_and(|r| r.restitution == "velocity") {
+            if let Some(n) = Self::layers(self.guard_check).last() {
+                self.guard_evidence(*n, &mut ev);
+            }
+        }
         (
-            vec![self.statistics_line(profiles), g],
+            ev,
             "No specific diagnosis is coded for this claim; the evidence above is what the sweeps give.".into(),
         )
     }
@@ -145,6 +231,7 @@ impl<'a> Points<'a> {
         let rows = self.velocity_law;
         let mut lines = Vec::new();
         let mut resolved = Vec::new();
+        let mut peaks = Vec::new();
         for v in Self::values(rows, |r| r.velocity) {
             let pts = Self::at(rows, |r| close(r.velocity, v));
             let Some(top) = pts
@@ -165,6 +252,7 @@ impl<'a> Points<'a> {
                 let z = (a.pressure_lid - b.pressure_lid)
                     / (a.pressure_lid_err.hypot(b.pressure_lid_err)).max(1e-300);
                 resolved.push(z);
+                peaks.push((v, top.layers, i.layers));
                 lines.push(format!(
                     "V = {} m/s: P peaks at n = {} ({}), {:.1}% above the largest P within 0.5 ≤ n ≤ 2 (n = {}), {:.1} standard errors",
                     num(v),
@@ -176,17 +264,42 @@ impl<'a> Points<'a> {
                 ));
             }
         }
-        let (g, gs) = self.guard_line(&rows.iter().collect::<Vec<_>>(), "this sweep");
         let mut ev = vec![self.statistics_line(false)];
         ev.extend(lines);
-        ev.push(g);
+        // The guard check: does the peak stay where it is with the threshold ten times lower?
+        let mut guard_moves = None;
+        for (v, top, inside) in &peaks {
+            let p = |n: f64| {
+                self.guard_check
+                    .iter()
+                    .find(|r| close(r.layers, n) && close(r.velocity, *v))
+            };
+            if let (Some(a), Some(b)) = (p(*top), p(*inside)) {
+                let (a, b) = (&a.measured, &b.measured);
+                let z = (a.pressure_lid - b.pressure_lid)
+                    / (a.pressure_lid_err.hypot(b.pressure_lid_err)).max(1e-300);
+                guard_moves = Some(guard_moves.unwrap_or(false) || z < 2.0);
+                ev.push(format!(
+                    "Model, the collapse guard: with its threshold ten times lower ({:e} V), at V = {} m/s P(n = {}) is still {:.1}% above P(n = {}), {:.1} standard errors.",
+                    super::protocol::GUARD_CHECK_FRACTION,
+                    num(*v),
+                    num(*top),
+                    100.0 * (a.pressure_lid / b.pressure_lid - 1.0),
+                    num(*inside),
+                    z
+                ));
+            }
+        }
+        if guard_moves.is_none() {
+            ev.push("Model, the collapse guard: not checked at these points (no guard-check points there).".into());
+        }
         let zmax = resolved.iter().cloned().fold(0.0, f64::max);
         let conclusion = if zmax < 2.0 {
             "Statistics: the peaks outside 0.5 ≤ n ≤ 2 exceed the best point inside by less than two standard errors, so P(n) is flat across its top and the peak's place is not resolved; the claim is consistent with these runs.".to_string()
-        } else if gs < 1e-4 {
-            format!("A disagreement with the paper's wording, not of statistics (up to {zmax:.1} standard errors) or of the guard: at the slower drives the pressure peak lies at larger n than the text's \"near n ≈ 1\". The peak itself (P falling again towards large n) is there at every V (the 5a row's ratio).")
+        } else if guard_moves == Some(false) {
+            format!("A disagreement with the paper's wording, not of statistics (up to {zmax:.1} standard errors) or of the guard (the peak stays with a threshold ten times lower): at the slower drives the pressure peak lies at larger n than the text's \"near n ≈ 1\". The peak itself (P falling again towards large n) is there at every V (the 5a row's ratio).")
         } else {
-            "Not resolved: the guard altered a share of impacts large enough to matter.".into()
+            format!("Not resolved: the peak lies outside 0.5 ≤ n ≤ 2 by up to {zmax:.1} standard errors, but the guard check {}.", if guard_moves.is_some() { "moves it" } else { "did not run at these points" })
         };
         (ev, conclusion)
     }
@@ -214,8 +327,7 @@ impl<'a> Points<'a> {
                 }
             }
         }
-        let (g, _) = self.guard_line(&self.gap.iter().collect::<Vec<_>>(), "this sweep");
-        ev.push(g);
+        ev.push("Model, the collapse guard: not checked in the gap sweep (the guard check is at h − h0 = 1.5 cm).".into());
         let conclusion = if worst < 2.0 {
             "Statistics: every θ_n outside ±0.1 lies within two standard errors of it, so the fits cannot tell these gaps from a flat P(n); the claim is consistent with these runs.".to_string()
         } else {
@@ -264,12 +376,11 @@ impl<'a> Points<'a> {
             "θ_T, θ_Cup, θ_P against n from 3 up: {}",
             self.exponent_trend(3.0, nmax)
         ));
-        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(nmax)));
-        ev.push(g);
+        let guard = self.guard_evidence(nmax, &mut ev);
         ev.extend(self.width_line());
         let conclusion = self.verdict(
             beyond,
-            gs,
+            guard,
             width_ok,
             &format!("at n = {} an exponent lies outside 1 ± 0.15", num(nmax)),
         );
@@ -304,11 +415,10 @@ impl<'a> Points<'a> {
             "against n up to 2: {}",
             self.exponent_trend(0.0, 2.0)
         ));
-        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(nmin)));
-        ev.push(g);
+        let guard = self.guard_evidence(nmin, &mut ev);
         let conclusion = self.verdict(
             beyond,
-            gs,
+            guard,
             width_ok,
             "at the smallest n the exponents stay further from 2, 1, 2 than the criterion allows",
         );
@@ -337,12 +447,11 @@ impl<'a> Points<'a> {
             })
             .collect();
         ev.push(format!("θ_Cup at every n from 3 up: {}", others.join("; ")));
-        let (g, gs) = self.guard_line(&at, &format!("n = {}", num(n10)));
-        ev.push(g);
+        let guard = self.guard_evidence(n10, &mut ev);
         ev.extend(self.width_line());
         let conclusion = self.verdict(
             beyond,
-            gs,
+            guard,
             width_ok,
             "C_up grows more slowly than V in the dense regime",
         );
@@ -350,22 +459,36 @@ impl<'a> Points<'a> {
     }
 
     /// The conclusion of an exponent claim from its evidence: resolved beyond the criterion
-    /// (`beyond` standard errors), with the guard's share `guarded`.
-    fn verdict(&self, beyond: f64, guarded: f64, width_ok: Option<bool>, what: &str) -> String {
+    /// (`beyond` standard errors); whether the guard check moved the exponents (`None`: not
+    /// checked); whether the box-width claim holds.
+    fn verdict(
+        &self,
+        beyond: f64,
+        guard_moves: Option<bool>,
+        width_ok: Option<bool>,
+        what: &str,
+    ) -> String {
         let long = self.protocol.cycles >= PAPER_CYCLES;
         if !(beyond > 3.0) {
             format!("Statistics or the criterion: {what}, but by {beyond:.1} standard errors only; a longer run could move it inside.")
-        } else if guarded >= 1e-4 {
-            format!("Not resolved: {what}, but the guard altered {guarded:.1e} of the impacts, enough to matter; rerun with a smaller guard.")
+        } else if guard_moves != Some(false) {
+            format!(
+                "Not resolved: {what}, but the guard check {}; the guard is not excluded.",
+                if guard_moves.is_some() {
+                    "moves the exponents by more than three standard errors"
+                } else {
+                    "did not run here"
+                }
+            )
         } else if !long {
-            format!("Not statistics ({beyond:.1} standard errors) nor the guard (at most {} of the impacts): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.", share(guarded))
+            format!("Not statistics ({beyond:.1} standard errors) nor the guard (a threshold ten times lower leaves the exponents within three standard errors): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.")
         } else {
             let width = match width_ok {
                 Some(true) => "; nor the box width (the §2 row holds)",
                 Some(false) => "; the box width is not excluded (the §2 row fails)",
                 None => "; the box width was not varied",
             };
-            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard: it altered at most {} of the impacts, each from r > 0.98 to 1{width}.", share(guarded))
+            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors){width}.")
         }
     }
 

@@ -3,13 +3,15 @@
 //! every claim of the paper's text measured from the recordings, with its uncertainty and a
 //! plain verdict, in `REPRODUCTION.md` with its figures.
 //!
-//! Five sweeps, written to `DIR/sweeps/*.toml`:
+//! Six sweeps, written to `DIR/sweeps/*.toml`:
 //! - `velocity-law`: r(v), layers × V (Figs. 5a, 6b, 7a, 8; Fig. 4 snapshots);
 //! - `constant-r`: r = 0.95, layers × V from 1 to 3 m/s (Fig. 6a);
 //! - `gap`: r(v), V = 2 m/s, layers × h − h0 (Figs. 5b, 7b);
 //! - `profiles`: r(v), n = 5, V = 1, 2, 3 m/s, every collision recorded (Figs. 9–11);
 //! - `box-width`: r(v), V = 2 m/s, layers × L = 10 and 40 cm (the paper's Sec. 2 check that no
-//!   result depends on L; the 20 cm points are `velocity-law`'s).
+//!   result depends on L; the 20 cm points are `velocity-law`'s);
+//! - `guard-check`: r(v), a few layers and V with the collapse guard's threshold ten times
+//!   lower (does our guard move the results? the failing claims' diagnosis).
 //!
 //! The first three record snapshots and per-cycle statistics only (`record = "snapshots"`): the
 //! wall quantities come from the `/stats` channel, which carries the same per-cycle sums as the
@@ -129,6 +131,7 @@ pub fn run(
         gap: get("gap"),
         profiles: get("profiles"),
         box_width: get("box-width"),
+        guard_check: get("guard-check"),
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);

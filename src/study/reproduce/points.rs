@@ -1,4 +1,4 @@
-//! The measured points of the five sweeps, and how the claims and figures select and fit them.
+//! The measured points of the six sweeps, and how the claims and figures select and fit them.
 
 use super::Protocol;
 use crate::observe::fit::{power_law, PowerLaw};
@@ -45,6 +45,17 @@ impl Q {
             Q::Impulse => m.mean_impulse_lid,
         }
     }
+    /// Its standard error (ΔI_up has none: 0).
+    pub(super) fn err(self, r: &PointResult) -> f64 {
+        let m = &r.measured;
+        match self {
+            Q::T => m.temperature_err,
+            Q::Cup => m.rate_lid_err,
+            Q::Clow => m.rate_piston_err,
+            Q::P => m.pressure_lid_err,
+            Q::Impulse => 0.0,
+        }
+    }
     pub(super) fn name(self) -> &'static str {
         match self {
             Q::T => "T",
@@ -67,7 +78,7 @@ pub(super) fn fit(
     power_law(&p, &y)
 }
 
-/// The results of the five sweeps of a [`Protocol`].
+/// The results of the six sweeps of a [`Protocol`].
 pub(super) struct Points<'a> {
     /// `velocity-law`: r(v), layers × V.
     pub(super) velocity_law: &'a [PointResult],
@@ -79,6 +90,8 @@ pub(super) struct Points<'a> {
     pub(super) profiles: &'a [PointResult],
     /// `box-width`: r(v), V = 2 m/s, layers × L (the 20 cm points are `velocity_law`'s).
     pub(super) box_width: &'a [PointResult],
+    /// `guard-check`: r(v), layers × V = 1, 3 m/s, the guard's threshold ten times lower.
+    pub(super) guard_check: &'a [PointResult],
     pub(super) protocol: &'a Protocol,
 }
 

@@ -1,6 +1,11 @@
-//! The protocol: the paper's grids (or a reduced version of them) as five sweep files.
+//! The protocol: the paper's grids (or a reduced version of them) as six sweep files.
 
 use crate::study::sweep::{self, SweepFile};
+
+/// The guard check's threshold as a fraction of V: ten times below the default speed rule's
+/// 1e-4 (`collapse_guard.speed_fraction`), and a hundred times above the first stall (1e-7,
+/// `accuracy/ACCURACY.md`).
+pub const GUARD_CHECK_FRACTION: f64 = 1e-5;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -23,6 +28,11 @@ pub struct Protocol {
     /// paper's check that its results do not depend on L (Sec. 2: "L = 10 cm and L = 40 cm").
     pub widths: Vec<f64>,
     pub width_layers: Vec<f64>,
+    /// Layers and V of the guard check: r(v) with the collapse guard's threshold ten times
+    /// lower than the default, to show whether the guard moves the exponents (the ends of the
+    /// fits, V = 1 and 3 m/s) or the pressure peak (V = 0.8 m/s, n = 2 and 3).
+    pub guard_layers: Vec<f64>,
+    pub guard_velocities: Vec<f64>,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -50,6 +60,8 @@ impl Protocol {
             profile_cycles: 400.0,
             widths: vec![0.1, 0.4],
             width_layers: vec![1.0, 5.0, 10.0],
+            guard_layers: vec![0.25, 2.0, 3.0, 10.0, 12.0],
+            guard_velocities: vec![0.8, 1.0, 3.0],
         }
     }
 
@@ -67,10 +79,12 @@ impl Protocol {
             profile_cycles: 100.0,
             widths: vec![0.1, 0.4],
             width_layers: vec![5.0],
+            guard_layers: vec![0.5, 10.0],
+            guard_velocities: vec![1.0, 3.0],
         }
     }
 
-    /// The five sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The six sweep files. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -140,6 +154,19 @@ impl Protocol {
                         axis("box.width", &self.widths),
                     ],
                     ..base("box-width", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "guard-check",
+                SweepFile {
+                    set: vec![format!(
+                        "collapse_guard.speed_fraction={GUARD_CHECK_FRACTION:e}"
+                    )],
+                    grid: vec![
+                        axis("particles.layers", &self.guard_layers),
+                        axis("drive.velocity", &self.guard_velocities),
+                    ],
+                    ..base("guard-check", "snapshots", self.cycles)
                 },
             ),
         ]

@@ -151,7 +151,7 @@ fn diagnosis_section(s: &mut String, diagnoses: &[Diagnosis]) {
         return;
     }
     let _ = writeln!(s, "## Why the claims that fail do not hold\n");
-    let _ = writeln!(s, "For each claim that fails, the evidence that separates its possible causes: the criterion (how the paper's words were made a test), the statistics (run length, and distance from the criterion in standard errors), our model (the share of impacts the collapse guard altered, and the box width), or a real disagreement with the paper. The evidence is measured from the same sweeps; the conclusion follows from it by the rule stated in `src/study/reproduce/diagnosis.rs`.\n");
+    let _ = writeln!(s, "For each claim that fails, the evidence that separates its possible causes: the criterion (how the paper's words were made a test), the statistics (run length, and distance from the criterion in standard errors), our model (the same points with the collapse guard's threshold ten times lower, the share of impacts the guard altered where the recording holds every collision, and the box width), or a real disagreement with the paper. The evidence is measured from the same sweeps; the conclusion follows from it by the rule stated in `src/study/reproduce/diagnosis.rs`.\n");
     for d in diagnoses {
         let _ = writeln!(s, "### Fig. {}: {}\n", d.figure, d.paper);
         for e in &d.evidence {
