@@ -31,7 +31,9 @@
 //! function of the recordings (a user can delete `result.json` files and get them back
 //! bit-identical, on any machine), and every point's recording is verified (each snapshot
 //! rebuilt bit for bit) before its result is accepted. Replays are about ten times faster
-//! than the simulation, so this costs ~10%.
+//! than the simulation, so this costs ~10%. One exception: a snapshots-only recording's
+//! `/stats` records have no guard column, so its points take the count of guard-altered
+//! impacts from the run itself (points written before that count was kept say 0).
 
 use super::par;
 use crate::engine::{Engine, RunEnd};

@@ -68,6 +68,7 @@ impl<'a> Points<'a> {
                 let (evidence, conclusion) = match (c.figure, c.paper) {
                     ("5a", p) if p.starts_with("The dominant feature") => self.peak(),
                     ("5b", _) => self.gap_flat(),
+                    ("6a", _) => self.constant_r_exponents(),
                     ("6b", p) if p.contains("large") => self.large_n_exponents(width_ok),
                     ("6b", _) => self.small_n_exponents(width_ok),
                     ("8 inset", _) => self.lid_rate_velocity(width_ok),
@@ -300,6 +301,69 @@ impl<'a> Points<'a> {
             format!("A disagreement with the paper's wording, not of statistics (up to {zmax:.1} standard errors) or of the guard (the peak stays with a threshold ten times lower): at the slower drives the pressure peak lies at larger n than the text's \"near n ≈ 1\". The peak itself (P falling again towards large n) is there at every V (the 5a row's ratio).")
         } else {
             format!("Not resolved: the peak lies outside 0.5 ≤ n ≤ 2 by up to {zmax:.1} standard errors, but the guard check {}.", if guard_moves.is_some() { "moves it" } else { "did not run at these points" })
+        };
+        (ev, conclusion)
+    }
+
+    /// Fig. 6a: the exponent furthest from 2, 1, 2 in fit errors, against the error its two end
+    /// points' block averages give (the fit's error comes from the scatter of eleven points of
+    /// one seed, which can understate it).
+    fn constant_r_exponents(&self) -> (Vec<String>, String) {
+        let mut ev = vec![self.statistics_line(false)];
+        let targets = [2.0, 1.0, 2.0];
+        let qs = [Q::T, Q::Cup, Q::P];
+        // (z, n, quantity index, fit).
+        let mut worst: Option<(f64, f64, usize, PowerLaw)> = None;
+        let (mut fits, mut beyond3, mut dev) = (0usize, 0usize, 0.0f64);
+        for (n, f) in self.exponents(self.constant_r) {
+            for (k, f) in f.iter().enumerate() {
+                let Some(f) = f else { continue };
+                let d = (f.exponent - targets[k]).abs();
+                let z = d / f.exponent_err.max(1e-12);
+                fits += 1;
+                beyond3 += (z > 3.0) as usize;
+                dev = dev.max(d);
+                if worst.is_none_or(|w| z > w.0) {
+                    worst = Some((z, n, k, *f));
+                }
+            }
+        }
+        let Some((z, n, k, f)) = worst else {
+            return (ev, "No constant-r fits.".into());
+        };
+        ev.push(format!(
+            "{fits} fits; {beyond3} lie more than three of their standard errors from 2, 1, 2; the largest deviation is {:.4}",
+            dev
+        ));
+        ev.push(format!(
+            "the furthest in standard errors: θ_{} at n = {} = {:.4} ± {:.4}, {z:.1} standard errors",
+            qs[k].name(),
+            num(n),
+            f.exponent,
+            f.exponent_err
+        ));
+        let point = |v: f64| {
+            self.constant_r
+                .iter()
+                .find(|r| close(r.layers, n) && close(r.velocity, v))
+        };
+        let mut zend = f64::NAN;
+        if let (Some(a), Some(b)) = (point(1.0), point(3.0)) {
+            let q = qs[k];
+            let (xa, xb) = (q.of(a), q.of(b));
+            let th = (xb / xa).ln() / 3f64.ln();
+            let e = ((q.err(a) / xa).powi(2) + (q.err(b) / xb).powi(2)).sqrt() / 3f64.ln();
+            zend = (th - targets[k]).abs() / e.max(1e-300);
+            ev.push(format!(
+                "the same exponent from its end points (V = 1 and 3 m/s) with their block-average errors: {th:.4} ± {e:.4}, {zend:.1} standard errors from {}",
+                num(targets[k])
+            ));
+        }
+        ev.push("Model, the collapse guard: with constant r its bias against the threshold is measured in `accuracy/ACCURACY.md` (flat from 0.1 V to 1e-6 V); the guard scales with V, so it keeps the scaling exact.".into());
+        let conclusion = if dev <= 0.1 && zend < 3.0 {
+            format!("Statistics: every exponent is within {dev:.4} of 2, 1, 2. The one furthest in fit errors ({z:.1}) lies within {zend:.1} of the errors its own points' block averages give, so the fit's error (from the scatter of eleven points of one seed) understates the uncertainty there; with {fits} fits, one beyond four fit errors is not a resolved deviation.")
+        } else {
+            format!("Resolved: θ_{} at n = {} lies {z:.1} fit errors and {zend:.1} block errors from {}. The one scale of these scenes not set by the drive is the initial speed (`particles.init_speed`, the same at every V), so a transient longer than the skipped cycles is the first candidate.", qs[k].name(), num(n), num(targets[k]))
         };
         (ev, conclusion)
     }
