@@ -567,7 +567,7 @@ impl<'a> Points<'a> {
     /// the strips.
     fn peak_ratio(&self) -> (Vec<String>, String) {
         let mut ev = vec![self.statistics_line(true)];
-        let mut least = f64::INFINITY;
+        let (mut least, mut most) = (f64::INFINITY, 0.0f64);
         for r in self.phase_resolved() {
             let Some(pd) = &r.phase_data else { continue };
             for p in pd.profiles.iter().filter(|p| (p.phase - 0.3).abs() < 0.05) {
@@ -590,6 +590,7 @@ impl<'a> Points<'a> {
                         .max_by(|a, b| a.1.total_cmp(b.1))
                         .map_or(f64::NAN, |(e, _)| *e);
                     least = least.min(peak / mean).min(peak / densest);
+                    most = most.max(peak / mean).max(peak / densest);
                     cells.push(format!(
                         "{} mm strips: {} (half-density cluster), {} (densest strip)",
                         2 * w,
@@ -612,7 +613,7 @@ impl<'a> Points<'a> {
         let conclusion = if least > 20.0 && gs < 1e-4 {
             format!("A disagreement with the paper's number, not of the definition: with the cluster taken as the strips of at least half the largest density or as the densest strip alone, and with strips 2, 4 or 6 mm high (wider strips flatten the peak), the ratio stays above {} against the text's \"ten times\". The statistics (more cycles than the paper's) and the guard are excluded. The text's number may be read off its Fig. 10 at a different phase or on a linear scale; the peak's place and the injection it shows hold (rows above).", num(least))
         } else if least <= 20.0 {
-            format!("The criterion: under another definition of the cluster or the strips the ratio falls to {} (within 5–20), so \"ten times\" depends on how the cluster's energy is read.", num(least))
+            format!("The criterion, in part: with the definition of the cluster and the strip height the ratio ranges from {} to {}, and one reading reaches the criterion's band (5–20), so the claim's verdict depends on how the cluster's energy is read. No reading gives the text's \"ten times\": the peak stands at least {} times above the cluster. The statistics (more cycles than the paper's) and the guard (the share above) are excluded.", num(least), num(most), num(least))
         } else {
             "Not resolved: the guard altered a share of impacts large enough to matter.".into()
         };
