@@ -120,6 +120,13 @@ pub struct Measurements {
     pub samples: u64,
 }
 
+impl Measurements {
+    /// Share of the measured collisions the collapse guard made elastic.
+    pub fn guarded_share(&self) -> Real {
+        self.guarded_collisions as Real / self.collisions.total.max(1) as Real
+    }
+}
+
 /// The live-quantities observer.
 #[derive(Debug, Clone)]
 pub struct Observer {

@@ -755,7 +755,7 @@ pub fn run(
                         "| {rule} | {:e} {unit} | {:.4} | {:.1e} | {} |",
                         j.param,
                         o.cpu_per_cycle(),
-                        guarded_share(m),
+                        m.guarded_share(),
                         rel_cells(&v, reference)
                     );
                 }
@@ -796,7 +796,7 @@ pub fn run(
                 "| {rule} | {:e} {unit} | {:.4} | {:.1e} | {} |",
                 j.param,
                 o.cpu_per_cycle(),
-                guarded_share(m),
+                m.guarded_share(),
                 rel_cells(&v, &rv_ref)
             );
         }
@@ -1057,7 +1057,7 @@ pub fn run(
                     let _ = writeln!(
                         md,
                         "| {n} | {v} | {:.1e} | {} | no |",
-                        guarded_share(ma),
+                        ma.guarded_share(),
                         z_cells(ma, mb)
                     );
                 }
@@ -1092,7 +1092,7 @@ pub fn run(
                 );
                 continue;
             };
-            let g = guarded_share(ma);
+            let g = ma.guarded_share();
             match &b.measured {
                 Some(mb) => {
                     let _ = writeln!(
@@ -1307,11 +1307,6 @@ fn plot_x_range(p: &Plot) -> (Real, Real) {
     } else {
         (1e-3, 1.0)
     }
-}
-
-/// Share of a run's collisions the guard made elastic.
-fn guarded_share(m: &Measurements) -> Real {
-    m.guarded_collisions as Real / m.collisions.total.max(1) as Real
 }
 
 /// The four quantities' relative errors against `reference`, as table cells.

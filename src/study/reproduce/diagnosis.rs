@@ -7,7 +7,8 @@
 //! follows from those numbers by rules stated in the text, not from a verdict written in
 //! advance.
 
-use super::claims::Claim;
+use super::claims::{pm, Claim};
+use super::phase_claims::{cluster_energy, near_piston, piston_y};
 use super::points::{close, fit, num, Points, Q};
 use crate::observe::fit::PowerLaw;
 use crate::study::sweep::PointResult;
@@ -29,11 +30,18 @@ const PAPER_PROFILE_CYCLES: f64 = 100.0;
 /// transient).
 fn guarded_share(rows: &[&PointResult]) -> f64 {
     rows.iter()
-        .map(|r| {
-            let m = &r.measured;
-            m.guarded_collisions as f64 / (m.collisions.total.max(1)) as f64
-        })
+        .map(|r| r.measured.guarded_share())
         .fold(0.0, f64::max)
+}
+
+/// The end-to-end exponent of `q` between points `a` and `b` (V = 1 and 3 m/s),
+/// ln(X_b/X_a)/ln 3, and its standard error from the two points' block-average errors.
+fn end_to_end(a: &PointResult, b: &PointResult, q: Q) -> (f64, f64) {
+    let (xa, xb) = (q.of(a), q.of(b));
+    (
+        (xb / xa).ln() / 3f64.ln(),
+        ((q.err(a) / xa).powi(2) + (q.err(b) / xb).powi(2)).sqrt() / 3f64.ln(),
+    )
 }
 
 /// How far a fitted exponent lies outside `target ± tol`, in its standard errors (≤ 0 inside).
@@ -48,10 +56,6 @@ fn share(g: f64) -> String {
     } else {
         format!("{g:.1e}")
     }
-}
-
-fn pm(f: &Option<PowerLaw>) -> String {
-    super::claims::pm(f)
 }
 
 impl<'a> Points<'a> {
@@ -114,20 +118,12 @@ impl<'a> Points<'a> {
         let ends = |rows: &'a [PointResult]| Some((point(rows, 1.0)?, point(rows, 3.0)?));
         let (c1, c3) = ends(self.guard_check)?;
         let (d1, d3) = ends(self.velocity_law)?;
-        let theta = |a: &PointResult, b: &PointResult, q: Q| {
-            let (xa, xb) = (q.of(a), q.of(b));
-            let (ea, eb) = (q.err(a), q.err(b));
-            (
-                (xb / xa).ln() / 3f64.ln(),
-                ((ea / xa).powi(2) + (eb / xb).powi(2)).sqrt() / 3f64.ln(),
-            )
-        };
         let mut zmax: f64 = 0.0;
         let cells: Vec<String> = [Q::T, Q::Cup, Q::P]
             .iter()
             .map(|&q| {
-                let (tc, ec) = theta(c1, c3, q);
-                let (td, ed) = theta(d1, d3, q);
+                let (tc, ec) = end_to_end(c1, c3, q);
+                let (td, ed) = end_to_end(d1, d3, q);
                 let e = ec.hypot(ed);
                 let z = (tc - td).abs() / e.max(1e-300);
                 zmax = zmax.max(z);
@@ -349,10 +345,7 @@ impl<'a> Points<'a> {
         };
         let mut zend = f64::NAN;
         if let (Some(a), Some(b)) = (point(1.0), point(3.0)) {
-            let q = qs[k];
-            let (xa, xb) = (q.of(a), q.of(b));
-            let th = (xb / xa).ln() / 3f64.ln();
-            let e = ((q.err(a) / xa).powi(2) + (q.err(b) / xb).powi(2)).sqrt() / 3f64.ln();
+            let (th, e) = end_to_end(a, b, qs[k]);
             zend = (th - targets[k]).abs() / e.max(1e-300);
             ev.push(format!(
                 "the same exponent from its end points (V = 1 and 3 m/s) with their block-average errors: {th:.4} ± {e:.4}, {zend:.1} standard errors from {}",
@@ -576,14 +569,7 @@ impl<'a> Points<'a> {
                     let k: Vec<f64> = p.kinetic.windows(w).map(|x| x.iter().sum()).collect();
                     let d: Vec<f64> = p.density.windows(w).map(|x| x.iter().sum()).collect();
                     let peak = k.iter().cloned().fold(0.0, f64::max);
-                    let dmax = d.iter().cloned().fold(0.0, f64::max);
-                    let half: Vec<f64> = k
-                        .iter()
-                        .zip(&d)
-                        .filter(|(_, d)| **d >= 0.5 * dmax)
-                        .map(|(e, _)| *e)
-                        .collect();
-                    let mean = half.iter().sum::<f64>() / half.len().max(1) as f64;
+                    let mean = cluster_energy(&k, &d);
                     let densest = k
                         .iter()
                         .zip(&d)
@@ -628,31 +614,14 @@ impl<'a> Points<'a> {
             let Some(pd) = &r.phase_data else {
                 return (ev, String::new());
             };
-            let drive = crate::model::drive::Drive {
-                amplitude: 0.025,
-                frequency: r.frequency,
-            };
             for hold in [0.05, 0.01] {
                 let mut cells = Vec::new();
                 for p in &pd.profiles {
-                    let (py, _) = drive.state(p.phase / r.frequency);
-                    let total: f64 = p.density.iter().sum();
-                    let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);
-                    for (j, &y) in p.y.iter().enumerate() {
-                        if y + 1e-3 <= py {
-                            continue;
-                        }
-                        if k > 0.0 && held >= hold * total {
-                            break;
-                        }
-                        h += p.hydrodynamic[j];
-                        k += p.kinetic[j];
-                        held += p.density[j];
-                    }
+                    let (share, held) = near_piston(p, piston_y(r, p.phase), hold, 1);
                     cells.push(format!(
                         "φ = {}: {} ({} disks)",
                         num(p.phase),
-                        num(h / k),
+                        num(share),
                         num(held)
                     ));
                 }
@@ -666,7 +635,7 @@ impl<'a> Points<'a> {
             // The first strip alone, and how many disks it holds.
             let mut cells = Vec::new();
             for p in &pd.profiles {
-                let (py, _) = drive.state(p.phase / r.frequency);
+                let py = piston_y(r, p.phase);
                 if let Some(j) = (0..p.y.len()).find(|&j| p.y[j] + 1e-3 > py && p.density[j] > 0.0)
                 {
                     let s = p.hydrodynamic[j] / p.kinetic[j];

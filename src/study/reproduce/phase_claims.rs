@@ -3,7 +3,52 @@
 
 use super::claims::{pm, within, Claim};
 use super::points::{fit, num, Points, Q};
+use crate::observe::profiles::Profile;
 use crate::study::sweep::PointResult;
+
+/// The piston's position at `phase` for point `r` (the piston frame of the profiles: its top
+/// position is y = 0; every run of the reproduction has the paper's A = 2.5 cm).
+pub(super) fn piston_y(r: &PointResult, phase: f64) -> f64 {
+    let drive = crate::model::drive::Drive {
+        amplitude: 0.025,
+        frequency: r.frequency,
+    };
+    drive.state(phase / r.frequency).0
+}
+
+/// "Near the piston": the strips from the piston (at `py`) upward until at least `min_strips`
+/// are taken and they hold a share `hold` of the disks. Returns their hydrodynamic / kinetic
+/// energy (NaN without energy) and the disks they hold.
+pub(super) fn near_piston(p: &Profile, py: f64, hold: f64, min_strips: usize) -> (f64, f64) {
+    let total: f64 = p.density.iter().sum();
+    let (mut h, mut k, mut held, mut strips) = (0.0, 0.0, 0.0, 0);
+    for (j, &y) in p.y.iter().enumerate() {
+        if y + 1e-3 <= py {
+            continue;
+        }
+        if strips >= min_strips && k > 0.0 && held >= hold * total {
+            break;
+        }
+        h += p.hydrodynamic[j];
+        k += p.kinetic[j];
+        held += p.density[j];
+        strips += 1;
+    }
+    (if k > 0.0 { h / k } else { f64::NAN }, held)
+}
+
+/// The cluster's energy per strip: the mean over the strips holding at least half the largest
+/// density.
+pub(super) fn cluster_energy(kinetic: &[f64], density: &[f64]) -> f64 {
+    let dmax = density.iter().cloned().fold(0.0, f64::max);
+    let cl: Vec<f64> = density
+        .iter()
+        .zip(kinetic)
+        .filter(|(d, _)| **d >= 0.5 * dmax)
+        .map(|(_, e)| *e)
+        .collect();
+    cl.iter().sum::<f64>() / cl.len().max(1) as f64
+}
 
 impl<'a> Points<'a> {
     /// Every phase-resolved claim, in the report's order; none without phase-resolved points.
@@ -100,31 +145,13 @@ impl<'a> Points<'a> {
             .iter()
             .max_by(|a, b| a.velocity.total_cmp(&b.velocity))?;
         let pd = r.phase_data.as_ref()?;
-        let drive = crate::model::drive::Drive {
-            amplitude: 0.025,
-            frequency: r.frequency,
-        };
-        let mut shares = Vec::new();
-        for p in &pd.profiles {
-            let (py, _) = drive.state(p.phase / r.frequency);
-            // "Near the piston": the strips from the piston upward until they hold 5%
-            // of the disks (at least two strips), i.e. the gas the piston acts on.
-            let total: f64 = p.density.iter().sum();
-            let (mut h, mut k, mut held, mut strips) = (0.0, 0.0, 0.0, 0);
-            for (j, &y) in p.y.iter().enumerate() {
-                if y + 1e-3 <= py {
-                    continue;
-                }
-                if strips >= 2 && held >= 0.05 * total {
-                    break;
-                }
-                h += p.hydrodynamic[j];
-                k += p.kinetic[j];
-                held += p.density[j];
-                strips += 1;
-            }
-            shares.push((p.phase, if k > 0.0 { h / k } else { f64::NAN }));
-        }
+        // "Near the piston": the strips from the piston upward until they hold 5% of the
+        // disks (at least two strips), i.e. the gas the piston acts on.
+        let shares: Vec<(f64, f64)> = pd
+            .profiles
+            .iter()
+            .map(|p| (p.phase, near_piston(p, piston_y(r, p.phase), 0.05, 2).0))
+            .collect();
         Some(Claim {
             figure: "11",
             paper: "Near the piston, most of the energy is in the mean motion of the particles, even when the piston is descending (φ = 2/3).",
@@ -198,16 +225,7 @@ fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
                     .enumerate()
                     .max_by(|x, y| x.1.total_cmp(y.1))
                     .unwrap_or((0, &0.0));
-                // The cluster: strips holding at least half the largest density.
-                let dmax = p.density.iter().cloned().fold(0.0, f64::max);
-                let cl: Vec<f64> = p
-                    .density
-                    .iter()
-                    .zip(&p.kinetic)
-                    .filter(|(d, _)| **d >= 0.5 * dmax)
-                    .map(|(_, e)| *e)
-                    .collect();
-                let cluster = cl.iter().sum::<f64>() / cl.len().max(1) as f64;
+                let cluster = cluster_energy(&p.kinetic, &p.density);
                 peaks.push((r.velocity, 1e3 * (p.y[k] + a), e / cluster));
             }
         }
