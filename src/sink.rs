@@ -97,7 +97,7 @@ impl<S: Sink + ?Sized> Sink for Box<S> {
 pub struct Fanout<A, B>(pub A, pub B);
 
 impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
-    #[inline]
+    #[inline(always)]
     fn collision(&mut self, c: &Collision) -> Flow {
         let a = self.0.collision(c);
         let b = self.1.collision(c);
@@ -188,7 +188,7 @@ impl Sink for Digest {
 
 /// An optional sink: `None` consumes nothing.
 impl<S: Sink> Sink for Option<S> {
-    #[inline]
+    #[inline(always)]
     fn collision(&mut self, c: &Collision) -> Flow {
         match self {
             Some(s) => s.collision(c),

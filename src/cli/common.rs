@@ -131,7 +131,7 @@ impl Progress {
 }
 
 impl<S: Sink> Sink for Control<'_, S> {
-    #[inline]
+    #[inline(always)]
     fn collision(&mut self, c: &Collision) -> Flow {
         self.collisions += 1;
         if self.collisions & 0xffff == 0 {

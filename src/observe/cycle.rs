@@ -35,11 +35,7 @@ impl CycleStats {
     #[inline]
     pub fn add(&mut self, c: &Collision, geometry: &Geometry) {
         match c.kind {
-            CollisionKind::Disk => {
-                self.disk_collisions += 1;
-                self.energy_dissipated -= c.delta_ke;
-                self.virial += geometry.separation(c.pos_i, c.pos_j).dot(&c.impulse);
-            }
+            CollisionKind::Disk => self.add_disk(c, geometry.separation(c.pos_i, c.pos_j)),
             CollisionKind::Lid => {
                 self.lid_hits += 1;
                 self.lid_momentum -= c.impulse.y;
@@ -51,6 +47,16 @@ impl CycleStats {
                 self.energy_injected += c.delta_ke;
             }
         }
+    }
+
+    /// [`CycleStats::add`] for a disk–disk collision whose separation `d` =
+    /// `geometry.separation(c.pos_i, c.pos_j)` the caller has already computed (the observer
+    /// needs it for the overlap too).
+    #[inline(always)]
+    pub fn add_disk(&mut self, c: &Collision, d: crate::math::Vec2) {
+        self.disk_collisions += 1;
+        self.energy_dissipated -= c.delta_ke;
+        self.virial += d.dot(&c.impulse);
     }
 
     /// Account one sample: its total kinetic energy (J).

@@ -141,12 +141,32 @@ pub struct Observer {
     block: Real,
     first_block: u64,
     blocks: Vec<CycleStats>,
+    /// The block of the last event, `blocks[at]`, and the exact span of times that fall in it,
+    /// `lo ≤ t < hi` (NaN when not found: every lookup then computes the index).
+    at: Block,
     max_overlap: Real,
     guarded: u64,
     energy_start: Option<Real>,
     energy_end: Option<Real>,
     t_start: Option<Real>,
     t_end: Real,
+}
+
+/// A block of the observer and the exact span of times in it.
+#[derive(Debug, Clone, Copy)]
+struct Block {
+    k: usize,
+    lo: Real,
+    hi: Real,
+}
+
+impl Block {
+    /// No span: every comparison with NaN is false.
+    const NONE: Block = Block {
+        k: 0,
+        lo: Real::NAN,
+        hi: Real::NAN,
+    };
 }
 
 impl Observer {
@@ -167,6 +187,7 @@ impl Observer {
             block,
             first_block: (scene.skip / block + 1e-9).floor() as u64,
             blocks: Vec::new(),
+            at: Block::NONE,
             max_overlap: Real::NEG_INFINITY,
             guarded: 0,
             energy_start: None,
@@ -176,9 +197,38 @@ impl Observer {
         }
     }
 
-    fn block_mut(&mut self, t: Real) -> &mut CycleStats {
+    /// The block a time falls in: `max(⌊t / block⌋, first_block) − first_block`.
+    #[inline(always)]
+    fn block_index(&self, t: Real) -> usize {
         let b = ((t / self.block).floor() as u64).max(self.first_block);
-        let k = (b - self.first_block) as usize;
+        (b - self.first_block) as usize
+    }
+
+    /// The accumulators of the block `t` falls in. Events come in time order, so nearly every
+    /// lookup falls in the last block's span, which is checked with two comparisons instead of
+    /// the division, floor and conversion of [`Observer::block_index`] (the same block: the
+    /// span is that of `block_index` itself, see [`Observer::locate`]).
+    #[inline(always)]
+    fn block_mut(&mut self, t: Real) -> &mut CycleStats {
+        let k = if self.at.lo <= t && t < self.at.hi {
+            self.at.k
+        } else {
+            self.locate(t)
+        };
+        // `locate` has grown `blocks` to hold block `k` (and `at.k` is a block it located).
+        &mut self.blocks[k]
+    }
+
+    /// [`Observer::block_index`] of `t`, growing `blocks` to hold it and remembering the exact
+    /// span of times with that index. `block_index` is monotone in `t` (IEEE division by a
+    /// positive number, floor, the saturating conversion and `max` all are), so its span is an
+    /// interval; its ends are found by stepping one representable time at a time from `k·block`
+    /// until the index changes, and then checked. Should the check fail (it does not for any
+    /// block index below 2⁵²), the span is NaN and every lookup computes the index.
+    #[cold]
+    #[inline(never)]
+    fn locate(&mut self, t: Real) -> usize {
+        let k = self.block_index(t);
         while self.blocks.len() <= k {
             let cycle = self.first_block + self.blocks.len() as u64;
             self.blocks.push(CycleStats {
@@ -186,7 +236,41 @@ impl Observer {
                 ..Default::default()
             });
         }
-        &mut self.blocks[k]
+        let lo = if k == 0 {
+            Real::NEG_INFINITY
+        } else {
+            self.first_time(k)
+        };
+        let hi = self.first_time(k + 1);
+        let exact = |x: Real, want: usize| x.is_nan() || self.block_index(x) == want;
+        self.at = if lo <= t
+            && t < hi
+            && exact(lo, k)
+            && (k == 0 || exact(lo.next_down(), k - 1))
+            && exact(hi, k + 1)
+            && exact(hi.next_down(), k)
+        {
+            Block { k, lo, hi }
+        } else {
+            Block::NONE
+        };
+        k
+    }
+
+    /// The smallest time whose [`Observer::block_index`] is `k` or more (NaN if not found within
+    /// 64 steps of `(first_block + k)·block`).
+    fn first_time(&self, k: usize) -> Real {
+        let mut x = (self.first_block + k as u64) as Real * self.block;
+        for _ in 0..64 {
+            let here = self.block_index(x) >= k;
+            let below = self.block_index(x.next_down()) >= k;
+            match (here, below) {
+                (true, false) => return x,
+                (true, true) => x = x.next_down(),
+                (false, _) => x = x.next_up(),
+            }
+        }
+        Real::NAN
     }
 
     /// Per-block accumulators (one per cycle for vibrated boxes).
@@ -315,8 +399,23 @@ pub fn block_error(values: &[Real]) -> Real {
 }
 
 impl Sink for Observer {
-    #[inline]
+    #[inline(always)]
     fn collision(&mut self, c: &Collision) -> Flow {
+        if c.kind == CollisionKind::Disk {
+            // Nearly every event: the separation once, for the overlap and the virial (the
+            // same value `overlap` and `CycleStats::add` compute).
+            let d = self.geometry.separation(c.pos_i, c.pos_j);
+            let ov = self.geometry.diameter - d.norm();
+            if ov > self.max_overlap {
+                self.max_overlap = ov;
+            }
+            if c.time < self.skip {
+                return Flow::Continue;
+            }
+            self.guarded += c.guarded as u64;
+            self.block_mut(c.time).add_disk(c, d);
+            return Flow::Continue;
+        }
         let ov = self.overlap(c);
         if ov > self.max_overlap {
             self.max_overlap = ov;
@@ -362,7 +461,53 @@ impl Sink for Observer {
 
 #[cfg(test)]
 mod tests {
-    use super::block_error;
+    use super::{block_error, Observer};
+    use crate::model::scene::Scene;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The remembered span of the last block gives the block the index formula gives, at every
+    /// time: on both sides of each block boundary (within 8 ulps of k·period, where the
+    /// division rounds either way), and at random times in order and out of order, for the
+    /// paper's drive (V = 2 m/s, A = 2.5 cm: f = 20 Hz, a block of 0.05 s, not exact in
+    /// binary) with a skip of 100 cycles and without one. Fails if the span is off by one representable time at any boundary.
+    #[test]
+    fn remembered_block_span_is_the_index_formula() {
+        for skip in [0, 100] {
+            let scene = Scene::from_toml(&format!("[run]\ncycles = 400\nskip_cycles = {skip}\n"))
+                .expect("the paper's scene");
+            let mut o = Observer::new(&scene);
+            let check = |o: &mut Observer, t: f64| {
+                let want = o.block_index(t);
+                let got = o.block_mut(t).cycle - o.first_block;
+                assert_eq!(got, want as u64, "t = {t:e} (skip {skip})");
+            };
+            let mut times = Vec::new();
+            for k in 0..400u64 {
+                let mut x = k as f64 * o.block;
+                for _ in 0..8 {
+                    x = x.next_down();
+                }
+                for _ in 0..16 {
+                    times.push(x);
+                    x = x.next_up();
+                }
+            }
+            for &t in &times {
+                check(&mut o, t);
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let mut t = 0.0;
+            for _ in 0..100_000 {
+                t += rng.random::<f64>() * 1e-4;
+                check(&mut o, t);
+            }
+            for _ in 0..10_000 {
+                let i = rng.random_range(0..times.len());
+                check(&mut o, times[i]);
+            }
+        }
+    }
 
     /// Block errors: 0..19 (one value per block) gives the standard error of the mean
     /// √(35/20) (sample variance of 0..19 is 35); pairs (0, 2) repeated average to 1 in every
