@@ -223,8 +223,9 @@ impl Observer {
     /// span of times with that index. `block_index` is monotone in `t` (IEEE division by a
     /// positive number, floor, the saturating conversion and `max` all are), so its span is an
     /// interval; its ends are found by stepping one representable time at a time from `k·block`
-    /// until the index changes, and then checked. Should the check fail (it does not for any
-    /// block index below 2⁵²), the span is NaN and every lookup computes the index.
+    /// until the index changes, and then checked. Should the check fail (only where the times
+    /// are too coarse to tell neighbouring blocks apart), the span is NaN and every lookup
+    /// computes the index.
     #[cold]
     #[inline(never)]
     fn locate(&mut self, t: Real) -> usize {
