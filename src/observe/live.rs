@@ -15,7 +15,7 @@
 //! - errors: standard errors from block averages over cycles (20 blocks when there are at least
 //!   20 measured cycles, one block per cycle otherwise).
 
-use crate::math::Real;
+use crate::math::{Real, Vec2};
 use crate::model::event::{Collision, CollisionKind, Sample};
 use crate::model::scene::{Scene, Walls};
 use crate::model::state::Geometry;
@@ -243,7 +243,8 @@ impl Observer {
             self.first_time(k)
         };
         let hi = self.first_time(k + 1);
-        let exact = |x: Real, want: usize| x.is_nan() || self.block_index(x) == want;
+        // (A NaN end, not found, fails `lo <= t && t < hi` first.)
+        let exact = |x: Real, want: usize| self.block_index(x) == want;
         self.at = if lo <= t
             && t < hi
             && exact(lo, k)
@@ -279,14 +280,18 @@ impl Observer {
         &self.blocks
     }
 
-    fn overlap(&self, c: &Collision) -> Real {
+    /// The overlap at a contact (m; positive means overlap) and, for a disk–disk collision, the
+    /// pair's separation, which the virial needs too (computed once).
+    #[inline(always)]
+    fn overlap(&self, c: &Collision) -> (Real, Option<Vec2>) {
         let r = 0.5 * self.geometry.diameter;
         match c.kind {
             CollisionKind::Disk => {
-                self.geometry.diameter - self.geometry.separation(c.pos_i, c.pos_j).norm()
+                let d = self.geometry.separation(c.pos_i, c.pos_j);
+                (self.geometry.diameter - d.norm(), Some(d))
             }
-            CollisionKind::Lid => c.pos_i.y + r - self.lid.unwrap_or(Real::INFINITY),
-            CollisionKind::Piston => c.pos_j.y - (c.pos_i.y - r),
+            CollisionKind::Lid => (c.pos_i.y + r - self.lid.unwrap_or(Real::INFINITY), None),
+            CollisionKind::Piston => (c.pos_j.y - (c.pos_i.y - r), None),
         }
     }
 
@@ -402,22 +407,7 @@ pub fn block_error(values: &[Real]) -> Real {
 impl Sink for Observer {
     #[inline(always)]
     fn collision(&mut self, c: &Collision) -> Flow {
-        if c.kind == CollisionKind::Disk {
-            // Nearly every event: the separation once, for the overlap and the virial (the
-            // same value `overlap` and `CycleStats::add` compute).
-            let d = self.geometry.separation(c.pos_i, c.pos_j);
-            let ov = self.geometry.diameter - d.norm();
-            if ov > self.max_overlap {
-                self.max_overlap = ov;
-            }
-            if c.time < self.skip {
-                return Flow::Continue;
-            }
-            self.guarded += c.guarded as u64;
-            self.block_mut(c.time).add_disk(c, d);
-            return Flow::Continue;
-        }
-        let ov = self.overlap(c);
+        let (ov, separation) = self.overlap(c);
         if ov > self.max_overlap {
             self.max_overlap = ov;
         }
@@ -426,7 +416,11 @@ impl Sink for Observer {
         }
         self.guarded += c.guarded as u64;
         let geometry = self.geometry;
-        self.block_mut(c.time).add(c, &geometry);
+        let block = self.block_mut(c.time);
+        match separation {
+            Some(d) => block.add_disk(c, d),
+            None => block.add(c, &geometry),
+        }
         Flow::Continue
     }
 
@@ -471,7 +465,8 @@ mod tests {
     /// time: on both sides of each block boundary (within 8 ulps of k·period, where the
     /// division rounds either way), and at random times in order and out of order, for the
     /// paper's drive (V = 2 m/s, A = 2.5 cm: f = 20 Hz, a block of 0.05 s, not exact in
-    /// binary) with a skip of 100 cycles and without one. Fails if the span is off by one representable time at any boundary.
+    /// binary) with a skip of 100 cycles and without one. Fails if the span is off by one
+    /// representable time at any boundary.
     #[test]
     fn remembered_block_span_is_the_index_formula() {
         for skip in [0, 100] {
