@@ -249,3 +249,77 @@ fn a_mass_beyond_the_range_is_refused() {
         "{err}"
     );
 }
+
+/// Issue 32, row 14: an interrupted run leaves a complete file, at every instant. Runs of the
+/// default scene are stopped at 16 instants from the first milliseconds after the recording
+/// exists (the engine's set-up, the first samples) to 1.5 s in, four of them by two signals in
+/// a row, back to back (a double Ctrl-C, or SIGTERM then SIGINT as a supervisor sends them). Every run exits
+/// 128 + the first signal, and `inspect` finds every file complete, undamaged, every snapshot
+/// rebuilt bit for bit (before: a collision that saw the stop was applied but not recorded,
+/// and a second signal killed the process while it finished the file).
+#[cfg(unix)]
+#[test]
+fn sigint_at_many_instants_leaves_complete_files() {
+    let d = dir("sigint");
+    let instants_ms = [
+        0u64, 5, 10, 20, 35, 50, 80, 120, 180, 250, 350, 500, 700, 900, 1200, 1500,
+    ];
+    for (k, &ms) in instants_ms.iter().enumerate() {
+        let rec = d.join(format!("s{k}.mcap"));
+        let mut child = vibrobox()
+            .args(["simulate", "--cycles", "2000", "--quiet", "--out"])
+            .arg(&rec)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // The recording is created after the handler is installed: wait for it, so that the
+        // instants are measured from a process that can stop cleanly.
+        let t0 = std::time::Instant::now();
+        while !rec.exists() && t0.elapsed() < Duration::from_secs(30) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        std::thread::sleep(Duration::from_millis(ms));
+        let pid = child.id() as libc::pid_t;
+        let (first, second) = match k % 4 {
+            1 => (libc::SIGINT, Some(libc::SIGINT)),
+            3 => (libc::SIGTERM, Some(libc::SIGINT)),
+            _ => (libc::SIGINT, None),
+        };
+        // SAFETY: signalling our own child, which has not been waited for.
+        unsafe {
+            libc::kill(pid, first);
+        }
+        if let Some(s) = second {
+            unsafe {
+                libc::kill(pid, s);
+            }
+        }
+        let status = child.wait().unwrap();
+        assert_eq!(
+            status.code(),
+            Some(128 + first),
+            "run {k} stopped at {ms} ms: {status:?}"
+        );
+        let out = vibrobox()
+            .args(["inspect", "--json"])
+            .arg(&rec)
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("run {k} at {ms} ms: inspect gave no JSON ({e}): {out:?}"));
+        assert!(
+            out.status.success(),
+            "run {k} stopped at {ms} ms: inspect exit {:?}: {v}",
+            out.status.code()
+        );
+        let r = &v["replay"];
+        assert_eq!(r["complete"], true, "run {k} at {ms} ms: {v}");
+        assert!(r["damage"].is_null(), "run {k} at {ms} ms: {v}");
+        assert_eq!(
+            r["mismatches"],
+            serde_json::json!([]),
+            "run {k} at {ms} ms: {v}"
+        );
+    }
+}

@@ -1,15 +1,13 @@
 //! What the commands share: the scene arguments (a file and `--set` overrides), the run
 //! control (Ctrl-C, SIGTERM and the progress bar) and the measurement table.
 
-use anyhow::Result;
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 use vibrobox::engine::EngineStats;
 use vibrobox::model::restitution::Restitution;
 use vibrobox::model::scene::{Scene, Walls};
 use vibrobox::observe::Measurements;
-use vibrobox::{Collision, Flow, Sample, Sink};
 
 pub(crate) use vibrobox::study::args::{RunInput, SceneInput};
 
@@ -88,14 +86,6 @@ pub(crate) fn print_table(
     );
 }
 
-/// Stops on Ctrl-C / SIGTERM and draws a progress bar on a terminal.
-pub(crate) struct Control<'a, S> {
-    pub(crate) inner: S,
-    pub(crate) stop: &'a AtomicBool,
-    pub(crate) progress: Option<Progress>,
-    pub(crate) collisions: u64,
-}
-
 pub(crate) struct Progress {
     pub(crate) start: Instant,
     pub(crate) last: Instant,
@@ -127,34 +117,6 @@ impl Progress {
             collisions as f64 / wall / 1e6
         );
         let _ = std::io::stderr().flush();
-    }
-}
-
-impl<S: Sink> Sink for Control<'_, S> {
-    #[inline(always)]
-    fn collision(&mut self, c: &Collision) -> Flow {
-        self.collisions += 1;
-        if self.collisions & 0xffff == 0 {
-            if self.stop.load(Ordering::Relaxed) {
-                return Flow::Stop;
-            }
-            if let Some(p) = &mut self.progress {
-                p.draw(c.time, self.collisions, false);
-            }
-        }
-        self.inner.collision(c)
-    }
-    fn sample(&mut self, s: &Sample) -> Flow {
-        if self.stop.load(Ordering::Relaxed) {
-            return Flow::Stop;
-        }
-        if let Some(p) = &mut self.progress {
-            p.draw(s.time, self.collisions, false);
-        }
-        self.inner.sample(s)
-    }
-    fn end(&mut self, s: &Sample) -> Result<(), vibrobox::sink::SinkError> {
-        self.inner.end(s)
     }
 }
 

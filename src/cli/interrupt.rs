@@ -3,36 +3,70 @@
 //! The first Ctrl-C (SIGINT) or SIGTERM asks the run to stop: the recording is finished and
 //! what was measured is printed, and the process then exits with the conventional status
 //! 128 + the signal's number (130 after SIGINT, 143 after SIGTERM), so that a script can tell
-//! an interrupted run from a complete one without reading its output. The handler is
-//! installed with `SA_RESETHAND`, so a second Ctrl-C ends the process at once (the recording
-//! keeps every chunk already written: `docs/recording.md`).
+//! an interrupted run from a complete one without reading its output.
+//!
+//! **Repeated signals.** Finishing a recording takes milliseconds (the final snapshot, the open
+//! chunk, the summary), and a process killed in that window leaves a file whose last chunk is
+//! lost. So further signals within [`GRACE_NS`] of the first are absorbed: a double Ctrl-C, or
+//! a supervisor that signals the whole process group (SIGTERM, then SIGINT), still leaves a
+//! complete file. A signal after that grace ends the process at once (the default action is
+//! restored and the signal raised again), for a user whose run does not stop; the recording
+//! then keeps every chunk already written (`docs/recording.md`).
 //!
 //! SIGXFSZ, which a file-size limit (`ulimit -f`) sends, is ignored by every command
 //! ([`ignore_file_size_signal`]): the write then fails with EFBIG, which is reported as an
 //! error, instead of the process being killed with no message.
 
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicI64, Ordering};
 
 /// Set by the first SIGINT or SIGTERM: every loop that can stop cleanly polls it.
 static STOP: AtomicBool = AtomicBool::new(false);
 /// The signal that set [`STOP`] (0: none).
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
+/// When the first signal came (CLOCK_MONOTONIC, ns).
+static FIRST_NS: AtomicI64 = AtomicI64::new(0);
+
+/// Signals within this long after the first are absorbed (see the module's documentation):
+/// 2 s, a hundred times what finishing a recording takes.
+pub(crate) const GRACE_NS: i64 = 2_000_000_000;
+
+#[cfg(unix)]
+fn monotonic_ns() -> i64 {
+    // SAFETY: clock_gettime is async-signal-safe (POSIX.1-2008) and writes only `ts`.
+    let mut ts: libc::timespec = unsafe { std::mem::zeroed() };
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    ts.tv_sec as i64 * 1_000_000_000 + ts.tv_nsec as i64
+}
 
 #[cfg(unix)]
 extern "C" fn on_signal(sig: libc::c_int) {
-    // Only atomics here: async-signal-safe.
-    SIGNAL.store(sig, Ordering::Relaxed);
-    STOP.store(true, Ordering::Relaxed);
+    // Only atomics, clock_gettime, signal and raise here: all async-signal-safe.
+    let now = monotonic_ns();
+    if !STOP.swap(true, Ordering::SeqCst) {
+        SIGNAL.store(sig, Ordering::SeqCst);
+        FIRST_NS.store(now, Ordering::SeqCst);
+        return;
+    }
+    if now - FIRST_NS.load(Ordering::SeqCst) > GRACE_NS {
+        // SAFETY: restoring the default action and raising the signal again ends the process
+        // as the signal would have.
+        unsafe {
+            libc::signal(sig, libc::SIG_DFL);
+            libc::raise(sig);
+        }
+    }
 }
 
-/// Catch SIGINT and SIGTERM (once each) and return the flag they set.
+/// Catch SIGINT and SIGTERM and return the flag they set.
 pub(crate) fn stop_flag() -> &'static AtomicBool {
     #[cfg(unix)]
-    // SAFETY: `sigaction` with a zeroed, then filled, struct; the handler only stores atomics.
+    // SAFETY: `sigaction` with a zeroed, then filled, struct; the handler is async-signal-safe.
     unsafe {
         let mut action: libc::sigaction = std::mem::zeroed();
         action.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-        action.sa_flags = libc::SA_RESETHAND | libc::SA_RESTART;
+        action.sa_flags = libc::SA_RESTART;
         libc::sigemptyset(&mut action.sa_mask);
         for sig in [libc::SIGINT, libc::SIGTERM] {
             libc::sigaction(sig, &action, std::ptr::null_mut());
@@ -50,7 +84,7 @@ pub(crate) fn stop_flag() -> &'static AtomicBool {
 
 /// Exit status for a run a signal stopped: 128 + its number.
 pub(crate) fn status() -> Option<i32> {
-    match SIGNAL.load(Ordering::Relaxed) {
+    match SIGNAL.load(Ordering::SeqCst) {
         0 => None,
         s => Some(128 + s),
     }

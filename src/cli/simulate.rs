@@ -1,17 +1,15 @@
 //! `vibrobox simulate`: run a scene, record it, print what it measured.
 
 use super::common::*;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use serde::Serialize;
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use vibrobox::engine::{Engine, EngineStats, RunEnd};
-use vibrobox::model::scene::SceneFile;
-use vibrobox::observe::{CycleStats, Measurements, Observer};
-use vibrobox::record::{self, RecordMode, RecordSummary, Recorder};
-use vibrobox::sink::Fanout;
+use vibrobox::record::{self, RecordMode};
+use vibrobox::study::simulate::{simulate as study_simulate, Monitor, SimulateOptions};
+use vibrobox::Flow;
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum RecordArg {
@@ -56,34 +54,6 @@ pub(crate) struct SimulateArgs {
     pub(crate) rerun: Option<String>,
 }
 
-#[derive(Serialize)]
-pub(crate) struct EngineJson {
-    pub(crate) events_popped: u64,
-    pub(crate) cell_crossings: u64,
-    pub(crate) stale_predictions: u64,
-    pub(crate) rejected_predictions: u64,
-    pub(crate) collisions_total: u64,
-    pub(crate) bytes_per_particle: f64,
-}
-
-#[derive(Serialize)]
-pub(crate) struct SimulateJson {
-    #[serde(flatten)]
-    pub(crate) measured: Measurements,
-    pub(crate) wall_seconds: f64,
-    pub(crate) collisions_per_second: f64,
-    pub(crate) simulated_time: f64,
-    pub(crate) stopped: bool,
-    pub(crate) seed: u64,
-    pub(crate) particles: usize,
-    pub(crate) layers: f64,
-    pub(crate) engine: EngineJson,
-    pub(crate) scene: SceneFile,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub(crate) cycles: Option<Vec<CycleStats>>,
-    pub(crate) recording: Option<RecordSummary>,
-}
-
 pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     if let Some(target) = &args.rerun {
         return simulate_in_rerun(&args, target);
@@ -93,80 +63,45 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         eprintln!("{note}");
     }
     // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
-    let stop = stop_flag();
-    let mut engine = Engine::new(&scene).context("initial state")?;
     let show = !args.quiet && std::io::stderr().is_terminal();
-    let progress = show.then(|| Progress {
-        start: Instant::now(),
-        last: Instant::now(),
-        duration: scene.duration,
-        period: scene.drive().map(|d| d.period()),
-    });
-    let recorder = match args.record {
-        RecordArg::None => None,
-        mode => {
-            let path = args
-                .out
-                .clone()
-                .unwrap_or_else(|| record::default_path(&scene));
-            let mode = if mode == RecordArg::All {
-                RecordMode::All
-            } else {
-                RecordMode::Snapshots
-            };
-            Some(Recorder::create_with(
-                &path,
-                &scene,
-                mode,
-                args.snapshot_every,
-            )?)
-        }
+    let mut monitor = StopOrDraw {
+        stop: stop_flag(),
+        progress: show.then(|| Progress {
+            start: Instant::now(),
+            last: Instant::now(),
+            duration: scene.duration,
+            period: scene.drive().map(|d| d.period()),
+        }),
+        last: (0.0, 0),
     };
-    let mut control = Control {
-        inner: Fanout(Observer::new(&scene), recorder),
-        stop,
-        progress,
-        collisions: 0,
+    let opts = SimulateOptions {
+        record: match args.record {
+            RecordArg::None => None,
+            RecordArg::All => Some(RecordMode::All),
+            RecordArg::Snapshots => Some(RecordMode::Snapshots),
+        },
+        out: args.out.clone(),
+        snapshot_every: args.snapshot_every,
+        per_cycle: args.per_cycle,
     };
-    let start = Instant::now();
-    let end = engine.run(scene.duration, &mut control);
-    let wall = start.elapsed().as_secs_f64();
-    let ended = engine.finish(&mut control);
-    if let Some(p) = &mut control.progress {
-        p.draw(engine.now(), control.collisions, true);
+    let report = study_simulate(&scene, &opts, &mut monitor);
+    if let Some(p) = &mut monitor.progress {
+        p.draw(monitor.last.0, monitor.last.1, true);
         eprintln!();
     }
-    let Fanout(observer, mut recorder) = control.inner;
-    let recorded = recorder.as_mut().map(|r| r.finish());
-    let end = end?;
-    let recorded = match recorded {
-        Some(Ok(s)) => Some(s),
-        Some(Err(e)) => return Err(anyhow::Error::new(e).context("recording failed, run stopped")),
-        None => None,
-    };
-    ended?;
-    let stopped = end == RunEnd::Stopped;
-    let measured = observer.measurements();
-    let stats = *engine.stats();
+    let report = report?;
     if args.json {
-        let out = SimulateJson {
-            measured,
-            wall_seconds: wall,
-            collisions_per_second: stats.total_collisions() as f64 / wall.max(1e-12),
-            simulated_time: engine.now(),
-            stopped,
-            seed: scene.seed,
-            particles: scene.count,
-            layers: scene.layers(),
-            engine: engine_json(&stats, engine.bytes_per_particle()),
-            scene: scene.to_file(),
-            cycles: args.per_cycle.then(|| observer.cycles().to_vec()),
-            recording: recorded.clone(),
-        };
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_table(&scene, &measured, &stats, wall, engine.now(), stopped);
-        match (&recorded, args.record) {
+        print_table(
+            &scene,
+            &report.measured,
+            &report.stats,
+            report.wall_seconds,
+            report.simulated_time,
+            report.stopped,
+        );
+        match (&report.recording, args.record) {
             (Some(r), RecordArg::All) => println!(
                 "  recording               {} ({} bytes, {} collisions, {} snapshots: {:.1} bytes per collision)",
                 r.path.display(),
@@ -185,6 +120,26 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Stops on Ctrl-C / SIGTERM and draws the progress bar on a terminal.
+struct StopOrDraw {
+    stop: &'static AtomicBool,
+    progress: Option<Progress>,
+    last: (f64, u64),
+}
+
+impl Monitor for StopOrDraw {
+    fn poll(&mut self, t: f64, collisions: u64) -> Flow {
+        self.last = (t, collisions);
+        if self.stop.load(Ordering::Relaxed) {
+            return Flow::Stop;
+        }
+        if let Some(p) = &mut self.progress {
+            p.draw(t, collisions, false);
+        }
+        Flow::Continue
+    }
 }
 
 /// `simulate --rerun`: the same scene, overrides and run length, streamed by `vibrobox-view live`.
@@ -235,15 +190,4 @@ pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()>
     }
     v.extend(super::view::target_args(target)?);
     super::view::hand_over(v)
-}
-
-pub(crate) fn engine_json(s: &EngineStats, bytes: f64) -> EngineJson {
-    EngineJson {
-        events_popped: s.popped,
-        cell_crossings: s.crossings,
-        stale_predictions: s.stale,
-        rejected_predictions: s.rejected,
-        collisions_total: s.total_collisions(),
-        bytes_per_particle: bytes,
-    }
 }

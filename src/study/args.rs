@@ -18,6 +18,10 @@ pub struct SceneInput {
     /// Override a scene key, e.g. --set drive.velocity=2.5 (repeatable; `key=` removes a key).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// The scene's TOML text itself, in place of a file (the Python package's dict); not a
+    /// command-line argument.
+    #[arg(skip)]
+    pub text: Option<String>,
 }
 
 /// The run's length, transient and seed.
@@ -89,6 +93,9 @@ impl LoadError {
 impl SceneInput {
     /// The scene's TOML text: the file's, or the built-in paper scene.
     pub fn text(&self) -> Result<String, LoadError> {
+        if let Some(t) = &self.text {
+            return Ok(t.clone());
+        }
         match &self.scene {
             Some(p) => std::fs::read_to_string(p).map_err(|source| LoadError::Read {
                 path: p.clone(),

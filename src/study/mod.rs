@@ -8,6 +8,7 @@
 //! - [`bench`](mod@bench): standard benchmark workloads (timings live here, never in tests);
 //! - [`figures`]: the figures `analyze --plots` and `reproduce` share, defined once;
 //! - [`plot`]: SVG/PNG figures with the bundled font;
+//! - [`simulate`](mod@simulate): one run of a scene, as `vibrobox simulate` and Python make it;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
 
@@ -19,5 +20,6 @@ pub mod par;
 pub mod peer;
 pub mod plot;
 pub mod reproduce;
+pub mod simulate;
 pub mod slurm;
 pub mod sweep;

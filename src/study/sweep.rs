@@ -524,6 +524,9 @@ impl<S: Sink> Sink for Watch<'_, S> {
     fn collision(&mut self, c: &Collision) -> Flow {
         self.pending += 1;
         self.guarded += (c.guarded && c.time >= self.skip) as u64;
+        // The engine has applied the collision: every sink sees it before a stop, or the
+        // recording would lack it and its final snapshot disagree with the rebuild.
+        let flow = self.inner.collision(c);
         if self.pending == 4096 {
             self.collisions.fetch_add(self.pending, Ordering::Relaxed);
             self.pending = 0;
@@ -531,14 +534,15 @@ impl<S: Sink> Sink for Watch<'_, S> {
                 return Flow::Stop;
             }
         }
-        self.inner.collision(c)
+        flow
     }
     fn sample(&mut self, s: &Sample) -> Flow {
         self.done.store(s.time.to_bits(), Ordering::Relaxed);
+        let flow = self.inner.sample(s);
         if self.stop.load(Ordering::Relaxed) {
             return Flow::Stop;
         }
-        self.inner.sample(s)
+        flow
     }
     fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
         self.collisions.fetch_add(self.pending, Ordering::Relaxed);

@@ -1,0 +1,194 @@
+//! One run of a scene, as `vibrobox simulate` and the Python package's `vibrobox.simulate` make
+//! it: the engine, the live observer and (optionally) the recorder, a [`Monitor`] that may stop
+//! the run, and the report `simulate --json` prints.
+//!
+//! **How a stop ends a run.** The monitor is asked at every sample and every 2¹⁶ collisions.
+//! When it says stop, the event that asked has already been handed to every sink (a collision
+//! the engine applied is recorded, so the final snapshot agrees with the rebuild), the engine
+//! synchronises every disk, the recorder writes the final snapshot, ends the open chunk and
+//! writes the summary: the file is complete and `inspect` accepts it.
+
+use crate::engine::{Engine, EngineError, EngineStats, InitError, RunEnd};
+use crate::model::event::{Collision, Sample};
+use crate::model::scene::{Scene, SceneFile};
+use crate::observe::{CycleStats, Measurements, Observer};
+use crate::record::{self, RecordError, RecordMode, RecordSummary, Recorder};
+use crate::sink::{Fanout, Flow, Sink, SinkError};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What to record and report.
+#[derive(Debug, Clone, Default)]
+pub struct SimulateOptions {
+    /// `None`: no recording.
+    pub record: Option<RecordMode>,
+    /// The recording's path (default: [`record::default_path`]).
+    pub out: Option<PathBuf>,
+    /// Also store every K-th sample (see [`Recorder::create_with`]).
+    pub snapshot_every: u64,
+    /// Include the per-cycle accumulators in the report.
+    pub per_cycle: bool,
+}
+
+/// Asked during a run whether to go on (Ctrl-C, a progress bar).
+pub trait Monitor {
+    /// At every sample and every 2¹⁶ collisions: `t` is the simulated time, `collisions` the
+    /// count so far. [`Flow::Stop`] ends the run cleanly.
+    fn poll(&mut self, t: f64, collisions: u64) -> Flow;
+}
+
+/// A monitor that never stops a run.
+pub struct NoMonitor;
+
+impl Monitor for NoMonitor {
+    fn poll(&mut self, _: f64, _: u64) -> Flow {
+        Flow::Continue
+    }
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    #[error("initial state: {0}")]
+    Init(#[from] InitError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error("recording failed, run stopped: {0}")]
+    Record(#[from] RecordError),
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+}
+
+/// The engine's counters, as `simulate --json` prints them.
+#[derive(Debug, Clone, Serialize)]
+pub struct EngineJson {
+    pub events_popped: u64,
+    pub cell_crossings: u64,
+    pub stale_predictions: u64,
+    pub rejected_predictions: u64,
+    pub collisions_total: u64,
+    pub bytes_per_particle: f64,
+}
+
+impl EngineJson {
+    pub fn new(s: &EngineStats, bytes_per_particle: f64) -> EngineJson {
+        EngineJson {
+            events_popped: s.popped,
+            cell_crossings: s.crossings,
+            stale_predictions: s.stale,
+            rejected_predictions: s.rejected,
+            collisions_total: s.total_collisions(),
+            bytes_per_particle,
+        }
+    }
+}
+
+/// What `simulate --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimulateReport {
+    #[serde(flatten)]
+    pub measured: Measurements,
+    pub wall_seconds: f64,
+    pub collisions_per_second: f64,
+    pub simulated_time: f64,
+    pub stopped: bool,
+    pub seed: u64,
+    pub particles: usize,
+    pub layers: f64,
+    pub engine: EngineJson,
+    pub scene: SceneFile,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cycles: Option<Vec<CycleStats>>,
+    /// What the recording holds (`None` without one).
+    pub recording: Option<RecordSummary>,
+    /// The engine's counters, for the table the CLI prints.
+    #[serde(skip)]
+    pub stats: EngineStats,
+}
+
+/// Hands every event to the inner sink, then asks the monitor (see the module's documentation).
+struct Control<'a, S, M> {
+    inner: S,
+    monitor: &'a mut M,
+    collisions: u64,
+}
+
+impl<S: Sink, M: Monitor> Sink for Control<'_, S, M> {
+    #[inline(always)]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.collisions += 1;
+        // The collision is the engine's already: it reaches every sink before any stop.
+        let flow = self.inner.collision(c);
+        if self.collisions & 0xffff == 0 && self.monitor.poll(c.time, self.collisions) == Flow::Stop
+        {
+            return Flow::Stop;
+        }
+        flow
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        let flow = self.inner.sample(s);
+        if self.monitor.poll(s.time, self.collisions) == Flow::Stop {
+            return Flow::Stop;
+        }
+        flow
+    }
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
+        self.inner.end(s)
+    }
+}
+
+/// Run `scene` to its end (or until the monitor stops it), recording as `opts` say.
+pub fn simulate<M: Monitor>(
+    scene: &Scene,
+    opts: &SimulateOptions,
+    monitor: &mut M,
+) -> Result<SimulateReport, SimulateError> {
+    let mut engine = Engine::new(scene)?;
+    let recorder = match opts.record {
+        None => None,
+        Some(mode) => {
+            let path = opts
+                .out
+                .clone()
+                .unwrap_or_else(|| record::default_path(scene));
+            Some(Recorder::create_with(
+                &path,
+                scene,
+                mode,
+                opts.snapshot_every,
+            )?)
+        }
+    };
+    let mut control = Control {
+        inner: Fanout(Observer::new(scene), recorder),
+        monitor,
+        collisions: 0,
+    };
+    let start = Instant::now();
+    let end = engine.run(scene.duration, &mut control);
+    let wall = start.elapsed().as_secs_f64();
+    let ended = engine.finish(&mut control);
+    let Fanout(observer, mut recorder) = control.inner;
+    // The file is finished whatever happened to the run: what was written stays readable.
+    let recorded = recorder.as_mut().map(|r| r.finish()).transpose();
+    let end = end?;
+    let recorded = recorded?;
+    ended?;
+    let stats = *engine.stats();
+    Ok(SimulateReport {
+        measured: observer.measurements(),
+        wall_seconds: wall,
+        collisions_per_second: stats.total_collisions() as f64 / wall.max(1e-12),
+        simulated_time: engine.now(),
+        stopped: end == RunEnd::Stopped,
+        seed: scene.seed,
+        particles: scene.count,
+        layers: scene.layers(),
+        engine: EngineJson::new(&stats, engine.bytes_per_particle()),
+        scene: scene.to_file(),
+        cycles: opts.per_cycle.then(|| observer.cycles().to_vec()),
+        recording: recorded,
+        stats,
+    })
+}
