@@ -254,7 +254,7 @@ fn a_mass_beyond_the_range_is_refused() {
 /// default scene are stopped at 16 instants from the first milliseconds after the recording
 /// exists (the engine's set-up, the first samples) to 1.5 s in, four of them by two signals in
 /// a row, back to back (a double Ctrl-C, or SIGTERM then SIGINT as a supervisor sends them). Every run exits
-/// 128 + the first signal, and `inspect` finds every file complete, undamaged, every snapshot
+/// 128 + the signal that stopped it, and `inspect` finds every file complete, undamaged, every snapshot
 /// rebuilt bit for bit (before: a collision that saw the stop was applied but not recorded,
 /// and a second signal killed the process while it finished the file).
 #[cfg(unix)]
@@ -296,9 +296,11 @@ fn sigint_at_many_instants_leaves_complete_files() {
             }
         }
         let status = child.wait().unwrap();
-        assert_eq!(
-            status.code(),
-            Some(128 + first),
+        // Two signals pending at once are delivered lowest number first (SIGINT before
+        // SIGTERM), so either may be the one that stopped the run.
+        let codes = [Some(128 + first), second.map(|s| 128 + s)];
+        assert!(
+            codes.contains(&status.code()),
             "run {k} stopped at {ms} ms: {status:?}"
         );
         let out = vibrobox()

@@ -80,6 +80,9 @@ pub enum ExportWhat {
     /// Hookean spring-dashpot of the same constant restitution, the two-parabola piston, the
     /// run's initial state; run it with `lmp -in in.lammps -log log.lammps`
     Lammps(ExportLammpsArgs),
+    /// A recording's samples as extended XYZ or a LAMMPS text dump (both read by OVITO), for
+    /// users without Python: `export frames RUN.mcap --every 20 --format xyz`
+    Frames(super::export::ExportFramesArgs),
 }
 
 #[derive(Args)]
@@ -103,7 +106,10 @@ pub struct ExportLammpsArgs {
 }
 
 pub fn export_cmd(args: ExportArgs) -> Result<()> {
-    let ExportWhat::Lammps(a) = args.what;
+    let a = match args.what {
+        ExportWhat::Lammps(a) => a,
+        ExportWhat::Frames(a) => return super::export::export_frames(a),
+    };
     let (scene, note) = a.input.load_run(&a.run)?;
     if let Some(n) = note {
         eprintln!("{n}");

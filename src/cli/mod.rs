@@ -8,6 +8,7 @@ mod accuracy;
 mod analyze;
 mod bench;
 mod common;
+mod export;
 mod fit;
 mod inspect;
 pub(crate) mod interrupt;
@@ -56,7 +57,8 @@ enum Command {
     /// Chart speed against accuracy (collapse guards, run length, soft-sphere DEM in LAMMPS),
     /// find where each method fails, and write ACCURACY.md: the evidence for the defaults.
     Accuracy(accuracy::AccuracyArgs),
-    /// Write a scene for another engine: `export lammps` (soft-sphere DEM input).
+    /// Write for other tools: `export lammps` (a scene as soft-sphere DEM input), `export
+    /// frames` (a recording's samples as extended XYZ or a LAMMPS dump).
     Export(accuracy::ExportArgs),
     /// Stream a recording (or, with `live`, a run as it goes) to the Rerun viewer: hands over
     /// to `vibrobox-view` (tools/view), e.g. `vibrobox view REC.mcap --save out.rrd`.

@@ -1,0 +1,160 @@
+"""Running and analysing: ``vibrobox.simulate``, ``vibrobox.analyze``, ``vibrobox.scene``."""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _vibrobox
+from ._errors import VibroboxWarning
+from ._recording import PathLike, Recording
+
+SceneLike = Union[None, str, "os.PathLike[str]", Mapping[str, Any]]
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    raise TypeError(f"set: a value must be a number, a bool or a string, not {type(v).__name__}")
+
+
+def _sets(set: Union[None, Mapping[str, Any], Sequence[str]]) -> list:
+    if set is None:
+        return []
+    if isinstance(set, Mapping):
+        return [f"{k}={_toml_value(v)}" for k, v in set.items()]
+    return [str(s) for s in set]
+
+
+def _scene_args(scene: SceneLike) -> Tuple[Optional[str], Optional[str]]:
+    """(path, TOML text) for the native layer."""
+    if scene is None:
+        return None, None
+    if isinstance(scene, Mapping):
+        return None, _vibrobox.scene_toml_from_json(json.dumps(scene))
+    return os.fspath(scene), None
+
+
+def scene(
+    scene: SceneLike = None,
+    set: Union[None, Mapping[str, Any], Sequence[str]] = None,
+    *,
+    cycles: Optional[float] = None,
+    time: Optional[float] = None,
+    skip_cycles: Optional[float] = None,
+    seed: Optional[int] = None,
+) -> Dict[str, Any]:
+    """The resolved scene, as ``vibrobox scene`` writes it (every default filled in), as a dict.
+
+    ``scene`` is None (the built-in paper scene), a path to a scene file (TOML) or a dict of
+    the file's tables (``{"drive": {"velocity": 2.5}, ...}``); ``set`` overrides keys as
+    ``--set`` does (``{"drive.velocity": 2.5}`` or ``["drive.velocity=2.5"]``). Raises
+    :class:`vibrobox.SceneError` (a ``ValueError``) naming the key and its valid range.
+    """
+    path, text = _scene_args(scene)
+    js, _note, _toml = _vibrobox.resolve_scene(path, text, _sets(set), cycles, time, skip_cycles, seed)
+    return json.loads(js)
+
+
+def simulate(
+    scene: SceneLike = None,
+    set: Union[None, Mapping[str, Any], Sequence[str]] = None,
+    *,
+    cycles: Optional[float] = None,
+    time: Optional[float] = None,
+    skip_cycles: Optional[float] = None,
+    seed: Optional[int] = None,
+    out: Optional[PathLike] = None,
+    record: str = "all",
+    snapshot_every: int = 0,
+    per_cycle: bool = False,
+) -> Dict[str, Any]:
+    """Run a scene and return what ``vibrobox simulate --json`` prints, as a dict.
+
+    The arguments are the command line's: ``scene`` and ``set`` as for :func:`scene`;
+    ``cycles`` or ``time`` the run's length (a run shorter than the scene's transient then
+    skips half of it, as the CLI does); ``record`` is ``"all"`` (every collision),
+    ``"snapshots"`` or ``"none"``; ``out`` the recording's path (default:
+    ``recordings/<kind>-N<count>-<hash>-seed<seed>.mcap``, as the CLI's).
+
+    The GIL is released while the engine runs. Ctrl-C stops the run within about 50 ms: the
+    recording is finished as the command line finishes it (complete, every event up to the
+    stop), then ``KeyboardInterrupt`` is raised.
+    """
+    if record not in ("all", "snapshots", "none"):
+        raise ValueError(f'record: expected "all", "snapshots" or "none", found {record!r}')
+    path, text = _scene_args(scene)
+    js = _vibrobox.simulate(
+        path,
+        text,
+        _sets(set),
+        cycles,
+        time,
+        skip_cycles,
+        seed,
+        None if out is None else os.fspath(out),
+        record,
+        int(snapshot_every),
+        bool(per_cycle),
+    )
+    return json.loads(js)
+
+
+#: Keys of a profile whose values become numpy arrays.
+_PROFILE_ARRAYS = (
+    "y",
+    "density",
+    "density_err",
+    "kinetic",
+    "kinetic_err",
+    "hydrodynamic",
+    "hydrodynamic_err",
+    "thermal",
+    "thermal_err",
+)
+
+
+def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
+    for k, v in list(d.items()):
+        if isinstance(v, list) and v and all(isinstance(x, (int, float)) or x is None for x in v):
+            d[k] = np.array([np.nan if x is None else x for x in v], dtype=np.float64)
+    return d
+
+
+def analyze(
+    recording: Union[PathLike, Recording],
+    *,
+    skip_cycles: Optional[float] = None,
+    phases: Sequence[float] = (0.0, 0.3, 2.0 / 3.0),
+    strip: float = 2e-3,
+    phase_bins: int = 50,
+) -> Dict[str, Any]:
+    """The paper's quantities recomputed from a recording: ``vibrobox analyze --json`` as a
+    dict whose profiles and phase curves are numpy arrays.
+
+    Keys include the wall measurements (``pressure_lid``, ``rate_lid``, ... with their
+    ``*_err``), ``phase`` with ``kinetic_vs_phase`` (J, averaged over cycles) and its error,
+    and ``profiles``: one dict per phase with ``y`` (strip centres, m) and ``density``,
+    ``kinetic``, ``hydrodynamic``, ``thermal`` per strip with their errors. Damage in the file
+    is reported with a :class:`vibrobox.VibroboxWarning` and the intact part analysed.
+    """
+    path = recording.path if isinstance(recording, Recording) else os.fspath(recording)
+    js = _vibrobox.analyze(path, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins))
+    r = json.loads(js)
+    damage = (r.get("replay") or {}).get("damage")
+    if damage:
+        warnings.warn(f"{damage}; analysed the intact part", VibroboxWarning, stacklevel=2)
+    _arrays(r)
+    for p in r.get("profiles", []):
+        _arrays(p)
+    return r

@@ -1,0 +1,931 @@
+//! `vibrobox._vibrobox`: the native half of the Python package, a thin layer over the Rust
+//! library. Everything that reads, rebuilds, simulates or analyses is the library's own code
+//! (no second decoder); this file only moves its results into numpy arrays and Python
+//! exceptions. The list semantics (slices, negative indices, frames as objects) live in Python
+//! (`py_src/vibrobox/_recording.py`).
+//!
+//! The GIL is released ([`Python::detach`]) while Rust works. A run polls Python's signal
+//! handlers at most every 50 ms of wall time (attaching to the interpreter at every sample
+//! would wait for the GIL behind any other Python thread), so Ctrl-C stops it within that, the
+//! file finished as the command line finishes it, and `KeyboardInterrupt` is raised after.
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use vibrobox::model::drive::Drive;
+use vibrobox::model::state::State;
+use vibrobox::observe::profiles::{self, AnalyzeOptions};
+use vibrobox::record::reader::chunk_index;
+use vibrobox::record::schema::KIND_GUARDED;
+use vibrobox::record::source::geometry_of;
+use vibrobox::record::{self, Event, Item, Reader, RecordError, RecordMode, RunInfo, Source};
+use vibrobox::study::args::{LoadError, RunInput, SceneInput};
+use vibrobox::study::simulate::{self as study, Monitor, SimulateError, SimulateOptions};
+use vibrobox::Flow;
+
+// The exception classes are defined in Python (multiple inheritance: a `VibroboxError` that
+// is also a `ValueError` or an `OSError`) and raised from here.
+pyo3::import_exception!(vibrobox._errors, SceneError);
+pyo3::import_exception!(vibrobox._errors, RecordingError);
+pyo3::import_exception!(vibrobox._errors, SimulationError);
+pyo3::import_exception!(vibrobox._errors, AnalysisError);
+
+/// A recording error as a `RecordingError` (an `OSError`) carrying the CLI's message, the
+/// path, and for damage the byte offset and the simulated span lost (`lost`, a pair of
+/// seconds whose end is `inf` when nothing after the damage could be read).
+fn recording_error(py: Python<'_>, e: &RecordError) -> PyErr {
+    let err = RecordingError::new_err(vibrobox::error_chain(e));
+    let v = err.value(py);
+    let _ = v.setattr("lost", py.None());
+    let _ = v.setattr("offset", py.None());
+    match e {
+        RecordError::Damaged {
+            path, offset, lost, ..
+        } => {
+            let _ = v.setattr("filename", path.display().to_string());
+            let _ = v.setattr("offset", *offset);
+            if let Some((a, b)) = lost {
+                let _ = v.setattr("lost", (*a, *b));
+            }
+        }
+        RecordError::Io { path, source } => {
+            let _ = v.setattr("filename", path.display().to_string());
+            if let Some(code) = source.raw_os_error() {
+                let _ = v.setattr("errno", code);
+            }
+        }
+        RecordError::Mcap { path, .. }
+        | RecordError::Codec { path, .. }
+        | RecordError::NotARecording { path, .. }
+        | RecordError::Inconsistent { path, .. }
+        | RecordError::PastTheEnd { path, .. }
+        | RecordError::WriterPanicked { path }
+        | RecordError::Busy { path } => {
+            let _ = v.setattr("filename", path.display().to_string());
+        }
+        RecordError::Sink(_) => {}
+    }
+    err
+}
+
+fn load_error(e: &LoadError) -> PyErr {
+    match e {
+        LoadError::Scene { .. } => SceneError::new_err(vibrobox::error_chain(e)),
+        LoadError::Read { path, source } => {
+            let err = RecordingError::new_err(vibrobox::error_chain(e));
+            Python::attach(|py| {
+                let v = err.value(py);
+                let _ = v.setattr("filename", path.display().to_string());
+                let _ = v.setattr("lost", py.None());
+                let _ = v.setattr("offset", py.None());
+                if let Some(code) = source.raw_os_error() {
+                    let _ = v.setattr("errno", code);
+                }
+            });
+            err
+        }
+    }
+}
+
+fn json_err(e: serde_json::Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Positions and velocities of every disk at `t`, as the command line's `state` prints them
+/// (wrapped into the box), as two (N, 2) arrays.
+fn state_arrays(state: &State, t: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = state.len();
+    let (mut p, mut v) = (Vec::with_capacity(2 * n), Vec::with_capacity(2 * n));
+    for i in 0..n {
+        let (pi, vi) = state.wrapped_at(i, t);
+        p.extend([pi.x, pi.y]);
+        v.extend([vi.x, vi.y]);
+    }
+    (p, v)
+}
+
+/// One frame handed to Python: sample index (or `None` for an arbitrary instant), time,
+/// positions, velocities, and the drive's state.
+struct RawFrame {
+    index: Option<u64>,
+    t: f64,
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    from_snapshot: f64,
+}
+
+fn frame_tuple<'py>(
+    py: Python<'py>,
+    f: RawFrame,
+    drive: Option<Drive>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = f.position.len() / 2;
+    let d = PyDict::new(py);
+    d.set_item("sample", f.index)?;
+    d.set_item("t", f.t)?;
+    let pos = Array2::from_shape_vec((n, 2), f.position)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    let vel = Array2::from_shape_vec((n, 2), f.velocity)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    d.set_item("position", pos)?;
+    d.set_item("velocity", vel)?;
+    match drive {
+        Some(dr) => {
+            let (y, v) = dr.state(f.t);
+            d.set_item("piston_position", y)?;
+            d.set_item("piston_velocity", v)?;
+            d.set_item("phase", dr.phase(f.t))?;
+        }
+        None => {
+            d.set_item("piston_position", py.None())?;
+            d.set_item("piston_velocity", py.None())?;
+            d.set_item("phase", py.None())?;
+        }
+    }
+    d.set_item("from_snapshot", f.from_snapshot)?;
+    Ok(d)
+}
+
+/// What the end of a recording says: the samples it holds and the instant it ends.
+struct Extent {
+    /// Samples the engine emitted before the end (the final snapshot's `sample`).
+    samples: u64,
+    end: f64,
+    complete: bool,
+    damage: Option<String>,
+}
+
+/// The final snapshot, read from the last chunk that holds a snapshot (the chunk index says
+/// where); `None` when the file has no index or no final snapshot there.
+fn extent_from_index(path: &Path, reader: &Reader) -> Option<Extent> {
+    let snapshots = reader.channel_id("/snapshots")?;
+    let index = chunk_index(path).ok()?;
+    let last = index
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots))
+        .map(|c| c.offset)
+        .next_back()?;
+    let mut r = Reader::open(path).ok()?;
+    r.seek_chunk(last).ok()?;
+    let mut found = None;
+    while let Some(item) = r.next_item() {
+        match item {
+            Ok(Item::Snapshot(s)) if s.is_final == 1 => found = Some((s.sample, s.time)),
+            Ok(_) => {}
+            Err(_) => return None,
+        }
+    }
+    let (samples, end) = found?;
+    Some(Extent {
+        samples,
+        end,
+        complete: true,
+        damage: None,
+    })
+}
+
+/// A file without a final snapshot in its index (cut short, interrupted by SIGKILL, or
+/// damaged): replayed once to find the last sample and instant it holds.
+fn extent_by_replay(path: &Path) -> Result<Extent, RecordError> {
+    let mut src = Source::open(path)?.whole_run();
+    let (mut samples, mut end, mut complete) = (0u64, 0.0f64, false);
+    let mut damage = None;
+    while let Some(ev) = src.next_event() {
+        match ev {
+            Ok(Event::Sample {
+                index, time, last, ..
+            }) => {
+                end = end.max(time);
+                if last {
+                    samples = index;
+                    complete = true;
+                } else {
+                    samples = index + 1;
+                }
+            }
+            Ok(Event::Collision(c)) => end = end.max(c.time),
+            Ok(_) => {}
+            Err(e @ RecordError::Damaged { .. }) => {
+                if src.started() {
+                    damage = Some(e.to_string());
+                    break;
+                }
+                damage.get_or_insert(e.to_string());
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(Extent {
+        samples,
+        end,
+        complete,
+        damage,
+    })
+}
+
+/// A recording, opened (its `/run` read and its extent found).
+#[pyclass(module = "vibrobox._vibrobox", frozen)]
+struct Recording {
+    path: PathBuf,
+    info: RunInfo,
+    drive: Option<Drive>,
+    extent: Extent,
+    scene_json: String,
+}
+
+#[pymethods]
+impl Recording {
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Recording> {
+        let opened = py.detach(|| -> Result<_, RecordError> {
+            let reader = Reader::open(&path)?;
+            let info = reader.info.clone();
+            let extent = match extent_from_index(&path, &reader) {
+                Some(x) => x,
+                None => extent_by_replay(&path)?,
+            };
+            Ok((info, extent))
+        });
+        let (info, extent) = opened.map_err(|e| recording_error(py, &e))?;
+        let scene = info.scene().map_err(|e| {
+            recording_error(
+                py,
+                &RecordError::Inconsistent {
+                    path: path.clone(),
+                    why: format!("the recorded scene does not read back: {e}"),
+                },
+            )
+        })?;
+        let scene_json = serde_json::to_string(&scene.to_file()).map_err(json_err)?;
+        let (_, drive) = geometry_of(&info);
+        Ok(Recording {
+            path,
+            info,
+            drive,
+            extent,
+            scene_json,
+        })
+    }
+
+    /// The `/run` message (provenance) as JSON text.
+    #[getter]
+    fn run_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.info).map_err(json_err)
+    }
+
+    /// The resolved scene (the recorded `scene.toml`, every default filled in) as JSON text.
+    #[getter]
+    fn scene_json(&self) -> &str {
+        &self.scene_json
+    }
+
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    /// Samples the engine emitted before the end (regular samples at k·Δt, k < this).
+    #[getter]
+    fn samples(&self) -> u64 {
+        self.extent.samples
+    }
+
+    /// The last instant the recording covers (s): its final snapshot, or the last event read.
+    #[getter]
+    fn end(&self) -> f64 {
+        self.extent.end
+    }
+
+    /// True when the final snapshot is there (the run ended, or was stopped, and its file
+    /// was finished).
+    #[getter]
+    fn complete(&self) -> bool {
+        self.extent.complete
+    }
+
+    /// The damage found while finding the end, if any (the CLI's message).
+    #[getter]
+    fn damage(&self) -> Option<String> {
+        self.extent.damage.clone()
+    }
+
+    #[getter]
+    fn snapshots_only(&self) -> bool {
+        self.info.record == RecordMode::Snapshots
+    }
+
+    /// The state at `t` (s), as `vibrobox state --at t` rebuilds it.
+    fn at<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyDict>> {
+        if !t.is_finite() || t < 0.0 {
+            return Err(PyValueError::new_err(format!(
+                "t: expected a time ≥ 0 s, found {t}"
+            )));
+        }
+        let path = self.path.clone();
+        let r = py.detach(move || record::state_at(&path, t));
+        let (state, from) = r.map_err(|e| recording_error(py, &e))?;
+        let (position, velocity) = state_arrays(&state, t);
+        frame_tuple(
+            py,
+            RawFrame {
+                index: None,
+                t,
+                position,
+                velocity,
+                from_snapshot: from,
+            },
+            self.drive,
+        )
+    }
+
+    /// The frames at these sample indices (ascending), replayed forward once.
+    fn frames(&self, indices: Vec<u64>) -> PyResult<FrameIter> {
+        if indices.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(PyValueError::new_err(
+                "frames: sample indices must be strictly ascending",
+            ));
+        }
+        Ok(FrameIter {
+            path: self.path.clone(),
+            dt: self.info.sample_interval,
+            drive: self.drive,
+            indices,
+            state: Mutex::new(FrameState { src: None, next: 0 }),
+        })
+    }
+
+    /// Every `/stats` record, as columns (name → list of numbers, in the file's order).
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let path = self.path.clone();
+        let r = py.detach(
+            move || -> Result<(Vec<String>, Vec<Vec<f64>>), RecordError> {
+                let mut reader = Reader::open(&path)?;
+                let mut names: Vec<String> = Vec::new();
+                let mut cols: Vec<Vec<f64>> = Vec::new();
+                while let Some(item) = reader.next_item() {
+                    match item {
+                        Ok(Item::Stats(rec, _)) => {
+                            let v = serde_json::to_value(rec).map_err(|e| {
+                                RecordError::Inconsistent {
+                                    path: path.clone(),
+                                    why: e.to_string(),
+                                }
+                            })?;
+                            let serde_json::Value::Object(m) = v else {
+                                continue;
+                            };
+                            if names.is_empty() {
+                                names = m.keys().cloned().collect();
+                                cols = vec![Vec::new(); names.len()];
+                            }
+                            for (k, name) in names.iter().enumerate() {
+                                cols[k]
+                                    .push(m.get(name).and_then(|x| x.as_f64()).unwrap_or(f64::NAN));
+                            }
+                        }
+                        Ok(_) => {}
+                        // Damage: the records before it are what the file holds intact.
+                        Err(e) if e.loses_messages() => break,
+                        Err(_) => {}
+                    }
+                }
+                Ok((names, cols))
+            },
+        );
+        let (names, cols) = r.map_err(|e| recording_error(py, &e))?;
+        let d = PyDict::new(py);
+        for (name, col) in names.into_iter().zip(cols) {
+            d.set_item(name, col.into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+
+    /// Collisions with `t0 ≤ time < t1`, in batches of about `batch` (see
+    /// [`CollisionIter`]); `rebuild` recomputes the impact speed and restitution (the
+    /// replay), without it only what the file stores is decoded.
+    #[pyo3(signature = (t0, t1, batch, rebuild))]
+    fn collisions(&self, t0: f64, t1: f64, batch: usize, rebuild: bool) -> PyResult<CollisionIter> {
+        if self.info.record != RecordMode::All {
+            return Err(PyValueError::new_err(
+                "collisions: this recording holds snapshots only (recorded with --record snapshots)",
+            ));
+        }
+        if t0.is_nan() || t1.is_nan() || t1 < t0 {
+            return Err(PyValueError::new_err(format!(
+                "collisions: expected t0 ≤ t1, found t0 = {t0}, t1 = {t1}"
+            )));
+        }
+        Ok(CollisionIter {
+            path: self.path.clone(),
+            t0,
+            t1,
+            batch: batch.max(1),
+            rebuild,
+            state: Mutex::new(CollisionState::Unopened),
+        })
+    }
+
+    /// What `vibrobox inspect` checks: every collision rebuilt and every snapshot compared,
+    /// on every core. JSON text: the replay's counts and the collisions by kind.
+    fn check(&self, py: Python<'_>) -> PyResult<String> {
+        let path = self.path.clone();
+        let r = py.detach(move || record::source::check(&path));
+        let (replay, tally) = r.map_err(|e| recording_error(py, &e))?;
+        serde_json::to_string(&serde_json::json!({ "replay": replay, "tally": tally }))
+            .map_err(json_err)
+    }
+}
+
+struct FrameState {
+    src: Option<Source>,
+    next: usize,
+}
+
+/// The frames at ascending sample indices: one [`Source`] from the keyframe before the first,
+/// replayed forward (never a seek per frame).
+#[pyclass(module = "vibrobox._vibrobox", frozen)]
+struct FrameIter {
+    path: PathBuf,
+    dt: f64,
+    drive: Option<Drive>,
+    indices: Vec<u64>,
+    state: Mutex<FrameState>,
+}
+
+impl FrameIter {
+    fn advance(&self) -> Result<Option<RawFrame>, RecordError> {
+        let mut g = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        let st = &mut *g;
+        let Some(&want) = self.indices.get(st.next) else {
+            st.src = None;
+            return Ok(None);
+        };
+        if st.src.is_none() {
+            st.src = Some(Source::open_before(&self.path, want as f64 * self.dt)?);
+        }
+        let src = st.src.as_mut().expect("opened above");
+        while let Some(ev) = src.next_event() {
+            match ev {
+                Ok(Event::Sample {
+                    index, time, last, ..
+                }) => {
+                    if last || index > want {
+                        break;
+                    }
+                    if index == want {
+                        let from = src.origin();
+                        let state = src.state().expect("a sample has a state");
+                        let (position, velocity) = state_arrays(state, time);
+                        st.next += 1;
+                        return Ok(Some(RawFrame {
+                            index: Some(index),
+                            t: time,
+                            position,
+                            velocity,
+                            from_snapshot: from,
+                        }));
+                    }
+                }
+                Ok(_) => {}
+                Err(e @ RecordError::Damaged { .. }) => {
+                    if src.started() {
+                        st.src = None;
+                        return Err(e);
+                    }
+                }
+                Err(e) => {
+                    st.src = None;
+                    return Err(e);
+                }
+            }
+        }
+        st.src = None;
+        Err(RecordError::Inconsistent {
+            path: self.path.clone(),
+            why: format!("sample {want} is not in the recording"),
+        })
+    }
+}
+
+#[pymethods]
+impl FrameIter {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let r = py.detach(|| self.advance());
+        match r {
+            Ok(Some(f)) => Ok(Some(frame_tuple(py, f, self.drive)?)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(recording_error(py, &e)),
+        }
+    }
+}
+
+enum CollisionState {
+    Unopened,
+    Rebuild(Box<Source>),
+    Raw(Box<Reader>),
+    Done,
+}
+
+/// Columns of one batch of collisions.
+#[derive(Default)]
+struct Columns {
+    index: Vec<u64>,
+    time: Vec<f64>,
+    kind: Vec<u8>,
+    i: Vec<u32>,
+    j: Vec<u32>,
+    guarded: Vec<bool>,
+    impact_speed: Vec<f64>,
+    restitution: Vec<f64>,
+}
+
+/// The collisions of a time window, a batch at a time (dicts of numpy columns).
+#[pyclass(module = "vibrobox._vibrobox", frozen)]
+struct CollisionIter {
+    path: PathBuf,
+    t0: f64,
+    t1: f64,
+    batch: usize,
+    rebuild: bool,
+    state: Mutex<CollisionState>,
+}
+
+impl CollisionIter {
+    fn advance(&self) -> Result<Option<Columns>, RecordError> {
+        let mut g = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        if matches!(*g, CollisionState::Unopened) {
+            *g = if self.rebuild {
+                let src = if self.t0 > 0.0 {
+                    Source::open_before(&self.path, self.t0)?
+                } else {
+                    Source::open(&self.path)?
+                };
+                CollisionState::Rebuild(Box::new(src.whole_run()))
+            } else {
+                let mut reader = Reader::open(&self.path)?;
+                if self.t0 > 0.0 {
+                    if let Some(at) = chunk_before(&self.path, &reader, self.t0) {
+                        reader.seek_chunk(at)?;
+                    }
+                }
+                CollisionState::Raw(Box::new(reader))
+            };
+        }
+        let mut out = Columns::default();
+        let (t0, t1) = (self.t0, self.t1);
+        let done = match &mut *g {
+            CollisionState::Rebuild(src) => {
+                let mut done = true;
+                while let Some(ev) = src.next_event() {
+                    match ev {
+                        Ok(Event::Collision(c)) => {
+                            if c.time >= t1 {
+                                break;
+                            }
+                            if c.time < t0 {
+                                continue;
+                            }
+                            out.index.push(c.index);
+                            out.time.push(c.time);
+                            out.kind.push(c.kind as u8);
+                            out.i.push(c.i);
+                            out.j.push(c.j);
+                            out.guarded.push(c.guarded);
+                            out.impact_speed.push(c.impact_speed);
+                            out.restitution.push(c.restitution);
+                            if out.time.len() >= self.batch {
+                                done = false;
+                                break;
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(e @ RecordError::Damaged { .. }) => {
+                            if src.started() {
+                                *g = CollisionState::Done;
+                                return Err(e);
+                            }
+                        }
+                        Err(e) => {
+                            *g = CollisionState::Done;
+                            return Err(e);
+                        }
+                    }
+                }
+                done
+            }
+            CollisionState::Raw(reader) => {
+                let mut done = true;
+                'read: while let Some(item) = reader.next_item() {
+                    match item {
+                        Ok(Item::Collisions(b)) => {
+                            let n = b.len();
+                            if n == 0 || b.time[n - 1] < t0 {
+                                continue;
+                            }
+                            let mut k0 = 0;
+                            while k0 < n && b.time[k0] < t0 {
+                                k0 += 1;
+                            }
+                            let mut k1 = k0;
+                            while k1 < n && b.time[k1] < t1 {
+                                k1 += 1;
+                            }
+                            out.index
+                                .extend((k0 as u64..k1 as u64).map(|k| b.first_index + k));
+                            out.time.extend_from_slice(&b.time[k0..k1]);
+                            out.kind
+                                .extend(b.kind[k0..k1].iter().map(|k| k & !KIND_GUARDED));
+                            out.guarded
+                                .extend(b.kind[k0..k1].iter().map(|k| k & KIND_GUARDED != 0));
+                            out.i.extend_from_slice(&b.i[k0..k1]);
+                            out.j.extend_from_slice(&b.j[k0..k1]);
+                            if k1 < n {
+                                break 'read;
+                            }
+                            if out.time.len() >= self.batch {
+                                done = false;
+                                break 'read;
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(e) if e.loses_messages() => {
+                            *g = CollisionState::Done;
+                            return Err(e);
+                        }
+                        Err(_) => {}
+                    }
+                }
+                done
+            }
+            CollisionState::Done | CollisionState::Unopened => return Ok(None),
+        };
+        if done {
+            *g = CollisionState::Done;
+        }
+        if out.time.is_empty() && done {
+            return Ok(None);
+        }
+        Ok(Some(out))
+    }
+}
+
+/// The chunk offset of the last keyframe before `t` (the raw collision reader's start).
+fn chunk_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
+    let snapshots = reader.channel_id("/snapshots")?;
+    let index = chunk_index(path).ok()?;
+    let ns = record::writer::to_ns(t);
+    index
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots) && c.start_ns < ns)
+        .map(|c| c.offset)
+        .next_back()
+}
+
+#[pymethods]
+impl CollisionIter {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let r = py.detach(|| self.advance());
+        let cols = match r {
+            Ok(Some(c)) => c,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(recording_error(py, &e)),
+        };
+        let d = PyDict::new(py);
+        d.set_item("index", cols.index.into_pyarray(py))?;
+        d.set_item("time", cols.time.into_pyarray(py))?;
+        d.set_item("kind", cols.kind.into_pyarray(py))?;
+        d.set_item("i", cols.i.into_pyarray(py))?;
+        d.set_item("j", cols.j.into_pyarray(py))?;
+        d.set_item("guarded", PyArray1::from_vec(py, cols.guarded))?;
+        if self.rebuild {
+            d.set_item("impact_speed", cols.impact_speed.into_pyarray(py))?;
+            d.set_item("restitution", cols.restitution.into_pyarray(py))?;
+        }
+        Ok(Some(d))
+    }
+}
+
+/// Polls Python's signal handlers at most every 50 ms of wall time; a pending
+/// `KeyboardInterrupt` stops the run (kept to raise once the file is finished).
+struct SignalMonitor {
+    last: Instant,
+    error: Option<PyErr>,
+}
+
+impl Monitor for SignalMonitor {
+    fn poll(&mut self, _t: f64, _collisions: u64) -> Flow {
+        if self.error.is_some() {
+            return Flow::Stop;
+        }
+        if self.last.elapsed() < Duration::from_millis(50) {
+            return Flow::Continue;
+        }
+        self.last = Instant::now();
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => Flow::Continue,
+            Err(e) => {
+                self.error = Some(e);
+                Flow::Stop
+            }
+        }
+    }
+}
+
+/// Load a scene as `vibrobox simulate` does: a file (or inline TOML text, or the built-in
+/// paper scene), the `--set` overrides, then the run's length, transient and seed.
+fn load_scene(
+    path: Option<PathBuf>,
+    text: Option<String>,
+    sets: Vec<String>,
+    run: &RunInput,
+) -> Result<(vibrobox::Scene, Option<String>), LoadError> {
+    let input = SceneInput {
+        scene: path,
+        sets,
+        text,
+    };
+    input.load_run(run)
+}
+
+/// A scene dict (JSON text) as TOML text.
+#[pyfunction]
+fn scene_toml_from_json(json: &str) -> PyResult<String> {
+    let table: toml::Table = serde_json::from_str(json).map_err(json_err)?;
+    toml::to_string(&table).map_err(|e| SceneError::new_err(e.to_string()))
+}
+
+/// The resolved scene (JSON text of the scene file with every default filled in) and the note
+/// about a shortened transient, if any.
+#[pyfunction]
+#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed))]
+#[allow(clippy::too_many_arguments)]
+fn resolve_scene(
+    path: Option<PathBuf>,
+    text: Option<String>,
+    sets: Vec<String>,
+    cycles: Option<f64>,
+    time: Option<f64>,
+    skip_cycles: Option<f64>,
+    seed: Option<u64>,
+) -> PyResult<(String, Option<String>, String)> {
+    let run = RunInput {
+        cycles,
+        time,
+        skip_cycles,
+        seed,
+    };
+    let (scene, note) = load_scene(path, text, sets, &run).map_err(|e| load_error(&e))?;
+    let json = serde_json::to_string(&scene.to_file()).map_err(json_err)?;
+    Ok((json, note, scene.to_toml()))
+}
+
+/// Run a scene (see `vibrobox.simulate`); returns `simulate --json`'s text.
+#[pyfunction]
+#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle))]
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    py: Python<'_>,
+    path: Option<PathBuf>,
+    text: Option<String>,
+    sets: Vec<String>,
+    cycles: Option<f64>,
+    time: Option<f64>,
+    skip_cycles: Option<f64>,
+    seed: Option<u64>,
+    out: Option<PathBuf>,
+    record: &str,
+    snapshot_every: u64,
+    per_cycle: bool,
+) -> PyResult<String> {
+    let run = RunInput {
+        cycles,
+        time,
+        skip_cycles,
+        seed,
+    };
+    let (scene, _note) = load_scene(path, text, sets, &run).map_err(|e| load_error(&e))?;
+    let record = match record {
+        "all" => Some(RecordMode::All),
+        "snapshots" => Some(RecordMode::Snapshots),
+        "none" => None,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "record: expected \"all\", \"snapshots\" or \"none\", found {other:?}"
+            )))
+        }
+    };
+    let opts = SimulateOptions {
+        record,
+        out,
+        snapshot_every,
+        per_cycle,
+    };
+    let (report, interrupt) = py.detach(move || {
+        let mut monitor = SignalMonitor {
+            last: Instant::now(),
+            error: None,
+        };
+        let r = study::simulate(&scene, &opts, &mut monitor);
+        (r, monitor.error)
+    });
+    // The file is finished either way; a Ctrl-C is raised now, after it.
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let report = report.map_err(|e| match &e {
+        SimulateError::Record(r) => recording_error(py, r),
+        _ => SimulationError::new_err(vibrobox::error_chain(&e)),
+    })?;
+    serde_json::to_string(&report).map_err(json_err)
+}
+
+/// `vibrobox analyze --json`'s text for a recording.
+#[pyfunction]
+#[pyo3(signature = (path, skip_cycles, phases, strip, phase_bins))]
+fn analyze(
+    py: Python<'_>,
+    path: PathBuf,
+    skip_cycles: Option<f64>,
+    phases: Vec<f64>,
+    strip: f64,
+    phase_bins: usize,
+) -> PyResult<String> {
+    let opts = AnalyzeOptions {
+        skip_cycles,
+        profile_phases: phases,
+        strip,
+        phase_bins,
+    };
+    let scene = py
+        .detach(|| Reader::open(&path))
+        .map_err(|e| recording_error(py, &e))?
+        .info
+        .scene()
+        .map_err(|e| AnalysisError::new_err(format!("{}: recorded scene: {e}", path.display())))?;
+    opts.check(&scene)
+        .map_err(|e| AnalysisError::new_err(e.to_string()))?;
+    let r = py
+        .detach(|| profiles::analyze(&path, &opts))
+        .map_err(|e| recording_error(py, &e))?;
+    if r.measured.measured_cycles <= 0.0 {
+        return Err(AnalysisError::new_err(format!(
+            "{}: no complete cycle after the transient to analyse",
+            path.display()
+        )));
+    }
+    serde_json::to_string(&r).map_err(json_err)
+}
+
+/// The reference of the frame benchmark (`python/bench.py`): one [`Source`] replayed from the
+/// start to the end, every sample synchronised, no frame built. Returns (collisions, samples).
+#[pyfunction]
+fn replay_only(py: Python<'_>, path: PathBuf) -> PyResult<(u64, u64)> {
+    let r = py.detach(|| -> Result<(u64, u64), RecordError> {
+        let mut src = Source::open(&path)?.whole_run();
+        let (mut c, mut s) = (0u64, 0u64);
+        while let Some(ev) = src.next_event() {
+            match ev? {
+                Event::Collision(_) => c += 1,
+                Event::Sample { .. } => s += 1,
+                _ => {}
+            }
+        }
+        Ok((c, s))
+    });
+    r.map_err(|e| recording_error(py, &e))
+}
+
+/// The version of the Rust library this module was built from.
+#[pyfunction]
+fn library_version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _vibrobox(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Recording>()?;
+    m.add_class::<FrameIter>()?;
+    m.add_class::<CollisionIter>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(resolve_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_toml_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(library_version, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_only, m)?)?;
+    Ok(())
+}
