@@ -325,3 +325,164 @@ fn sigint_at_many_instants_leaves_complete_files() {
         );
     }
 }
+
+/// Issue 32, row 2: an endless input (`/dev/zero`) or one larger than 1 MiB is refused with a
+/// clear error, as a scene and as a sweep file (before: `scene /dev/zero` grew to 6–8 GB).
+#[cfg(unix)]
+#[test]
+fn endless_and_huge_inputs_are_refused() {
+    let d = dir("huge");
+    let big = d.join("big.toml");
+    std::fs::write(&big, format!("# {}\n", "x".repeat(1 << 20))).unwrap();
+    for args in [
+        vec!["scene", "/dev/zero"],
+        vec!["simulate", "/dev/zero", "--record", "none"],
+        vec!["sweep", "/dev/zero", "--dry-run"],
+        vec!["scene", big.to_str().unwrap()],
+    ] {
+        let t0 = std::time::Instant::now();
+        let out = vibrobox().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("larger than 1 MiB"), "{args:?}: {err}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{args:?} took {:?}",
+            t0.elapsed()
+        );
+    }
+}
+
+/// Issue 32, row 8: `simulate S.toml --out S.toml` is refused and the scene stays as written
+/// (before: the recording overwrote it, exit 0); through another name for the same file too.
+#[cfg(unix)]
+#[test]
+fn a_recording_may_not_overwrite_its_scene() {
+    let d = dir("clobber");
+    let s = d.join("s.toml");
+    let text = "[particles]\nlayers = 1\n";
+    std::fs::write(&s, text).unwrap();
+    let alias = d.join("sub").join("..").join("s.toml");
+    std::fs::create_dir_all(d.join("sub")).unwrap();
+    for out in [&s, &alias] {
+        let r = vibrobox()
+            .arg("simulate")
+            .arg(&s)
+            .args(["--cycles", "12", "-q", "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(err.contains("is the scene file the run reads"), "{err}");
+        assert_eq!(std::fs::read_to_string(&s).unwrap(), text);
+    }
+}
+
+/// Issue 32, row 4: `fit` over recordings one of which holds nothing measurable (cut at
+/// 8000 bytes: `/run` and little else) exits non-zero naming that file (before: a row of
+/// zeros and "no fit" for every quantity, exit 0).
+#[test]
+fn fit_refuses_a_file_with_nothing_measured() {
+    let d = dir("fit");
+    let mut files = Vec::new();
+    for v in ["1.5", "2", "3"] {
+        let p = d.join(format!("v{v}.mcap"));
+        let out = vibrobox()
+            .args(["simulate", "--set", "particles.layers=1", "--set"])
+            .arg(format!("drive.velocity={v}"))
+            .args(["--cycles", "12", "-q", "--out"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        files.push(p);
+    }
+    let cut = d.join("cut.mcap");
+    let bytes = std::fs::read(&files[1]).unwrap();
+    std::fs::write(&cut, &bytes[..8000]).unwrap();
+    let out = vibrobox()
+        .args(["fit", "--by", "V"])
+        .arg(&files[0])
+        .arg(&cut)
+        .arg(&files[2])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("cut.mcap") && err.contains("no complete cycle"),
+        "{err}"
+    );
+    // The intact files alone fit.
+    let out = vibrobox()
+        .args(["fit", "--by", "V"])
+        .arg(&files[0])
+        .arg(&files[2])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+}
+
+/// Issue 32, row 13 (messages): run lengths too large for an integer and not-a-number name
+/// the scene key and its range (before: "invalid type: string … expected f64"); a seed beyond
+/// a scene file's integers is refused by the argument parser (before: it passed, then failed
+/// in TOML); numbers print as written (before: `--at 1e308` printed 309 digits).
+#[test]
+fn messages_name_the_real_range_and_print_numbers_as_written() {
+    let run = |args: &[&str]| {
+        let out = vibrobox().args(args).output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    for (flag, value, key) in [
+        ("--cycles", "1e19", "run.cycles"),
+        ("--cycles", "nan", "run.cycles"),
+        ("--time", "1e19", "run.time"),
+        ("--skip-cycles", "1e19", "run.skip_cycles"),
+    ] {
+        let (code, err) = run(&["simulate", flag, value, "--record", "none", "-q"]);
+        assert_eq!(code, Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(key), "{flag} {value}: {err}");
+        assert!(!err.contains("invalid type"), "{flag} {value}: {err}");
+    }
+    let (code, err) = run(&[
+        "simulate",
+        "--seed",
+        "18446744073709551615",
+        "--record",
+        "none",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--seed") && err.contains("9223372036854775807"),
+        "{err}"
+    );
+    let d = dir("messages");
+    let rec = d.join("m.mcap");
+    let out = vibrobox()
+        .args([
+            "simulate",
+            "--set",
+            "particles.layers=1",
+            "--cycles",
+            "12",
+            "-q",
+            "--out",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let out = vibrobox()
+        .arg("state")
+        .arg(&rec)
+        .args(["--at", "1e308"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("t = 1e308 s is past the end"), "{err}");
+}

@@ -356,6 +356,18 @@ fn bad_sweep_files_are_refused_before_anything_runs() {
             "record = \"some\"\n[[grid]]\nkey = \"seed\"\nvalues = [1]\n",
             "`record`: expected \"all\" or \"snapshots\", found \"some\"",
         ),
+        // Issue 32, row 12: the frequency replaced the velocity, so the row labelled
+        // drive.velocity=2.0 ran at V = 1.0 and points repeated.
+        (
+            "pair.toml",
+            "cycles = 5\n[[grid]]\nkey = \"drive.velocity\"\nvalues = [1.0, 2.0]\n[[grid]]\nkey = \"drive.frequency\"\nvalues = [10.0]\n",
+            "`grid[1].key`: `drive.frequency` and `grid[0].key` `drive.velocity` are two forms of one parameter",
+        ),
+        (
+            "pair2.toml",
+            "cycles = 5\n[[grid]]\nkey = \"particles.count\"\nvalues = [100]\n[[grid]]\nkey = \"particles.layers\"\nvalues = [1, 2]\n",
+            "two forms of one parameter",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = write(&d, name, text);
@@ -600,4 +612,30 @@ fn the_full_protocol_packs_into_balanced_tasks() {
         p16,
         "packing is not deterministic"
     );
+}
+
+/// Issue 32, row 9: a sweep whose `results.csv` (or `results.json`) path is a folder fails,
+/// naming it, and leaves no `.part` file (before: no table, no message, exit 0).
+#[test]
+fn a_table_that_cannot_be_written_is_an_error() {
+    for table in ["results.csv", "results.json"] {
+        let d = dir(&format!("table-{table}"));
+        let p = write(
+            &d,
+            "s.toml",
+            "cycles = 12\nset = [\"particles.layers=1\"]\n[[grid]]\nkey = \"drive.velocity\"\nvalues = [1.0, 2.0]\n",
+        );
+        std::fs::create_dir_all(d.join("s").join(table)).unwrap();
+        let out = vibrobox().arg("sweep").arg(&p).arg("-q").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{table}: {err}");
+        assert!(err.contains(table), "{table}: {err}");
+        let stray: Vec<_> = std::fs::read_dir(d.join("s"))
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".part"))
+            .collect();
+        assert!(stray.is_empty(), "{table}: stray files {stray:?}");
+        std::fs::remove_dir_all(&d).ok();
+    }
 }

@@ -22,7 +22,7 @@ use vibrobox::model::state::State;
 use vibrobox::observe::profiles::{self, AnalyzeOptions};
 use vibrobox::record::reader::chunk_index;
 use vibrobox::record::schema::KIND_GUARDED;
-use vibrobox::record::source::geometry_of;
+use vibrobox::record::source::{geometry_of, keyframe_before};
 use vibrobox::record::{self, Event, Item, Reader, RecordError, RecordMode, RunInfo, Source};
 use vibrobox::study::args::{LoadError, RunInput, SceneInput};
 use vibrobox::study::simulate::{self as study, Monitor, SimulateError, SimulateOptions};
@@ -32,6 +32,7 @@ use vibrobox::Flow;
 // is also a `ValueError` or an `OSError`) and raised from here.
 pyo3::import_exception!(vibrobox._errors, SceneError);
 pyo3::import_exception!(vibrobox._errors, RecordingError);
+pyo3::import_exception!(vibrobox._errors, RecordingNotFoundError);
 pyo3::import_exception!(vibrobox._errors, SimulationError);
 pyo3::import_exception!(vibrobox._errors, AnalysisError);
 
@@ -39,7 +40,12 @@ pyo3::import_exception!(vibrobox._errors, AnalysisError);
 /// path, and for damage the byte offset and the simulated span lost (`lost`, a pair of
 /// seconds whose end is `inf` when nothing after the damage could be read).
 fn recording_error(py: Python<'_>, e: &RecordError) -> PyErr {
-    let err = RecordingError::new_err(vibrobox::error_chain(e));
+    let err = match e {
+        RecordError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            RecordingNotFoundError::new_err(vibrobox::error_chain(e))
+        }
+        _ => RecordingError::new_err(vibrobox::error_chain(e)),
+    };
     let v = err.value(py);
     let _ = v.setattr("lost", py.None());
     let _ = v.setattr("offset", py.None());
@@ -238,6 +244,9 @@ struct Recording {
     drive: Option<Drive>,
     extent: Extent,
     scene_json: String,
+    /// Start times (ns) of the chunks a keyframe opens, from the chunk index (empty without
+    /// one): where a sparse iteration may restart instead of replaying on.
+    keyframes_ns: Vec<u64>,
 }
 
 #[pymethods]
@@ -251,9 +260,22 @@ impl Recording {
                 Some(x) => x,
                 None => extent_by_replay(&path)?,
             };
-            Ok((info, extent))
+            // Format 1 stored every sample, and its chunks may begin before their first
+            // snapshot: frames of those files replay on.
+            let indexed = (info.format_version >= 2)
+                .then(|| reader.channel_id("/snapshots"))
+                .flatten();
+            let keyframes_ns = match (indexed, chunk_index(&path)) {
+                (Some(ch), Ok(index)) => index
+                    .iter()
+                    .filter(|c| c.channels.contains(&ch))
+                    .map(|c| c.start_ns)
+                    .collect(),
+                _ => Vec::new(),
+            };
+            Ok((info, extent, keyframes_ns))
         });
-        let (info, extent) = opened.map_err(|e| recording_error(py, &e))?;
+        let (info, extent, keyframes_ns) = opened.map_err(|e| recording_error(py, &e))?;
         let scene = info.scene().map_err(|e| {
             recording_error(
                 py,
@@ -271,6 +293,7 @@ impl Recording {
             drive,
             extent,
             scene_json,
+            keyframes_ns,
         })
     }
 
@@ -328,6 +351,12 @@ impl Recording {
                 "t: expected a time ≥ 0 s, found {t}"
             )));
         }
+        if self.info.record == RecordMode::Snapshots {
+            return Err(PyValueError::new_err(
+                "at: this recording holds snapshots only (recorded with --record snapshots), so \
+                 the state between them is not known; use rec[k] for the stored samples",
+            ));
+        }
         let path = self.path.clone();
         let r = py.detach(move || record::state_at(&path, t));
         let (state, from) = r.map_err(|e| recording_error(py, &e))?;
@@ -357,54 +386,26 @@ impl Recording {
             dt: self.info.sample_interval,
             drive: self.drive,
             indices,
-            state: Mutex::new(FrameState { src: None, next: 0 }),
+            keyframes_ns: self.keyframes_ns.clone(),
+            state: Mutex::new(FrameState {
+                src: None,
+                next: 0,
+                last_t: f64::NEG_INFINITY,
+            }),
         })
     }
 
-    /// Every `/stats` record, as columns (name → list of numbers, in the file's order).
-    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    /// Every `/stats` record, as columns (name → numpy array), and the damage that ended the
+    /// reading, if any (the records before it are the intact part).
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyDict>, Option<String>)> {
         let path = self.path.clone();
-        let r = py.detach(
-            move || -> Result<(Vec<String>, Vec<Vec<f64>>), RecordError> {
-                let mut reader = Reader::open(&path)?;
-                let mut names: Vec<String> = Vec::new();
-                let mut cols: Vec<Vec<f64>> = Vec::new();
-                while let Some(item) = reader.next_item() {
-                    match item {
-                        Ok(Item::Stats(rec, _)) => {
-                            let v = serde_json::to_value(rec).map_err(|e| {
-                                RecordError::Inconsistent {
-                                    path: path.clone(),
-                                    why: e.to_string(),
-                                }
-                            })?;
-                            let serde_json::Value::Object(m) = v else {
-                                continue;
-                            };
-                            if names.is_empty() {
-                                names = m.keys().cloned().collect();
-                                cols = vec![Vec::new(); names.len()];
-                            }
-                            for (k, name) in names.iter().enumerate() {
-                                cols[k]
-                                    .push(m.get(name).and_then(|x| x.as_f64()).unwrap_or(f64::NAN));
-                            }
-                        }
-                        Ok(_) => {}
-                        // Damage: the records before it are what the file holds intact.
-                        Err(e) if e.loses_messages() => break,
-                        Err(_) => {}
-                    }
-                }
-                Ok((names, cols))
-            },
-        );
-        let (names, cols) = r.map_err(|e| recording_error(py, &e))?;
+        let r = py.detach(move || stats_columns(&path));
+        let (names, cols, damage) = r.map_err(|e| recording_error(py, &e))?;
         let d = PyDict::new(py);
         for (name, col) in names.into_iter().zip(cols) {
             d.set_item(name, col.into_pyarray(py))?;
         }
-        Ok(d)
+        Ok((d, damage))
     }
 
     /// Collisions with `t0 ≤ time < t1`, in batches of about `batch` (see
@@ -429,6 +430,7 @@ impl Recording {
             batch: batch.max(1),
             rebuild,
             state: Mutex::new(CollisionState::Unopened),
+            damage: Mutex::new(None),
         })
     }
 
@@ -443,9 +445,50 @@ impl Recording {
     }
 }
 
+/// The `/stats` records of a file as columns: names (in the records' order), values, and the
+/// damage that ended the reading.
+type StatsColumns = (Vec<String>, Vec<Vec<f64>>, Option<String>);
+
+fn stats_columns(path: &Path) -> Result<StatsColumns, RecordError> {
+    let mut reader = Reader::open(path)?;
+    let mut names: Vec<String> = Vec::new();
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    let mut damage = None;
+    while let Some(item) = reader.next_item() {
+        match item {
+            Ok(Item::Stats(rec, _)) => {
+                let v = serde_json::to_value(rec).map_err(|e| RecordError::Inconsistent {
+                    path: path.to_path_buf(),
+                    why: e.to_string(),
+                })?;
+                let serde_json::Value::Object(m) = v else {
+                    continue;
+                };
+                if names.is_empty() {
+                    names = m.keys().cloned().collect();
+                    cols = vec![Vec::new(); names.len()];
+                }
+                for (k, name) in names.iter().enumerate() {
+                    cols[k].push(m.get(name).and_then(|x| x.as_f64()).unwrap_or(f64::NAN));
+                }
+            }
+            Ok(_) => {}
+            // Damage: the records before it are what the file holds intact.
+            Err(e) if e.loses_messages() => {
+                damage = Some(vibrobox::error_chain(&e));
+                break;
+            }
+            Err(_) => {}
+        }
+    }
+    Ok((names, cols, damage))
+}
+
 struct FrameState {
     src: Option<Source>,
     next: usize,
+    /// Time of the last frame delivered.
+    last_t: f64,
 }
 
 /// The frames at ascending sample indices: one [`Source`] from the keyframe before the first,
@@ -456,6 +499,7 @@ struct FrameIter {
     dt: f64,
     drive: Option<Drive>,
     indices: Vec<u64>,
+    keyframes_ns: Vec<u64>,
     state: Mutex<FrameState>,
 }
 
@@ -467,8 +511,19 @@ impl FrameIter {
             st.src = None;
             return Ok(None);
         };
+        let want_t = want as f64 * self.dt;
+        // A keyframe between the last frame and this one: restart there (what `open_before`
+        // would choose) instead of replaying the collisions in between. The frames are the
+        // same bit for bit, since every keyframe is the rebuild's state there.
+        if st.src.is_some() && st.last_t.is_finite() {
+            let last = record::writer::to_ns(st.last_t);
+            let want_ns = record::writer::to_ns(want_t);
+            if self.keyframes_ns.iter().any(|&k| k > last && k < want_ns) {
+                st.src = None;
+            }
+        }
         if st.src.is_none() {
-            st.src = Some(Source::open_before(&self.path, want as f64 * self.dt)?);
+            st.src = Some(Source::open_before(&self.path, want_t)?);
         }
         let src = st.src.as_mut().expect("opened above");
         while let Some(ev) = src.next_event() {
@@ -484,6 +539,7 @@ impl FrameIter {
                         let state = src.state().expect("a sample has a state");
                         let (position, velocity) = state_arrays(state, time);
                         st.next += 1;
+                        st.last_t = time;
                         return Ok(Some(RawFrame {
                             index: Some(index),
                             t: time,
@@ -559,9 +615,17 @@ struct CollisionIter {
     batch: usize,
     rebuild: bool,
     state: Mutex<CollisionState>,
+    /// The damage that ended the stream (the collisions before it were delivered).
+    damage: Mutex<Option<String>>,
 }
 
 impl CollisionIter {
+    fn damaged(&self, e: &RecordError) {
+        if let Ok(mut d) = self.damage.lock() {
+            d.get_or_insert_with(|| vibrobox::error_chain(e));
+        }
+    }
+
     fn advance(&self) -> Result<Option<Columns>, RecordError> {
         let mut g = self.state.lock().unwrap_or_else(|p| p.into_inner());
         if matches!(*g, CollisionState::Unopened) {
@@ -575,7 +639,7 @@ impl CollisionIter {
             } else {
                 let mut reader = Reader::open(&self.path)?;
                 if self.t0 > 0.0 {
-                    if let Some(at) = chunk_before(&self.path, &reader, self.t0) {
+                    if let Some(at) = keyframe_before(&self.path, &reader, self.t0) {
                         reader.seek_chunk(at)?;
                     }
                 }
@@ -612,8 +676,9 @@ impl CollisionIter {
                         Ok(_) => {}
                         Err(e @ RecordError::Damaged { .. }) => {
                             if src.started() {
-                                *g = CollisionState::Done;
-                                return Err(e);
+                                // The intact part is delivered; the damage is reported.
+                                self.damaged(&e);
+                                break;
                             }
                         }
                         Err(e) => {
@@ -660,8 +725,8 @@ impl CollisionIter {
                         }
                         Ok(_) => {}
                         Err(e) if e.loses_messages() => {
-                            *g = CollisionState::Done;
-                            return Err(e);
+                            self.damaged(&e);
+                            break 'read;
                         }
                         Err(_) => {}
                     }
@@ -680,22 +745,16 @@ impl CollisionIter {
     }
 }
 
-/// The chunk offset of the last keyframe before `t` (the raw collision reader's start).
-fn chunk_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
-    let snapshots = reader.channel_id("/snapshots")?;
-    let index = chunk_index(path).ok()?;
-    let ns = record::writer::to_ns(t);
-    index
-        .iter()
-        .filter(|c| c.channels.contains(&snapshots) && c.start_ns < ns)
-        .map(|c| c.offset)
-        .next_back()
-}
-
 #[pymethods]
 impl CollisionIter {
     fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
         slf
+    }
+
+    /// The damage that ended the stream, if any (the CLI's message).
+    #[getter]
+    fn damage(&self) -> Option<String> {
+        self.damage.lock().ok().and_then(|d| d.clone())
     }
 
     fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
@@ -794,7 +853,8 @@ fn resolve_scene(
     Ok((json, note, scene.to_toml()))
 }
 
-/// Run a scene (see `vibrobox.simulate`); returns `simulate --json`'s text.
+/// Run a scene (see `vibrobox.simulate`); returns `simulate --json`'s text and the note on a
+/// shortened transient, if any.
 #[pyfunction]
 #[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle))]
 #[allow(clippy::too_many_arguments)]
@@ -811,14 +871,15 @@ fn simulate(
     record: &str,
     snapshot_every: u64,
     per_cycle: bool,
-) -> PyResult<String> {
+) -> PyResult<(String, Option<String>)> {
     let run = RunInput {
         cycles,
         time,
         skip_cycles,
         seed,
     };
-    let (scene, _note) = load_scene(path, text, sets, &run).map_err(|e| load_error(&e))?;
+    let inputs: Vec<PathBuf> = path.iter().cloned().collect();
+    let (scene, note) = load_scene(path, text, sets, &run).map_err(|e| load_error(&e))?;
     let record = match record {
         "all" => Some(RecordMode::All),
         "snapshots" => Some(RecordMode::Snapshots),
@@ -834,6 +895,7 @@ fn simulate(
         out,
         snapshot_every,
         per_cycle,
+        inputs,
     };
     let (report, interrupt) = py.detach(move || {
         let mut monitor = SignalMonitor {
@@ -848,10 +910,22 @@ fn simulate(
         return Err(e);
     }
     let report = report.map_err(|e| match &e {
-        SimulateError::Record(r) => recording_error(py, r),
+        SimulateError::Record(r) => {
+            let err = recording_error(py, r);
+            let _ = err.value(py).setattr("args", (vibrobox::error_chain(&e),));
+            err
+        }
+        SimulateError::OutputIsInput(p) => {
+            let err = RecordingError::new_err(vibrobox::error_chain(&e));
+            let v = err.value(py);
+            let _ = v.setattr("filename", p.display().to_string());
+            let _ = v.setattr("lost", py.None());
+            let _ = v.setattr("offset", py.None());
+            err
+        }
         _ => SimulationError::new_err(vibrobox::error_chain(&e)),
     })?;
-    serde_json::to_string(&report).map_err(json_err)
+    Ok((serde_json::to_string(&report).map_err(json_err)?, note))
 }
 
 /// `vibrobox analyze --json`'s text for a recording.

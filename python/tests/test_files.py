@@ -24,7 +24,10 @@ def test_to_gsd_reads_back_with_gsd(small, tmp_path):
             f = rec[1000 * k]
             assert g.configuration.step == 1000 * k
             assert g.configuration.dimensions == 2
-            assert np.allclose(g.configuration.box, [0.2, 0.017 + 0.025, 0, 0, 0, 0])
+            # Ly is twice the piston-to-lid span (HOOMD boxes are periodic: no contact through
+            # the walls).
+            assert np.allclose(g.configuration.box, [0.2, 2 * (0.017 + 0.025), 0, 0, 0, 0])
+            assert g.log["vibrobox/periodic_y"][0] == 0
             assert g.particles.N == 100
             # GSD stores float32: the centred positions to float32 rounding.
             assert np.array_equal(g.particles.position, f.centered().astype(np.float32))

@@ -28,7 +28,7 @@ def test_the_recording_describes_itself(small):
     assert rec.n == 100 and rec.diameter == 0.002 and rec.mass == 3e-5
     assert rec.box.width == 0.2 and rec.box.lid == pytest.approx(0.017) and not rec.box.periodic_y
     assert rec.box.y_low == -0.025  # the piston's lowest position
-    assert rec.velocity == pytest.approx(2.0, rel=1e-12)
+    assert rec.drive_speed == pytest.approx(2.0, rel=1e-12)
     assert rec.complete and rec.duration == pytest.approx(2.0, rel=1e-12)
     # 40 cycles at 200 samples a cycle: samples 0 .. 8000 at k·Δt (the last at t = 2 s).
     assert len(rec) == 8001
@@ -116,3 +116,64 @@ def test_kinetic_energy_of_frames_matches_the_per_cycle_records(small):
         frames = rec[200 * c : 200 * c + 200]
         ke = np.mean([f.kinetic_energy() for f in frames])
         assert ke == pytest.approx(st["kinetic_energy"][c], rel=1e-12)
+
+
+def test_sparse_strides_restart_at_keyframes_and_give_the_same_frames(small):
+    """rec[::4000] skips whole keyframe spans (the iteration restarts at the keyframe before
+    each frame instead of replaying on): the frames equal those indexed one by one."""
+    rec = vibrobox.open(small)
+    frames = list(rec[::4000])
+    assert [f.sample for f in frames] == [0, 4000, 8000]
+    assert frames[2].from_snapshot > frames[1].t, "a keyframe lies between the last two frames"
+    for f in frames:
+        g = rec[f.sample]
+        assert_bits(f.position, g.position, f"sample {f.sample}")
+        assert_bits(f.velocity, g.velocity, f"sample {f.sample}")
+
+
+def test_a_snapshots_only_recording_gives_its_stored_samples(tmp_path):
+    p = tmp_path / "snap.mcap"
+    from conftest import cli
+
+    cli("simulate", "--set", "particles.layers=1", "--cycles", "12", "--record", "snapshots",
+        "--snapshot-every", "10", "-q", "--out", p)
+    rec = vibrobox.open(p)
+    assert rec.snapshots_only and rec.samples.step == 10
+    # 12 cycles × 20 samples: samples 0 … 240 (the last at the run's end, t = 0.6 s), every
+    # 10th stored.
+    assert len(rec) == 25 and rec.samples[-1] == 240
+    for k in (0, 7, 24):
+        f = rec[k]
+        assert f.sample == 10 * k
+        pos, vel, _ = state_cli(p, f.t)
+        assert_bits(f.position, pos, f"stored sample {f.sample}")
+        assert_bits(f.velocity, vel, f"stored sample {f.sample}")
+    with pytest.raises(ValueError, match="snapshots only"):
+        rec.at(0.1)
+    with pytest.raises(ValueError, match="snapshots only"):
+        rec.collisions()
+
+
+PERIODIC = [
+    "box.kind=periodic", "box.gap=", "box.area_fraction=0.3", "drive.amplitude=",
+    "drive.velocity=", "run.cycles=", "run.time=0.05", "run.skip_cycles=", "particles.layers=",
+    "particles.count=200", "run.samples_per_cycle=", "run.sample_interval=0.001",
+]
+
+
+def test_a_periodic_box(tmp_path):
+    p = tmp_path / "periodic.mcap"
+    r = vibrobox.simulate(set=PERIODIC, out=p)
+    assert r["particles"] == 200
+    rec = vibrobox.open(p)
+    assert rec.box.periodic_y and rec.box.y_low == 0.0 and rec.frequency is None
+    assert rec.drive_speed is None
+    assert len(rec) == 51  # samples at 0, 1, …, 50 ms
+    f = rec[25]
+    assert f.phase is None and f.piston_position is None
+    pos, vel, _ = state_cli(p, f.t)
+    assert_bits(f.position, pos, "periodic frame")
+    assert np.all((f.position[:, 1] >= 0) & (f.position[:, 1] < rec.box.height))
+    # A periodic box is periodic in y for HOOMD and freud alike: no padding.
+    assert rec.box.hoomd_box[1] == rec.box.height
+    assert rec.box.freud().periodic_y

@@ -96,6 +96,7 @@ def test_missing_and_damaged_files_raise_recording_error(tmp_path, small):
     with pytest.raises(vibrobox.RecordingError) as e:
         vibrobox.open(missing)
     assert isinstance(e.value, OSError) and e.value.errno == 2
+    assert isinstance(e.value, FileNotFoundError) and isinstance(e.value, vibrobox.RecordingNotFoundError)
     assert str(missing) in str(e.value)
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not a recording at all" * 10)
@@ -118,6 +119,7 @@ def test_missing_and_damaged_files_raise_recording_error(tmp_path, small):
     theirs = cli("state", cut, "--at", "1.99", "--json", check=False)
     assert theirs.returncode != 0 and theirs.stderr.strip() == f"error: {msg}"
     assert e.value.lost is not None and e.value.lost[0] < 1.99
+    assert e.value.offset is not None and 0 < e.value.offset <= len(data) // 2
 
 
 def test_ctrl_c_stops_a_run_and_the_file_is_complete(tmp_path):
@@ -163,3 +165,17 @@ def test_the_gil_is_released_while_the_engine_runs():
     # at millions a second when the run releases the GIL.
     assert r["wall_seconds"] > 0.3
     assert counts[0] > 100_000 * r["wall_seconds"]
+
+
+def test_the_output_may_not_be_the_scene(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text("[particles]\nlayers = 1\n")
+    with pytest.raises(vibrobox.RecordingError, match="is the scene file the run reads"):
+        vibrobox.simulate(f, cycles=12, out=f)
+    assert f.read_text() == "[particles]\nlayers = 1\n"
+
+
+def test_a_run_shorter_than_the_transient_says_so():
+    with pytest.warns(vibrobox.VibroboxWarning, match="skipping 2.5 cycles"):
+        r = vibrobox.simulate(set={"particles.layers": 1}, cycles=5, record="none")
+    assert r["measured_cycles"] == pytest.approx(2.5)

@@ -24,7 +24,7 @@ def stats_by_mcap(path):
 
 def test_stats_equal_the_stats_channel(small):
     rec = vibrobox.open(small)
-    df = rec.stats()
+    df = rec.stats(as_frame=True)
     assert isinstance(df, pd.DataFrame)
     rows = stats_by_mcap(small)
     assert len(df) == len(rows) == 40
@@ -33,8 +33,9 @@ def test_stats_equal_the_stats_channel(small):
         got = df[key].to_numpy(dtype=float)
         assert np.array_equal(got, want), key
     assert df["cycle"].dtype == np.int64 and list(df["cycle"]) == list(range(40))
-    d = rec.stats(as_frame=False)
+    d = rec.stats()
     assert isinstance(d, dict) and isinstance(d["pressure_lid"], np.ndarray)
+    assert list(d)[:3] == ["cycle", "time", "pressure_lid"]  # the order of schemas/stats.md
 
 
 def test_collisions_count_and_kinds_equal_inspect(small):
@@ -86,10 +87,19 @@ def test_the_raw_columns_equal_the_rebuilt_ones_and_windows_cut_exactly(small):
         assert np.array_equal(w[k], full[k][sel]), k
     wr = rec.collisions(t0, t1, rebuild=False)
     assert np.array_equal(wr["index"], full["index"][sel])
-    # Batches cover the window once, in order.
-    parts = list(rec.iter_collisions(t0, t1, batch=1000))
-    assert len(parts) > 1
-    assert np.array_equal(np.concatenate([p["time"] for p in parts]), w["time"])
+    # The window starts after a keyframe: both paths seek rather than read from the start.
+    assert rec.at(t0).from_snapshot > 0.0
+    # Batches cover the window once, in order, in both paths.
+    for rebuild in (True, False):
+        parts = list(rec.iter_collisions(t0, t1, batch=1000, rebuild=rebuild))
+        assert len(parts) > 1
+        assert np.array_equal(np.concatenate([p["time"] for p in parts]), w["time"])
+    # Window edges are t0 ≤ time < t1, exactly at collision times.
+    ta, tb = float(full["time"][100]), float(full["time"][200])
+    e = rec.collisions(ta, tb)
+    assert e["index"][0] == full["index"][100] and e["index"][-1] == full["index"][199]
+    er = rec.collisions(ta, tb, rebuild=False)
+    assert np.array_equal(er["index"], e["index"])
     df = rec.collisions(t0, t1, as_frame=True)
     assert len(df) == len(w["time"])
 
@@ -100,4 +110,25 @@ def test_check_equals_inspect(small):
     theirs = cli_json("inspect", small, "--json")
     assert mine["ok"] and theirs["ok"]
     assert mine["replay"] == theirs["replay"]
-    assert mine["tally"] == theirs["kinds"]
+    assert mine["kinds"] == theirs["kinds"]
+
+
+def test_a_cut_file_gives_the_intact_part_with_a_warning(small, tmp_path):
+    full = vibrobox.open(small)
+    c_full = full.collisions()
+    s_full = full.stats()
+    cut = tmp_path / "cut.mcap"
+    data = small.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    with pytest.warns(vibrobox.VibroboxWarning):
+        rec = vibrobox.open(cut)
+    for rebuild in (True, False):
+        with pytest.warns(vibrobox.VibroboxWarning, match="damaged"):
+            c = rec.collisions(rebuild=rebuild)
+        n = len(c["time"])
+        assert 0 < n < len(c_full["time"])
+        assert np.array_equal(c["time"], c_full["time"][:n])
+    with pytest.warns(vibrobox.VibroboxWarning, match="damaged"):
+        s = rec.stats()
+    m = len(s["cycle"])
+    assert 0 < m < 40 and np.array_equal(s["pressure_lid"], s_full["pressure_lid"][:m])

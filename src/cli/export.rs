@@ -40,7 +40,7 @@ pub fn export_frames(a: ExportFramesArgs) -> Result<()> {
             FrameFormat::LammpsDump => "lammpstrj",
         })
     });
-    if out == a.file {
+    if out == a.file || vibrobox::study::simulate::same_file(&out, &a.file) {
         bail!("--out {}: that is the recording itself", out.display());
     }
     let mut src = Source::open(&a.file)?.whole_run();

@@ -57,10 +57,22 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
         };
         let mut obs = Observer::new(&scene);
         let r = record::replay(path, &mut obs)?;
-        if let Some(d) = r.damage {
+        if let Some(d) = &r.damage {
             eprintln!("warning: {}: {d}; using the intact part", path.display());
         }
         let m = obs.measurements();
+        // A file with nothing measured (cut before the transient ended, or holding only
+        // `/run`) would enter the fit as zeros.
+        if !(m.measured_cycles > 0.0) {
+            anyhow::bail!(
+                "{}: no complete cycle after the transient to measure ({}); fit the other files without it",
+                path.display(),
+                match &r.damage {
+                    Some(_) => "the file is damaged before it",
+                    None => "the run is shorter than its transient",
+                }
+            );
+        }
         let parameter = match args.by {
             FitBy::V => drive.top_speed(),
             FitBy::N => scene.layers(),

@@ -83,6 +83,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         out: args.out.clone(),
         snapshot_every: args.snapshot_every,
         per_cycle: args.per_cycle,
+        inputs: args.input.scene.iter().cloned().collect(),
     };
     let report = study_simulate(&scene, &opts, &mut monitor);
     if let Some(p) = &mut monitor.progress {

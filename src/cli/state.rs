@@ -23,7 +23,10 @@ pub(crate) struct StateArgs {
 
 pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
     if !args.at.is_finite() || args.at < 0.0 {
-        anyhow::bail!("--at: expected a time ≥ 0 s, found {}", args.at);
+        anyhow::bail!(
+            "--at: expected a time ≥ 0 s, found {}",
+            vibrobox::model::scene::num(args.at)
+        );
     }
     let (state, from) = record::state_at(&args.file, args.at)?;
     let t = args.at;
@@ -61,8 +64,9 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&o)?);
     } else {
         println!(
-            "# {} disks at t = {t} s (rebuilt from the snapshot at {from} s)",
-            state.len()
+            "# {} disks at t = {} s (rebuilt from the snapshot at {from} s)",
+            state.len(),
+            vibrobox::model::scene::num(t)
         );
         println!(
             "{:>6} {:>24} {:>24} {:>24} {:>24}",

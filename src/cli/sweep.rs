@@ -136,6 +136,9 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<()> {
         }
         None => {}
     }
+    if let Some(e) = &report.table_error {
+        anyhow::bail!("the table: {}", vibrobox::error_chain(e));
+    }
     if !report.failed.is_empty() {
         anyhow::bail!("{} points failed", report.failed.len());
     }

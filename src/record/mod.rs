@@ -121,7 +121,7 @@ pub enum RecordError {
     Inconsistent { path: PathBuf, why: String },
     /// An instant after the last one the recording covers (its final snapshot, or the last
     /// event read from a file cut short).
-    #[error("{path}: t = {at} s is past the end of the recording, which covers up to t = {end} s")]
+    #[error("{path}: t = {} s is past the end of the recording, which covers up to t = {} s", crate::model::scene::num(*.at), crate::model::scene::num(*.end))]
     PastTheEnd { path: PathBuf, at: f64, end: f64 },
     /// A sink fed by a replay failed.
     #[error(transparent)]

@@ -646,7 +646,13 @@ fn open_chunk(body: &[u8], limit: usize) -> Result<Vec<u8>, ChunkFault> {
         "zstd" => zstd::bulk::decompress(data, size as usize)
             .map_err(|e| bad(format!("a chunk does not decompress: {e}")))?,
         "" => data.to_vec(),
-        other => return Err(bad(format!("a chunk has unknown compression {other:?}"))),
+        // The chunk is intact, only in a compression this reader does not decode (LZ4 from
+        // other MCAP writers): say so, rather than calling it damage of unknown kind.
+        other => {
+            return Err(bad(format!(
+                "unsupported compression {other:?} (vibrobox reads zstd and uncompressed chunks; rewrite the file with zstd, e.g. `mcap convert --compression zstd`)"
+            )))
+        }
     };
     if content.len() as u64 != size {
         return Err(bad(format!(

@@ -762,7 +762,7 @@ impl Drop for Source {
 /// chunk that holds a snapshot and whose first message is earlier than `t` (strictly, so that
 /// a snapshot rounded to the same nanosecond as `t` but later than it is never the start).
 /// `None` when the file has no usable index.
-fn keyframe_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
+pub fn keyframe_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
     let snapshots = reader.channel_id("/snapshots")?;
     let index = chunk_index(path).ok()?;
     let ns = super::writer::to_ns(t);

@@ -36,8 +36,8 @@ pub struct RunInput {
     /// Transient cycles left out of the averages.
     #[arg(long)]
     pub skip_cycles: Option<f64>,
-    /// Seed of the initial state.
-    #[arg(long)]
+    /// Seed of the initial state (0 to 2⁶³ − 1: a scene file's integer).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     pub seed: Option<u64>,
 }
 
@@ -46,18 +46,31 @@ impl RunInput {
     pub fn sets(&self) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(c) = self.cycles {
-            v.push(format!("run.cycles={c}"));
+            v.push(format!("run.cycles={}", toml_float(c)));
         }
         if let Some(t) = self.time {
-            v.push(format!("run.time={t}"));
+            v.push(format!("run.time={}", toml_float(t)));
         }
         if let Some(k) = self.skip_cycles {
-            v.push(format!("run.skip_cycles={k}"));
+            v.push(format!("run.skip_cycles={}", toml_float(k)));
         }
         if let Some(s) = self.seed {
             v.push(format!("seed={s}"));
         }
         v
+    }
+}
+
+/// A number as a TOML float, whatever its size: `1e19` (Display's twenty digits would read
+/// as an integer too large for TOML, then as a string), `nan`, `inf`; so the scene's own
+/// range check names the key and its range.
+fn toml_float(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{x:?}")
     }
 }
 
@@ -97,7 +110,7 @@ impl SceneInput {
             return Ok(t.clone());
         }
         match &self.scene {
-            Some(p) => std::fs::read_to_string(p).map_err(|source| LoadError::Read {
+            Some(p) => crate::model::scene::read_input(p).map_err(|source| LoadError::Read {
                 path: p.clone(),
                 source,
             }),
@@ -118,11 +131,11 @@ impl SceneInput {
         // The override that halves the transient, and what the note says of it.
         let halved = match (run.cycles, run.time) {
             (Some(c), _) => Some((
-                format!("run.skip_cycles={}", c / 2.0),
+                format!("run.skip_cycles={}", toml_float(c / 2.0)),
                 format!("--cycles {c}: skipping {} cycles", c / 2.0),
             )),
             (None, Some(t)) => Some((
-                format!("run.skip_time={}", t / 2.0),
+                format!("run.skip_time={}", toml_float(t / 2.0)),
                 format!("--time {t}: skipping {} s", t / 2.0),
             )),
             (None, None) => None,

@@ -15,7 +15,7 @@ use crate::observe::{CycleStats, Measurements, Observer};
 use crate::record::{self, RecordError, RecordMode, RecordSummary, Recorder};
 use crate::sink::{Fanout, Flow, Sink, SinkError};
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What to record and report.
@@ -29,6 +29,8 @@ pub struct SimulateOptions {
     pub snapshot_every: u64,
     /// Include the per-cycle accumulators in the report.
     pub per_cycle: bool,
+    /// Files the run was made from (the scene file): the recording may not overwrite them.
+    pub inputs: Vec<PathBuf>,
 }
 
 /// Asked during a run whether to go on (Ctrl-C, a progress bar).
@@ -58,6 +60,28 @@ pub enum SimulateError {
     Record(#[from] RecordError),
     #[error(transparent)]
     Sink(#[from] SinkError),
+    #[error("the recording's path {} is the scene file the run reads; choose another --out", .0.display())]
+    OutputIsInput(PathBuf),
+}
+
+/// True when `a` and `b` name one existing file (the same device and inode on Unix; the same
+/// canonical path elsewhere).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(ma), Ok(mb)) => {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::MetadataExt;
+                ma.dev() == mb.dev() && ma.ino() == mb.ino()
+            }
+            #[cfg(not(unix))]
+            {
+                let _ = (ma, mb);
+                matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+            }
+        }
+        _ => false,
+    }
 }
 
 /// The engine's counters, as `simulate --json` prints them.
@@ -152,6 +176,9 @@ pub fn simulate<M: Monitor>(
                 .out
                 .clone()
                 .unwrap_or_else(|| record::default_path(scene));
+            if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
+                return Err(SimulateError::OutputIsInput(input.clone()));
+            }
             Some(Recorder::create_with(
                 &path,
                 scene,

@@ -220,7 +220,7 @@ impl Sweep {
     /// Read and validate a sweep file: every point's scene is resolved and checked before
     /// anything runs.
     pub fn load(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read {
+        let text = crate::model::scene::read_input(path).map_err(|source| SweepError::Read {
             path: path.into(),
             source,
         })?;
@@ -248,7 +248,7 @@ impl Sweep {
         let base = match &file.scene {
             Some(p) => {
                 let p = dir.join(p);
-                std::fs::read_to_string(&p)
+                crate::model::scene::read_input(&p)
                     .map_err(|e| bad(format!("`scene`: cannot read {}: {e}", p.display())))?
             }
             None => DEFAULT_SCENE_TOML.to_string(),
@@ -275,6 +275,16 @@ impl Sweep {
                     "`grid[{k}].key`: `{}` appears twice in the grid",
                     a.key
                 )));
+            }
+            // Setting one of a pair removes the other (`--set`'s rule), so a grid over both
+            // would label points with a value that did not run.
+            if let Some(other) = crate::model::scene::sets::alternative_of(a.key.trim()) {
+                if let Some(j) = keys.iter().position(|x| x.trim() == other) {
+                    return Err(bad(format!(
+                        "`grid[{k}].key`: `{}` and `grid[{j}].key` `{other}` are two forms of one parameter (setting one replaces the other); keep one axis",
+                        a.key
+                    )));
+                }
             }
             if a.values
                 .iter()
@@ -615,8 +625,15 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let part = path.with_file_name(format!("{name}.{}.part", std::process::id()));
-    std::fs::write(&part, bytes).map_err(FileError::new("write", &part))?;
-    std::fs::rename(&part, path).map_err(FileError::new("rename to", path))
+    std::fs::write(&part, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&part);
+        FileError::new("write", &part)(e)
+    })?;
+    std::fs::rename(&part, path).map_err(|e| {
+        // No stray `.part` file is left behind (the path is a folder, say).
+        let _ = std::fs::remove_file(&part);
+        FileError::new("rename to", path)(e)
+    })
 }
 
 /// What happened to one point.
@@ -911,6 +928,9 @@ pub struct RunReport {
     pub interrupted: Vec<String>,
     /// The table, when every point of the sweep (all shards) is complete.
     pub table: Option<Table>,
+    /// Why the table could not be written although every point was complete (its path is a
+    /// folder, the disk is full, …).
+    pub table_error: Option<SweepError>,
 }
 
 /// The points a shard owns.
@@ -1001,6 +1021,7 @@ pub fn run_points(
         failed: vec![],
         interrupted: vec![],
         table: None,
+        table_error: None,
     };
     for (k, o) in outcomes {
         let name = mine[k].name.clone();
@@ -1012,8 +1033,11 @@ pub fn run_points(
         }
     }
     if gather && report.failed.is_empty() && !opts.stop.load(Ordering::Relaxed) {
-        if let Ok(t) = collect(sweep) {
-            report.table = Some(t);
+        match collect(sweep) {
+            Ok(t) => report.table = Some(t),
+            // Other shards' points still to run: not an error of this run.
+            Err(SweepError::Incomplete { .. }) => {}
+            Err(e) => report.table_error = Some(e),
         }
     }
     report

@@ -8,7 +8,7 @@ Open a recording made by ``vibrobox simulate`` (or :func:`simulate`) and read it
     f = rec[100]                        # a frame: f.t, f.phase, f.position (N, 2), f.velocity
     for f in rec[::20]: ...             # lazy slices replay forward once
     s = rec.at(1.2345)                  # the exact state at any instant
-    rec.stats()                         # per-cycle records (pandas when installed)
+    rec.stats(as_frame=True)            # per-cycle records as a pandas DataFrame
     rec.collisions(0.0, 1.0)            # time, kind, i, j, impact_speed, restitution, guarded
     rec.to_gsd("run.gsd", every=10)     # for OVITO, freud, MDAnalysis
 
@@ -22,6 +22,7 @@ computed it: frames equal ``vibrobox state --at t`` bit for bit. See ``docs/pyth
 from ._errors import (
     AnalysisError,
     RecordingError,
+    RecordingNotFoundError,
     SceneError,
     SimulationError,
     VibroboxError,
@@ -45,6 +46,7 @@ __all__ = [
     "VibroboxError",
     "SceneError",
     "RecordingError",
+    "RecordingNotFoundError",
     "AnalysisError",
     "SimulationError",
     "VibroboxWarning",

@@ -87,14 +87,17 @@ def simulate(
     ``"snapshots"`` or ``"none"``; ``out`` the recording's path (default:
     ``recordings/<kind>-N<count>-<hash>-seed<seed>.mcap``, as the CLI's).
 
-    The GIL is released while the engine runs. Ctrl-C stops the run within about 50 ms: the
-    recording is finished as the command line finishes it (complete, every event up to the
-    stop), then ``KeyboardInterrupt`` is raised.
+    A run shorter than the scene's transient skips half of it and says so with a
+    :class:`vibrobox.VibroboxWarning`, as the CLI notes it. The GIL is released while the
+    engine runs. Python's signal handlers are polled at samples and every 2^16 collisions, at
+    most every 50 ms of wall time, so Ctrl-C stops the run within about that: the recording is
+    finished as the command line finishes it (complete, every event up to the stop), then
+    ``KeyboardInterrupt`` is raised.
     """
     if record not in ("all", "snapshots", "none"):
         raise ValueError(f'record: expected "all", "snapshots" or "none", found {record!r}')
     path, text = _scene_args(scene)
-    js = _vibrobox.simulate(
+    js, note = _vibrobox.simulate(
         path,
         text,
         _sets(set),
@@ -107,6 +110,8 @@ def simulate(
         int(snapshot_every),
         bool(per_cycle),
     )
+    if note:
+        warnings.warn(note, VibroboxWarning, stacklevel=2)
     return json.loads(js)
 
 
@@ -124,10 +129,14 @@ _PROFILE_ARRAYS = (
 )
 
 
-def _arrays(d: Dict[str, Any]) -> Dict[str, Any]:
-    for k, v in list(d.items()):
-        if isinstance(v, list) and v and all(isinstance(x, (int, float)) or x is None for x in v):
-            d[k] = np.array([np.nan if x is None else x for x in v], dtype=np.float64)
+#: Keys of the report whose values become numpy arrays.
+_REPORT_ARRAYS = ("phase", "kinetic_vs_phase", "kinetic_vs_phase_err", "kinetic_vs_phase_over_v")
+
+
+def _arrays(d: Dict[str, Any], keys: Sequence[str]) -> Dict[str, Any]:
+    for k in keys:
+        if k in d and isinstance(d[k], list):
+            d[k] = np.array([np.nan if x is None else x for x in d[k]], dtype=np.float64)
     return d
 
 
@@ -154,7 +163,7 @@ def analyze(
     damage = (r.get("replay") or {}).get("damage")
     if damage:
         warnings.warn(f"{damage}; analysed the intact part", VibroboxWarning, stacklevel=2)
-    _arrays(r)
+    _arrays(r, _REPORT_ARRAYS)
     for p in r.get("profiles", []):
-        _arrays(p)
+        _arrays(p, _PROFILE_ARRAYS)
     return r

@@ -6,6 +6,7 @@ would catch for that kind of fault:
 - :class:`SceneError` (a ``ValueError``): a scene key out of its range, named with the range;
 - :class:`RecordingError` (an ``OSError``): a file that cannot be read, or a damaged one,
   read up to the damage (``offset`` is the byte, ``lost`` the simulated span lost, in s);
+  :class:`RecordingNotFoundError` (also a ``FileNotFoundError``) for a missing file;
 - :class:`AnalysisError` (a ``ValueError``): an analysis option out of range, or nothing to
   analyse;
 - :class:`SimulationError` (a ``RuntimeError``): a run that failed (an inelastic collapse the
@@ -39,6 +40,10 @@ class RecordingError(VibroboxError, OSError):
 
     def __str__(self) -> str:  # OSError's own str() would reformat a one-argument message
         return str(self.args[0]) if self.args else ""
+
+
+class RecordingNotFoundError(RecordingError, FileNotFoundError):
+    """A recording that does not exist (also a ``FileNotFoundError``)."""
 
 
 class AnalysisError(VibroboxError, ValueError):

@@ -33,6 +33,7 @@ def write_gsd(rec, path, every: int = 1) -> int:
             g.particles.diameter = diameter
             g.particles.mass = mass
             g.log["vibrobox/t"] = np.array([frame.t], dtype=np.float64)
+            g.log["vibrobox/periodic_y"] = np.array([rec.box.periodic_y], dtype=np.uint8)
             if frame.phase is not None:
                 g.log["vibrobox/phase"] = np.array([frame.phase], dtype=np.float64)
                 g.log["vibrobox/piston_position"] = np.array([frame.piston_position], dtype=np.float64)

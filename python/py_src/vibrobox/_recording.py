@@ -67,9 +67,14 @@ class Box:
     def hoomd_box(self) -> np.ndarray:
         """``[Lx, Ly, Lz, xy, xz, yz]`` with ``Lz = 0``: a 2-D box as HOOMD, GSD and freud take it.
 
-        Such a box is centred on the origin: use :meth:`Frame.centered` for positions in it.
+        Such a box is centred on the origin (use :meth:`Frame.centered` for positions in it) and
+        periodic in every direction, as HOOMD boxes are. A vibrated box is not periodic in y, so
+        its ``Ly`` is twice the span from the piston's lowest position to the lid: a disk at the
+        lid is then as far from the image of one at the piston as the span itself, and no
+        analysis with a cut-off below :attr:`height` sees through the walls.
         """
-        return np.array([self.width, self.height, 0.0, 0.0, 0.0, 0.0])
+        ly = self.height if self.periodic_y else 2.0 * self.height
+        return np.array([self.width, ly, 0.0, 0.0, 0.0, 0.0])
 
     @property
     def center(self) -> np.ndarray:
@@ -85,7 +90,7 @@ class Box:
         return b
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Frame:
     """Every disk at one instant, bit for bit the numbers of ``vibrobox state --at t``.
 
@@ -185,7 +190,7 @@ class Recording:
     Use it as a context manager or not: it holds no open file between calls.
     """
 
-    def __init__(self, path: PathLike):
+    def __init__(self, path: PathLike, *, _stacklevel: int = 2):
         self.path = os.fspath(path)
         self._native = _vibrobox.Recording(self.path)
         #: Provenance: the ``/run`` message (program version, git revision, seed, format...).
@@ -217,7 +222,7 @@ class Recording:
             warnings.warn(
                 f"{self._native.damage}; the frames are those of the intact part",
                 VibroboxWarning,
-                stacklevel=2,
+                stacklevel=_stacklevel,
             )
 
     # -- context manager (nothing to close: every call opens the file itself) ---------------
@@ -237,7 +242,7 @@ class Recording:
         return np.array(self.samples, dtype=np.float64) * self.sample_interval
 
     @property
-    def velocity(self) -> Optional[float]:
+    def drive_speed(self) -> Optional[float]:
         """The drive's top speed V = 4 A f (m/s), or None for a periodic box."""
         if self.frequency is None or self.box.amplitude is None:
             return None
@@ -281,28 +286,26 @@ class Recording:
 
     def at(self, t: float) -> Frame:
         """The exact state at any instant ``t`` (s) the recording covers: from the keyframe
-        before ``t``, the collisions after it, then ballistic flight to ``t``."""
+        before ``t``, the collisions after it, then ballistic flight to ``t``. A recording of
+        snapshots alone cannot say (``ValueError``): use ``rec[k]`` for its stored samples."""
         return self._frame(self._native.at(float(t)))
 
     # -- tables -------------------------------------------------------------------------------
-    def stats(self, as_frame: Optional[bool] = None) -> Any:
-        """The per-cycle records (``/stats``: one a drive cycle) as numpy columns.
+    def stats(self, as_frame: bool = False) -> Any:
+        """The per-cycle records (``/stats``: one a drive cycle) as a dict of numpy columns,
+        or with ``as_frame=True`` a pandas DataFrame (pandas is optional: only this needs it).
 
-        Returns a pandas DataFrame when pandas is installed (or ``as_frame=True``), else a dict
-        of numpy arrays. Integer columns (``cycle``, ``disk_collisions``) are int64.
+        Integer columns (``cycle``, ``disk_collisions``) are int64. A damaged file gives the
+        records before the damage, with a :class:`VibroboxWarning`.
         """
-        cols = self._native.stats()
+        cols, damage = self._native.stats()
+        if damage is not None:
+            warnings.warn(f"{damage}; the records before it", VibroboxWarning, stacklevel=2)
         # The columns in the order of schemas/stats.md (the native layer's map is sorted).
         order = [k for k in _STATS_ORDER if k in cols] + sorted(k for k in cols if k not in _STATS_ORDER)
         out: Dict[str, np.ndarray] = {}
         for k, v in ((k, cols[k]) for k in order):
             out[k] = v.astype(np.int64) if k in ("cycle", "disk_collisions") else v
-        if as_frame is None:
-            try:
-                import pandas as pd
-            except ImportError:
-                return out
-            return pd.DataFrame(out)
         if as_frame:
             import pandas as pd
 
@@ -322,11 +325,17 @@ class Recording:
         ``impact_speed`` and ``restitution``, recomputed exactly by the replay. Without
         ``rebuild`` only what the file stores is decoded (several times faster).
 
-        ``kind`` is 0 disk–disk, 1 lid, 2 piston; ``j`` is ``WALL`` for a wall.
+        ``kind`` is 0 disk–disk, 1 lid, 2 piston; ``j`` is ``WALL`` for a wall. A damaged file
+        gives the collisions before the damage, then a :class:`VibroboxWarning`.
         """
         a = 0.0 if t0 is None else float(t0)
         b = math.inf if t1 is None else float(t1)
-        return iter(self._native.collisions(a, b, int(batch), bool(rebuild)))
+        native = self._native.collisions(a, b, int(batch), bool(rebuild))
+        yield from native
+        if native.damage is not None:
+            warnings.warn(
+                f"{native.damage}; the collisions before it", VibroboxWarning, stacklevel=2
+            )
 
     def collisions(
         self,
@@ -366,10 +375,12 @@ class Recording:
     # -- checks and analysis ------------------------------------------------------------------
     def check(self) -> Dict[str, Any]:
         """What ``vibrobox inspect`` checks: every collision rebuilt, every stored snapshot
-        compared bit for bit. Returns the counts (``replay``) and collisions by kind
-        (``tally``); ``ok`` is True when the file is complete, undamaged and every snapshot
-        matched."""
+        compared bit for bit (split at the keyframes over every core for a complete format-2
+        file, one replay otherwise). Returns the counts (``replay``) and collisions by kind
+        (``kinds``), as ``inspect --json`` names them; ``ok`` is True when the file is complete,
+        undamaged and every snapshot matched."""
         r = json.loads(self._native.check())
+        r["kinds"] = r.pop("tally")
         rep = r["replay"]
         r["ok"] = bool(rep["complete"] and rep["damage"] is None and not rep["mismatches"])
         return r
@@ -402,7 +413,9 @@ class Recording:
 
 def open(path: PathLike) -> Recording:  # noqa: A001 - the name users expect (gsd.hoomd.open)
     """Open a recording. Raises :class:`vibrobox.RecordingError` (an ``OSError``) for a file
-    that is missing or not a recording; a damaged file opens with a warning and gives the
-    frames of its intact part."""
-    return Recording(path)
+    that is missing (:class:`vibrobox.RecordingNotFoundError`, also a ``FileNotFoundError``)
+    or not a recording. A file cut short opens with a warning and gives the frames of its
+    intact part; damage inside a file is found when a read reaches it (or by
+    :meth:`Recording.check`)."""
+    return Recording(path, _stacklevel=3)
 

@@ -16,7 +16,7 @@
 mod default;
 mod file;
 mod keys;
-mod sets;
+pub mod sets;
 mod validate;
 
 pub use default::DEFAULT_SCENE_TOML;
@@ -59,6 +59,27 @@ pub enum SceneError {
         skip: String,
         run: String,
     },
+}
+
+/// The most a scene or sweep file may hold (1 MiB; a scene is a few hundred bytes). A larger
+/// input, or an endless one such as `/dev/zero`, is refused before it fills the memory.
+pub const MAX_INPUT_BYTES: u64 = 1 << 20;
+
+/// Read a scene or sweep file as text, refusing one larger than [`MAX_INPUT_BYTES`].
+pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::other(format!(
+            "larger than {} MiB, the most a scene or sweep file may hold",
+            MAX_INPUT_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()))
 }
 
 /// A number as a user would write it: `0.015`, `1e-300`, `1e308` (not 300 zeros).

@@ -5,7 +5,7 @@ use super::{invalid, keys, SceneError};
 
 /// Pairs of alternative keys: setting one removes the other, so `--set particles.count=400`
 /// works on a scene that gives `layers`.
-const ALTERNATIVES: [(&str, &str); 8] = [
+pub const ALTERNATIVES: [(&str, &str); 8] = [
     ("layers", "count"),
     ("velocity", "frequency"),
     ("gap", "lid_height"),
@@ -15,6 +15,28 @@ const ALTERNATIVES: [(&str, &str); 8] = [
     ("contact_time", "contact_fraction"),
     ("threshold", "speed_fraction"),
 ];
+
+/// The key that `key` replaces when set (its alternative in the same table: `drive.velocity`
+/// for `drive.frequency`), if it has one.
+pub fn alternative_of(key: &str) -> Option<String> {
+    let (table, last) = match key.rsplit_once('.') {
+        Some((t, l)) => (Some(t), l),
+        None => (None, key),
+    };
+    ALTERNATIVES.iter().find_map(|&(a, b)| {
+        let other = if last == a {
+            b
+        } else if last == b {
+            a
+        } else {
+            return None;
+        };
+        Some(match table {
+            Some(t) => format!("{t}.{other}"),
+            None => other.to_string(),
+        })
+    })
+}
 
 /// Apply one `key=value` override to a TOML table; the value is parsed as TOML (number, bool,
 /// string; a bare word is taken as a string).
