@@ -13,7 +13,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -129,34 +129,30 @@ fn frame_tuple<'py>(
     py: Python<'py>,
     f: RawFrame,
     drive: Option<Drive>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<Bound<'py, PyTuple>> {
     let n = f.position.len() / 2;
-    let d = PyDict::new(py);
-    d.set_item("sample", f.index)?;
-    d.set_item("t", f.t)?;
+    let shape = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
     let pos = Array2::from_shape_vec((n, 2), f.position)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .map_err(shape)?
         .into_pyarray(py);
     let vel = Array2::from_shape_vec((n, 2), f.velocity)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .map_err(shape)?
         .into_pyarray(py);
-    d.set_item("position", pos)?;
-    d.set_item("velocity", vel)?;
-    match drive {
-        Some(dr) => {
-            let (y, v) = dr.state(f.t);
-            d.set_item("piston_position", y)?;
-            d.set_item("piston_velocity", v)?;
-            d.set_item("phase", dr.phase(f.t))?;
-        }
-        None => {
-            d.set_item("piston_position", py.None())?;
-            d.set_item("piston_velocity", py.None())?;
-            d.set_item("phase", py.None())?;
-        }
-    }
-    d.set_item("from_snapshot", f.from_snapshot)?;
-    Ok(d)
+    let (piston, phase) = match drive {
+        Some(dr) => (Some(dr.state(f.t)), Some(dr.phase(f.t))),
+        None => (None, None),
+    };
+    (
+        f.index,
+        f.t,
+        pos,
+        vel,
+        piston.map(|p| p.0),
+        piston.map(|p| p.1),
+        phase,
+        f.from_snapshot,
+    )
+        .into_pyobject(py)
 }
 
 /// What the end of a recording says: the samples it holds and the instant it ends.
@@ -345,7 +341,7 @@ impl Recording {
     }
 
     /// The state at `t` (s), as `vibrobox state --at t` rebuilds it.
-    fn at<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn at<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyTuple>> {
         if !t.is_finite() || t < 0.0 {
             return Err(PyValueError::new_err(format!(
                 "t: expected a time ≥ 0 s, found {t}"
@@ -374,23 +370,34 @@ impl Recording {
         )
     }
 
-    /// The frames at these sample indices (ascending), replayed forward once.
-    fn frames(&self, indices: Vec<u64>) -> PyResult<FrameIter> {
+    /// The frames at these sample indices (ascending), replayed forward once on a thread of
+    /// their own, a few frames ahead of the caller.
+    fn frames(&self, py: Python<'_>, indices: Vec<u64>) -> PyResult<FrameIter> {
         if indices.windows(2).any(|w| w[0] >= w[1]) {
             return Err(PyValueError::new_err(
                 "frames: sample indices must be strictly ascending",
             ));
         }
-        Ok(FrameIter {
+        let job = FrameJob {
             path: self.path.clone(),
             dt: self.info.sample_interval,
-            drive: self.drive,
             indices,
             keyframes_ns: self.keyframes_ns.clone(),
-            state: Mutex::new(FrameState {
-                src: None,
-                next: 0,
-                last_t: f64::NEG_INFINITY,
+            src: None,
+            next: 0,
+            last_t: f64::NEG_INFINITY,
+        };
+        let (tx, rx) = std::sync::mpsc::sync_channel::<FrameMsg>(FRAMES_AHEAD);
+        std::thread::Builder::new()
+            .name("vibrobox-frames".into())
+            .spawn(move || job.run(tx))
+            .map_err(|e| recording_error(py, &RecordError::io(&self.path, e)))?;
+        Ok(FrameIter {
+            drive: self.drive,
+            queue: Mutex::new(FrameQueue {
+                rx: Some(rx),
+                ready: Default::default(),
+                end: None,
             }),
         })
     }
@@ -484,48 +491,78 @@ fn stats_columns(path: &Path) -> Result<StatsColumns, RecordError> {
     Ok((names, cols, damage))
 }
 
-struct FrameState {
+/// Frames a message of the producer carries (fewer wake-ups of the caller's thread), and
+/// messages it may run ahead. Measured on the 2-core EPYC (`python/bench.py`, 128 001 frames
+/// of the paper's scene): frames built on the caller's thread ×1.45 the replay, a producer
+/// thread ×1.23, groups of 16 ×1.25: the producer's replay is the floor, not the hand-over.
+const FRAMES_A_MESSAGE: usize = 16;
+const FRAMES_AHEAD: usize = 2;
+
+enum FrameMsg {
+    Frames(Vec<RawFrame>),
+    /// The frames before the error, then the error.
+    Error(Vec<RawFrame>, RecordError),
+    Done(Vec<RawFrame>),
+}
+
+/// The replay behind a [`FrameIter`]: one [`Source`] from the keyframe before the first
+/// frame, replayed forward (restarting at a later keyframe when a whole keyframe span lies
+/// between two frames), on its own thread.
+struct FrameJob {
+    path: PathBuf,
+    dt: f64,
+    indices: Vec<u64>,
+    keyframes_ns: Vec<u64>,
     src: Option<Source>,
     next: usize,
     /// Time of the last frame delivered.
     last_t: f64,
 }
 
-/// The frames at ascending sample indices: one [`Source`] from the keyframe before the first,
-/// replayed forward (never a seek per frame).
-#[pyclass(module = "vibrobox._vibrobox", frozen)]
-struct FrameIter {
-    path: PathBuf,
-    dt: f64,
-    drive: Option<Drive>,
-    indices: Vec<u64>,
-    keyframes_ns: Vec<u64>,
-    state: Mutex<FrameState>,
-}
+impl FrameJob {
+    fn run(mut self, tx: std::sync::mpsc::SyncSender<FrameMsg>) {
+        loop {
+            let mut group = Vec::with_capacity(FRAMES_A_MESSAGE);
+            let msg = loop {
+                match self.advance() {
+                    Ok(Some(f)) => {
+                        group.push(f);
+                        if group.len() == FRAMES_A_MESSAGE {
+                            break FrameMsg::Frames(group);
+                        }
+                    }
+                    Ok(None) => break FrameMsg::Done(group),
+                    Err(e) => break FrameMsg::Error(group, e),
+                }
+            };
+            let last = !matches!(msg, FrameMsg::Frames(_));
+            // The caller dropped the iterator: stop.
+            if tx.send(msg).is_err() || last {
+                return;
+            }
+        }
+    }
 
-impl FrameIter {
-    fn advance(&self) -> Result<Option<RawFrame>, RecordError> {
-        let mut g = self.state.lock().unwrap_or_else(|p| p.into_inner());
-        let st = &mut *g;
-        let Some(&want) = self.indices.get(st.next) else {
-            st.src = None;
+    fn advance(&mut self) -> Result<Option<RawFrame>, RecordError> {
+        let Some(&want) = self.indices.get(self.next) else {
+            self.src = None;
             return Ok(None);
         };
         let want_t = want as f64 * self.dt;
         // A keyframe between the last frame and this one: restart there (what `open_before`
         // would choose) instead of replaying the collisions in between. The frames are the
         // same bit for bit, since every keyframe is the rebuild's state there.
-        if st.src.is_some() && st.last_t.is_finite() {
-            let last = record::writer::to_ns(st.last_t);
+        if self.src.is_some() && self.last_t.is_finite() {
+            let last = record::writer::to_ns(self.last_t);
             let want_ns = record::writer::to_ns(want_t);
             if self.keyframes_ns.iter().any(|&k| k > last && k < want_ns) {
-                st.src = None;
+                self.src = None;
             }
         }
-        if st.src.is_none() {
-            st.src = Some(Source::open_before(&self.path, want_t)?);
+        if self.src.is_none() {
+            self.src = Some(Source::open_before(&self.path, want_t)?);
         }
-        let src = st.src.as_mut().expect("opened above");
+        let src = self.src.as_mut().expect("opened above");
         while let Some(ev) = src.next_event() {
             match ev {
                 Ok(Event::Sample {
@@ -538,8 +575,8 @@ impl FrameIter {
                         let from = src.origin();
                         let state = src.state().expect("a sample has a state");
                         let (position, velocity) = state_arrays(state, time);
-                        st.next += 1;
-                        st.last_t = time;
+                        self.next += 1;
+                        self.last_t = time;
                         return Ok(Some(RawFrame {
                             index: Some(index),
                             t: time,
@@ -552,21 +589,76 @@ impl FrameIter {
                 Ok(_) => {}
                 Err(e @ RecordError::Damaged { .. }) => {
                     if src.started() {
-                        st.src = None;
+                        self.src = None;
                         return Err(e);
                     }
                 }
                 Err(e) => {
-                    st.src = None;
+                    self.src = None;
                     return Err(e);
                 }
             }
         }
-        st.src = None;
+        self.src = None;
         Err(RecordError::Inconsistent {
             path: self.path.clone(),
             why: format!("sample {want} is not in the recording"),
         })
+    }
+}
+
+/// What a [`FrameIter`] holds between calls: the frames received and not yet handed out,
+/// and what ends the stream after them.
+struct FrameQueue {
+    rx: Option<std::sync::mpsc::Receiver<FrameMsg>>,
+    ready: std::collections::VecDeque<RawFrame>,
+    end: Option<Result<(), RecordError>>,
+}
+
+/// The frames at ascending sample indices, as a [`FrameJob`] replays them.
+#[pyclass(module = "vibrobox._vibrobox", frozen)]
+struct FrameIter {
+    drive: Option<Drive>,
+    queue: Mutex<FrameQueue>,
+}
+
+impl FrameIter {
+    /// The next frame, `Ok(None)` at the end, or the error that ended the stream.
+    fn pop(&self) -> Result<Option<RawFrame>, Option<RecordError>> {
+        let mut g = self.queue.lock().unwrap_or_else(|p| p.into_inner());
+        let q = &mut *g;
+        loop {
+            if let Some(f) = q.ready.pop_front() {
+                return Ok(Some(f));
+            }
+            if let Some(end) = q.end.take() {
+                q.end = Some(Ok(()));
+                return end.map(|()| None).map_err(Some);
+            }
+            let msg = match &q.rx {
+                Some(rx) => rx.recv(),
+                None => return Ok(None),
+            };
+            match msg {
+                Ok(FrameMsg::Frames(v)) => q.ready.extend(v),
+                Ok(FrameMsg::Done(v)) => {
+                    q.ready.extend(v);
+                    q.rx = None;
+                    q.end = Some(Ok(()));
+                }
+                Ok(FrameMsg::Error(v, e)) => {
+                    q.ready.extend(v);
+                    q.rx = None;
+                    q.end = Some(Err(e));
+                }
+                // The producer ended without saying so (it panicked).
+                Err(_) => {
+                    q.rx = None;
+                    q.end = Some(Ok(()));
+                    return Err(None);
+                }
+            }
+        }
     }
 }
 
@@ -576,12 +668,25 @@ impl FrameIter {
         slf
     }
 
-    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let r = py.detach(|| self.advance());
+    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        // Most frames are already here: release the GIL only to wait for the producer.
+        // (`try_lock`: never wait for the lock while holding the GIL.)
+        let ready = self
+            .queue
+            .try_lock()
+            .ok()
+            .and_then(|mut g| g.ready.pop_front());
+        let r = match ready {
+            Some(f) => Ok(Some(f)),
+            None => py.detach(|| self.pop()),
+        };
         match r {
             Ok(Some(f)) => Ok(Some(frame_tuple(py, f, self.drive)?)),
             Ok(None) => Ok(None),
-            Err(e) => Err(recording_error(py, &e)),
+            Err(Some(e)) => Err(recording_error(py, &e)),
+            Err(None) => Err(pyo3::exceptions::PyRuntimeError::new_err(
+                "the frame reader's thread ended before the frames did",
+            )),
         }
     }
 }
@@ -589,7 +694,8 @@ impl FrameIter {
 enum CollisionState {
     Unopened,
     Rebuild(Box<Source>),
-    Raw(Box<Reader>),
+    /// Decoded batches from a reader on its own thread (decoding overlaps the copying).
+    Raw(std::sync::mpsc::Receiver<Result<Item, RecordError>>),
     Done,
 }
 
@@ -643,7 +749,22 @@ impl CollisionIter {
                         reader.seek_chunk(at)?;
                     }
                 }
-                CollisionState::Raw(Box::new(reader))
+                let (tx, rx) = std::sync::mpsc::sync_channel(16);
+                std::thread::Builder::new()
+                    .name("vibrobox-collisions".into())
+                    .spawn(move || {
+                        while let Some(item) = reader.next_item() {
+                            // Only collision batches and damage are of use here.
+                            if matches!(item, Ok(Item::Snapshot(_)) | Ok(Item::Stats(..))) {
+                                continue;
+                            }
+                            if tx.send(item).is_err() {
+                                return; // the iterator was dropped or is done
+                            }
+                        }
+                    })
+                    .map_err(|e| RecordError::io(&self.path, e))?;
+                CollisionState::Raw(rx)
             };
         }
         let mut out = Columns::default();
@@ -691,7 +812,7 @@ impl CollisionIter {
             }
             CollisionState::Raw(reader) => {
                 let mut done = true;
-                'read: while let Some(item) = reader.next_item() {
+                'read: while let Ok(item) = reader.recv() {
                     match item {
                         Ok(Item::Collisions(b)) => {
                             let n = b.len();

@@ -12,7 +12,7 @@ import json
 import math
 import os
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Dict, Iterator, Optional, Tuple, Union
 
 import numpy as np
@@ -90,29 +90,73 @@ class Box:
         return b
 
 
-@dataclass(frozen=True, eq=False)
 class Frame:
     """Every disk at one instant, bit for bit the numbers of ``vibrobox state --at t``.
 
-    ``position`` and ``velocity`` are read-only ``(N, 2)`` float64 arrays (m, m/s), positions
-    wrapped into the box. ``sample`` is the sample index (``t = sample · Δt``), or None for an
-    arbitrary instant (:meth:`Recording.at`). ``phase`` is the drive's phase in ``[0, 1)``
-    (0: the piston at its lowest), ``piston_position`` and ``piston_velocity`` its state; all
-    three None for a periodic box.
+    Attributes: ``t`` (s); ``sample``, the sample index (``t = sample · Δt``), or None for an
+    arbitrary instant (:meth:`Recording.at`); ``position`` and ``velocity``, read-only
+    ``(N, 2)`` float64 arrays (m, m/s), positions wrapped into the box; ``phase``, the drive's
+    phase in ``[0, 1)`` (0: the piston at its lowest), ``piston_position`` and
+    ``piston_velocity``, its state (all three None for a periodic box); ``box``; ``diameter``
+    and ``mass``; ``from_snapshot``, the time of the stored snapshot the state was rebuilt from.
     """
+
+    __slots__ = (
+        "t",
+        "sample",
+        "position",
+        "velocity",
+        "box",
+        "phase",
+        "piston_position",
+        "piston_velocity",
+        "from_snapshot",
+        "diameter",
+        "mass",
+    )
 
     t: float
     sample: Optional[int]
     position: np.ndarray
     velocity: np.ndarray
     box: Box
-    phase: Optional[float] = None
-    piston_position: Optional[float] = None
-    piston_velocity: Optional[float] = None
-    #: Time of the stored snapshot the state was rebuilt from (s).
-    from_snapshot: float = field(default=float("nan"), repr=False)
-    diameter: float = field(default=float("nan"), repr=False)
-    mass: float = field(default=float("nan"), repr=False)
+    phase: Optional[float]
+    piston_position: Optional[float]
+    piston_velocity: Optional[float]
+    from_snapshot: float
+    diameter: float
+    mass: float
+
+    def __init__(
+        self,
+        t: float,
+        sample: Optional[int],
+        position: np.ndarray,
+        velocity: np.ndarray,
+        box: Box,
+        phase: Optional[float] = None,
+        piston_position: Optional[float] = None,
+        piston_velocity: Optional[float] = None,
+        from_snapshot: float = float("nan"),
+        diameter: float = float("nan"),
+        mass: float = float("nan"),
+    ):
+        self.t = t
+        self.sample = sample
+        self.position = position
+        self.velocity = velocity
+        self.box = box
+        self.phase = phase
+        self.piston_position = piston_position
+        self.piston_velocity = piston_velocity
+        self.from_snapshot = from_snapshot
+        self.diameter = diameter
+        self.mass = mass
+
+    def __repr__(self) -> str:
+        where = f"sample {self.sample}, " if self.sample is not None else ""
+        phase = f", phase {self.phase:.4f}" if self.phase is not None else ""
+        return f"<vibrobox.Frame {where}t = {self.t!r} s{phase}, N = {self.n}>"
 
     @property
     def n(self) -> int:
@@ -137,11 +181,6 @@ class Frame:
     def kinetic_energy(self) -> float:
         """Total kinetic energy ½ m Σ|v|² (J)."""
         return 0.5 * self.mass * float(np.sum(self.velocity * self.velocity))
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
 
 
 class FrameView:
@@ -269,20 +308,11 @@ class Recording:
         indices = [self.samples[p] for p in pos]
         return (self._frame(d) for d in self._native.frames(indices))
 
-    def _frame(self, d: Dict[str, Any]) -> Frame:
-        return Frame(
-            t=d["t"],
-            sample=d["sample"],
-            position=_readonly(d["position"]),
-            velocity=_readonly(d["velocity"]),
-            box=self.box,
-            phase=d["phase"],
-            piston_position=d["piston_position"],
-            piston_velocity=d["piston_velocity"],
-            from_snapshot=d["from_snapshot"],
-            diameter=self.diameter,
-            mass=self.mass,
-        )
+    def _frame(self, r: Tuple[Any, ...]) -> Frame:
+        sample, t, pos, vel, py, pv, phase, frm = r
+        pos.flags.writeable = False
+        vel.flags.writeable = False
+        return Frame(t, sample, pos, vel, self.box, phase, py, pv, frm, self.diameter, self.mass)
 
     def at(self, t: float) -> Frame:
         """The exact state at any instant ``t`` (s) the recording covers: from the keyframe
@@ -348,7 +378,8 @@ class Recording:
         """Every collision with ``t0 ≤ time < t1`` as one dict of numpy columns (see
         :meth:`iter_collisions`; use that for files too large for memory), or a pandas
         DataFrame with ``as_frame``."""
-        parts = list(self.iter_collisions(t0, t1, rebuild=rebuild))
+        # One native batch: the columns are built once, with no concatenation here.
+        parts = list(self.iter_collisions(t0, t1, rebuild=rebuild, batch=1 << 62))
         names = ["index", "time", "kind", "i", "j", "guarded"]
         if rebuild:
             names += ["impact_speed", "restitution"]
@@ -362,7 +393,9 @@ class Recording:
             "impact_speed": np.float64,
             "restitution": np.float64,
         }
-        if parts:
+        if len(parts) == 1:
+            out = {k: parts[0][k] for k in names}
+        elif parts:
             out = {k: np.concatenate([p[k] for p in parts]) for k in names}
         else:
             out = {k: np.empty(0, dtype=dtypes[k]) for k in names}
