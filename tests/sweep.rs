@@ -369,6 +369,22 @@ fn bad_sweep_files_are_refused_before_anything_runs() {
             "two forms of one parameter",
         ),
     ];
+    // Issue 32, row 10: at most 20 000 points (10⁶ took 60 s and 0.5 GB to validate).
+    let many = format!(
+        "cycles = 5\n[[grid]]\nkey = \"seed\"\nvalues = [{}]\n",
+        (1..=20_001)
+            .map(|k| k.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let cases: Vec<(&str, &str, &str)> = cases
+        .into_iter()
+        .chain([(
+            "many.toml",
+            many.as_str(),
+            "`grid`: 20001 points; expected at most 20000",
+        )])
+        .collect();
     for (name, text, expect) in cases {
         let p = write(&d, name, text);
         let out = vibrobox().arg("sweep").arg(&p).output().unwrap();

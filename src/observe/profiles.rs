@@ -141,6 +141,9 @@ pub struct PhaseProfiles {
     radius: f64,
     #[serde(skip)]
     mass: f64,
+    /// `phases` is sorted (as `analyze` makes it): probes find their bin by bisection.
+    #[serde(skip)]
+    phases_sorted: bool,
 }
 
 impl PhaseProfiles {
@@ -163,6 +166,7 @@ impl PhaseProfiles {
             .map(|_| Strips::new(y0, y1, dy))
             .collect();
         PhaseProfiles {
+            phases_sorted: phases.is_sorted(),
             phases,
             kinetic_sum: vec![0.0; n],
             cycles: vec![0; n],
@@ -205,17 +209,38 @@ fn phase_matches(p: f64, q: f64) -> bool {
     d < 1e-9 || (1.0 - d) < 1e-9
 }
 
+/// The indices of the `phases` that `phase` matches ([`phase_matches`]), in ascending order.
+/// Sorted phases (`sorted`, as `analyze` makes them) are searched by bisection, so a probe costs
+/// O(log bins) rather than O(bins) (issue 32, row 11: 20 000 bins took 10.5 s on 17 000
+/// collisions, the cost growing as bins²); unsorted ones are scanned.
+fn matching_phases(phases: &[f64], sorted: bool, phase: f64) -> Vec<usize> {
+    if !sorted {
+        return (0..phases.len())
+            .filter(|&k| phase_matches(phase, phases[k]))
+            .collect();
+    }
+    // Within 1e-9 of `phase`, or of `phase` ± 1 (the wrap at 1): three windows of the sorted
+    // list, each found by bisection.
+    let mut out = Vec::new();
+    for centre in [phase - 1.0, phase, phase + 1.0] {
+        let lo = phases.partition_point(|&p| p < centre - 2e-9);
+        let hi = phases.partition_point(|&p| p <= centre + 2e-9);
+        out.extend((lo..hi).filter(|&k| phase_matches(phase, phases[k])));
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
 impl Sink for PhaseProfiles {
     fn probe(&mut self, s: &Sample) {
         let phase = (self.frequency * s.time).rem_euclid(1.0);
         let n = s.state.len();
-        for (k, &p) in self.phases.iter().enumerate() {
-            if phase_matches(phase, p) {
-                let e = s.state.kinetic_energy_at(s.time);
-                self.kinetic_sum[k] += e;
-                self.kinetic_history[k].push(e);
-                self.cycles[k] += 1;
-            }
+        for k in matching_phases(&self.phases, self.phases_sorted, phase) {
+            let e = s.state.kinetic_energy_at(s.time);
+            self.kinetic_sum[k] += e;
+            self.kinetic_history[k].push(e);
+            self.cycles[k] += 1;
         }
         for (k, &p) in self.profile_phases.iter().enumerate() {
             if phase_matches(phase, p) {
@@ -235,6 +260,32 @@ impl Sink for PhaseProfiles {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bisection finds exactly the phases the scan finds: the analysis' bins (k/B for
+    /// B = 1, 7, 50, 20 000), probes at those phases, ±5e-10 off them, at the wrap (1 − 1e-10)
+    /// and in between; an unsorted list falls back to the scan.
+    #[test]
+    fn matching_phases_equals_the_scan() {
+        let scan = |ph: &[f64], p: f64| -> Vec<usize> {
+            (0..ph.len()).filter(|&k| phase_matches(p, ph[k])).collect()
+        };
+        for bins in [1usize, 7, 50, 20_000] {
+            let ph: Vec<f64> = (0..bins).map(|k| k as f64 / bins as f64).collect();
+            let mut probes = vec![0.0, 1.0 - 1e-10, 0.5 + 5e-10, 0.123456789, 1e-10];
+            probes.extend((0..bins).step_by((bins / 13).max(1)).map(|k| ph[k]));
+            probes.extend((0..bins).step_by((bins / 11).max(1)).map(|k| ph[k] - 5e-10));
+            for p in probes {
+                assert_eq!(
+                    matching_phases(&ph, true, p),
+                    scan(&ph, p),
+                    "bins {bins}, phase {p}"
+                );
+            }
+        }
+        let unsorted = [0.5, 0.0, 0.3];
+        assert_eq!(matching_phases(&unsorted, false, 0.3), vec![2]);
+        assert_eq!(matching_phases(&unsorted, false, 1.0 - 1e-12), vec![1]);
+    }
 
     /// Segment areas against numerical integration of the chord length 2√(r² − (y − yc)²).
     #[test]

@@ -216,6 +216,12 @@ fn label(key: &str, v: &toml::Value) -> String {
     s
 }
 
+/// Most points a sweep may have. Every point's scene is resolved and validated before
+/// anything runs (about 60 µs a point on the 2-core EPYC), so this bounds `--dry-run` to about
+/// a second (issue 32, row 10: 10⁶ points took 60 s and 0.5 GB); the paper's full protocol
+/// is 370 points.
+pub const MAX_POINTS: usize = 20_000;
+
 impl Sweep {
     /// Read and validate a sweep file: every point's scene is resolved and checked before
     /// anything runs.
@@ -333,9 +339,9 @@ impl Sweep {
         };
         // The Cartesian product, first axis slowest.
         let total: usize = file.grid.iter().map(|a| a.values.len()).product();
-        if total > 1_000_000 {
+        if total > MAX_POINTS {
             return Err(bad(format!(
-                "`grid`: {total} points; expected at most 1000000"
+                "`grid`: {total} points; expected at most {MAX_POINTS}"
             )));
         }
         let width = total.saturating_sub(1).to_string().len().max(3);
