@@ -486,3 +486,56 @@ fn messages_name_the_real_range_and_print_numbers_as_written() {
     assert!(!out.status.success());
     assert!(err.contains("t = 1e308 s is past the end"), "{err}");
 }
+
+/// Issue 32, row 6: a recording without its final snapshot (as a SIGKILLed run leaves it) has
+/// no final energy: `analyze --json` gives `energy_end` and `energy_balance_error` as null
+/// (before: `energy_end` equal to `energy_start`, so the balance said −(injected − dissipated),
+/// −4.7e-4 J), and the complete file still closes its balance to round-off.
+#[test]
+fn a_file_without_its_end_reports_no_energy_balance() {
+    let d = dir("energy");
+    let rec = d.join("e.mcap");
+    let out = vibrobox()
+        .args([
+            "simulate",
+            "--set",
+            "particles.layers=1",
+            "--set",
+            "run.samples_per_cycle=200",
+            "--cycles",
+            "40",
+            "-q",
+            "--out",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let analyze = |p: &std::path::Path| -> serde_json::Value {
+        let out = vibrobox()
+            .arg("analyze")
+            .arg(p)
+            .arg("--json")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let whole = analyze(&rec);
+    let bal = whole["energy_balance_error"].as_f64().unwrap();
+    assert!(
+        bal.abs() < 1e-9 * whole["energy_injected"].as_f64().unwrap(),
+        "{bal}"
+    );
+    let cut = d.join("k.mcap");
+    let bytes = std::fs::read(&rec).unwrap();
+    std::fs::write(&cut, &bytes[..100_000]).unwrap();
+    let v = analyze(&cut);
+    assert!(v["energy_end"].is_null(), "{}", v["energy_end"]);
+    assert!(
+        v["energy_balance_error"].is_null(),
+        "{}",
+        v["energy_balance_error"]
+    );
+    assert!(v["energy_start"].as_f64().unwrap() > 0.0);
+}

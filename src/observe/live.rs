@@ -100,12 +100,14 @@ pub struct Measurements {
     pub energy_injected: Real,
     #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_dissipated: Real,
-    /// Mechanical energy at the start of the measurement and at the end (J).
+    /// Mechanical energy at the start of the measurement and at the end (J); NaN (null in
+    /// JSON) when the stream has no such instant (nothing measured; a recording cut before
+    /// its final snapshot).
     #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_start: Real,
     #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_end: Real,
-    /// (E_end − E_start) − (injected − dissipated) (J): round-off only.
+    /// (E_end − E_start) − (injected − dissipated) (J): round-off only; NaN without an end.
     #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub energy_balance_error: Real,
     /// Largest overlap seen at any contact, whole run (m); positive means overlap.
@@ -324,8 +326,11 @@ impl Observer {
         };
         let injected = sum(&|b| b.energy_injected);
         let dissipated = sum(&|b| b.energy_dissipated);
-        let e0 = self.energy_start.unwrap_or(0.0);
-        let e1 = self.energy_end.unwrap_or(e0);
+        // A stream without its end (a recording cut short, its final snapshot lost) has no
+        // final energy: NaN (null in JSON), never the start's energy, which would make the
+        // balance report −(injected − dissipated) as its error (issue 32, row 6).
+        let e0 = self.energy_start.unwrap_or(Real::NAN);
+        let e1 = self.energy_end.unwrap_or(Real::NAN);
         Measurements {
             pressure_lid: per(lid_p) / l,
             pressure_lid_err: self.block_error(|b| b.lid_momentum / (self.block * l)),
