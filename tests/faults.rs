@@ -539,3 +539,43 @@ fn a_file_without_its_end_reports_no_energy_balance() {
     );
     assert!(v["energy_start"].as_f64().unwrap() > 0.0);
 }
+
+/// Issue 32, row 5: a file cut exactly at a chunk boundary (no summary, no final snapshot; no
+/// record reads as damaged) is analysed with a warning naming the cut and the cycles measured
+/// (before: exit 0 and silence, measuring about half of the run).
+#[test]
+fn a_file_cut_at_a_chunk_boundary_is_analysed_with_a_warning() {
+    let d = dir("chunkcut");
+    let rec = d.join("a.mcap");
+    let out = vibrobox()
+        .args([
+            "simulate",
+            "--set",
+            "particles.layers=1",
+            "--set",
+            "run.samples_per_cycle=200",
+            "--cycles",
+            "40",
+            "-q",
+            "--out",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let chunks = vibrobox::record::reader::chunk_index(&rec).unwrap();
+    assert!(chunks.len() >= 4, "{} chunks", chunks.len());
+    let bytes = std::fs::read(&rec).unwrap();
+    let cut = d.join("c.mcap");
+    std::fs::write(&cut, &bytes[..chunks[3].offset as usize]).unwrap();
+    let out = vibrobox().arg("analyze").arg(&cut).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("without its final snapshot") && err.contains("cycles it holds"),
+        "{err}"
+    );
+    // The complete file says nothing of the kind.
+    let out = vibrobox().arg("analyze").arg(&rec).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).is_empty(), "{out:?}");
+}

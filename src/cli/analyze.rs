@@ -51,6 +51,15 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     let wall = start.elapsed().as_secs_f64();
     if let Some(d) = &r.replay.damage {
         eprintln!("warning: {d}; analysed the intact part");
+    } else if !r.replay.complete {
+        // Cut at a record boundary (a chunk's end, say): nothing reads as damaged, but the
+        // final snapshot is missing (issue 32, row 5).
+        eprintln!(
+            "warning: {}: the recording ends at t = {} s without its final snapshot (cut short); analysed the {:.2} cycles it holds",
+            args.file.display(),
+            vibrobox::model::scene::num(r.replay.end.max(r.measured.measured_time)),
+            r.measured.measured_cycles
+        );
     }
     if r.measured.measured_cycles <= 0.0 {
         anyhow::bail!(

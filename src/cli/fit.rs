@@ -59,6 +59,11 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
         let r = record::replay(path, &mut obs)?;
         if let Some(d) = &r.damage {
             eprintln!("warning: {}: {d}; using the intact part", path.display());
+        } else if !r.complete {
+            eprintln!(
+                "warning: {}: the recording ends without its final snapshot (cut short); using the part it holds",
+                path.display()
+            );
         }
         let m = obs.measurements();
         // A file with nothing measured (cut before the transient ended, or holding only

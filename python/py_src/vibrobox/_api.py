@@ -160,9 +160,17 @@ def analyze(
     path = recording.path if isinstance(recording, Recording) else os.fspath(recording)
     js = _vibrobox.analyze(path, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins))
     r = json.loads(js)
-    damage = (r.get("replay") or {}).get("damage")
+    replay = r.get("replay") or {}
+    damage = replay.get("damage")
     if damage:
         warnings.warn(f"{damage}; analysed the intact part", VibroboxWarning, stacklevel=2)
+    elif not replay.get("complete", True):
+        warnings.warn(
+            f"{path}: the recording ends without its final snapshot (cut short); analysed the "
+            f"{r.get('measured_cycles', 0):.2f} cycles it holds",
+            VibroboxWarning,
+            stacklevel=2,
+        )
     _arrays(r, _REPORT_ARRAYS)
     for p in r.get("profiles", []):
         _arrays(p, _PROFILE_ARRAYS)
