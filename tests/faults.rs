@@ -487,19 +487,13 @@ fn messages_name_the_real_range_and_print_numbers_as_written() {
     assert!(err.contains("t = 1e308 s is past the end"), "{err}");
 }
 
-/// Issue 32, row 6: a recording without its final snapshot (as a SIGKILLed run leaves it) has
-/// no final energy: `analyze --json` gives `energy_end` and `energy_balance_error` as null
-/// (before: `energy_end` equal to `energy_start`, so the balance said −(injected − dissipated),
-/// −4.7e-4 J), and the complete file still closes its balance to round-off.
-#[test]
-fn a_file_without_its_end_reports_no_energy_balance() {
-    let d = dir("energy");
-    let rec = d.join("e.mcap");
+/// The issue's reproducer recording: one layer, 200 samples a cycle, 40 cycles (several
+/// keyframes and chunks), in `d`.
+fn record_issue_run(d: &std::path::Path) -> PathBuf {
+    let rec = d.join("a.mcap");
     let out = vibrobox()
+        .args(["simulate", "--set", "particles.layers=1"])
         .args([
-            "simulate",
-            "--set",
-            "particles.layers=1",
             "--set",
             "run.samples_per_cycle=200",
             "--cycles",
@@ -511,6 +505,17 @@ fn a_file_without_its_end_reports_no_energy_balance() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{out:?}");
+    rec
+}
+
+/// Issue 32, row 6: a recording without its final snapshot (as a SIGKILLed run leaves it) has
+/// no final energy: `analyze --json` gives `energy_end` and `energy_balance_error` as null
+/// (before: `energy_end` equal to `energy_start`, so the balance said −(injected − dissipated),
+/// −4.7e-4 J), and the complete file still closes its balance to round-off.
+#[test]
+fn a_file_without_its_end_reports_no_energy_balance() {
+    let d = dir("energy");
+    let rec = record_issue_run(&d);
     let analyze = |p: &std::path::Path| -> serde_json::Value {
         let out = vibrobox()
             .arg("analyze")
@@ -546,23 +551,7 @@ fn a_file_without_its_end_reports_no_energy_balance() {
 #[test]
 fn a_file_cut_at_a_chunk_boundary_is_analysed_with_a_warning() {
     let d = dir("chunkcut");
-    let rec = d.join("a.mcap");
-    let out = vibrobox()
-        .args([
-            "simulate",
-            "--set",
-            "particles.layers=1",
-            "--set",
-            "run.samples_per_cycle=200",
-            "--cycles",
-            "40",
-            "-q",
-            "--out",
-        ])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{out:?}");
+    let rec = record_issue_run(&d);
     let chunks = vibrobox::record::reader::chunk_index(&rec).unwrap();
     assert!(chunks.len() >= 4, "{} chunks", chunks.len());
     let bytes = std::fs::read(&rec).unwrap();
