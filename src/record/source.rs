@@ -590,6 +590,15 @@ impl Source {
                             self.info.count
                         ));
                     }
+                    // Every number of a snapshot is checked against the run before it is
+                    // used (a file another tool wrote has valid CRCs and any contents): its
+                    // sample falls at its time (a regular sample at k·Δt, the final one at
+                    // the run's end, after sample k − 1), and every disk lies in the box with
+                    // a finite velocity (issue 32, rows 1 and 3: a `sample` of 2⁶³ made the
+                    // replay loop over that many samples; NaN positions reached `state`).
+                    if let Some(why) = self.snapshot_fault(&s) {
+                        return self.inconsistent(why);
+                    }
                     if self.rebuild.is_none() && self.beyond(s.time) {
                         return None;
                     }
@@ -734,6 +743,59 @@ impl Source {
             snapshot: false,
             last: false,
         }))
+    }
+
+    /// Why a snapshot cannot be this run's, if it cannot (see `next_event`).
+    fn snapshot_fault(&self, s: &Snapshot) -> Option<String> {
+        let (k, t, dt) = (s.sample as f64, s.time, self.dt);
+        let slack = 1e-9 * dt.max(t.abs() * 1e-3);
+        let in_time = if !(t.is_finite() && t >= 0.0) {
+            false
+        } else if s.is_final == 1 {
+            // The end comes after the last regular sample (index sample − 1) and no later
+            // than the next one.
+            (k - 1.0) * dt <= t + slack && t <= k * dt + slack
+        } else {
+            (k * dt - t).abs() <= slack
+        };
+        if !in_time {
+            return Some(format!(
+                "snapshot {} at t = {} s: a sample {} falls at t = {} s (Δt = {} s)",
+                s.sample,
+                crate::model::scene::num(t),
+                if s.is_final == 1 {
+                    "before the end"
+                } else {
+                    "numbered so"
+                },
+                crate::model::scene::num(k * dt),
+                crate::model::scene::num(dt)
+            ));
+        }
+        let (w, g) = (self.geometry.width, &self.geometry);
+        let (y0, y1) = match (g.periodic_height, self.lid, self.info.amplitude) {
+            (Some(h), _, _) => (0.0, h),
+            (None, Some(lid), Some(a)) => (-a, lid),
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        // Positions may sit a little outside by round-off at a wall; beyond a diameter is not
+        // a disk of this box.
+        let d = g.diameter;
+        for i in 0..s.x.len() {
+            let (x, y, vx, vy) = (s.x[i], s.y[i], s.vx[i], s.vy[i]);
+            let inside = x >= -d && x <= w + d && y >= y0 - d && y <= y1 + d;
+            if !(inside && vx.is_finite() && vy.is_finite()) {
+                return Some(format!(
+                    "snapshot {}: disk {i} at ({}, {}) m with velocity ({}, {}) m/s is not a disk in the box",
+                    s.sample,
+                    crate::model::scene::num(x),
+                    crate::model::scene::num(y),
+                    crate::model::scene::num(vx),
+                    crate::model::scene::num(vy)
+                ));
+            }
+        }
+        None
     }
 
     /// Start the rebuild from a snapshot.

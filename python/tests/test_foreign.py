@@ -1,0 +1,90 @@
+"""Files written by another tool (the `mcap` package's writer), valid CRCs, hostile contents
+(issue 32, rows 1 and 3): every number of a snapshot is checked against the run before it is
+used, so `inspect`, `state`, `analyze` and the Python package refuse such a file, naming the
+snapshot, instead of looping or printing NaN."""
+
+from __future__ import annotations
+
+import struct
+
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+import vibrobox
+from conftest import cli
+
+# Byte offsets in a /snapshots message (schemas/snapshots.md): version u16, sample u64,
+# is_final u8, time f64, collisions_before u64, piston y, v and phase f64, then x (a u64
+# length, then the values).
+SAMPLE, TIME, X0 = 2, 11, 59
+
+
+def rewrite(src, dst, topic, which, offset, raw8):
+    """Copy `src` to `dst` with the mcap package's writer, replacing 8 bytes at `offset` of
+    the `which`-th message of `topic` (0-based)."""
+    with open(src, "rb") as f, open(dst, "wb") as g:
+        r = make_reader(f)
+        s = r.get_summary()
+        w = Writer(g)
+        w.start("vibrobox", "foreign")
+        schemas = {k: w.register_schema(v.name, v.encoding, v.data) for k, v in s.schemas.items()}
+        chans = {
+            k: w.register_channel(v.topic, v.message_encoding, schemas[v.schema_id])
+            for k, v in s.channels.items()
+        }
+        seen = 0
+        for _schema, ch, m in r.iter_messages(log_time_order=False):
+            data = m.data
+            if ch.topic == topic:
+                if seen == which:
+                    data = data[:offset] + raw8 + data[offset + 8 :]
+                seen += 1
+            w.add_message(chans[ch.id], m.log_time, data, m.publish_time)
+        w.finish()
+
+
+CASES = [
+    ("sample 2^63", SAMPLE, struct.pack("<Q", 2**63), "a sample numbered so"),
+    ("sample 0 late", SAMPLE, struct.pack("<Q", 0), "a sample numbered so"),
+    ("time NaN", TIME, struct.pack("<d", float("nan")), "falls at"),
+    ("time negative", TIME, struct.pack("<d", -1.0), "falls at"),
+    ("x NaN", X0, struct.pack("<d", float("nan")), "is not a disk in the box"),
+    ("x huge", X0, struct.pack("<d", 1e300), "is not a disk in the box"),
+    ("x -inf", X0, struct.pack("<d", float("-inf")), "is not a disk in the box"),
+]
+
+
+def second_snapshot_time(path):
+    with open(path, "rb") as f:
+        snaps = [m.data for _s, _c, m in make_reader(f).iter_messages(topics=["/snapshots"])]
+    return struct.unpack_from("<d", snaps[1], TIME)[0]
+
+
+@pytest.mark.parametrize("name,offset,raw,expect", CASES, ids=[c[0] for c in CASES])
+def test_a_hostile_snapshot_is_refused_everywhere(small, tmp_path, name, offset, raw, expect):
+    bad = tmp_path / "bad.mcap"
+    # The second snapshot: a keyframe after the first (the first starts the replay).
+    rewrite(small, bad, "/snapshots", 1, offset, raw)
+    t2 = second_snapshot_time(small)
+    assert t2 > 0.0
+    for args in (["inspect", bad], ["analyze", bad], ["state", bad, "--at", repr(t2), "--csv"]):
+        r = cli(*args, check=False)
+        assert r.returncode != 0 and expect in r.stderr, (args[0], r.stderr)
+        assert "NaN" not in r.stdout
+    rec = vibrobox.open(bad)
+    with pytest.raises(vibrobox.RecordingError, match=expect):
+        for _ in rec:
+            pass
+
+
+def test_the_untouched_copy_reads_as_the_original(small, tmp_path):
+    """The rewrite itself changes nothing the reader checks: a copy with no byte replaced
+    (offset past every message) inspects OK and gives the same frames."""
+    copy = tmp_path / "copy.mcap"
+    rewrite(small, copy, "/nothing", 0, 0, b"")
+    r = cli("inspect", copy, check=False)
+    assert r.returncode == 0, r.stderr
+    a, b = vibrobox.open(small), vibrobox.open(copy)
+    assert len(a) == len(b)
+    assert (a[5000].position == b[5000].position).all()
