@@ -164,20 +164,12 @@ struct Extent {
     damage: Option<String>,
 }
 
-/// The final snapshot, read from the last chunk that holds a snapshot (the chunk index says
-/// where); `None` when the file has no index or no final snapshot there.
-fn extent_from_index(path: &Path, reader: &Reader) -> Option<Extent> {
-    let snapshots = reader.channel_id("/snapshots")?;
-    let index = chunk_index(path).ok()?;
-    let last = index
-        .iter()
-        .filter(|c| c.channels.contains(&snapshots))
-        .map(|c| c.offset)
-        .next_back()?;
-    let mut r = Reader::open(path).ok()?;
-    r.seek_chunk(last).ok()?;
+/// The final snapshot, read from the last chunk that holds a snapshot (at byte `last`, from
+/// the chunk index) by `reader`, seeked there; `None` when it holds no final snapshot.
+fn extent_from_chunk(mut reader: Reader, last: u64) -> Option<Extent> {
+    reader.seek_chunk(last).ok()?;
     let mut found = None;
-    while let Some(item) = r.next_item() {
+    while let Some(item) = reader.next_item() {
         match item {
             Ok(Item::Snapshot(s)) if s.is_final == 1 => found = Some((s.sample, s.time)),
             Ok(_) => {}
@@ -252,22 +244,31 @@ impl Recording {
         let opened = py.detach(|| -> Result<_, RecordError> {
             let reader = Reader::open(&path)?;
             let info = reader.info.clone();
-            let extent = match extent_from_index(&path, &reader) {
-                Some(x) => x,
-                None => extent_by_replay(&path)?,
-            };
+            // The chunks that hold a snapshot (offset, start), from the index read once; none
+            // without an index (a file cut short).
+            let snapshot_chunks: Vec<(u64, u64)> =
+                match (reader.channel_id("/snapshots"), chunk_index(&path)) {
+                    (Some(ch), Ok(index)) => index
+                        .iter()
+                        .filter(|c| c.channels.contains(&ch))
+                        .map(|c| (c.offset, c.start_ns))
+                        .collect(),
+                    _ => Vec::new(),
+                };
             // Format 1 stored every sample, and its chunks may begin before their first
             // snapshot: frames of those files replay on.
-            let indexed = (info.format_version >= 2)
-                .then(|| reader.channel_id("/snapshots"))
-                .flatten();
-            let keyframes_ns = match (indexed, chunk_index(&path)) {
-                (Some(ch), Ok(index)) => index
-                    .iter()
-                    .filter(|c| c.channels.contains(&ch))
-                    .map(|c| c.start_ns)
-                    .collect(),
-                _ => Vec::new(),
+            let keyframes_ns = if info.format_version >= 2 {
+                snapshot_chunks.iter().map(|c| c.1).collect()
+            } else {
+                Vec::new()
+            };
+            let extent = match snapshot_chunks.last() {
+                Some(&(last, _)) => extent_from_chunk(reader, last),
+                None => None,
+            };
+            let extent = match extent {
+                Some(x) => x,
+                None => extent_by_replay(&path)?,
             };
             Ok((info, extent, keyframes_ns))
         });
