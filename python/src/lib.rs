@@ -38,7 +38,8 @@ pyo3::import_exception!(vibrobox._errors, AnalysisError);
 
 /// A recording error as a `RecordingError` (an `OSError`) carrying the CLI's message, the
 /// path, and for damage the byte offset and the simulated span lost (`lost`, a pair of
-/// seconds whose end is `inf` when nothing after the damage could be read).
+/// seconds whose end is `inf` when nothing after the damage could be read; both default to
+/// None in the Python class).
 fn recording_error(py: Python<'_>, e: &RecordError) -> PyErr {
     let err = match e {
         RecordError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
@@ -47,8 +48,6 @@ fn recording_error(py: Python<'_>, e: &RecordError) -> PyErr {
         _ => RecordingError::new_err(vibrobox::error_chain(e)),
     };
     let v = err.value(py);
-    let _ = v.setattr("lost", py.None());
-    let _ = v.setattr("offset", py.None());
     match e {
         RecordError::Damaged {
             path, offset, lost, ..
@@ -87,8 +86,6 @@ fn load_error(e: &LoadError) -> PyErr {
             Python::attach(|py| {
                 let v = err.value(py);
                 let _ = v.setattr("filename", path.display().to_string());
-                let _ = v.setattr("lost", py.None());
-                let _ = v.setattr("offset", py.None());
                 if let Some(code) = source.raw_os_error() {
                     let _ = v.setattr("errno", code);
                 }
@@ -1041,8 +1038,6 @@ fn simulate(
             let err = RecordingError::new_err(vibrobox::error_chain(&e));
             let v = err.value(py);
             let _ = v.setattr("filename", p.display().to_string());
-            let _ = v.setattr("lost", py.None());
-            let _ = v.setattr("offset", py.None());
             err
         }
         _ => SimulationError::new_err(vibrobox::error_chain(&e)),

@@ -35,8 +35,9 @@ class RecordingError(VibroboxError, OSError):
     """
 
     filename: Optional[str]
-    offset: Optional[int]
-    lost: Optional[Tuple[float, float]]
+    #: None unless the error is damage (the native layer sets them then).
+    offset: Optional[int] = None
+    lost: Optional[Tuple[float, float]] = None
 
     def __str__(self) -> str:  # OSError's own str() would reformat a one-argument message
         return str(self.args[0]) if self.args else ""
