@@ -568,3 +568,104 @@ fn a_file_cut_at_a_chunk_boundary_is_analysed_with_a_warning() {
     let out = vibrobox().arg("analyze").arg(&rec).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).is_empty(), "{out:?}");
 }
+
+/// The chunk records of a recording, (start, end) in file order, walked by their lengths.
+fn chunk_spans(bytes: &[u8]) -> Vec<(usize, usize)> {
+    let (mut out, mut o) = (Vec::new(), 8usize);
+    while o + 9 <= bytes.len() - 8 {
+        let n = u64::from_le_bytes(bytes[o + 1..o + 9].try_into().unwrap()) as usize;
+        match bytes[o] {
+            0x06 => out.push((o, o + 9 + n)),
+            0x02 => break,
+            _ => {}
+        }
+        o += 9 + n;
+    }
+    out
+}
+
+fn state_csv(p: &std::path::Path, t: &str) -> std::process::Output {
+    vibrobox()
+        .arg("state")
+        .arg(p)
+        .args(["--at", t, "--csv"])
+        .output()
+        .unwrap()
+}
+
+/// Issue 32, row 7: chunks swapped in place (each CRC holds, and so do the summary's offsets)
+/// are damage that `inspect` reports, exit 1, naming the chunks out of order (before: OK,
+/// counting 11 467 of 17 090 collisions, the first 0.64 s skipped unreported); the state
+/// after the swapped pair is still the original's, bit for bit.
+#[test]
+fn chunks_out_of_order_are_damage() {
+    let d = dir("swap");
+    let rec = record_issue_run(&d);
+    let bytes = std::fs::read(&rec).unwrap();
+    let c = chunk_spans(&bytes);
+    assert!(c.len() >= 5, "{c:?}");
+    for (k, name) in [(0usize, "s0.mcap"), (1, "s1.mcap")] {
+        let ((a, b), (c2, e2)) = (c[k], c[k + 1]);
+        let swapped = [
+            &bytes[..a],
+            &bytes[c2..e2],
+            &bytes[b..c2],
+            &bytes[a..b],
+            &bytes[e2..],
+        ]
+        .concat();
+        assert_eq!(swapped.len(), bytes.len());
+        let p = d.join(name);
+        std::fs::write(&p, &swapped).unwrap();
+        let (code, text) = inspect(&p);
+        assert_eq!(code, Some(1), "swap {k}: {text}");
+        assert!(text.contains("missing or out of order"), "swap {k}: {text}");
+        // After the swapped pair the file reads as the original.
+        let (want, got) = (state_csv(&rec, "1.5"), state_csv(&p, "1.5"));
+        assert!(want.status.success() && got.status.success(), "{got:?}");
+        assert_eq!(want.stdout, got.stdout, "swap {k}");
+    }
+}
+
+/// Issue 32, row 13 (the lost span): a chunk whose header is damaged, in a file without its
+/// summary (a cut run: no index to say where the chunk lay), loses the span up to the next
+/// intact chunk, and the report says so (before: "lost everything after t = 0.6416 s" while
+/// `state --at` later instants succeeded bit for bit).
+#[test]
+fn a_damaged_chunk_reports_the_span_it_lost() {
+    let d = dir("span");
+    let rec = record_issue_run(&d);
+    let bytes = std::fs::read(&rec).unwrap();
+    let c = chunk_spans(&bytes);
+    // Cut at the last chunk's start (no summary), and make chunk 2's compression string
+    // claim 4 GiB: its header no longer parses, so it gives no time span of its own.
+    let mut cut = bytes[..c[c.len() - 1].0].to_vec();
+    let at = c[2].0 + 1 + 8 + 8 + 8 + 8 + 4;
+    cut[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    let p = d.join("h.mcap");
+    std::fs::write(&p, &cut).unwrap();
+    let (code, text) = inspect(&p);
+    assert_eq!(code, Some(1), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.contains("damaged at byte"))
+        .unwrap();
+    assert!(!line.contains("everything after"), "{line}");
+    let lost: Vec<f64> = line
+        .split("lost t = ")
+        .nth(1)
+        .unwrap()
+        .split(" … ")
+        .map(|s| s.trim_end_matches(" s").parse().unwrap())
+        .collect();
+    // Chunk 2 held t ≈ 0.64 … 1.25 s; the span ends where chunk 3 begins (≈ 1.28 s).
+    assert!(
+        lost[0] > 0.6 && lost[0] < 0.65 && lost[1] > 1.25 && lost[1] < 1.3,
+        "{line}"
+    );
+    let (want, got) = (state_csv(&rec, "1.5"), state_csv(&p, "1.5"));
+    assert!(got.status.success(), "{got:?}");
+    assert_eq!(want.stdout, got.stdout);
+    // An instant inside the lost span is an error, not a number.
+    assert!(!state_csv(&p, "1.0").status.success());
+}

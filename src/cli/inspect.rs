@@ -125,7 +125,7 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
                     println!("  {d}");
                 }
                 println!(
-                    "  intact before the first: {} collisions and {} snapshots up to t = {:.6} s (replayed and checked above)",
+                    "  intact before the first: {} collisions and {} snapshots, the last at t = {:.6} s (replayed and checked above)",
                     r.collisions, r.snapshots, r.end
                 );
                 if sv.collisions_after + sv.snapshots_after > 0 {

@@ -268,6 +268,53 @@ impl RunInfo {
         m
     }
 
+    /// Why this description cannot be a run's, if it cannot: every number of `/run` is checked
+    /// against the scene it carries (whose own fields are checked as a scene file's are), so a
+    /// file another tool wrote with a NaN diameter or a count of 2⁶³ is refused before a reader
+    /// uses it (issue 32: "never a number the reader did not check").
+    pub fn fault(&self) -> Option<String> {
+        if !(1..=FORMAT_VERSION).contains(&self.format_version) {
+            return Some(format!(
+                "format_version {} (this build reads 1 to {FORMAT_VERSION})",
+                self.format_version
+            ));
+        }
+        let scene = match self.scene() {
+            Ok(s) => s,
+            Err(e) => return Some(format!("its scene_toml is not a valid scene: {e}")),
+        };
+        let want = RunInfo::new(&scene, self.record);
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let same_opt = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => same(a, b),
+            (None, None) => true,
+            _ => false,
+        };
+        let fields: [(&str, bool); 11] = [
+            ("seed", self.seed == want.seed),
+            ("count", self.count == want.count),
+            ("diameter", same(self.diameter, want.diameter)),
+            ("mass", same(self.mass, want.mass)),
+            ("width", same(self.width, want.width)),
+            (
+                "periodic_height",
+                same_opt(self.periodic_height, want.periodic_height),
+            ),
+            ("lid", same_opt(self.lid, want.lid)),
+            ("amplitude", same_opt(self.amplitude, want.amplitude)),
+            ("frequency", same_opt(self.frequency, want.frequency)),
+            ("gravity", same(self.gravity, want.gravity)),
+            (
+                "sample_interval",
+                same(self.sample_interval, want.sample_interval),
+            ),
+        ];
+        if let Some((name, _)) = fields.iter().find(|(_, ok)| !ok) {
+            return Some(format!("its {name} disagrees with its scene_toml"));
+        }
+        None
+    }
+
     /// The scene this recording was made from.
     pub fn scene(&self) -> Result<Scene, crate::model::scene::SceneError> {
         Scene::from_toml(&self.scene_toml)

@@ -113,6 +113,12 @@ pub struct Reader {
     /// The scene attachment and the run metadata, kept while `/run` is missing.
     attachment_scene: Option<String>,
     metadata: Option<BTreeMap<String, String>>,
+    /// The chunk index of a complete file, and the entry the next chunk read must be: chunks
+    /// dropped, repeated or swapped are damage even when each one's CRC holds.
+    index: Option<Vec<ChunkEntry>>,
+    next_chunk: usize,
+    /// The cycle of the last `/stats` record read.
+    last_cycle: Option<u64>,
 }
 
 use std::collections::BTreeMap;
@@ -158,6 +164,9 @@ impl Reader {
             held: Vec::new(),
             attachment_scene: None,
             metadata: None,
+            index: chunk_index(path).ok(),
+            next_chunk: 0,
+            last_cycle: None,
         };
         let not = |why: String| RecordError::NotARecording {
             path: path.into(),
@@ -182,6 +191,12 @@ impl Reader {
                     .map_err(|e| not(format!("bad /run message: {e}")))?;
                 if r.info.format != "vibrobox-recording" {
                     return Err(not(format!("format {:?}", r.info.format)));
+                }
+                if let Some(why) = r.info.fault() {
+                    return Err(RecordError::Inconsistent {
+                        path: path.into(),
+                        why: format!("the /run message: {why}"),
+                    });
                 }
                 break;
             }
@@ -263,6 +278,10 @@ impl Reader {
             .map_err(|e| RecordError::io(&self.path, e))?;
         self.offset = at;
         self.pending.clear();
+        self.last_cycle = None;
+        if let Some(index) = &self.index {
+            self.next_chunk = index.partition_point(|c| c.offset < at);
+        }
         // Damage found while opening lies before `at`, outside what is read from here.
         self.held.clear();
         self.done = false;
@@ -326,6 +345,9 @@ impl Reader {
         match op {
             OP_FOOTER => {
                 self.done = true;
+                if let Some(f) = self.missing_at_end(start) {
+                    self.held.push(f);
+                }
                 self.footer(start, &body)
             }
             OP_CHANNEL => {
@@ -450,8 +472,91 @@ impl Reader {
         }
     }
 
+    /// Where the chunk at `start` stands in the chunk index, when the file has one. Entries are
+    /// matched by their time span and length, not their offset (a dropped chunk shifts every
+    /// later one): the next entry is in order; a later one means the entries between are
+    /// missing (damage that lost their messages, after which this chunk is read); none from
+    /// the next on means a chunk repeated or moved ahead of its place, skipped (its messages
+    /// were read, or are reported lost, at its place in the index).
+    fn place(&mut self, start: u64, body: &[u8]) -> Result<(), Fault> {
+        let Some(index) = &self.index else {
+            return Ok(());
+        };
+        let (t0, t1, length) = (u64_at(body, 0), u64_at(body, 8), body.len() as u64 + 9);
+        // At its place, or with its span elsewhere (the header's times are outside the CRC:
+        // a chunk at its place whose content passes its CRC is read).
+        let matches = |e: &ChunkEntry| {
+            e.length == length
+                && (e.offset == start || (Some(e.start_ns) == t0 && Some(e.end_ns) == t1))
+        };
+        let next = self.next_chunk;
+        match (next..index.len()).find(|&k| matches(&index[k])) {
+            Some(k) if k == next => {
+                self.next_chunk += 1;
+                Ok(())
+            }
+            Some(k) => {
+                let (from, to) = (&index[next], &index[k]);
+                self.held.push(Fault {
+                    offset: start,
+                    why: format!(
+                        "{} chunk(s) the index lists before this one (from byte {}) are missing or out of order",
+                        k - next,
+                        from.offset
+                    ),
+                    lost: Some((ns_to_s(from.start_ns), ns_to_s(to.start_ns))),
+                    messages_lost: true,
+                });
+                self.next_chunk = k + 1;
+                Ok(())
+            }
+            None if index.get(next).is_some_and(|e| e.offset == start) => {
+                // At its place, but not the chunk the index put there: a damaged header.
+                let e = &index[next];
+                let lost = Some((ns_to_s(e.start_ns), ns_to_s(e.end_ns)));
+                self.next_chunk += 1;
+                Err(Fault {
+                    offset: start,
+                    why: "a chunk's header disagrees with the chunk index".into(),
+                    lost,
+                    messages_lost: true,
+                })
+            }
+            None => Err(Fault {
+                offset: start,
+                why: match (t0, t1) {
+                    (Some(a), Some(b)) => format!(
+                        "a chunk (t = {} … {} s) that the index does not list here: repeated, or out of order; skipped",
+                        crate::model::scene::num(ns_to_s(a)),
+                        crate::model::scene::num(ns_to_s(b))
+                    ),
+                    _ => "a chunk that the index does not list here; skipped".into(),
+                },
+                lost: None,
+                messages_lost: false,
+            }),
+        }
+    }
+
+    /// At the footer: the chunks the index lists after the last one read, if any, are lost.
+    fn missing_at_end(&self, start: u64) -> Option<Fault> {
+        let index = self.index.as_ref()?;
+        let (first, last) = (index.get(self.next_chunk)?, index.last()?);
+        Some(Fault {
+            offset: start,
+            why: format!(
+                "{} chunk(s) the index lists (from byte {}) are missing before the footer",
+                index.len() - self.next_chunk,
+                first.offset
+            ),
+            lost: Some((ns_to_s(first.start_ns), ns_to_s(last.end_ns))),
+            messages_lost: true,
+        })
+    }
+
     /// Decompress a chunk, check its CRC, and queue its messages.
     fn chunk(&mut self, start: u64, body: &[u8]) -> Result<(), Fault> {
+        self.place(start, body)?;
         let fault = |(why, span): (String, Option<(f64, f64)>)| Fault {
             offset: start,
             why,
@@ -557,6 +662,67 @@ impl Reader {
         open_chunk(&body, self.limit).is_ok_and(|c| records(&c).is_ok())
     }
 
+    /// Why a `/stats` record cannot be this run's (`schemas/stats.md`), if it cannot: its
+    /// time is its log time and the cycles count up by one; every rate, pressure and energy
+    /// is finite, and those that cannot be negative are not.
+    fn stats_fault(&self, v: &crate::observe::CycleRecord, log_time: u64) -> Option<String> {
+        if super::writer::to_ns(v.time) != log_time || !v.time.is_finite() {
+            return Some(format!(
+                "cycle {} ends at t = {} s, logged at {log_time} ns",
+                v.cycle,
+                crate::model::scene::num(v.time)
+            ));
+        }
+        if let Some(c) = self.last_cycle {
+            if v.cycle != c.wrapping_add(1) {
+                return Some(format!("cycle {} follows cycle {c}", v.cycle));
+            }
+        }
+        let fields = [
+            ("pressure_lid", v.pressure_lid, true),
+            ("pressure_piston", v.pressure_piston, true),
+            ("rate_lid", v.rate_lid, true),
+            ("rate_piston", v.rate_piston, true),
+            ("kinetic_energy", v.kinetic_energy, true),
+            ("energy_injected", v.energy_injected, false),
+            ("energy_dissipated", v.energy_dissipated, true),
+        ];
+        fields
+            .iter()
+            .find(|(_, x, positive)| !x.is_finite() || (*positive && *x < 0.0))
+            .map(|(name, x, _)| {
+                format!(
+                    "cycle {}: {name} = {}",
+                    v.cycle,
+                    crate::model::scene::num(*x)
+                )
+            })
+    }
+
+    /// Damage whose lost span has no known end, when reading goes on after it: the span ends
+    /// at the next message read (issue 32, row 13: "lost everything after" for a chunk in the
+    /// middle, when every chunk after it was read). Reads ahead, holding any damage it meets.
+    fn settle(&mut self, mut f: Fault) -> Fault {
+        if f.messages_lost {
+            self.last_cycle = None; // the cycles go on after a gap
+        }
+        let Some((from, to)) = f.lost else {
+            return f;
+        };
+        if to.is_finite() {
+            return f;
+        }
+        while self.pending.is_empty() && !self.done {
+            if let Err(g) = self.advance() {
+                self.held.push(g);
+            }
+        }
+        if let Some(m) = self.pending.front() {
+            f.lost = Some((from, ns_to_s(m.log_time).max(from)));
+        }
+        f
+    }
+
     fn damaged(&self, f: Fault) -> RecordError {
         RecordError::Damaged {
             path: self.path.clone(),
@@ -573,16 +739,21 @@ impl Reader {
     /// reader goes on with the next intact chunk (callers that need every event up to some
     /// time stop at the first `Err`; see [`Reader`]).
     pub fn next_item(&mut self) -> Option<Result<Item, RecordError>> {
-        if let Some(f) = (!self.held.is_empty()).then(|| self.held.remove(0)) {
-            return Some(Err(self.damaged(f)));
-        }
         loop {
+            if !self.held.is_empty() {
+                let f = self.held.remove(0);
+                let f = self.settle(f);
+                return Some(Err(self.damaged(f)));
+            }
             let m = match self.pending.pop_front() {
                 Some(m) => m,
                 None if self.done => return None,
                 None => match self.advance() {
                     Ok(()) => continue,
-                    Err(f) => return Some(Err(self.damaged(f))),
+                    Err(f) => {
+                        let f = self.settle(f);
+                        return Some(Err(self.damaged(f)));
+                    }
                 },
             };
             let Some((topic, encoding)) = self.channels.get(&m.channel) else {
@@ -596,7 +767,13 @@ impl Reader {
                     schema::decode_snapshot(&m.data).map(|s| Item::Snapshot(Box::new(s)))
                 }
                 "/stats" => match serde_json::from_slice::<crate::observe::CycleRecord>(&m.data) {
-                    Ok(v) => Ok(Item::Stats(v, m.log_time)),
+                    Ok(v) => match self.stats_fault(&v, m.log_time) {
+                        None => {
+                            self.last_cycle = Some(v.cycle);
+                            Ok(Item::Stats(v, m.log_time))
+                        }
+                        Some(why) => Err(schema::CodecError::Decode { what: "stats", why }),
+                    },
                     Err(e) => Err(schema::CodecError::Decode {
                         what: "stats",
                         why: e.to_string(),
@@ -605,6 +782,12 @@ impl Reader {
                 _ => continue, // unknown channels are skipped: files may gain channels
             };
             self.last_time = ns_to_s(m.log_time);
+            // A batch's messages reach its last collision (what a lost span starts after).
+            if let Ok(Item::Collisions(b)) = &item {
+                if let Some(&t) = b.time.last().filter(|t| t.is_finite()) {
+                    self.last_time = self.last_time.max(t);
+                }
+            }
             return Some(item.map_err(|e| {
                 self.damaged(Fault {
                     offset: self.offset,
@@ -736,6 +919,8 @@ pub struct ChunkEntry {
     pub start_ns: u64,
     pub end_ns: u64,
     pub offset: u64,
+    /// The chunk record's length, opcode and length field included.
+    pub length: u64,
     pub channels: Vec<u16>,
 }
 
@@ -784,6 +969,7 @@ pub fn chunk_index(path: &Path) -> Result<Vec<ChunkEntry>, String> {
                 let start_ns = u64_at(body, 0)?;
                 let end_ns = u64_at(body, 8)?;
                 let offset = u64_at(body, 16)?;
+                let length = u64_at(body, 24)?;
                 let map_len = u32_at(body, 32)? as usize;
                 let map = body.get(36..36usize.checked_add(map_len)?)?;
                 let channels = map.chunks_exact(10).filter_map(|e| u16_at(e, 0)).collect();
@@ -791,6 +977,7 @@ pub fn chunk_index(path: &Path) -> Result<Vec<ChunkEntry>, String> {
                     start_ns,
                     end_ns,
                     offset,
+                    length,
                     channels,
                 })
             })()

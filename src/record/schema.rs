@@ -313,6 +313,17 @@ pub fn decode_snapshot(bytes: &[u8]) -> Result<Snapshot, CodecError> {
             why: "columns of different lengths".into(),
         });
     }
+    // Every field is read as the schema states it, the two flags included (a foreign file
+    // with `final = 255` is not a snapshot of this layout).
+    if s.version != SNAPSHOT_VERSION || s.is_final > 1 {
+        return Err(CodecError::Decode {
+            what: "snapshot",
+            why: format!(
+                "version {} (this build reads {SNAPSHOT_VERSION}), final {} (0 or 1)",
+                s.version, s.is_final
+            ),
+        });
+    }
     Ok(s)
 }
 

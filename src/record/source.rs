@@ -54,7 +54,17 @@ pub struct Rebuild {
     /// The restitution law, for the collisions whose restitution format 2 recomputes.
     pub law: Restitution,
     pub next_index: u64,
+    /// The latest instant the rebuild has reached (a collision applied, or every disk
+    /// synchronised): the next collision cannot be earlier.
+    pub time: f64,
 }
+
+/// How far from contact a recorded collision may find its disks, in diameters: the engine's
+/// contact times are roots of a quadratic in doubles, so a contact is exact to round-off (at
+/// most 8.1·10⁻¹³ d over nine scenes: dilute, dense, collapsing with the guard acting 14 M
+/// times, a 1 m box, gravity, periodic; `schemas/collisions.md`); a time that is not the
+/// contact's (another tool's file) puts the disks apart by its error times their speed.
+pub const CONTACT_SLACK: f64 = 1e-6;
 
 impl Rebuild {
     /// Start from a snapshot.
@@ -79,6 +89,7 @@ impl Rebuild {
             lid: lid.unwrap_or(f64::NAN),
             law,
             next_index: s.collisions_before,
+            time: s.time,
         }
     }
 
@@ -102,6 +113,17 @@ impl Rebuild {
                 b.first_index + k as u64,
                 i,
                 j
+            ));
+        }
+        // The schema's promise, checked before the time is used: collisions come in time
+        // order from the snapshot the rebuild started at (issue 32, row 3: a NaN time made
+        // every disk NaN).
+        if !(t >= self.time && t.is_finite()) {
+            return Err(format!(
+                "collision {} at t = {} s comes before t = {} s, which the rebuild has reached",
+                b.first_index + k as u64,
+                crate::model::scene::num(t),
+                crate::model::scene::num(self.time)
             ));
         }
         let stored = b.version == COLLISIONS_V1;
@@ -138,7 +160,12 @@ impl Rebuild {
                     pos: pj, vel: vj, ..
                 } = self.state.disks[j];
                 let d = self.state.geometry.separation(pi, pj);
-                let n = d / d.norm();
+                let dist = d.norm();
+                let sigma = self.state.geometry.diameter;
+                off_contact(index, (dist - sigma) / sigma, || {
+                    format!("disks {i} and {j}")
+                })?;
+                let n = d / dist;
                 // The engine's expression (`Engine::collide_disks`), on the same bits.
                 let gn = if stored {
                     -b.impact_speed[k]
@@ -160,6 +187,15 @@ impl Rebuild {
                     let (y, vw) = self.drive.map(|d| d.state(t)).unwrap_or((0.0, 0.0));
                     (CollisionKind::Piston, y, vw)
                 };
+                let sigma = self.state.geometry.diameter;
+                let gap = if kind == CollisionKind::Lid {
+                    wall_y - (p.y + 0.5 * sigma)
+                } else {
+                    p.y - 0.5 * sigma - wall_y
+                };
+                off_contact(index, gap / sigma, || {
+                    format!("disk {i} and the {kind:?}").to_lowercase()
+                })?;
                 // The engine's normal approach speed: lid, w = v_y; piston, w = v_wall − v_y.
                 let w = if stored {
                     b.impact_speed[k]
@@ -176,6 +212,7 @@ impl Rebuild {
             other => return Err(format!("collision {index} has unknown kind {other}")),
         };
         self.next_index = index + 1;
+        self.time = t;
         Ok(c)
     }
 
@@ -184,6 +221,7 @@ impl Rebuild {
         for i in 0..self.state.len() {
             self.state.advance(i, t);
         }
+        self.time = self.time.max(t);
     }
 
     /// Number of disks whose position or velocity differs, bit for bit, from the snapshot.
@@ -199,6 +237,51 @@ impl Rebuild {
             })
             .count()
     }
+}
+
+/// Why a batch's times cannot be this run's, if they cannot: they are finite, in order from
+/// `from` (the instant the rebuild has reached) and no later than the run's `end`.
+fn batch_fault(b: &CollisionBatch, from: f64, end: f64) -> Option<String> {
+    let (mut last, limit) = (from, end * (1.0 + 1e-12));
+    let bad = b.time.iter().position(|&t| {
+        let ok = t >= last && t <= limit;
+        last = t;
+        !ok
+    })?;
+    let t = b.time[bad];
+    let why = if !t.is_finite() {
+        "not a time".to_string()
+    } else if t > limit {
+        format!(
+            "after the run's end at t = {} s",
+            crate::model::scene::num(end)
+        )
+    } else {
+        let before = if bad == 0 { from } else { b.time[bad - 1] };
+        format!(
+            "out of order, before the event at t = {} s",
+            crate::model::scene::num(before)
+        )
+    };
+    Some(format!(
+        "collision {} at t = {} s: {why}",
+        b.first_index + bad as u64,
+        crate::model::scene::num(t)
+    ))
+}
+
+/// A collision whose disks are not in contact at its time (`gap`: the distance from contact,
+/// in diameters; NaN for a wall the box lacks) is not this engine's.
+#[inline]
+fn off_contact(index: u64, gap: f64, what: impl FnOnce() -> String) -> Result<(), String> {
+    if gap.abs() <= CONTACT_SLACK {
+        return Ok(());
+    }
+    Err(format!(
+        "collision {index}: {} are {} diameters from contact at its time",
+        what(),
+        crate::model::scene::num(gap)
+    ))
 }
 
 /// The geometry and drive a recording was made with.
@@ -266,6 +349,8 @@ pub struct Source {
     lid: Option<f64>,
     law: Restitution,
     dt: f64,
+    /// The run's end (its scene's duration): no event is later (beyond round-off).
+    end: f64,
     with_collisions: bool,
     rx: Option<Receiver<Result<Item, RecordError>>>,
     thread: Option<JoinHandle<()>>,
@@ -299,6 +384,9 @@ pub struct Source {
     /// A replay of the whole run: unless seeked, the first snapshot must be the run's first
     /// sample; if damage took that one, the stream ends there, with no events.
     whole_run: bool,
+    /// A snapshot that differs from the rebuild ends the stream with an error, unless the
+    /// caller only reports them ([`Source::report_mismatches`]).
+    tolerate_mismatches: bool,
     ended: bool,
     summary: Replay,
 }
@@ -341,9 +429,9 @@ impl Source {
         let (geometry, drive) = geometry_of(&info);
         // Format 2 recomputes every restitution from the scene's law: without the scene there
         // is no rebuild (format 1 stored the restitutions, so its scene is only a description).
-        let law = match info.scene() {
-            Ok(s) => s.restitution,
-            Err(_) if info.format_version < 2 => Restitution::Elastic,
+        let (law, end) = match info.scene() {
+            Ok(s) => (s.restitution, s.duration),
+            Err(_) if info.format_version < 2 => (Restitution::Elastic, f64::INFINITY),
             Err(e) => {
                 return Err(RecordError::Inconsistent {
                     path,
@@ -375,6 +463,7 @@ impl Source {
             lid: info.lid,
             law,
             dt: info.sample_interval,
+            end,
             with_collisions: info.record == RecordMode::All,
             info,
             rx,
@@ -397,6 +486,7 @@ impl Source {
             announced: false,
             segment: false,
             whole_run: false,
+            tolerate_mismatches: false,
             ended: false,
             summary: Replay::default(),
         })
@@ -438,6 +528,13 @@ impl Source {
     /// start) ends before it, with no events.
     pub fn whole_run(mut self) -> Source {
         self.whole_run = true;
+        self
+    }
+
+    /// Report a snapshot that differs from the rebuild in [`Replay::mismatches`] and go on
+    /// from it (what `inspect` does), instead of ending with an error.
+    pub fn report_mismatches(mut self) -> Source {
+        self.tolerate_mismatches = true;
         self
     }
 
@@ -502,8 +599,15 @@ impl Source {
         self.origin
     }
 
-    fn inconsistent(&mut self, why: String) -> Option<Result<Event<'static>, RecordError>> {
+    fn inconsistent(&mut self, mut why: String) -> Option<Result<Event<'static>, RecordError>> {
         self.ended = true;
+        // After a snapshot that differed (reported, not fatal: `inspect`), what breaks next
+        // is most likely its consequence: say so.
+        if let Some((sample, n)) = self.summary.mismatches.first() {
+            why += &format!(
+                " (after snapshot {sample} disagreed with the rebuild of the collisions before it, {n} disks)"
+            );
+        }
         Some(Err(RecordError::Inconsistent {
             path: self.path.clone(),
             why,
@@ -580,6 +684,10 @@ impl Source {
                     return Some(Err(e));
                 }
             };
+            if self.summary.complete && !matches!(item, Item::Stats(..)) {
+                // A snapshot marked final that is not the run's last (issue 32's generator).
+                return self.inconsistent("a message after the run's final snapshot".into());
+            }
             match item {
                 Item::Snapshot(s) => {
                     if s.x.len() != self.info.count {
@@ -603,6 +711,17 @@ impl Source {
                         return None;
                     }
                     if let Some(rb) = &self.rebuild {
+                        // Snapshots come in the order of their samples, after the rebuild's
+                        // last event (a chunk repeated or swapped in a file without an index).
+                        if s.sample < self.next_k || s.time < rb.time {
+                            return self.inconsistent(format!(
+                                "snapshot {} at t = {} s comes after sample {} at t = {} s: out of order",
+                                s.sample,
+                                crate::model::scene::num(s.time),
+                                self.next_k.saturating_sub(1),
+                                crate::model::scene::num(rb.time)
+                            ));
+                        }
                         if self.with_collisions && rb.next_index != s.collisions_before {
                             return self.inconsistent(format!(
                                 "snapshot {} follows collision {} but expects {}",
@@ -629,6 +748,12 @@ impl Source {
                             "batch starts at collision {}, expected {}",
                             b.first_index, rb.next_index
                         );
+                        return self.inconsistent(why);
+                    }
+                    // Every time is checked before any is used: the samples up to a collision
+                    // are emitted before it, so one at +inf (or 1e300) would emit samples
+                    // forever (issue 32: a foreign file hung `analyze`).
+                    if let Some(why) = batch_fault(&b, rb.time, self.end) {
                         return self.inconsistent(why);
                     }
                     self.batch = Some(b);
@@ -673,6 +798,18 @@ impl Source {
                 p.checked = true;
                 if bad > 0 {
                     self.summary.mismatches.push((sample, bad));
+                    // A keyframe is the rebuild's check: one that disagrees (by one ulp of
+                    // one disk) means the collisions before it are not this run's, or the
+                    // file was not written by this program's numerics. The measurement
+                    // must not go on as if nothing happened (issue 32, row 3).
+                    if !self.tolerate_mismatches {
+                        let why = format!(
+                            "snapshot {sample} at t = {} s disagrees with the rebuild of the collisions before it ({bad} of {} disks differ); `vibrobox inspect` lists every snapshot that differs",
+                            crate::model::scene::num(time),
+                            p.snapshot.x.len()
+                        );
+                        return self.inconsistent(why);
+                    }
                     self.start_from(&p.snapshot);
                 }
                 // Checked or reset, the state is now this snapshot's, bit for bit.
@@ -682,6 +819,15 @@ impl Source {
                     return None;
                 }
                 if self.whole_run && !self.seeked && self.summary.snapshots == 0 && sample != 0 {
+                    if !self.seen_damage {
+                        // No damage took the start: chunks dropped or out of order in a file
+                        // without an index to say so (issue 32, row 7).
+                        let why = format!(
+                            "the first snapshot is sample {sample} at t = {} s, not the run's start: the file's first chunks are missing or out of order",
+                            crate::model::scene::num(time)
+                        );
+                        return self.inconsistent(why);
+                    }
                     self.ended = true;
                     return None;
                 }
@@ -749,7 +895,7 @@ impl Source {
     fn snapshot_fault(&self, s: &Snapshot) -> Option<String> {
         let (k, t, dt) = (s.sample as f64, s.time, self.dt);
         let slack = 1e-9 * dt.max(t.abs() * 1e-3);
-        let in_time = if !(t.is_finite() && t >= 0.0) {
+        let in_time = if !(t.is_finite() && t >= 0.0 && t <= self.end * (1.0 + 1e-12)) {
             false
         } else if s.is_final == 1 {
             // The end comes after the last regular sample (index sample − 1) and no later
@@ -770,6 +916,23 @@ impl Source {
                 },
                 crate::model::scene::num(k * dt),
                 crate::model::scene::num(dt)
+            ));
+        }
+        // The piston's fields are the drive's at the snapshot's time, bit for bit (NaN in a
+        // periodic box): the reader computes them itself, and refuses a file that says else.
+        let (piston, phase) = self.drive_at(t);
+        let bits = |a: f64, b: Option<f64>| a.to_bits() == b.unwrap_or(f64::NAN).to_bits();
+        if !(bits(s.piston_y, piston.map(|p| p.0))
+            && bits(s.piston_v, piston.map(|p| p.1))
+            && bits(s.phase, phase))
+        {
+            return Some(format!(
+                "snapshot {} at t = {} s: the piston at y = {} m, v = {} m/s, phase {} is not the drive's",
+                s.sample,
+                crate::model::scene::num(t),
+                crate::model::scene::num(s.piston_y),
+                crate::model::scene::num(s.piston_v),
+                crate::model::scene::num(s.phase)
             ));
         }
         let (w, g) = (self.geometry.width, &self.geometry);
@@ -922,7 +1085,9 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
     if let Some(at) = at {
         reader.seek_chunk(at)?;
     }
-    let mut src = Source::from_reader_inline(reader)?.whole_run();
+    let mut src = Source::from_reader_inline(reader)?
+        .whole_run()
+        .report_mismatches();
     src.seeked = at.is_some();
     src.segment = true;
     let mut tally = Tally::default();
@@ -964,7 +1129,8 @@ pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
         return r;
     }
     let mut tally = Tally::default();
-    let r = replay(path, &mut tally)?;
+    let src = Source::open(path)?.whole_run().report_mismatches();
+    let r = replay_source(src, &mut tally)?;
     Ok((r, tally))
 }
 
@@ -1008,6 +1174,17 @@ fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
                 Err(_) => return None,
             };
             let r = seg.summary;
+            // After the segment that reached the final snapshot, only that snapshot's own
+            // segment may follow (a keyframe marked final mid-run is not the run's end).
+            if out.complete && (r.collisions > 0 || r.end > out.end) {
+                return Some(Err(RecordError::Inconsistent {
+                    path: path.into(),
+                    why: format!(
+                        "the snapshot at t = {} s is marked final, but the run goes on after it",
+                        crate::model::scene::num(out.end)
+                    ),
+                }));
+            }
             tally.add(&seg.tally);
             out.collisions += r.collisions;
             out.collision_messages += r.collision_messages;
