@@ -34,7 +34,7 @@ BIN = _binary()
 
 
 def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    r = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
+    r = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True, timeout=600)
     if check and r.returncode != 0:
         raise AssertionError(f"vibrobox {' '.join(map(str, args))}: exit {r.returncode}\n{r.stderr}")
     return r
