@@ -669,3 +669,68 @@ fn a_damaged_chunk_reports_the_span_it_lost() {
     // An instant inside the lost span is an error, not a number.
     assert!(!state_csv(&p, "1.0").status.success());
 }
+
+/// Issue 31, item 3: `fit` refuses recordings that differ in anything but the fitted key
+/// (before: n = 1 and n = 2 were fitted together without a word), weighs each point by its
+/// standard error and reports χ² (before: "θ = 0.9978 ± 0.0000" from three points, the
+/// errors ignored), and `--by` takes the symbol or the scene key in any case.
+#[test]
+fn fit_refuses_mixed_runs_and_weighs_by_the_errors() {
+    let d = dir("fitmix");
+    let run = |name: &str, sets: &[&str]| {
+        let p = d.join(name);
+        let mut c = vibrobox();
+        c.arg("simulate");
+        for s in sets {
+            c.args(["--set", s]);
+        }
+        let out = c
+            .args(["--cycles", "30", "-q", "--out"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        p
+    };
+    let v: Vec<PathBuf> = ["1.5", "2", "3"]
+        .iter()
+        .map(|v| {
+            let vel = format!("drive.velocity={v}");
+            run(&format!("v{v}.mcap"), &["particles.layers=1", &vel])
+        })
+        .collect();
+    let other = run("n2.mcap", &["particles.layers=2", "drive.velocity=2.5"]);
+    let fit = |by: &str, files: &[&PathBuf]| {
+        vibrobox()
+            .args(["fit", "--json", "--by", by])
+            .args(files)
+            .output()
+            .unwrap()
+    };
+    let out = fit("V", &[&v[0], &v[1], &other, &v[2]]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("n2.mcap") && err.contains("particles.count (200 against 100)"),
+        "{err}"
+    );
+    let same = fit("V", &[&v[0], &v[1], &v[2]]);
+    assert!(same.status.success(), "{same:?}");
+    for by in ["v", "drive.velocity", "Drive.Velocity"] {
+        assert_eq!(
+            fit(by, &[&v[0], &v[1], &v[2]]).stdout,
+            same.stdout,
+            "--by {by}"
+        );
+    }
+    let j: serde_json::Value = serde_json::from_slice(&same.stdout).unwrap();
+    for q in ["temperature", "rate_lid", "rate_piston", "pressure_lid"] {
+        let f = &j["fits"][q];
+        assert_eq!(f["dof"], 1, "{q}: {f}");
+        assert!(f["chi2"].as_f64().unwrap() >= 0.0, "{q}: {f}");
+        assert!(f["exponent_err"].as_f64().unwrap() > 0.0, "{q}: {f}");
+    }
+    assert!(j["points"][0]["pressure_lid_err"].as_f64().unwrap() > 0.0);
+    let bad = fit("X", &[&v[0], &v[1]]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("drive.velocity"));
+}

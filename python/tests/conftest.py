@@ -40,6 +40,47 @@ def cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return r
 
 
+def messages(path):
+    """The summary and every (topic, message) of an MCAP file, in file order (the `mcap`
+    package's reader)."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        s = r.get_summary()
+        return s, [(ch.topic, m) for _s, ch, m in r.iter_messages(log_time_order=False)]
+
+
+def rewrite(src, dst, topic, which, edit):
+    """Copy `src` to `dst` with the `mcap` package's writer (a file another tool wrote: valid
+    CRCs, its own chunking), `edit(data) -> data` applied to the `which`-th message (0-based)
+    of `topic`; False when the edit changed nothing (the field held that value already)."""
+    from mcap.writer import Writer
+
+    s, msgs = messages(src)
+    changed = False
+    with open(dst, "wb") as g:
+        w = Writer(g)
+        w.start("vibrobox", "foreign")
+        schemas = {k: w.register_schema(v.name, v.encoding, v.data) for k, v in s.schemas.items()}
+        chans = {
+            k: w.register_channel(v.topic, v.message_encoding, schemas[v.schema_id])
+            for k, v in s.channels.items()
+        }
+        ids = {v.topic: k for k, v in s.channels.items()}
+        seen = 0
+        for topic_of, m in msgs:
+            data = m.data
+            if topic_of == topic:
+                if seen == which:
+                    data = edit(data)
+                    changed = data != m.data
+                seen += 1
+            w.add_message(chans[ids[topic_of]], m.log_time, data, m.publish_time)
+        w.finish()
+    return changed
+
+
 def cli_json(*args: str):
     return json.loads(cli(*args).stdout)
 

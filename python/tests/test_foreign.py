@@ -10,10 +10,10 @@ import struct
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import Writer
 
 import vibrobox
 from conftest import cli
+from conftest import rewrite as rewrite_messages
 
 # Byte offsets in a /snapshots message (schemas/snapshots.md): version u16, sample u64,
 # is_final u8, time f64, collisions_before u64, piston y, v and phase f64, then x (a u64
@@ -24,25 +24,7 @@ SAMPLE, TIME, X0 = 2, 11, 59
 def rewrite(src, dst, topic, which, offset, raw8):
     """Copy `src` to `dst` with the mcap package's writer, replacing 8 bytes at `offset` of
     the `which`-th message of `topic` (0-based)."""
-    with open(src, "rb") as f, open(dst, "wb") as g:
-        r = make_reader(f)
-        s = r.get_summary()
-        w = Writer(g)
-        w.start("vibrobox", "foreign")
-        schemas = {k: w.register_schema(v.name, v.encoding, v.data) for k, v in s.schemas.items()}
-        chans = {
-            k: w.register_channel(v.topic, v.message_encoding, schemas[v.schema_id])
-            for k, v in s.channels.items()
-        }
-        seen = 0
-        for _schema, ch, m in r.iter_messages(log_time_order=False):
-            data = m.data
-            if ch.topic == topic:
-                if seen == which:
-                    data = data[:offset] + raw8 + data[offset + 8 :]
-                seen += 1
-            w.add_message(chans[ch.id], m.log_time, data, m.publish_time)
-        w.finish()
+    rewrite_messages(src, dst, topic, which, lambda d: d[:offset] + raw8 + d[offset + 8 :])
 
 
 CASES = [

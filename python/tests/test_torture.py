@@ -12,17 +12,14 @@ original's, byte for byte; `state` before a cut or a damaged chunk is the origin
 from __future__ import annotations
 
 import json
-import math
 import struct
 import warnings
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-from mcap.writer import Writer
 
 import vibrobox
-from conftest import cli
+from conftest import cli, messages, rewrite
 
 F64 = {
     "nan": float("nan"),
@@ -34,41 +31,6 @@ F64 = {
     "1ulp": None,  # the original value's next double
 }
 U64 = {"0": 0, "1": 1, "+1": None, "2^63": 2**63, "max": 2**64 - 1}
-
-
-def messages(path):
-    with open(path, "rb") as f:
-        r = make_reader(f)
-        s = r.get_summary()
-        return s, [(ch.topic, m) for _s, ch, m in r.iter_messages(log_time_order=False)]
-
-
-def rewrite(src, dst, topic, which, edit):
-    """Copy `src` to `dst` with the mcap package's writer, `edit(data) -> data` applied to the
-    `which`-th message (0-based) of `topic`; False when the edit changed nothing (the field
-    held that value already)."""
-    changed = False
-    s, msgs = messages(src)
-    with open(dst, "wb") as g:
-        w = Writer(g)
-        w.start("vibrobox", "foreign")
-        schemas = {k: w.register_schema(v.name, v.encoding, v.data) for k, v in s.schemas.items()}
-        chans = {
-            k: w.register_channel(v.topic, v.message_encoding, schemas[v.schema_id])
-            for k, v in s.channels.items()
-        }
-        ids = {v.topic: k for k, v in s.channels.items()}
-        seen = 0
-        for topic_of, m in msgs:
-            data = m.data
-            if topic_of == topic:
-                if seen == which:
-                    data = edit(data)
-                    changed = data != m.data
-                seen += 1
-            w.add_message(chans[ids[topic_of]], m.log_time, data, m.publish_time)
-        w.finish()
-    return changed
 
 
 def put_f64(off, name):
@@ -364,4 +326,4 @@ def test_frames_of_hostile_files_are_refused_or_intact(original, tmp_path):
         assert len(got) <= len(want), name
         for k, (a, b) in enumerate(zip(got, want)):
             assert np.array_equal(a, b), (name, k)
-        assert all(not np.isnan(a).any() for a in got) or math.isnan(0), name
+        assert not any(np.isnan(a).any() for a in got), name

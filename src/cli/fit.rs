@@ -8,17 +8,46 @@ use vibrobox::model::scene::Walls;
 use vibrobox::observe::Observer;
 use vibrobox::record::{self, Reader};
 
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, PartialEq, Eq, Serialize, Debug)]
 pub(crate) enum FitBy {
     /// Piston top speed V (m/s).
-    #[value(name = "V")]
+    #[serde(rename = "V")]
     V,
     /// Layers n.
-    #[value(name = "n")]
+    #[serde(rename = "n")]
     N,
     /// Gap h − h0 (m).
-    #[value(name = "gap")]
+    #[serde(rename = "gap")]
     Gap,
+}
+
+impl FitBy {
+    /// The scene key the parameter is, as `--set` names it.
+    fn key(self) -> &'static str {
+        match self {
+            FitBy::V => "drive.velocity",
+            FitBy::N => "particles.layers",
+            FitBy::Gap => "box.gap",
+        }
+    }
+}
+
+/// `--by`: the symbol (V, n, gap, h-h0) or the scene key (drive.velocity, particles.layers,
+/// box.gap), in any case.
+fn parse_by(s: &str) -> Result<FitBy, String> {
+    let t: String = s
+        .to_lowercase()
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .collect();
+    match t.replace('−', "-").as_str() {
+        "v" | "velocity" | "drive.velocity" => Ok(FitBy::V),
+        "n" | "layers" | "particles.layers" => Ok(FitBy::N),
+        "gap" | "h-h0" | "box.gap" => Ok(FitBy::Gap),
+        _ => Err(format!(
+            "{s:?} is not a parameter fit knows: V (drive.velocity), n (particles.layers) or gap (box.gap, h − h0), in any case"
+        )),
+    }
 }
 
 #[derive(Args)]
@@ -26,8 +55,9 @@ pub(crate) struct FitArgs {
     /// Recordings (.mcap), one per point.
     #[arg(required = true, num_args = 2..)]
     pub(crate) files: Vec<PathBuf>,
-    /// The parameter to fit against.
-    #[arg(long, value_enum)]
+    /// The parameter to fit against: V, n or gap, or its scene key (drive.velocity,
+    /// particles.layers, box.gap), in any case.
+    #[arg(long, value_parser = parse_by)]
     pub(crate) by: FitBy,
     /// Print JSON.
     #[arg(long)]
@@ -39,9 +69,67 @@ pub(crate) struct FitPoint {
     pub(crate) file: PathBuf,
     pub(crate) parameter: f64,
     pub(crate) temperature: f64,
+    pub(crate) temperature_err: f64,
     pub(crate) rate_lid: f64,
+    pub(crate) rate_lid_err: f64,
     pub(crate) rate_piston: f64,
+    pub(crate) rate_piston_err: f64,
     pub(crate) pressure_lid: f64,
+    pub(crate) pressure_lid_err: f64,
+    /// What, besides the fitted parameter, makes this run's physics (compared across files).
+    #[serde(skip)]
+    physics: Vec<(&'static str, String)>,
+}
+
+fn guard_in_units(scene: &vibrobox::model::scene::Scene) -> String {
+    use vibrobox::model::scene::Guard;
+    match scene.guard {
+        Guard::Off => "off".into(),
+        Guard::Speed { threshold } => {
+            format!("speed rule at {:.9e} V", threshold / scene.speed_unit())
+        }
+        Guard::Tc { contact_time } => {
+            format!(
+                "TC rule at {:.9e} periods",
+                contact_time / scene.time_unit()
+            )
+        }
+    }
+}
+
+/// The scene's physics besides `by`: the fields two recordings must share to lie on one
+/// curve. Not compared: the seed, the run's length, transient and samples, the initial
+/// placement (they change the estimate's noise, not the law), and what the fitted parameter
+/// moves (V: the frequency, at a fixed amplitude; n: the count and the lid, at a fixed gap;
+/// gap: the lid).
+fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static str, String)> {
+    let drive = scene.drive().expect("checked: a vibrated box");
+    let gap = match scene.walls {
+        Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
+        Walls::Periodic { .. } => f64::NAN,
+    };
+    let num = vibrobox::model::scene::num;
+    let mut out = vec![
+        ("particles.diameter", num(scene.diameter)),
+        ("particles.mass", num(scene.mass)),
+        ("box.width", num(scene.width)),
+        ("drive.amplitude", num(drive.amplitude)),
+        ("restitution", format!("{:?}", scene.restitution)),
+        // The guard in the scene's units (a fraction of V, of the period), as a scene file
+        // gives it: the same rule at another V is another threshold in m/s.
+        ("collapse_guard", guard_in_units(scene)),
+        ("gravity.g", num(scene.gravity)),
+    ];
+    if by != FitBy::V {
+        out.push(("drive.velocity", num(drive.top_speed())));
+    }
+    if by != FitBy::N {
+        out.push(("particles.count", scene.count.to_string()));
+    }
+    if by != FitBy::Gap {
+        out.push(("box.gap", num(gap)));
+    }
+    out
 }
 
 pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
@@ -90,44 +178,58 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
             file: path.clone(),
             parameter,
             temperature: m.temperature,
+            temperature_err: m.temperature_err,
             rate_lid: m.rate_lid,
+            rate_lid_err: m.rate_lid_err,
             rate_piston: m.rate_piston,
+            rate_piston_err: m.rate_piston_err,
             pressure_lid: m.pressure_lid,
+            pressure_lid_err: m.pressure_lid_err,
+            physics: physics(&scene, args.by),
         })
     };
     // Points in parallel across the cores, results in the files' order.
     let results: Vec<Result<FitPoint>> =
         vibrobox::study::par::map(&args.files, vibrobox::study::par::jobs(None), point);
     let points: Vec<FitPoint> = results.into_iter().collect::<Result<_>>()?;
+    // Recordings that differ in anything but the fitted parameter do not lie on one curve
+    // (issue 31: n = 4 and n = 8 fitted together gave θ_T = 1.80 ± 1.34 without a word).
+    let first = &points[0];
+    for q in &points[1..] {
+        if let Some(((key, a), (_, b))) = q
+            .physics
+            .iter()
+            .zip(&first.physics)
+            .find(|((_, a), (_, b))| a != b)
+        {
+            anyhow::bail!(
+                "{} and {} differ in {key} ({a} against {b}): fit takes recordings that differ only in {} ({}); fit each set on its own",
+                q.file.display(),
+                first.file.display(),
+                match args.by {
+                    FitBy::V => "V",
+                    FitBy::N => "n",
+                    FitBy::Gap => "h − h0",
+                },
+                args.by.key()
+            );
+        }
+    }
     let p: Vec<f64> = points.iter().map(|q| q.parameter).collect();
+    // Each point weighed by its standard error (block averages over cycles); unweighted
+    // only where an error is missing (a run too short for blocks).
+    let fit = |x: fn(&FitPoint) -> (f64, f64)| {
+        let (v, e): (Vec<f64>, Vec<f64>) = points.iter().map(x).unzip();
+        vibrobox::observe::fit::weighted_power_law(&p, &v, &e)
+            .or_else(|| vibrobox::observe::fit::power_law(&p, &v))
+    };
     let fits: Vec<(&str, Option<vibrobox::observe::fit::PowerLaw>)> = vec![
-        (
-            "temperature",
-            vibrobox::observe::fit::power_law(
-                &p,
-                &points.iter().map(|q| q.temperature).collect::<Vec<_>>(),
-            ),
-        ),
-        (
-            "rate_lid",
-            vibrobox::observe::fit::power_law(
-                &p,
-                &points.iter().map(|q| q.rate_lid).collect::<Vec<_>>(),
-            ),
-        ),
-        (
-            "rate_piston",
-            vibrobox::observe::fit::power_law(
-                &p,
-                &points.iter().map(|q| q.rate_piston).collect::<Vec<_>>(),
-            ),
-        ),
+        ("temperature", fit(|q| (q.temperature, q.temperature_err))),
+        ("rate_lid", fit(|q| (q.rate_lid, q.rate_lid_err))),
+        ("rate_piston", fit(|q| (q.rate_piston, q.rate_piston_err))),
         (
             "pressure_lid",
-            vibrobox::observe::fit::power_law(
-                &p,
-                &points.iter().map(|q| q.pressure_lid).collect::<Vec<_>>(),
-            ),
+            fit(|q| (q.pressure_lid, q.pressure_lid_err)),
         ),
     ];
     if args.json {
@@ -163,8 +265,20 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     for (name, f) in fits {
         match f {
             Some(f) => println!(
-                "{name:<14} θ = {:.4} ± {:.4}   (prefactor {:.4e}; max |log10 X − fit| = {:.4})",
-                f.exponent, f.exponent_err, f.prefactor, f.max_log10_residual
+                "{name:<14} θ = {:.4} ± {:.4}   ({}; prefactor {:.4e}; max |log10 X − fit| = {:.4})",
+                f.exponent,
+                f.exponent_err,
+                match f.chi2 {
+                    Some(c) if f.dof > 0 => format!(
+                        "weighted by the errors, χ² = {c:.2} for ν = {}, χ²/ν = {:.2}",
+                        f.dof,
+                        c / f.dof as f64
+                    ),
+                    Some(_) => "weighted by the errors, two points: no χ²".into(),
+                    None => "unweighted: a point has no error".into(),
+                },
+                f.prefactor,
+                f.max_log10_residual
             ),
             None => println!(
                 "{name:<14} no fit (needs two distinct positive parameters and positive values)"

@@ -1,6 +1,16 @@
 //! Power-law fits X ∝ p^θ across recordings (the paper's Fig. 6 exponents): least squares of
 //! log X against log p, with the slope's standard error and the largest residual
 //! |log10 X − log10 X_fit| (the paper states < 0.1 for its fits).
+//!
+//! [`power_law`] weighs every point alike, and its error is the scatter's. [`weighted_power_law`]
+//! weighs each point by its own standard error (σ of log X = σ_X / X, to first order: a bias
+//! of order (σ_X/X)², 10⁻⁴ at the 1% errors of a measured point) and reports χ² with ν = n − 2
+//! degrees of freedom. Its exponent error is the formal one, √(1/S_xx), widened by √(χ²/ν)
+//! when the points scatter more than their errors say (a power law that does not hold, or
+//! errors that are too small), never narrowed. What it cannot show: with few points (the
+//! paper's sweeps have 5–11) χ²/ν itself scatters by √(2/ν) (0.47 at ν = 9), so a χ²/ν of
+//! 1.5 is no evidence against the law; and errors from block averages of one run say nothing
+//! of seed-to-seed spread.
 
 use serde::Serialize;
 
@@ -15,47 +25,101 @@ pub struct PowerLaw {
     /// Largest |log10 X − log10 X_fit| over the points.
     pub max_log10_residual: f64,
     pub points: usize,
+    /// The weighted fit's χ² (`None` for an unweighted fit) and its degrees of freedom n − 2.
+    pub chi2: Option<f64>,
+    pub dof: usize,
 }
 
-/// Fit X = a·p^θ to positive (p, X) pairs; `None` with fewer than 2 distinct p or any
-/// non-positive value.
-pub fn power_law(p: &[f64], x: &[f64]) -> Option<PowerLaw> {
+/// ln p and ln X, when every value (and every error) is finite and positive and there are at
+/// least two points.
+fn logs(p: &[f64], x: &[f64], err: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
     let n = p.len();
-    if n < 2 || x.len() != n || p.iter().chain(x).any(|v| !(v.is_finite() && *v > 0.0)) {
+    if n < 2
+        || x.len() != n
+        || p.iter()
+            .chain(x)
+            .chain(err)
+            .any(|v| !(v.is_finite() && *v > 0.0))
+    {
         return None;
     }
-    let lx: Vec<f64> = p.iter().map(|v| v.ln()).collect();
-    let ly: Vec<f64> = x.iter().map(|v| v.ln()).collect();
-    let mx = lx.iter().sum::<f64>() / n as f64;
-    let my = ly.iter().sum::<f64>() / n as f64;
-    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
-    if sxx <= 0.0 {
+    Some((
+        p.iter().map(|v| v.ln()).collect(),
+        x.iter().map(|v| v.ln()).collect(),
+    ))
+}
+
+/// Weighted least squares of `ly` on `lx`: slope, intercept, S_xx = Σ w (x − x̄)² and the
+/// residuals; `None` when the abscissae do not spread. Weights of 1 give the plain fit bit
+/// for bit (every product by 1 is exact).
+fn least_squares(lx: &[f64], ly: &[f64], w: &[f64]) -> Option<(f64, f64, f64, Vec<f64>)> {
+    let n = lx.len();
+    let sw: f64 = w.iter().sum();
+    let mx = w.iter().zip(lx).map(|(w, a)| w * a).sum::<f64>() / sw;
+    let my = w.iter().zip(ly).map(|(w, b)| w * b).sum::<f64>() / sw;
+    let sxx: f64 = w.iter().zip(lx).map(|(w, a)| w * (a - mx).powi(2)).sum();
+    if !(sxx > 0.0) {
         return None;
     }
-    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxy: f64 = (0..n).map(|k| w[k] * (lx[k] - mx) * (ly[k] - my)).sum();
     let slope = sxy / sxx;
     let icept = my - slope * mx;
-    let res: Vec<f64> = lx
-        .iter()
-        .zip(&ly)
-        .map(|(a, b)| b - (icept + slope * a))
-        .collect();
+    let res = (0..n).map(|k| ly[k] - (icept + slope * lx[k])).collect();
+    Some((slope, icept, sxx, res))
+}
+
+/// The fitted law from a least-squares solution.
+fn law((slope, icept, res): (f64, f64, &[f64]), exponent_err: f64, chi2: Option<f64>) -> PowerLaw {
+    PowerLaw {
+        exponent: slope,
+        exponent_err,
+        prefactor: icept.exp(),
+        max_log10_residual: res
+            .iter()
+            .map(|r| (r / std::f64::consts::LN_10).abs())
+            .fold(0.0, f64::max),
+        points: res.len(),
+        chi2,
+        dof: res.len() - 2,
+    }
+}
+
+/// Fit X = a·p^θ to positive (p, X) pairs, every point weighed alike, the exponent's error
+/// from the scatter (0 for two points); `None` with fewer than 2 distinct p or any
+/// non-positive value.
+pub fn power_law(p: &[f64], x: &[f64]) -> Option<PowerLaw> {
+    let (lx, ly) = logs(p, x, &[])?;
+    let n = lx.len();
+    let (slope, icept, sxx, res) = least_squares(&lx, &ly, &vec![1.0; n])?;
     let err = if n > 2 {
         (res.iter().map(|r| r * r).sum::<f64>() / (n - 2) as f64 / sxx).sqrt()
     } else {
         0.0
     };
-    let max = res
-        .iter()
-        .map(|r| (r / std::f64::consts::LN_10).abs())
-        .fold(0.0, f64::max);
-    Some(PowerLaw {
-        exponent: slope,
-        exponent_err: err,
-        prefactor: icept.exp(),
-        max_log10_residual: max,
-        points: n,
-    })
+    Some(law((slope, icept, &res), err, None))
+}
+
+/// Fit X = a·p^θ weighing each point by its standard error `err` (see the module's text);
+/// `None` as [`power_law`], or when an error is not finite and positive.
+pub fn weighted_power_law(p: &[f64], x: &[f64], err: &[f64]) -> Option<PowerLaw> {
+    if err.len() != p.len() {
+        return None;
+    }
+    let (lx, ly) = logs(p, x, err)?;
+    let w: Vec<f64> = x.iter().zip(err).map(|(x, e)| (x / e).powi(2)).collect();
+    let (slope, icept, sxx, res) = least_squares(&lx, &ly, &w)?;
+    let chi2: f64 = (0..res.len()).map(|k| w[k] * res[k] * res[k]).sum();
+    let dof = res.len() - 2;
+    let birge = if dof > 0 {
+        (chi2 / dof as f64).max(1.0).sqrt()
+    } else {
+        1.0
+    };
+    Some(law(
+        (slope, icept, &res),
+        (1.0 / sxx).sqrt() * birge,
+        Some(chi2),
+    ))
 }
 
 #[cfg(test)]
@@ -91,5 +155,56 @@ mod tests {
         assert!(f.max_log10_residual < 0.01);
         assert!(power_law(&[1.0, 1.0], &[2.0, 3.0]).is_none());
         assert!(power_law(&[1.0, 2.0], &[2.0, -3.0]).is_none());
+    }
+
+    /// A standard normal deviate (Box–Muller) from a named portable generator.
+    fn normal(rng: &mut ChaCha8Rng) -> f64 {
+        let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// Synthetic inputs with a known answer: X = 3·V^1.7 over the paper's eleven speeds, each
+    /// point with its own relative error σ_k (1% to 6%) and Gaussian noise of that size, 400
+    /// trials (seed 13). The weighted fit is unbiased (mean θ within 3 standard errors of
+    /// the mean of 1.7), its χ²/ν averages 1 (ν = 9: within ±0.1, about 4 standard errors of
+    /// that mean), and its error covers 1.7 in 68% ± 7% of trials (about 3 binomial standard
+    /// errors); a point with a 100 times larger error, far off the law, barely moves it.
+    #[test]
+    fn weighted_fit_has_the_stated_coverage() {
+        let v: Vec<f64> = (0..11).map(|k| 1.0 + 0.2 * k as f64).collect();
+        let rel: Vec<f64> = (0..11).map(|k| 0.01 + 0.005 * k as f64).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let trials = 400;
+        let (mut sum_theta, mut sum_theta2, mut sum_chi, mut covered) = (0.0, 0.0, 0.0, 0);
+        for _ in 0..trials {
+            let x: Vec<f64> = (0..11)
+                .map(|k| 3.0 * v[k].powf(1.7) * (1.0 + rel[k] * normal(&mut rng)))
+                .collect();
+            let err: Vec<f64> = (0..11).map(|k| rel[k] * 3.0 * v[k].powf(1.7)).collect();
+            let f = weighted_power_law(&v, &x, &err).unwrap();
+            assert_eq!(f.dof, 9);
+            sum_theta += f.exponent;
+            sum_theta2 += f.exponent * f.exponent;
+            sum_chi += f.chi2.unwrap() / 9.0;
+            // The formal error (the Birge widening only when χ²/ν > 1 would over-cover).
+            let formal = f.exponent_err / (f.chi2.unwrap() / 9.0).max(1.0).sqrt();
+            covered += ((f.exponent - 1.7).abs() < formal) as usize;
+        }
+        let n = trials as f64;
+        let mean = sum_theta / n;
+        let sd = (sum_theta2 / n - mean * mean).sqrt();
+        assert!((mean - 1.7).abs() < 3.0 * sd / n.sqrt(), "{mean} ± {sd}");
+        assert!((sum_chi / n - 1.0).abs() < 0.1, "{}", sum_chi / n);
+        let coverage = covered as f64 / n;
+        assert!((coverage - 0.683).abs() < 0.07, "{coverage}");
+        // One outlier with a huge error: the exact law elsewhere still gives θ to 1e-3.
+        let mut x: Vec<f64> = v.iter().map(|v| 3.0 * v.powf(1.7)).collect();
+        let mut err: Vec<f64> = x.iter().map(|x| 0.01 * x).collect();
+        x[5] *= 2.0;
+        err[5] = x[5];
+        let f = weighted_power_law(&v, &x, &err).unwrap();
+        assert!((f.exponent - 1.7).abs() < 1e-3, "{f:?}");
+        assert!(power_law(&v, &x).is_some_and(|u| (u.exponent - 1.7).abs() > 1e-2));
+        assert!(weighted_power_law(&v, &x, &[0.0; 11]).is_none());
     }
 }
