@@ -734,3 +734,59 @@ fn fit_refuses_mixed_runs_and_weighs_by_the_errors() {
     let bad = fit("X", &[&v[0], &v[1]]);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("drive.velocity"));
 }
+
+/// Issue 31, item 3: `fit` reads a sweep's folder (or its `results.csv`) as well as
+/// recordings: the fits from the folder equal those from the points' recordings, bit for bit
+/// (the sweep's measurement is the replay's), and a result changed by hand is refused.
+#[test]
+fn fit_reads_a_sweep_folder_as_its_recordings() {
+    let d = dir("fitsweep");
+    let toml = d.join("s.toml");
+    std::fs::write(
+        &toml,
+        "cycles = 30\nset = [\"particles.layers=1\"]\n[[grid]]\nkey = \"drive.velocity\"\nvalues = [1.5, 2.0, 3.0]\n",
+    )
+    .unwrap();
+    let out = vibrobox()
+        .arg("sweep")
+        .arg(&toml)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let folder = d.join("s");
+    let fits = |args: &[PathBuf]| -> serde_json::Value {
+        let out = vibrobox()
+            .args(["fit", "--by", "V", "--json"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["fits"].clone()
+    };
+    let mut recordings: Vec<PathBuf> = std::fs::read_dir(folder.join("points"))
+        .unwrap()
+        .map(|e| e.unwrap().path().join("recording.mcap"))
+        .collect();
+    recordings.sort();
+    assert_eq!(recordings.len(), 3);
+    let from_recordings = fits(&recordings);
+    assert_eq!(fits(std::slice::from_ref(&folder)), from_recordings);
+    assert_eq!(fits(&[folder.join("results.csv")]), from_recordings);
+    // A result changed by hand no longer matches its checksum.
+    let result = recordings[0].with_file_name("result.json");
+    let text = std::fs::read_to_string(&result).unwrap();
+    std::fs::write(
+        &result,
+        text.replacen("\"pressure_lid\": 0.", "\"pressure_lid\": 1.", 1),
+    )
+    .unwrap();
+    let out = vibrobox()
+        .args(["fit", "--by", "V"])
+        .arg(&folder)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("checksum does not match"), "{err}");
+}

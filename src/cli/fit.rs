@@ -52,8 +52,9 @@ fn parse_by(s: &str) -> Result<FitBy, String> {
 
 #[derive(Args)]
 pub(crate) struct FitArgs {
-    /// Recordings (.mcap), one per point.
-    #[arg(required = true, num_args = 2..)]
+    /// Recordings (.mcap), one per point, or sweep folders (or their results.csv or
+    /// results.json), whose points' measurements are used as the sweep wrote them.
+    #[arg(required = true, num_args = 1..)]
     pub(crate) files: Vec<PathBuf>,
     /// The parameter to fit against: V, n or gap, or its scene key (drive.velocity,
     /// particles.layers, box.gap), in any case.
@@ -132,38 +133,145 @@ fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static st
     out
 }
 
-pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
-    let point = |path: &PathBuf| -> Result<FitPoint> {
-        let reader = Reader::open(path)?;
-        let scene = reader
-            .info
-            .scene()
-            .with_context(|| format!("{}: recorded scene", path.display()))?;
-        drop(reader);
-        let Some(drive) = scene.drive() else {
-            anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
+/// The inputs as points to measure: each recording, and each point of each sweep folder
+/// (`points/<name>/` with its `scene.toml` and sealed `result.json`), in order.
+enum Input {
+    Recording(PathBuf),
+    SweepPoint(PathBuf),
+}
+
+fn inputs(files: &[PathBuf]) -> Result<Vec<Input>> {
+    let mut out = Vec::new();
+    for f in files {
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let folder = if f.is_dir() {
+            Some(f.clone())
+        } else if name == "results.csv" || name == "results.json" {
+            Some(
+                f.parent()
+                    .map_or_else(|| PathBuf::from("."), |p| p.to_path_buf()),
+            )
+        } else {
+            None
         };
-        let mut obs = Observer::new(&scene);
-        let r = record::replay(path, &mut obs)?;
-        if let Some(d) = &r.damage {
-            eprintln!("warning: {}: {d}; using the intact part", path.display());
-        } else if !r.complete {
-            eprintln!(
-                "warning: {}: the recording ends without its final snapshot (cut short); using the part it holds",
-                path.display()
-            );
+        let Some(folder) = folder else {
+            out.push(Input::Recording(f.clone()));
+            continue;
+        };
+        let points = folder.join("points");
+        let mut dirs: Vec<PathBuf> = std::fs::read_dir(&points)
+            .with_context(|| {
+                format!(
+                    "{}: not a sweep folder (no points/ in it)",
+                    folder.display()
+                )
+            })?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_dir())
+            .collect();
+        dirs.sort();
+        if dirs.is_empty() {
+            anyhow::bail!("{}: the sweep has no points yet", folder.display());
         }
-        let m = obs.measurements();
-        // A file with nothing measured (cut before the transient ended, or holding only
-        // `/run`) would enter the fit as zeros.
+        out.extend(dirs.into_iter().map(Input::SweepPoint));
+    }
+    if out.len() < 2 {
+        anyhow::bail!("fit needs two points or more (recordings, or a sweep folder's points)");
+    }
+    Ok(out)
+}
+
+/// A sweep point's scene and measurements, as the sweep wrote them; a result that is not
+/// sealed (changed by hand, or the point never finished) is refused.
+fn sweep_point(
+    dir: &std::path::Path,
+) -> Result<(
+    vibrobox::model::scene::Scene,
+    vibrobox::observe::Measurements,
+)> {
+    let result = dir.join("result.json");
+    let text = vibrobox::model::scene::read_input(&result)
+        .with_context(|| format!("{}: the point has no result (run the sweep)", dir.display()))?;
+    if !vibrobox::study::sweep::sealed(&text) {
+        anyhow::bail!(
+            "{}: its checksum does not match (changed by hand, or cut short): run the sweep again",
+            result.display()
+        );
+    }
+    let r: vibrobox::study::sweep::PointResult = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a sweep point's result", result.display()))?;
+    let scene_path = dir.join("scene.toml");
+    let scene_text = vibrobox::model::scene::read_input(&scene_path)
+        .with_context(|| format!("{}: cannot be read", scene_path.display()))?;
+    let scene = vibrobox::model::scene::Scene::from_toml(&scene_text)
+        .with_context(|| format!("{}", scene_path.display()))?;
+    Ok((scene, r.measured))
+}
+
+/// A recording's scene and its measurements, replayed (the intact part of a damaged or cut
+/// file, with a warning).
+fn recording_point(
+    path: &std::path::Path,
+) -> Result<(
+    vibrobox::model::scene::Scene,
+    vibrobox::observe::Measurements,
+)> {
+    let reader = Reader::open(path)?;
+    let scene = reader
+        .info
+        .scene()
+        .with_context(|| format!("{}: recorded scene", path.display()))?;
+    drop(reader);
+    if scene.drive().is_none() {
+        anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
+    }
+    let mut obs = Observer::new(&scene);
+    let r = record::replay(path, &mut obs)?;
+    if let Some(d) = &r.damage {
+        eprintln!("warning: {}: {d}; using the intact part", path.display());
+    } else if !r.complete {
+        eprintln!(
+            "warning: {}: the recording ends without its final snapshot (cut short); using the part it holds",
+            path.display()
+        );
+    }
+    let m = obs.measurements();
+    // A file with nothing measured (cut before the transient ended, or holding only `/run`)
+    // would enter the fit as zeros.
+    if !(m.measured_cycles > 0.0) {
+        anyhow::bail!(
+            "{}: no complete cycle after the transient to measure ({}); fit the other files without it",
+            path.display(),
+            match &r.damage {
+                Some(_) => "the file is damaged before it",
+                None => "the run is shorter than its transient",
+            }
+        );
+    }
+    Ok((scene, m))
+}
+
+pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
+    let inputs = inputs(&args.files)?;
+    let point = |input: &Input| -> Result<FitPoint> {
+        let (path, scene, m) = match input {
+            Input::Recording(path) => {
+                let (scene, m) = recording_point(path)?;
+                (path, scene, m)
+            }
+            Input::SweepPoint(dir) => {
+                let (scene, m) = sweep_point(dir)?;
+                if scene.drive().is_none() {
+                    anyhow::bail!("{}: fit needs vibrated-box points", dir.display());
+                }
+                (dir, scene, m)
+            }
+        };
+        let drive = scene.drive().expect("checked: a vibrated box");
         if !(m.measured_cycles > 0.0) {
             anyhow::bail!(
-                "{}: no complete cycle after the transient to measure ({}); fit the other files without it",
-                path.display(),
-                match &r.damage {
-                    Some(_) => "the file is damaged before it",
-                    None => "the run is shorter than its transient",
-                }
+                "{}: no complete cycle after the transient was measured; fit the others without it",
+                path.display()
             );
         }
         let parameter = match args.by {
@@ -190,7 +298,7 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     };
     // Points in parallel across the cores, results in the files' order.
     let results: Vec<Result<FitPoint>> =
-        vibrobox::study::par::map(&args.files, vibrobox::study::par::jobs(None), point);
+        vibrobox::study::par::map(&inputs, vibrobox::study::par::jobs(None), point);
     let points: Vec<FitPoint> = results.into_iter().collect::<Result<_>>()?;
     // Recordings that differ in anything but the fitted parameter do not lie on one curve
     // (issue 31: n = 4 and n = 8 fitted together gave θ_T = 1.80 ± 1.34 without a word).
