@@ -1,6 +1,8 @@
-//! Faults a user meets, one test per row of issue 19 that is not a torture test
-//! (`tests/torture.rs`): two runs on one file, a file-size limit, SIGKILL, a run shorter than
-//! the transient, and options out of range. Each failed on the code before the fix.
+//! Faults a user meets, one test per row of issues 19 and 32 that is not a torture test
+//! (`tests/torture.rs`, `python/tests/test_torture.py`): two runs on one file, a file-size
+//! limit, SIGKILL and SIGINT, a run shorter than the transient, options out of range, chunks
+//! out of order, lost spans, and `fit` given files that do not belong together (issue 31).
+//! Each failed on the code before its fix (the layers fit on the check's first version).
 
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -789,4 +791,45 @@ fn fit_reads_a_sweep_folder_as_its_recordings() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("checksum does not match"), "{err}");
+}
+
+/// `fit --by n` over a layers sweep at one gap: the gap worked out from each file (lid − n·d)
+/// comes back a few ulps off from one n to the next, and is compared to nine digits, so the
+/// sweep fits (found in review: "differ in box.gap (0.014999999999999998 against 0.015)").
+#[test]
+fn fit_by_layers_accepts_one_gap() {
+    let d = dir("fitn");
+    let files: Vec<PathBuf> = ["2", "3", "4"]
+        .iter()
+        .map(|n| {
+            let p = d.join(format!("n{n}.mcap"));
+            let out = vibrobox()
+                .args([
+                    "simulate",
+                    "-q",
+                    "--cycles",
+                    "6",
+                    "--skip-cycles",
+                    "2",
+                    "--set",
+                ])
+                .arg(format!("particles.layers={n}"))
+                .arg("--out")
+                .arg(&p)
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{out:?}");
+            p
+        })
+        .collect();
+    let out = vibrobox()
+        .args(["fit", "--by", "n"])
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -82,19 +82,29 @@ pub(crate) struct FitPoint {
     physics: Vec<(&'static str, String)>,
 }
 
+/// The guard, as the scene gives it in m/s or s and in the scene's units (a fraction of V,
+/// of the period), separated by " | ": two guards are the same rule when either form agrees
+/// (a sweep over V with the default fraction of V, or with one threshold in m/s).
 fn guard_in_units(scene: &vibrobox::model::scene::Scene) -> String {
     use vibrobox::model::scene::Guard;
     match scene.guard {
         Guard::Off => "off".into(),
-        Guard::Speed { threshold } => {
-            format!("speed rule at {:.9e} V", threshold / scene.speed_unit())
-        }
-        Guard::Tc { contact_time } => {
-            format!(
-                "TC rule at {:.9e} periods",
-                contact_time / scene.time_unit()
-            )
-        }
+        Guard::Speed { threshold } => format!(
+            "speed rule below {threshold:.9e} m/s | speed rule below {:.9e} V",
+            threshold / scene.speed_unit()
+        ),
+        Guard::Tc { contact_time } => format!(
+            "TC rule at {contact_time:.9e} s | TC rule at {:.9e} periods",
+            contact_time / scene.time_unit()
+        ),
+    }
+}
+
+/// Two values of [`physics`] agree: equal, or for the guard equal in one of its two forms.
+fn same(a: &str, b: &str) -> bool {
+    a == b || {
+        let (a, b): (Vec<&str>, Vec<&str>) = (a.split(" | ").collect(), b.split(" | ").collect());
+        a.len() == 2 && b.len() == 2 && (a[0] == b[0] || a[1] == b[1])
     }
 }
 
@@ -110,6 +120,9 @@ fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static st
         Walls::Periodic { .. } => f64::NAN,
     };
     let num = vibrobox::model::scene::num;
+    // Values worked out from others (the gap from the lid and the count, V from A and f) to
+    // nine digits: the same gap at another n comes back a few ulps off.
+    let derived = |x: f64| format!("{x:.9e}");
     let mut out = vec![
         ("particles.diameter", num(scene.diameter)),
         ("particles.mass", num(scene.mass)),
@@ -122,13 +135,13 @@ fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static st
         ("gravity.g", num(scene.gravity)),
     ];
     if by != FitBy::V {
-        out.push(("drive.velocity", num(drive.top_speed())));
+        out.push(("drive.velocity", derived(drive.top_speed())));
     }
     if by != FitBy::N {
         out.push(("particles.count", scene.count.to_string()));
     }
     if by != FitBy::Gap {
-        out.push(("box.gap", num(gap)));
+        out.push(("box.gap", derived(gap)));
     }
     out
 }
@@ -308,7 +321,7 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
             .physics
             .iter()
             .zip(&first.physics)
-            .find(|((_, a), (_, b))| a != b)
+            .find(|((_, a), (_, b))| !same(a, b))
         {
             anyhow::bail!(
                 "{} and {} differ in {key} ({a} against {b}): fit takes recordings that differ only in {} ({}); fit each set on its own",

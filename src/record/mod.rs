@@ -281,6 +281,9 @@ impl RunInfo {
         }
         let scene = match self.scene() {
             Ok(s) => s,
+            // Format 1 stored every restitution, so its scene is only a description, read
+            // with today's rules (which may refuse what an old build accepted).
+            Err(_) if self.format_version < 2 => return None,
             Err(e) => return Some(format!("its scene_toml is not a valid scene: {e}")),
         };
         let want = RunInfo::new(&scene, self.record);

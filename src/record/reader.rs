@@ -623,6 +623,11 @@ impl Reader {
                     let next_t0 = u64_at(&buf, k + 9).map(ns_to_s);
                     let _ = self.file.seek(SeekFrom::Start(at));
                     self.offset = at;
+                    // The chunks skipped are this damage's: the index goes on from here, so
+                    // they are not reported a second time as missing.
+                    if let Some(index) = &self.index {
+                        self.next_chunk = index.partition_point(|c| c.offset < at);
+                    }
                     return Fault {
                         offset: start,
                         why: format!("{why}; reading resumed at byte {at}"),
@@ -750,6 +755,11 @@ impl Reader {
                 None if self.done => return None,
                 None => match self.advance() {
                     Ok(()) => continue,
+                    // Damage held while reading this record lies before it in the file.
+                    Err(f) if !self.held.is_empty() => {
+                        self.held.push(f);
+                        continue;
+                    }
                     Err(f) => {
                         let f = self.settle(f);
                         return Some(Err(self.damaged(f)));

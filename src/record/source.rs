@@ -162,7 +162,8 @@ impl Rebuild {
                 let d = self.state.geometry.separation(pi, pj);
                 let dist = d.norm();
                 let sigma = self.state.geometry.diameter;
-                off_contact(index, (dist - sigma) / sigma, || {
+                let slack = contact_slack(t, (vi - vj).norm(), sigma);
+                off_contact(index, (dist - sigma) / sigma, slack, || {
                     format!("disks {i} and {j}")
                 })?;
                 let n = d / dist;
@@ -193,7 +194,8 @@ impl Rebuild {
                 } else {
                     p.y - 0.5 * sigma - wall_y
                 };
-                off_contact(index, gap / sigma, || {
+                let slack = contact_slack(t, v.y.abs() + wall_v.abs(), sigma);
+                off_contact(index, gap / sigma, slack, || {
                     format!("disk {i} and the {kind:?}").to_lowercase()
                 })?;
                 // The engine's normal approach speed: lid, w = v_y; piston, w = v_wall − v_y.
@@ -270,11 +272,25 @@ fn batch_fault(b: &CollisionBatch, from: f64, end: f64) -> Option<String> {
     ))
 }
 
+/// The bound on a contact's gap, in diameters: [`CONTACT_SLACK`], plus what rounding the
+/// contact time to a double can add late in a long run (an ulp of t, 1.1·10⁻¹⁶·t, times the
+/// approach speed; 10⁻¹⁵ is nine ulps): at the paper's speeds that term reaches 10⁻⁶ d only
+/// after about 10⁷ s, but the scene limits allow such runs.
+#[inline]
+fn contact_slack(t: f64, speed: f64, sigma: f64) -> f64 {
+    CONTACT_SLACK + 1e-15 * t.abs() * speed / sigma
+}
+
 /// A collision whose disks are not in contact at its time (`gap`: the distance from contact,
 /// in diameters; NaN for a wall the box lacks) is not this engine's.
 #[inline]
-fn off_contact(index: u64, gap: f64, what: impl FnOnce() -> String) -> Result<(), String> {
-    if gap.abs() <= CONTACT_SLACK {
+fn off_contact(
+    index: u64,
+    gap: f64,
+    slack: f64,
+    what: impl FnOnce() -> String,
+) -> Result<(), String> {
+    if gap.abs() <= slack {
         return Ok(());
     }
     Err(format!(
