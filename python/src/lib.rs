@@ -20,7 +20,6 @@ use std::time::{Duration, Instant};
 use vibrobox::model::drive::Drive;
 use vibrobox::model::state::State;
 use vibrobox::observe::profiles::{self, AnalyzeOptions};
-use vibrobox::record::reader::chunk_index;
 use vibrobox::record::schema::KIND_GUARDED;
 use vibrobox::record::source::{geometry_of, keyframe_before};
 use vibrobox::record::{self, Event, Item, Reader, RecordError, RecordMode, RunInfo, Source};
@@ -244,8 +243,8 @@ impl Recording {
             // The chunks that hold a snapshot (offset, start), from the index read once; none
             // without an index (a file cut short).
             let snapshot_chunks: Vec<(u64, u64)> =
-                match (reader.channel_id("/snapshots"), chunk_index(&path)) {
-                    (Some(ch), Ok(index)) => index
+                match (reader.channel_id("/snapshots"), reader.chunk_index()) {
+                    (Some(ch), Some(index)) => index
                         .iter()
                         .filter(|c| c.channels.contains(&ch))
                         .map(|c| (c.offset, c.start_ns))
@@ -743,7 +742,7 @@ impl CollisionIter {
             } else {
                 let mut reader = Reader::open(&self.path)?;
                 if self.t0 > 0.0 {
-                    if let Some(at) = keyframe_before(&self.path, &reader, self.t0) {
+                    if let Some(at) = keyframe_before(&reader, self.t0) {
                         reader.seek_chunk(at)?;
                     }
                 }

@@ -4,7 +4,6 @@ use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
-use vibrobox::model::scene::Walls;
 use vibrobox::observe::Observer;
 use vibrobox::record::{self, Reader};
 
@@ -115,10 +114,7 @@ fn same(a: &str, b: &str) -> bool {
 /// gap: the lid).
 fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static str, String)> {
     let drive = scene.drive().expect("checked: a vibrated box");
-    let gap = match scene.walls {
-        Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
-        Walls::Periodic { .. } => f64::NAN,
-    };
+    let gap = scene.gap().expect("checked: a vibrated box");
     let num = vibrobox::model::scene::num;
     // Values worked out from others (the gap from the lid and the count, V from A and f) to
     // nine digits: the same gap at another n comes back a few ulps off.
@@ -218,6 +214,15 @@ fn sweep_point(
         .with_context(|| format!("{}: cannot be read", scene_path.display()))?;
     let scene = vibrobox::model::scene::Scene::from_toml(&scene_text)
         .with_context(|| format!("{}", scene_path.display()))?;
+    if scene.drive().is_none() {
+        anyhow::bail!("{}: fit needs vibrated-box points", dir.display());
+    }
+    if !(r.measured.measured_cycles > 0.0) {
+        anyhow::bail!(
+            "{}: no complete cycle after the transient was measured; fit the others without it",
+            dir.display()
+        );
+    }
     Ok((scene, r.measured))
 }
 
@@ -274,26 +279,13 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
             }
             Input::SweepPoint(dir) => {
                 let (scene, m) = sweep_point(dir)?;
-                if scene.drive().is_none() {
-                    anyhow::bail!("{}: fit needs vibrated-box points", dir.display());
-                }
                 (dir, scene, m)
             }
         };
-        let drive = scene.drive().expect("checked: a vibrated box");
-        if !(m.measured_cycles > 0.0) {
-            anyhow::bail!(
-                "{}: no complete cycle after the transient was measured; fit the others without it",
-                path.display()
-            );
-        }
         let parameter = match args.by {
-            FitBy::V => drive.top_speed(),
+            FitBy::V => scene.drive().expect("checked: a vibrated box").top_speed(),
             FitBy::N => scene.layers(),
-            FitBy::Gap => match scene.walls {
-                Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
-                Walls::Periodic { .. } => unreachable!("checked above"),
-            },
+            FitBy::Gap => scene.gap().expect("checked: a vibrated box"),
         };
         Ok(FitPoint {
             file: path.clone(),

@@ -262,6 +262,12 @@ impl Reader {
         &self.path
     }
 
+    /// The chunk index of a complete file (read once, when the reader opened it), in file
+    /// order; `None` for a file cut short or whose summary fails its CRC.
+    pub fn chunk_index(&self) -> Option<&[ChunkEntry]> {
+        self.index.as_deref()
+    }
+
     /// The id of the channel on `topic`, once its Channel record was read.
     pub fn channel_id(&self, topic: &str) -> Option<u16> {
         self.channels
@@ -473,8 +479,8 @@ impl Reader {
     }
 
     /// Where the chunk at `start` stands in the chunk index, when the file has one. Entries are
-    /// matched by their time span and length, not their offset (a dropped chunk shifts every
-    /// later one): the next entry is in order; a later one means the entries between are
+    /// matched by their length and either their offset or their time span (a dropped chunk
+    /// shifts every later offset; a damaged header changes the span): the next entry is in order; a later one means the entries between are
     /// missing (damage that lost their messages, after which this chunk is read); none from
     /// the next on means a chunk repeated or moved ahead of its place, skipped (its messages
     /// were read, or are reported lost, at its place in the index).

@@ -9,7 +9,7 @@
 //! through it: [`replay`] feeds a [`Sink`], [`state_at`] seeks to the keyframe before an
 //! instant and stops there, and the view pulls [`Event`]s itself.
 
-use super::reader::{chunk_index, Reader};
+use super::reader::Reader;
 use super::schema::{CollisionBatch, Snapshot, COLLISIONS_V1, KIND_GUARDED};
 use super::{Item, RecordError, RecordMode, RunInfo};
 use crate::math::Vec2;
@@ -98,7 +98,9 @@ impl Rebuild {
     /// speed is the engine's own expression of the rebuilt states at the contact (`−(v_i −
     /// v_j)·n` between disks, `v_y` on the lid, `v_w − v_y` on the piston), and the restitution
     /// the law's value there (1 when the collapse guard acted). Format 1 stored both; they are
-    /// then taken from the file.
+    /// then taken from the file. The batch's times must have been checked first, once for the
+    /// batch ([`Source`] does, before it applies any): finite, in order from [`Rebuild::time`],
+    /// no later than the run's end. The contact itself is checked here.
     #[inline]
     pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {
         let t = b.time[k];
@@ -113,17 +115,6 @@ impl Rebuild {
                 b.first_index + k as u64,
                 i,
                 j
-            ));
-        }
-        // The schema's promise, checked before the time is used: collisions come in time
-        // order from the snapshot the rebuild started at (issue 32, row 3: a NaN time made
-        // every disk NaN).
-        if !(t >= self.time && t.is_finite()) {
-            return Err(format!(
-                "collision {} at t = {} s comes before t = {} s, which the rebuild has reached",
-                b.first_index + k as u64,
-                crate::model::scene::num(t),
-                crate::model::scene::num(self.time)
             ));
         }
         let stored = b.version == COLLISIONS_V1;
@@ -418,7 +409,7 @@ impl Source {
     /// without a usable index (cut short, or its summary damaged) is read from the start.
     pub fn open_before(path: &Path, t: f64) -> Result<Source, RecordError> {
         let mut reader = Reader::open(path)?;
-        let at = keyframe_before(path, &reader, t);
+        let at = keyframe_before(&reader, t);
         if let Some(at) = at {
             reader.seek_chunk(at)?;
         }
@@ -1003,9 +994,9 @@ impl Drop for Source {
 /// chunk that holds a snapshot and whose first message is earlier than `t` (strictly, so that
 /// a snapshot rounded to the same nanosecond as `t` but later than it is never the start).
 /// `None` when the file has no usable index.
-pub fn keyframe_before(path: &Path, reader: &Reader, t: f64) -> Option<u64> {
+pub fn keyframe_before(reader: &Reader, t: f64) -> Option<u64> {
     let snapshots = reader.channel_id("/snapshots")?;
-    let index = chunk_index(path).ok()?;
+    let index = reader.chunk_index()?;
     let ns = super::writer::to_ns(t);
     index
         .iter()
@@ -1066,13 +1057,13 @@ impl Sink for Tally {
 /// The segments of a format-2 recording that holds keyframes only: the byte offsets of the
 /// chunks every snapshot after the first opens (`schemas/snapshots.md`), or `None` when the
 /// file cannot be split (format 1, extra snapshots, snapshots only, or no chunk index).
-fn segment_starts(path: &Path, reader: &Reader) -> Option<Vec<u64>> {
+fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
     let info = &reader.info;
     if info.format_version < 2 || info.snapshot_every != 0 || info.record != RecordMode::All {
         return None;
     }
     let snapshots = reader.channel_id("/snapshots")?;
-    let index = chunk_index(path).ok()?;
+    let index = reader.chunk_index()?;
     let mut with: Vec<u64> = index
         .iter()
         .filter(|c| c.channels.contains(&snapshots))
@@ -1152,7 +1143,7 @@ pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
 
 fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
     let reader = Reader::open(path).ok()?;
-    let starts = segment_starts(path, &reader)?;
+    let starts = segment_starts(&reader)?;
     drop(reader);
     if starts.is_empty() {
         return None;

@@ -515,11 +515,7 @@ pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
 
 /// The layer count n and the gap h − h0 (m) of a point's scene, as its table shows them.
 fn scene_columns(scene: &Scene) -> (f64, f64) {
-    let gap = match scene.walls {
-        Walls::Vibrated { lid, .. } => lid - scene.layers() * scene.diameter,
-        Walls::Periodic { .. } => f64::NAN,
-    };
-    (scene.layers(), gap)
+    (scene.layers(), scene.gap().unwrap_or(f64::NAN))
 }
 
 /// Counts simulated time and collisions for the progress bar; stops on request.

@@ -231,6 +231,15 @@ impl Scene {
         self.count as Real / (self.width / self.diameter)
     }
 
+    /// The gap h − h0 between the lid and a packed layer stack's top (m), for vibrated boxes:
+    /// the lid less n·d (a few ulps from the `box.gap` the scene was given).
+    pub fn gap(&self) -> Option<Real> {
+        match self.walls {
+            Walls::Vibrated { lid, .. } => Some(lid - self.layers() * self.diameter),
+            Walls::Periodic { .. } => None,
+        }
+    }
+
     /// The drive, for vibrated boxes.
     pub fn drive(&self) -> Option<Drive> {
         match self.walls {
