@@ -5,8 +5,10 @@
 Records the paper's scene (n = 5, V = 2 m/s) for --cycles cycles with the `vibrobox` command
 line (once; reused from --keep), then measures, best of three each:
 
-- iterating every frame from Python against the Rust replay of the same span (one Source
-  from the start, every sample synchronised, no frame built): the issue's goal is ≤ ×1.1;
+- iterating every frame from Python (on every core, and with ``jobs=1``) against the Rust
+  replay of the same span (one Source from the start, every sample synchronised, no frame
+  built): the issue's goal is ≤ ×1.1; and against the same keyframe segments replayed in Rust
+  on as many threads, without copying or handing over a frame (what the copy costs);
 - ``rec.at(t)`` at 20 instants spread over the run: the goal is ≤ 50 ms each;
 - ``rec.collisions()`` of the whole run, raw (what the file stores) and rebuilt (impact speed
   and restitution recomputed): collisions a second into numpy, the goal 30 M/s.
@@ -56,16 +58,28 @@ def main() -> None:
     print(f"{rec}; {path.stat().st_size / 1e6:.1f} MB")
 
     t_rust, (nc, ns) = best(lambda: _vibrobox.replay_only(str(path)))
+    jobs = os.cpu_count() or 1
+    every = list(rec.samples)
+    t_rust_par, _ = best(lambda: rec._native.replay_segments(every, jobs))
 
-    def iterate():
-        k = 0
-        for f in rec:
-            k += 1
-        return k
+    def iterate(j):
+        r = vibrobox.open(path, jobs=j)
 
-    t_py, nf = best(iterate)
-    print(f"frames: {nf} frames, {nc} collisions; Rust replay {t_rust:.3f} s, Python iteration "
-          f"{t_py:.3f} s: ×{t_py / t_rust:.3f} (goal ≤ ×1.1)")
+        def run():
+            k = 0
+            for f in r:
+                k += 1
+            return k
+        return run
+
+    t_py1, nf = best(iterate(1))
+    t_py, _ = best(iterate(None))
+    print(f"frames: {nf} frames, {nc} collisions; Rust replay {t_rust:.3f} s (one Source, "
+          f"decoding on a second thread), the same segments on {jobs} threads "
+          f"{t_rust_par:.3f} s")
+    print(f"  Python, every core ({jobs}): {t_py:.3f} s = ×{t_py / t_rust:.3f} the Rust replay "
+          f"(goal ≤ ×1.1), ×{t_py / t_rust_par:.3f} the Rust replay on {jobs} threads")
+    print(f"  Python, jobs=1: {t_py1:.3f} s = ×{t_py1 / t_rust:.3f} the Rust replay")
 
     ts = np.linspace(0.0, rec.duration * 0.999, 20)
     worst = 0.0

@@ -367,36 +367,132 @@ impl Recording {
         )
     }
 
-    /// The frames at these sample indices (ascending), replayed forward once on a thread of
-    /// their own, a few frames ahead of the caller.
-    fn frames(&self, py: Python<'_>, indices: Vec<u64>) -> PyResult<FrameIter> {
+    /// The frames at these sample indices (ascending), replayed forward a keyframe span at a
+    /// time by `jobs` workers (every core by default), a few spans ahead of the caller, and
+    /// handed out in order.
+    #[pyo3(signature = (indices, jobs=None))]
+    fn frames(
+        &self,
+        py: Python<'_>,
+        indices: Vec<u64>,
+        jobs: Option<usize>,
+    ) -> PyResult<FrameIter> {
         if indices.windows(2).any(|w| w[0] >= w[1]) {
             return Err(PyValueError::new_err(
                 "frames: sample indices must be strictly ascending",
             ));
         }
-        let job = FrameJob {
+        if jobs == Some(0) {
+            return Err(PyValueError::new_err("frames: jobs must be at least 1"));
+        }
+        let segments = frame_segments(&indices, self.info.sample_interval, &self.keyframes_ns);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let workers = jobs.unwrap_or(cores).min(segments.len()).max(1);
+        // One worker replays on through the keyframes, decoding on a second thread; several
+        // decode on their own threads (every core already replays). Measured on the 2-core
+        // EPYC (`python/bench.py`): two workers, each with a decoding thread, ×1.11 the
+        // reference; decoding on their own threads, ×0.89–0.91.
+        let (segments, inline) = if workers == 1 {
+            (join_adjacent(segments), false)
+        } else {
+            (segments, true)
+        };
+        let segments: Vec<Vec<u64>> = segments.into_iter().map(|(_, s)| s).collect();
+        let mut senders = Vec::with_capacity(segments.len());
+        let mut rxs = std::collections::VecDeque::with_capacity(segments.len());
+        for _ in &segments {
+            let (tx, rx) = std::sync::mpsc::channel();
+            senders.push(Some(tx));
+            rxs.push_back(rx);
+        }
+        let shared = std::sync::Arc::new(FrameShared {
             path: self.path.clone(),
             dt: self.info.sample_interval,
-            indices,
-            keyframes_ns: self.keyframes_ns.clone(),
-            src: None,
-            next: 0,
-            last_t: f64::NEG_INFINITY,
-        };
-        let (tx, rx) = std::sync::mpsc::sync_channel::<FrameMsg>(FRAMES_AHEAD);
-        std::thread::Builder::new()
-            .name("vibrobox-frames".into())
-            .spawn(move || job.run(tx))
-            .map_err(|e| recording_error(py, &RecordError::io(&self.path, e)))?;
+            segments,
+            senders: Mutex::new(senders),
+            next: Default::default(),
+            reading: Mutex::new(0),
+            moved: Default::default(),
+            ahead: segments_ahead(workers),
+            stop: Default::default(),
+            inline,
+        });
+        for w in 0..workers {
+            let sh = shared.clone();
+            let spawned = std::thread::Builder::new()
+                .name(format!("vbx-frames-{w}"))
+                .spawn(move || sh.work());
+            if let Err(e) = spawned {
+                shared.halt();
+                return Err(recording_error(py, &RecordError::io(&self.path, e)));
+            }
+        }
         Ok(FrameIter {
             drive: self.drive,
+            shared,
             queue: Mutex::new(FrameQueue {
-                rx: Some(rx),
+                rxs,
+                segment: 0,
                 ready: Default::default(),
                 end: None,
             }),
         })
+    }
+
+    /// The benchmark's reference for a parallel frame iteration (`python/bench.py`): the
+    /// segments [`Recording::frames`] would replay, on `jobs` threads decoding on their own,
+    /// every sample synchronised, no frame copied or handed over. Returns the collisions and
+    /// samples replayed.
+    fn replay_segments(
+        &self,
+        py: Python<'_>,
+        indices: Vec<u64>,
+        jobs: usize,
+    ) -> PyResult<(u64, u64)> {
+        let segments = frame_segments(&indices, self.info.sample_interval, &self.keyframes_ns);
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let dt = self.info.sample_interval;
+        let path = &self.path;
+        let r = py.detach(|| {
+            std::thread::scope(|sc| {
+                let workers: Vec<_> = (0..jobs.max(1))
+                    .map(|_| {
+                        sc.spawn(|| -> Result<(u64, u64), RecordError> {
+                            let (mut c, mut n) = (0u64, 0u64);
+                            loop {
+                                let k = next.fetch_add(1, std::sync::atomic::Ordering::AcqRel);
+                                let Some((_, seg)) = segments.get(k) else {
+                                    return Ok((c, n));
+                                };
+                                let (first, last) = (seg[0], seg[seg.len() - 1]);
+                                let mut src = Source::open_before_inline(path, first as f64 * dt)?;
+                                while let Some(ev) = src.next_event() {
+                                    match ev? {
+                                        Event::Collision(_) => c += 1,
+                                        Event::Sample { index, .. } => {
+                                            if index >= first {
+                                                n += 1;
+                                            }
+                                            if index >= last {
+                                                break;
+                                            }
+                                        }
+                                        _ => {}
+                                    }
+                                }
+                            }
+                        })
+                    })
+                    .collect();
+                let mut total = (0, 0);
+                for w in workers {
+                    let (c, n) = w.join().expect("a replay worker panicked")?;
+                    total = (total.0 + c, total.1 + n);
+                }
+                Ok(total)
+            })
+        });
+        r.map_err(|e: RecordError| recording_error(py, &e))
     }
 
     /// Every `/stats` record, as columns (name → numpy array), and the damage that ended the
@@ -488,36 +584,146 @@ fn stats_columns(path: &Path) -> Result<StatsColumns, RecordError> {
     Ok((names, cols, damage))
 }
 
-/// Frames a message of the producer carries (fewer wake-ups of the caller's thread), and
-/// messages it may run ahead. Measured on the 2-core EPYC (`python/bench.py`, 128 001 frames
-/// of the paper's scene): frames built on the caller's thread ×1.45 the replay, a producer
-/// thread ×1.23, groups of 16 ×1.25: the producer's replay is the floor, not the hand-over.
+/// Frames a message of a segment's worker carries (fewer wake-ups of the caller's thread).
 const FRAMES_A_MESSAGE: usize = 16;
-const FRAMES_AHEAD: usize = 2;
+
+/// Segments beyond the one the caller reads that workers may replay ahead of it: the frames
+/// held at once are at most this many keyframe spans (about 370 frames each in the paper's
+/// scene, 16 kB a frame at N = 500).
+fn segments_ahead(workers: usize) -> usize {
+    workers + 1
+}
 
 enum FrameMsg {
     Frames(Vec<RawFrame>),
     /// The frames before the error, then the error.
     Error(Vec<RawFrame>, RecordError),
+    /// The segment's last frames.
     Done(Vec<RawFrame>),
 }
 
-/// The replay behind a [`FrameIter`]: one [`Source`] from the keyframe before the first
-/// frame, replayed forward (restarting at a later keyframe when a whole keyframe span lies
-/// between two frames), on its own thread.
-struct FrameJob {
-    path: PathBuf,
-    dt: f64,
-    indices: Vec<u64>,
-    keyframes_ns: Vec<u64>,
-    src: Option<Source>,
-    next: usize,
-    /// Time of the last frame delivered.
-    last_t: f64,
+/// The frames requested, cut wherever a keyframe lies between two of them (the keyframe
+/// [`keyframe_before`] would open for the later one). Each segment is replayed by its own
+/// [`Source`] from its keyframe, so segments can replay side by side: the frames are the
+/// same bit for bit as one replay from the start, since every keyframe is the rebuild's
+/// state there (the reader checks each against the rebuild, so a file where one is not
+/// is refused rather than read differently). Without keyframes (format 1, or no chunk
+/// index) there is one segment.
+fn frame_segments(indices: &[u64], dt: f64, keyframes_ns: &[u64]) -> Vec<(usize, Vec<u64>)> {
+    let mut out: Vec<(usize, Vec<u64>)> = Vec::new();
+    for &i in indices {
+        let ns = record::writer::to_ns(i as f64 * dt);
+        // `keyframe_before` opens the last keyframe strictly earlier than the frame.
+        let key = keyframes_ns.partition_point(|&k| k < ns);
+        match out.last_mut() {
+            Some((k, seg)) if *k == key => seg.push(i),
+            _ => out.push((key, vec![i])),
+        }
+    }
+    out
 }
 
-impl FrameJob {
-    fn run(mut self, tx: std::sync::mpsc::SyncSender<FrameMsg>) {
+/// For one worker: segments in adjacent keyframe spans joined, so that a dense iteration is
+/// one replay through every keyframe (reopening at each would throw away what the decoding
+/// thread read ahead), and a sparse one still skips the spans between its frames.
+fn join_adjacent(segments: Vec<(usize, Vec<u64>)>) -> Vec<(usize, Vec<u64>)> {
+    let mut out: Vec<(usize, Vec<u64>)> = Vec::new();
+    for (key, seg) in segments {
+        match out.last_mut() {
+            Some((k, last)) if key == *k + 1 => {
+                last.extend(seg);
+                *k = key;
+            }
+            _ => out.push((key, seg)),
+        }
+    }
+    out
+}
+
+/// What the workers of one frame iteration share: the segments, which one each claims next,
+/// the segment the caller reads (workers wait rather than run more than
+/// [`segments_ahead`] beyond it), and whether to stop.
+struct FrameShared {
+    path: PathBuf,
+    dt: f64,
+    segments: Vec<Vec<u64>>,
+    senders: Mutex<Vec<Option<std::sync::mpsc::Sender<FrameMsg>>>>,
+    next: std::sync::atomic::AtomicUsize,
+    reading: Mutex<usize>,
+    moved: std::sync::Condvar,
+    ahead: usize,
+    stop: std::sync::atomic::AtomicBool,
+    /// Decode on each worker's own thread (every core already replays) or on a second one.
+    inline: bool,
+}
+
+impl FrameShared {
+    fn stopped(&self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::Acquire)
+    }
+
+    fn halt(&self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Release);
+        let _g = self.reading.lock().unwrap_or_else(|p| p.into_inner());
+        self.moved.notify_all();
+    }
+
+    /// The caller has read every frame of segment `s`.
+    fn finished(&self, s: usize) {
+        let mut g = self.reading.lock().unwrap_or_else(|p| p.into_inner());
+        *g = s + 1;
+        self.moved.notify_all();
+    }
+
+    /// One worker: claim the next segment, wait until it is within reach of the caller,
+    /// replay it into its channel; until none is left, the caller is gone or a segment failed.
+    fn work(&self) {
+        use std::sync::atomic::Ordering;
+        loop {
+            let s = self.next.fetch_add(1, Ordering::AcqRel);
+            if s >= self.segments.len() {
+                return;
+            }
+            {
+                let mut g = self.reading.lock().unwrap_or_else(|p| p.into_inner());
+                while !self.stopped() && s >= *g + self.ahead {
+                    g = self.moved.wait(g).unwrap_or_else(|p| p.into_inner());
+                }
+            }
+            if self.stopped() {
+                return;
+            }
+            let Some(tx) = self.senders.lock().unwrap_or_else(|p| p.into_inner())[s].take() else {
+                return;
+            };
+            let job = FrameJob {
+                path: &self.path,
+                dt: self.dt,
+                indices: &self.segments[s],
+                inline: self.inline,
+                src: None,
+                next: 0,
+            };
+            if !job.run(&tx) {
+                return;
+            }
+        }
+    }
+}
+
+/// The replay of one segment: one [`Source`] from the keyframe before its first frame.
+struct FrameJob<'a> {
+    path: &'a Path,
+    dt: f64,
+    indices: &'a [u64],
+    inline: bool,
+    src: Option<Source>,
+    next: usize,
+}
+
+impl FrameJob<'_> {
+    /// Replay the segment into `tx`; false when it ended in an error or the caller is gone.
+    fn run(mut self, tx: &std::sync::mpsc::Sender<FrameMsg>) -> bool {
         loop {
             let mut group = Vec::with_capacity(FRAMES_A_MESSAGE);
             let msg = loop {
@@ -532,10 +738,16 @@ impl FrameJob {
                     Err(e) => break FrameMsg::Error(group, e),
                 }
             };
-            let last = !matches!(msg, FrameMsg::Frames(_));
-            // The caller dropped the iterator: stop.
-            if tx.send(msg).is_err() || last {
-                return;
+            let (last, ok) = match &msg {
+                FrameMsg::Frames(_) => (false, true),
+                FrameMsg::Done(_) => (true, true),
+                FrameMsg::Error(..) => (true, false),
+            };
+            if tx.send(msg).is_err() {
+                return false;
+            }
+            if last {
+                return ok;
             }
         }
     }
@@ -546,18 +758,12 @@ impl FrameJob {
             return Ok(None);
         };
         let want_t = want as f64 * self.dt;
-        // A keyframe between the last frame and this one: restart there (what `open_before`
-        // would choose) instead of replaying the collisions in between. The frames are the
-        // same bit for bit, since every keyframe is the rebuild's state there.
-        if self.src.is_some() && self.last_t.is_finite() {
-            let last = record::writer::to_ns(self.last_t);
-            let want_ns = record::writer::to_ns(want_t);
-            if self.keyframes_ns.iter().any(|&k| k > last && k < want_ns) {
-                self.src = None;
-            }
-        }
         if self.src.is_none() {
-            self.src = Some(Source::open_before(&self.path, want_t)?);
+            self.src = Some(if self.inline {
+                Source::open_before_inline(self.path, want_t)?
+            } else {
+                Source::open_before(self.path, want_t)?
+            });
         }
         let src = self.src.as_mut().expect("opened above");
         while let Some(ev) = src.next_event() {
@@ -573,7 +779,6 @@ impl FrameJob {
                         let state = src.state().expect("a sample has a state");
                         let (position, velocity) = state_arrays(state, time);
                         self.next += 1;
-                        self.last_t = time;
                         return Ok(Some(RawFrame {
                             index: Some(index),
                             t: time,
@@ -598,25 +803,36 @@ impl FrameJob {
         }
         self.src = None;
         Err(RecordError::Inconsistent {
-            path: self.path.clone(),
+            path: self.path.to_path_buf(),
             why: format!("sample {want} is not in the recording"),
         })
     }
 }
 
 /// What a [`FrameIter`] holds between calls: the frames received and not yet handed out,
-/// and what ends the stream after them.
+/// the channels of the segments still to read (in order), and what ends the stream.
 struct FrameQueue {
-    rx: Option<std::sync::mpsc::Receiver<FrameMsg>>,
+    rxs: std::collections::VecDeque<std::sync::mpsc::Receiver<FrameMsg>>,
+    /// The segment the front channel carries.
+    segment: usize,
     ready: std::collections::VecDeque<RawFrame>,
     end: Option<Result<(), RecordError>>,
 }
 
-/// The frames at ascending sample indices, as a [`FrameJob`] replays them.
+/// The frames at ascending sample indices, replayed segment by segment by a few workers
+/// and handed out in order.
 #[pyclass(module = "vibrobox._vibrobox", frozen)]
 struct FrameIter {
     drive: Option<Drive>,
+    shared: std::sync::Arc<FrameShared>,
     queue: Mutex<FrameQueue>,
+}
+
+impl Drop for FrameIter {
+    fn drop(&mut self) {
+        // The workers stop at their next frame (its channel is gone) or claim.
+        self.shared.halt();
+    }
 }
 
 impl FrameIter {
@@ -632,7 +848,7 @@ impl FrameIter {
                 q.end = Some(Ok(()));
                 return end.map(|()| None).map_err(Some);
             }
-            let msg = match &q.rx {
+            let msg = match q.rxs.front() {
                 Some(rx) => rx.recv(),
                 None => return Ok(None),
             };
@@ -640,17 +856,23 @@ impl FrameIter {
                 Ok(FrameMsg::Frames(v)) => q.ready.extend(v),
                 Ok(FrameMsg::Done(v)) => {
                     q.ready.extend(v);
-                    q.rx = None;
-                    q.end = Some(Ok(()));
+                    q.rxs.pop_front();
+                    self.shared.finished(q.segment);
+                    q.segment += 1;
+                    if q.rxs.is_empty() {
+                        q.end = Some(Ok(()));
+                    }
                 }
                 Ok(FrameMsg::Error(v, e)) => {
                     q.ready.extend(v);
-                    q.rx = None;
+                    q.rxs.clear();
+                    self.shared.halt();
                     q.end = Some(Err(e));
                 }
-                // The producer ended without saying so (it panicked).
+                // A worker ended without saying so (it panicked).
                 Err(_) => {
-                    q.rx = None;
+                    q.rxs.clear();
+                    self.shared.halt();
                     q.end = Some(Ok(()));
                     return Err(None);
                 }
@@ -666,7 +888,7 @@ impl FrameIter {
     }
 
     fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyTuple>>> {
-        // Most frames are already here: release the GIL only to wait for the producer.
+        // Most frames are already here: release the GIL only to wait for the workers.
         // (`try_lock`: never wait for the lock while holding the GIL.)
         let ready = self
             .queue
@@ -682,7 +904,7 @@ impl FrameIter {
             Ok(None) => Ok(None),
             Err(Some(e)) => Err(recording_error(py, &e)),
             Err(None) => Err(pyo3::exceptions::PyRuntimeError::new_err(
-                "the frame reader's thread ended before the frames did",
+                "a frame reader's thread ended before the frames did",
             )),
         }
     }

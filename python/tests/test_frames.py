@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import re
+
 import numpy as np
 import pytest
 
@@ -177,3 +180,102 @@ def test_a_periodic_box(tmp_path):
     # A periodic box is periodic in y for HOOMD and freud alike: no padding.
     assert rec.box.hoomd_box[1] == rec.box.height
     assert rec.box.freud().periodic_y
+
+
+@pytest.fixture(scope="module")
+def spans(tmp_path_factory):
+    """The paper's scene (N = 500) at 200 samples a cycle for 12 cycles: a sample is about
+    520 units of work (500 disks, ~20 collisions), so the 2^18-unit keyframe rule stores a
+    keyframe every ~500 samples: 2401 samples in five or six keyframe spans."""
+    from conftest import cli
+
+    p = tmp_path_factory.mktemp("spans") / "spans.mcap"
+    cli("simulate", "--set", "run.samples_per_cycle=200", "--cycles", "12", "--seed", "5",
+        "-q", "--out", p)
+    return p
+
+
+def test_frames_on_several_threads_are_those_of_one_replay(spans):
+    """Iteration replays keyframe spans side by side (`jobs` threads, every core by default),
+    each from its own keyframe, and hands the frames out in order: the same frames, bit for
+    bit, as one replay through every keyframe (jobs=1), dense and sparse."""
+    one = vibrobox.open(spans, jobs=1)
+    ref = list(one)
+    assert len(ref) == 2401
+    # Five keyframes after the first, at least (else there is nothing to split).
+    assert len({f.from_snapshot for f in ref}) >= 5
+    for jobs in (2, 3, None):
+        many = vibrobox.open(spans, jobs=jobs)
+        it = iter(many)
+        got = [next(it)]
+        # The workers are running (one a thread, `vbx-frames-<rank>`: Linux keeps 15 bytes).
+        names = set()
+        for t in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{t}/comm") as comm:
+                names.add(comm.read().strip())
+        want = {f"vbx-frames-{w}" for w in range((jobs or os.cpu_count() or 1))}
+        assert want <= names or len(got) == 2401, (want, names)
+        got += list(it)
+        assert [f.sample for f in got] == list(range(2401)), jobs
+        for f, g in zip(ref, got):
+            assert_bits(g.position, f.position, f"jobs={jobs}, sample {f.sample}")
+            assert_bits(g.velocity, f.velocity, f"jobs={jobs}, sample {f.sample}")
+            assert (g.t, g.phase, g.from_snapshot) == (f.t, f.phase, f.from_snapshot)
+        sparse = list(many[5::333])
+        assert [f.sample for f in sparse] == list(range(5, 2401, 333))
+        for g in sparse:
+            assert_bits(g.position, ref[g.sample].position, f"jobs={jobs}, sparse {g.sample}")
+
+
+def test_a_damaged_span_ends_the_frames_as_one_replay_would(spans, tmp_path):
+    """A byte flipped inside a chunk in the middle of the file: with several threads the later
+    spans read fine, but the frames stop where one replay stops, with the same error."""
+    data = bytearray(spans.read_bytes())
+    bad = tmp_path / "flipped.mcap"
+    data[len(data) // 2] ^= 0xFF
+    bad.write_bytes(bytes(data))
+
+    def frames(jobs):
+        got, err = [], None
+        try:
+            for f in vibrobox.open(bad, jobs=jobs):
+                got.append(f)
+        except vibrobox.RecordingError as e:
+            err = str(e)
+        return got, err
+
+    ref, ref_err = frames(1)
+    assert ref_err is not None and 0 < len(ref) < 2401, (len(ref), ref_err)
+    for jobs in (2, 3):
+        got, err = frames(jobs)
+        # The same damage, offset and span lost; the messages read before it are counted from
+        # where the reading began (a span's keyframe here).
+        count = re.compile(r"\(\d+ messages read intact before it\)")
+        assert count.sub("", err) == count.sub("", ref_err), jobs
+        assert [f.sample for f in got] == [f.sample for f in ref], jobs
+        for f, g in zip(ref, got):
+            assert_bits(g.position, f.position, f"jobs={jobs}, sample {f.sample}")
+
+
+def test_an_iteration_dropped_early_stops_its_threads(spans):
+    """Breaking out of a loop frees the replay threads (they wait at most for their next
+    frame), and `jobs` is checked."""
+    import time
+
+    def threads():
+        return len(os.listdir("/proc/self/task"))
+
+    before = threads()
+    rec = vibrobox.open(spans, jobs=3)
+    for _ in range(3):
+        it = iter(rec)
+        for _k, _f in zip(range(10), it):
+            pass
+        del it
+    deadline = time.monotonic() + 5.0
+    while threads() > before and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert threads() <= before, (before, threads())
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="jobs must be a positive integer"):
+            vibrobox.open(spans, jobs=bad)

@@ -408,12 +408,22 @@ impl Source {
     /// every instant from `t` on is then rebuilt as from the file's start, bit for bit. A file
     /// without a usable index (cut short, or its summary damaged) is read from the start.
     pub fn open_before(path: &Path, t: f64) -> Result<Source, RecordError> {
+        Source::open_before_with(path, t, true)
+    }
+
+    /// [`Source::open_before`] decoding on the caller's thread (for work already spread over
+    /// every core, such as segments of a recording replayed side by side).
+    pub fn open_before_inline(path: &Path, t: f64) -> Result<Source, RecordError> {
+        Source::open_before_with(path, t, false)
+    }
+
+    fn open_before_with(path: &Path, t: f64, threaded: bool) -> Result<Source, RecordError> {
         let mut reader = Reader::open(path)?;
         let at = keyframe_before(&reader, t);
         if let Some(at) = at {
             reader.seek_chunk(at)?;
         }
-        let mut src = Source::from_reader(reader)?;
+        let mut src = Source::with_feed(reader, threaded)?;
         // Collisions before the first snapshot of the chunk belong to an earlier keyframe.
         src.seeked = at.is_some();
         Ok(src)

@@ -229,8 +229,13 @@ class Recording:
     Use it as a context manager or not: it holds no open file between calls.
     """
 
-    def __init__(self, path: PathLike, *, _stacklevel: int = 2):
+    def __init__(self, path: PathLike, *, jobs: Optional[int] = None, _stacklevel: int = 2):
         self.path = os.fspath(path)
+        if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+            raise ValueError(f"jobs must be a positive integer or None (every core), not {jobs!r}")
+        #: Threads that replay frames, a keyframe span each at a time (None: every core).
+        #: The frames are the same, bit for bit, for any value.
+        self.jobs: Optional[int] = jobs
         self._native = _vibrobox.Recording(self.path)
         #: Provenance: the ``/run`` message (program version, git revision, seed, format...).
         self.run: Dict[str, Any] = json.loads(self._native.run_json)
@@ -306,7 +311,7 @@ class Recording:
         if len(pos) == 0:
             return iter(())
         indices = [self.samples[p] for p in pos]
-        return (self._frame(d) for d in self._native.frames(indices))
+        return (self._frame(d) for d in self._native.frames(indices, self.jobs))
 
     def _frame(self, r: Tuple[Any, ...]) -> Frame:
         sample, t, pos, vel, py, pv, phase, frm = r
@@ -444,11 +449,12 @@ class Recording:
         )
 
 
-def open(path: PathLike) -> Recording:  # noqa: A001 - the name users expect (gsd.hoomd.open)
-    """Open a recording. Raises :class:`vibrobox.RecordingError` (an ``OSError``) for a file
+def open(path: PathLike, *, jobs: Optional[int] = None) -> Recording:  # noqa: A001 - gsd.hoomd.open
+    """Open a recording. ``jobs`` is the number of threads that replay frames when they are
+    iterated (None: every core; the frames are the same for any value). Raises :class:`vibrobox.RecordingError` (an ``OSError``) for a file
     that is missing (:class:`vibrobox.RecordingNotFoundError`, also a ``FileNotFoundError``)
     or not a recording. A file cut short opens with a warning and gives the frames of its
     intact part; damage inside a file is found when a read reaches it (or by
     :meth:`Recording.check`)."""
-    return Recording(path, _stacklevel=3)
+    return Recording(path, jobs=jobs, _stacklevel=3)
 
