@@ -325,7 +325,16 @@ fn closest_approach(r: Vec2, v: Vec2) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    // A fixed seed (the same cases on every machine and run), no regression files, and room
+    // for the piston case's assumptions, which reject about a third of its draws: with the
+    // default limit of 1024 rejects a run with an unlucky random seed aborted (CI, 2026-12-23).
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        max_global_rejects: 20_000,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_2026),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     /// predict_disk_disk: contact at distance d (relative 1e-9), not before the later local
     /// time, and no prediction only when the pair misses in the current image.
