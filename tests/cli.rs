@@ -202,6 +202,91 @@ fn default_scene_prints_as_toml_that_reads_back() {
 /// complete recording that `vibrobox inspect` verifies, and exits with 130 or 143 (issue 19,
 /// row 13: it exited 0).
 #[cfg(unix)]
+/// Issue 31, item 2, as a new user met it: `vibrobox scene my.toml` (8 layers, V = 2.5 m/s,
+/// constant r = 0.9) wrote `count = 800`, `lid_height = 0.031`, `frequency = 25`, `time = 4`,
+/// so `--set drive.velocity=3.5` on it ran 126 cycles instead of 90 (the original's 100 at
+/// f = 35 Hz), and `--set particles.diameter=0.003` failed on `box.lid_height`. Now the
+/// resolved scene keeps the user's keys: under every `--set` it resolves as the original does,
+/// and a recording's `/run` stores the same text.
+#[test]
+fn a_resolved_scene_keeps_the_users_keys_under_set() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-form-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mine = dir.join("my.toml");
+    std::fs::write(
+        &mine,
+        "[particles]\nlayers = 8\n[drive]\nvelocity = 2.5\n[restitution]\nlaw = \"constant\"\nr = 0.9\n",
+    )
+    .unwrap();
+    let scene = |file: &std::path::Path, set: &[&str]| {
+        let mut c = vibrobox();
+        c.arg("scene").arg(file);
+        for s in set {
+            c.args(["--set", s]);
+        }
+        let out = c.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let resolved_text = scene(&mine, &[]);
+    let resolved = dir.join("resolved.toml");
+    std::fs::write(&resolved, &resolved_text).unwrap();
+    for line in [
+        "layers = 8",
+        "velocity = 2.5",
+        "gap = 0.015",
+        "cycles = 100",
+    ] {
+        assert!(
+            resolved_text.contains(line),
+            "{line} missing:\n{resolved_text}"
+        );
+    }
+    for set in [
+        "drive.velocity=3.5",
+        "particles.diameter=0.003",
+        "particles.count=400",
+        "run.cycles=50",
+        "restitution.law=velocity",
+    ] {
+        assert_eq!(
+            scene(&mine, &[set]),
+            scene(&resolved, &[set]),
+            "--set {set}"
+        );
+    }
+    // V = 3.5 m/s: f = 35 Hz, and the original's 100 cycles are 100/35 s.
+    let faster = scene(&resolved, &["drive.velocity=3.5"]);
+    assert!(faster.contains("run.time = 2.857142857142857"), "{faster}");
+    // The recording's `/run` holds the scene in the same form.
+    let rec = dir.join("run.mcap");
+    let out = vibrobox()
+        .arg("simulate")
+        .arg(&mine)
+        .args(["--cycles", "1", "-q", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stored = vibrobox::record::Reader::open(&rec)
+        .unwrap()
+        .info
+        .scene_toml;
+    assert!(
+        stored.contains("layers = 8") && stored.contains("velocity = 2.5"),
+        "{stored}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
     for signal in ["-INT", "-TERM"] {

@@ -279,3 +279,17 @@ def test_an_iteration_dropped_early_stops_its_threads(spans):
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="jobs must be a positive integer"):
             vibrobox.open(spans, jobs=bad)
+
+
+def test_the_recorded_scene_keeps_its_keys(small):
+    """Issue 31, item 2: the recording's scene is stored in the keys it was written with
+    (`particles.layers=1`, `run.samples_per_cycle=200` given as sets), and `rec.scene` gives
+    every value explicit."""
+    import tomllib
+
+    rec = vibrobox.open(small)
+    t = tomllib.loads(rec.scene_toml)
+    assert t["particles"]["layers"] == 1 and "count" not in t["particles"]
+    assert t["run"]["samples_per_cycle"] == 200 and "sample_interval" not in t["run"]
+    assert "particles.count = 100" in rec.scene_toml
+    assert rec.scene["particles"]["count"] == 100

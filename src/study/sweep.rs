@@ -385,7 +385,8 @@ impl Sweep {
                     why: "sweeps run vibrated boxes (box.kind = \"vibrated\"); this point is periodic".into(),
                 });
             }
-            let toml = scene.to_toml();
+            // A point is its physics: the same hash however its scene was written.
+            let toml = scene.canonical_toml();
             let name = std::iter::once(format!("p{index:0width$}"))
                 .chain(params.iter().map(|(k, v)| label(k, v)))
                 .collect::<Vec<_>>()

@@ -239,8 +239,12 @@ class Recording:
         self._native = _vibrobox.Recording(self.path)
         #: Provenance: the ``/run`` message (program version, git revision, seed, format...).
         self.run: Dict[str, Any] = json.loads(self._native.run_json)
-        #: The resolved scene, every default filled in, as a dict (the scene file's tables).
+        #: The resolved scene, every value explicit in canonical form (count, lid_height,
+        #: frequency, time), as a dict (the scene file's tables).
         self.scene: Dict[str, Any] = json.loads(self._native.scene_json)
+        #: The recorded scene as TOML in the keys it was written with (layers, velocity, gap,
+        #: cycles): written to a file, it runs under ``set=`` exactly as the original did.
+        self.scene_toml: str = str(self.run.get("scene_toml", ""))
         r = self.run
         self.n: int = int(r["count"])
         self.diameter: float = float(r["diameter"])

@@ -136,6 +136,19 @@ pub enum Guard {
     },
 }
 
+/// The form a scene was written in: the TOML table it was read from, `--set`s applied, kept
+/// so that the resolved scene is written out in the user's own keys (`layers`, `velocity`,
+/// `gap`, `cycles`), which behave under a later `--set` as the original did. Scenes compare
+/// equal whatever their form: a scene's equality is its physics.
+#[derive(Debug, Clone, Default)]
+pub struct SceneForm(Option<std::sync::Arc<toml::Table>>);
+
+impl PartialEq for SceneForm {
+    fn eq(&self, _: &SceneForm) -> bool {
+        true
+    }
+}
+
 /// A validated scene.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
@@ -156,6 +169,8 @@ pub struct Scene {
     pub skip: Real,
     /// Time between state samples (s).
     pub sample_interval: Real,
+    /// The keys it was written with (none for a scene built from a [`SceneFile`]).
+    pub form: SceneForm,
 }
 
 impl Default for Scene {
@@ -181,10 +196,12 @@ impl Scene {
             apply_set(&mut value, s)?;
         }
         keys::check_keys(&value)?;
-        let file: SceneFile = toml::Value::Table(value)
+        let file: SceneFile = toml::Value::Table(value.clone())
             .try_into()
             .map_err(|e: toml::de::Error| SceneError::Syntax(e.to_string()))?;
-        file.validate()
+        let mut scene = file.validate()?;
+        scene.form = SceneForm(Some(std::sync::Arc::new(value)));
+        Ok(scene)
     }
 
     /// Area fraction of the disks in the whole box (vibrated: with the piston at its top).
@@ -381,9 +398,133 @@ impl Scene {
         }
     }
 
-    /// The resolved scene as TOML.
+    /// The resolved scene as TOML, in the form it was written in: every key the user gave as
+    /// given, every other key as the built-in scene gives it (so `layers`, `gap`, `velocity`,
+    /// `cycles` stay what they were, and a later `--set particles.diameter=0.003` or
+    /// `--set drive.velocity=3.5` acts on it exactly as on the original), then a comment with
+    /// what the alternatives not written resolve to (`count`, `lid_height`, `frequency`,
+    /// `time`...). A scene with no form, or one whose form would not read back to this very
+    /// scene, is written as [`Scene::canonical_toml`].
     pub fn to_toml(&self) -> String {
+        let Some(form) = self.user_form() else {
+            return self.canonical_toml();
+        };
+        let text = toml::to_string(&form).unwrap_or_default();
+        let written: toml::Table = toml::from_str(&text).unwrap_or_default();
+        let canonical: toml::Table = toml::from_str(&self.canonical_toml()).unwrap_or_default();
+        let mut resolved = Vec::new();
+        for (section, v) in &canonical {
+            let (Some(t), w) = (
+                v.as_table(),
+                written.get(section).and_then(|w| w.as_table()),
+            ) else {
+                continue;
+            };
+            for (k, value) in t {
+                if w.is_none_or(|w| !w.contains_key(k)) {
+                    resolved.push(format!("{section}.{k} = {value}"));
+                }
+            }
+        }
+        if resolved.is_empty() {
+            return text;
+        }
+        // A comment of lines under 100 columns.
+        let mut lines = vec![String::from("# These keys resolve to:")];
+        for r in resolved {
+            let last = lines.last_mut().expect("one line at least");
+            if last.len() + r.len() > 96 {
+                lines.push(format!("#   {r};"));
+            } else {
+                last.push_str(&format!(" {r};"));
+            }
+        }
+        let mut out = lines.join("\n");
+        out.pop();
+        out + "\n" + &text
+    }
+
+    /// The resolved scene as TOML with every value explicit in one canonical form (`count`,
+    /// `lid_height`, `frequency`, `time`, `skip_time`, `sample_interval`, the guard resolved):
+    /// the same scene, however it was written. What identifies a scene (a sweep point's hash).
+    pub fn canonical_toml(&self) -> String {
         toml::to_string(&self.to_file()).unwrap_or_default()
+    }
+
+    /// The scene in the form it was written in (see [`Scene::to_toml`]), complete; `None`
+    /// without a form, or if that form does not read back to this scene bit for bit.
+    pub fn user_form(&self) -> Option<SceneFile> {
+        let given = self.form.0.as_ref()?;
+        let mut t: toml::Table = toml::from_str(DEFAULT_SCENE_TOML).ok()?;
+        let periodic = matches!(self.walls, Walls::Periodic { .. });
+        if periodic {
+            // The built-in scene's vibrated keys do not apply (and its width is no default of
+            // a periodic box, which takes two of width, height, area fraction).
+            t.remove("drive");
+            for (section, keys) in [
+                ("box", &["gap", "width"][..]),
+                ("run", &["cycles", "skip_cycles", "samples_per_cycle"]),
+            ] {
+                if let Some(toml::Value::Table(s)) = t.get_mut(section) {
+                    for k in keys {
+                        s.remove(*k);
+                    }
+                }
+            }
+        }
+        let mut leaves = Vec::new();
+        flatten("", given, &mut leaves);
+        // A rule's key drops the rule (which it implies), the rule drops the other rule's
+        // keys: the rule last keeps both, as written.
+        leaves.sort_by_key(|(k, _)| k == "collapse_guard.rule");
+        for (key, value) in leaves {
+            sets::apply_value(&mut t, &key, value).ok()?;
+        }
+        // Defaults that depend on the scene, written as resolved: a periodic run's length and
+        // sampling (in units of d / init_speed, which no key states).
+        if periodic {
+            let run = t
+                .entry("run")
+                .or_insert_with(|| toml::Value::Table(Default::default()))
+                .as_table_mut()?;
+            for (k, v) in [
+                ("time", self.duration),
+                ("skip_time", self.skip),
+                ("sample_interval", self.sample_interval),
+            ] {
+                run.entry(k).or_insert(toml::Value::Float(v));
+            }
+        }
+        // The TC rule's default is a fraction of the time unit: written so, it scales as the
+        // original does.
+        if let Guard::Tc { .. } = self.guard {
+            let g = t.get_mut("collapse_guard")?.as_table_mut()?;
+            if !g.contains_key("contact_time") && !g.contains_key("contact_fraction") {
+                g.insert(
+                    "contact_fraction".into(),
+                    toml::Value::Float(default::TC_CONTACT_FRACTION),
+                );
+            }
+        }
+        let file: SceneFile = toml::Value::Table(t).try_into().ok()?;
+        let back = file.validate().ok()?;
+        // Bit for bit (the derived `PartialEq` compares the floats exactly).
+        (back == *self).then_some(file)
+    }
+}
+
+/// Every value of a TOML table under its dotted key.
+fn flatten(prefix: &str, t: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(sub) => flatten(&key, sub, out),
+            other => out.push((key, other.clone())),
+        }
     }
 }
 
@@ -423,6 +564,79 @@ mod tests {
         );
         assert!((drive.frequency - 20.0).abs() < 1e-12 && (drive.top_speed() - 2.0).abs() < 1e-12);
         assert_eq!(s.restitution, Restitution::Velocity { r0: 0.95, v0: 0.3 });
+    }
+
+    /// Issue 31, item 2: a resolved scene keeps the keys the user wrote and behaves under a
+    /// later `--set` exactly as the original: the same scene bit for bit, or the same error.
+    /// (Before, `layers = 8` was written as `count = 800`, `velocity = 2.5` as
+    /// `frequency = 25`, and `--set drive.velocity=3.5` on it ran 126 cycles instead of 90.)
+    #[test]
+    fn a_resolved_scene_behaves_under_set_as_the_original() {
+        let scenes = [
+            "",
+            "[particles]\nlayers = 8\n[drive]\nvelocity = 2.5\n[restitution]\nlaw = \"constant\"\nr = 0.9\n",
+            "seed = 42\n[particles]\ncount = 300\n[box]\nlid_height = 0.03\n[drive]\nfrequency = 30\n\
+             [run]\ntime = 2\nskip_time = 0.2\nsample_interval = 0.001\n",
+            "[collapse_guard]\nrule = \"tc\"\ncontact_fraction = 2e-6\n",
+            "[collapse_guard]\nrule = \"tc\"\n",
+            "[collapse_guard]\nthreshold = 1e-4\n[gravity]\ng = 9.81\n",
+            "[restitution]\nlaw = \"elastic\"\n[collapse_guard]\nenabled = false\n",
+            "[run]\ncycles = 7\nskip_cycles = 2\nsamples_per_cycle = 40\n",
+            "[particles]\ncount = 200\n[box]\nkind = \"periodic\"\nwidth = 0.05\nheight = 0.04\n\
+             [restitution]\nlaw = \"elastic\"\n[run]\ntime = 0.05\nskip_time = 0.01\nsample_interval = 0.001\n",
+            "[particles]\ncount = 200\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+             [run]\ntime = 0.05\nskip_time = 0.0\nsample_interval = 0.001\n",
+        ];
+        let sets = [
+            "drive.velocity=3.5",
+            "drive.frequency=10",
+            "drive.amplitude=0.01",
+            "particles.diameter=0.003",
+            "particles.count=400",
+            "particles.layers=3",
+            "particles.init_speed=2",
+            "run.cycles=50",
+            "run.time=1",
+            "run.samples_per_cycle=10",
+            "restitution.law=elastic",
+            "restitution.law=velocity",
+            "collapse_guard.rule=tc",
+            "collapse_guard.rule=speed",
+            "collapse_guard.enabled=false",
+            "box.lid_height=0.05",
+            "box.gap=0.01",
+            "box.area_fraction=0.2",
+            "gravity.g=1",
+            "seed=9",
+        ];
+        for text in scenes {
+            let scene = Scene::from_toml(text).unwrap();
+            assert!(scene.user_form().is_some(), "no form for {text:?}");
+            let resolved = scene.to_toml();
+            assert_eq!(Scene::from_toml(&resolved).unwrap(), scene, "{text:?}");
+            // Writing it again changes nothing.
+            assert_eq!(
+                Scene::from_toml(&resolved).unwrap().to_toml(),
+                resolved,
+                "{text:?}"
+            );
+            for set in sets {
+                let set = [set.to_string()];
+                let a = Scene::from_toml_with(text, &set);
+                let b = Scene::from_toml_with(&resolved, &set);
+                assert_eq!(a, b, "{text:?} with --set {}", set[0]);
+            }
+        }
+        // The keys as the user wrote them, their alternatives as a comment.
+        let resolved = Scene::from_toml(scenes[1]).unwrap().to_toml();
+        let t: toml::Table = toml::from_str(&resolved).unwrap();
+        assert_eq!(t["particles"]["layers"].as_float(), Some(8.0));
+        assert_eq!(t["drive"]["velocity"].as_float(), Some(2.5));
+        assert_eq!(t["run"]["cycles"].as_float(), Some(100.0));
+        assert!(t["box"].get("lid_height").is_none() && t["box"].get("gap").is_some());
+        assert!(
+            resolved.contains("particles.count = 800") && resolved.contains("drive.frequency = 25")
+        );
     }
 
     #[test]

@@ -58,7 +58,19 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), SceneError> {
         }
         return Ok(());
     }
-    let value = parse_value(raw);
+    apply_value(table, key, parse_value(raw))
+}
+
+/// Set the dotted `key` to `value` in a TOML table, as `--set key=value` does: creating the
+/// tables on the way, and dropping what the key replaces (its alternative, the parameters of
+/// other restitution laws, the other guard rule's keys).
+pub fn apply_value(
+    table: &mut toml::Table,
+    key: &str,
+    value: toml::Value,
+) -> Result<(), SceneError> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let (last, path) = parts.split_last().expect("split gives at least one part");
     let mut cur = table;
     for p in path {
         let entry = cur

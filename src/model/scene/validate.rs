@@ -136,6 +136,7 @@ impl SceneFile {
             duration: run.duration,
             skip: run.skip,
             sample_interval: run.sample_interval,
+            form: Default::default(),
         };
         // More disks than fit: the tightest the box gets (piston at its top).
         let phi = scene.area_fraction();
