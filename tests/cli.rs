@@ -287,6 +287,112 @@ fn a_resolved_scene_keeps_the_users_keys_under_set() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Issue 31, item 4: one height origin. `state` and `analyze --csv` measured y from the
+/// piston's highest position, the printed summary and the figures from its lowest, 25 mm
+/// apart. Now every output measures y from the piston's highest position and says so: the
+/// summary's peak is the CSV's strip, the figures' axis spans the box from −A to the lid, and
+/// `state` gives the piston's position (every disk between it and the lid) and the phase.
+#[test]
+fn one_height_origin_in_state_analyze_and_the_figures() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-origin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("run.mcap");
+    let run = |args: &[&str]| {
+        let out = vibrobox().args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let r = rec.to_str().unwrap();
+    run(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "2",
+        "--set",
+        "particles.count=200",
+        "-q",
+        "--out",
+        r,
+    ]);
+    let csv = dir.join("csv");
+    let plots = dir.join("plots");
+    let text = run(&[
+        "analyze",
+        r,
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    let (a, lid, d) = (0.025, 0.002 * 2.0 + 0.015, 0.002);
+    let table = std::fs::read_to_string(csv.join("profile_phase_0.300.csv")).unwrap();
+    let mut lines = table.lines();
+    assert!(lines.next().unwrap().starts_with("y_above_piston_top_m,"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(
+        rows.iter().all(|r| r[0] > -a && r[0] < lid),
+        "strips inside [−A, lid]"
+    );
+    // The summary's peak at φ = 0.3 is the CSV's largest strip, in mm, to the printed 0.1 mm.
+    let peak = rows.iter().max_by(|x, y| x[3].total_cmp(&y[3])).unwrap()[0];
+    let line = text
+        .lines()
+        .find(|l| l.contains("profile at φ = 0.300"))
+        .unwrap();
+    let printed: f64 = line
+        .split("at y = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (printed - 1e3 * peak).abs() <= 0.051,
+        "summary {printed} mm, CSV {peak} m"
+    );
+    assert!(
+        line.contains("from the piston's highest position"),
+        "{line}"
+    );
+    // The figures: the same axis, named, from −A to the lid.
+    let svg = std::fs::read_to_string(plots.join("energy_profiles.svg")).unwrap();
+    assert!(svg.contains("above the piston's highest position"));
+    assert!(
+        svg.contains(">-20<") || svg.contains(">−20<"),
+        "no tick at y = −20 mm"
+    );
+    // `state`: every disk between the piston it reports and the lid, and the phase f·t mod 1.
+    let t = 0.2123;
+    let js: serde_json::Value =
+        serde_json::from_str(&run(&["state", r, "--at", "0.2123", "--json"])).unwrap();
+    let py = js["piston_y"].as_f64().unwrap();
+    assert!((-a..=0.0).contains(&py));
+    assert!((js["phase"].as_f64().unwrap() - (20.0f64 * t).rem_euclid(1.0)).abs() < 1e-12);
+    assert_eq!(js["y_origin"], "the piston's highest position");
+    for y in js["y"].as_array().unwrap() {
+        let y = y.as_f64().unwrap();
+        assert!(
+            y >= py + 0.5 * d - 1e-12 && y <= lid - 0.5 * d + 1e-12,
+            "y = {y}, piston {py}"
+        );
+    }
+    let human = run(&["state", r, "--at", "0.2123"]);
+    assert!(
+        human.contains("# y from the piston's highest position")
+            && human.contains("# piston at y = ")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
     for signal in ["-INT", "-TERM"] {

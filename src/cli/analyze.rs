@@ -84,7 +84,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
         for p in &r.profiles {
             let mut t = String::from(
-                "y_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J\n",
+                "y_above_piston_top_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J\n",
             );
             for k in 0..p.y.len() {
                 t += &format!(
@@ -141,7 +141,6 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         kmin,
         kmax / kmin
     );
-    let amplitude = r.scene.drive.amplitude.unwrap_or(0.0);
     for p in &r.profiles {
         let (k, kv) = p
             .kinetic
@@ -151,10 +150,10 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         let hyd: f64 = p.hydrodynamic.iter().sum();
         let tot: f64 = p.kinetic.iter().sum();
         println!(
-            "  profile at φ = {:.3}: peak {:.3e} J per strip at {:.1} mm above the piston's lowest position; hydrodynamic share {:.2}",
+            "  profile at φ = {:.3}: peak {:.3e} J per strip at y = {:.1} mm (from the piston's highest position); hydrodynamic share {:.2}",
             p.phase,
             kv,
-            1e3 * (p.y[k] + amplitude),
+            1e3 * p.y[k],
             hyd / tot
         );
     }

@@ -16,7 +16,8 @@ pub(crate) struct StateArgs {
     /// JSON output.
     #[arg(long, conflicts_with = "csv")]
     pub(crate) json: bool,
-    /// CSV output (id,x,y,vx,vy).
+    /// CSV output (id,x,y,vx,vy; SI units, y from the piston's highest position as everywhere;
+    /// the text and JSON outputs also give the piston and the phase).
     #[arg(long)]
     pub(crate) csv: bool,
 }
@@ -30,6 +31,9 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
     }
     let (state, from) = record::state_at(&args.file, args.at)?;
     let t = args.at;
+    let info = record::Reader::open(&args.file)?.info;
+    let (_, drive) = record::source::geometry_of(&info);
+    let piston = drive.map(|d| (d.state(t), d.phase(t)));
     if args.csv {
         println!("id,x,y,vx,vy");
         for i in 0..state.len() {
@@ -41,6 +45,13 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
         struct Out {
             time: f64,
             from_snapshot: f64,
+            /// Where y is measured from.
+            y_origin: &'static str,
+            /// The piston's position and velocity, and the drive's phase (vibrated boxes).
+            piston_y: Option<f64>,
+            piston_vy: Option<f64>,
+            phase: Option<f64>,
+            lid: Option<f64>,
             x: Vec<f64>,
             y: Vec<f64>,
             vx: Vec<f64>,
@@ -49,6 +60,11 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
         let mut o = Out {
             time: t,
             from_snapshot: from,
+            y_origin: origin(drive.is_some()),
+            piston_y: piston.map(|p| p.0 .0),
+            piston_vy: piston.map(|p| p.0 .1),
+            phase: piston.map(|p| p.1),
+            lid: info.lid,
             x: vec![],
             y: vec![],
             vx: vec![],
@@ -68,6 +84,14 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
             state.len(),
             vibrobox::model::scene::num(t)
         );
+        println!("# y from {}", origin(drive.is_some()));
+        if let (Some(((y, v), phase)), Some(d), Some(lid)) = (piston, drive, info.lid) {
+            println!(
+                "# piston at y = {y:.6} m, v_y = {v:.6} m/s, phase φ = {phase:.4} (0: lowest, 1/2: highest); it moves in [{}, 0] m, the lid is at y = {} m",
+                vibrobox::model::scene::num(-d.amplitude),
+                vibrobox::model::scene::num(lid)
+            );
+        }
         println!(
             "{:>6} {:>24} {:>24} {:>24} {:>24}",
             "id", "x [m]", "y [m]", "vx [m/s]", "vy [m/s]"
@@ -81,4 +105,13 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The origin of y, as every output names it.
+fn origin(vibrated: bool) -> &'static str {
+    if vibrated {
+        "the piston's highest position"
+    } else {
+        "the periodic box's lower edge"
+    }
 }

@@ -100,12 +100,15 @@ pub fn kinetic_vs_phase(what: PhaseEnergy, subject: &str, curves: Vec<PhaseCurve
     .svg()
 }
 
-const HEIGHT: &str = "height above the piston's lowest position (mm)";
+/// The one height origin of every output (`state`, `analyze --csv`, the summary, the figures,
+/// the Python frames): y = 0 at the piston's highest position, where the scene measures the
+/// lid height h from (the paper's convention for h); the piston moves in [−A, 0]. The paper's
+/// figures measure height from the piston's lowest position: their y is this y + A.
+const HEIGHT: &str = "y (mm) above the piston's highest position (the piston moves below 0)";
 
-/// Strip heights of a profile in mm above the piston's lowest position (`amplitude` below the
-/// piston frame's origin).
-fn heights_mm(p: &Profile, amplitude: f64) -> Vec<f64> {
-    p.y.iter().map(|y| 1e3 * (y + amplitude)).collect()
+/// Strip heights of a profile in mm, from the piston's highest position.
+fn heights_mm(p: &Profile) -> Vec<f64> {
+    p.y.iter().map(|y| 1e3 * y).collect()
 }
 
 /// Which profile a height figure shows.
@@ -125,12 +128,11 @@ pub struct HeightCurve<'a> {
     pub color: usize,
 }
 
-/// Profiles against height above the piston's lowest position (mm); `xrange` in mm, or the
-/// data's range.
+/// Profiles against height y above the piston's highest position (mm); `xrange` in mm, or
+/// the data's range.
 pub fn height_profiles(
     of: ProfileOf,
     title: String,
-    amplitude: f64,
     curves: Vec<HeightCurve>,
     xrange: Option<(f64, f64)>,
 ) -> String {
@@ -145,7 +147,7 @@ pub fn height_profiles(
                 ProfileOf::Kinetic => c.profile.kinetic.clone(),
                 ProfileOf::Density => c.profile.density.clone(),
             };
-            line(c.label, heights_mm(c.profile, amplitude), y, c.color, false)
+            line(c.label, heights_mm(c.profile), y, c.color, false)
         })
         .collect();
     Plot {
@@ -163,14 +165,13 @@ pub fn height_profiles(
 /// one colour per phase; `phase` labels a phase ("φ = 0.30").
 pub fn hydro_thermal(
     title: String,
-    amplitude: f64,
     profiles: &[Profile],
     phase: &dyn Fn(f64) -> String,
     xrange: Option<(f64, f64)>,
 ) -> String {
     let mut series = Vec::new();
     for (k, p) in profiles.iter().enumerate() {
-        let x = heights_mm(p, amplitude);
+        let x = heights_mm(p);
         let at = phase(p.phase);
         series.push(line(
             format!("hydrodynamic, {at}"),
@@ -276,7 +277,8 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
             })
             .collect()
     };
-    let box_mm = Some((0.0, 1e3 * (lid + a)));
+    // The box's extent in y: the piston's lowest position to the lid.
+    let box_mm = Some((-1e3 * a, 1e3 * lid));
     let strip = trim(1e3 * scene_strip(r));
     for (of, title, stem) in [
         (
@@ -291,7 +293,7 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         ),
     ] {
         figs.put(
-            height_profiles(of, title, a, at_phases(), box_mm),
+            height_profiles(of, title, at_phases(), box_mm),
             stem,
             String::new(),
         )?;
@@ -299,7 +301,6 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
     figs.put(
         hydro_thermal(
             format!("Hydrodynamic (solid), thermal (dashed), {tag}"),
-            a,
             &r.profiles,
             &|p| format!("φ = {p:.2}"),
             box_mm,

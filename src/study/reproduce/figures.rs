@@ -345,7 +345,6 @@ impl<'a> Points<'a> {
                 height_profiles(
                     ProfileOf::Kinetic,
                     format!("Kinetic energy per 2 mm strip at φ = {}, n = 5", num(phase)),
-                    0.025,
                     curves,
                     None,
                 ),
@@ -363,7 +362,6 @@ impl<'a> Points<'a> {
                     "Hydrodynamic (solid) and thermal (dashed) energy, V = {} m/s, n = 5",
                     num(top.velocity)
                 ),
-                0.025,
                 &top.phase_data.as_ref().unwrap().profiles,
                 &|p| format!("φ = {}", num(p)),
                 None,

@@ -211,10 +211,11 @@ fn cold_profile_claim(prof: &[&PointResult]) -> Claim {
     }
 }
 
-/// Fig. 10 at φ ≈ 0.3: the peak's height (above the piston's lowest position), and its energy
-/// against the cluster's.
+/// Fig. 10 at φ ≈ 0.3: the peak's height y (above the piston's highest position, the one
+/// origin of every output; the paper's 22 mm is from the piston's lowest position, A = 25 mm
+/// lower: y = −3 mm), and its energy against the cluster's.
 fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
-    let a = 0.025;
+    let paper_y = 22.0 - 25.0;
     let mut peaks = Vec::new();
     for r in prof {
         for p in &r.phase_data.as_ref().unwrap().profiles {
@@ -226,7 +227,7 @@ fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
                     .max_by(|x, y| x.1.total_cmp(y.1))
                     .unwrap_or((0, &0.0));
                 let cluster = cluster_energy(&p.kinetic, &p.density);
-                peaks.push((r.velocity, 1e3 * (p.y[k] + a), e / cluster));
+                peaks.push((r.velocity, 1e3 * p.y[k], e / cluster));
             }
         }
     }
@@ -235,11 +236,11 @@ fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
             figure: "10",
             paper: "Just past the piston's top speed (φ ≈ 0.3) there is a peak near y ≈ 22 mm, due to the energy just injected by the piston.",
             measured: format!(
-                "height of the largest strip energy at φ = 0.3, above the piston's lowest position: {} mm",
+                "height y of the largest strip energy at φ = 0.3, above the piston's highest position: {} mm",
                 peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.1))).collect::<Vec<_>>().join("; ")
             ),
-            criterion: "within 4 mm (two strips) of 22 mm for every V",
-            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (p.1 - 22.0).abs() <= 4.0)),
+            criterion: "within 4 mm (two strips) of y = −3 mm (the paper's 22 mm above the piston's lowest position) for every V",
+            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (p.1 - paper_y).abs() <= 4.0)),
         },
         Claim {
             figure: "10",
