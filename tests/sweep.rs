@@ -655,3 +655,98 @@ fn a_table_that_cannot_be_written_is_an_error() {
         std::fs::remove_dir_all(&d).ok();
     }
 }
+
+/// Issue 31, item 7: a grid over `seed` like any key. The table has one `seed` column and the
+/// restitution law's parameters as numbers; `results_over_seeds` gives, per value of the other
+/// axes, the mean over the seeds and the standard error from their spread, recomputed here from
+/// `results.csv`; `fit` on the folder fits those means with those errors (its points say
+/// `seeds = 3`), and refuses the same run given twice.
+#[test]
+fn a_sweep_over_seeds_gives_means_and_their_errors() {
+    let d = dir("seeds");
+    let path = write(
+        &d,
+        "seeds.toml",
+        "set = [\"particles.layers=1\"]\ncycles = 6\nskip_cycles = 1\nrecord = \"snapshots\"\n\
+         [[grid]]\nkey = \"drive.velocity\"\nvalues = [1.5, 3.0]\n\
+         [[grid]]\nkey = \"seed\"\nvalues = [1, 2, 3]\n",
+    );
+    let report = run_all(&path, None, 2);
+    assert!(report.failed.is_empty(), "{:?}", report.failed);
+    let out = d.join("seeds");
+    let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header.iter().filter(|c| **c == "seed").count(),
+        1,
+        "{header:?}"
+    );
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let rows: Vec<Vec<String>> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 6);
+    for r in &rows {
+        assert_eq!(r[col("restitution_law")], "velocity");
+        assert_eq!(r[col("restitution_r0")], "0.95");
+        assert_eq!(r[col("restitution_v0")], "0.3");
+        assert_eq!(r[col("restitution_r")], "");
+    }
+    let over = std::fs::read_to_string(out.join("results_over_seeds.csv")).unwrap();
+    let oh: Vec<&str> = over.lines().next().unwrap().split(',').collect();
+    let ocol = |name: &str| oh.iter().position(|c| *c == name).unwrap();
+    let orows: Vec<Vec<f64>> = over
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(orows.len(), 2);
+    for (g, o) in orows.iter().enumerate() {
+        assert_eq!(o[ocol("seeds")], 3.0);
+        for q in ["temperature", "rate_lid", "pressure_lid"] {
+            let x: Vec<f64> = rows[3 * g..3 * g + 3]
+                .iter()
+                .map(|r| r[col(q)].parse().unwrap())
+                .collect();
+            let mean = x.iter().sum::<f64>() / 3.0;
+            let sem = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0 / 3.0).sqrt();
+            assert!((o[ocol(q)] - mean).abs() <= 1e-14 * mean.abs(), "{q}");
+            let e = o[ocol(&format!("{q}_err_over_seeds"))];
+            assert!((e - sem).abs() <= 1e-12 * sem, "{q}: {e} against {sem}");
+        }
+    }
+    let fit = vibrobox()
+        .args(["fit", "--by", "V", "--json"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        fit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&fit.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&fit.stdout).unwrap();
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for (p, o) in points.iter().zip(&orows) {
+        assert_eq!(p["seeds"], 3);
+        assert_eq!(p["temperature"].as_f64().unwrap(), o[ocol("temperature")]);
+        assert_eq!(
+            p["temperature_err"].as_f64().unwrap(),
+            o[ocol("temperature_err_over_seeds")]
+        );
+    }
+    let rec = out.join("points/p000-velocity1.5-seed1/recording.mcap");
+    let twice = vibrobox()
+        .args(["fit", "--by", "V"])
+        .arg(&rec)
+        .arg(&rec)
+        .arg(out.join("points/p003-velocity3.0-seed1/recording.mcap"))
+        .output()
+        .unwrap();
+    assert!(!twice.status.success());
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("are the same run"));
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -68,6 +68,11 @@ pub(crate) struct FitArgs {
 pub(crate) struct FitPoint {
     pub(crate) file: PathBuf,
     pub(crate) parameter: f64,
+    /// The runs (seeds) this point is the mean of: 1, or several at one parameter value, whose
+    /// errors are then the standard error from the spread between them.
+    pub(crate) seeds: usize,
+    #[serde(skip)]
+    seed: u64,
     pub(crate) temperature: f64,
     pub(crate) temperature_err: f64,
     pub(crate) rate_lid: f64,
@@ -269,6 +274,68 @@ fn recording_point(
     Ok((scene, m))
 }
 
+/// Points at one parameter value (a sweep with a `seed` axis, or recordings of one scene with
+/// several seeds) merged into their mean, with the standard error from the spread between the
+/// seeds ([`vibrobox::study::sweep::mean_and_error`]) as its error: the fit's exponents then
+/// carry the seed-to-seed scatter, which one run's block errors cannot show. The same seed
+/// twice at one value is the same run twice, refused.
+fn over_seeds(points: Vec<FitPoint>) -> Result<Vec<FitPoint>> {
+    use vibrobox::study::sweep::mean_and_error;
+    let mut groups: Vec<Vec<FitPoint>> = Vec::new();
+    for q in points {
+        match groups
+            .iter_mut()
+            .find(|g| g[0].parameter.to_bits() == q.parameter.to_bits())
+        {
+            Some(g) => {
+                if let Some(o) = g.iter().find(|o| o.seed == q.seed) {
+                    anyhow::bail!(
+                        "{} and {} are the same run (the same parameter and seed {}): give each once",
+                        q.file.display(),
+                        o.file.display(),
+                        q.seed
+                    );
+                }
+                g.push(q)
+            }
+            None => groups.push(vec![q]),
+        }
+    }
+    Ok(groups
+        .into_iter()
+        .map(|mut g| {
+            if g.len() == 1 {
+                return g.pop().expect("one point");
+            }
+            let merged = |f: fn(&FitPoint) -> f64| {
+                let x: Vec<f64> = g.iter().map(f).collect();
+                let (m, e) = mean_and_error(&x);
+                (m, e.unwrap_or(f64::NAN))
+            };
+            let (temperature, temperature_err) = merged(|q| q.temperature);
+            let (rate_lid, rate_lid_err) = merged(|q| q.rate_lid);
+            let (rate_piston, rate_piston_err) = merged(|q| q.rate_piston);
+            let (pressure_lid, pressure_lid_err) = merged(|q| q.pressure_lid);
+            let first = &g[0];
+            FitPoint {
+                file: first.file.clone(),
+                parameter: first.parameter,
+                seeds: g.len(),
+                seed: first.seed,
+                temperature,
+                temperature_err,
+                rate_lid,
+                rate_lid_err,
+                rate_piston,
+                rate_piston_err,
+                pressure_lid,
+                pressure_lid_err,
+                physics: first.physics.clone(),
+            }
+        })
+        .collect())
+}
+
 pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     let inputs = inputs(&args.files)?;
     let point = |input: &Input| -> Result<FitPoint> {
@@ -290,6 +357,8 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
         Ok(FitPoint {
             file: path.clone(),
             parameter,
+            seeds: 1,
+            seed: scene.seed,
             temperature: m.temperature,
             temperature_err: m.temperature_err,
             rate_lid: m.rate_lid,
@@ -328,6 +397,7 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
             );
         }
     }
+    let points = over_seeds(points)?;
     let p: Vec<f64> = points.iter().map(|q| q.parameter).collect();
     // Each point weighed by its standard error (block averages over cycles); unweighted
     // only where an error is missing (a run too short for blocks).
@@ -366,13 +436,21 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     );
     for q in &points {
         println!(
-            "{:>12.5e} {:>14.6e} {:>14.6e} {:>14.6e} {:>14.6e}  {}",
+            "{:>12.5e} {:>14.6e} {:>14.6e} {:>14.6e} {:>14.6e}  {}{}",
             q.parameter,
             q.temperature,
             q.rate_lid,
             q.rate_piston,
             q.pressure_lid,
-            q.file.display()
+            q.file.display(),
+            if q.seeds > 1 {
+                format!(
+                    " and {} more seeds: their mean, errors from their spread",
+                    q.seeds - 1
+                )
+            } else {
+                String::new()
+            }
         );
     }
     for (name, f) in fits {

@@ -123,11 +123,19 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<()> {
         eprintln!("error: point {name}: {why}");
     }
     match &report.table {
-        Some(t) => println!(
-            "table of {} points → {}",
-            t.rows.len(),
-            sweep.out.join("results.csv").display()
-        ),
+        Some(t) => {
+            println!(
+                "table of {} points → {}",
+                t.rows.len(),
+                sweep.out.join("results.csv").display()
+            );
+            if sweep.keys.iter().any(|k| k == "seed") {
+                println!(
+                    "means over the seeds, with the standard error from their spread → {}",
+                    sweep.out.join("results_over_seeds.csv").display()
+                );
+            }
+        }
         None if shard.is_some() && report.failed.is_empty() && report.interrupted.is_empty() => {
             println!(
             "shard done; when every shard is, gather the table with: vibrobox sweep {} --collect",

@@ -1056,15 +1056,18 @@ pub struct Table {
     pub results: Vec<PointResult>,
 }
 
-/// Columns after the grid keys.
-pub const COLUMNS: [&str; 29] = [
+/// Columns after the grid keys (a grid key of the same name, `seed`, takes its place).
+pub const COLUMNS: [&str; 32] = [
     "seed",
     "count",
     "layers",
     "velocity",
     "frequency",
     "gap",
-    "restitution",
+    "restitution_law",
+    "restitution_r0",
+    "restitution_v0",
+    "restitution_r",
     "pressure_lid",
     "pressure_lid_err",
     "pressure_piston",
@@ -1099,10 +1102,24 @@ fn num(v: f64) -> serde_json::Value {
         .unwrap_or(serde_json::Value::Null)
 }
 
+/// The restitution law's name and its parameters r0, v0, r (m/s for v0), as numbers where
+/// the law has them: the table's numeric columns (it said `constant 0.9` in one string).
+fn restitution_columns(scene: &Scene) -> (&'static str, [Option<f64>; 3]) {
+    use crate::model::restitution::Restitution;
+    match scene.restitution {
+        Restitution::Elastic => ("elastic", [None; 3]),
+        Restitution::Constant(r) => ("constant", [None, None, Some(r)]),
+        Restitution::Velocity { r0, v0 } => ("velocity", [Some(r0), Some(v0), None]),
+    }
+}
+
 impl PointResult {
-    fn row(&self) -> Vec<serde_json::Value> {
+    /// The point's row: its grid values, then [`COLUMNS`] but those a grid key already gives.
+    fn row(&self, scene: &Scene, keys: &[String]) -> Vec<serde_json::Value> {
         use serde_json::Value as V;
         let m = &self.measured;
+        let (law, [r0, v0, r]) = restitution_columns(scene);
+        let opt = |x: Option<f64>| x.map_or(V::Null, num);
         let mut row: Vec<V> = self
             .params
             .iter()
@@ -1114,14 +1131,17 @@ impl PointResult {
                     .unwrap_or(V::String(v.clone()))
             })
             .collect();
-        row.extend([
+        let fixed = [
             V::from(self.seed),
             V::from(self.count as u64),
             num(self.layers),
             num(self.velocity),
             num(self.frequency),
             num(self.gap),
-            V::String(self.restitution.clone()),
+            V::String(law.into()),
+            opt(r0),
+            opt(v0),
+            opt(r),
             num(m.pressure_lid),
             num(m.pressure_lid_err),
             num(m.pressure_piston),
@@ -1144,7 +1164,14 @@ impl PointResult {
             num(m.measured_cycles),
             num(self.wall_seconds),
             num(self.recording.collisions as f64 / self.wall_seconds.max(1e-12)),
-        ]);
+        ];
+        row.extend(
+            COLUMNS
+                .iter()
+                .zip(fixed)
+                .filter(|(c, _)| !keys.iter().any(|k| k == *c))
+                .map(|(_, v)| v),
+        );
         row
     }
 }
@@ -1171,23 +1198,111 @@ pub fn collect(sweep: &Sweep) -> Result<Table, SweepError> {
         .keys
         .iter()
         .cloned()
-        .chain(COLUMNS.iter().map(|c| c.to_string()))
+        .chain(
+            COLUMNS
+                .iter()
+                .filter(|c| !sweep.keys.iter().any(|k| k == *c))
+                .map(|c| c.to_string()),
+        )
         .collect();
-    let rows: Vec<Vec<serde_json::Value>> = results.iter().map(|r| r.row()).collect();
+    let rows: Vec<Vec<serde_json::Value>> = results
+        .iter()
+        .zip(&sweep.points)
+        .map(|(r, p)| r.row(&p.scene, &sweep.keys))
+        .collect();
     let table = Table {
         columns,
         rows,
         results,
     };
-    let csv = table.csv();
-    write_atomic(&sweep.out.join("results.csv"), csv.as_bytes())?;
-    let json_path = sweep.out.join("results.json");
-    let json = serde_json::to_string_pretty(&table).map_err(|source| SweepError::Json {
+    write_table(sweep, &table, "results")?;
+    if let Some(over) = over_seeds(sweep, &table) {
+        write_table(sweep, &over, "results_over_seeds")?;
+    }
+    Ok(table)
+}
+
+fn write_table(sweep: &Sweep, table: &Table, stem: &str) -> Result<(), SweepError> {
+    write_atomic(
+        &sweep.out.join(format!("{stem}.csv")),
+        table.csv().as_bytes(),
+    )?;
+    let json_path = sweep.out.join(format!("{stem}.json"));
+    let json = serde_json::to_string_pretty(table).map_err(|source| SweepError::Json {
         path: json_path.clone(),
         source,
     })?;
-    write_atomic(&json_path, json.as_bytes())?;
-    Ok(table)
+    Ok(write_atomic(&json_path, json.as_bytes())?)
+}
+
+/// The quantities averaged over seeds in `results_over_seeds`.
+pub const OVER_SEEDS: [&str; 8] = [
+    "pressure_lid",
+    "pressure_piston",
+    "rate_lid",
+    "rate_piston",
+    "temperature",
+    "mean_impulse_lid",
+    "energy_injected",
+    "energy_dissipated",
+];
+
+/// The mean of `x` and its standard error from the spread between the values, s/√k with the
+/// sample standard deviation s (k − 1 in the denominator): unbiased for the variance, and for
+/// independent runs (different seeds) the error of the mean whatever its source (the runs'
+/// own noise and the seed-to-seed spread alike). `None` for the error with fewer than two
+/// values. Its own uncertainty is large for few seeds: s/σ scatters by about 1/√(2(k − 1)),
+/// 50 % at k = 3, 24 % at k = 10.
+pub fn mean_and_error(x: &[f64]) -> (f64, Option<f64>) {
+    let k = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / k;
+    if x.len() < 2 {
+        return (mean, None);
+    }
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (k - 1.0);
+    (mean, Some((var / k).sqrt()))
+}
+
+/// With a `seed` axis in the grid: one row per value of the other axes, with the number of
+/// seeds and, for each of [`OVER_SEEDS`], the mean over seeds and its standard error from the
+/// spread between them ([`mean_and_error`]); rows in the grid's order.
+fn over_seeds(sweep: &Sweep, table: &Table) -> Option<Table> {
+    let seed_axis = sweep.keys.iter().position(|k| k == "seed")?;
+    let others: Vec<usize> = (0..sweep.keys.len()).filter(|&k| k != seed_axis).collect();
+    let mut columns: Vec<String> = others.iter().map(|&k| sweep.keys[k].clone()).collect();
+    columns.push("seeds".into());
+    for q in OVER_SEEDS {
+        columns.push(q.into());
+        columns.push(format!("{q}_err_over_seeds"));
+    }
+    let mut groups: Vec<(Vec<serde_json::Value>, Vec<&Vec<serde_json::Value>>)> = Vec::new();
+    for row in &table.rows {
+        let key: Vec<serde_json::Value> = others.iter().map(|&k| row[k].clone()).collect();
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, rows)) => rows.push(row),
+            None => groups.push((key, vec![row])),
+        }
+    }
+    let rows = groups
+        .into_iter()
+        .map(|(key, rows)| {
+            let mut out = key;
+            out.push(serde_json::Value::from(rows.len() as u64));
+            for q in OVER_SEEDS {
+                let c = table.column(q).expect("a column of the table");
+                let x: Vec<f64> = rows.iter().filter_map(|r| r[c].as_f64()).collect();
+                let (mean, err) = mean_and_error(&x);
+                out.push(num(mean));
+                out.push(err.map_or(serde_json::Value::Null, num));
+            }
+            out
+        })
+        .collect();
+    Some(Table {
+        columns,
+        rows,
+        results: Vec::new(),
+    })
 }
 
 impl Table {
@@ -1225,5 +1340,46 @@ impl Table {
     /// Index of a column.
     pub fn column(&self, name: &str) -> Option<usize> {
         self.columns.iter().position(|c| c == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mean_and_error;
+    use rand::{Rng, SeedableRng};
+
+    /// The estimator on data with a known answer: an exact small case, and over 20 000 draws
+    /// of k = 5 Gaussian values (σ = 2, ChaCha8 seed 31) the mean squared error estimate equals
+    /// σ²/k to 2 % (s² is unbiased; its own relative scatter over 20 000 draws is 0.5 %), and
+    /// mean ± error covers the truth as often as Student's t with 4 degrees of freedom says
+    /// (62.6 %, to ±1.5 %).
+    #[test]
+    fn the_error_over_seeds_is_unbiased_and_covers_as_student_says() {
+        let (m, e) = mean_and_error(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m, 2.5);
+        assert!((e.unwrap() - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
+        assert_eq!(mean_and_error(&[7.0]), (7.0, None));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let mut gauss = || {
+            let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let (sigma, k, trials) = (2.0, 5usize, 20_000);
+        let (mut sum_e2, mut covered) = (0.0, 0);
+        for _ in 0..trials {
+            let x: Vec<f64> = (0..k).map(|_| 10.0 + sigma * gauss()).collect();
+            let (m, e) = mean_and_error(&x);
+            let e = e.unwrap();
+            sum_e2 += e * e;
+            covered += usize::from((m - 10.0).abs() <= e);
+        }
+        let mean_e2 = sum_e2 / trials as f64;
+        let want = sigma * sigma / k as f64;
+        assert!(
+            (mean_e2 / want - 1.0).abs() < 0.02,
+            "{mean_e2} against {want}"
+        );
+        let coverage = covered as f64 / trials as f64;
+        assert!((coverage - 0.626).abs() < 0.015, "coverage {coverage}");
     }
 }
