@@ -172,3 +172,81 @@ fn lid_and_piston_pressures_agree_within_their_error_bars() {
     // ΔI = P·L / C_up.
     assert!((m.mean_impulse_lid / (m.pressure_lid * scene.width / m.rate_lid) - 1.0).abs() < 1e-12);
 }
+
+/// Issue 31, item 5: `analyze` refused a `--record snapshots` file ("needs every collision")
+/// although every sample is stored. It now gives the wall quantities from `/stats` (the live
+/// run's to 1e-9 relative: the per-cycle records are the run's own sums) and the kinetic
+/// energy and profiles at the phases the stored samples hold (the full recording's, from the
+/// same run and seed, to 1e-9: a stored sample's instant k·Δt and the full analysis' probe
+/// (c + φ)/f can differ by an ulp), leaves out the rest and says which.
+#[test]
+fn a_snapshots_only_recording_is_analysed_as_far_as_its_samples_go() {
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.count=200".into(),
+            "run.cycles=8".into(),
+            "run.skip_cycles=2".into(),
+        ],
+    )
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("vibrobox-analyze-snap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let full = dir.join("full.mcap");
+    let snap = dir.join("snap.mcap");
+    for (path, mode, every) in [
+        (&full, RecordMode::All, 0),
+        (&snap, RecordMode::Snapshots, 4),
+    ] {
+        let mut engine = Engine::new(&scene).unwrap();
+        let rec = Recorder::create_with(path, &scene, mode, every).unwrap();
+        let mut sink = Fanout(Observer::new(&scene), rec);
+        engine.run(scene.duration, &mut sink).unwrap();
+        engine.finish(&mut sink).unwrap();
+        sink.1.finish().unwrap();
+    }
+    // 20 samples a cycle, every 4th stored: phases 0, 0.2, 0.4, 0.6, 0.8; profiles asked at
+    // 0.4 (held) and 0.3 (not).
+    let opts = AnalyzeOptions {
+        phase_bins: 10,
+        profile_phases: vec![0.3, 0.4],
+        ..Default::default()
+    };
+    let a = analyze(&full, &opts).unwrap();
+    let b = analyze(&snap, &opts).unwrap();
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+    for (x, y, what) in [
+        (a.measured.pressure_lid, b.measured.pressure_lid, "P_lid"),
+        (
+            a.measured.pressure_piston,
+            b.measured.pressure_piston,
+            "P_piston",
+        ),
+        (a.measured.rate_lid, b.measured.rate_lid, "C_up"),
+        (a.measured.rate_piston, b.measured.rate_piston, "C_low"),
+        (a.measured.temperature, b.measured.temperature, "T"),
+    ] {
+        assert!(close(x, y), "{what}: {x} against {y}");
+    }
+    assert_eq!(b.phase, vec![0.0, 0.2, 0.4, 0.6, 0.8]);
+    for (k, &p) in b.phase.iter().enumerate() {
+        let j = a.phase.iter().position(|&q| q == p).unwrap();
+        assert!(
+            close(a.kinetic_vs_phase[j], b.kinetic_vs_phase[k]),
+            "φ = {p}"
+        );
+    }
+    assert_eq!(b.profiles.len(), 1);
+    let (pa, pb) = (&a.profiles[1], &b.profiles[0]);
+    assert_eq!((pa.phase, pb.phase), (0.4, 0.4));
+    for (x, y) in pa.kinetic.iter().zip(&pb.kinetic) {
+        assert!(close(*x, *y), "profile at 0.4: {x} against {y}");
+    }
+    assert!(a.notes.is_empty());
+    let note = b.notes.join(" ");
+    assert!(
+        note.contains("at phase 0, 0.2, 0.4, 0.6, 0.8") && note.contains("no profile at φ = 0.3"),
+        "{note}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -49,6 +49,9 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     let start = Instant::now();
     let r = vibrobox::observe::profiles::analyze(&args.file, &opts)?;
     let wall = start.elapsed().as_secs_f64();
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
     if let Some(d) = &r.replay.damage {
         eprintln!("warning: {d}; analysed the intact part");
     } else if !r.replay.complete {

@@ -12,6 +12,7 @@ pub mod cycle;
 pub mod fit;
 pub mod live;
 pub mod profiles;
+pub mod stats;
 pub mod table;
 
 pub use cycle::{CycleRecord, CycleStats};

@@ -486,9 +486,53 @@ pub struct AnalysisReport {
     pub replay: crate::record::Replay,
     pub scene: crate::model::scene::SceneFile,
     pub seed: u64,
+    /// What the recording could not give, and why (a `--record snapshots` file: the phases
+    /// its stored samples do not hold).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
-/// Analyse a recording of a vibrated box.
+/// The stored samples of a `--record snapshots` file inside the measured cycles, handed to
+/// [`PhaseProfiles`] as its probes: the exact states the file holds, at their own phases.
+struct StoredSamples<'a> {
+    prof: &'a mut PhaseProfiles,
+    first: u64,
+    last: u64,
+    /// Every phase a stored sample of the measured cycles has (to 1e-6).
+    seen: Vec<f64>,
+}
+
+impl StoredSamples<'_> {
+    fn take(&mut self, s: &crate::Sample) {
+        let c = (s.time * self.prof.frequency + 1e-9).floor() as u64;
+        if c < self.first || c >= self.last {
+            return;
+        }
+        let phase = ((s.time * self.prof.frequency).rem_euclid(1.0) * 1e6).round() / 1e6;
+        if !self.seen.iter().any(|&p| phase_matches(p, phase)) {
+            self.seen.push(phase);
+        }
+        self.prof.probe(s);
+    }
+}
+
+impl Sink for StoredSamples<'_> {
+    fn sample(&mut self, s: &crate::Sample) -> crate::sink::Flow {
+        self.take(s);
+        crate::sink::Flow::Continue
+    }
+
+    fn end(&mut self, s: &crate::Sample) -> Result<(), crate::sink::SinkError> {
+        self.take(s);
+        Ok(())
+    }
+}
+
+/// Analyse a recording of a vibrated box. A `--record snapshots` file is analysed as far as
+/// its stored samples allow: the wall quantities from its `/stats` records
+/// ([`crate::observe::stats`]), the kinetic energy and the profiles at the phases its stored
+/// samples hold (once a cycle at phase 0 with the defaults), and a note naming the phases that
+/// need every collision.
 pub fn analyze(
     path: &std::path::Path,
     opts: &AnalyzeOptions,
@@ -499,12 +543,7 @@ pub fn analyze(
         path: path.into(),
         why,
     };
-    if reader.info.record != crate::record::RecordMode::All {
-        return Err(bad(
-            "analyze needs every collision (a recording made with --record all); this one holds snapshots only"
-                .into(),
-        ));
-    }
+    let snapshots_only = reader.info.record != crate::record::RecordMode::All;
     let mut scene = reader
         .info
         .scene()
@@ -536,17 +575,66 @@ pub fn analyze(
         lid,
         opts.strip,
     );
-    let probes = prof.probe_times(first, last);
-    let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
     drop(reader);
-    let replay = replay_path(path, &probes, &mut sink)?;
-    let measured = sink.0.measurements();
+    let mut notes = Vec::new();
+    let (replay, measured) = if snapshots_only {
+        let measured = crate::observe::stats::measure_from_stats(path, Some(scene.skip))
+            .map_err(|e| bad(format!("/stats: {e}")))?;
+        let mut sink = StoredSamples {
+            prof: &mut prof,
+            first,
+            last,
+            seen: Vec::new(),
+        };
+        let replay = crate::record::source::replay_source(
+            crate::record::Source::open(path)?.whole_run(),
+            &mut sink,
+        )?;
+        let mut seen = std::mem::take(&mut sink.seen);
+        seen.sort_by(f64::total_cmp);
+        let held = if seen.len() > 12 {
+            format!("{} phases", seen.len())
+        } else {
+            seen.iter()
+                .map(|p| format!("{p}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let missing: Vec<String> = prof
+            .profile_phases
+            .iter()
+            .zip(&prof.profiles)
+            .filter(|(_, s)| s.instants == 0)
+            .map(|(p, _)| format!("{p}"))
+            .collect();
+        let empty = prof.cycles.iter().filter(|&&c| c == 0).count();
+        notes.push(format!(
+            "a snapshots-only recording: the wall quantities come from its /stats records (per cycle, as the run measured them), the energies and profiles from its stored samples, at phase {held}{}{}; the other phases need every collision (--record all)",
+            if empty > 0 {
+                format!("; {empty} of {} phase bins hold no sample and are left out", prof.cycles.len())
+            } else {
+                String::new()
+            },
+            if missing.is_empty() {
+                String::new()
+            } else {
+                format!("; no profile at φ = {}", missing.join(", "))
+            }
+        ));
+        (replay, measured)
+    } else {
+        let probes = prof.probe_times(first, last);
+        let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
+        let replay = replay_path(path, &probes, &mut sink)?;
+        (replay, sink.0.measurements())
+    };
     let v = drive.top_speed();
     let ke = prof.kinetic_mean();
     let profiles = prof
         .profiles
         .iter()
         .zip(&prof.profile_phases)
+        .filter(|(s, _)| !snapshots_only || s.instants > 0)
         .map(|(s, &phase)| {
             let n = s.instants.max(1) as f64;
             let err = |q: usize| -> Vec<f64> {
@@ -581,20 +669,27 @@ pub fn analyze(
             }
         })
         .collect();
+    // Only the phase bins that hold a sample (all of them from a full recording).
+    let keep: Vec<usize> = (0..phases.len())
+        .filter(|&k| !snapshots_only || prof.cycles[k] > 0)
+        .collect();
+    let pick = |x: &[f64]| keep.iter().map(|&k| x[k]).collect::<Vec<f64>>();
+    let ke_err: Vec<f64> = prof
+        .kinetic_history
+        .iter()
+        .map(|h| block_error(h))
+        .collect();
     Ok(AnalysisReport {
         measured,
         velocity: v,
-        kinetic_vs_phase_over_v: ke.iter().map(|k| k / v).collect(),
-        kinetic_vs_phase_err: prof
-            .kinetic_history
-            .iter()
-            .map(|h| block_error(h))
-            .collect(),
-        kinetic_vs_phase: ke,
-        phase: phases,
+        kinetic_vs_phase_over_v: pick(&ke.iter().map(|k| k / v).collect::<Vec<f64>>()),
+        kinetic_vs_phase_err: pick(&ke_err),
+        kinetic_vs_phase: pick(&ke),
+        phase: pick(&phases),
         profiles,
         replay,
         scene: scene.to_file(),
         seed: scene.seed,
+        notes,
     })
 }

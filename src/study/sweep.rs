@@ -39,7 +39,7 @@ use super::par;
 use crate::engine::{Engine, RunEnd};
 use crate::model::scene::{Scene, Walls, DEFAULT_SCENE_TOML};
 use crate::observe::profiles::{analyze, AnalyzeOptions, Profile};
-use crate::observe::{block_error, Measurements};
+use crate::observe::Measurements;
 use crate::record::{RecordMode, Recorder};
 use crate::sink::{Flow, Sink};
 use crate::{Collision, Sample};
@@ -769,7 +769,7 @@ fn run_point(
         },
         // The guard count is the live run's: `/stats` has no guard column (results written
         // before this count was kept say 0).
-        RecordMode::Snapshots => match measure_from_stats(&rec) {
+        RecordMode::Snapshots => match crate::observe::stats::measure_from_stats(&rec, None) {
             Ok(m) => (
                 Measurements {
                     guarded_collisions: watch.guarded,
@@ -827,88 +827,6 @@ fn run_point(
         return fail(e.into());
     }
     Outcome::Ran(Box::new(result))
-}
-
-/// Wall quantities from the `/stats` channel of a snapshots-only recording: per-cycle values
-/// after the scene's transient, their means and block errors (the same estimator as the live
-/// run's). Temperature is the per-cycle mean kinetic energy divided by N. Fields a `/stats`
-/// message does not carry (virial, overlap, energies at the ends) are NaN.
-pub fn measure_from_stats(path: &Path) -> Result<Measurements, String> {
-    use crate::record::{Item, Reader};
-    let mut reader = Reader::open(path).map_err(|e| e.to_string())?;
-    let scene = reader
-        .info
-        .scene()
-        .map_err(|e| format!("recorded scene: {e}"))?;
-    let drive = scene.drive().ok_or("not a vibrated box")?;
-    let period = drive.period();
-    let first = (scene.skip / period - 1e-9).ceil() as u64;
-    let mut rows: Vec<[f64; 8]> = Vec::new();
-    while let Some(item) = reader.next_item() {
-        match item {
-            Ok(Item::Stats(r, _)) => {
-                if r.cycle < first {
-                    continue;
-                }
-                rows.push([
-                    r.pressure_lid,
-                    r.pressure_piston,
-                    r.rate_lid,
-                    r.rate_piston,
-                    r.disk_collisions as f64,
-                    r.kinetic_energy / scene.count as f64,
-                    r.energy_injected,
-                    r.energy_dissipated,
-                ]);
-            }
-            Ok(_) => {}
-            Err(e) => return Err(e.to_string()),
-        }
-    }
-    if rows.is_empty() {
-        return Err("no /stats messages after the transient".into());
-    }
-    let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
-    let mean = |k: usize| col(k).iter().sum::<f64>() / rows.len() as f64;
-    let tau = rows.len() as f64 * period;
-    let l = scene.width;
-    let lid_n = (mean(2) * tau).round() as u64;
-    let pis_n = (mean(3) * tau).round() as u64;
-    let dd_n = col(4).iter().sum::<f64>() as u64;
-    Ok(Measurements {
-        pressure_lid: mean(0),
-        pressure_lid_err: block_error(&col(0)),
-        pressure_piston: mean(1),
-        pressure_piston_err: block_error(&col(1)),
-        rate_lid: mean(2),
-        rate_lid_err: block_error(&col(2)),
-        rate_piston: mean(3),
-        rate_piston_err: block_error(&col(3)),
-        mean_impulse_lid: if lid_n > 0 {
-            mean(0) * l * tau / lid_n as f64
-        } else {
-            0.0
-        },
-        temperature: mean(5),
-        temperature_err: block_error(&col(5)),
-        pressure_virial: f64::NAN,
-        collisions: crate::observe::Counts {
-            disk_disk: dd_n,
-            disk_lid: lid_n,
-            disk_piston: pis_n,
-            total: dd_n + lid_n + pis_n,
-        },
-        guarded_collisions: 0,
-        energy_injected: col(6).iter().sum(),
-        energy_dissipated: col(7).iter().sum(),
-        energy_start: f64::NAN,
-        energy_end: f64::NAN,
-        energy_balance_error: f64::NAN,
-        max_overlap: f64::NAN,
-        measured_time: tau,
-        measured_cycles: rows.len() as f64,
-        samples: 0,
-    })
 }
 
 /// Options of a sweep run.
