@@ -261,7 +261,7 @@ fn a_resolved_scene_keeps_the_users_keys_under_set() {
     }
     // V = 3.5 m/s: f = 35 Hz, and the original's 100 cycles are 100/35 s.
     let faster = scene(&resolved, &["drive.velocity=3.5"]);
-    assert!(faster.contains("run.time = 2.857142857142857"), "{faster}");
+    assert!(faster.contains("run.time = 2.85714285714"), "{faster}");
     // The recording's `/run` holds the scene in the same form.
     let rec = dir.join("run.mcap");
     let out = vibrobox()

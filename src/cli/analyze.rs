@@ -12,8 +12,8 @@ pub(crate) struct AnalyzeArgs {
     /// Transient cycles left out (default: the recorded scene's).
     #[arg(long)]
     pub(crate) skip_cycles: Option<f64>,
-    /// Phases of the height profiles, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.3, 2.0 / 3.0])]
+    /// Phases of the height profiles, comma-separated (decimals or fractions such as 2/3).
+    #[arg(long, value_delimiter = ',', default_value = "0,0.3,2/3", value_parser = parse_phase)]
     pub(crate) phases: Vec<f64>,
     /// Strip height for the profiles (m).
     #[arg(long, default_value_t = 2e-3)]
@@ -30,6 +30,21 @@ pub(crate) struct AnalyzeArgs {
     /// Write the figures (SVG and PNG) into this folder.
     #[arg(long)]
     pub(crate) plots: Option<PathBuf>,
+}
+
+/// A phase as a decimal (`0.3`) or a fraction (`2/3`, exactly 2.0 / 3.0).
+fn parse_phase(s: &str) -> Result<f64, String> {
+    let bad = || format!("expected a phase such as 0.3 or 2/3, found `{s}`");
+    match s.split_once('/') {
+        Some((a, b)) => {
+            let (a, b): (f64, f64) = (
+                a.trim().parse().map_err(|_| bad())?,
+                b.trim().parse().map_err(|_| bad())?,
+            );
+            Ok(a / b)
+        }
+        None => s.trim().parse().map_err(|_| bad()),
+    }
 }
 
 pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {

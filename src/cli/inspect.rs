@@ -82,8 +82,14 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
         );
         println!("{}", describe(&scene));
         println!(
-            "record: {:?}; {} bytes; simulated time {:.6} – {:.6} s",
-            info.record, bytes, r.start, r.end
+            "record: {}; {} bytes; simulated time {:.6} – {:.6} s",
+            match info.record {
+                vibrobox::record::RecordMode::All => "all",
+                vibrobox::record::RecordMode::Snapshots => "snapshots",
+            },
+            bytes,
+            r.start,
+            r.end
         );
         println!(
             "channels: /run 1, /collisions {} messages, /snapshots {}, /stats {}",

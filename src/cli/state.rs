@@ -11,7 +11,7 @@ pub(crate) struct StateArgs {
     /// The recording (.mcap).
     pub(crate) file: PathBuf,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub(crate) at: f64,
     /// JSON output.
     #[arg(long, conflicts_with = "csv")]

@@ -150,10 +150,15 @@ pub fn sweep_cmd(args: SweepArgs) -> Result<()> {
     if !report.failed.is_empty() {
         anyhow::bail!("{} points failed", report.failed.len());
     }
-    if !report.interrupted.is_empty() || stop.load(Ordering::Relaxed) {
+    if !report.interrupted.is_empty() {
         anyhow::bail!(
             "interrupted: {} points stopped in flight; run the same command again to resume",
             report.interrupted.len()
+        );
+    }
+    if stop.load(Ordering::Relaxed) {
+        anyhow::bail!(
+            "interrupted between points (none was in flight, nothing is lost); run the same command again to resume"
         );
     }
     Ok(())

@@ -87,10 +87,10 @@ pub struct Measurements {
     pub temperature: Real,
     #[serde(deserialize_with = "crate::observe::nan::scalar")]
     pub temperature_err: Real,
-    /// Bulk pressure from the collision virial, P = (N·T + Σ r·Δp / (2τ)) / A (N/m); meaningful
-    /// for periodic boxes.
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
-    pub pressure_virial: Real,
+    /// Bulk pressure from the collision virial, P = (N·T + Σ r·Δp / (2τ)) / A (N/m), for
+    /// periodic boxes; `None` (JSON null) for a vibrated box, whose walls it does not count.
+    #[serde(default)]
+    pub pressure_virial: Option<Real>,
     /// Collisions after the transient, by kind.
     pub collisions: Counts,
     /// Collisions made elastic by the collapse guard (after the transient).
@@ -319,11 +319,13 @@ impl Observer {
         };
         let area = l * self.geometry.periodic_height.unwrap_or(Real::NAN);
         let virial = sum(&|b| b.virial);
-        let pressure_virial = if tau > 0.0 && area.is_finite() {
-            (n * temperature + virial / (2.0 * tau)) / area
-        } else {
-            0.0
-        };
+        let pressure_virial = area.is_finite().then(|| {
+            if tau > 0.0 {
+                (n * temperature + virial / (2.0 * tau)) / area
+            } else {
+                0.0
+            }
+        });
         let injected = sum(&|b| b.energy_injected);
         let dissipated = sum(&|b| b.energy_dissipated);
         // A stream without its end (a recording cut short, its final snapshot lost) has no

@@ -66,7 +66,7 @@ pub fn measure_from_stats(path: &Path, skip: Option<f64>) -> Result<Measurements
         },
         temperature: mean(5),
         temperature_err: block_error(&col(5)),
-        pressure_virial: f64::NAN,
+        pressure_virial: None,
         collisions: super::Counts {
             disk_disk: dd_n,
             disk_lid: lid_n,

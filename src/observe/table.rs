@@ -94,7 +94,7 @@ pub fn virial_row(m: &Measurements) -> Row {
     row(
         "pressure (collision virial)",
         "pressure_virial",
-        m.pressure_virial,
+        m.pressure_virial.unwrap_or(f64::NAN),
         f64::NAN,
         "N/m",
     )

@@ -112,7 +112,7 @@ pub enum SweepError {
     },
     #[error("`--shard {0}`: expected K/M with 1 ≤ K ≤ M, e.g. --shard 1/4")]
     Shard(String),
-    #[error("{missing} of {total} points have no result yet (first: {first}); run the missing shards, then --collect")]
+    #[error("{missing} of {total} points have no result yet (first: {first}); run the sweep to finish them (every shard, if it is split), then --collect")]
     Incomplete {
         missing: usize,
         total: usize,

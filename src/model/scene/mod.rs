@@ -82,13 +82,33 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
         .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()))
 }
 
-/// A number as a user would write it: `0.015`, `1e-300`, `1e308` (not 300 zeros).
+/// A number as a user would write it: `0.015`, `1e-300`, `1e308` (not 300 zeros), and a
+/// value that is a product's rounding (3 × 1e-4 = 0.00030000000000000003) as the decimal it
+/// rounds from (`0.0003`): the shortest form when it has at most 15 significant digits, else
+/// 12 (a relative change below 5e-13, far below anything a scene sets).
 pub fn num(v: Real) -> String {
-    let a = v.abs();
-    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
+    let write = |v: Real| {
+        let a = v.abs();
+        if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
+            format!("{v}")
+        } else {
+            format!("{v:e}")
+        }
+    };
+    let s = write(v);
+    let digits = s
+        .split(['e', 'E'])
+        .next()
+        .unwrap_or("")
+        .chars()
+        .filter(char::is_ascii_digit)
+        .collect::<String>();
+    if digits.trim_start_matches('0').len() <= 15 {
+        return s;
+    }
+    match format!("{v:.11e}").parse::<Real>() {
+        Ok(r) => write(r),
+        Err(_) => s,
     }
 }
 
@@ -422,6 +442,10 @@ impl Scene {
             };
             for (k, value) in t {
                 if w.is_none_or(|w| !w.contains_key(k)) {
+                    let value = match value {
+                        toml::Value::Float(f) => num(*f),
+                        other => other.to_string(),
+                    };
                     resolved.push(format!("{section}.{k} = {value}"));
                 }
             }
@@ -548,6 +572,27 @@ mod tests {
             Scene::from_toml_with(DEFAULT_SCENE_TOML, &["particles.layers=1.5".to_string()])
                 .unwrap();
         assert_eq!((scene.count, scene.layers()), (150, 1.5));
+    }
+
+    /// Numbers print as written (issue 31, item 8): the guard's threshold at V = 3 m/s is
+    /// 3 × 1e-4 = 0.00030000000000000003 in floating point, printed `0.0003`; values with up
+    /// to 15 significant digits print exactly, and tiny and huge ones in exponent form.
+    #[test]
+    fn numbers_print_as_written() {
+        assert_eq!(num(3.0 * 1e-4), "0.0003");
+        assert_eq!(num(0.1 + 0.2), "0.3");
+        assert_eq!(num(0.015), "0.015");
+        assert_eq!(num(2.0 / 3.0), "0.666666666667");
+        assert_eq!(num(0.123456789012345), "0.123456789012345");
+        assert_eq!(num(1e-300), "1e-300");
+        assert_eq!(num(-1.0), "-1");
+        assert_eq!(num(f64::INFINITY), "inf");
+        let s = Scene::from_toml("[drive]\nvelocity = 3.0\n").unwrap();
+        assert!(
+            s.guard_note().contains("below 0.0003 m/s"),
+            "{}",
+            s.guard_note()
+        );
     }
 
     #[test]
