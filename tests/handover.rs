@@ -112,8 +112,14 @@ fn view_and_simulate_rerun_hand_over_their_arguments() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
+    // The checkout's manifest as an absolute path: the command works from any folder (here
+    // a temporary one).
+    let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/view/Cargo.toml");
     assert!(
-        err.contains("cargo build --release --manifest-path tools/view/Cargo.toml"),
+        err.contains(&format!(
+            "cargo build --release --manifest-path {}",
+            manifest.display()
+        )),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).ok();

@@ -36,9 +36,10 @@ pub(crate) struct BenchArgs {
     /// — all measured in this call.
     #[arg(long)]
     pub(crate) recording: bool,
-    /// The peer's source folder (with `mdCell.c` and its Makefile).
-    #[arg(long, value_name = "DIR", default_value = "../shared/peers/edmd-2d")]
-    pub(crate) peer: std::path::PathBuf,
+    /// The peer's source folder (with `mdCell.c` and its Makefile); default: the folder in
+    /// VIBROBOX_PEER.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) peer: Option<std::path::PathBuf>,
     /// Disk counts of the side-by-side runs.
     #[arg(long, value_delimiter = ',', default_values_t = [4096usize, 16384, 262144])]
     pub(crate) sizes: Vec<usize>,
@@ -55,7 +56,16 @@ use vibrobox::study::bench::cpu_name;
 /// `bench --vs-peer`: the side-by-side table.
 fn bench_vs_peer(args: &BenchArgs) -> Result<()> {
     use vibrobox::study::peer::Peer;
-    let peer = Peer::build(&args.peer)?;
+    let dir = args
+        .peer
+        .clone()
+        .or_else(|| std::env::var_os("VIBROBOX_PEER").map(std::path::PathBuf::from))
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--vs-peer builds the peer from its sources: give --peer DIR (the folder with mdCell.c and its Makefile, the 2-D port of Smallenburg's EDMD) or set VIBROBOX_PEER"
+            )
+        })?;
+    let peer = Peer::build(&dir)?;
     let exe = std::env::current_exe()?;
     let mut rows = Vec::new();
     if !args.json {

@@ -58,6 +58,17 @@ Usage:
 See docs/viewing.md and tools/view/README.md.
 ";
 
+/// The viewer's manifest in the checkout this binary was built from, as an absolute path (the
+/// build command then works from any folder); the relative path when that checkout is gone.
+fn view_manifest() -> String {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/view/Cargo.toml");
+    if p.is_file() {
+        p.display().to_string()
+    } else {
+        "tools/view/Cargo.toml".into()
+    }
+}
+
 /// True when the arguments ask for help (`-h`, `--help`, `help`).
 pub fn wants_help(args: &[OsString]) -> bool {
     args.iter()
@@ -75,13 +86,17 @@ pub fn hand_over(args: Vec<OsString>) -> Result<()> {
 pub fn hand_over_to(tool: Option<PathBuf>, args: Vec<OsString>) -> Result<()> {
     let Some(tool) = tool else {
         if wants_help(&args) {
-            print!("{HELP}");
+            print!(
+                "{}",
+                HELP.replace("tools/view/Cargo.toml", &view_manifest())
+            );
             return Ok(());
         }
         bail!(
-            "{TOOL} is not built. Build it once with\n  cargo build --release --manifest-path tools/view/Cargo.toml\n\
+            "{TOOL} is not built. Build it once with\n  cargo build --release --manifest-path {}\n\
              (it compiles the Rerun SDK: 15–20 minutes on two cores), then put it on PATH, beside \
-             vibrobox, or name it in VIBROBOX_VIEW"
+             vibrobox, or name it in VIBROBOX_VIEW",
+            view_manifest()
         );
     };
     let mut cmd = std::process::Command::new(&tool);
