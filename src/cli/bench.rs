@@ -238,9 +238,50 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
 
 /// `vibrobox bench --recording`: what a full recording costs, and what reading it costs.
 pub(crate) fn bench_recording_only(quick: bool, json: bool) -> Result<()> {
+    if quick && !json {
+        println!(
+            "--quick: 20 cycles a row and no paper-length run, a check that the bench runs, not a measurement (a short file's fixed costs weigh more, and timings of a few tenths of a second are noise): the README's figures come from the full bench"
+        );
+    }
     let recs = recording_rows(quick, json)?;
+    // The paper-length run the README quotes (its size, bytes per collision, `state --at`).
+    let long = if quick {
+        None
+    } else {
+        let dir = std::env::temp_dir().join(format!("vibrobox-bench-long-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let r = vibrobox::study::bench::bench_long_recording(6400.0, &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        let r = r?;
+        if !json {
+            println!(
+                "paper-length run (n = 5, {} cycles, seed 1): {} collisions, {:.1} MB, {:.2} B/collision, {:.1} s with the recording; state --at at 20 instants across it: median {:.1} ms, slowest {:.1} ms",
+                r.cycles,
+                r.collisions,
+                r.file_bytes as f64 / 1e6,
+                r.file_bytes_per_collision,
+                r.wall,
+                1e3 * r.state_at_median,
+                1e3 * r.state_at_slowest
+            );
+        }
+        Some(r)
+    };
     if json {
-        println!("{}", serde_json::to_string_pretty(&recs)?);
+        #[derive(Serialize)]
+        struct Out<'a> {
+            quick: bool,
+            rows: &'a [vibrobox::study::bench::RecordBench],
+            paper_length: Option<vibrobox::study::bench::LongRecording>,
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Out {
+                quick,
+                rows: &recs,
+                paper_length: long
+            })?
+        );
     }
     Ok(())
 }

@@ -304,6 +304,66 @@ pub struct RecordBench {
     pub analyze_speedup: f64,
 }
 
+/// A paper-length recording (the README's figures): the paper's scene, n = 5, 6400 cycles,
+/// seed 1, everything recorded.
+#[derive(Debug, Clone, Serialize)]
+pub struct LongRecording {
+    pub cycles: f64,
+    pub collisions: u64,
+    pub file_bytes: u64,
+    pub file_bytes_per_collision: f64,
+    /// Wall time of the run, recording included (s).
+    pub wall: f64,
+    /// `state --at t` (the keyframe before t, the collisions after it, flight to t) at 20
+    /// instants spread over the run, best of two each: the slowest and the median (s).
+    pub state_at_slowest: f64,
+    pub state_at_median: f64,
+}
+
+/// Record the paper's scene for `cycles` cycles into `dir` and time `state --at` across it.
+pub fn bench_long_recording(
+    cycles: f64,
+    dir: &std::path::Path,
+) -> Result<LongRecording, crate::record::RecordError> {
+    use crate::record::{RecordMode, Recorder};
+    use crate::sink::Fanout;
+    let sets = [format!("run.cycles={cycles}")];
+    let scene = Scene::from_toml_with(DEFAULT_SCENE_TOML, &sets).expect("valid");
+    let path = dir.join("bench-paper-length.mcap");
+    let mut engine = Engine::new(&scene).expect("placement");
+    let start = Instant::now();
+    let rec = Recorder::create(&path, &scene, RecordMode::All)?;
+    let mut sink = Fanout(Observer::new(&scene), rec);
+    engine.run(scene.duration, &mut sink).expect("guarded run");
+    engine.finish(&mut sink)?;
+    let bytes = sink.1.finish()?.bytes;
+    let wall = start.elapsed().as_secs_f64();
+    let collisions = engine.stats().total_collisions();
+    let mut times: Vec<f64> = (0..20)
+        .map(|k| -> Result<f64, crate::record::RecordError> {
+            let t = scene.duration * (k as f64 + 0.5) / 20.0;
+            let mut best = f64::INFINITY;
+            for _ in 0..2 {
+                let s = Instant::now();
+                crate::record::state_at(&path, t)?;
+                best = best.min(s.elapsed().as_secs_f64());
+            }
+            Ok(best)
+        })
+        .collect::<Result<_, _>>()?;
+    let _ = std::fs::remove_file(&path);
+    times.sort_by(f64::total_cmp);
+    Ok(LongRecording {
+        cycles,
+        collisions,
+        file_bytes: bytes,
+        file_bytes_per_collision: bytes as f64 / collisions.max(1) as f64,
+        wall,
+        state_at_slowest: times[19],
+        state_at_median: 0.5 * (times[9] + times[10]),
+    })
+}
+
 /// Time `simulate` of the paper's scene at `layers` layers for `cycles` cycles without a
 /// recording and with everything recorded, then read the recording back: bytes by channel,
 /// decoding, rebuilding and `analyze`.
