@@ -22,7 +22,7 @@ fn json_of(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
-/// The keys documented in the README as stable for scripts.
+/// The keys documented in docs/cli.md as stable for scripts.
 #[test]
 fn simulate_json_has_the_documented_keys_and_balances_momentum_and_energy() {
     let v = json_of(&["simulate", "--cycles", "30", "--skip-cycles", "5", "--json"]);

@@ -16,7 +16,7 @@
 //! budget with status 0. Never a panic (101) or an abort (134).
 //!
 //! The counts each test ran are printed (`cargo test --test torture -- --nocapture`) and stated
-//! in the README.
+//! in docs/faults.md.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
