@@ -393,6 +393,98 @@ fn one_height_origin_in_state_analyze_and_the_figures() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Issue 31, item 6: figures a physicist would show. Every profile and the energy against
+/// phase carry a band of ±1 standard error; the piston's travel and the lid are marked on
+/// the height axes; an axis has one tick format (a common power of ten in its label, never
+/// `0` beside `2.0e-4`); the snapshot has a scale bar; `--style paper` drops the baked-in
+/// title and renders PNGs at 3×, `--style talk` enlarges the fonts and renders at 2×.
+#[test]
+fn figures_draw_errors_walls_one_tick_format_and_styles() {
+    let dir = std::env::temp_dir().join(format!("vibrobox-figs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("run.mcap");
+    let run = |args: &[&str]| {
+        let out = vibrobox().args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let r = rec.to_str().unwrap();
+    run(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "2",
+        "--set",
+        "particles.count=200",
+        "-q",
+        "--out",
+        r,
+    ]);
+    let png_width = |p: &std::path::Path| {
+        let b = std::fs::read(p).unwrap();
+        u32::from_be_bytes([b[16], b[17], b[18], b[19]])
+    };
+    let svg_width = |text: &str| -> f64 {
+        let w = text.split("width=\"").nth(1).unwrap();
+        w[..w.find('"').unwrap()].parse().unwrap()
+    };
+    for (style, scale) in [("screen", 1.0), ("paper", 3.0), ("talk", 2.0)] {
+        let plots = dir.join(style);
+        run(&[
+            "analyze",
+            r,
+            "--plots",
+            plots.to_str().unwrap(),
+            "--style",
+            style,
+        ]);
+        let svg = std::fs::read_to_string(plots.join("energy_profiles.svg")).unwrap();
+        // Three phases, a band each.
+        assert_eq!(svg.matches("class=\"err\"").count(), 3, "{style}");
+        assert!(
+            svg.contains("piston's travel") && svg.contains(">lid<"),
+            "{style}"
+        );
+        // The energy axis: one power of ten, plain tick labels.
+        assert!(
+            svg.contains("kinetic energy per strip (J), ×10⁻"),
+            "{style}"
+        );
+        let ticks: Vec<&str> = svg
+            .split("text-anchor=\"end\">")
+            .skip(1)
+            .map(|t| &t[..t.find('<').unwrap()])
+            .collect();
+        assert!(
+            ticks.len() >= 3 && ticks.iter().all(|t| t.parse::<f64>().is_ok()),
+            "{ticks:?}"
+        );
+        assert_eq!(
+            svg.contains("Kinetic energy in 2 mm strips"),
+            style != "paper",
+            "{style}"
+        );
+        assert_eq!(svg.contains("font-size=\"21\""), style == "talk", "{style}");
+        let w = png_width(&plots.join("energy_profiles.png")) as f64;
+        assert!(
+            (w - scale * svg_width(&svg)).abs() <= 1.0,
+            "{style}: PNG {w} px"
+        );
+        let phase = std::fs::read_to_string(plots.join("kinetic_vs_phase.svg")).unwrap();
+        assert_eq!(phase.matches("class=\"err\"").count(), 1, "{style}");
+        let snap = std::fs::read_to_string(plots.join("snapshot.svg")).unwrap();
+        assert!(
+            snap.contains("class=\"scale\"") && snap.contains(">1 cm<"),
+            "{style}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
     for signal in ["-INT", "-TERM"] {

@@ -30,6 +30,9 @@ pub(crate) struct AnalyzeArgs {
     /// Write the figures (SVG and PNG) into this folder.
     #[arg(long)]
     pub(crate) plots: Option<PathBuf>,
+    /// How the figures are drawn.
+    #[arg(long, value_enum, default_value = "screen")]
+    pub(crate) style: super::common::FigureStyle,
 }
 
 /// A phase as a decimal (`0.3`) or a fraction (`2/3`, exactly 2.0 / 3.0).
@@ -48,6 +51,7 @@ fn parse_phase(s: &str) -> Result<f64, String> {
 }
 
 pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
+    args.style.apply();
     let opts = vibrobox::observe::profiles::AnalyzeOptions {
         skip_cycles: args.skip_cycles,
         profile_phases: args.phases.clone(),

@@ -101,23 +101,46 @@ impl Progress {
         }
         self.last = now;
         let frac = (t / self.duration).clamp(0.0, 1.0);
-        let width = 30;
-        let filled = (frac * width as f64).round() as usize;
         let wall = now.duration_since(self.start).as_secs_f64().max(1e-9);
         let when = match self.period {
             Some(p) => format!("cycle {:.0}/{:.0}", t / p, self.duration / p),
             None => format!("t = {t:.3e}/{:.3e} s", self.duration),
         };
-        eprint!(
-            "\r[{}{}] {:5.1}%  {}  {:.2} M collisions/s   ",
-            "#".repeat(filled),
-            " ".repeat(width - filled),
-            100.0 * frac,
-            when,
-            collisions as f64 / wall / 1e6
+        draw_bar(
+            "",
+            frac,
+            wall,
+            &format!(
+                "{when}  {:.2} M collisions/s",
+                collisions as f64 / wall / 1e6
+            ),
         );
-        let _ = std::io::stderr().flush();
     }
+}
+
+/// The one progress line of the command line (a run, a sweep): `prefix [####    ]  42.0%`,
+/// `tail`, and the time left from the rate so far, redrawn in place on stderr.
+///
+/// Hand-written rather than `indicatif`: a single line, drawn only on a terminal, redrawn at
+/// most ten times a second by the caller, is all a run or a sweep shows (a sweep's points in
+/// flight are summed, not drawn a bar each); the crate's multi-bar and styling would be a
+/// dependency for two call sites.
+pub(crate) fn draw_bar(prefix: &str, frac: f64, wall: f64, tail: &str) {
+    let width = 30;
+    let frac = frac.clamp(0.0, 1.0);
+    let filled = ((frac * width as f64).round() as usize).min(width);
+    let eta = if frac > 0.01 && frac < 1.0 {
+        format!("  {:.0} s left", wall * (1.0 - frac) / frac)
+    } else {
+        String::new()
+    };
+    eprint!(
+        "\r{prefix}[{}{}] {:5.1}%  {tail}{eta}     ",
+        "#".repeat(filled),
+        " ".repeat(width - filled),
+        100.0 * frac,
+    );
+    let _ = std::io::stderr().flush();
 }
 
 pub(crate) use vibrobox::study::par::jobs;
@@ -136,26 +159,41 @@ pub(crate) fn progress_bar(
         if !show {
             return;
         }
-        let f = p.fraction();
-        let wall = start.elapsed().as_secs_f64();
         let done = p.finished.load(Ordering::Relaxed)
             + p.skipped.load(Ordering::Relaxed)
             + p.failed.load(Ordering::Relaxed);
-        let eta = if f > 0.01 {
-            format!("{:.0} s left", wall * (1.0 - f) / f)
-        } else {
-            "—".into()
-        };
-        let width = 30;
-        let filled = ((f * width as f64).round() as usize).min(width);
-        eprint!(
-            "\r{label} [{}{}] {:5.1}%  {done}/{} points  {:.1} M collisions  {eta}     ",
-            "#".repeat(filled),
-            " ".repeat(width - filled),
-            100.0 * f,
-            p.total,
-            p.collisions.load(Ordering::Relaxed) as f64 / 1e6,
+        draw_bar(
+            &format!("{label} "),
+            p.fraction(),
+            start.elapsed().as_secs_f64(),
+            &format!(
+                "{done}/{} points  {:.1} M collisions",
+                p.total,
+                p.collisions.load(Ordering::Relaxed) as f64 / 1e6
+            ),
         );
-        let _ = std::io::stderr().flush();
+    }
+}
+
+/// `--style`: how figures are drawn (`vibrobox::study::plot::Style`).
+#[derive(Clone, Copy, PartialEq, Eq, Debug, clap::ValueEnum)]
+pub(crate) enum FigureStyle {
+    /// A title, 800 × 560 px PNGs.
+    Screen,
+    /// No baked-in title (the caption says it), PNGs at 3× (300 dpi at 20 cm).
+    Paper,
+    /// Fonts ×1.4 and lines ×1.5 for a projector, PNGs at 2×.
+    Talk,
+}
+
+impl FigureStyle {
+    /// Draw this process' figures in this style.
+    pub(crate) fn apply(self) {
+        use vibrobox::study::plot::{set_style, Style};
+        set_style(match self {
+            FigureStyle::Screen => Style::Screen,
+            FigureStyle::Paper => Style::Paper,
+            FigureStyle::Talk => Style::Talk,
+        });
     }
 }

@@ -43,6 +43,42 @@ pub fn line(label: String, x: Vec<f64>, y: Vec<f64>, color: usize, dashed: bool)
         color: PALETTE[color % PALETTE.len()].into(),
         dashed,
         markers: false,
+        err: None,
+    }
+}
+
+/// [`line`] with a band of ±1 standard error (`err`, one per point).
+pub fn line_err(
+    label: String,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    err: Vec<f64>,
+    color: usize,
+    dashed: bool,
+) -> Series {
+    Series {
+        err: Some(err),
+        ..line(label, x, y, color, dashed)
+    }
+}
+
+/// The walls on a height axis in mm: the piston's travel [−A, 0] shaded, the lid a line.
+fn wall_marks(walls: Option<(f64, f64)>) -> Vec<crate::study::plot::Mark> {
+    use crate::study::plot::Mark;
+    match walls {
+        Some((amplitude, lid)) => vec![
+            Mark {
+                x: -1e3 * amplitude,
+                to: Some(0.0),
+                label: "piston's travel".into(),
+            },
+            Mark {
+                x: 1e3 * lid,
+                to: None,
+                label: "lid".into(),
+            },
+        ],
+        None => Vec::new(),
     }
 }
 
@@ -51,6 +87,8 @@ pub struct PhaseCurve<'a> {
     pub label: String,
     pub phase: &'a [f64],
     pub values: Vec<f64>,
+    /// The standard error of each value (drawn as a band), if known.
+    pub err: Option<Vec<f64>>,
     /// Palette index.
     pub color: usize,
 }
@@ -86,7 +124,13 @@ pub fn kinetic_vs_phase(what: PhaseEnergy, subject: &str, curves: Vec<PhaseCurve
             x.push(1.0);
             let mut y = c.values;
             y.push(y[0]);
-            line(c.label, x, y, c.color, false)
+            match c.err {
+                Some(mut e) => {
+                    e.push(e[0]);
+                    line_err(c.label, x, y, e, c.color, false)
+                }
+                None => line(c.label, x, y, c.color, false),
+            }
         })
         .collect();
     Plot {
@@ -128,13 +172,15 @@ pub struct HeightCurve<'a> {
     pub color: usize,
 }
 
-/// Profiles against height y above the piston's highest position (mm); `xrange` in mm, or
-/// the data's range.
+/// Profiles against height y above the piston's highest position (mm), each with a band of
+/// ±1 standard error; `xrange` in mm, or the data's range; `walls` (A, lid) in m marks the
+/// piston's travel and the lid.
 pub fn height_profiles(
     of: ProfileOf,
     title: String,
     curves: Vec<HeightCurve>,
     xrange: Option<(f64, f64)>,
+    walls: Option<(f64, f64)>,
 ) -> String {
     let ylabel = match of {
         ProfileOf::Kinetic => "kinetic energy per strip (J)",
@@ -143,11 +189,11 @@ pub fn height_profiles(
     let series = curves
         .into_iter()
         .map(|c| {
-            let y = match of {
-                ProfileOf::Kinetic => c.profile.kinetic.clone(),
-                ProfileOf::Density => c.profile.density.clone(),
+            let (y, e) = match of {
+                ProfileOf::Kinetic => (c.profile.kinetic.clone(), c.profile.kinetic_err.clone()),
+                ProfileOf::Density => (c.profile.density.clone(), c.profile.density_err.clone()),
             };
-            line(c.label, heights_mm(c.profile), y, c.color, false)
+            line_err(c.label, heights_mm(c.profile), y, e, c.color, false)
         })
         .collect();
     Plot {
@@ -156,6 +202,7 @@ pub fn height_profiles(
         ylabel: ylabel.into(),
         series,
         xrange,
+        marks: wall_marks(walls),
         ..Default::default()
     }
     .svg()
@@ -168,22 +215,25 @@ pub fn hydro_thermal(
     profiles: &[Profile],
     phase: &dyn Fn(f64) -> String,
     xrange: Option<(f64, f64)>,
+    walls: Option<(f64, f64)>,
 ) -> String {
     let mut series = Vec::new();
     for (k, p) in profiles.iter().enumerate() {
         let x = heights_mm(p);
         let at = phase(p.phase);
-        series.push(line(
+        series.push(line_err(
             format!("hydrodynamic, {at}"),
             x.clone(),
             p.hydrodynamic.clone(),
+            p.hydrodynamic_err.clone(),
             k,
             false,
         ));
-        series.push(line(
+        series.push(line_err(
             format!("thermal, {at}"),
             x,
             p.thermal.clone(),
+            p.thermal_err.clone(),
             k,
             true,
         ));
@@ -194,6 +244,7 @@ pub fn hydro_thermal(
         ylabel: "energy per strip (J)".into(),
         series,
         xrange,
+        marks: wall_marks(walls),
         ..Default::default()
     }
     .svg()
@@ -240,11 +291,12 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         trim(drive.top_speed())
     );
     let mut figs = FigureDir::new(dir);
-    let one = |label: &str, values: &[f64], color: usize| {
+    let one = |label: &str, values: &[f64], err: Vec<f64>, color: usize| {
         vec![PhaseCurve {
             label: label.into(),
             phase: &r.phase,
             values: values.to_vec(),
+            err: Some(err),
             color,
         }]
     };
@@ -252,7 +304,12 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         kinetic_vs_phase(
             PhaseEnergy::Total,
             &tag,
-            one("⟨E_kin⟩ over cycles", &r.kinetic_vs_phase, 0),
+            one(
+                "⟨E_kin⟩ over cycles",
+                &r.kinetic_vs_phase,
+                r.kinetic_vs_phase_err.clone(),
+                0,
+            ),
         ),
         "kinetic_vs_phase",
         String::new(),
@@ -261,7 +318,15 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         kinetic_vs_phase(
             PhaseEnergy::OverV,
             &tag,
-            one("⟨E_kin⟩ / V", &r.kinetic_vs_phase_over_v, 1),
+            one(
+                "⟨E_kin⟩ / V",
+                &r.kinetic_vs_phase_over_v,
+                r.kinetic_vs_phase_err
+                    .iter()
+                    .map(|e| e / r.velocity)
+                    .collect(),
+                1,
+            ),
         ),
         "kinetic_vs_phase_over_v",
         String::new(),
@@ -293,7 +358,7 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         ),
     ] {
         figs.put(
-            height_profiles(of, title, at_phases(), box_mm),
+            height_profiles(of, title, at_phases(), box_mm, Some((a, lid))),
             stem,
             String::new(),
         )?;
@@ -304,6 +369,7 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
             &r.profiles,
             &|p| format!("φ = {p:.2}"),
             box_mm,
+            Some((a, lid)),
         ),
         "hydro_thermal",
         String::new(),

@@ -28,6 +28,17 @@ pub struct Series {
     pub color: String,
     pub dashed: bool,
     pub markers: bool,
+    /// A standard error for each point: drawn as a band of ±1 error around the curve.
+    pub err: Option<Vec<f64>>,
+}
+
+/// A vertical mark on a plot: a line at `x` labelled at the top, or with `to` a shaded band
+/// from `x` to `to` (the piston's travel, the lid).
+#[derive(Debug, Clone)]
+pub struct Mark {
+    pub x: f64,
+    pub to: Option<f64>,
+    pub label: String,
 }
 
 /// A line plot.
@@ -41,6 +52,109 @@ pub struct Plot {
     /// Logarithmic axes (decade ticks; non-positive values are not drawn).
     pub xlog: bool,
     pub ylog: bool,
+    /// Vertical marks (linear x axes only).
+    pub marks: Vec<Mark>,
+}
+
+/// How figures are drawn. `Screen`, the default: a title, 800 × 560 px PNGs. `Paper`: no
+/// baked-in title (the caption says it), PNGs at 3× (2400 px wide: 300 dpi at 20 cm).
+/// `Talk`: fonts ×1.4 and lines ×1.5 for a projector, the title kept, PNGs at 2×. The SVGs
+/// are the same size in every style. Chosen once per process ([`set_style`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Style {
+    #[default]
+    Screen,
+    Paper,
+    Talk,
+}
+
+static STYLE: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Draw every figure of this process in `style`.
+pub fn set_style(style: Style) {
+    STYLE.store(style as u8, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The style figures are drawn in.
+pub fn style() -> Style {
+    match STYLE.load(std::sync::atomic::Ordering::Relaxed) {
+        1 => Style::Paper,
+        2 => Style::Talk,
+        _ => Style::Screen,
+    }
+}
+
+impl Style {
+    /// Font scale, line-width scale, whether the title is drawn, PNG pixels per SVG unit.
+    fn scales(self) -> (f64, f64, bool, f32) {
+        match self {
+            Style::Screen => (1.0, 1.0, true, 1.0),
+            Style::Paper => (1.0, 1.0, false, 3.0),
+            Style::Talk => (1.4, 1.5, true, 2.0),
+        }
+    }
+}
+
+/// Superscript digits for an exponent (`-4` → `⁻⁴`).
+fn superscript(e: i32) -> String {
+    e.to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            _ => '⁹',
+        })
+        .collect()
+}
+
+/// The labels of a linear axis' ticks in one format: plain decimals, as many as the step
+/// needs, when the largest tick lies in [10⁻³, 10⁴); otherwise every tick divided by one
+/// power of ten, which the axis names (`×10⁻⁴`). Returns the labels and that power.
+pub fn axis_labels(ticks: &[f64]) -> (Vec<String>, Option<i32>) {
+    let step = if ticks.len() > 1 {
+        ticks[1] - ticks[0]
+    } else {
+        1.0
+    };
+    let m = ticks.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+    let (scale, e) = if m == 0.0 || (1e-3..1e4).contains(&m) {
+        (1.0, None)
+    } else {
+        let e = m.log10().floor() as i32;
+        (10f64.powi(e), Some(e))
+    };
+    // The fewest decimals that write every tick exactly (a step of 2.5 needs one; the step's
+    // magnitude alone gave "2" for 2.5).
+    let decimals = (0..=9usize)
+        .find(|&d| {
+            ticks.iter().all(|t| {
+                let v = t / scale * 10f64.powi(d as i32);
+                (v - v.round()).abs() < 1e-6 * (step / scale * 10f64.powi(d as i32)).abs()
+            })
+        })
+        .unwrap_or((-(step / scale).log10().floor()).max(0.0) as usize);
+    let labels = ticks
+        .iter()
+        .map(|t| {
+            let v = t / scale;
+            // No "-0.0".
+            let v = if v.abs() < 0.5 * 10f64.powi(-(decimals as i32)) {
+                0.0
+            } else {
+                v
+            };
+            format!("{v:.decimals$}")
+        })
+        .collect();
+    (labels, e)
 }
 
 /// "Nice" tick positions covering [lo, hi].
@@ -149,22 +263,30 @@ impl Plot {
     }
 
     fn svg_axes(&self, xlog: bool, ylog: bool) -> String {
-        let pts = self
-            .series
-            .iter()
-            .flat_map(|s| s.x.iter().zip(&s.y))
-            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let (fs, lw, titled, _) = style().scales();
+        // The data's range, error bands included.
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for (&x, &y) in pts {
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
+        for s in &self.series {
+            for (k, (&x, &y)) in s.x.iter().zip(&s.y).enumerate() {
+                if !(x.is_finite() && y.is_finite()) {
+                    continue;
+                }
+                let e = s
+                    .err
+                    .as_ref()
+                    .and_then(|e| e.get(k).copied())
+                    .filter(|e| e.is_finite())
+                    .unwrap_or(0.0);
+                x0 = x0.min(x);
+                x1 = x1.max(x);
+                y0 = y0.min(y - e);
+                y1 = y1.max(y + e);
+            }
         }
         if let Some((a, b)) = self.xrange {
             x0 = a;
@@ -184,38 +306,93 @@ impl Plot {
         }
         let pad = 0.05 * (y1 - y0);
         let (y0, y1) = (if y0 == 0.0 && !ylog { 0.0 } else { y0 - pad }, y1 + pad);
+        let top = if titled { TOP } else { 20.0 };
         let pw = W - LEFT - RIGHT;
-        let ph = H - TOP - BOTTOM;
+        let ph = H - top - BOTTOM;
         let sx = |x: f64| LEFT + (x - x0) / (x1 - x0) * pw;
-        let sy = |y: f64| TOP + ph - (y - y0) / (y1 - y0) * ph;
+        let sy = |y: f64| top + ph - (y - y0) / (y1 - y0) * ph;
         let mut o = String::new();
-        header(&mut o, W + self.legend_width(), H);
-        let _ = write!(
-            o,
-            r#"<text x="{}" y="30" font-size="16" text-anchor="middle">{}</text>"#,
-            LEFT + pw / 2.0,
-            esc(&self.title)
-        );
-        // Grid and ticks.
+        header(&mut o, W + self.legend_width() * fs, H);
+        if titled {
+            let _ = write!(
+                o,
+                r#"<text x="{}" y="30" font-size="{}" text-anchor="middle">{}</text>"#,
+                LEFT + pw / 2.0,
+                16.0 * fs,
+                esc(&self.title)
+            );
+        }
+        // Marks behind everything: the piston's travel shaded, walls as lines.
+        if !xlog {
+            for m in &self.marks {
+                let xa = sx(m.x.clamp(x0, x1));
+                match m.to {
+                    Some(to) => {
+                        let xb = sx(to.clamp(x0, x1));
+                        let _ = write!(
+                            o,
+                            r##"<rect x="{:.2}" y="{top}" width="{:.2}" height="{ph}" fill="#000000" fill-opacity="0.07"/>"##,
+                            xa.min(xb),
+                            (xb - xa).abs()
+                        );
+                        let _ = write!(
+                            o,
+                            r##"<text x="{:.2}" y="{}" font-size="{}" text-anchor="middle" fill="#555555">{}</text>"##,
+                            0.5 * (xa + xb),
+                            top + 16.0 * fs,
+                            13.0 * fs,
+                            esc(&m.label)
+                        );
+                    }
+                    None => {
+                        let _ = write!(
+                            o,
+                            r##"<line x1="{xa:.2}" y1="{top}" x2="{xa:.2}" y2="{}" stroke="#555555" stroke-width="{}" stroke-dasharray="2,3"/>"##,
+                            top + ph,
+                            1.5 * lw
+                        );
+                        let _ = write!(
+                            o,
+                            r##"<text x="{:.2}" y="{}" font-size="{}" text-anchor="end" fill="#555555">{}</text>"##,
+                            xa - 4.0,
+                            top + 16.0 * fs,
+                            13.0 * fs,
+                            esc(&m.label)
+                        );
+                    }
+                }
+            }
+        }
+        // Grid and ticks, one label format an axis.
         let xt = axis_ticks(x0, x1, xlog);
-        let xs = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
-        for &t in &xt {
+        let (xl, xe) = if xlog {
+            let xs = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
+            (xt.iter().map(|&t| axis_label(t, xs, true)).collect(), None)
+        } else {
+            axis_labels(&xt)
+        };
+        for (&t, l) in xt.iter().zip(&xl) {
             let x = sx(t);
             let _ = write!(
                 o,
-                r##"<line x1="{x}" y1="{TOP}" x2="{x}" y2="{}" stroke="#e0e0e0"/>"##,
-                TOP + ph
+                r##"<line x1="{x}" y1="{top}" x2="{x}" y2="{}" stroke="#e0e0e0"/>"##,
+                top + ph
             );
             let _ = write!(
                 o,
-                r#"<text x="{x}" y="{}" font-size="15" text-anchor="middle">{}</text>"#,
-                TOP + ph + 22.0,
-                axis_label(t, xs, xlog)
+                r#"<text x="{x}" y="{}" font-size="{}" text-anchor="middle">{l}</text>"#,
+                top + ph + 22.0 * fs.sqrt(),
+                15.0 * fs
             );
         }
         let yt = axis_ticks(y0, y1, ylog);
-        let ys = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
-        for &t in &yt {
+        let (yl, ye) = if ylog {
+            let ys = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
+            (yt.iter().map(|&t| axis_label(t, ys, true)).collect(), None)
+        } else {
+            axis_labels(&yt)
+        };
+        for (&t, l) in yt.iter().zip(&yl) {
             let y = sy(t);
             let _ = write!(
                 o,
@@ -224,36 +401,78 @@ impl Plot {
             );
             let _ = write!(
                 o,
-                r#"<text x="{}" y="{}" font-size="15" text-anchor="end">{}</text>"#,
+                r#"<text x="{}" y="{}" font-size="{}" text-anchor="end">{l}</text>"#,
                 LEFT - 8.0,
                 y + 5.0,
-                axis_label(t, ys, ylog)
+                15.0 * fs
             );
         }
         let _ = write!(
             o,
-            r#"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+            r#"<rect x="{LEFT}" y="{top}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
         );
+        let scaled = |label: &str, e: Option<i32>| match e {
+            Some(e) => format!("{label}, ×10{}", superscript(e)),
+            None => label.to_string(),
+        };
         let _ = write!(
             o,
-            r#"<text x="{}" y="{}" font-size="17" text-anchor="middle">{}</text>"#,
+            r#"<text x="{}" y="{}" font-size="{}" text-anchor="middle">{}</text>"#,
             LEFT + pw / 2.0,
             H - 25.0,
-            esc(&self.xlabel)
+            17.0 * fs,
+            esc(&scaled(&self.xlabel, xe))
         );
         let _ = write!(
             o,
-            r#"<text x="25" y="{}" font-size="17" text-anchor="middle" transform="rotate(-90 25 {})">{}</text>"#,
-            TOP + ph / 2.0,
-            TOP + ph / 2.0,
-            esc(&self.ylabel)
+            r#"<text x="25" y="{}" font-size="{}" text-anchor="middle" transform="rotate(-90 25 {})">{}</text>"#,
+            top + ph / 2.0,
+            17.0 * fs,
+            top + ph / 2.0,
+            esc(&scaled(&self.ylabel, ye))
         );
+        let inside = |x: f64, y: f64| x.is_finite() && y.is_finite() && x >= x0 && x <= x1;
+        // Error bands (±1 standard error), under the curves.
+        for s in &self.series {
+            let Some(err) = &s.err else { continue };
+            let mut run: Vec<(f64, f64, f64)> = Vec::new();
+            let flush = |run: &mut Vec<(f64, f64, f64)>, o: &mut String| {
+                if run.len() >= 2 {
+                    let mut d = String::new();
+                    for (k, &(x, y, e)) in run.iter().enumerate() {
+                        let _ = write!(
+                            d,
+                            "{}{:.2},{:.2} ",
+                            if k == 0 { "M" } else { "L" },
+                            sx(x),
+                            sy(y + e)
+                        );
+                    }
+                    for &(x, y, e) in run.iter().rev() {
+                        let _ = write!(d, "L{:.2},{:.2} ", sx(x), sy(y - e));
+                    }
+                    let _ = write!(
+                        o,
+                        r#"<path class="err" d="{d}Z" fill="{}" fill-opacity="0.22" stroke="none"/>"#,
+                        s.color
+                    );
+                }
+                run.clear();
+            };
+            for (k, (&x, &y)) in s.x.iter().zip(&s.y).enumerate() {
+                match err.get(k) {
+                    Some(&e) if e.is_finite() && inside(x, y) => run.push((x, y, e)),
+                    _ => flush(&mut run, &mut o),
+                }
+            }
+            flush(&mut run, &mut o);
+        }
         // Curves.
         for s in &self.series {
             let mut d = String::new();
             let mut pen = false;
             for (&x, &y) in s.x.iter().zip(&s.y) {
-                if !(x.is_finite() && y.is_finite()) || x < x0 || x > x1 {
+                if !inside(x, y) {
                     pen = false;
                     continue;
                 }
@@ -273,17 +492,19 @@ impl Plot {
             };
             let _ = write!(
                 o,
-                r#"<path d="{d}" fill="none" stroke="{}" stroke-width="2.2"{dash}/>"#,
-                s.color
+                r#"<path d="{d}" fill="none" stroke="{}" stroke-width="{}"{dash}/>"#,
+                s.color,
+                2.2 * lw
             );
             if s.markers {
                 for (&x, &y) in s.x.iter().zip(&s.y) {
-                    if x.is_finite() && y.is_finite() && x >= x0 && x <= x1 {
+                    if inside(x, y) {
                         let _ = write!(
                             o,
-                            r#"<circle cx="{:.2}" cy="{:.2}" r="3.5" fill="{}"/>"#,
+                            r#"<circle cx="{:.2}" cy="{:.2}" r="{}" fill="{}"/>"#,
                             sx(x),
                             sy(y),
+                            3.5 * lw,
                             s.color
                         );
                     }
@@ -294,13 +515,13 @@ impl Plot {
         // when many series would not fit the plot's height.
         let lx = LEFT + pw + 16.0;
         let rows = self.series.len().max(1) as f64;
-        let (step, size) = if 24.0 * rows <= ph {
-            (24.0, 15.0)
+        let (step, size) = if 24.0 * fs * rows <= ph {
+            (24.0 * fs, 15.0 * fs)
         } else {
             ((ph / rows).max(10.0), 12.0)
         };
         for (k, s) in self.series.iter().enumerate() {
-            let y = TOP + 12.0 + step * k as f64;
+            let y = top + 12.0 + step * k as f64;
             let dash = if s.dashed {
                 r#" stroke-dasharray="7,5""#
             } else {
@@ -308,9 +529,10 @@ impl Plot {
             };
             let _ = write!(
                 o,
-                r#"<line x1="{lx}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="2.5"{dash}/>"#,
+                r#"<line x1="{lx}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="{}"{dash}/>"#,
                 lx + 28.0,
-                s.color
+                s.color,
+                2.5 * lw
             );
             let _ = write!(
                 o,
@@ -338,20 +560,38 @@ pub fn snapshot_svg(
     x: &[f64],
     y: &[f64],
 ) -> String {
+    let (fs, _, titled, _) = style().scales();
     let y_lo = -amplitude;
     let box_h = lid - y_lo;
     let scale = ((W - 40.0) / width).min(1600.0 / box_h.max(1e-9));
+    let top = if titled { 50.0 } else { 15.0 };
     let w = width * scale + 40.0;
-    let h = box_h * scale + 70.0;
+    let h = box_h * scale + top + 50.0;
     let px = |v: f64| 20.0 + v * scale;
-    let py = |v: f64| 50.0 + (lid - v) * scale;
+    let py = |v: f64| top + (lid - v) * scale;
     let mut o = String::new();
     header(&mut o, w, h);
+    if titled {
+        let _ = write!(
+            o,
+            r#"<text x="{}" y="30" font-size="{}" text-anchor="middle">{}</text>"#,
+            w / 2.0,
+            18.0 * fs,
+            esc(title)
+        );
+    }
+    // A scale bar below the box: 1 cm (10 cm for a box wider than a metre).
+    let bar = if width > 1.0 { 0.1 } else { 0.01 };
+    let yb = py(y_lo) + 25.0;
     let _ = write!(
         o,
-        r#"<text x="{}" y="30" font-size="18" text-anchor="middle">{}</text>"#,
-        w / 2.0,
-        esc(title)
+        r#"<line class="scale" x1="{:.2}" y1="{yb:.2}" x2="{:.2}" y2="{yb:.2}" stroke="black" stroke-width="3"/><text x="{:.2}" y="{:.2}" font-size="{}">{} cm</text>"#,
+        px(0.0),
+        px(bar),
+        px(bar) + 8.0,
+        yb + 5.0,
+        14.0 * fs,
+        if bar < 0.05 { 1 } else { 10 }
     );
     let _ = write!(
         o,
@@ -418,12 +658,17 @@ pub fn save(svg: &str, dir: &Path, stem: &str) -> Result<(), PlotError> {
     opt.fontdb_mut().load_font_data(FONT.to_vec());
     opt.font_family = "DejaVu Sans".into();
     let tree = resvg::usvg::Tree::from_str(svg, &opt).map_err(|e| err(&svg_path, e.to_string()))?;
+    let (_, _, _, k) = style().scales();
     let size = tree.size().to_int_size();
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
+    let (pw, ph) = (
+        (size.width() as f32 * k).round() as u32,
+        (size.height() as f32 * k).round() as u32,
+    );
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(pw, ph)
         .ok_or_else(|| err(&png_path, "empty figure".into()))?;
     resvg::render(
         &tree,
-        resvg::tiny_skia::Transform::default(),
+        resvg::tiny_skia::Transform::from_scale(k, k),
         &mut pixmap.as_mut(),
     );
     pixmap
@@ -435,6 +680,34 @@ pub fn save(svg: &str, dir: &Path, stem: &str) -> Result<(), PlotError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One label format an axis (issue 31, item 6): small values share one power of ten,
+    /// moderate ones the decimals their step needs, and zero is written like the others.
+    #[test]
+    fn an_axis_has_one_tick_format() {
+        let (l, e) = axis_labels(&[0.0, 2e-4, 4e-4, 6e-4, 8e-4]);
+        assert_eq!(
+            (l, e),
+            (
+                vec!["0", "2", "4", "6", "8"]
+                    .into_iter()
+                    .map(String::from)
+                    .collect(),
+                Some(-4)
+            )
+        );
+        let (l, e) = axis_labels(&[0.0, 0.2, 0.4]);
+        assert_eq!(l, ["0.0", "0.2", "0.4"]);
+        assert_eq!(e, None);
+        let (l, _) = axis_labels(&[-20.0, -10.0, 0.0, 10.0, 20.0]);
+        assert_eq!(l, ["-20", "-10", "0", "10", "20"]);
+        let (l, e) = axis_labels(&[0.0, 2.5e4, 5e4]);
+        assert_eq!(
+            (l, e),
+            (vec!["0.0".into(), "2.5".into(), "5.0".into()], Some(4))
+        );
+        assert_eq!(superscript(-12), "⁻¹²");
+    }
 
     #[test]
     fn ticks_are_nice_and_cover_the_range() {
@@ -461,6 +734,7 @@ mod tests {
                 color: PALETTE[0].into(),
                 dashed: false,
                 markers: true,
+                err: None,
             }],
             xrange: None,
             ..Default::default()
@@ -499,6 +773,7 @@ mod tests {
             color: PALETTE[0].into(),
             dashed: false,
             markers: false,
+            err: None,
         };
         let p = Plot {
             title: "t".into(),
@@ -538,6 +813,7 @@ mod tests {
                 color: PALETTE[0].into(),
                 dashed: false,
                 markers: true,
+                err: None,
             }],
             xlog: true,
             ylog: true,

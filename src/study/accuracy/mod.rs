@@ -607,6 +607,7 @@ fn series(
         color: PALETTE[color % PALETTE.len()].into(),
         dashed,
         markers,
+        err: None,
     }
 }
 

@@ -69,6 +69,7 @@ fn family(
                 color: ramp(k, ng),
                 dashed: false,
                 markers: true,
+                err: None,
             }
         })
         .collect()
@@ -85,6 +86,7 @@ fn one(rows: &[&PointResult], x: Of, q: Q, label: &str) -> Vec<Series> {
         color: PALETTE[0].into(),
         dashed: false,
         markers: true,
+        err: None,
     }]
 }
 
@@ -198,6 +200,7 @@ impl<'a> Points<'a> {
                     color: PALETTE[k].into(),
                     dashed: false,
                     markers: true,
+                    err: None,
                 })
                 .collect();
             figs.put(
@@ -314,6 +317,14 @@ impl<'a> Points<'a> {
                             PhaseEnergy::Total => ke.clone(),
                             PhaseEnergy::OverV => ke.iter().map(|e| e / r.velocity).collect(),
                         },
+                        err: Some(match what {
+                            PhaseEnergy::Total => pd.kinetic_vs_phase_err.clone(),
+                            PhaseEnergy::OverV => pd
+                                .kinetic_vs_phase_err
+                                .iter()
+                                .map(|e| e / r.velocity)
+                                .collect(),
+                        }),
                         color: k,
                     }
                 })
@@ -347,6 +358,8 @@ impl<'a> Points<'a> {
                     format!("Kinetic energy per 2 mm strip at φ = {}, n = 5", num(phase)),
                     curves,
                     None,
+                    // n = 5 at the paper's gap: A = 2.5 cm, the lid at h = 2.5 cm.
+                    Some((0.025, 0.025)),
                 ),
                 &format!("fig10_energy_vs_height_phase{}", j + 1),
                 format!(
@@ -365,6 +378,7 @@ impl<'a> Points<'a> {
                 &top.phase_data.as_ref().unwrap().profiles,
                 &|p| format!("φ = {}", num(p)),
                 None,
+                Some((0.025, 0.025)),
             ),
             "fig11_hydrodynamic_thermal",
             format!(
