@@ -157,7 +157,10 @@ mod tests {
             assert!(!wants_help(&args), "{args:?}");
             let e = hand_over_to(None, args).unwrap_err().to_string();
             assert!(e.contains("vibrobox-view is not built"), "{e}");
-            assert!(e.contains("--manifest-path tools/view/Cargo.toml"), "{e}");
+            assert!(
+                e.contains("--manifest-path ") && e.contains("tools/view/Cargo.toml"),
+                "{e}"
+            );
         }
         assert!(HELP.contains("--manifest-path tools/view/Cargo.toml"));
         assert!(HELP.contains("vibrobox view REC.mcap"));

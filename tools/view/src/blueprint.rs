@@ -245,7 +245,7 @@ fn layout(spec: &BoxSpec) -> Node {
         [-(y_high + margin), -legend.bottom],
     );
     let box_view = view(
-        "box: x, y [m]; colour: kinetic energy ½mv² [J], log scale (hover a disk for v and ½mv²)",
+        "box: x, y [m]; colour: kinetic energy ½mv² [J], log scale (click a disk: its v [m/s] and ½mv² [J] in the selection panel)",
         "2D",
         paths::WORLD,
         vec![bounds],

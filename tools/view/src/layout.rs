@@ -116,6 +116,7 @@ fn col(c: u32) -> Color {
 }
 
 /// Log the static entities. They go out row by row; the caller flushes before sending frames.
+#[allow(clippy::too_many_arguments)] // what the static rows show, each plain data
 pub fn log_static(
     rec: &RecordingStream,
     scene: &Scene,
@@ -124,6 +125,7 @@ pub fn log_static(
     collisions: bool,
     fps: f64,
     title: &str,
+    measured: Option<&str>,
 ) -> Result<(), ViewError> {
     let g = &spec.geometry;
     let w = g.width as f32;
@@ -283,7 +285,7 @@ pub fn log_static(
     }
     rec.log_static(
         paths::SCENE,
-        &TextDocument::from_markdown(scene_markdown(scene, scale, fps, title)),
+        &TextDocument::from_markdown(scene_markdown(scene, scale, fps, title, measured)),
     )?;
     Ok(())
 }
@@ -507,10 +509,68 @@ pub fn sig(x: f64, digits: usize) -> String {
     }
 }
 
+/// What a recording measured, as `vibrobox simulate` prints it, as Markdown: the pressures,
+/// wall rates and temperature from its per-cycle records (`/stats`, the run's own sums), the
+/// transient left out, and the impacts the collapse guard made elastic after it (counted from
+/// the collisions, when the file holds them).
+pub fn measured_markdown(
+    scene: &Scene,
+    m: &vibrobox::observe::Measurements,
+    guarded: Option<u64>,
+) -> String {
+    let pm = |v: f64, e: f64, unit: &str| format!("{} ± {} {unit}", sig(v, 5), sig(e, 2));
+    let mut s = String::from("## Measured\n\n| quantity | value |\n|---|---|\n");
+    let transient = match scene.drive() {
+        Some(d) => format!(
+            "{} cycles ({} s) left out; {} cycles measured",
+            vibrobox::model::scene::num(scene.skip * d.frequency),
+            vibrobox::model::scene::num(scene.skip),
+            vibrobox::model::scene::num(m.measured_cycles)
+        ),
+        None => format!("{} s left out", vibrobox::model::scene::num(scene.skip)),
+    };
+    s.push_str(&format!("| transient | {transient} |\n"));
+    s.push_str(&format!(
+        "| pressure on the lid P | {} |\n",
+        pm(m.pressure_lid, m.pressure_lid_err, "N/m")
+    ));
+    s.push_str(&format!(
+        "| pressure on the piston | {} |\n",
+        pm(m.pressure_piston, m.pressure_piston_err, "N/m")
+    ));
+    s.push_str(&format!(
+        "| lid hits C_up | {} |\n",
+        pm(m.rate_lid, m.rate_lid_err, "1/s")
+    ));
+    s.push_str(&format!(
+        "| piston hits C_low | {} |\n",
+        pm(m.rate_piston, m.rate_piston_err, "1/s")
+    ));
+    s.push_str(&format!(
+        "| granular temperature T | {} |\n",
+        pm(m.temperature, m.temperature_err, "J")
+    ));
+    s.push_str(&format!(
+        "| impacts the collapse guard made elastic | {} |\n\n",
+        guarded.map_or("not recorded (a snapshots-only file)".to_string(), |g| g
+            .to_string())
+    ));
+    s
+}
+
 /// The scene's parameters, the colour scale and a map of the entities, as Markdown.
-pub fn scene_markdown(scene: &Scene, scale: &EnergyScale, fps: f64, title: &str) -> String {
+pub fn scene_markdown(
+    scene: &Scene,
+    scale: &EnergyScale,
+    fps: f64,
+    title: &str,
+    measured: Option<&str>,
+) -> String {
     let mut s = String::new();
     s.push_str(&format!("# {title}\n\n"));
+    if let Some(m) = measured {
+        s.push_str(m);
+    }
     s.push_str("| parameter | value |\n|---|---|\n");
     match scene.walls {
         Walls::Vibrated { lid, drive } => {

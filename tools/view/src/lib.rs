@@ -227,6 +227,7 @@ fn spec_of(scene: &Scene) -> BoxSpec {
     }
 }
 
+#[allow(clippy::too_many_arguments)] // the stream's inputs, each plain data
 fn start(
     target: &Target,
     id: &str,
@@ -235,6 +236,7 @@ fn start(
     spec: BoxSpec,
     settings: &ViewSettings,
     live: bool,
+    measured: Option<String>,
 ) -> Result<Streamer, ViewError> {
     let scale = settings.scale(scene);
     let rec = open_stream(target, id, name, &spec, live)?;
@@ -246,6 +248,7 @@ fn start(
         settings.collisions,
         settings.fps,
         name,
+        measured.as_deref(),
     )?;
     // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
     rec.flush_blocking()
@@ -259,6 +262,40 @@ fn start(
         series_rate: settings.fps.max(stream::SERIES_RATE),
     };
     Ok(Streamer::new(rec, spec, opts, scene.count))
+}
+
+/// What the recording at `path` measured, for the scene panel: its `/stats` records and the
+/// guard's count from its collisions (a decoding pass, no rebuild: about 0.5 s for a
+/// paper-length file); `None` for a periodic box, whose walls there are none to measure, or a
+/// file whose records cannot be read (the stream then says why).
+fn recorded_measurements(path: &Path, scene: &Scene) -> Option<String> {
+    scene.drive()?;
+    let m = vibrobox::observe::stats::measure_from_stats(path, None).ok()?;
+    let guarded = match Reader::open(path) {
+        Ok(mut r) if r.info.record == RecordMode::All => {
+            let mut n = 0u64;
+            while let Some(item) = r.next_item() {
+                match item {
+                    Ok(vibrobox::record::Item::Collisions(b)) => {
+                        n += b
+                            .time
+                            .iter()
+                            .zip(&b.kind)
+                            .filter(|(t, k)| {
+                                **t >= scene.skip
+                                    && **k & vibrobox::record::schema::KIND_GUARDED != 0
+                            })
+                            .count() as u64;
+                    }
+                    Ok(_) => {}
+                    Err(_) => break,
+                }
+            }
+            Some(n)
+        }
+        _ => None,
+    };
+    Some(layout::measured_markdown(scene, &m, guarded))
 }
 
 /// Stream the recording at `path` to `target`.
@@ -284,7 +321,8 @@ pub fn view_recording(
     spec.lid = info.lid;
     let id = replay_id(&info.scene_toml, info.seed, settings);
     let name = recording_name(path);
-    let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
+    let measured = recorded_measurements(path, &scene);
+    let mut streamer = start(target, &id, &name, &scene, spec, settings, false, measured)?;
     let end = replay::stream(path, reader, &mut streamer, stop)?;
     close(streamer.recording())?;
     Ok(Report {
@@ -332,7 +370,7 @@ pub fn view_live(
     };
     let mut engine = Engine::new(scene).map_err(ViewError::Init)?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
-    let mut streamer = start(target, &id, &name, scene, spec, settings, true)?;
+    let mut streamer = start(target, &id, &name, scene, spec, settings, true, None)?;
     let recorder = match mcap {
         Some(p) => Some(
             Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|source| {
@@ -380,4 +418,60 @@ pub fn view_live(
         snapshots_only: false,
         measured: Some(measured),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 31, item 10: the scene panel gives what `vibrobox simulate` prints, for a
+    /// recording: the transient, P, C_up, C_low and T from `/stats` (the core's estimator,
+    /// digit for digit as printed), and the guard's count after the transient from the
+    /// collisions (the live run's own count, here 0 < n under a coarse threshold).
+    #[test]
+    fn the_scene_panel_shows_what_the_recording_measured() {
+        let scene = Scene::from_toml_with(
+            vibrobox::model::scene::DEFAULT_SCENE_TOML,
+            &[
+                "particles.layers=1".into(),
+                "run.cycles=6".into(),
+                "run.skip_cycles=2".into(),
+                // A threshold of V/10: many impacts made elastic, so the count is tested.
+                "collapse_guard.speed_fraction=0.1".into(),
+            ],
+        )
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("vibrobox-view-panel-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.mcap");
+        let mut engine = Engine::new(&scene).unwrap();
+        let rec = Recorder::create(&path, &scene, RecordMode::All).unwrap();
+        let mut sink = vibrobox::sink::Fanout(Observer::new(&scene), rec);
+        engine.run(scene.duration, &mut sink).unwrap();
+        engine.finish(&mut sink).unwrap();
+        sink.1.finish().unwrap();
+        let live = sink.0.measurements();
+        let text = recorded_measurements(&path, &scene).expect("a vibrated box");
+        let m = vibrobox::observe::stats::measure_from_stats(&path, None).unwrap();
+        assert!(text.contains(&format!(
+            "| pressure on the lid P | {} ± {} N/m |",
+            layout::sig(m.pressure_lid, 5),
+            layout::sig(m.pressure_lid_err, 2)
+        )));
+        assert!((m.pressure_lid / live.pressure_lid - 1.0).abs() < 1e-9);
+        assert!(text.contains("| lid hits C_up |") && text.contains("| granular temperature T |"));
+        assert!(
+            text.contains("2 cycles (0.1 s) left out; 4 cycles measured"),
+            "{text}"
+        );
+        assert!(live.guarded_collisions > 0);
+        assert!(
+            text.contains(&format!(
+                "| impacts the collapse guard made elastic | {} |",
+                live.guarded_collisions
+            )),
+            "{text}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
