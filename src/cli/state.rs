@@ -80,9 +80,10 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&o)?);
     } else {
         println!(
-            "# {} disks at t = {} s (rebuilt from the snapshot at {from} s)",
+            "# {} disks at t = {} s (rebuilt from the snapshot at {} s)",
             state.len(),
-            vibrobox::model::scene::num(t)
+            vibrobox::model::scene::num(t),
+            vibrobox::model::scene::num(from)
         );
         println!("# y from {}", origin(drive.is_some()));
         if let (Some(((y, v), phase)), Some(d), Some(lid)) = (piston, drive, info.lid) {
