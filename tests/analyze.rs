@@ -8,11 +8,9 @@ use vibrobox::observe::Observer;
 use vibrobox::record::{RecordMode, Recorder};
 use vibrobox::sink::Fanout;
 
-fn recorded(
-    name: &str,
-    every: u64,
-) -> (Scene, std::path::PathBuf, vibrobox::observe::Measurements) {
-    let scene = Scene::from_toml_with(
+/// The paper's scene with 200 disks, 8 cycles, the first 2 the transient.
+fn small_scene() -> Scene {
+    Scene::from_toml_with(
         DEFAULT_SCENE_TOML,
         &[
             "particles.count=200".into(),
@@ -20,7 +18,14 @@ fn recorded(
             "run.skip_cycles=2".into(),
         ],
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn recorded(
+    name: &str,
+    every: u64,
+) -> (Scene, std::path::PathBuf, vibrobox::observe::Measurements) {
+    let scene = small_scene();
     let dir = std::env::temp_dir().join(format!("vibrobox-analyze-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
@@ -181,15 +186,7 @@ fn lid_and_piston_pressures_agree_within_their_error_bars() {
 /// (c + φ)/f can differ by an ulp), leaves out the rest and says which.
 #[test]
 fn a_snapshots_only_recording_is_analysed_as_far_as_its_samples_go() {
-    let scene = Scene::from_toml_with(
-        DEFAULT_SCENE_TOML,
-        &[
-            "particles.count=200".into(),
-            "run.cycles=8".into(),
-            "run.skip_cycles=2".into(),
-        ],
-    )
-    .unwrap();
+    let scene = small_scene();
     let dir = std::env::temp_dir().join(format!("vibrobox-analyze-snap-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let full = dir.join("full.mcap");

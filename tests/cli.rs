@@ -22,6 +22,38 @@ fn json_of(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
+/// Run `vibrobox` with `args`: its standard output, or the test fails with its stderr.
+fn run_ok(args: &[&str]) -> String {
+    let out = vibrobox().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// A fresh temporary folder `name` with a short recording in it (200 disks, 6 cycles, the
+/// first 2 the transient, seed 1): the folder and the recording's path.
+fn short_recording(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("vibrobox-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("run.mcap");
+    run_ok(&[
+        "simulate",
+        "--cycles",
+        "6",
+        "--skip-cycles",
+        "2",
+        "--set",
+        "particles.count=200",
+        "-q",
+        "--out",
+        rec.to_str().unwrap(),
+    ]);
+    (dir, rec)
+}
+
 /// The keys documented in docs/cli.md as stable for scripts.
 #[test]
 fn simulate_json_has_the_documented_keys_and_balances_momentum_and_energy() {
@@ -294,34 +326,11 @@ fn a_resolved_scene_keeps_the_users_keys_under_set() {
 /// `state` gives the piston's position (every disk between it and the lid) and the phase.
 #[test]
 fn one_height_origin_in_state_analyze_and_the_figures() {
-    let dir = std::env::temp_dir().join(format!("vibrobox-origin-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let rec = dir.join("run.mcap");
-    let run = |args: &[&str]| {
-        let out = vibrobox().args(args).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).unwrap()
-    };
+    let (dir, rec) = short_recording("origin");
     let r = rec.to_str().unwrap();
-    run(&[
-        "simulate",
-        "--cycles",
-        "6",
-        "--skip-cycles",
-        "2",
-        "--set",
-        "particles.count=200",
-        "-q",
-        "--out",
-        r,
-    ]);
     let csv = dir.join("csv");
     let plots = dir.join("plots");
-    let text = run(&[
+    let text = run_ok(&[
         "analyze",
         r,
         "--csv",
@@ -373,7 +382,7 @@ fn one_height_origin_in_state_analyze_and_the_figures() {
     // `state`: every disk between the piston it reports and the lid, and the phase f·t mod 1.
     let t = 0.2123;
     let js: serde_json::Value =
-        serde_json::from_str(&run(&["state", r, "--at", "0.2123", "--json"])).unwrap();
+        serde_json::from_str(&run_ok(&["state", r, "--at", "0.2123", "--json"])).unwrap();
     let py = js["piston_y"].as_f64().unwrap();
     assert!((-a..=0.0).contains(&py));
     assert!((js["phase"].as_f64().unwrap() - (20.0f64 * t).rem_euclid(1.0)).abs() < 1e-12);
@@ -385,7 +394,7 @@ fn one_height_origin_in_state_analyze_and_the_figures() {
             "y = {y}, piston {py}"
         );
     }
-    let human = run(&["state", r, "--at", "0.2123"]);
+    let human = run_ok(&["state", r, "--at", "0.2123"]);
     assert!(
         human.contains("# y from the piston's highest position")
             && human.contains("# piston at y = ")
@@ -400,30 +409,8 @@ fn one_height_origin_in_state_analyze_and_the_figures() {
 /// title and renders PNGs at 3×, `--style talk` enlarges the fonts and renders at 2×.
 #[test]
 fn figures_draw_errors_walls_one_tick_format_and_styles() {
-    let dir = std::env::temp_dir().join(format!("vibrobox-figs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let rec = dir.join("run.mcap");
-    let run = |args: &[&str]| {
-        let out = vibrobox().args(args).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    };
+    let (dir, rec) = short_recording("figs");
     let r = rec.to_str().unwrap();
-    run(&[
-        "simulate",
-        "--cycles",
-        "6",
-        "--skip-cycles",
-        "2",
-        "--set",
-        "particles.count=200",
-        "-q",
-        "--out",
-        r,
-    ]);
     let png_width = |p: &std::path::Path| {
         let b = std::fs::read(p).unwrap();
         u32::from_be_bytes([b[16], b[17], b[18], b[19]])
@@ -434,7 +421,7 @@ fn figures_draw_errors_walls_one_tick_format_and_styles() {
     };
     for (style, scale) in [("screen", 1.0), ("paper", 3.0), ("talk", 2.0)] {
         let plots = dir.join(style);
-        run(&[
+        run_ok(&[
             "analyze",
             r,
             "--plots",
