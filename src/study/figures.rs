@@ -47,7 +47,7 @@ pub fn line(label: String, x: Vec<f64>, y: Vec<f64>, color: usize, dashed: bool)
     }
 }
 
-/// [`line`] with a band of ±1 standard error (`err`, one per point).
+/// [`line()`] with a band of ±1 standard error (`err`, one per point).
 pub fn line_err(
     label: String,
     x: Vec<f64>,
