@@ -107,10 +107,18 @@ fn quick_accuracy_report_agrees_with_known_facts() {
         assert!(md.contains("Skipped: `lmp` was not found"));
         return;
     }
+    // Without the line, one of the two stiffest DEM runs failed: show their rows (the table
+    // says why, from LAMMPS's log).
     let rigid = md
         .lines()
         .find(|l| l.starts_with("**Rigid limit.**"))
-        .expect("the rigid-limit line");
+        .unwrap_or_else(|| {
+            let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| 2 | 1e")).collect();
+            panic!(
+                "no rigid-limit line; the DEM rows at V = 2 m/s:\n{}",
+                rows.join("\n")
+            )
+        });
     for q in ["P_lid", "C_up", "T"] {
         let after = rigid.split(&format!(" {q} ")).nth(1).unwrap();
         let (v, s) = cell(after.split(',').next().unwrap().trim_end_matches('.'));
