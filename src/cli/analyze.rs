@@ -106,11 +106,11 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
         for p in &r.profiles {
             let mut t = String::from(
-                "y_above_piston_top_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J\n",
+                "y_above_piston_top_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J,hydrodynamic_corrected_J,hydrodynamic_ensemble_J\n",
             );
             for k in 0..p.y.len() {
                 t += &format!(
-                    "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+                    "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
                     p.y[k],
                     p.density[k],
                     p.density_err[k],
@@ -119,7 +119,9 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
                     p.hydrodynamic[k],
                     p.hydrodynamic_err[k],
                     p.thermal[k],
-                    p.thermal_err[k]
+                    p.thermal_err[k],
+                    p.hydrodynamic_corrected[k],
+                    p.hydrodynamic_ensemble[k]
                 );
             }
             std::fs::write(dir.join(format!("profile_phase_{:.3}.csv", p.phase)), t)?;
@@ -170,13 +172,17 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
             .enumerate()
             .fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
         let hyd: f64 = p.hydrodynamic.iter().sum();
+        let cor: f64 = p.hydrodynamic_corrected.iter().sum();
+        let ens: f64 = p.hydrodynamic_ensemble.iter().sum();
         let tot: f64 = p.kinetic.iter().sum();
         println!(
-            "  profile at φ = {:.3}: peak {:.3e} J per strip at y = {:.1} mm (from the piston's highest position); hydrodynamic share {:.2}",
+            "  profile at φ = {:.3}: peak {:.3e} J per strip at y = {:.1} mm (from the piston's highest position); hydrodynamic share {:.2} per instant, {:.2} corrected for the strips' disk counts, {:.2} from the mean flow over cycles",
             p.phase,
             kv,
             1e3 * p.y[k],
-            hyd / tot
+            hyd / tot,
+            cor / tot,
+            ens / tot
         );
     }
     Ok(())

@@ -45,6 +45,18 @@ pub struct Strips {
     pub kinetic: Vec<f64>,
     /// Σ of the per-instant hydrodynamic energies ½·|Σ w m v|²/Σ w m (J).
     pub hydrodynamic: Vec<f64>,
+    /// Σ over instants of the strip's mass Σ w m (kg) and momentum Σ w m v (kg·m/s): the
+    /// ensemble's mean velocity at this phase is their ratio.
+    pub mass: Vec<f64>,
+    pub momentum_x: Vec<f64>,
+    pub momentum_y: Vec<f64>,
+    /// Σ over the instants where the strip holds more than one disk's worth of weight
+    /// (N_eff = (Σa)²/Σa² > 1, a = w m) of the corrected hydrodynamic energy
+    /// h − t/(N_eff − 1), with h and t the per-instant hydrodynamic and thermal energies (J).
+    pub corrected: Vec<f64>,
+    /// Σ of the strip's mass over the other instants (kg), where the split cannot be made from
+    /// the instant alone: they take the ensemble's mean velocity.
+    pub mass_unsplit: Vec<f64>,
     /// Instants summed.
     pub instants: u64,
     /// Per instant (one per cycle at a fixed phase): disks, kinetic and hydrodynamic energy per
@@ -62,6 +74,11 @@ impl Strips {
             count: vec![0.0; n],
             kinetic: vec![0.0; n],
             hydrodynamic: vec![0.0; n],
+            mass: vec![0.0; n],
+            momentum_x: vec![0.0; n],
+            momentum_y: vec![0.0; n],
+            corrected: vec![0.0; n],
+            mass_unsplit: vec![0.0; n],
             instants: 0,
             history: Vec::new(),
         }
@@ -76,6 +93,7 @@ impl Strips {
         let mut mass = vec![0.0; n];
         let mut px = vec![0.0; n];
         let mut py = vec![0.0; n];
+        let mut mass2 = vec![0.0; n];
         for (k, &yc) in y.iter().enumerate() {
             let (vx, vy) = v[k];
             let ke = 0.5 * m * (vx * vx + vy * vy);
@@ -95,6 +113,7 @@ impl Strips {
                 count[s] += w;
                 kinetic[s] += w * ke;
                 mass[s] += w * m;
+                mass2[s] += (w * m) * (w * m);
                 px[s] += w * m * vx;
                 py[s] += w * m * vy;
             }
@@ -106,9 +125,58 @@ impl Strips {
             self.count[s] += count[s];
             self.kinetic[s] += kinetic[s];
             self.hydrodynamic[s] += hydro[s];
+            self.mass[s] += mass[s];
+            self.momentum_x[s] += px[s];
+            self.momentum_y[s] += py[s];
+            // E[h] = H + t·B/(A² − B) for velocities scattered about a common mean (A = Σa,
+            // B = Σa²): subtract it where A² > B, i.e. more than one disk's weight.
+            let (a, b) = (mass[s], mass2[s]);
+            if a * a > b * (1.0 + 1e-9) {
+                let t = kinetic[s] - hydro[s];
+                self.corrected[s] += hydro[s] - t * b / (a * a - b);
+            } else {
+                self.mass_unsplit[s] += a;
+            }
         }
         self.history.push([count, kinetic, hydro]);
         self.instants += 1;
+    }
+
+    /// Mean hydrodynamic energy per strip from the ensemble: ½·⟨Σ w m⟩·|u|² with u the strip's
+    /// mean velocity over every instant (J). Its bias is ⟨thermal⟩/(N_eff·instants): the raw
+    /// estimator's divided by the number of instants. It counts a mean flow that changes from
+    /// cycle to cycle at this phase as thermal.
+    pub fn hydrodynamic_ensemble(&self) -> Vec<f64> {
+        let n = self.instants.max(1) as f64;
+        (0..self.mass.len())
+            .map(|s| {
+                let m = self.mass[s];
+                if m > 0.0 {
+                    0.5 * (self.momentum_x[s].powi(2) + self.momentum_y[s].powi(2)) / m / n
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// Mean hydrodynamic energy per strip from each instant, corrected for the finite number of
+    /// disks in it (J): unbiased for velocities scattered about a common mean within a strip,
+    /// as long as the strip holds more than one disk's weight; instants where it does not take
+    /// the ensemble's mean velocity for the mass they hold.
+    pub fn hydrodynamic_corrected(&self) -> Vec<f64> {
+        let n = self.instants.max(1) as f64;
+        (0..self.mass.len())
+            .map(|s| {
+                let m = self.mass[s];
+                let u2 = if m > 0.0 {
+                    (self.momentum_x[s].powi(2) + self.momentum_y[s].powi(2)) / (m * m)
+                } else {
+                    0.0
+                };
+                (self.corrected[s] + 0.5 * self.mass_unsplit[s] * u2) / n
+            })
+            .collect()
     }
 
     /// Thermal energy per strip: kinetic − hydrodynamic.
@@ -285,6 +353,68 @@ mod tests {
         let unsorted = [0.5, 0.0, 0.3];
         assert_eq!(matching_phases(&unsorted, false, 0.3), vec![2]);
         assert_eq!(matching_phases(&unsorted, false, 1.0 - 1e-12), vec![1]);
+    }
+
+    /// Issue 29, item 1: the hydrodynamic split on synthetic strips with a known answer (ChaCha8
+    /// seed 29; 4000 instants of N = 10 disks, each wholly inside one strip). Gaussian
+    /// velocities about a mean u with σ = 1 m/s a component: the true hydrodynamic share is
+    /// ½u²/(½u² + σ²). The raw per-instant estimator reads that plus (1 − share)/N; the corrected
+    /// and ensemble estimators read the share itself, to 0.01 (about five standard errors: the
+    /// corrected share's scatter is ~(1/N)·√(2/instants) ≈ 0.002). A rigid translation (no
+    /// thermal part) gives 1 for all three, to 1e-12.
+    #[test]
+    fn the_hydrodynamic_split_is_unbiased_on_synthetic_strips() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut gauss = || {
+            let (a, b): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let (n, instants, m, r) = (10usize, 4000, 3e-5, 1e-3);
+        let y = vec![0.005; n];
+        for (ux, sigma) in [(0.0, 1.0), (0.5, 1.0), (1.3, 0.0)] {
+            let mut strips = Strips::new(0.0, 0.01, 0.01);
+            for _ in 0..instants {
+                let v: Vec<(f64, f64)> = (0..n)
+                    .map(|_| (ux + sigma * gauss(), sigma * gauss()))
+                    .collect();
+                strips.add_instant(&y, &v, r, m);
+            }
+            let total = strips.kinetic[0];
+            let share = |h: f64| h * instants as f64 / total;
+            let raw = strips.hydrodynamic[0] / total;
+            let ens = share(strips.hydrodynamic_ensemble()[0]);
+            let cor = share(strips.hydrodynamic_corrected()[0]);
+            let truth = 0.5 * ux * ux / (0.5 * ux * ux + sigma * sigma);
+            if sigma == 0.0 {
+                for (what, x) in [("raw", raw), ("ensemble", ens), ("corrected", cor)] {
+                    assert!((x - 1.0).abs() < 1e-12, "rigid translation, {what}: {x}");
+                }
+                continue;
+            }
+            let raw_expected = truth + (1.0 - truth) / n as f64;
+            assert!(
+                (raw - raw_expected).abs() < 0.01,
+                "u = {ux}: raw {raw}, expected {raw_expected}"
+            );
+            assert!(
+                (ens - truth).abs() < 0.01,
+                "u = {ux}: ensemble {ens}, truth {truth}"
+            );
+            assert!(
+                (cor - truth).abs() < 0.01,
+                "u = {ux}: corrected {cor}, truth {truth}"
+            );
+        }
+        // One disk a strip: the instant alone cannot split it; the corrected estimator then uses
+        // the ensemble's mean velocity (zero here), where the raw one calls it all flow.
+        let mut strips = Strips::new(0.0, 0.01, 0.01);
+        for _ in 0..instants {
+            strips.add_instant(&[0.005], &[(gauss(), gauss())], r, m);
+        }
+        let total = strips.kinetic[0];
+        assert!((strips.hydrodynamic[0] / total - 1.0).abs() < 1e-12);
+        assert!(strips.hydrodynamic_corrected()[0] * instants as f64 / total < 0.01);
     }
 
     /// Segment areas against numerical integration of the chord length 2√(r² − (y − yc)²).
@@ -466,6 +596,16 @@ pub struct Profile {
     pub hydrodynamic_err: Vec<f64>,
     #[serde(deserialize_with = "crate::observe::nan::vec")]
     pub thermal_err: Vec<f64>,
+    /// The hydrodynamic energy per strip by two unbiased estimators (J), beside `hydrodynamic`
+    /// (the per-instant ½|Σ w m v|²/Σ w m, whose expectation carries thermal/N_eff: a strip
+    /// of N disks at rest on average reads 1/N of its energy as hydrodynamic). `_ensemble`
+    /// from the strip's mean velocity over every instant at this phase; `_corrected` each
+    /// instant less its finite-N bias ([`Strips::hydrodynamic_corrected`]). Empty in results
+    /// written before they existed.
+    #[serde(default, deserialize_with = "crate::observe::nan::vec")]
+    pub hydrodynamic_ensemble: Vec<f64>,
+    #[serde(default, deserialize_with = "crate::observe::nan::vec")]
+    pub hydrodynamic_corrected: Vec<f64>,
     pub instants: u64,
 }
 
@@ -665,6 +805,8 @@ pub fn analyze(
                 kinetic: s.kinetic.iter().map(|c| c / n).collect(),
                 hydrodynamic: s.hydrodynamic.iter().map(|c| c / n).collect(),
                 thermal: s.thermal().iter().map(|c| c / n).collect(),
+                hydrodynamic_ensemble: s.hydrodynamic_ensemble(),
+                hydrodynamic_corrected: s.hydrodynamic_corrected(),
                 instants: s.instants,
             }
         })
