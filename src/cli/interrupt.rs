@@ -43,13 +43,20 @@ fn monotonic_ns() -> i64 {
 #[cfg(unix)]
 extern "C" fn on_signal(sig: libc::c_int) {
     // Only atomics, clock_gettime, signal and raise here: all async-signal-safe.
-    let now = monotonic_ns();
-    if !STOP.swap(true, Ordering::SeqCst) {
-        SIGNAL.store(sig, Ordering::SeqCst);
-        FIRST_NS.store(now, Ordering::SeqCst);
-        return;
-    }
-    if now - FIRST_NS.load(Ordering::SeqCst) > GRACE_NS {
+    let now = monotonic_ns().max(1);
+    // The first signal is the one that sets FIRST_NS, in one atomic step: two signals pending
+    // at once can run this handler on two threads at the same instant, and with a flag set
+    // before the time, the second read a time of 0, judged its grace long over and killed
+    // the process (seen as a death by SIGTERM in tests/faults.rs, SIGTERM then SIGINT).
+    let first = match FIRST_NS.compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst) {
+        Ok(_) => {
+            SIGNAL.store(sig, Ordering::SeqCst);
+            STOP.store(true, Ordering::SeqCst);
+            return;
+        }
+        Err(first) => first,
+    };
+    if now - first > GRACE_NS {
         // SAFETY: restoring the default action and raising the signal again ends the process
         // as the signal would have.
         unsafe {
@@ -96,5 +103,56 @@ pub(crate) fn ignore_file_size_signal() {
     // SAFETY: setting a signal's disposition to SIG_IGN, before any thread exists.
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+
+    /// Two signals handled at the same instant on two threads (SIGTERM then SIGINT from a
+    /// supervisor, both pending): one of them is the first, its time is set, and the other is
+    /// absorbed. Before, the second could read the first's time as 0 and end the process
+    /// (which would end this test binary). 2000 rounds, released together by a barrier.
+    #[test]
+    fn two_signals_at_once_stop_the_run_and_never_end_the_process() {
+        for _ in 0..2000 {
+            FIRST_NS.store(0, Ordering::SeqCst);
+            SIGNAL.store(0, Ordering::SeqCst);
+            STOP.store(false, Ordering::SeqCst);
+            let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
+            let other = {
+                let b = barrier.clone();
+                std::thread::spawn(move || {
+                    b.wait();
+                    on_signal(libc::SIGTERM);
+                })
+            };
+            barrier.wait();
+            on_signal(libc::SIGINT);
+            other.join().unwrap();
+            assert!(STOP.load(Ordering::SeqCst));
+            assert!(FIRST_NS.load(Ordering::SeqCst) > 0);
+            assert!(matches!(status(), Some(130) | Some(143)), "{:?}", status());
+        }
+        // The interleaving that ended the process, made deterministic: the first handler has
+        // raised the flag but not yet stored its time when the second runs. The old handler
+        // read a time of 0 there and raised SIGTERM with its default action (this binary would
+        // die); now a signal is the first exactly when it stores the time.
+        FIRST_NS.store(0, Ordering::SeqCst);
+        SIGNAL.store(0, Ordering::SeqCst);
+        STOP.store(true, Ordering::SeqCst);
+        on_signal(libc::SIGTERM);
+        assert!(FIRST_NS.load(Ordering::SeqCst) > 0);
+        assert_eq!(status(), Some(143));
+        on_signal(libc::SIGINT);
+        assert_eq!(
+            status(),
+            Some(143),
+            "the second signal within the grace is absorbed"
+        );
+        FIRST_NS.store(0, Ordering::SeqCst);
+        SIGNAL.store(0, Ordering::SeqCst);
+        STOP.store(false, Ordering::SeqCst);
     }
 }
