@@ -213,7 +213,9 @@ def test_frames_on_several_threads_are_those_of_one_replay(spans):
         for t in os.listdir("/proc/self/task"):
             with open(f"/proc/self/task/{t}/comm") as comm:
                 names.add(comm.read().strip())
-        want = {f"vbx-frames-{w}" for w in range((jobs or os.cpu_count() or 1))}
+        # (Every core: as many as Rust's available_parallelism, which a CPU quota may make
+        # fewer than os.cpu_count(); one at least.)
+        want = {f"vbx-frames-{w}" for w in range(jobs or 1)}
         assert want <= names or len(got) == 2401, (want, names)
         got += list(it)
         assert [f.sample for f in got] == list(range(2401)), jobs
