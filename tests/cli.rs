@@ -230,10 +230,6 @@ fn default_scene_prints_as_toml_that_reads_back() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Ctrl-C (SIGINT) or SIGTERM stops a long run cleanly, still prints what it measured, leaves a
-/// complete recording that `vibrobox inspect` verifies, and exits with 130 or 143 (issue 19,
-/// row 13: it exited 0).
-#[cfg(unix)]
 /// Issue 31, item 2, as a new user met it: `vibrobox scene my.toml` (8 layers, V = 2.5 m/s,
 /// constant r = 0.9) wrote `count = 800`, `lid_height = 0.031`, `frequency = 25`, `time = 4`,
 /// so `--set drive.velocity=3.5` on it ran 126 cycles instead of 90 (the original's 100 at
@@ -251,18 +247,11 @@ fn a_resolved_scene_keeps_the_users_keys_under_set() {
     )
     .unwrap();
     let scene = |file: &std::path::Path, set: &[&str]| {
-        let mut c = vibrobox();
-        c.arg("scene").arg(file);
+        let mut args = vec!["scene", file.to_str().unwrap()];
         for s in set {
-            c.args(["--set", s]);
+            args.extend(["--set", s]);
         }
-        let out = c.output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).unwrap()
+        run_ok(&args)
     };
     let resolved_text = scene(&mine, &[]);
     let resolved = dir.join("resolved.toml");
@@ -296,18 +285,15 @@ fn a_resolved_scene_keeps_the_users_keys_under_set() {
     assert!(faster.contains("run.time = 2.85714285714"), "{faster}");
     // The recording's `/run` holds the scene in the same form.
     let rec = dir.join("run.mcap");
-    let out = vibrobox()
-        .arg("simulate")
-        .arg(&mine)
-        .args(["--cycles", "1", "-q", "--out"])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&[
+        "simulate",
+        mine.to_str().unwrap(),
+        "--cycles",
+        "1",
+        "-q",
+        "--out",
+        rec.to_str().unwrap(),
+    ]);
     let stored = vibrobox::record::Reader::open(&rec)
         .unwrap()
         .info
@@ -472,6 +458,10 @@ fn figures_draw_errors_walls_one_tick_format_and_styles() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Ctrl-C (SIGINT) or SIGTERM stops a long run cleanly, still prints what it measured, leaves a
+/// complete recording that `vibrobox inspect` verifies, and exits with 130 or 143 (issue 19,
+/// row 13: it exited 0).
+#[cfg(unix)]
 #[test]
 fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
     for signal in ["-INT", "-TERM"] {
