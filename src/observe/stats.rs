@@ -7,7 +7,9 @@ use std::path::Path;
 /// Wall quantities from the `/stats` channel of a snapshots-only recording: per-cycle values
 /// after the transient (the scene's, or `skip` seconds), their means and block errors (the
 /// same estimator as the live run's). Temperature is the per-cycle mean kinetic energy divided by N. Fields a `/stats`
-/// message does not carry (virial, overlap, energies at the ends) are NaN.
+/// message does not carry (virial, overlap, energies at the ends) are NaN. The impacts the
+/// collapse guard made elastic after the transient are counted from the collisions, read in
+/// the same pass, when the file holds them (0 for a snapshots-only file, which does not).
 pub fn measure_from_stats(path: &Path, skip: Option<f64>) -> Result<Measurements, String> {
     use crate::record::{Item, Reader};
     let mut reader = Reader::open(path).map_err(|e| e.to_string())?;
@@ -17,10 +19,20 @@ pub fn measure_from_stats(path: &Path, skip: Option<f64>) -> Result<Measurements
         .map_err(|e| format!("recorded scene: {e}"))?;
     let drive = scene.drive().ok_or("not a vibrated box")?;
     let period = drive.period();
-    let first = (skip.unwrap_or(scene.skip) / period - 1e-9).ceil() as u64;
+    let skip = skip.unwrap_or(scene.skip);
+    let first = (skip / period - 1e-9).ceil() as u64;
     let mut rows: Vec<[f64; 8]> = Vec::new();
+    let mut guarded = 0u64;
     while let Some(item) = reader.next_item() {
         match item {
+            Ok(Item::Collisions(b)) => {
+                guarded += b
+                    .time
+                    .iter()
+                    .zip(&b.kind)
+                    .filter(|(t, k)| **t >= skip && **k & crate::record::schema::KIND_GUARDED != 0)
+                    .count() as u64;
+            }
             Ok(Item::Stats(r, _)) => {
                 if r.cycle < first {
                     continue;
@@ -73,7 +85,7 @@ pub fn measure_from_stats(path: &Path, skip: Option<f64>) -> Result<Measurements
             disk_piston: pis_n,
             total: dd_n + lid_n + pis_n,
         },
-        guarded_collisions: 0,
+        guarded_collisions: guarded,
         energy_injected: col(6).iter().sum(),
         energy_dissipated: col(7).iter().sum(),
         energy_start: f64::NAN,

@@ -530,26 +530,30 @@ pub fn measured_markdown(
         None => format!("{} s left out", vibrobox::model::scene::num(scene.skip)),
     };
     s.push_str(&format!("| transient | {transient} |\n"));
-    s.push_str(&format!(
-        "| pressure on the lid P | {} |\n",
-        pm(m.pressure_lid, m.pressure_lid_err, "N/m")
-    ));
-    s.push_str(&format!(
-        "| pressure on the piston | {} |\n",
-        pm(m.pressure_piston, m.pressure_piston_err, "N/m")
-    ));
-    s.push_str(&format!(
-        "| lid hits C_up | {} |\n",
-        pm(m.rate_lid, m.rate_lid_err, "1/s")
-    ));
-    s.push_str(&format!(
-        "| piston hits C_low | {} |\n",
-        pm(m.rate_piston, m.rate_piston_err, "1/s")
-    ));
-    s.push_str(&format!(
-        "| granular temperature T | {} |\n",
-        pm(m.temperature, m.temperature_err, "J")
-    ));
+    for (what, v, e, unit) in [
+        (
+            "pressure on the lid P",
+            m.pressure_lid,
+            m.pressure_lid_err,
+            "N/m",
+        ),
+        (
+            "pressure on the piston",
+            m.pressure_piston,
+            m.pressure_piston_err,
+            "N/m",
+        ),
+        ("lid hits C_up", m.rate_lid, m.rate_lid_err, "1/s"),
+        ("piston hits C_low", m.rate_piston, m.rate_piston_err, "1/s"),
+        (
+            "granular temperature T",
+            m.temperature,
+            m.temperature_err,
+            "J",
+        ),
+    ] {
+        s.push_str(&format!("| {what} | {} |\n", pm(v, e, unit)));
+    }
     s.push_str(&format!(
         "| impacts the collapse guard made elastic | {} |\n\n",
         guarded.map_or("not recorded (a snapshots-only file)".to_string(), |g| g

@@ -265,36 +265,13 @@ fn start(
 }
 
 /// What the recording at `path` measured, for the scene panel: its `/stats` records and the
-/// guard's count from its collisions (a decoding pass, no rebuild: about 0.5 s for a
+/// guard's count from its collisions, in one reading pass (no rebuild: about 0.5 s for a
 /// paper-length file); `None` for a periodic box, whose walls there are none to measure, or a
 /// file whose records cannot be read (the stream then says why).
-fn recorded_measurements(path: &Path, scene: &Scene) -> Option<String> {
+fn recorded_measurements(path: &Path, scene: &Scene, snapshots_only: bool) -> Option<String> {
     scene.drive()?;
     let m = vibrobox::observe::stats::measure_from_stats(path, None).ok()?;
-    let guarded = match Reader::open(path) {
-        Ok(mut r) if r.info.record == RecordMode::All => {
-            let mut n = 0u64;
-            while let Some(item) = r.next_item() {
-                match item {
-                    Ok(vibrobox::record::Item::Collisions(b)) => {
-                        n += b
-                            .time
-                            .iter()
-                            .zip(&b.kind)
-                            .filter(|(t, k)| {
-                                **t >= scene.skip
-                                    && **k & vibrobox::record::schema::KIND_GUARDED != 0
-                            })
-                            .count() as u64;
-                    }
-                    Ok(_) => {}
-                    Err(_) => break,
-                }
-            }
-            Some(n)
-        }
-        _ => None,
-    };
+    let guarded = (!snapshots_only).then_some(m.guarded_collisions);
     Some(layout::measured_markdown(scene, &m, guarded))
 }
 
@@ -321,7 +298,7 @@ pub fn view_recording(
     spec.lid = info.lid;
     let id = replay_id(&info.scene_toml, info.seed, settings);
     let name = recording_name(path);
-    let measured = recorded_measurements(path, &scene);
+    let measured = recorded_measurements(path, &scene, info.record != RecordMode::All);
     let mut streamer = start(target, &id, &name, &scene, spec, settings, false, measured)?;
     let end = replay::stream(path, reader, &mut streamer, stop)?;
     close(streamer.recording())?;
@@ -451,7 +428,7 @@ mod tests {
         engine.finish(&mut sink).unwrap();
         sink.1.finish().unwrap();
         let live = sink.0.measurements();
-        let text = recorded_measurements(&path, &scene).expect("a vibrated box");
+        let text = recorded_measurements(&path, &scene, false).expect("a vibrated box");
         let m = vibrobox::observe::stats::measure_from_stats(&path, None).unwrap();
         assert!(text.contains(&format!(
             "| pressure on the lid P | {} ± {} N/m |",
