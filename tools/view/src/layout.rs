@@ -125,7 +125,6 @@ pub fn log_static(
     collisions: bool,
     fps: f64,
     title: &str,
-    measured: Option<&str>,
 ) -> Result<(), ViewError> {
     let g = &spec.geometry;
     let w = g.width as f32;
@@ -283,6 +282,20 @@ pub fn log_static(
             rec.log_static(path, &line(name, c))?;
         }
     }
+    log_scene_panel(rec, scene, scale, fps, title, None)
+}
+
+/// Log the scene panel: the parameters first, and again with what the run measured once it is
+/// known (at the end of a live run or a replay, so a live run and the replay of its recording
+/// log the same rows in the same order).
+pub fn log_scene_panel(
+    rec: &RecordingStream,
+    scene: &Scene,
+    scale: &EnergyScale,
+    fps: f64,
+    title: &str,
+    measured: Option<&str>,
+) -> Result<(), ViewError> {
     rec.log_static(
         paths::SCENE,
         &TextDocument::from_markdown(scene_markdown(scene, scale, fps, title, measured)),

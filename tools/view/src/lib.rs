@@ -236,7 +236,6 @@ fn start(
     spec: BoxSpec,
     settings: &ViewSettings,
     live: bool,
-    measured: Option<String>,
 ) -> Result<Streamer, ViewError> {
     let scale = settings.scale(scene);
     let rec = open_stream(target, id, name, &spec, live)?;
@@ -248,7 +247,6 @@ fn start(
         settings.collisions,
         settings.fps,
         name,
-        measured.as_deref(),
     )?;
     // Static rows are chunked on the batcher thread: let them out before the first frame chunk.
     rec.flush_blocking()
@@ -298,9 +296,21 @@ pub fn view_recording(
     spec.lid = info.lid;
     let id = replay_id(&info.scene_toml, info.seed, settings);
     let name = recording_name(path);
-    let measured = recorded_measurements(path, &scene, info.record != RecordMode::All);
-    let mut streamer = start(target, &id, &name, &scene, spec, settings, false, measured)?;
+    let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
     let end = replay::stream(path, reader, &mut streamer, stop)?;
+    // What the recording measured, read once the frames are out (as a live run knows it
+    // only at its end: the two log the same rows in the same order).
+    if let Some(m) = recorded_measurements(path, &scene, info.record != RecordMode::All) {
+        let scale = settings.scale(&scene);
+        layout::log_scene_panel(
+            streamer.recording(),
+            &scene,
+            &scale,
+            settings.fps,
+            &name,
+            Some(&m),
+        )?;
+    }
     close(streamer.recording())?;
     Ok(Report {
         sent: streamer.sent,
@@ -347,7 +357,7 @@ pub fn view_live(
     };
     let mut engine = Engine::new(scene).map_err(ViewError::Init)?;
     // The viewer first: a failure to reach it leaves no half-made recording behind.
-    let mut streamer = start(target, &id, &name, scene, spec, settings, true, None)?;
+    let mut streamer = start(target, &id, &name, scene, spec, settings, true)?;
     let recorder = match mcap {
         Some(p) => Some(
             Recorder::create_with(p, scene, RecordMode::All, snapshot_every).map_err(|source| {
@@ -371,6 +381,27 @@ pub fn view_live(
         let measured = observer.measurements();
         (end, live.collisions, live.end, ended, recorded, measured)
     };
+    // The scene panel with what the run measured: read back from its recording when there is
+    // one (so the panel is the replay's, digit for digit), else the run's own measurements.
+    let panel = match (mcap, &recorded) {
+        _ if error.is_err() => None, // the stream failed: reported below
+        (Some(p), Some(Ok(_))) => recorded_measurements(p, scene, false),
+        (Some(_), _) => None,
+        (None, _) => scene.drive().map(|_| {
+            layout::measured_markdown(scene, &measured, Some(measured.guarded_collisions))
+        }),
+    };
+    if let Some(m) = panel {
+        let scale = settings.scale(scene);
+        layout::log_scene_panel(
+            streamer.recording(),
+            scene,
+            &scale,
+            settings.fps,
+            &name,
+            Some(&m),
+        )?;
+    }
     close(streamer.recording())?;
     // A failed stream is reported as itself; a failed recording below, with its file named.
     if let Err(e) = error {

@@ -445,6 +445,14 @@ fn a_live_run_shows_the_frames_of_its_own_replay() {
         a["static_data"]["/__properties"],
         b["static_data"]["/__properties"]
     );
+    // The scene panel ends with what the run measured, in both (logged at the end of each).
+    for r in [&a, &b] {
+        let panel = r["static_data"]["/scene"]["TextDocument:text"].to_string();
+        assert!(
+            panel.contains("## Measured") && panel.contains("| lid hits C_up |"),
+            "{panel}"
+        );
+    }
     let cmp = run(Command::new(rerun_cli(&py))
         .args(["rrd", "compare"])
         .arg(&live)
