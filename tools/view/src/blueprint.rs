@@ -5,7 +5,7 @@
 //! bounds), and gives views random ids. This module logs the same blueprint archetypes the
 //! builder logs (`viewport`, `container/<id>`, `view/<id>`, `view/<id>/ViewContents`, the panels)
 //! plus those properties (`view/<id>/PlotLegend`, `view/<id>/VisibleTimeRanges`,
-//! `view/<id>/ScalarAxis`, `view/<id>/VisualBounds2D`) into a blueprint store, with ids derived from the view names, and
+//! `view/<id>/VisualBounds2D`) into a blueprint store, with ids derived from the view names, and
 //! sends it with [`RecordingStream::send_blueprint`], as the builder does.
 //!
 //! Layout: the box (2-D view, with axes and a colour bar) above the scene text on the left; on
@@ -18,20 +18,19 @@
 //! the cycle count.
 
 use crate::error::ViewError;
+use crate::layout::TIME_MS;
 use crate::layout::{paths, SIM_TIME};
-use crate::layout::{CYCLE, TIME_MS};
 use crate::stream::BoxSpec;
 use rerun::external::re_log_types::BlueprintActivationCommand;
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimePanelBlueprint, ViewBlueprint,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, TimePanelBlueprint, ViewBlueprint,
     ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::blueprint::components::{
-    AutoLayout, AutoViews, ColumnShare, ContainerKind, Corner2D, IncludedContent,
-    LockRangeDuringZoom, LoopMode, PanelState, PlayState, PlaybackSpeed, QueryExpression,
-    RootContainer, RowShare, TimelineName, ViewClass, VisibleTimeRange,
+    AutoLayout, AutoViews, ColumnShare, ContainerKind, Corner2D, GridColumns, IncludedContent,
+    LoopMode, PanelState, PlayState, PlaybackSpeed, QueryExpression, RootContainer, RowShare,
+    TimelineName, ViewClass, VisibleTimeRange,
 };
-use rerun::external::re_sdk_types::components::Range1D;
 use rerun::external::re_sdk_types::datatypes::{
     Bool, Float32, Float64, Range2D, TimeInt, TimeRangeBoundary, Uuid,
 };
@@ -72,8 +71,6 @@ enum Property {
     /// The data shown, per timeline (`VisibleTimeRanges`): (timeline, start, end), in the
     /// timeline's own unit (ns for `sim_time`, ms for `time_ms`, cycles for `cycle`).
     Ranges(Vec<(&'static str, TimeRangeBoundary, TimeRangeBoundary)>),
-    /// A fixed y range.
-    YRange(f64, f64),
     Bounds([f64; 2], [f64; 2]),
 }
 
@@ -82,10 +79,7 @@ fn window(spec: &BoxSpec, cycles: f64) -> Property {
     let before = cycles * spec.block;
     let rel = |x: f64| TimeRangeBoundary::CursorRelative(TimeInt(-(x.round() as i64)));
     let now = TimeRangeBoundary::CursorRelative(TimeInt(0));
-    let mut r = vec![
-        (SIM_TIME, rel(before * 1e9), now),
-        (CYCLE, rel(cycles), now),
-    ];
+    let mut r = vec![(SIM_TIME, rel(before * 1e9), now)];
     if spec.drive.is_some() {
         r.push((TIME_MS, rel(before * 1e3), now));
     }
@@ -96,13 +90,11 @@ fn window(spec: &BoxSpec, cycles: f64) -> Property {
 fn after_transient(spec: &BoxSpec) -> Property {
     let t = spec.transient;
     let abs = |x: f64| TimeRangeBoundary::Absolute(TimeInt(x.round() as i64));
-    // Per-cycle rows sit at their cycle's end on `sim_time` and `time_ms`, at its number on
-    // `cycle`: cycle k ≥ K (K = transient cycles) ends at (k+1)·T > K·T.
-    let k = (t / spec.block).round();
+    // Per-cycle rows sit at their cycle's end: cycle k ≥ K (K = transient cycles) ends at
+    // (k+1)·T > K·T.
     let end = TimeRangeBoundary::Infinite;
     Property::Ranges(vec![
         (SIM_TIME, abs((t + 0.5 * spec.block) * 1e9), end),
-        (CYCLE, abs(k), end),
         (TIME_MS, abs((t + 0.5 * spec.block) * 1e3), end),
     ])
 }
@@ -174,12 +166,6 @@ impl Node {
                                 )
                             })),
                         )?,
-                        Property::YRange(lo, hi) => bp.log(
-                            format!("{path}/ScalarAxis"),
-                            &ScalarAxis::new()
-                                .with_range(Range1D::new(*lo, *hi))
-                                .with_zoom_lock(LockRangeDuringZoom(Bool(true))),
-                        )?,
                         Property::Bounds(x, y) => bp.log(
                             format!("{path}/VisualBounds2D"),
                             &VisualBounds2D::new(Range2D {
@@ -209,6 +195,10 @@ impl Node {
                 let s = shares.iter().map(|&s| Float32(s));
                 arch = match kind {
                     ContainerKind::Horizontal => arch.with_col_shares(s.map(ColumnShare)),
+                    // A grid: one share per column, filled row by row.
+                    ContainerKind::Grid => arch
+                        .with_grid_columns(GridColumns((shares.len() as u32).into()))
+                        .with_col_shares(s.map(ColumnShare)),
                     _ => arch.with_row_shares(s.map(RowShare)),
                 };
                 bp.log(path.as_str(), &arch)?;
@@ -242,7 +232,8 @@ fn layout(spec: &BoxSpec) -> Node {
     let margin = 3.0 * legend.d;
     let bounds = Property::Bounds(
         [legend.left, g.width + 2.0 * margin],
-        [-(y_high + margin), -legend.bottom],
+        // Above the lid: room for the frame's clock (`layout::clock_position`).
+        [-(y_high + 2.0 * margin), -legend.bottom],
     );
     let box_view = view(
         "box: x, y [m]; colour: kinetic energy ½mv² [J], log scale (click a disk: its v [m/s] and ½mv² [J] in the selection panel)",
@@ -257,21 +248,14 @@ fn layout(spec: &BoxSpec) -> Node {
         shares: vec![1.0, 1.0],
         children: vec![box_view, text],
     };
-    let legend = || Property::Legend(Corner2D::RightTop);
+    // Legends at the top left: the newest data (at the cursor) is at the right edge.
+    let legend = || Property::Legend(Corner2D::LeftTop);
     let n = WINDOW_CYCLES;
-    let root = |right: Vec<Node>, shares: Vec<f32>| {
-        let right = Node::Container {
-            name: "time series".into(),
-            kind: ContainerKind::Vertical,
-            shares,
-            children: right,
-        };
-        Node::Container {
-            name: "root".into(),
-            kind: ContainerKind::Horizontal,
-            shares: vec![1.15, 1.0],
-            children: vec![left, right],
-        }
+    let root = |right: Node| Node::Container {
+        name: "root".into(),
+        kind: ContainerKind::Horizontal,
+        shares: vec![1.15, 1.0],
+        children: vec![left, right],
     };
     // Periodic boxes have no cycles: their kinetic energy is shown over the whole run.
     if spec.drive.is_none() {
@@ -281,59 +265,68 @@ fn layout(spec: &BoxSpec) -> Node {
             paths::KINETIC,
             vec![legend()],
         );
-        return root(vec![ke], vec![1.0]);
+        return root(ke);
     }
     let k = transient_cycles(spec);
     let steady = if k > 0 {
-        format!("cycles ≥ {k}, after the transient")
+        format!("cycles ≥ {k}")
     } else {
-        "all cycles (no transient skipped)".to_string()
+        "all cycles".to_string()
     };
-    let right = vec![
+    // Within the cycle: the last cycles before the cursor, two views one above the other (the
+    // drive phase is on the box's clock; `plots/phase` is a stream to add). Per cycle, after
+    // the transient: five views in a grid of three columns. Seven views stacked left each about 100 px,
+    // and Rerun labels a y tick (at powers of ten only) when ticks are about 45 px apart, so
+    // they had one label or none.
+    let within = Node::Container {
+        name: "within the cycle".into(),
+        kind: ContainerKind::Vertical,
+        shares: vec![1.0, 0.7],
+        children: vec![
+            view(
+                &format!("kinetic energy [J], last {n} cycles"),
+                "TimeSeries",
+                paths::KINETIC,
+                vec![legend(), window(spec, n)],
+            ),
+            view(
+                &format!("piston height y [m], last {n} cycles"),
+                "TimeSeries",
+                paths::HEIGHT,
+                vec![legend(), window(spec, n)],
+            ),
+        ],
+    };
+    let per_cycle = |title: &str, path: &str| {
         view(
-            &format!("kinetic energy [J], last {n} cycles"),
+            title,
             "TimeSeries",
-            paths::KINETIC,
-            vec![legend(), window(spec, n)],
-        ),
-        view(
-            &format!("piston height y [m], last {n} cycles"),
-            "TimeSeries",
-            paths::HEIGHT,
-            vec![legend(), window(spec, n)],
-        ),
-        view(
-            &format!("drive phase φ, last {n} cycles"),
-            "TimeSeries",
-            paths::PHASE,
-            vec![legend(), window(spec, n), Property::YRange(-0.05, 1.05)],
-        ),
-        view(
-            &format!("pressure per cycle [N/m], {steady}"),
-            "TimeSeries",
-            paths::PRESSURE,
+            path,
             vec![legend(), after_transient(spec)],
-        ),
-        view(
-            &format!("wall hits per second, per cycle [1/s], {steady}"),
-            "TimeSeries",
-            paths::RATE,
-            vec![legend(), after_transient(spec)],
-        ),
-        view(
-            &format!("energy per cycle [J], {steady}"),
-            "TimeSeries",
-            paths::ENERGY,
-            vec![legend(), after_transient(spec)],
-        ),
-        view(
-            &format!("energy balance per cycle [J], {steady}"),
-            "TimeSeries",
-            paths::ENERGY_BALANCE,
-            vec![legend(), after_transient(spec)],
-        ),
-    ];
-    root(right, vec![1.1, 0.8, 0.8, 1.0, 1.0, 1.0, 0.9])
+        )
+    };
+    // C_up and C_low apart: C_up/C_low reaches 16 in a dense box, and on one linear axis C_low
+    // was then a flat line under one labelled tick. Titles short enough for a third of the
+    // width; which cycles they show is in the scene panel.
+    let per_cycle = Node::Container {
+        name: format!("per cycle, {steady}"),
+        kind: ContainerKind::Grid,
+        shares: vec![1.0, 1.0, 1.0],
+        children: vec![
+            per_cycle("pressure [N/m]", paths::PRESSURE),
+            per_cycle("lid hits C_up [1/s]", paths::RATE_LID),
+            per_cycle("piston hits C_low [1/s]", paths::RATE_PISTON),
+            per_cycle("temperature T [µJ]", paths::TEMPERATURE),
+            per_cycle("energy per cycle [J]", paths::ENERGY),
+            per_cycle("energy balance [J]", paths::ENERGY_BALANCE),
+        ],
+    };
+    root(Node::Container {
+        name: "time series".into(),
+        kind: ContainerKind::Vertical,
+        shares: vec![1.0, 1.7],
+        children: vec![within, per_cycle],
+    })
 }
 
 /// Send the blueprint to `rec` and make it active (and the application's default).

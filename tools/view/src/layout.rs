@@ -14,8 +14,6 @@ use vibrobox::model::scene::{Scene, Walls};
 
 /// The simulated-time timeline (a duration timeline, seconds).
 pub const SIM_TIME: &str = "sim_time";
-/// The drive-cycle timeline (sequence): ⌊t·f⌋, or ⌊t/Δt⌋ in periodic boxes.
-pub const CYCLE: &str = "cycle";
 /// Simulated time in whole milliseconds, round(10³·t) (sequence; vibrated boxes). Rerun labels
 /// the ticks of a duration timeline relative to the last whole second ("+800 ms" at 1.8 s,
 /// `re_log_types::Duration::format_subsecond_as_relative`); a sequence's ticks are absolute.
@@ -36,6 +34,8 @@ pub mod paths {
     pub const BOX: &str = "world/box";
     pub const DISKS: &str = "world/box/disks";
     pub const LID: &str = "world/box/lid";
+    /// The frame's clock above the box (a label: t, and cycle, phase and piston height).
+    pub const CLOCK: &str = "world/box/clock";
     pub const PISTON: &str = "world/box/piston";
     pub const EDGES: &str = "world/box/periodic_edges";
     /// The colour bar (an image) under the box, and its ticks and labels.
@@ -49,11 +49,6 @@ pub mod paths {
     pub const MARKERS_LID: &str = "world/box/collisions/disk_lid";
     pub const MARKERS_PISTON: &str = "world/box/collisions/disk_piston";
     pub const KINETIC: &str = "plots/kinetic_energy";
-    /// Per cycle, on the `cycle` timeline only: the kinetic energy's min, mean and max over
-    /// the cycle's samples.
-    pub const KINETIC_CYCLE_MIN: &str = "plots/kinetic_energy/cycle_min";
-    pub const KINETIC_CYCLE_MEAN: &str = "plots/kinetic_energy/cycle_mean";
-    pub const KINETIC_CYCLE_MAX: &str = "plots/kinetic_energy/cycle_max";
     pub const PRESSURE: &str = "plots/pressure";
     pub const PRESSURE_LID: &str = "plots/pressure/lid";
     pub const PRESSURE_PISTON: &str = "plots/pressure/piston";
@@ -64,6 +59,8 @@ pub mod paths {
     pub const ENERGY_INJECTED: &str = "plots/energy/injected";
     pub const ENERGY_DISSIPATED: &str = "plots/energy/dissipated";
     pub const ENERGY_BALANCE: &str = "plots/energy_balance";
+    /// Per cycle: the granular temperature T = E/N (µJ), E the cycle's mean kinetic energy.
+    pub const TEMPERATURE: &str = "plots/temperature";
     /// Per cycle: injected − dissipated (J), the cycle's energy balance.
     pub const ENERGY_NET: &str = "plots/energy_balance/net";
     pub const PHASE: &str = "plots/phase";
@@ -83,6 +80,7 @@ pub fn marker_path(kind: CollisionKind) -> &'static str {
 /// Colours (0xRRGGBBAA).
 pub mod colours {
     pub const LID: u32 = 0x8c8c8cff;
+    pub const CLOCK: u32 = 0x202020ff;
     pub const PISTON: u32 = 0xff9a3cff;
     pub const EDGES: u32 = 0x8c8c8cff;
     pub const MARKER_DISK: u32 = 0x101010ff;
@@ -109,6 +107,14 @@ pub fn reference_speed(scene: &Scene) -> (f64, &'static str) {
         Some(d) => (d.top_speed(), "V, the piston's top speed"),
         None => (scene.init_speed, "the initial rms speed"),
     }
+}
+
+/// Where the frame's clock is drawn: centred above the box, 4 d over the lid (or the periodic
+/// box's top), clear of the lid's markers and inside the view's bounds (6 d above the box).
+pub fn clock_position(spec: &BoxSpec) -> [f32; 2] {
+    let g = &spec.geometry;
+    let top = spec.lid.or(g.periodic_height).unwrap_or(g.width / 4.0);
+    [(0.5 * g.width) as f32, (top + 4.0 * g.diameter) as f32]
 }
 
 fn col(c: u32) -> Color {
@@ -150,6 +156,14 @@ pub fn log_static(
                 .with_draw_order(20.0),
         )?;
     }
+    // The clock: one small dark point whose label is the frame's time (and cycle and phase).
+    rec.log_static(
+        paths::CLOCK,
+        &Points2D::update_fields()
+            .with_colors([col(colours::CLOCK)])
+            .with_radii([Radius::new_ui_points(0.5)])
+            .with_draw_order(50.0),
+    )?;
     if spec.drive.is_some() {
         rec.log_static(
             paths::PISTON,
@@ -222,25 +236,6 @@ pub fn log_static(
         paths::KINETIC,
         &ranged("total kinetic energy [J]", colours::SERIES_KINETIC),
     )?;
-    for (path, name, c) in [
-        (
-            paths::KINETIC_CYCLE_MAX,
-            "max over the cycle [J]",
-            colours::SERIES_LID,
-        ),
-        (
-            paths::KINETIC_CYCLE_MEAN,
-            "mean over the cycle [J]",
-            colours::SERIES_KINETIC,
-        ),
-        (
-            paths::KINETIC_CYCLE_MIN,
-            "min over the cycle [J]",
-            colours::SERIES_NET,
-        ),
-    ] {
-        rec.log_static(path, &line(name, c))?;
-    }
     if spec.drive.is_some() {
         rec.log_static(
             paths::PHASE,
@@ -278,6 +273,7 @@ pub fn log_static(
                 "injected − dissipated [J]",
                 colours::SERIES_NET,
             ),
+            (paths::TEMPERATURE, "T = E/N [µJ]", colours::SERIES_KINETIC),
         ] {
             rec.log_static(path, &line(name, c))?;
         }
@@ -537,7 +533,7 @@ pub fn measured_markdown(
         Some(d) => format!(
             "{} cycles ({} s) left out; {} cycles measured",
             vibrobox::model::scene::num(scene.skip * d.frequency),
-            vibrobox::model::scene::num(scene.skip),
+            sig(scene.skip, 4),
             vibrobox::model::scene::num(m.measured_cycles)
         ),
         None => format!("{} s left out", vibrobox::model::scene::num(scene.skip)),
@@ -644,8 +640,8 @@ pub fn scene_markdown(
          **blue {} J** (|v| = {} m/s) → cyan → green {} J → yellow → **red {} J** (|v| = {} \
          m/s); beyond the ends, the end colours. By default the ends are ½m(V/{})² and \
          ½m(V/{})², V = {} m/s ({what}); `--ke-range LOW:HIGH` (J) sets them when the view is \
-         made (Rerun 0.36 cannot recolour points in the viewer). Hover a disk for its number, \
-         velocity (m/s) and ½mv² (J): `vibrobox.Disk:*`.\n\n",
+         made (Rerun 0.36 cannot recolour points in the viewer). Click a disk for its number, \
+         velocity (m/s) and ½mv² (J) in the selection panel: `vibrobox.Disk:*`.\n\n",
         sig(scale.low, 2),
         sig((2.0 * scale.low / scene.mass).sqrt(), 2),
         sig(scale.energy_at(0.5), 2),
@@ -688,14 +684,15 @@ pub fn scene_markdown(
     if let Some(d) = scene.drive() {
         let k = (scene.skip * d.frequency).round();
         s.push_str(&format!(
-            "- `plots/piston_height`: the piston's height y(t) (m); `plots/phase`: drive phase \
-             φ = f·t mod 1. These three show the last 4 cycles before the time cursor. They \
-             vary within a cycle, so they are not on the `cycle` timeline, where a cycle is one \
-             x value: there the kinetic-energy plot shows, per cycle, the min, mean and max of \
-             its samples (`plots/kinetic_energy/cycle_*`), and the other two are empty.\n\
+            "- `plots/piston_height`: the piston's height y(t) (m). These two show the last 4 \
+             cycles before the time cursor. `plots/phase` (drive phase φ = f·t mod 1) is a \
+             stream to drag into a view; the box's clock gives t, the cycle ⌊f·t⌋, φ and the \
+             piston's height of the frame shown.\n\
              - `plots/pressure/{{lid,piston}}`: momentum per unit time and wall length, per drive \
              cycle (N/m), at the cycle's end.\n\
-             - `plots/rate/{{lid,piston}}`: wall hits per second in each cycle (1/s).\n\
+             - `plots/rate/{{lid,piston}}`: wall hits per second in each cycle (1/s), C_up and \
+             C_low in views of their own (their ratio reaches 16 in a dense box).\n\
+             - `plots/temperature`: T = E/N per cycle (µJ), E the cycle's mean kinetic energy.\n\
              - `plots/energy/{{injected,dissipated}}`: per cycle (J); \
              `plots/energy_balance/net`: injected − dissipated per cycle (J), the change of the \
              kinetic energy over the cycle.\n\n\
@@ -703,9 +700,8 @@ pub fn scene_markdown(
              ({} of {} cycles; `run.skip_cycles`), so it does not set their scale; select a \
              plot and clear its visible time range to see it.\n\n\
              Timelines: `time_ms` (simulated time in whole milliseconds, round(10³·t): its tick \
-             labels are absolute, unlike a duration timeline's), `sim_time` (simulated seconds, \
-             exact to the nanosecond) and `cycle` (drive cycle ⌊f·t⌋; a per-cycle row sits at its \
-             cycle's number).\n\n",
+             labels are absolute, unlike a duration timeline's) and `sim_time` (simulated \
+             seconds, exact to the nanosecond). A per-cycle row sits at its cycle's end.\n\n",
             if k >= 1.0 {
                 format!("cycles 0–{}", k - 1.0)
             } else {
@@ -714,9 +710,7 @@ pub fn scene_markdown(
             sig(scene.duration * d.frequency, 4),
         ));
     } else {
-        s.push_str(
-            "\nTimelines: `sim_time` (simulated seconds) and `cycle` (sample interval ⌊t/Δt⌋).\n\n",
-        );
+        s.push_str("\nTimeline: `sim_time` (simulated seconds).\n\n");
     }
     s.push_str("## Scene (TOML, resolved)\n\n```toml\n");
     s.push_str(&scene.to_toml());

@@ -469,7 +469,7 @@ mod tests {
         assert!((m.pressure_lid / live.pressure_lid - 1.0).abs() < 1e-9);
         assert!(text.contains("| lid hits C_up |") && text.contains("| granular temperature T |"));
         assert!(
-            text.contains("2 cycles (0.1 s) left out; 4 cycles measured"),
+            text.contains("2 cycles (0.1000 s) left out; 4 cycles measured"),
             "{text}"
         );
         assert!(live.guarded_collisions > 0);

@@ -48,8 +48,8 @@ pub struct BoxSpec {
     pub drive: Option<Drive>,
     /// Lid height h (m), vibrated boxes.
     pub lid: Option<f64>,
-    /// Length of one "cycle" on the `cycle` timeline (s): the drive period, or the sample
-    /// interval in periodic boxes.
+    /// Length of one cycle (s): the drive period, or the sample interval in periodic boxes
+    /// (the blocks of the per-cycle statistics).
     pub block: f64,
     /// End of the transient (s) the scene leaves out of its averages (`run.skip_*`).
     pub transient: f64,
@@ -82,6 +82,9 @@ struct FrameBatch {
     positions: Vec<[f32; 2]>,
     colours: Vec<rerun::Color>,
     piston: Vec<[[f32; 2]; 2]>,
+    /// The frame's clock, drawn above the box: its time, and for a vibrated box its cycle,
+    /// drive phase and piston height.
+    clock: Vec<String>,
     /// Per disk: velocity components (m/s) and kinetic energy (J), shown on hover.
     vx: Vec<f32>,
     vy: Vec<f32>,
@@ -98,21 +101,22 @@ struct SeriesBatch {
     kinetic: Vec<f64>,
     phase: Vec<f64>,
     height: Vec<f64>,
-    /// Closed cycles' kinetic energy over the cycle's samples.
-    ke_cycles: Vec<CycleRange>,
 }
 
-/// A cycle's kinetic energy: (cycle, min, mean, max) over its samples.
-type CycleRange = (i64, f64, f64, f64);
-
-/// The kinetic-energy samples of the open cycle.
-#[derive(Debug, Clone, Copy)]
-struct CycleKinetic {
-    cycle: i64,
-    min: f64,
-    max: f64,
-    sum: f64,
-    n: u64,
+/// The clock of the frame at `t`, as drawn above the box: `t` to the frame grid's resolution
+/// and, for a vibrated box, the cycle ⌊f·t⌋, the drive phase φ = f·t mod 1 and the piston's
+/// height y (mm, 0 at its top).
+pub fn clock(spec: &BoxSpec, t: f64, fps: f64) -> String {
+    let decimals = (fps.log10().ceil().max(0.0) as usize + 1).max(3);
+    match spec.drive {
+        Some(d) => format!(
+            "t = {t:.decimals$} s   cycle {}   φ = {:.3}   piston y = {:.2} mm",
+            spec.cycle_of(t),
+            d.phase(t),
+            1e3 * d.state(t).0
+        ),
+        None => format!("t = {t:.decimals$} s"),
+    }
 }
 
 impl FrameBatch {
@@ -124,6 +128,7 @@ impl FrameBatch {
         self.positions.clear();
         self.colours.clear();
         self.piston.clear();
+        self.clock.clear();
         self.vx.clear();
         self.vy.clear();
         self.energy.clear();
@@ -157,10 +162,10 @@ pub struct Streamer {
     next_s: i64,
     last_s: i64,
     scratch: State,
+    /// Disks N (for T = E/N per cycle).
+    count: usize,
     batch: FrameBatch,
     series: SeriesBatch,
-    /// The kinetic-energy samples of the cycle being sampled.
-    open_cycle: Option<CycleKinetic>,
     /// Disk–disk collisions of the open frame: the pairs, placed when the frame is drawn.
     open_pairs: Vec<(usize, usize)>,
     /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
@@ -221,13 +226,13 @@ impl Streamer {
             last_k: last_frame(opts.to, opts.fps),
             next_s: first_frame(opts.from, opts.series_rate),
             last_s: last_frame(opts.to, opts.series_rate),
+            count,
             scratch: State {
                 geometry: spec.geometry,
                 disks: Vec::with_capacity(count),
             },
             batch: FrameBatch::default(),
             series: SeriesBatch::default(),
-            open_cycle: None,
             open_pairs: Vec::new(),
             open_from: [0; 3],
             cycles: Vec::new(),
@@ -319,7 +324,6 @@ impl Streamer {
     /// everything buffered.
     pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
         self.emit_until(t, true, state)?;
-        self.close_cycle_kinetic();
         self.flush_frames()?;
         self.flush_series()?;
         self.flush_cycles()?;
@@ -392,6 +396,7 @@ impl Streamer {
             b.markers[CollisionKind::Disk as usize].push([m.0 as f32, m.1 as f32]);
         }
         b.times.push(t);
+        b.clock.push(clock(&self.spec, t, self.opts.fps));
         if let Some(d) = self.spec.drive {
             let y = d.state(t).0 as f32;
             b.piston
@@ -417,21 +422,6 @@ impl Streamer {
             self.scratch.advance(i, t);
         }
         let ke = self.scratch.kinetic_energy_at(t);
-        let cycle = self.spec.cycle_of(t);
-        if self.open_cycle.is_some_and(|o| o.cycle != cycle) {
-            self.close_cycle_kinetic();
-        }
-        let o = self.open_cycle.get_or_insert(CycleKinetic {
-            cycle,
-            min: f64::INFINITY,
-            max: f64::NEG_INFINITY,
-            sum: 0.0,
-            n: 0,
-        });
-        o.min = o.min.min(ke);
-        o.max = o.max.max(ke);
-        o.sum += ke;
-        o.n += 1;
         let s = &mut self.series;
         s.times.push(t);
         s.kinetic.push(ke);
@@ -440,39 +430,22 @@ impl Streamer {
             s.height.push(d.state(t).0);
         }
         self.sent.series += 1;
-        if self.series.times.len() >= BATCH_SERIES || self.series.ke_cycles.len() >= BATCH_CYCLES {
+        if self.series.times.len() >= BATCH_SERIES {
             self.flush_series()?;
         }
         Ok(())
     }
 
-    /// The open cycle's kinetic energy (min, mean, max over its samples), to be sent on the
-    /// `cycle` timeline alone.
-    fn close_cycle_kinetic(&mut self) {
-        if let Some(o) = self.open_cycle.take() {
-            self.series
-                .ke_cycles
-                .push((o.cycle, o.min, o.sum / o.n as f64, o.max));
-        }
-    }
-
-    /// The time columns of time-series samples: `sim_time` and (vibrated boxes) `time_ms`,
-    /// not `cycle`: on that integer timeline every sample of a cycle would share one x, so the
-    /// kinetic energy is shown there by cycle (min, mean, max) instead, and phase and piston
-    /// height (which vary within a cycle) not at all.
-    fn series_index(&self, times: &[f64]) -> Vec<TimeColumn> {
-        let mut cols = self.index(times);
-        cols.remove(1);
-        cols
-    }
-
-    /// The time columns of rows at `times`: `sim_time`, `cycle`, and (vibrated boxes)
-    /// `time_ms`.
+    /// The time columns of rows at `times`: `sim_time` and (vibrated boxes) `time_ms`.
+    /// There is no `cycle` timeline: Rerun 0.36's views are not per timeline, so on an integer
+    /// cycle axis every series that varies within a cycle (kinetic energy, piston height,
+    /// phase) was an empty view with an error icon, and the box showed whichever frame closed
+    /// the cycle. A per-cycle row sits at its cycle's end; the box's clock names the cycle.
     fn index(&self, times: &[f64]) -> Vec<TimeColumn> {
-        let mut cols = vec![
-            TimeColumn::new_duration_secs(layout::SIM_TIME, times.iter().copied()),
-            TimeColumn::new_sequence(layout::CYCLE, times.iter().map(|&t| self.spec.cycle_of(t))),
-        ];
+        let mut cols = vec![TimeColumn::new_duration_secs(
+            layout::SIM_TIME,
+            times.iter().copied(),
+        )];
         if self.spec.drive.is_some() {
             cols.push(TimeColumn::new_sequence(
                 layout::TIME_MS,
@@ -484,31 +457,10 @@ impl Streamer {
 
     fn flush_series(&mut self) -> Result<(), ViewError> {
         let s = std::mem::take(&mut self.series);
-        if !s.ke_cycles.is_empty() {
-            let cycles = || {
-                [TimeColumn::new_sequence(
-                    layout::CYCLE,
-                    s.ke_cycles.iter().map(|c| c.0),
-                )]
-            };
-            let parts = [
-                (paths::KINETIC_CYCLE_MIN, 0),
-                (paths::KINETIC_CYCLE_MEAN, 1),
-                (paths::KINETIC_CYCLE_MAX, 2),
-            ];
-            for (path, part) in parts {
-                let value = |c: &CycleRange| [c.1, c.2, c.3][part];
-                self.rec.send_columns(
-                    path,
-                    cycles(),
-                    Scalars::new(s.ke_cycles.iter().map(value)).columns_of_unit_batches()?,
-                )?;
-            }
-        }
         if s.times.is_empty() {
             return Ok(());
         }
-        let index = self.series_index(&s.times);
+        let index = self.index(&s.times);
         self.rec.send_columns(
             paths::KINETIC,
             index.clone(),
@@ -564,6 +516,14 @@ impl Streamer {
                 LineStrips2D::new(b.piston.iter().copied()).columns_of_unit_batches()?,
             )?;
         }
+        let at = layout::clock_position(&self.spec);
+        self.rec.send_columns(
+            paths::CLOCK,
+            index(),
+            Points2D::new(std::iter::repeat_n(at, frames))
+                .with_labels(b.clock.iter().cloned())
+                .columns_of_unit_batches()?,
+        )?;
         if self.opts.collisions {
             for kind in CollisionKind::ALL {
                 let k = kind as usize;
@@ -593,9 +553,7 @@ impl Streamer {
         }
         let rows = std::mem::take(&mut self.cycles);
         let times: Vec<f64> = rows.iter().map(|r| r.time).collect();
-        let mut index = self.index(&times);
-        // A row sits at its cycle's number on `cycle` (its end time lies in the next cycle).
-        index[1] = TimeColumn::new_sequence(layout::CYCLE, rows.iter().map(|r| r.cycle as i64));
+        let index = self.index(&times);
         let series: [Series; 7] = [
             (paths::PRESSURE_LID, |r| r.pressure_lid),
             (paths::PRESSURE_PISTON, |r| r.pressure_piston),
@@ -614,6 +572,15 @@ impl Streamer {
                 Scalars::new(rows.iter().map(f)).columns_of_unit_batches()?,
             )?;
         }
+        // The granular temperature, T = E/N (2-D, k_B = 1: the kinetic energy per disk,
+        // averaged over the cycle's samples), as `/stats` gives it to `simulate`'s T; in µJ,
+        // where its tick labels read (1.4, not 0.000 0014).
+        let n = self.count.max(1) as f64 * 1e-6;
+        self.rec.send_columns(
+            paths::TEMPERATURE,
+            index,
+            Scalars::new(rows.iter().map(|r| r.kinetic_energy / n)).columns_of_unit_batches()?,
+        )?;
         self.sent.cycles += rows.len() as u64;
         Ok(())
     }

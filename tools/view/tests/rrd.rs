@@ -215,6 +215,8 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             "/plots/phase",
             "/plots/piston_height",
             "/plots/energy_balance/net",
+            "/plots/temperature",
+            "/world/box/clock",
             "/scene",
         ] {
             assert!(entities.contains(&e), "{e} missing from {entities:?}");
@@ -259,16 +261,35 @@ fn rrd_verifies_and_every_frame_is_the_state_at_its_time() {
             t["/plots/pressure/lid"]["times_ns"],
             serde_json::json!([50_000_000, 100_000_000, 150_000_000])
         );
-        assert_eq!(
-            t["/plots/pressure/lid"]["cycles"],
-            serde_json::json!([0, 1, 2])
+        // T = E/N per cycle in µJ, E the cycle's mean kinetic energy: its mean over the three
+        // cycles is `simulate`'s T (from /stats, no transient here), to rounding.
+        let temp = f64s(&t["/plots/temperature"]["scalars"]);
+        assert_eq!(temp.len(), 3);
+        let m = vibrobox::observe::stats::measure_from_stats(&mcap, None).unwrap();
+        let mean_t = temp.iter().sum::<f64>() / 3.0 * 1e-6;
+        assert!(
+            (mean_t / m.temperature - 1.0).abs() < 1e-12,
+            "{mean_t} J against {} J",
+            m.temperature
         );
+        // The clock above the box: every frame names its time, cycle, phase and piston height.
+        let drive = sc.drive().unwrap();
+        let clock = &t["/world/box/clock"]["Points2D:labels"];
+        for k in 0..31 {
+            let tt = k as f64 / 200.0;
+            let want = format!(
+                "t = {tt:.4} s   cycle {}   φ = {:.3}   piston y = {:.2} mm",
+                (tt / drive.period()).floor(),
+                drive.phase(tt),
+                1e3 * drive.state(tt).0
+            );
+            assert_eq!(clock[k], serde_json::json!([want]), "{name}: frame {k}");
+        }
         // Kinetic energy, phase and piston height at 1000 samples per simulated second (50 per
         // cycle; the frames are 10 per cycle): the core's total kinetic energy at that instant
         // (f64, exact), φ = f·t mod 1 and the piston's y(t) (exact).
         let ke = f64s(&t["/plots/kinetic_energy"]["scalars"]);
         assert_eq!(ke.len(), 151, "{name}: samples k / 1000 s, k = 0..=150");
-        let drive = sc.drive().unwrap();
         let phase = f64s(&t["/plots/phase"]["scalars"]);
         let height = f64s(&t["/plots/piston_height"]["scalars"]);
         for (k, e) in ke.iter().enumerate() {
@@ -543,9 +564,11 @@ fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
     };
     let t = &r["temporal"];
     // Item 1: the 4-cycle window is set per timeline in that timeline's unit: 0.2 s in ns on
-    // sim_time, 200 ms on time_ms, 4 cycles on cycle (the old single `TimeAxis` range of
-    // −2·10⁸ was read as 2·10⁸ cycles on `cycle`: an x axis so wide the line vanished).
-    for name in ["kinetic energy", "piston height", "drive phase"] {
+    // sim_time, 200 ms on time_ms (the old single `TimeAxis` range of −2·10⁸ was read in the
+    // unit of whichever timeline was active). There is no `cycle` timeline (issue 31, item
+    // 10: on it every within-cycle view was empty, with an error icon; check_rrd.py refuses a
+    // chunk on it). Legends sit at the top left, away from the newest data at the right edge.
+    for name in ["kinetic energy", "piston height"] {
         let v = find(name);
         assert_eq!(
             range(v, "sim_time"),
@@ -553,8 +576,17 @@ fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
             "{name}"
         );
         assert_eq!(range(v, "time_ms"), (Some(-200), Some(0)), "{name}");
-        assert_eq!(range(v, "cycle"), (Some(-4), Some(0)), "{name}");
+        assert_eq!(v["ranges"].as_object().unwrap().len(), 2, "{name}");
     }
+    for (k, v) in views {
+        if v["class"] == serde_json::json!(["TimeSeries"]) {
+            // Corner2D::LeftTop, stored as its enum value (1; RightTop is 2).
+            assert_eq!(v["legend"], serde_json::json!([1]), "{k}");
+        }
+    }
+    // The drive phase is the box's clock; its stream is kept, with no view of its own.
+    assert!(views.keys().all(|k| !k.starts_with("drive phase")));
+    assert_eq!(t["/plots/phase"]["times_ns"].as_array().unwrap().len(), 301);
     let ke = &t["/plots/kinetic_energy"];
     let n = ke["times_ns"].as_array().unwrap().len();
     assert_eq!(n, 301, "k / 1000 s for 0 ≤ t ≤ 0.3 s");
@@ -565,64 +597,21 @@ fn windows_hold_four_cycles_on_every_timeline_and_the_transient_is_left_out() {
         201
     );
     assert_eq!(rows_in(ke, "time_ms", range(v, "time_ms"), Some(250)), 201);
-    // The samples are not on `cycle` (a cycle's 50 would share one x there): that timeline
-    // has the kinetic energy per cycle instead, min ≤ mean ≤ max of the cycle's samples, and
-    // the window at cycle 5 holds cycles 1..=5.
-    assert!(ke["cycles"].as_array().unwrap().iter().all(Value::is_null));
-    let kc = |p: &str| f64s(&t[format!("/plots/kinetic_energy/cycle_{p}").as_str()]["scalars"]);
-    let (lo, mean, hi) = (kc("min"), kc("mean"), kc("max"));
-    let cyc = &t["/plots/kinetic_energy/cycle_mean"];
-    let cycles: Vec<i64> = cyc["cycles"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c.as_i64().unwrap())
-        .collect();
-    // Cycles 0–5 (t = 0.3 s, where ⌊t/T⌋ rounds to 5 in f64, joins cycle 5).
-    assert_eq!(cycles, vec![0, 1, 2, 3, 4, 5]);
-    assert!(cyc["times_ns"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .all(Value::is_null));
-    assert_eq!(rows_in(cyc, "cycles", range(v, "cycle"), Some(5)), 5);
-    let all = f64s(&ke["scalars"]);
-    let period = sc.drive().unwrap().period();
-    for c in 0..6 {
-        // The samples whose ⌊t/T⌋ is c, with t = k / 1000 as the streamer computes it.
-        let s: Vec<f64> = (0..301)
-            .filter(|&k| (k as f64 / 1000.0 / period).floor() as usize == c)
-            .map(|k| all[k])
-            .collect();
-        assert!(s.len() >= 49, "cycle {c}: {} samples", s.len());
-        assert_eq!(lo[c], s.iter().cloned().fold(f64::INFINITY, f64::min));
-        assert_eq!(hi[c], s.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
-        let m = s.iter().sum::<f64>() / s.len() as f64;
-        assert!((mean[c] - m).abs() <= 1e-12 * m, "cycle {c}");
-        assert!(lo[c] < mean[c] && mean[c] < hi[c], "cycle {c}");
-    }
-    // The phase axis is fixed at [0, 1], with a margin so that both end labels show.
-    assert_eq!(
-        find("drive phase")["y_range"],
-        serde_json::json!([[-0.05, 1.05]])
-    );
     // Item 2: per-cycle plots start at the first measured cycle (2) on every timeline, so the
-    // transient (cycles 0, 1) neither shows nor sets the y scale; their names say so.
+    // transient (cycles 0, 1) neither shows nor sets the y scale. C_up and C_low have a view
+    // each (their ratio reaches 16 in a dense box).
     for (name, entity) in [
-        ("pressure per cycle", "/plots/pressure/lid"),
-        ("wall hits", "/plots/rate/lid"),
+        ("pressure", "/plots/pressure/lid"),
+        ("lid hits C_up", "/plots/rate/lid"),
+        ("piston hits C_low", "/plots/rate/piston"),
+        ("temperature T", "/plots/temperature"),
         ("energy per cycle", "/plots/energy/injected"),
         ("energy balance", "/plots/energy_balance/net"),
     ] {
-        let (k, v) = views.iter().find(|(k, _)| k.starts_with(name)).unwrap();
-        assert!(k.contains("cycles ≥ 2, after the transient"), "{k}");
+        let v = find(name);
         let e = &t[entity];
-        assert_eq!(e["cycles"], serde_json::json!([0, 1, 2, 3, 4, 5]));
-        for (col, tl) in [
-            ("times_ns", "sim_time"),
-            ("time_ms", "time_ms"),
-            ("cycles", "cycle"),
-        ] {
+        assert_eq!(e["times_ns"].as_array().unwrap().len(), 6, "{name}");
+        for (col, tl) in [("times_ns", "sim_time"), ("time_ms", "time_ms")] {
             assert_eq!(rows_in(e, col, range(v, tl), None), 4, "{name} on {tl}");
             assert_eq!(range(v, tl).1, None, "{name}: to the end of the run");
         }

@@ -1,8 +1,9 @@
 """Read an .rrd written by vibrobox-view with rerun-sdk 0.36.3 (rerun.experimental.RrdReader)
 and print, as JSON, what the Rust test checks: the stores, the entity paths, every frame of
 /world/box/disks (time, number of points, positions as float32, colours), and the rows of the
-other temporal entities (with their `cycle` and `time_ms` time columns), and the blueprint's
-views (name, origin, visible time ranges per timeline, fixed y range). Usage: check_rrd.py FILE.rrd"""
+other temporal entities (with their `time_ms` time column), and the blueprint's views (name,
+origin, visible time ranges per timeline, fixed y range). A temporal chunk must be on
+`sim_time`, and on no `cycle` timeline (the viewer has none). Usage: check_rrd.py FILE.rrd"""
 
 import json
 import sys
@@ -19,7 +20,7 @@ def main(path):
     entities = set()
     static = set()
     static_data = {}  # entity -> {component: value}
-    rows = {}  # entity -> list of (time_ns, cycle, {component: value})
+    rows = {}  # entity -> list of (time_ns, {component: value}, time_ms)
     for chunk in chunks:
         entity = chunk.entity_path
         entities.add(entity)
@@ -34,18 +35,15 @@ def main(path):
             continue
         batch = chunk.to_record_batch()
         cols = {f.name: batch.column(i) for i, f in enumerate(batch.schema)}
-        if "sim_time" not in cols and "cycle" not in cols:
-            raise SystemExit(f"{entity}: temporal chunk without sim_time or cycle: {list(cols)}")
-        n = batch.num_rows
-        # nanoseconds; None for rows on the cycle timeline alone
-        times = cols["sim_time"].cast("int64").to_pylist() if "sim_time" in cols else [None] * n
-        cycles = cols["cycle"].to_pylist() if "cycle" in cols else [None] * len(times)
+        if "sim_time" not in cols or "cycle" in cols:
+            raise SystemExit(f"{entity}: a temporal chunk not on sim_time, or on cycle: {list(cols)}")
+        times = cols["sim_time"].cast("int64").to_pylist()  # nanoseconds
         millis = cols["time_ms"].to_pylist() if "time_ms" in cols else [None] * len(times)
         data = {name: col.to_pylist() for name, col in cols.items()
                 if ":" in name}
         for k, t in enumerate(times):
             rows.setdefault(entity, []).append(
-                (t, cycles[k], {n: v[k] for n, v in data.items()}, millis[k]))
+                (t, {n: v[k] for n, v in data.items()}, millis[k]))
     out = {
         "rerun_version": rerun.__version__,
         "recordings": [str(r.application_id) for r in recordings],
@@ -57,12 +55,11 @@ def main(path):
         "temporal": {},
     }
     for entity, rs in rows.items():
-        rs.sort(key=lambda r: (r[0] is None, r[0] or 0, r[1] or 0))
-        e = {"times_ns": [r[0] for r in rs], "cycles": [r[1] for r in rs],
-             "time_ms": [r[3] for r in rs]}
-        comps = sorted({n for r in rs for n in r[2]})
+        rs.sort(key=lambda r: r[0])
+        e = {"times_ns": [r[0] for r in rs], "time_ms": [r[2] for r in rs]}
+        comps = sorted({n for r in rs for n in r[1]})
         for n in comps:
-            vals = [r[2].get(n) for r in rs]
+            vals = [r[1].get(n) for r in rs]
             if n.endswith(":positions"):
                 e["counts"] = [len(v) if v is not None else None for v in vals]
                 e["x"] = [[p[0] for p in v] for v in vals]
@@ -100,11 +97,13 @@ def blueprint_views(reader, blueprints):
             continue
         ranges = props.get(path + "/VisibleTimeRanges", {}).get("VisibleTimeRanges:ranges")
         y = props.get(path + "/ScalarAxis", {}).get("ScalarAxis:range")
+        legend = props.get(path + "/PlotLegend", {}).get("PlotLegend:corner")
         views[name[0] if isinstance(name, list) else name] = {
             "class": p.get("ViewBlueprint:class_identifier"),
             "origin": p.get("ViewBlueprint:space_origin"),
             "ranges": {r["timeline"]: r["range"] for r in (ranges or [])},
             "y_range": y,
+            "legend": legend,
         }
     return views
 
