@@ -505,6 +505,15 @@ fn sigint_and_sigterm_stop_cleanly_print_results_and_finish_the_recording() {
         let text = String::from_utf8_lossy(&check.stdout);
         assert!(check.status.success(), "inspect: {text}");
         assert!(text.contains("OK"), "{text}");
+        // Issue 30, item 4: the stopped run is run again to the same event and every message
+        // compares equal, the final snapshot included.
+        let check = vibrobox().arg("verify").arg(&rec).output().unwrap();
+        let text = String::from_utf8_lossy(&check.stdout);
+        assert!(check.status.success(), "verify: {text}");
+        assert!(
+            text.contains("VERIFIED") && text.contains("was stopped at"),
+            "{text}"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -17,6 +17,7 @@ mod scene;
 mod simulate;
 mod state;
 mod sweep;
+mod verify;
 mod view;
 
 #[derive(Parser)]
@@ -41,6 +42,10 @@ enum Command {
     /// Describe and check a recording: scene, channels, counts, time span, bytes per event;
     /// every snapshot rebuilt from its predecessor; where a damaged file breaks.
     Inspect(inspect::InspectArgs),
+    /// Prove a recording is this program's output: run its scene and seed again with this
+    /// build and compare every collision, snapshot and /stats record (or name the first that
+    /// differs, and why).
+    Verify(verify::VerifyArgs),
     /// Print every disk at time T, rebuilt from a recording.
     State(state::StateArgs),
     /// Recompute the paper's quantities from a recording: pressures, rates, temperature, and
@@ -78,6 +83,7 @@ impl Cli {
             Command::Scene(a) => scene::scene_cmd(a),
             Command::Bench(a) => bench::bench(a),
             Command::Inspect(a) => inspect::inspect(a),
+            Command::Verify(a) => verify::verify_cmd(a),
             Command::State(a) => state::state_cmd(a),
             Command::Analyze(a) => analyze::analyze_cmd(a),
             Command::Fit(a) => fit::fit_cmd(a),

@@ -9,6 +9,7 @@
 //! - [`figures`]: the figures `analyze --plots` and `reproduce` share, defined once;
 //! - [`plot`]: SVG/PNG figures with the bundled font;
 //! - [`simulate`](mod@simulate): one run of a scene, as `vibrobox simulate` and Python make it;
+//! - [`verify`]: a recording run again with this build and compared, message for message;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
 
@@ -23,3 +24,4 @@ pub mod reproduce;
 pub mod simulate;
 pub mod slurm;
 pub mod sweep;
+pub mod verify;

@@ -1,0 +1,569 @@
+//! `vibrobox verify`: prove that a recording is this program's output.
+//!
+//! The recorded scene and seed are run again with this build, recorded with the file's own
+//! settings (`/run`: record mode, snapshot spacing, keyframe spacing) into a temporary file,
+//! and the two files' messages are compared in order, decoded: every collision (time bit for
+//! bit, kind, i, j), every snapshot (every field, f64 bit for bit), every `/stats` record. A
+//! run stopped early (Ctrl-C) is run again up to the same event (its final snapshot names the
+//! collisions before it and its time), so it verifies in full too. A file with no end-of-run
+//! snapshot (a killed run, or one cut short) is compared as far as it goes, and says so. The
+//! first difference is
+//! named: the message, the collision's number and time and both versions of it, and what the
+//! two `/run` messages say about the programs that wrote them (another version, another
+//! format, other keyframe spacing). A damaged file verifies up to the damage and fails there.
+//!
+//! The check costs one simulation of the recorded run and one read of each file; the
+//! temporary file is removed at the end, whatever happened.
+
+use crate::engine::{Engine, EngineError, InitError};
+use crate::model::event::{Collision, Sample};
+use crate::model::scene::SceneError;
+use crate::record::reader::{Item, Reader};
+use crate::record::schema::{CollisionBatch, Snapshot};
+use crate::record::{RecordError, Recorder, RunInfo};
+use crate::sink::{Fanout, Flow, Sink, SinkError};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Why a verification could not be carried out (a difference is a result, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum VerifyError {
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error("{}: recorded scene: {source}", path.display())]
+    Scene {
+        path: PathBuf,
+        #[source]
+        source: SceneError,
+    },
+    #[error("initial state: {0}")]
+    Init(#[from] InitError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error(transparent)]
+    Sink(#[from] SinkError),
+    #[error("{}: holds no snapshot, so there is no run to compare with", .0.display())]
+    NoSnapshot(PathBuf),
+    #[error("interrupted")]
+    Interrupted,
+}
+
+/// The first place where the file and this build's run differ.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Difference {
+    /// The message's number in the file, from 0, counting collision batches, snapshots and
+    /// `/stats` records (not `/run`).
+    pub message: u64,
+    /// The collision's number in the run, from 0, when a collision differs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collision: Option<u64>,
+    /// Simulated time of the first differing event (s), where there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time: Option<f64>,
+    /// What differs: the file's value and this build's.
+    pub what: String,
+}
+
+/// What `verify` found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verification {
+    pub file: PathBuf,
+    /// The program that wrote the file (its `/run`) and this one.
+    pub file_program: String,
+    pub this_program: String,
+    /// Messages compared equal, by kind, and the collisions they hold.
+    pub collision_messages: u64,
+    pub collisions: u64,
+    pub snapshots: u64,
+    pub stats: u64,
+    /// Simulated time compared up to (s): the last event compared equal.
+    pub end: f64,
+    /// The file ends before the scene's end (a run stopped early); it was run again to the
+    /// same event.
+    pub stopped_early: bool,
+    /// The file has no end-of-run snapshot (a killed run, or a file cut short): what it holds
+    /// was compared, the rest of the run is not in it.
+    pub cut: bool,
+    /// What the comparison could not check, and why.
+    pub notes: Vec<String>,
+    /// The first difference; `None` when every message is equal.
+    pub difference: Option<Difference>,
+    /// Differences between the two `/run` messages besides the program (format, schemas,
+    /// keyframe spacing): the likely reason for a difference.
+    pub run_notes: Vec<String>,
+    /// True when every message of the file equals this build's.
+    pub verified: bool,
+}
+
+/// A temporary recording, removed when dropped.
+struct TempFile(PathBuf);
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Stops this build's run at the event where the recorded run stopped: after its `k`-th
+/// collision when that collision is at `t`, or at the sample at `t` with `k` collisions
+/// before it (a run stops at a collision or at a sample; its final snapshot holds both).
+struct StopAt<'a, S> {
+    inner: S,
+    at: Option<(f64, u64)>,
+    /// Stop after this many collisions (a cut file holds no more).
+    limit: Option<u64>,
+    collisions: u64,
+    stop: &'a AtomicBool,
+    interrupted: bool,
+}
+
+impl<S: Sink> Sink for StopAt<'_, S> {
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.collisions += 1;
+        let flow = self.inner.collision(c);
+        if self.at == Some((c.time, self.collisions))
+            || self.limit.is_some_and(|n| self.collisions >= n)
+        {
+            return Flow::Stop;
+        }
+        if self.collisions & 0xffff == 0 && self.stop.load(Ordering::Relaxed) {
+            self.interrupted = true;
+            return Flow::Stop;
+        }
+        flow
+    }
+    fn sample(&mut self, s: &Sample) -> Flow {
+        let flow = self.inner.sample(s);
+        if self.at == Some((s.time, self.collisions)) {
+            return Flow::Stop;
+        }
+        if self.stop.load(Ordering::Relaxed) {
+            self.interrupted = true;
+            return Flow::Stop;
+        }
+        flow
+    }
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
+        self.inner.end(s)
+    }
+}
+
+/// What a first pass over the file finds: its last snapshot (time, collisions before it, is
+/// it the end-of-run one) and the collisions it holds (the end of its last batch).
+fn survey(path: &Path) -> Result<(Option<(f64, u64, bool)>, u64), RecordError> {
+    let mut reader = Reader::open(path)?;
+    let mut last = None;
+    let mut collisions = 0;
+    while let Some(item) = reader.next_item() {
+        match item {
+            Ok(Item::Snapshot(s)) => last = Some((s.time, s.collisions_before, s.is_final != 0)),
+            Ok(Item::Collisions(b)) => collisions = collisions.max(b.first_index + b.len() as u64),
+            Ok(Item::Stats(..)) => {}
+            // The comparison reports damage where it meets it.
+            Err(RecordError::Damaged { .. }) => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((last, collisions))
+}
+
+/// What differs between two `/run` messages, besides the program.
+fn run_notes(file: &RunInfo, this: &RunInfo) -> Vec<String> {
+    let mut notes = Vec::new();
+    if file.format_version != this.format_version {
+        notes.push(format!(
+            "format {} in the file, {} in this build",
+            file.format_version, this.format_version
+        ));
+    }
+    if file.schemas != this.schemas {
+        notes.push(format!(
+            "schemas {:?} in the file, {:?} in this build",
+            file.schemas, this.schemas
+        ));
+    }
+    if file.keyframe_work != crate::record::writer::KEYFRAME_WORK {
+        notes.push(format!(
+            "keyframes every {} units of work in the file ({} by default in this build; the \
+             run was recorded again with the file's)",
+            file.keyframe_work,
+            crate::record::writer::KEYFRAME_WORK
+        ));
+    }
+    notes
+}
+
+fn program(info: &RunInfo) -> String {
+    format!("vibrobox {} ({})", info.program_version, info.git_revision)
+}
+
+fn bits_eq(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The first field in which two snapshots differ.
+fn snapshot_difference(a: &Snapshot, b: &Snapshot) -> Option<String> {
+    let scalars = [
+        ("time", a.time, b.time),
+        ("piston_y", a.piston_y, b.piston_y),
+        ("piston_v", a.piston_v, b.piston_v),
+        ("phase", a.phase, b.phase),
+    ];
+    if a.version != b.version {
+        return Some(format!(
+            "snapshot version {} against {}",
+            a.version, b.version
+        ));
+    }
+    if (a.sample, a.is_final, a.collisions_before) != (b.sample, b.is_final, b.collisions_before) {
+        return Some(format!(
+            "snapshot (sample, final, collisions before) ({}, {}, {}) against ({}, {}, {})",
+            a.sample, a.is_final, a.collisions_before, b.sample, b.is_final, b.collisions_before
+        ));
+    }
+    for (name, x, y) in scalars {
+        if x.to_bits() != y.to_bits() {
+            return Some(format!("snapshot {name} {x:e} against {y:e}"));
+        }
+    }
+    for (name, x, y) in [
+        ("x", &a.x, &b.x),
+        ("y", &a.y, &b.y),
+        ("vx", &a.vx, &b.vx),
+        ("vy", &a.vy, &b.vy),
+    ] {
+        if !bits_eq(x, y) {
+            let k = x
+                .iter()
+                .zip(y.iter())
+                .position(|(p, q)| p.to_bits() != q.to_bits())
+                .unwrap_or(x.len().min(y.len()));
+            return Some(match (x.get(k), y.get(k)) {
+                (Some(p), Some(q)) => format!("snapshot {name} of disk {k}: {p:e} against {q:e}"),
+                _ => format!("snapshot {name}: {} disks against {}", x.len(), y.len()),
+            });
+        }
+    }
+    None
+}
+
+/// The first collision in which two batches differ: (index in the batch, what).
+fn batch_difference(a: &CollisionBatch, b: &CollisionBatch) -> Option<(usize, String)> {
+    let n = a.len().min(b.len());
+    let same = |k: usize| {
+        a.time[k].to_bits() == b.time[k].to_bits()
+            && a.kind[k] == b.kind[k]
+            && a.i[k] == b.i[k]
+            && a.j[k] == b.j[k]
+    };
+    let show = |c: &CollisionBatch, k: usize| {
+        format!(
+            "kind {} i {} j {} at t = {:e} s",
+            c.kind[k], c.i[k], c.j[k], c.time[k]
+        )
+    };
+    if let Some(k) = (0..n).find(|&k| !same(k)) {
+        return Some((
+            k,
+            format!("file: {}; this build: {}", show(a, k), show(b, k)),
+        ));
+    }
+    if a.len() != b.len() || a.first_index != b.first_index || a.version != b.version {
+        return Some((
+            n,
+            format!(
+                "a batch of {} collisions from number {} (version {}) against {} from {} \
+                 (version {})",
+                a.len(),
+                a.first_index,
+                a.version,
+                b.len(),
+                b.first_index,
+                b.version
+            ),
+        ));
+    }
+    if !bits_eq(&a.impact_speed, &b.impact_speed) || !bits_eq(&a.restitution, &b.restitution) {
+        return Some((0, "the stored impact speeds or restitutions differ".into()));
+    }
+    None
+}
+
+/// The first differing collision in the next collision batches of `a` and `b` (up to 64
+/// messages on, while the two files hold the same kinds of message): the cause of a difference
+/// found first in a snapshot or `/stats` record written before them.
+fn first_collision_difference(
+    a: &mut Reader,
+    b: &mut Reader,
+    mut message: u64,
+) -> Result<Option<Difference>, RecordError> {
+    for _ in 0..64 {
+        let (Some(x), Some(y)) = (a.next_item(), b.next_item()) else {
+            return Ok(None);
+        };
+        match (x?, y?) {
+            (Item::Collisions(p), Item::Collisions(q)) => {
+                if let Some((k, what)) = batch_difference(&p, &q) {
+                    return Ok(Some(Difference {
+                        message,
+                        collision: Some(p.first_index + k as u64),
+                        time: p.time.get(k).or(q.time.get(k)).copied(),
+                        what,
+                    }));
+                }
+            }
+            (Item::Snapshot(_), Item::Snapshot(_)) | (Item::Stats(..), Item::Stats(..)) => {}
+            _ => return Ok(None),
+        }
+        message += 1;
+    }
+    Ok(None)
+}
+
+fn describe(item: &Item) -> &'static str {
+    match item {
+        Item::Collisions(_) => "a collision batch",
+        Item::Snapshot(_) => "a snapshot",
+        Item::Stats(..) => "a /stats record",
+    }
+}
+
+/// Verify the recording at `path` (see the module's documentation). `stop` ends the run
+/// early ([`VerifyError::Interrupted`]).
+pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyError> {
+    let reader = Reader::open(path)?;
+    let info = reader.info.clone();
+    drop(reader);
+    let scene = info.scene().map_err(|source| VerifyError::Scene {
+        path: path.into(),
+        source,
+    })?;
+    let this = RunInfo::new(&scene, info.record);
+    let (last, held) = survey(path)?;
+    let (end, before, is_final) = last.ok_or_else(|| VerifyError::NoSnapshot(path.into()))?;
+    // A run that reached its end stops there by itself; one stopped early is stopped again at
+    // the same event; a cut file is compared as far as it goes (the run again stops after the
+    // collisions it holds).
+    let cut = !is_final;
+    let stopped_early = is_final && end < scene.duration * (1.0 - 1e-12);
+    let temp = TempFile(std::env::temp_dir().join(format!(
+        "vibrobox-verify-{}-{}.mcap",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )));
+    {
+        let mut engine = Engine::new(&scene)?;
+        let recorder = Recorder::create_keyframed(
+            &temp.0,
+            &scene,
+            info.record,
+            info.snapshot_every,
+            info.keyframe_work.max(1),
+        )?;
+        let mut sink = StopAt {
+            inner: Fanout((), recorder),
+            at: stopped_early.then_some((end, before)),
+            limit: cut.then_some(held.max(before) + 1),
+            collisions: 0,
+            stop,
+            interrupted: false,
+        };
+        let ran = engine.run(scene.duration, &mut sink);
+        let ended = engine.finish(&mut sink);
+        let finished = sink.inner.1.finish();
+        ran?;
+        ended?;
+        finished?;
+        if sink.interrupted {
+            return Err(VerifyError::Interrupted);
+        }
+    }
+    let mut out = Verification {
+        file: path.into(),
+        file_program: program(&info),
+        this_program: program(&this),
+        collision_messages: 0,
+        collisions: 0,
+        snapshots: 0,
+        stats: 0,
+        end: 0.0,
+        stopped_early,
+        cut,
+        notes: Vec::new(),
+        difference: None,
+        run_notes: run_notes(&info, &this),
+        verified: false,
+    };
+    let mut a = Reader::open(path)?;
+    let mut b = Reader::open(&temp.0)?;
+    let mut message = 0u64;
+    let difference = loop {
+        let (x, y) = (a.next_item(), b.next_item());
+        let x = match x {
+            None if cut => {
+                out.notes.push(format!(
+                    "the file has no end-of-run snapshot (a killed run, or a file cut short): \
+                     its {} collisions were compared; the rest of the run is not in it",
+                    out.collisions
+                ));
+                break None;
+            }
+            None => match y {
+                None => break None,
+                Some(Ok(y)) => {
+                    break Some(Difference {
+                        message,
+                        collision: None,
+                        time: None,
+                        what: format!(
+                            "the file ends; this build's run goes on with {}",
+                            describe(&y)
+                        ),
+                    })
+                }
+                Some(Err(e)) => return Err(e.into()),
+            },
+            // A cut file's last chunk, cut short: lost, and nothing after it.
+            Some(Err(e @ RecordError::Damaged { .. })) if cut && a.next_item().is_none() => {
+                out.notes.push(format!(
+                    "the file has no end-of-run snapshot and its last chunk is cut short \
+                     ({e}): its first {} collisions were compared; the rest of the run is not \
+                     in it",
+                    out.collisions
+                ));
+                break None;
+            }
+            Some(Err(e @ RecordError::Damaged { .. })) => {
+                break Some(Difference {
+                    message,
+                    collision: None,
+                    time: None,
+                    what: format!("the file is damaged: {e}"),
+                })
+            }
+            Some(Err(e)) => return Err(e.into()),
+            Some(Ok(x)) => x,
+        };
+        let y = match y {
+            Some(Ok(y)) => y,
+            Some(Err(e)) => return Err(e.into()),
+            None => {
+                break Some(Difference {
+                    message,
+                    collision: None,
+                    time: None,
+                    what: format!(
+                        "this build's run ends; the file goes on with {}",
+                        describe(&x)
+                    ),
+                })
+            }
+        };
+        let diff = match (&x, &y) {
+            (Item::Collisions(p), Item::Collisions(q)) => {
+                batch_difference(p, q).map(|(k, what)| Difference {
+                    message,
+                    collision: Some(p.first_index + k as u64),
+                    time: p.time.get(k).or(q.time.get(k)).copied(),
+                    what,
+                })
+            }
+            (Item::Snapshot(p), Item::Snapshot(q)) => {
+                snapshot_difference(p, q).map(|what| Difference {
+                    message,
+                    collision: None,
+                    time: Some(p.time),
+                    what,
+                })
+            }
+            (Item::Stats(p, tp), Item::Stats(q, tq)) => {
+                (format!("{p:?} {tp}") != format!("{q:?} {tq}")).then(|| Difference {
+                    message,
+                    collision: None,
+                    time: Some(p.time),
+                    what: format!("/stats of cycle {}: {p:?} against {q:?}", p.cycle),
+                })
+            }
+            _ => Some(Difference {
+                message,
+                collision: None,
+                time: None,
+                what: format!(
+                    "{} in the file, {} in this build's run",
+                    describe(&x),
+                    describe(&y)
+                ),
+            }),
+        };
+        if let Some(d) = diff {
+            // A snapshot or /stats record is a consequence of the collisions before it, which
+            // the file may hold in a batch written after it: the first collision that differs,
+            // in the next batches, is named instead when it comes earlier.
+            if d.collision.is_none() {
+                if let Some(c) = first_collision_difference(&mut a, &mut b, message + 1)? {
+                    if c.time < d.time {
+                        out.notes
+                            .push(format!("then message {}: {}", d.message, d.what));
+                        break Some(c);
+                    }
+                }
+            }
+            break Some(d);
+        }
+        match x {
+            Item::Collisions(p) => {
+                out.collision_messages += 1;
+                out.collisions += p.len() as u64;
+                out.end = out.end.max(p.time.last().copied().unwrap_or(0.0));
+            }
+            Item::Snapshot(p) => {
+                out.snapshots += 1;
+                out.end = out.end.max(p.time);
+            }
+            Item::Stats(p, _) => {
+                out.stats += 1;
+                out.end = out.end.max(p.time);
+            }
+        }
+        message += 1;
+    };
+    out.verified = difference.is_none();
+    out.difference = difference;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn batch(times: &[f64]) -> CollisionBatch {
+        CollisionBatch {
+            version: 2,
+            first_index: 10,
+            time: times.to_vec(),
+            kind: vec![0; times.len()],
+            i: (0..times.len() as u32).collect(),
+            j: vec![1; times.len()],
+            impact_speed: vec![],
+            restitution: vec![],
+        }
+    }
+
+    /// The first differing collision is found to the bit (1 ulp of its time), and a batch cut
+    /// short is named by its length.
+    #[test]
+    fn batches_differ_at_the_first_collision_that_differs() {
+        let a = batch(&[0.1, 0.2, 0.3]);
+        assert_eq!(batch_difference(&a, &a.clone()), None);
+        let mut b = a.clone();
+        b.time[1] = f64::from_bits(b.time[1].to_bits() + 1);
+        let (k, what) = batch_difference(&a, &b).unwrap();
+        assert_eq!(k, 1);
+        assert!(what.contains("i 1 j 1"), "{what}");
+        let c = batch(&[0.1, 0.2]);
+        assert_eq!(batch_difference(&a, &c).unwrap().0, 2);
+    }
+}
