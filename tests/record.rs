@@ -481,3 +481,62 @@ fn snapshot_only_recordings_replay_whole_and_state_at_stops_at_t() {
         assert!(from <= t && t - from < dt + 1e-12, "t = {t} from {from}");
     }
 }
+
+/// Issue 30, item 5: keyframes stay a small share of a big box's file. An elastic periodic box
+/// of N = 4096 disks at φ = 0.5 over 0.6 s, sampled every 0.2 ms (3000 samples, about 3·10⁶
+/// collisions: a sample's N units of work outweigh its collisions, as in the issue's runs):
+/// the work rule alone made a keyframe every ~50 samples, 60 of them, about 30 % of the file.
+/// The rule of [`vibrobox::record::writer::default_keyframes`] (128·N collisions besides 2¹⁸
+/// units) leaves at least two keyframes besides sample 0 and the end, all snapshots ≤ 5 % of
+/// the file, and `state --at` still rebuilds the bits of a file keyframed at every sample.
+/// Boxes of N ≤ 2048 (the paper's) keep the work rule.
+#[test]
+fn keyframes_stay_a_small_share_of_a_big_box() {
+    use vibrobox::record::writer::{default_keyframes, Keyframes, KEYFRAME_WORK};
+    assert_eq!(default_keyframes(500), Keyframes::by_work(KEYFRAME_WORK));
+    assert_eq!(default_keyframes(2048), Keyframes::by_work(KEYFRAME_WORK));
+    assert_eq!(default_keyframes(4096).collisions, 128 * 4096);
+    let n = 4096;
+    let scene = Scene::from_toml(&format!(
+        "seed = 2\n[particles]\ncount = {n}\ndiameter = 0.002\nmass = 3e-5\ninit_speed = 1.0\n\
+         [box]\nkind = \"periodic\"\narea_fraction = 0.5\n[restitution]\nlaw = \"elastic\"\n\
+         [run]\ntime = 0.6\nskip_time = 0\nsample_interval = 0.0002\n"
+    ))
+    .unwrap();
+    let path = tmp("big-box.mcap");
+    record(&scene, &path, RecordMode::All);
+    let reader = record::Reader::open(&path).unwrap();
+    assert_eq!(reader.info.keyframe_collisions, 128 * n as u64);
+    let bytes = std::fs::metadata(&path).unwrap().len();
+    let r = record::replay(&path, &mut ()).unwrap();
+    assert!(r.mismatches.is_empty() && r.complete);
+    let share = (r.snapshots * 32 * n as u64) as f64 / bytes as f64;
+    eprintln!(
+        "{} snapshots, {:.2} % of {bytes} bytes, {} collisions: {:.2} bytes a collision",
+        r.snapshots,
+        100.0 * share,
+        r.collisions,
+        bytes as f64 / r.collisions as f64
+    );
+    assert!(
+        r.snapshots >= 4,
+        "{} snapshots: sample 0, two keyframes, the end",
+        r.snapshots
+    );
+    assert!(
+        share <= 0.05,
+        "snapshots are {:.1} % of the file",
+        100.0 * share
+    );
+    let dense = tmp("big-box-dense.mcap");
+    let mut engine = Engine::new(&scene).unwrap();
+    let mut rec = Recorder::create_with(&dense, &scene, RecordMode::All, 1).unwrap();
+    engine.run(scene.duration, &mut rec).unwrap();
+    engine.finish(&mut rec).unwrap();
+    rec.finish().unwrap();
+    for t in [0.05, 0.33, 0.59] {
+        let (a, _) = record::state_at(&path, t).unwrap();
+        let (b, _) = record::state_at(&dense, t).unwrap();
+        assert_eq!(bits(&a), bits(&b), "t = {t}");
+    }
+}

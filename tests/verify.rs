@@ -66,7 +66,7 @@ fn a_recording_of_this_build_verifies_message_for_message() {
         // is recorded again with the file's.
         assert_eq!(v.run_notes.len(), usize::from(work.is_some()), "{name}");
         if work.is_some() {
-            assert!(v.run_notes[0].contains("keyframes every 5000"));
+            assert!(v.run_notes[0].contains("keyframes every 5000 units of work and 0"));
         }
     }
     std::fs::remove_dir_all(&d).ok();

@@ -1234,6 +1234,7 @@ fn simulate(
         record,
         out,
         snapshot_every,
+        keyframe_work: None,
         per_cycle,
         inputs,
     };

@@ -42,11 +42,17 @@ pub(crate) struct SimulateArgs {
     /// Recording path (default: recordings/<kind>-N<count>-<scene hash>-seed<seed>.mcap).
     #[arg(long, short)]
     pub(crate) out: Option<PathBuf>,
-    /// Also store a snapshot at every K-th sample (0, the default: keyframes only, about one
-    /// per 2¹⁸ units of work; readers rebuild every other sample exactly). A recording of
-    /// snapshots alone stores every K-th sample (0 counts as 1).
+    /// Also store a snapshot at every K-th sample (0, the default: keyframes only; readers
+    /// rebuild every other sample exactly). A recording of snapshots alone stores every K-th
+    /// sample (0 counts as 1).
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub(crate) snapshot_every: u64,
+    /// A keyframe (a snapshot readers restart from, 32 bytes a disk) at the first sample after
+    /// WORK units of work: collisions, plus N per sample. Default: 2¹⁸ units and, for N > 2048,
+    /// 128·N collisions (about 3 % of the file at any N). Smaller makes `state --at` faster and
+    /// the file larger.
+    #[arg(long, value_name = "WORK", value_parser = clap::value_parser!(u64).range(1..))]
+    pub(crate) keyframe_every: Option<u64>,
     /// Watch the run in Rerun as it goes: hands over to `vibrobox-view live`. TARGET is
     /// `spawn` (a new viewer, the default), OUT.rrd (save), or a viewer URL
     /// (rerun+http://127.0.0.1:9876/proxy). Records to --out as usual unless --record none.
@@ -82,6 +88,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         },
         out: args.out.clone(),
         snapshot_every: args.snapshot_every,
+        keyframe_work: args.keyframe_every,
         per_cycle: args.per_cycle,
         inputs: args.input.scene.iter().cloned().collect(),
     };
@@ -160,6 +167,9 @@ pub(crate) fn simulate_in_rerun(args: &SimulateArgs, target: &str) -> Result<()>
     }
     if args.record == RecordArg::Snapshots {
         anyhow::bail!("--rerun records every collision and snapshot (or nothing, with --record none); drop --record snapshots");
+    }
+    if args.keyframe_every.is_some() {
+        anyhow::bail!("--rerun records with the default keyframe spacing; drop --keyframe-every");
     }
     let mut v: Vec<std::ffi::OsString> = vec!["live".into()];
     if let Some(p) = &args.input.scene {

@@ -6,7 +6,7 @@
 //! |---|---|---|---|
 //! | `/run` | json | `vibrobox.Run` (jsonschema) | once, first |
 //! | `/collisions` | bincode-legacy | `vibrobox.CollisionBatch` v2 | one message per 8192 collisions (and before each keyframe) |
-//! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | keyframes: sample 0, then one per [`writer::KEYFRAME_WORK`] units of work, each opening a chunk; and the end |
+//! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | keyframes: sample 0, then one when [`writer::Keyframes`] says (2¹⁸ units of work, and 128·N collisions where N > 2048), each opening a chunk; and the end |
 //! | `/stats` | json | `vibrobox.CycleStats` (jsonschema) | one per completed cycle |
 //!
 //! **Why a collision stores only its time, kind and disks.** Everything else follows from the
@@ -52,7 +52,7 @@ pub const RUN_SCHEMA_TEXT: &str = include_str!("../../schemas/run.md");
 pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
 
 /// JSON Schema of the `/run` message.
-pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"keyframe_collisions":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
 
 /// JSON Schema of the `/stats` messages.
 pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
@@ -184,10 +184,15 @@ pub struct RunInfo {
     #[serde(default = "one")]
     pub snapshot_every: u64,
     /// Format 2: a keyframe (a snapshot opening a chunk) at the first sample after this much
-    /// work since the last one (collisions, plus N per sample; [`writer::KEYFRAME_WORK`]).
+    /// work since the last one (collisions, plus N per sample; [`writer::Keyframes`]).
     /// Absent (0) in format 1, whose every sample was a snapshot.
     #[serde(default)]
     pub keyframe_work: u64,
+    /// And at least this many collisions since the last one (0: no such condition; absent in
+    /// files before 2026-12-24), unless the work reaches [`writer::KEYFRAME_WORK_CAP`] times
+    /// the larger of the two ([`writer::Keyframes::due`]).
+    #[serde(default)]
+    pub keyframe_collisions: u64,
     pub time_unit: String,
 }
 
@@ -241,7 +246,11 @@ impl RunInfo {
                 RecordMode::Snapshots => 1,
             },
             keyframe_work: match record {
-                RecordMode::All => writer::KEYFRAME_WORK,
+                RecordMode::All => writer::default_keyframes(scene.count).work,
+                RecordMode::Snapshots => 0,
+            },
+            keyframe_collisions: match record {
+                RecordMode::All => writer::default_keyframes(scene.count).collisions,
                 RecordMode::Snapshots => 0,
             },
             time_unit: "log_time is simulated time in nanoseconds".into(),
@@ -264,6 +273,10 @@ impl RunInfo {
         m.insert("scene_toml".into(), self.scene_toml.clone());
         m.insert("snapshot_every".into(), self.snapshot_every.to_string());
         m.insert("keyframe_work".into(), self.keyframe_work.to_string());
+        m.insert(
+            "keyframe_collisions".into(),
+            self.keyframe_collisions.to_string(),
+        );
         m.insert("time_unit".into(), self.time_unit.clone());
         m
     }

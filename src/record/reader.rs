@@ -246,6 +246,10 @@ impl Reader {
             .get("keyframe_work")
             .and_then(|v| v.parse().ok())
             .unwrap_or(0);
+        info.keyframe_collisions = meta
+            .get("keyframe_collisions")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
         info.format_version = meta.get("format_version")?.parse().ok()?;
         info.program_version = meta.get("program_version")?.clone();
         info.git_revision = meta.get("git_revision")?.clone();

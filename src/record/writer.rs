@@ -47,6 +47,60 @@ pub const FLUSH_WORK: u64 = 2_000_000;
 /// MCAP chunk index is the seek index.
 pub const KEYFRAME_WORK: u64 = 1 << 18;
 
+/// The keyframe rule of big boxes: besides [`KEYFRAME_WORK`], at least this many collisions a
+/// disk between keyframes. A keyframe costs 32 bytes a disk; with the work rule alone a box of
+/// N disks passed 2¹⁸ units every 2¹⁸/N samples (a sample counts N), so keyframes became most
+/// of its file (49.8 bytes a collision at N = 262 144: one every sample). With 128 collisions a
+/// disk between them a keyframe is 32 / (128 · 8.3) ≈ 3 % of the collisions' bytes at any N.
+/// It applies where it binds, N > 2048 (128·N > 2¹⁸): smaller boxes, the paper's among them,
+/// keep the work rule and their files their bytes.
+pub const KEYFRAME_COLLISIONS_PER_DISK: u64 = 128;
+
+/// A box with few collisions still gets a keyframe after this many times the larger of the
+/// two spacings in work, so that `state --at` stays bounded there too.
+pub const KEYFRAME_WORK_CAP: u64 = 8;
+
+/// When a keyframe is due: at the first sample after `work` units of work and (when
+/// `collisions` is not 0) `collisions` collisions since the last one, or after
+/// [`KEYFRAME_WORK_CAP`] times the larger of the two in work alone. `/run` records both
+/// (`keyframe_work`, `keyframe_collisions`; files before 2026-12-24 have no collision rule).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Keyframes {
+    pub work: u64,
+    pub collisions: u64,
+}
+
+impl Keyframes {
+    /// Keyframes by work alone, every `work` units (at least one a sample).
+    pub fn by_work(work: u64) -> Keyframes {
+        Keyframes {
+            work: work.max(1),
+            collisions: 0,
+        }
+    }
+
+    /// Is a keyframe due after `work` units of work and `collisions` collisions?
+    pub fn due(&self, work: u64, collisions: u64) -> bool {
+        work >= self.work
+            && (self.collisions == 0
+                || collisions >= self.collisions
+                || work >= KEYFRAME_WORK_CAP.saturating_mul(self.work.max(self.collisions)))
+    }
+}
+
+/// The default keyframe rule for `n` disks: 2¹⁸ units of work, and for n > 2048 also 128·n
+/// collisions. `state --at` rebuilds what lies between two keyframes: about 25 ms up to
+/// n = 2048 at the rebuild's 10⁷ collisions a second, then about 13 ms per 1000 disks
+/// (3.4 s at n = 262 144) where collisions set the spacing, and at most 8 times that where
+/// samples do; `simulate --keyframe-every` chooses another trade of size for seek time.
+pub fn default_keyframes(n: usize) -> Keyframes {
+    let c = KEYFRAME_COLLISIONS_PER_DISK.saturating_mul(n as u64);
+    Keyframes {
+        work: KEYFRAME_WORK,
+        collisions: if c > KEYFRAME_WORK { c } else { 0 },
+    }
+}
+
 /// Simulated seconds to MCAP nanoseconds.
 #[inline]
 pub fn to_ns(t: f64) -> u64 {
@@ -99,9 +153,10 @@ pub struct Recorder {
     snapshot_every: u64,
     /// Work since the last forced chunk end (see [`FLUSH_WORK`]).
     work: u64,
-    /// Work since the last keyframe (see [`KEYFRAME_WORK`]), and the keyframe spacing.
+    /// Work and collisions since the last keyframe, and the keyframe rule.
     keyframe_work: u64,
-    keyframe_every: u64,
+    keyframe_collisions: u64,
+    keyframes: Keyframes,
 }
 
 impl Recorder {
@@ -120,19 +175,42 @@ impl Recorder {
         mode: RecordMode,
         snapshot_every: u64,
     ) -> Result<Recorder, RecordError> {
-        Self::create_keyframed(path, scene, mode, snapshot_every, KEYFRAME_WORK)
+        Self::create_with_keyframes(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            default_keyframes(scene.count),
+        )
     }
 
-    /// [`Recorder::create_with`] with keyframes every `keyframe_work` units of work instead of
-    /// [`KEYFRAME_WORK`] (at least one a sample; `/run` records the value). Closer keyframes
-    /// make `state --at` cheaper and the file larger; the tests use them to make many chunks
-    /// of a short run.
+    /// [`Recorder::create_with`] with keyframes every `keyframe_work` units of work alone
+    /// instead of [`default_keyframes`] (at least one a sample; `/run` records the value).
+    /// Closer keyframes make `state --at` cheaper and the file larger; the tests use them to
+    /// make many chunks of a short run.
     pub fn create_keyframed(
         path: &Path,
         scene: &Scene,
         mode: RecordMode,
         snapshot_every: u64,
         keyframe_work: u64,
+    ) -> Result<Recorder, RecordError> {
+        Self::create_with_keyframes(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            Keyframes::by_work(keyframe_work),
+        )
+    }
+
+    /// [`Recorder::create_with`] with the keyframe rule `keyframes` (`/run` records it).
+    pub fn create_with_keyframes(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframes: Keyframes,
     ) -> Result<Recorder, RecordError> {
         // Without collisions nothing between snapshots can be rebuilt: every stored
         // snapshot stands alone, and there are no keyframes.
@@ -148,7 +226,8 @@ impl Recorder {
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
         if mode == RecordMode::All {
-            info.keyframe_work = keyframe_work.max(1);
+            info.keyframe_work = keyframes.work.max(1);
+            info.keyframe_collisions = keyframes.collisions;
         }
         let id_width = schema::id_width(scene.count);
         let (tx, rx) = sync_channel::<Msg>(8);
@@ -186,7 +265,11 @@ impl Recorder {
             snapshot_every,
             work: 0,
             keyframe_work: 0,
-            keyframe_every: info.keyframe_work,
+            keyframe_collisions: 0,
+            keyframes: Keyframes {
+                work: info.keyframe_work,
+                collisions: info.keyframe_collisions,
+            },
             counts: RecordSummary {
                 path: path.to_path_buf(),
                 ..Default::default()
@@ -335,6 +418,7 @@ impl Sink for Recorder {
             return Flow::Stop;
         }
         self.keyframe_work += 1;
+        self.keyframe_collisions += 1;
         self.counts.collisions += 1;
         self.acc.add(c, &self.geometry);
         if self.mode != RecordMode::All {
@@ -364,11 +448,15 @@ impl Sink for Recorder {
         self.acc.add_sample(s);
         self.work += s.state.len() as u64;
         self.keyframe_work += s.state.len() as u64;
-        // A keyframe opens a chunk: the first sample, then the first after KEYFRAME_WORK.
+        // A keyframe opens a chunk: the first sample, then the first the rule makes due.
         if self.mode == RecordMode::All
-            && (s.index == 0 || self.keyframe_work >= self.keyframe_every)
+            && (s.index == 0
+                || self
+                    .keyframes
+                    .due(self.keyframe_work, self.keyframe_collisions))
         {
             self.keyframe_work = 0;
+            self.keyframe_collisions = 0;
             if s.index > 0 && self.flush_chunk() == Flow::Stop {
                 return Flow::Stop;
             }

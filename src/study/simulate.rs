@@ -27,6 +27,8 @@ pub struct SimulateOptions {
     pub out: Option<PathBuf>,
     /// Also store every K-th sample (see [`Recorder::create_with`]).
     pub snapshot_every: u64,
+    /// Keyframes every this many units of work alone (`None`: [`record::writer::default_keyframes`]).
+    pub keyframe_work: Option<u64>,
     /// Include the per-cycle accumulators in the report.
     pub per_cycle: bool,
     /// Files the run was made from (the scene file): the recording may not overwrite them.
@@ -179,11 +181,15 @@ pub fn simulate<M: Monitor>(
             if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
                 return Err(SimulateError::OutputIsInput(input.clone()));
             }
-            Some(Recorder::create_with(
+            Some(Recorder::create_with_keyframes(
                 &path,
                 scene,
                 mode,
                 opts.snapshot_every,
+                opts.keyframe_work.map_or_else(
+                    || record::writer::default_keyframes(scene.count),
+                    record::writer::Keyframes::by_work,
+                ),
             )?)
         }
     };

@@ -149,9 +149,12 @@ impl<S: Sink> Sink for StopAt<'_, S> {
     }
 }
 
-/// What a first pass over the file finds: its last snapshot (time, collisions before it, is
-/// it the end-of-run one) and the collisions it holds (the end of its last batch).
-fn survey(path: &Path) -> Result<(Option<(f64, u64, bool)>, u64), RecordError> {
+/// A snapshot's time, the collisions before it, and whether it is the end-of-run one.
+type LastSnapshot = Option<(f64, u64, bool)>;
+
+/// What a first pass over the file finds: its last snapshot and the collisions it holds (the
+/// end of its last batch).
+fn survey(path: &Path) -> Result<(LastSnapshot, u64), RecordError> {
     let mut reader = Reader::open(path)?;
     let mut last = None;
     let mut collisions = 0;
@@ -183,12 +186,16 @@ fn run_notes(file: &RunInfo, this: &RunInfo) -> Vec<String> {
             file.schemas, this.schemas
         ));
     }
-    if file.keyframe_work != crate::record::writer::KEYFRAME_WORK {
+    if (file.keyframe_work, file.keyframe_collisions)
+        != (this.keyframe_work, this.keyframe_collisions)
+    {
         notes.push(format!(
-            "keyframes every {} units of work in the file ({} by default in this build; the \
-             run was recorded again with the file's)",
+            "keyframes every {} units of work and {} collisions in the file ({} and {} by \
+             default in this build; the run was recorded again with the file's)",
             file.keyframe_work,
-            crate::record::writer::KEYFRAME_WORK
+            file.keyframe_collisions,
+            this.keyframe_work,
+            this.keyframe_collisions
         ));
     }
     notes
@@ -356,12 +363,15 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
     )));
     {
         let mut engine = Engine::new(&scene)?;
-        let recorder = Recorder::create_keyframed(
+        let recorder = Recorder::create_with_keyframes(
             &temp.0,
             &scene,
             info.record,
             info.snapshot_every,
-            info.keyframe_work.max(1),
+            crate::record::writer::Keyframes {
+                work: info.keyframe_work.max(1),
+                collisions: info.keyframe_collisions,
+            },
         )?;
         let mut sink = StopAt {
             inner: Fanout((), recorder),
