@@ -534,6 +534,37 @@ impl Recording {
         })
     }
 
+    /// What `vibrobox verify` does: the recorded scene and seed run again with this build and
+    /// every message compared. JSON text of `study::verify::Verification`. The run goes on a
+    /// thread of its own while this one waits with the GIL released and looks for Ctrl-C
+    /// every 50 ms, which stops the run (KeyboardInterrupt).
+    fn verify(&self, py: Python<'_>) -> PyResult<String> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::Arc;
+        use vibrobox::study::verify::{verify, VerifyError};
+        let path = self.path.clone();
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let run = std::thread::spawn(move || verify(&path, &flag));
+        while !run.is_finished() {
+            py.detach(|| std::thread::sleep(Duration::from_millis(50)));
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                let _ = py.detach(|| run.join());
+                return Err(e);
+            }
+        }
+        let v = py
+            .detach(|| run.join())
+            .map_err(|_| RecordingError::new_err("verify: the run panicked"))?;
+        let v = v.map_err(|e| match &e {
+            VerifyError::Record(r) => recording_error(py, r),
+            VerifyError::Scene { .. } => SceneError::new_err(vibrobox::error_chain(&e)),
+            _ => RecordingError::new_err(vibrobox::error_chain(&e)),
+        })?;
+        serde_json::to_string(&v).map_err(json_err)
+    }
+
     /// What `vibrobox inspect` checks: every collision rebuilt and every snapshot compared,
     /// on every core. JSON text: the replay's counts and the collisions by kind.
     fn check(&self, py: Python<'_>) -> PyResult<String> {

@@ -179,3 +179,23 @@ def test_a_run_shorter_than_the_transient_says_so():
     with pytest.warns(vibrobox.VibroboxWarning, match="skipping 2.5 cycles"):
         r = vibrobox.simulate(set={"particles.layers": 1}, cycles=5, record="none")
     assert r["measured_cycles"] == pytest.approx(2.5)
+
+
+def test_verify_equals_verify_json_and_names_a_cut(small, tmp_path):
+    """Issue 30, item 4: ``Recording.verify()`` gives what ``vibrobox verify --json`` prints
+    (every message of this build's file equal, as many collisions as ``check`` counts), and a
+    copy cut at 60 % is verified as far as it goes and says it is cut."""
+    rec = vibrobox.open(small)
+    v = rec.verify()
+    assert v["verified"] is True and v["difference"] is None
+    assert v["collisions"] == rec.check()["replay"]["collisions"]
+    assert v == cli_json("verify", small, "--json")
+    data = small.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 6 // 10])
+    with pytest.warns(vibrobox.VibroboxWarning, match="ends inside a chunk"):
+        cut_rec = vibrobox.open(cut)
+    w = cut_rec.verify()
+    assert w["verified"] is True and w["cut"] is True
+    assert 0 < w["collisions"] < v["collisions"]
+    assert "no end-of-run snapshot" in w["notes"][0]

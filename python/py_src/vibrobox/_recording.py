@@ -427,6 +427,18 @@ class Recording:
         r["ok"] = bool(rep["complete"] and rep["damage"] is None and not rep["mismatches"])
         return r
 
+    def verify(self) -> Dict[str, Any]:
+        """What ``vibrobox verify`` proves: the recorded scene and seed are run again with
+        this build (recorded with the file's own settings to a temporary file, then removed)
+        and every collision, snapshot and ``/stats`` record is compared in order, f64 bit for
+        bit. Returns ``verify --json``'s keys: ``verified`` (True when every message is
+        equal), ``difference`` (the first: ``message``, ``collision``, ``time``, ``what``),
+        ``collisions``, ``snapshots``, ``stats``, ``end``, ``stopped_early`` (a Ctrl-C'd run,
+        run again to the same event), ``cut`` (no end-of-run snapshot: compared as far as it
+        goes), ``notes``, ``run_notes``, ``file_program`` and ``this_program``. Costs one
+        simulation of the run; Ctrl-C stops it (KeyboardInterrupt)."""
+        return json.loads(self._native.verify())
+
     def analyze(self, **options: Any) -> Dict[str, Any]:
         """:func:`vibrobox.analyze` of this recording."""
         from ._api import analyze
