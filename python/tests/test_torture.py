@@ -147,6 +147,7 @@ RUN_KEYS = [
     "sample_interval",
     "snapshot_every",
     "keyframe_work",
+    "keyframe_collisions",
 ]
 JSON_VALUES = {"nan": float("nan"), "-1": -1, "0": 0, "huge": 1e300, "2^64": 2**64, "str": "x"}
 
@@ -235,13 +236,14 @@ def test_every_field_of_every_channel_hostile(original, tmp_path):
     assert tried > 450, tried
     # `inspect` accepts a changed file only where no reader can tell: a /stats value that
     # passes its schema (finite, of the right sign, in order: inspect does not recompute the
-    # per-cycle pressures and energies, `analyze` does), and /run's keyframe_work, which
-    # only the writer uses.
+    # per-cycle pressures and energies, `analyze` does), and /run's keyframe_work and
+    # keyframe_collisions, which only the writer (and `verify`) use.
     unexplained = [
         n
         for n in accepted
         if not (n.startswith("stats5.") and n.split("=")[1] in ("0", "huge", "2^64", "-1"))
         and not n.startswith("run.keyframe_work=")
+        and not n.startswith("run.keyframe_collisions=")
     ]
     assert not unexplained, unexplained
 
