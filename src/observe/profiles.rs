@@ -609,6 +609,25 @@ pub struct Profile {
     pub instants: u64,
 }
 
+impl Profile {
+    /// The hydrodynamic and thermal energy per strip by the unbiased ensemble estimator (the
+    /// strip's mean velocity over every instant at this phase; thermal = kinetic − that), and
+    /// `true`; or, for results written before it existed, the per-instant estimator and
+    /// `false`. The per-instant one reads E_thermal/N of a strip of N disks as hydrodynamic:
+    /// a strip holding one disk is all "hydrodynamic" by construction. The ensemble one has
+    /// the bias of a mean over M instants instead, E_thermal/(N·M), 100 times smaller over
+    /// 100 cycles.
+    pub fn split(&self) -> (Vec<f64>, Vec<f64>, bool) {
+        if self.hydrodynamic_ensemble.len() == self.y.len() && !self.y.is_empty() {
+            let h = self.hydrodynamic_ensemble.clone();
+            let t = self.kinetic.iter().zip(&h).map(|(k, h)| k - h).collect();
+            (h, t, true)
+        } else {
+            (self.hydrodynamic.clone(), self.thermal.clone(), false)
+        }
+    }
+}
+
 /// What `vibrobox analyze` reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct AnalysisReport {

@@ -209,7 +209,10 @@ pub fn height_profiles(
 }
 
 /// Hydrodynamic (solid) and thermal (dashed) energy against height at each profile's phase,
-/// one colour per phase; `phase` labels a phase ("φ = 0.30").
+/// one colour per phase; `phase` labels a phase ("φ = 0.30"). The split is
+/// [`Profile::split`]'s: the unbiased ensemble estimator, drawn without bands (the block
+/// errors are the per-instant estimator's), or, for older results, the per-instant one with
+/// its bands.
 pub fn hydro_thermal(
     title: String,
     profiles: &[Profile],
@@ -221,22 +224,28 @@ pub fn hydro_thermal(
     for (k, p) in profiles.iter().enumerate() {
         let x = heights_mm(p);
         let at = phase(p.phase);
-        series.push(line_err(
-            format!("hydrodynamic, {at}"),
-            x.clone(),
-            p.hydrodynamic.clone(),
-            p.hydrodynamic_err.clone(),
-            k,
-            false,
-        ));
-        series.push(line_err(
-            format!("thermal, {at}"),
-            x,
-            p.thermal.clone(),
-            p.thermal_err.clone(),
-            k,
-            true,
-        ));
+        let (h, t, unbiased) = p.split();
+        if unbiased {
+            series.push(line(format!("hydrodynamic, {at}"), x.clone(), h, k, false));
+            series.push(line(format!("thermal, {at}"), x, t, k, true));
+        } else {
+            series.push(line_err(
+                format!("hydrodynamic, {at}"),
+                x.clone(),
+                h,
+                p.hydrodynamic_err.clone(),
+                k,
+                false,
+            ));
+            series.push(line_err(
+                format!("thermal, {at}"),
+                x,
+                t,
+                p.thermal_err.clone(),
+                k,
+                true,
+            ));
+        }
     }
     Plot {
         title,

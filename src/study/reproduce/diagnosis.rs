@@ -632,24 +632,29 @@ impl<'a> Points<'a> {
                     cells.join("; ")
                 ));
             }
-            // The first strip alone, and how many disks it holds.
+            // The first strip alone, and how many disks it holds, by the unbiased estimator
+            // and by the per-instant one (which reads a one-disk strip as all hydrodynamic).
             let mut cells = Vec::new();
             for p in &pd.profiles {
                 let py = piston_y(r, p.phase);
-                if let Some(j) = (0..p.y.len()).find(|&j| p.y[j] + 1e-3 > py && p.density[j] > 0.0)
+                // At least half a disk on average: a strip visited by a disk now and then is
+                // a mean over a few disk-instants, whatever the estimator.
+                if let Some(j) = (0..p.y.len()).find(|&j| p.y[j] + 1e-3 > py && p.density[j] >= 0.5)
                 {
-                    let s = p.hydrodynamic[j] / p.kinetic[j];
+                    let (hydro, _, _) = p.split();
+                    let s = hydro[j] / p.kinetic[j];
                     lone_all &= s > 0.5;
                     cells.push(format!(
-                        "φ = {}: {} ({} disks)",
+                        "φ = {}: {} (per instant: {}; {} disks)",
                         num(p.phase),
                         num(s),
+                        num(p.hydrodynamic[j] / p.kinetic[j]),
                         num(p.density[j])
                     ));
                 }
             }
             ev.push(format!(
-                "the first occupied strip above the piston alone: {}",
+                "the first strip above the piston holding half a disk or more, alone: {}",
                 cells.join("; ")
             ));
         }
@@ -659,9 +664,9 @@ impl<'a> Points<'a> {
         );
         ev.push(g);
         let conclusion = if lone_all {
-            "The criterion, in how many disks \"near the piston\" holds: the hydrodynamic share of a strip is ½|Σ m v|²/Σ m at each instant, which is the whole energy for a strip holding one disk. The first strip above the piston holds about a disk or less and is mostly hydrodynamic at every phase, as the paper says; the strips that hold 1% or 5% of the disks, the gas the piston actually drives, are mostly thermal once the piston has passed its top speed. The paper's statement holds for the nearly empty strips at the piston, not for the gas next to it.".into()
+            "The criterion, in how many disks \"near the piston\" holds. The hydrodynamic energy here is the strip's mean flow over the cycles at that phase (unbiased; the per-instant ½|Σ m v|²/Σ m, shown beside it, is the whole energy of a strip holding one disk). The first strip above the piston holding half a disk or more is mostly hydrodynamic at every phase, as the paper says; the strips holding 1% or 5% of the disks are judged by the rows above. Where those are mostly thermal, the paper's statement holds for the strips at the piston, not for the gas the piston drives.".into()
         } else {
-            "A disagreement with the paper: even the first occupied strip above the piston is mostly thermal at some phase.".into()
+            "Not established either way. By the unbiased estimator even the first strip above the piston holding half a disk or more is mostly thermal at some phase (the row above), which would go against the paper; but that strip holds about one disk, its share is a mean over that disk's passages, and the guard and statistics lines above say what else could move it. The strips holding 1% and 5% of the disks (rows above) are the better evidence.".into()
         };
         (ev, conclusion)
     }

@@ -18,8 +18,11 @@ pub(super) fn piston_y(r: &PointResult, phase: f64) -> f64 {
 
 /// "Near the piston": the strips from the piston (at `py`) upward until at least `min_strips`
 /// are taken and they hold a share `hold` of the disks. Returns their hydrodynamic / kinetic
-/// energy (NaN without energy) and the disks they hold.
+/// energy (NaN without energy) and the disks they hold. The hydrodynamic energy is
+/// [`Profile::split`]'s unbiased estimator (issue 29, item 1: the per-instant one made a strip
+/// of one disk all hydrodynamic).
 pub(super) fn near_piston(p: &Profile, py: f64, hold: f64, min_strips: usize) -> (f64, f64) {
+    let (hydro, _, _) = p.split();
     let total: f64 = p.density.iter().sum();
     let (mut h, mut k, mut held, mut strips) = (0.0, 0.0, 0.0, 0);
     for (j, &y) in p.y.iter().enumerate() {
@@ -29,7 +32,7 @@ pub(super) fn near_piston(p: &Profile, py: f64, hold: f64, min_strips: usize) ->
         if strips >= min_strips && k > 0.0 && held >= hold * total {
             break;
         }
-        h += p.hydrodynamic[j];
+        h += hydro[j];
         k += p.kinetic[j];
         held += p.density[j];
         strips += 1;
@@ -291,13 +294,14 @@ fn lid_claim(prof: &[&PointResult]) -> Claim {
     let mut lid_shares = Vec::new();
     if let Some(r) = prof.last() {
         for p in &r.phase_data.as_ref().unwrap().profiles {
+            let (hydro, _, _) = p.split();
             let total: f64 = p.density.iter().sum();
             let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);
             for j in (0..p.y.len()).rev() {
                 if held >= 0.5 * total {
                     break;
                 }
-                h += p.hydrodynamic[j];
+                h += hydro[j];
                 k += p.kinetic[j];
                 held += p.density[j];
             }
@@ -333,4 +337,38 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
         sbb += y * y;
     }
     sab / (saa * sbb).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A profile whose strips hold one disk each with random thermal velocities: the
+    /// per-instant estimator reads all of their energy as hydrodynamic, the ensemble one
+    /// (the strips' mean flow, here zero) none. "Near the piston" is judged by the second:
+    /// share 0, not 1. An older result without the ensemble column falls back to the first.
+    #[test]
+    fn near_the_piston_uses_the_unbiased_split() {
+        let n = 6;
+        let mut p = Profile {
+            phase: 0.3,
+            y: (0..n).map(|j| 1e-3 + 2e-3 * j as f64).collect(),
+            density: vec![1.0; n],
+            kinetic: vec![2e-6; n],
+            hydrodynamic: vec![2e-6; n],
+            thermal: vec![0.0; n],
+            density_err: vec![0.0; n],
+            kinetic_err: vec![0.0; n],
+            hydrodynamic_err: vec![0.0; n],
+            thermal_err: vec![0.0; n],
+            hydrodynamic_ensemble: vec![0.0; n],
+            hydrodynamic_corrected: vec![0.0; n],
+            instants: 100,
+        };
+        let (share, held) = near_piston(&p, 0.0, 0.5, 2);
+        assert_eq!(share, 0.0);
+        assert_eq!(held, 3.0, "half of 6 disks");
+        p.hydrodynamic_ensemble.clear();
+        assert_eq!(near_piston(&p, 0.0, 0.5, 2).0, 1.0);
+    }
 }
