@@ -3,6 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
+use vibrobox::model::scene::num;
 use vibrobox::study::verify::{verify, VerifyError};
 
 #[derive(Args)]
@@ -35,7 +36,7 @@ pub(crate) fn verify_cmd(args: VerifyArgs) -> Result<()> {
         if v.stopped_early {
             println!(
                 "the run was stopped at t = {} s; this build's run was stopped at the same event",
-                v.end
+                num(v.end)
             );
         }
         for n in &v.notes {
@@ -43,14 +44,18 @@ pub(crate) fn verify_cmd(args: VerifyArgs) -> Result<()> {
         }
         println!(
             "compared    {} collisions in {} batches, {} snapshots, {} /stats records (t ≤ {} s)",
-            v.collisions, v.collision_messages, v.snapshots, v.stats, v.end
+            v.collisions,
+            v.collision_messages,
+            v.snapshots,
+            v.stats,
+            num(v.end)
         );
         match &v.difference {
             None => println!(
                 "VERIFIED{}: every message equals this build's run of the recorded scene and \
                  seed (collision times and snapshots bit for bit)",
                 if v.cut {
-                    format!(" up to t = {} s (the file holds no more)", v.end)
+                    format!(" up to t = {} s (the file holds no more)", num(v.end))
                 } else {
                     String::new()
                 }
