@@ -1227,7 +1227,7 @@ fn resolve_scene(
 /// Run a scene (see `vibrobox.simulate`); returns `simulate --json`'s text and the note on a
 /// shortened transient, if any.
 #[pyfunction]
-#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle))]
+#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle, keyframe_every=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     py: Python<'_>,
@@ -1242,7 +1242,13 @@ fn simulate(
     record: &str,
     snapshot_every: u64,
     per_cycle: bool,
+    keyframe_every: Option<u64>,
 ) -> PyResult<(String, Option<String>)> {
+    if keyframe_every == Some(0) {
+        return Err(PyValueError::new_err(
+            "keyframe_every: expected a number of units of work ≥ 1, found 0",
+        ));
+    }
     let run = RunInput {
         cycles,
         time,
@@ -1265,7 +1271,7 @@ fn simulate(
         record,
         out,
         snapshot_every,
-        keyframe_work: None,
+        keyframe_work: keyframe_every,
         per_cycle,
         inputs,
     };

@@ -42,6 +42,24 @@ def test_simulate_equals_simulate_json_and_writes_the_same_bytes(tmp_path):
     assert a.read_bytes() == b.read_bytes(), "same scene and seed: the same bytes"
 
 
+def test_keyframe_every_is_the_clis_and_is_recorded(tmp_path):
+    """``keyframe_every`` is ``--keyframe-every``: the same bytes as the command line's, /run
+    records the spacing (and no collision rule), closer keyframes give more snapshots, and 0
+    is refused with the CLI's range."""
+    a, b = tmp_path / "py.mcap", tmp_path / "cli.mcap"
+    vibrobox.simulate(set={"particles.layers": 1}, cycles=12, seed=4, out=a, keyframe_every=5000)
+    cli("simulate", "--set", "particles.layers=1", "--cycles", "12", "--seed", "4",
+        "--keyframe-every", "5000", "-q", "--out", b)
+    assert a.read_bytes() == b.read_bytes()
+    run = vibrobox.open(a).run
+    assert run["keyframe_work"] == 5000 and run["keyframe_collisions"] == 0
+    c = tmp_path / "default.mcap"
+    vibrobox.simulate(set={"particles.layers": 1}, cycles=12, seed=4, out=c)
+    assert vibrobox.open(a).check()["replay"]["snapshots"] > vibrobox.open(c).check()["replay"]["snapshots"]
+    with pytest.raises(ValueError, match="keyframe_every"):
+        vibrobox.simulate(set={"particles.layers": 1}, cycles=2, out=tmp_path / "x.mcap", keyframe_every=0)
+
+
 def test_a_scene_dict_and_a_scene_file_give_the_same_run(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("[particles]\nlayers = 1\n\n[drive]\nvelocity = 2.5\n")

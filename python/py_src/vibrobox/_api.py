@@ -78,6 +78,7 @@ def simulate(
     record: str = "all",
     snapshot_every: int = 0,
     per_cycle: bool = False,
+    keyframe_every: Optional[int] = None,
 ) -> Dict[str, Any]:
     """Run a scene and return what ``vibrobox simulate --json`` prints, as a dict.
 
@@ -85,7 +86,9 @@ def simulate(
     ``cycles`` or ``time`` the run's length (a run shorter than the scene's transient then
     skips half of it, as the CLI does); ``record`` is ``"all"`` (every collision),
     ``"snapshots"`` or ``"none"``; ``out`` the recording's path (default:
-    ``recordings/<kind>-N<count>-<hash>-seed<seed>.mcap``, as the CLI's).
+    ``recordings/<kind>-N<count>-<hash>-seed<seed>.mcap``, as the CLI's); ``keyframe_every``
+    is ``--keyframe-every``: a keyframe after that many units of work (collisions plus N per
+    sample) instead of the default rule (2^18 units, and 128·N collisions for N > 2048).
 
     A run shorter than the scene's transient skips half of it and says so with a
     :class:`vibrobox.VibroboxWarning`, as the CLI notes it. The GIL is released while the
@@ -109,6 +112,7 @@ def simulate(
         record,
         int(snapshot_every),
         bool(per_cycle),
+        None if keyframe_every is None else int(keyframe_every),
     )
     if note:
         warnings.warn(note, VibroboxWarning, stacklevel=2)

@@ -59,6 +59,7 @@ def simulate(
     record: str,
     snapshot_every: int,
     per_cycle: bool,
+    keyframe_every: Optional[int] = ...,
 ) -> Tuple[str, Optional[str]]: ...
 def analyze(
     path: str, skip_cycles: Optional[float], phases: List[float], strip: float, phase_bins: int
