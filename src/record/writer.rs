@@ -53,7 +53,7 @@ pub const KEYFRAME_WORK: u64 = 1 << 18;
 /// of its file (49.8 bytes a collision at N = 262 144: one every sample). With 128 collisions a
 /// disk between them a keyframe is 32 / (128 · 8.3) ≈ 3 % of the collisions' bytes at any N.
 /// It applies where it binds, N > 2048 (128·N > 2¹⁸): smaller boxes, the paper's among them,
-/// keep the work rule and their files their bytes.
+/// keep the work rule and their keyframes where they were.
 pub const KEYFRAME_COLLISIONS_PER_DISK: u64 = 128;
 
 /// A box with few collisions still gets a keyframe after this many times the larger of the
