@@ -122,6 +122,51 @@ pub fn weighted_power_law(p: &[f64], x: &[f64], err: &[f64]) -> Option<PowerLaw>
     ))
 }
 
+/// A straight line X = intercept + slope · p, weighted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Line {
+    pub intercept: f64,
+    pub intercept_err: f64,
+    pub slope: f64,
+    pub slope_err: f64,
+    /// χ² and its degrees of freedom n − 2: compared with [`weighted_power_law`]'s on the
+    /// same points (both have two parameters), it says which shape the points prefer.
+    pub chi2: f64,
+    pub dof: usize,
+}
+
+/// Fit X = a + b·p weighing each point by its standard error `err` (χ² in X, not in ln X as
+/// [`weighted_power_law`]; for errors small against X the two χ² are comparable). The
+/// parameters' errors are from the weights, scaled by √(χ²/ν) when that exceeds 1 (as the
+/// power law's). `None` with fewer than 3 points (no χ² to compare), abscissae that do not
+/// spread, or a value or error that is not finite (errors also positive).
+pub fn weighted_line(p: &[f64], x: &[f64], err: &[f64]) -> Option<Line> {
+    let n = p.len();
+    if n < 3
+        || x.len() != n
+        || err.len() != n
+        || p.iter().chain(x).any(|v| !v.is_finite())
+        || err.iter().any(|e| !(e.is_finite() && *e > 0.0))
+    {
+        return None;
+    }
+    let w: Vec<f64> = err.iter().map(|e| e.powi(-2)).collect();
+    let (slope, icept, sxx, res) = least_squares(p, x, &w)?;
+    let chi2: f64 = (0..n).map(|k| w[k] * res[k] * res[k]).sum();
+    let dof = n - 2;
+    let birge = (chi2 / dof as f64).max(1.0).sqrt();
+    let sw: f64 = w.iter().sum();
+    let mx = w.iter().zip(p).map(|(w, a)| w * a).sum::<f64>() / sw;
+    Some(Line {
+        intercept: icept,
+        intercept_err: (1.0 / sw + mx * mx / sxx).sqrt() * birge,
+        slope,
+        slope_err: (1.0 / sxx).sqrt() * birge,
+        chi2,
+        dof,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,5 +251,53 @@ mod tests {
         assert!((f.exponent - 1.7).abs() < 1e-3, "{f:?}");
         assert!(power_law(&v, &x).is_some_and(|u| (u.exponent - 1.7).abs() > 1e-2));
         assert!(weighted_power_law(&v, &x, &[0.0; 11]).is_none());
+    }
+
+    /// A line with an offset, X = 1870 + 4840·V with 1 % errors and Gaussian noise (fixed
+    /// seed): the line fit recovers both within 3 standard errors with χ²/ν near 1, and the
+    /// power law over the same points has a larger χ² (its exponent, below 1, only measures
+    /// the offset). Over 400 such draws the mean χ²/ν of the line is 1 within 0.1: the χ² is
+    /// unbiased for the true shape.
+    #[test]
+    fn a_line_with_an_offset_is_told_from_a_power_law() {
+        let v: Vec<f64> = (0..10).map(|k| 1.2 + 0.2 * k as f64).collect();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut gauss = || {
+            // Box–Muller on a SplitMix64 stream.
+            let mut u = || {
+                seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+                let mut z = seed;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (a, b) = (u().max(1e-300), u());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let mut mean_chi2 = 0.0;
+        let draws = 400;
+        for d in 0..draws {
+            let truth: Vec<f64> = v.iter().map(|v| 1870.0 + 4840.0 * v).collect();
+            let err: Vec<f64> = truth.iter().map(|x| 0.01 * x).collect();
+            let x: Vec<f64> = truth
+                .iter()
+                .zip(&err)
+                .map(|(x, e)| x + e * gauss())
+                .collect();
+            let l = weighted_line(&v, &x, &err).unwrap();
+            mean_chi2 += l.chi2 / l.dof as f64 / draws as f64;
+            if d == 0 {
+                assert!(
+                    (l.intercept - 1870.0).abs() < 3.0 * l.intercept_err,
+                    "{l:?}"
+                );
+                assert!((l.slope - 4840.0).abs() < 3.0 * l.slope_err, "{l:?}");
+                let p = weighted_power_law(&v, &x, &err).unwrap();
+                assert!(p.chi2.unwrap() > l.chi2, "{p:?} against {l:?}");
+                assert!(p.exponent < 0.9, "{p:?}");
+            }
+        }
+        assert!((mean_chi2 - 1.0).abs() < 0.1, "mean χ²/ν {mean_chi2}");
+        assert!(weighted_line(&v[..2], &v[..2], &[1.0, 1.0]).is_none());
     }
 }

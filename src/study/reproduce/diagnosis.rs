@@ -504,14 +504,54 @@ impl<'a> Points<'a> {
             })
             .collect();
         ev.push(format!("θ_Cup at every n from 3 up: {}", others.join("; ")));
+        // The shape (issue 29, item 2): a straight line with an offset against the power law,
+        // both weighted by the points' errors, two parameters each.
+        let v: Vec<f64> = at.iter().map(|r| r.velocity).collect();
+        let c: Vec<f64> = at.iter().map(|r| Q::Cup.of(r)).collect();
+        let e: Vec<f64> = at.iter().map(|r| Q::Cup.err(r)).collect();
+        let line = crate::observe::fit::weighted_line(&v, &c, &e);
+        let power = crate::observe::fit::weighted_power_law(&v, &c, &e);
+        let mut offset = None;
+        if let (Some(l), Some(p)) = (line, power) {
+            let top = c.iter().cloned().fold(0.0, f64::max);
+            let nu = l.dof.max(1) as f64;
+            ev.push(format!(
+                "the shape at n = {}, weighted by the points' errors over the fit range ({} points): C_up = a + b·V with a = {} ± {} 1/s ({}% of C_up at the largest V), b = {} ± {} 1/m, χ²/ν = {}; C_up ∝ V^θ, χ²/ν = {}",
+                num(n10),
+                v.len(),
+                num(l.intercept),
+                num(l.intercept_err),
+                num(100.0 * l.intercept / top),
+                num(l.slope),
+                num(l.slope_err),
+                num(l.chi2 / nu),
+                num(p.chi2.unwrap_or(f64::NAN) / p.dof.max(1) as f64)
+            ));
+            if l.chi2 <= p.chi2.unwrap_or(f64::INFINITY) && l.intercept > 3.0 * l.intercept_err {
+                offset = Some((l, p));
+            }
+        }
         let guard = self.guard_evidence(n10, &mut ev);
         ev.extend(self.width_line());
-        let conclusion = self.verdict(
-            beyond,
-            guard,
-            width_ok,
-            "C_up grows more slowly than V in the dense regime",
-        );
+        let conclusion = match offset {
+            // A line with a resolved offset fits at least as well: an exponent below 1 then
+            // measures the offset, and the points do not single out a power law.
+            Some((l, p)) => format!(
+                "Not established: over the fit range C_up is described at least as well by a straight line with an offset (a = {} ± {} 1/s, χ² = {} against the power law's {} on the same {} points), so the exponent θ = {} measures that offset rather than another power. Whether C_up ∝ V holds asymptotically needs larger V, or a model with the offset.",
+                num(l.intercept),
+                num(l.intercept_err),
+                num(l.chi2),
+                num(p.chi2.unwrap_or(f64::NAN)),
+                v.len(),
+                pm(&f)
+            ),
+            None => self.verdict(
+                beyond,
+                guard,
+                width_ok,
+                "C_up grows more slowly than V in the dense regime",
+            ),
+        };
         (ev, conclusion)
     }
 
