@@ -201,6 +201,15 @@ fn one() -> u64 {
 }
 
 impl RunInfo {
+    /// The keyframe rule the file was written with (`keyframe_work`, at least 1, and
+    /// `keyframe_collisions`), as [`Recorder::create_with_keyframes`] takes it.
+    pub fn keyframes(&self) -> writer::Keyframes {
+        writer::Keyframes {
+            work: self.keyframe_work.max(1),
+            collisions: self.keyframe_collisions,
+        }
+    }
+
     pub fn new(scene: &Scene, record: RecordMode) -> RunInfo {
         let (periodic_height, lid, amplitude, frequency) = match scene.walls {
             Walls::Periodic { height } => (Some(height), None, None, None),

@@ -266,10 +266,7 @@ impl Recorder {
             work: 0,
             keyframe_work: 0,
             keyframe_collisions: 0,
-            keyframes: Keyframes {
-                work: info.keyframe_work,
-                collisions: info.keyframe_collisions,
-            },
+            keyframes: info.keyframes(),
             counts: RecordSummary {
                 path: path.to_path_buf(),
                 ..Default::default()

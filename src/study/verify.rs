@@ -21,7 +21,7 @@ use crate::model::scene::SceneError;
 use crate::record::reader::{Item, Reader};
 use crate::record::schema::{CollisionBatch, Snapshot};
 use crate::record::{RecordError, Recorder, RunInfo};
-use crate::sink::{Fanout, Flow, Sink, SinkError};
+use crate::sink::{Flow, Sink, SinkError};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -154,8 +154,7 @@ type LastSnapshot = Option<(f64, u64, bool)>;
 
 /// What a first pass over the file finds: its last snapshot and the collisions it holds (the
 /// end of its last batch).
-fn survey(path: &Path) -> Result<(LastSnapshot, u64), RecordError> {
-    let mut reader = Reader::open(path)?;
+fn survey(mut reader: Reader) -> Result<(LastSnapshot, u64), RecordError> {
     let mut last = None;
     let mut collisions = 0;
     while let Some(item) = reader.next_item() {
@@ -297,6 +296,21 @@ fn batch_difference(a: &CollisionBatch, b: &CollisionBatch) -> Option<(usize, St
     None
 }
 
+/// [`batch_difference`] as the [`Difference`] at message `message`: the collision's number
+/// in the run and its time.
+fn collision_difference(
+    message: u64,
+    p: &CollisionBatch,
+    q: &CollisionBatch,
+) -> Option<Difference> {
+    batch_difference(p, q).map(|(k, what)| Difference {
+        message,
+        collision: Some(p.first_index + k as u64),
+        time: p.time.get(k).or(q.time.get(k)).copied(),
+        what,
+    })
+}
+
 /// The first differing collision in the next collision batches of `a` and `b` (up to 64
 /// messages on, while the two files hold the same kinds of message): the cause of a difference
 /// found first in a snapshot or `/stats` record written before them.
@@ -311,13 +325,8 @@ fn first_collision_difference(
         };
         match (x?, y?) {
             (Item::Collisions(p), Item::Collisions(q)) => {
-                if let Some((k, what)) = batch_difference(&p, &q) {
-                    return Ok(Some(Difference {
-                        message,
-                        collision: Some(p.first_index + k as u64),
-                        time: p.time.get(k).or(q.time.get(k)).copied(),
-                        what,
-                    }));
+                if let Some(d) = collision_difference(message, &p, &q) {
+                    return Ok(Some(d));
                 }
             }
             (Item::Snapshot(_), Item::Snapshot(_)) | (Item::Stats(..), Item::Stats(..)) => {}
@@ -341,13 +350,12 @@ fn describe(item: &Item) -> &'static str {
 pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyError> {
     let reader = Reader::open(path)?;
     let info = reader.info.clone();
-    drop(reader);
     let scene = info.scene().map_err(|source| VerifyError::Scene {
         path: path.into(),
         source,
     })?;
     let this = RunInfo::new(&scene, info.record);
-    let (last, held) = survey(path)?;
+    let (last, held) = survey(reader)?;
     let (end, before, is_final) = last.ok_or_else(|| VerifyError::NoSnapshot(path.into()))?;
     // A run that reached its end stops there by itself; one stopped early is stopped again at
     // the same event; a cut file is compared as far as it goes (the run again stops after the
@@ -368,13 +376,10 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             &scene,
             info.record,
             info.snapshot_every,
-            crate::record::writer::Keyframes {
-                work: info.keyframe_work.max(1),
-                collisions: info.keyframe_collisions,
-            },
+            info.keyframes(),
         )?;
         let mut sink = StopAt {
-            inner: Fanout((), recorder),
+            inner: recorder,
             at: stopped_early.then_some((end, before)),
             limit: cut.then_some(held.max(before) + 1),
             collisions: 0,
@@ -383,7 +388,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
         };
         let ran = engine.run(scene.duration, &mut sink);
         let ended = engine.finish(&mut sink);
-        let finished = sink.inner.1.finish();
+        let finished = sink.inner.finish();
         ran?;
         ended?;
         finished?;
@@ -473,14 +478,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             }
         };
         let diff = match (&x, &y) {
-            (Item::Collisions(p), Item::Collisions(q)) => {
-                batch_difference(p, q).map(|(k, what)| Difference {
-                    message,
-                    collision: Some(p.first_index + k as u64),
-                    time: p.time.get(k).or(q.time.get(k)).copied(),
-                    what,
-                })
-            }
+            (Item::Collisions(p), Item::Collisions(q)) => collision_difference(message, p, q),
             (Item::Snapshot(p), Item::Snapshot(q)) => {
                 snapshot_difference(p, q).map(|what| Difference {
                     message,

@@ -262,6 +262,25 @@ fn start(
     Ok(Streamer::new(rec, spec, opts, scene.count))
 }
 
+/// The scene panel again, now with what the run measured (`measured`, Markdown): at the end
+/// of a replay and of a live run alike, so that the two streams match.
+fn log_measured(
+    streamer: &Streamer,
+    scene: &Scene,
+    settings: &ViewSettings,
+    name: &str,
+    measured: &str,
+) -> Result<(), ViewError> {
+    layout::log_scene_panel(
+        streamer.recording(),
+        scene,
+        &settings.scale(scene),
+        settings.fps,
+        name,
+        Some(measured),
+    )
+}
+
 /// What the recording at `path` measured, for the scene panel: its `/stats` records and the
 /// guard's count from its collisions, in one reading pass (no rebuild: about 0.5 s for a
 /// paper-length file); `None` for a periodic box, whose walls there are none to measure, or a
@@ -301,15 +320,7 @@ pub fn view_recording(
     // What the recording measured, read once the frames are out (as a live run knows it
     // only at its end: the two log the same rows in the same order).
     if let Some(m) = recorded_measurements(path, &scene, info.record != RecordMode::All) {
-        let scale = settings.scale(&scene);
-        layout::log_scene_panel(
-            streamer.recording(),
-            &scene,
-            &scale,
-            settings.fps,
-            &name,
-            Some(&m),
-        )?;
+        log_measured(&streamer, &scene, settings, &name, &m)?;
     }
     close(streamer.recording())?;
     Ok(Report {
@@ -392,15 +403,7 @@ pub fn view_live(
         }),
     };
     if let Some(m) = panel {
-        let scale = settings.scale(scene);
-        layout::log_scene_panel(
-            streamer.recording(),
-            scene,
-            &scale,
-            settings.fps,
-            &name,
-            Some(&m),
-        )?;
+        log_measured(&streamer, scene, settings, &name, &m)?;
     }
     close(streamer.recording())?;
     // A failed stream is reported as itself; a failed recording below, with its file named.
