@@ -2,6 +2,7 @@
 //! return, a no-op sink, fan-out, and a digest sink for determinism tests.
 
 use crate::model::event::{Collision, Sample};
+use crate::model::state::Checkpoint;
 use std::sync::Arc;
 
 /// Why a sink failed (a recorder that could not write, a viewer that lost its connection):
@@ -55,6 +56,13 @@ pub trait Sink {
     /// and `State::kinetic_energy_at(time)`.
     #[inline]
     fn probe(&mut self, _s: &Sample) {}
+    /// The engine's checkpoint at the end of a run, before its final synchronisation (just
+    /// before [`Sink::end`]): what a recorder stores so that the run can be continued. A sink
+    /// that wraps another must hand it on.
+    #[inline]
+    fn checkpoint(&mut self, _c: &Checkpoint) -> Result<(), SinkError> {
+        Ok(())
+    }
 }
 
 impl Sink for () {}
@@ -74,6 +82,9 @@ impl<S: Sink + ?Sized> Sink for &mut S {
     fn probe(&mut self, s: &Sample) {
         (**self).probe(s)
     }
+    fn checkpoint(&mut self, c: &Checkpoint) -> Result<(), SinkError> {
+        (**self).checkpoint(c)
+    }
 }
 
 impl<S: Sink + ?Sized> Sink for Box<S> {
@@ -90,6 +101,9 @@ impl<S: Sink + ?Sized> Sink for Box<S> {
     }
     fn probe(&mut self, s: &Sample) {
         (**self).probe(s)
+    }
+    fn checkpoint(&mut self, c: &Checkpoint) -> Result<(), SinkError> {
+        (**self).checkpoint(c)
     }
 }
 
@@ -126,6 +140,12 @@ impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
     fn probe(&mut self, s: &Sample) {
         self.0.probe(s);
         self.1.probe(s);
+    }
+    /// Both sinks see the checkpoint; the first error is reported.
+    fn checkpoint(&mut self, c: &Checkpoint) -> Result<(), SinkError> {
+        let a = self.0.checkpoint(c);
+        let b = self.1.checkpoint(c);
+        a.and(b)
     }
 }
 
@@ -211,6 +231,12 @@ impl<S: Sink> Sink for Option<S> {
     fn probe(&mut self, s: &Sample) {
         if let Some(k) = self {
             k.probe(s)
+        }
+    }
+    fn checkpoint(&mut self, c: &Checkpoint) -> Result<(), SinkError> {
+        match self {
+            Some(k) => k.checkpoint(c),
+            None => Ok(()),
         }
     }
 }

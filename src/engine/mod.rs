@@ -55,7 +55,7 @@ use crate::model::event::{Collision, CollisionKind, Sample, WALL};
 use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
 use crate::model::restitution::Restitution;
 use crate::model::scene::{Guard, Scene, Walls};
-use crate::model::state::{Disk, Geometry, State};
+use crate::model::state::{Checkpoint, Disk, Geometry, State};
 use crate::sink::{Flow, Sink};
 use cells::{wrap_cell, Cells};
 use queue::{Calendar, EventQueue};
@@ -106,6 +106,11 @@ fn stall_advice(guard: Guard) -> String {
         ),
     }
 }
+
+/// A checkpoint that does not fit the scene it is to continue (`Engine::from_checkpoint`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the checkpoint does not fit the scene: {0}")]
+pub struct CheckpointError(pub String);
 
 /// How collision partners are searched for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -403,16 +408,81 @@ impl Engine {
         search: NeighbourSearch,
     ) -> Engine {
         let n = pos.len();
+        let mut state = State::new(scene.geometry(), &pos, &vel, 0.0);
+        for i in 0..n {
+            state.advance(i, 0.0);
+        }
+        let start = Checkpoint {
+            time: 0.0,
+            next_sample: 0,
+            next_index: 0,
+            stall_anchor: 0.0,
+            stall_events: 0,
+            origin: state.disks.clone(),
+            public: state.disks,
+            synced: vec![false; n],
+            last_collision: Vec::new(),
+        };
+        Self::assemble(scene, &start, search)
+    }
+
+    /// Go on from a checkpoint ([`Engine::checkpoint`]) of a run of `scene`: the events from
+    /// here are those the run would have had if it had never stopped, bit for bit (the
+    /// engine's own state is rebuilt from it: cells, predictions and calendar; none of those
+    /// changes an event, see the module docs). The checkpoint must be of this scene; one that
+    /// does not fit it is refused.
+    pub fn from_checkpoint(
+        scene: &Scene,
+        checkpoint: &Checkpoint,
+        search: NeighbourSearch,
+    ) -> Result<Engine, CheckpointError> {
+        let c = checkpoint;
+        let n = scene.count;
+        let tc = matches!(scene.guard, Guard::Tc { .. });
+        let fault = if [c.public.len(), c.origin.len(), c.synced.len()] != [n; 3] {
+            Some(format!(
+                "it holds {} disks (and {} flight origins), the scene {n}",
+                c.public.len(),
+                c.origin.len()
+            ))
+        } else if c.last_collision.len() != if tc { n } else { 0 } {
+            Some(format!(
+                "it holds {} last-collision times, the scene's collapse guard needs {}",
+                c.last_collision.len(),
+                if tc { n } else { 0 }
+            ))
+        } else if !(c.time.is_finite() && c.time >= 0.0) {
+            Some(format!("its time {} s is not a time of a run", c.time))
+        } else {
+            let bad = (0..n).find(|&i| {
+                let ok = |d: &Disk| {
+                    [d.pos.x, d.pos.y, d.vel.x, d.vel.y, d.t]
+                        .iter()
+                        .all(|v| v.is_finite())
+                        && d.t <= c.time
+                };
+                !(ok(&c.public[i]) && ok(&c.origin[i]) && c.origin[i].t <= c.public[i].t)
+            });
+            bad.map(|i| {
+                format!(
+                    "disk {i}'s state is not finite or not at a time up to the checkpoint's ({} s)",
+                    c.time
+                )
+            })
+        };
+        if let Some(why) = fault {
+            return Err(CheckpointError(why));
+        }
+        Ok(Self::assemble(scene, c, search))
+    }
+
+    /// The engine of `scene` at checkpoint `c` (whose sizes were checked): every disk listed in
+    /// the cell of where it is now, and every event predicted.
+    fn assemble(scene: &Scene, c: &Checkpoint, search: NeighbourSearch) -> Engine {
+        let n = c.public.len();
         let periodic_height = match scene.walls {
             Walls::Periodic { height } => Some(height),
             Walls::Vibrated { .. } => None,
-        };
-        let geometry = Geometry {
-            width: scene.width,
-            periodic_height,
-            diameter: scene.diameter,
-            mass: scene.mass,
-            gravity: scene.gravity,
         };
         let (lid, drive, y0, gh) = match scene.walls {
             Walls::Vibrated { lid, drive } => (
@@ -431,11 +501,10 @@ impl Engine {
             periodic_height.is_some(),
             n,
         );
-        let mut state = State::new(geometry, &pos, &vel, 0.0);
-        state.disks = huge::collected(n, state.disks.iter().copied());
-        for i in 0..n {
-            state.advance(i, 0.0);
-        }
+        let state = State {
+            geometry: scene.geometry(),
+            disks: huge::collected(n, c.public.iter().copied()),
+        };
         let time_unit = scene.time_unit();
         let (guard, elastic_below) = match scene.guard {
             Guard::Off => (None, 0.0),
@@ -445,11 +514,7 @@ impl Engine {
         // One more record after the disks: the gathered scans' padding partner.
         let origin = huge::collected(
             n + 1,
-            state
-                .disks
-                .iter()
-                .copied()
-                .chain(std::iter::once(lean::PAD)),
+            c.origin.iter().copied().chain(std::iter::once(lean::PAD)),
         );
         let images = if cells.nx >= 5 && (!cells.periodic_y || cells.ny >= 5) {
             Images::Nearest
@@ -475,16 +540,16 @@ impl Engine {
                 u64::MAX
             },
             next_renumber: 0,
-            last_collision: if guard.is_some() {
-                vec![Real::NEG_INFINITY; n]
-            } else {
-                Vec::new()
+            last_collision: match guard {
+                Some(_) if c.last_collision.len() == n => c.last_collision.clone(),
+                Some(_) => vec![Real::NEG_INFINITY; n],
+                None => Vec::new(),
             },
             cells,
             queue: EventQueue::with_len(n),
-            now: 0.0,
-            next_index: 0,
-            next_sample: 0,
+            now: c.time,
+            next_index: c.next_index,
+            next_sample: c.next_sample,
             search,
             sigma: scene.diameter,
             sigma2: scene.diameter * scene.diameter,
@@ -495,26 +560,36 @@ impl Engine {
             elastic_below,
             lid,
             drive,
-            stall_anchor: 0.0,
-            stall_events: 0,
+            stall_anchor: c.stall_anchor,
+            stall_events: c.stall_events,
             stall_window: (50 * n as u64).max(200_000),
             stall_progress: 1e-9 * time_unit,
             stats: EngineStats::default(),
         };
         for i in 0..n {
-            let p = e.state.disks[i].pos;
-            let (cx, cy) = e.cells.coords(p.x, p.y);
-            e.hot[i].cx = cx;
-            e.hot[i].cy = cy;
-            let c = e.cells.index(cx, cy);
+            e.hot[i].synced = c.synced[i];
+            // The cell of where the disk is now, in the image of its flight origin (the cell
+            // coordinates are not wrapped between collisions: crossings are solved in that
+            // image). At t = 0 the origin is the wrapped placement.
+            let (p, _) = e.origin[i].at(c.time, e.gravity);
+            let images = |v: Real, period: Real| (v / period).floor();
+            let mx = images(p.x, scene.width);
+            let my = periodic_height.map_or(0.0, |h| images(p.y, h));
+            let (cx, cy) = e.cells.coords(
+                p.x - mx * scene.width,
+                p.y - my * periodic_height.unwrap_or(0.0),
+            );
+            e.hot[i].cx = cx + mx as i32 * e.cells.nx;
+            e.hot[i].cy = cy + my as i32 * e.cells.ny;
+            let cell = e.cells.index(e.hot[i].cx, e.hot[i].cy);
             e.cells
-                .insert(i as u32, c)
-                .expect("initial placement does not overlap");
+                .insert(i as u32, cell)
+                .expect("a run's disks do not overlap");
         }
         for i in 0..n {
             e.predict(i);
         }
-        e.queue.tune(0.0);
+        e.queue.tune(c.time);
         // The initial numbering is random in space (shuffled lattice sites): renumber at once.
         e.next_renumber = if e.renumber_period == u64::MAX {
             u64::MAX
@@ -522,6 +597,32 @@ impl Engine {
             0
         };
         e
+    }
+
+    /// The engine's state now, all a continuation needs ([`Engine::from_checkpoint`]): the
+    /// public state (published first), the flight origins, the collapse guard's times and the
+    /// counters of samples and collisions. Taken at the end of a run, before the final
+    /// synchronisation ([`Engine::finish`]), it continues the run as if it had never stopped.
+    pub fn checkpoint(&mut self) -> Checkpoint {
+        self.publish();
+        let n = self.hot.len();
+        let mut origin = vec![lean::PAD; n];
+        let mut synced = vec![false; n];
+        for i in 0..n {
+            origin[self.ext[i] as usize] = self.origin[i];
+            synced[self.ext[i] as usize] = self.hot[i].synced;
+        }
+        Checkpoint {
+            time: self.now,
+            next_sample: self.next_sample,
+            next_index: self.next_index,
+            stall_anchor: self.stall_anchor,
+            stall_events: self.stall_events,
+            public: self.state.disks.to_vec(),
+            origin,
+            synced,
+            last_collision: self.last_collision.clone(),
+        }
     }
 
     /// The scene this engine runs.
@@ -581,11 +682,15 @@ impl Engine {
 
     /// Synchronise at the current time and hand the final state to `sink.end`; returns what
     /// the sink reports (a recorder that failed to write, say).
+    /// Sinks get the engine's [`Checkpoint`] first ([`Sink::checkpoint`]), so that the run can
+    /// be continued from its end as if it had never stopped.
     pub fn finish<S: Sink>(&mut self, sink: &mut S) -> Result<(), crate::sink::SinkError> {
+        let checkpoint = self.checkpoint();
+        let kept = sink.checkpoint(&checkpoint);
         let t = self.now;
         self.synchronise(t);
         let k = self.next_sample;
-        sink.end(&self.sample_view(k, t))
+        sink.end(&self.sample_view(k, t)).and(kept)
     }
 
     // -----------------------------------------------------------------------------------------
@@ -859,7 +964,7 @@ impl Engine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sink::Digest;
+    use crate::sink::{Digest, Fanout};
 
     /// The default scene with `sets` (`key=value`) applied.
     fn default_with(sets: &[&str]) -> Scene {
@@ -1111,6 +1216,109 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A sink that keeps the checkpoint the engine hands over at the end of a run.
+    #[derive(Default)]
+    struct Keep(Option<Checkpoint>);
+
+    impl Sink for Keep {
+        fn checkpoint(&mut self, c: &Checkpoint) -> Result<(), crate::sink::SinkError> {
+            self.0 = Some(c.clone());
+            Ok(())
+        }
+    }
+
+    /// A run continued from its checkpoint has the events the run would have had without the
+    /// stop, bit for bit: the digest (every collision's time, ids, positions, velocities,
+    /// impulse and restitution, and every sample) of a run stopped at each of several instants
+    /// and continued to the end equals the one-run digest. Stops at a sample instant (the end
+    /// of a cycle) and between samples; scenes: the paper's box with its r(v) law, with
+    /// gravity, with the TC collapse guard, periodic elastic disks, and the large-N modes
+    /// (lazy public state, renumbering, prefetching) forced at small N.
+    #[test]
+    fn a_run_continued_from_its_checkpoint_is_the_run() {
+        let scenes = [
+            default_with(&["particles.count=300", "run.cycles=4", "run.skip_cycles=1"]),
+            default_with(&[
+                "particles.count=200",
+                "run.cycles=4",
+                "run.skip_cycles=1",
+                "gravity.g=9.81",
+            ]),
+            default_with(&[
+                "particles.count=300",
+                "run.cycles=4",
+                "run.skip_cycles=1",
+                "collapse_guard.enabled=true",
+                "collapse_guard.rule=\"tc\"",
+                "collapse_guard.contact_time=1e-4",
+            ]),
+            periodic_elastic(5, 300, 0.5, 0.05, 0.005),
+        ];
+        for (k, scene) in scenes.iter().enumerate() {
+            for large in [false, true] {
+                let setup = |e: &mut Engine| {
+                    if large {
+                        e.lazy_public = true;
+                        e.set_prefetch(true);
+                        e.set_renumber_period(Some(997));
+                    }
+                };
+                let whole = digest_with(scene, setup);
+                assert!(whole.collisions > 5000, "only {}", whole.collisions);
+                let dt = scene.sample_interval;
+                // A sample instant (the end of cycle 2 or sample 20), and between samples.
+                let stops = [
+                    (scene.duration / 2.0 / dt).round() * dt,
+                    0.37 * scene.duration,
+                ];
+                for stop in stops {
+                    let mut d = Digest::default();
+                    let mut first = Engine::new(scene).unwrap();
+                    setup(&mut first);
+                    first.run(stop, &mut d).unwrap();
+                    let mut keep = Fanout(&mut d, Keep::default());
+                    first.finish(&mut keep).unwrap();
+                    let cp = keep.1 .0.expect("finish hands over the checkpoint");
+                    assert_eq!(cp.time.to_bits(), first.now().to_bits());
+                    let mut next =
+                        Engine::from_checkpoint(scene, &cp, NeighbourSearch::Cells).unwrap();
+                    setup(&mut next);
+                    next.run(scene.duration, &mut d).unwrap();
+                    next.finish(&mut d).unwrap();
+                    assert_eq!(
+                        (d.hash, d.collisions, d.samples),
+                        (whole.hash, whole.collisions, whole.samples),
+                        "scene {k}, large-N modes {large}, stopped at {stop} s"
+                    );
+                    // The continued engine counts on: its next collision index is the total.
+                    assert_eq!(next.next_index, whole.collisions);
+                }
+            }
+        }
+    }
+
+    /// A checkpoint that does not fit the scene is refused with a reason, not run.
+    #[test]
+    fn a_checkpoint_of_another_scene_is_refused() {
+        let scene = default_with(&["particles.count=100", "run.cycles=2", "run.skip_cycles=1"]);
+        let mut e = Engine::new(&scene).unwrap();
+        e.run(0.5 * scene.duration, &mut ()).unwrap();
+        let mut cp = e.checkpoint();
+        let other = default_with(&["particles.count=101", "run.cycles=2", "run.skip_cycles=1"]);
+        let err = Engine::from_checkpoint(&other, &cp, NeighbourSearch::Cells)
+            .err()
+            .expect("refused");
+        assert!(
+            err.0.contains("100 disks") && err.0.contains("101"),
+            "{err}"
+        );
+        cp.public[7].vel.x = Real::NAN;
+        let err = Engine::from_checkpoint(&scene, &cp, NeighbourSearch::Cells)
+            .err()
+            .expect("refused");
+        assert!(err.0.contains("disk 7"), "{err}");
     }
 
     /// The same scene gives the same bytes, run after run.

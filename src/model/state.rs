@@ -210,3 +210,57 @@ impl crate::model::scene::Scene {
         }
     }
 }
+
+/// Everything an engine needs to go on from an instant exactly as if it had never stopped:
+/// [`crate::engine::Engine::checkpoint`] takes it, `Engine::from_checkpoint` goes on from it,
+/// and the recorder stores it at the end of every run (the `/checkpoint` channel), so that a
+/// recorded run can be continued (`vibrobox simulate --continue`). Every vector is by
+/// external disk id.
+///
+/// Two states per disk, because the engine keeps two: the *public* state (what a sample and a
+/// replay see; a sample advances it, which re-rounds positions) and the *flight origin* (the
+/// state just after the disk's last collision, which predictions read, so that they do not
+/// depend on when they were made). A continuation that predicted from the public state would
+/// find contact times that differ in their last bits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    /// The engine's time (s): every event before it has run, none after.
+    pub time: Real,
+    /// The next sample's index (samples fall at k·Δt).
+    pub next_sample: u64,
+    /// The next collision's index (the number of collisions so far).
+    pub next_index: u64,
+    /// The collapse detector's anchor time and the events since it.
+    pub stall_anchor: Real,
+    pub stall_events: u64,
+    /// The public state.
+    pub public: Vec<Disk>,
+    /// The flight origins.
+    pub origin: Vec<Disk>,
+    /// Whether a sample advanced the public state since the origin (then the public state is
+    /// the disk's state, and the two differ in the last bits; else they are equal).
+    pub synced: Vec<bool>,
+    /// Each disk's last collision time under the TC collapse guard (−∞ before its first);
+    /// empty for the other guards, which keep no such times.
+    pub last_collision: Vec<Real>,
+}
+
+impl Checkpoint {
+    /// Number of disks.
+    pub fn len(&self) -> usize {
+        self.public.len()
+    }
+
+    /// True for a checkpoint of no disks.
+    pub fn is_empty(&self) -> bool {
+        self.public.is_empty()
+    }
+
+    /// The public state as a [`State`] of `geometry`.
+    pub fn state(&self, geometry: Geometry) -> State {
+        State {
+            geometry,
+            disks: self.public.clone(),
+        }
+    }
+}

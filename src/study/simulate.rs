@@ -162,6 +162,9 @@ impl<S: Sink, M: Monitor> Sink for Control<'_, S, M> {
     fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
         self.inner.end(s)
     }
+    fn checkpoint(&mut self, c: &crate::model::state::Checkpoint) -> Result<(), SinkError> {
+        self.inner.checkpoint(c)
+    }
 }
 
 /// Run `scene` to its end (or until the monitor stops it), recording as `opts` say.

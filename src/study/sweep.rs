@@ -562,6 +562,12 @@ impl<S: Sink> Sink for Watch<'_, S> {
         self.pending = 0;
         self.inner.end(s)
     }
+    fn checkpoint(
+        &mut self,
+        c: &crate::model::state::Checkpoint,
+    ) -> Result<(), crate::sink::SinkError> {
+        self.inner.checkpoint(c)
+    }
 }
 
 /// A file operation that failed: what was being done, to which path, and the OS's reason.

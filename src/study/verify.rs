@@ -147,6 +147,9 @@ impl<S: Sink> Sink for StopAt<'_, S> {
     fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
         self.inner.end(s)
     }
+    fn checkpoint(&mut self, c: &crate::model::state::Checkpoint) -> Result<(), SinkError> {
+        self.inner.checkpoint(c)
+    }
 }
 
 /// A snapshot's time, the collisions before it, and whether it is the end-of-run one.
