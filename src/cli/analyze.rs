@@ -7,8 +7,10 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub(crate) struct AnalyzeArgs {
-    /// The recording (.mcap).
-    pub(crate) file: PathBuf,
+    /// The recording (.mcap); or a recording and its continuations in order (`simulate
+    /// --continue`), read as one run.
+    #[arg(required = true, num_args = 1..)]
+    pub(crate) files: Vec<PathBuf>,
     /// Transient cycles left out (default: the recorded scene's).
     #[arg(long)]
     pub(crate) skip_cycles: Option<f64>,
@@ -52,6 +54,8 @@ fn parse_phase(s: &str) -> Result<f64, String> {
 
 pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     args.style.apply();
+    // The last file's scene is the whole run's; messages name it.
+    let file = args.files.last().expect("clap requires one").clone();
     let opts = vibrobox::observe::profiles::AnalyzeOptions {
         skip_cycles: args.skip_cycles,
         profile_phases: args.phases.clone(),
@@ -60,13 +64,13 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     };
     // The options are checked against the recorded scene first, so that a bad one gets its
     // own message (the library checks them again).
-    let scene = vibrobox::record::Reader::open(&args.file)?
+    let scene = vibrobox::record::Reader::open(&file)?
         .info
         .scene()
-        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", args.file.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: recorded scene: {e}", file.display()))?;
     opts.check(&scene)?;
     let start = Instant::now();
-    let r = vibrobox::observe::profiles::analyze(&args.file, &opts)?;
+    let r = vibrobox::observe::profiles::analyze_run(&args.files, &opts)?;
     let wall = start.elapsed().as_secs_f64();
     for n in &r.notes {
         eprintln!("note: {n}");
@@ -78,7 +82,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         // final snapshot is missing (issue 32, row 5).
         eprintln!(
             "warning: {}: the recording ends at t = {} s without its final snapshot (cut short); analysed the {:.2} cycles it holds",
-            args.file.display(),
+            file.display(),
             vibrobox::model::scene::num(r.replay.end.max(r.measured.measured_time)),
             r.measured.measured_cycles
         );
@@ -86,7 +90,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     if r.measured.measured_cycles <= 0.0 {
         anyhow::bail!(
             "{}: no complete cycle after the transient to analyse",
-            args.file.display()
+            file.display()
         );
     }
     if let Some(dir) = &args.csv {
@@ -128,7 +132,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &args.plots {
-        let files = vibrobox::study::figures::analyze(&args.file, &r, dir)
+        let files = vibrobox::study::figures::analyze(&args.files, &r, dir)
             .map_err(|e| anyhow::anyhow!("--plots: {e}"))?;
         if !args.json {
             println!("figures in {}: {}", dir.display(), files.join(", "));
@@ -141,7 +145,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
     let m = &r.measured;
     println!(
         "vibrobox analyze {} ({:.2} cycles measured, {:.3} s wall)",
-        args.file.display(),
+        file.display(),
         m.measured_cycles,
         wall
     );

@@ -8,7 +8,10 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use vibrobox::record::{self, RecordMode};
-use vibrobox::study::simulate::{simulate as study_simulate, Monitor, SimulateOptions};
+use vibrobox::study::simulate::{
+    continue_run, prepare_continuation, simulate as study_simulate, Extend, Monitor,
+    SimulateOptions,
+};
 use vibrobox::Flow;
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -58,16 +61,47 @@ pub(crate) struct SimulateArgs {
     /// (rerun+http://127.0.0.1:9876/proxy). Records to --out as usual unless --record none.
     #[arg(long, value_name = "TARGET", num_args = 0..=1, default_missing_value = "spawn")]
     pub(crate) rerun: Option<String>,
+    /// Continue the run recorded in FILE from its end checkpoint: --cycles K (or --time S)
+    /// then means K cycles (S seconds) more than FILE's scene ran; a run stopped early with
+    /// Ctrl-C first finishes, and --cycles 0 only finishes it. Recorded with FILE's settings
+    /// to --out (default FILE-part2.mcap). The events are those one longer run would have
+    /// had, bit for bit; read the files as one run with `vibrobox analyze FILE
+    /// FILE-part2.mcap` (also `state`, `fit`, `inspect`).
+    #[arg(
+        long = "continue",
+        value_name = "FILE",
+        conflicts_with_all = ["scene", "sets", "seed", "skip_cycles", "snapshot_every", "keyframe_every", "rerun"]
+    )]
+    pub(crate) continue_from: Option<PathBuf>,
 }
 
 pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
     if let Some(target) = &args.rerun {
         return simulate_in_rerun(&args, target);
     }
-    let (scene, note) = args.input.load_run(&args.run)?;
-    if let Some(note) = note {
-        eprintln!("{note}");
-    }
+    let continued = match &args.continue_from {
+        Some(from) => {
+            let extend = match (args.run.cycles, args.run.time) {
+                (_, Some(t)) => Extend::Time(t),
+                (Some(k), None) => Extend::Cycles(k),
+                (None, None) => anyhow::bail!(
+                    "--continue needs how much longer to run: --cycles K (drive cycles) or --time S (seconds)"
+                ),
+            };
+            Some((from.clone(), prepare_continuation(from, extend)?))
+        }
+        None => None,
+    };
+    let scene = match &continued {
+        Some((_, c)) => c.scene.clone(),
+        None => {
+            let (scene, note) = args.input.load_run(&args.run)?;
+            if let Some(note) = note {
+                eprintln!("{note}");
+            }
+            scene
+        }
+    };
     // Ctrl-C and SIGTERM stop the run cleanly; what was measured is still printed.
     let show = !args.quiet && std::io::stderr().is_terminal();
     let mut monitor = StopOrDraw {
@@ -81,10 +115,12 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         last: (0.0, 0),
     };
     let opts = SimulateOptions {
-        record: match args.record {
-            RecordArg::None => None,
-            RecordArg::All => Some(RecordMode::All),
-            RecordArg::Snapshots => Some(RecordMode::Snapshots),
+        record: match (args.record, &continued) {
+            (RecordArg::None, _) => None,
+            // A continuation is recorded as the file it continues.
+            (_, Some((_, c))) => Some(c.info.record),
+            (RecordArg::All, None) => Some(RecordMode::All),
+            (RecordArg::Snapshots, None) => Some(RecordMode::Snapshots),
         },
         out: args.out.clone(),
         snapshot_every: args.snapshot_every,
@@ -92,7 +128,19 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
         per_cycle: args.per_cycle,
         inputs: args.input.scene.iter().cloned().collect(),
     };
-    let report = study_simulate(&scene, &opts, &mut monitor);
+    let report = match &continued {
+        Some((from, c)) => {
+            eprintln!(
+                "continuing {} from t = {} s ({} collisions) to t = {} s",
+                from.display(),
+                vibrobox::model::scene::num(c.checkpoint.time),
+                c.checkpoint.next_index,
+                vibrobox::model::scene::num(scene.duration)
+            );
+            continue_run(from, c, &opts, &mut monitor)
+        }
+        None => study_simulate(&scene, &opts, &mut monitor),
+    };
     if let Some(p) = &mut monitor.progress {
         p.draw(monitor.last.0, monitor.last.1, true);
         eprintln!();

@@ -8,8 +8,10 @@ use vibrobox::record::{self};
 
 #[derive(Args)]
 pub(crate) struct StateArgs {
-    /// The recording (.mcap).
-    pub(crate) file: PathBuf,
+    /// The recording (.mcap); or a recording and its continuations in order (`simulate
+    /// --continue`), read as one run.
+    #[arg(required = true, num_args = 1..)]
+    pub(crate) files: Vec<PathBuf>,
     /// Simulated time (s).
     #[arg(long, allow_negative_numbers = true)]
     pub(crate) at: f64,
@@ -29,9 +31,9 @@ pub(crate) fn state_cmd(args: StateArgs) -> Result<()> {
             vibrobox::model::scene::num(args.at)
         );
     }
-    let (state, from) = record::state_at(&args.file, args.at)?;
+    let (state, from) = record::state_at_run(&args.files, args.at)?;
     let t = args.at;
-    let info = record::Reader::open(&args.file)?.info;
+    let info = record::Reader::open(args.files.last().expect("clap requires one"))?.info;
     let (_, drive) = record::source::geometry_of(&info);
     let piston = drive.map(|d| (d.state(t), d.phase(t)));
     if args.csv {

@@ -380,14 +380,20 @@ impl Observer {
     }
 
     /// Standard error of the mean of a per-block quantity, from block averages: complete
-    /// blocks only, grouped into 20 super-blocks when there are at least 20 of them.
+    /// blocks only, grouped into 20 super-blocks when there are at least 20 of them, from
+    /// the block of the first instant measured (a continuation read on its own starts after
+    /// the transient: the blocks before it hold nothing, and are not zeros of the series).
     fn block_error(&self, f: impl Fn(&CycleStats) -> Real) -> Real {
         let complete = ((self.t_end / self.block + 1e-9).floor() as u64)
             .saturating_sub(self.first_block) as usize;
+        let from = self.t_start.map_or(0, |t| {
+            ((t / self.block + 1e-9).floor() as u64).saturating_sub(self.first_block) as usize
+        });
         let vals: Vec<Real> = self
             .blocks
             .iter()
             .take(complete)
+            .skip(from)
             .map(&f)
             .filter(|v| v.is_finite())
             .collect();

@@ -696,7 +696,24 @@ pub fn analyze(
     path: &std::path::Path,
     opts: &AnalyzeOptions,
 ) -> Result<AnalysisReport, crate::record::RecordError> {
-    use crate::record::{source::replay_path, Reader, RecordError};
+    analyze_run(&[path.to_path_buf()], opts)
+}
+
+/// [`analyze`] of a run recorded in several files, a recording and its continuations in order
+/// (`simulate --continue`), read as one run ([`crate::record::Source::open_chain`]): the
+/// report is the one a single recording of the whole run gives, bit for bit.
+pub fn analyze_run(
+    paths: &[std::path::PathBuf],
+    opts: &AnalyzeOptions,
+) -> Result<AnalysisReport, crate::record::RecordError> {
+    use crate::record::{source::replay_source, Reader, RecordError, Source};
+    let Some(path) = paths.last().map(|p| p.as_path()) else {
+        return Err(RecordError::NotARecording {
+            path: Default::default(),
+            why: "no file given".into(),
+        });
+    };
+    // The last file's scene is the whole run's (a continuation's run is longer).
     let reader = Reader::open(path)?;
     let bad = |why: String| RecordError::Inconsistent {
         path: path.into(),
@@ -715,6 +732,14 @@ pub fn analyze(
     if let Some(k) = opts.skip_cycles {
         scene.skip = k * period;
     }
+    // A continuation read without the run it continues starts at its checkpoint: nothing
+    // before that instant is in it.
+    let first = match paths {
+        [_, ..] if paths.len() > 1 => Reader::open(&paths[0])?.info.continues,
+        _ => reader.info.continues.clone(),
+    };
+    let starts_at = first.map_or(0.0, |c| c.time);
+    scene.skip = scene.skip.max(starts_at);
     let first = (scene.skip / period).ceil() as u64;
     let last = (scene.duration / period + 1e-9).floor() as u64;
     let lid = match scene.walls {
@@ -737,7 +762,7 @@ pub fn analyze(
     drop(reader);
     let mut notes = Vec::new();
     let (replay, measured) = if snapshots_only {
-        let measured = crate::observe::stats::measure_from_stats(path, Some(scene.skip))
+        let measured = crate::observe::stats::measure_run_from_stats(paths, Some(scene.skip))
             .map_err(|e| bad(format!("/stats: {e}")))?;
         let mut sink = StoredSamples {
             prof: &mut prof,
@@ -745,10 +770,7 @@ pub fn analyze(
             last,
             seen: Vec::new(),
         };
-        let replay = crate::record::source::replay_source(
-            crate::record::Source::open(path)?.whole_run(),
-            &mut sink,
-        )?;
+        let replay = replay_source(Source::open_chain(paths)?.whole_run(), &mut sink)?;
         let mut seen = std::mem::take(&mut sink.seen);
         seen.sort_by(f64::total_cmp);
         let held = if seen.len() > 12 {
@@ -784,7 +806,8 @@ pub fn analyze(
     } else {
         let probes = prof.probe_times(first, last);
         let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
-        let replay = replay_path(path, &probes, &mut sink)?;
+        let src = Source::open_chain(paths)?.probes(&probes).whole_run();
+        let replay = replay_source(src, &mut sink)?;
         (replay, sink.0.measurements())
     };
     let v = drive.top_speed();

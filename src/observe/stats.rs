@@ -11,12 +11,25 @@ use std::path::Path;
 /// collapse guard made elastic after the transient are counted from the collisions, read in
 /// the same pass, when the file holds them (0 for a snapshots-only file, which does not).
 pub fn measure_from_stats(path: &Path, skip: Option<f64>) -> Result<Measurements, String> {
-    use crate::record::{Item, Reader};
-    let mut reader = Reader::open(path).map_err(|e| e.to_string())?;
-    let scene = reader
+    measure_run_from_stats(&[path.to_path_buf()], skip)
+}
+
+/// [`measure_from_stats`] of a run recorded in several files, a recording and its
+/// continuations in order (`simulate --continue`): the `/stats` records of every file, the
+/// scene of the last (the whole run's).
+pub fn measure_run_from_stats(
+    paths: &[std::path::PathBuf],
+    skip: Option<f64>,
+) -> Result<Measurements, String> {
+    use crate::record::{Item, Reader, Source};
+    let last = paths.last().ok_or("no file given")?;
+    let scene = Reader::open(last)
+        .map_err(|e| e.to_string())?
         .info
         .scene()
         .map_err(|e| format!("recorded scene: {e}"))?;
+    // The files are checked to continue each other as a replay of them would.
+    let mut reader = Source::chain_feed(paths).map_err(|e| e.to_string())?;
     let drive = scene.drive().ok_or("not a vibrated box")?;
     let period = drive.period();
     let skip = skip.unwrap_or(scene.skip);

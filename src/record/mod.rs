@@ -8,6 +8,7 @@
 //! | `/collisions` | bincode-legacy | `vibrobox.CollisionBatch` v2 | one message per 8192 collisions (and before each keyframe) |
 //! | `/snapshots` | bincode-legacy | `vibrobox.Snapshot` | keyframes: sample 0, then one when [`writer::Keyframes`] says (2¹⁸ units of work, and 128·N collisions where N > 2048), each opening a chunk; and the end |
 //! | `/stats` | json | `vibrobox.CycleStats` (jsonschema) | one per completed cycle |
+//! | `/checkpoint` | bincode-legacy | `vibrobox.Checkpoint` | at the end of a run (before the final snapshot), and first in a continuation: the engine's state to go on from |
 //!
 //! **Why a collision stores only its time, kind and disks.** Everything else follows from the
 //! rebuilt states: the impact speed is the engine's own expression of the two states at the
@@ -34,7 +35,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 pub use reader::{Item, Reader};
-pub use source::{replay, state_at, Event, Replay, Source};
+pub use source::{replay, state_at, state_at_run, Event, Replay, Source};
 pub use writer::{default_path, RecordSummary, Recorder};
 
 /// Message encoding of the binary channels: bincode's legacy wire format.
@@ -50,9 +51,10 @@ pub const COLLISIONS_SCHEMA: &str = include_str!("../../schemas/collisions.md");
 pub const SNAPSHOT_SCHEMA: &str = include_str!("../../schemas/snapshots.md");
 pub const RUN_SCHEMA_TEXT: &str = include_str!("../../schemas/run.md");
 pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
+pub const CHECKPOINT_SCHEMA: &str = include_str!("../../schemas/checkpoint.md");
 
 /// JSON Schema of the `/run` message.
-pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"keyframe_collisions":{"type":"integer"},"time_unit":{"type":"string"}}}"#;
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"keyframe_collisions":{"type":"integer"},"time_unit":{"type":"string"},"continues":{"type":"object","description":"the run this one continues (simulate --continue)","properties":{"file":{"type":"string"},"time":{"type":"number"},"collisions":{"type":"integer"},"next_sample":{"type":"integer"},"checkpoint_fnv1a":{"type":"string"}}}}}"#;
 
 /// JSON Schema of the `/stats` messages.
 pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
@@ -194,6 +196,25 @@ pub struct RunInfo {
     #[serde(default)]
     pub keyframe_collisions: u64,
     pub time_unit: String,
+    /// A continuation (`simulate --continue`): the run it continues, whose end checkpoint is
+    /// this file's start. Absent in a run made from its scene (and in files before
+    /// 2026-12-24).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continues: Option<Continuation>,
+}
+
+/// What a continuation continues (`/run`'s `continues`, `schemas/run.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Continuation {
+    /// The continued recording's file name (its last path component, as it was then).
+    pub file: String,
+    /// The instant it continues from (s), and the collisions and samples before it.
+    pub time: f64,
+    pub collisions: u64,
+    pub next_sample: u64,
+    /// FNV-1a (64 bits, hex) of the continued file's end checkpoint message: this file's start
+    /// checkpoint is the same bytes, its role byte 1 instead of 0.
+    pub checkpoint_fnv1a: String,
 }
 
 fn one() -> u64 {
@@ -236,6 +257,10 @@ impl RunInfo {
                 ),
                 ("vibrobox.CycleStats".to_string(), 1),
                 ("vibrobox.Run".to_string(), 1),
+                (
+                    "vibrobox.Checkpoint".to_string(),
+                    schema::CHECKPOINT_VERSION as u32,
+                ),
             ]),
             record,
             scene_toml: scene.to_toml(),
@@ -263,6 +288,7 @@ impl RunInfo {
                 RecordMode::Snapshots => 0,
             },
             time_unit: "log_time is simulated time in nanoseconds".into(),
+            continues: None,
         }
     }
 
@@ -287,6 +313,12 @@ impl RunInfo {
             self.keyframe_collisions.to_string(),
         );
         m.insert("time_unit".into(), self.time_unit.clone());
+        if let Some(c) = &self.continues {
+            m.insert(
+                "continues".into(),
+                serde_json::to_string(c).unwrap_or_default(),
+            );
+        }
         m
     }
 

@@ -26,6 +26,8 @@ pub enum Item {
     Snapshot(Box<Snapshot>),
     /// A `/stats` message (JSON, decoded) and its log time (ns).
     Stats(crate::observe::CycleRecord, u64),
+    /// A `/checkpoint` message (`schemas/checkpoint.md`).
+    Checkpoint(Box<schema::CheckpointRecord>),
 }
 
 /// The MCAP magic that opens (and closes) a file.
@@ -47,11 +49,12 @@ const CHUNK_COMPRESSION_AT: usize = 1 + 8 + 8 + 8 + 8 + 4 + 4;
 /// The channels the vibrobox writer opens, with the ids it gives them (in this order, from 1).
 /// A Channel record is written once, in the first chunk; when that chunk is lost, the reader
 /// takes the channels from this table (the torture tests check that it holds).
-const WRITER_CHANNELS: [(u16, &str, &str); 4] = [
+const WRITER_CHANNELS: [(u16, &str, &str); 5] = [
     (1, "/run", "json"),
     (2, "/collisions", MESSAGE_ENCODING),
     (3, "/snapshots", MESSAGE_ENCODING),
     (4, "/stats", "json"),
+    (5, "/checkpoint", MESSAGE_ENCODING),
 ];
 
 /// A message of the current chunk, not yet decoded.
@@ -253,6 +256,10 @@ impl Reader {
         info.format_version = meta.get("format_version")?.parse().ok()?;
         info.program_version = meta.get("program_version")?.clone();
         info.git_revision = meta.get("git_revision")?.clone();
+        info.continues = match meta.get("continues") {
+            Some(c) => Some(serde_json::from_str(c).ok()?),
+            None => None,
+        };
         Some(info)
     }
 
@@ -786,6 +793,9 @@ impl Reader {
                 "/snapshots" if binary => {
                     schema::decode_snapshot(&m.data).map(|s| Item::Snapshot(Box::new(s)))
                 }
+                "/checkpoint" if binary => {
+                    schema::decode_checkpoint(&m.data).map(|c| Item::Checkpoint(Box::new(c)))
+                }
                 "/stats" => match serde_json::from_slice::<crate::observe::CycleRecord>(&m.data) {
                     Ok(v) => match self.stats_fault(&v, m.log_time) {
                         None => {
@@ -1071,7 +1081,7 @@ pub fn survey(path: &Path) -> Result<Survey, RecordError> {
                 }
                 seen(&mut out, sn.time);
             }
-            Ok(Item::Stats(..)) => {}
+            Ok(Item::Stats(..)) | Ok(Item::Checkpoint(_)) => {}
         }
     }
     Ok(out)

@@ -184,6 +184,155 @@ pub struct Snapshot {
     pub vy: Vec<f64>,
 }
 
+/// Layout version of [`CheckpointRecord`].
+pub const CHECKPOINT_VERSION: u16 = 1;
+
+/// `role` of a [`CheckpointRecord`]: the state at this file's end (written before the final
+/// snapshot), or the state this file's run started from (a continuation's first message).
+pub const CHECKPOINT_END: u8 = 0;
+pub const CHECKPOINT_START: u8 = 1;
+
+/// The `/checkpoint` message (`schemas/checkpoint.md`): the engine's [`Checkpoint`], every
+/// per-disk vector by disk id, as columns.
+///
+/// [`Checkpoint`]: crate::model::state::Checkpoint
+#[derive(Debug, Clone, Default, PartialEq, SchemaWrite, SchemaRead)]
+pub struct CheckpointRecord {
+    pub version: u16,
+    pub role: u8,
+    pub time: f64,
+    pub next_sample: u64,
+    pub next_index: u64,
+    pub stall_anchor: f64,
+    pub stall_events: u64,
+    /// The public state: position, velocity and local time.
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub t: Vec<f64>,
+    /// The flight origins.
+    pub ox: Vec<f64>,
+    pub oy: Vec<f64>,
+    pub ovx: Vec<f64>,
+    pub ovy: Vec<f64>,
+    pub ot: Vec<f64>,
+    /// 1 where a sample advanced the public state since the origin, else 0.
+    pub synced: Vec<u8>,
+    /// The TC collapse guard's last-collision times (empty under the other guards).
+    pub last_collision: Vec<f64>,
+}
+
+impl CheckpointRecord {
+    /// The record of checkpoint `c` in role `role`.
+    pub fn new(c: &crate::model::state::Checkpoint, role: u8) -> CheckpointRecord {
+        let col = |d: &[crate::model::state::Disk], f: fn(&crate::model::state::Disk) -> f64| {
+            d.iter().map(f).collect::<Vec<f64>>()
+        };
+        CheckpointRecord {
+            version: CHECKPOINT_VERSION,
+            role,
+            time: c.time,
+            next_sample: c.next_sample,
+            next_index: c.next_index,
+            stall_anchor: c.stall_anchor,
+            stall_events: c.stall_events,
+            x: col(&c.public, |d| d.pos.x),
+            y: col(&c.public, |d| d.pos.y),
+            vx: col(&c.public, |d| d.vel.x),
+            vy: col(&c.public, |d| d.vel.y),
+            t: col(&c.public, |d| d.t),
+            ox: col(&c.origin, |d| d.pos.x),
+            oy: col(&c.origin, |d| d.pos.y),
+            ovx: col(&c.origin, |d| d.vel.x),
+            ovy: col(&c.origin, |d| d.vel.y),
+            ot: col(&c.origin, |d| d.t),
+            synced: c.synced.iter().map(|&s| s as u8).collect(),
+            last_collision: c.last_collision.clone(),
+        }
+    }
+
+    /// The engine's checkpoint this record holds.
+    pub fn checkpoint(&self) -> crate::model::state::Checkpoint {
+        use crate::math::Vec2;
+        use crate::model::state::Disk;
+        let disks = |x: &[f64], y: &[f64], vx: &[f64], vy: &[f64], t: &[f64]| -> Vec<Disk> {
+            (0..x.len())
+                .map(|k| Disk {
+                    pos: Vec2::new(x[k], y[k]),
+                    vel: Vec2::new(vx[k], vy[k]),
+                    t: t[k],
+                })
+                .collect()
+        };
+        crate::model::state::Checkpoint {
+            time: self.time,
+            next_sample: self.next_sample,
+            next_index: self.next_index,
+            stall_anchor: self.stall_anchor,
+            stall_events: self.stall_events,
+            public: disks(&self.x, &self.y, &self.vx, &self.vy, &self.t),
+            origin: disks(&self.ox, &self.oy, &self.ovx, &self.ovy, &self.ot),
+            synced: self.synced.iter().map(|&s| s == 1).collect(),
+            last_collision: self.last_collision.clone(),
+        }
+    }
+
+    /// Number of disks.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True for a record of no disks.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// Decode a `/checkpoint` message, checking its version, role, flags and column lengths.
+pub fn decode_checkpoint(bytes: &[u8]) -> Result<CheckpointRecord, CodecError> {
+    let bad = |why: String| CodecError::Decode {
+        what: "checkpoint",
+        why,
+    };
+    check_lengths(
+        bytes,
+        &[2, 1, 8, 8, 8, 8, 8],
+        &[8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 8],
+        "checkpoint",
+    )?;
+    let c: CheckpointRecord =
+        wincode::config::deserialize(bytes, config()).map_err(|e| bad(e.to_string()))?;
+    if c.version != CHECKPOINT_VERSION || c.role > CHECKPOINT_START {
+        return Err(bad(format!(
+            "version {} (this build reads {CHECKPOINT_VERSION}), role {} (0 or 1)",
+            c.version, c.role
+        )));
+    }
+    let n = c.x.len();
+    let columns = [
+        c.y.len(),
+        c.vx.len(),
+        c.vy.len(),
+        c.t.len(),
+        c.ox.len(),
+        c.oy.len(),
+        c.ovx.len(),
+        c.ovy.len(),
+        c.ot.len(),
+        c.synced.len(),
+    ];
+    if columns.iter().any(|&l| l != n)
+        || !(c.last_collision.is_empty() || c.last_collision.len() == n)
+    {
+        return Err(bad("columns of different lengths".into()));
+    }
+    if c.synced.iter().any(|&s| s > 1) {
+        return Err(bad("a synced flag that is not 0 or 1".into()));
+    }
+    Ok(c)
+}
+
 /// Largest sequence the decoder preallocates for (bytes). A corrupted length prefix can never
 /// make the reader allocate more than this before the decode fails at the end of the message.
 pub const PREALLOCATION_LIMIT: usize = 1 << 30;
@@ -494,6 +643,63 @@ mod tests {
         }
         assert_eq!(encode(&s).unwrap(), want);
         assert_eq!(decode_snapshot(&want).unwrap(), s);
+    }
+
+    /// Golden bytes of `schemas/checkpoint.md`, written out by hand: one disk, the TC guard's
+    /// time present. Every truncation fails cleanly, and a flag of 2 is refused.
+    #[test]
+    fn checkpoint_golden_bytes() {
+        let c = CheckpointRecord {
+            version: 1,
+            role: CHECKPOINT_START,
+            time: 0.5,
+            next_sample: 21,
+            next_index: 9,
+            stall_anchor: 0.25,
+            stall_events: 3,
+            x: vec![0.125],
+            y: vec![0.25],
+            vx: vec![0.5],
+            vy: vec![-0.5],
+            t: vec![0.5],
+            ox: vec![1.0],
+            oy: vec![2.0],
+            ovx: vec![0.5],
+            ovy: vec![-0.5],
+            ot: vec![0.375],
+            synced: vec![1],
+            last_collision: vec![0.375],
+        };
+        let mut want = vec![0x01, 0x00, 0x01];
+        want.extend_from_slice(&0.5f64.to_le_bytes());
+        want.extend_from_slice(&21u64.to_le_bytes());
+        want.extend_from_slice(&9u64.to_le_bytes());
+        want.extend_from_slice(&0.25f64.to_le_bytes());
+        want.extend_from_slice(&3u64.to_le_bytes());
+        for v in [0.125f64, 0.25, 0.5, -0.5, 0.5, 1.0, 2.0, 0.5, -0.5, 0.375] {
+            want.extend_from_slice(&1u64.to_le_bytes());
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        want.extend_from_slice(&1u64.to_le_bytes());
+        want.push(1);
+        want.extend_from_slice(&1u64.to_le_bytes());
+        want.extend_from_slice(&0.375f64.to_le_bytes());
+        let got = encode(&c).unwrap();
+        assert_eq!(got, want);
+        assert_eq!(decode_checkpoint(&got).unwrap(), c);
+        let back = c.checkpoint();
+        assert_eq!(CheckpointRecord::new(&back, CHECKPOINT_START), c);
+        for cut in 0..got.len() {
+            assert!(decode_checkpoint(&got[..cut]).is_err(), "cut at {cut}");
+        }
+        let mut bad = got.clone();
+        let flag = got.len() - 8 - 8 - 1;
+        assert_eq!(bad[flag], 1);
+        bad[flag] = 2;
+        assert!(decode_checkpoint(&bad).is_err());
+        let mut bad = got.clone();
+        bad[2] = 2; // role 2
+        assert!(decode_checkpoint(&bad).is_err());
     }
 
     #[test]

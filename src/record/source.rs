@@ -10,7 +10,10 @@
 //! instant and stops there, and the view pulls [`Event`]s itself.
 
 use super::reader::Reader;
-use super::schema::{CollisionBatch, Snapshot, COLLISIONS_V1, KIND_GUARDED};
+use super::schema::{
+    CheckpointRecord, CollisionBatch, Snapshot, CHECKPOINT_END, CHECKPOINT_START, COLLISIONS_V1,
+    KIND_GUARDED,
+};
 use super::{Item, RecordError, RecordMode, RunInfo};
 use crate::math::Vec2;
 use crate::model::drive::Drive;
@@ -90,6 +93,33 @@ impl Rebuild {
             law,
             next_index: s.collisions_before,
             time: s.time,
+        }
+    }
+
+    /// Start from a checkpoint's public state (`schemas/checkpoint.md`): every disk at its own
+    /// local time, as the engine held it.
+    pub fn from_checkpoint(
+        geometry: Geometry,
+        drive: Option<Drive>,
+        lid: Option<f64>,
+        law: Restitution,
+        c: &CheckpointRecord,
+    ) -> Rebuild {
+        let disks = (0..c.len())
+            .map(|k| Disk {
+                pos: Vec2::new(c.x[k], c.y[k]),
+                vel: Vec2::new(c.vx[k], c.vy[k]),
+                t: c.t[k],
+            })
+            .collect();
+        Rebuild {
+            state: State { geometry, disks },
+            mass: geometry.mass,
+            drive,
+            lid: lid.unwrap_or(f64::NAN),
+            law,
+            next_index: c.next_index,
+            time: c.time,
         }
     }
 
@@ -362,7 +392,10 @@ pub struct Source {
     rx: Option<Receiver<Result<Item, RecordError>>>,
     thread: Option<JoinHandle<()>>,
     /// The reader, when decoding on this thread.
-    inline: Option<Box<Reader>>,
+    inline: Option<Box<Feed>>,
+    /// The rebuild started from the file's start checkpoint (a continuation's start), not
+    /// from a snapshot.
+    from_checkpoint: bool,
     rebuild: Option<Rebuild>,
     /// The collision last applied (an [`Event::Collision`] lends it).
     last: Option<Collision>,
@@ -440,9 +473,26 @@ impl Source {
         Source::with_feed(reader, false)
     }
 
-    fn with_feed(mut reader: Reader, threaded: bool) -> Result<Source, RecordError> {
+    /// Open a run recorded in several files, a recording and its continuations in order
+    /// (`simulate --continue`), as one run: the event stream is the one a single run to the
+    /// last file's end would give, bit for bit. Each file after the first must continue the
+    /// one before: its `/run` says so, its scene is the same but for the run's length, and its
+    /// start checkpoint is the previous file's end checkpoint, byte for byte (checked as the
+    /// files are read). A file on its own is `open`.
+    pub fn open_chain(paths: &[PathBuf]) -> Result<Source, RecordError> {
+        Source::with_feed(Feed::chain(paths)?, true)
+    }
+
+    /// The items of a run recorded in several files, as [`Source::open_chain`] reads them
+    /// (each file after the first checked to continue the one before), without a rebuild.
+    pub fn chain_feed(paths: &[PathBuf]) -> Result<Feed, RecordError> {
+        Feed::chain(paths)
+    }
+
+    fn with_feed(reader: impl Into<Feed>, threaded: bool) -> Result<Source, RecordError> {
+        let mut reader: Feed = reader.into();
         let info = reader.info.clone();
-        let path = reader.path().to_path_buf();
+        let path = reader.path.clone();
         let (geometry, drive) = geometry_of(&info);
         // Format 2 recomputes every restitution from the scene's law: without the scene there
         // is no rebuild (format 1 stored the restitutions, so its scene is only a description).
@@ -486,6 +536,7 @@ impl Source {
             rx,
             thread,
             inline,
+            from_checkpoint: false,
             rebuild: None,
             last: None,
             batch: None,
@@ -601,9 +652,9 @@ impl Source {
         &self.summary
     }
 
-    /// True once a snapshot started the rebuild.
+    /// True once a snapshot (or a continuation's start checkpoint) started the rebuild.
     pub fn started(&self) -> bool {
-        self.summary.snapshots > 0 || self.pending.is_some()
+        self.summary.snapshots > 0 || self.pending.is_some() || self.from_checkpoint
     }
 
     /// True when the stream ended at the horizon (an event after it exists).
@@ -780,8 +831,97 @@ impl Source {
                     self.summary.stats += 1;
                     return Some(Ok(Event::Stats(Box::new(v))));
                 }
+                // The end checkpoint is for a continuation (`Feed` links files with it).
+                Item::Checkpoint(c) if c.role == CHECKPOINT_END => continue,
+                Item::Checkpoint(c) => {
+                    if self.rebuild.is_some() || self.summary.snapshots > 0 || self.seeked {
+                        return self.inconsistent(format!(
+                            "a start checkpoint (t = {} s) after the file's start",
+                            crate::model::scene::num(c.time)
+                        ));
+                    }
+                    if let Some(why) = self.checkpoint_fault(&c) {
+                        return self.inconsistent(why);
+                    }
+                    if self.beyond(c.time) {
+                        return None;
+                    }
+                    self.rebuild = Some(Rebuild::from_checkpoint(
+                        self.geometry,
+                        self.drive,
+                        self.lid,
+                        self.law,
+                        &c,
+                    ));
+                    self.from_checkpoint = true;
+                    self.origin = c.time;
+                    // A run that ended at a sample instant (the end of its cycles) had that
+                    // sample last: every disk is at it. On its own, the continuation's stream
+                    // starts with that sample again (the analysis of this file then measures
+                    // from its start); read after the run it continues, the checkpoint is
+                    // dropped and the sample comes once.
+                    let at_sample = c.next_sample > 0
+                        && ((c.next_sample - 1) as f64 * self.dt).to_bits() == c.time.to_bits()
+                        && c.t.iter().all(|t| t.to_bits() == c.time.to_bits());
+                    self.next_k = c.next_sample - u64::from(at_sample);
+                    // Instants before the file's start are not in it.
+                    while self.next_probe < self.probes.len()
+                        && self.probes[self.next_probe] < c.time
+                    {
+                        self.next_probe += 1;
+                    }
+                    self.summary.start = c.time;
+                    self.summary.end = c.time;
+                }
             }
         }
+    }
+
+    /// Why a start checkpoint cannot be this run's, if it cannot: the run's disk count, a
+    /// time in the run, and every disk in the box with finite values at a local time no later
+    /// than the checkpoint's.
+    fn checkpoint_fault(&self, c: &CheckpointRecord) -> Option<String> {
+        if c.len() != self.info.count {
+            return Some(format!(
+                "the start checkpoint has {} disks, not {}",
+                c.len(),
+                self.info.count
+            ));
+        }
+        let t = c.time;
+        if !(t.is_finite() && t >= 0.0 && t <= self.end * (1.0 + 1e-12)) {
+            return Some(format!(
+                "the start checkpoint's time {} s is not in the run",
+                crate::model::scene::num(t)
+            ));
+        }
+        let (w, g) = (self.geometry.width, &self.geometry);
+        let (y0, y1) = match (g.periodic_height, self.lid, self.info.amplitude) {
+            (Some(h), _, _) => (0.0, h),
+            (None, Some(lid), Some(a)) => (-a, lid),
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let d = g.diameter;
+        (0..c.len())
+            .find(|&i| {
+                let (x, y) = (c.x[i], c.y[i]);
+                let inside = x >= -d && x <= w + d && y >= y0 - d && y <= y1 + d;
+                !(inside
+                    && c.vx[i].is_finite()
+                    && c.vy[i].is_finite()
+                    && c.t[i].is_finite()
+                    && c.t[i] <= t)
+            })
+            .map(|i| {
+                format!(
+                    "the start checkpoint's disk {i} at ({}, {}) m with velocity ({}, {}) m/s at t = {} s is not a disk in the box",
+                    crate::model::scene::num(c.x[i]),
+                    crate::model::scene::num(c.y[i]),
+                    crate::model::scene::num(c.vx[i]),
+                    crate::model::scene::num(c.vy[i]),
+                    crate::model::scene::num(c.t[i])
+                )
+            })
     }
 
     /// Emit the samples before the pending snapshot, then check the rebuild against it (or
@@ -835,7 +975,12 @@ impl Source {
                 if self.beyond(time) {
                     return None;
                 }
-                if self.whole_run && !self.seeked && self.summary.snapshots == 0 && sample != 0 {
+                if self.whole_run
+                    && !self.seeked
+                    && !self.from_checkpoint
+                    && self.summary.snapshots == 0
+                    && sample != 0
+                {
                     if !self.seen_damage {
                         // No damage took the start: chunks dropped or out of order in a file
                         // without an index to say so (issue 32, row 7).
@@ -1000,6 +1145,172 @@ impl Drop for Source {
     }
 }
 
+/// The files a [`Source`] reads, as one stream of items: one recording, or a run and its
+/// continuations ([`Source::open_chain`]). Between two files it drops the first one's end
+/// (its final snapshot and end checkpoint: a run that had gone on has neither), and checks
+/// that the next file starts with that checkpoint, byte for byte but its role.
+pub struct Feed {
+    reader: Reader,
+    rest: std::collections::VecDeque<Reader>,
+    /// `/run` of the last file: the whole run's scene and end.
+    info: RunInfo,
+    /// The first file's path.
+    path: PathBuf,
+    /// The current file's end checkpoint, held for the next file's start.
+    held: Option<Box<CheckpointRecord>>,
+    /// The previous file's end checkpoint, which the current file must start with.
+    expect: Option<Box<CheckpointRecord>>,
+    failed: bool,
+}
+
+impl From<Reader> for Feed {
+    fn from(reader: Reader) -> Feed {
+        Feed {
+            info: reader.info.clone(),
+            path: reader.path().to_path_buf(),
+            reader,
+            rest: Default::default(),
+            held: None,
+            expect: None,
+            failed: false,
+        }
+    }
+}
+
+/// Why the recording `b` cannot continue `a`, if it cannot, from their `/run` messages.
+fn link_fault(a: &Reader, b: &Reader) -> Option<String> {
+    let name = |r: &Reader| r.path().display().to_string();
+    let Some(c) = &b.info.continues else {
+        return Some(format!(
+            "{} is not a continuation (its /run has no `continues`): only files written by `vibrobox simulate --continue` follow another",
+            name(b)
+        ));
+    };
+    let (Ok(sa), Ok(mut sb)) = (a.info.scene(), b.info.scene()) else {
+        return Some("a recorded scene does not read back".into());
+    };
+    sb.duration = sa.duration;
+    if sa != sb || a.info.record != b.info.record {
+        return Some(format!(
+            "{} is not a continuation of {}: their scenes differ in more than the run's length",
+            name(b),
+            name(a)
+        ));
+    }
+    let end = a.info.scene().map_or(f64::INFINITY, |s| s.duration);
+    if !(c.time <= end * (1.0 + 1e-12)) {
+        return Some(format!(
+            "{} continues a run at t = {} s, after the end of {} (t = {} s)",
+            name(b),
+            crate::model::scene::num(c.time),
+            name(a),
+            crate::model::scene::num(end)
+        ));
+    }
+    None
+}
+
+impl Feed {
+    /// The files in order, each after the first checked to continue the one before (their
+    /// `/run`; the checkpoints are compared as they are read).
+    pub fn chain(paths: &[PathBuf]) -> Result<Feed, RecordError> {
+        let mut readers = paths
+            .iter()
+            .map(|p| Reader::open(p))
+            .collect::<Result<std::collections::VecDeque<Reader>, _>>()?;
+        let Some(first) = readers.pop_front() else {
+            return Err(RecordError::NotARecording {
+                path: PathBuf::new(),
+                why: "no file given".into(),
+            });
+        };
+        let mut before = &first;
+        for r in &readers {
+            if let Some(why) = link_fault(before, r) {
+                return Err(RecordError::Inconsistent {
+                    path: r.path().to_path_buf(),
+                    why,
+                });
+            }
+            before = r;
+        }
+        let mut feed = Feed::from(first);
+        if let Some(last) = readers.back() {
+            feed.info = last.info.clone();
+        }
+        feed.rest = readers;
+        Ok(feed)
+    }
+
+    fn broken(&mut self, path: PathBuf, why: String) -> Option<Result<Item, RecordError>> {
+        self.failed = true;
+        Some(Err(RecordError::Inconsistent { path, why }))
+    }
+
+    /// The next item of the run.
+    pub fn next_item(&mut self) -> Option<Result<Item, RecordError>> {
+        loop {
+            if self.failed {
+                return None;
+            }
+            let item = match self.reader.next_item() {
+                Some(item) => item,
+                None => {
+                    let next = self.rest.pop_front()?;
+                    let Some(end) = self.held.take() else {
+                        let why = format!(
+                            "it has no end checkpoint (a killed run, or a file cut short), so {} cannot continue it",
+                            next.path().display()
+                        );
+                        let path = self.reader.path().to_path_buf();
+                        return self.broken(path, why);
+                    };
+                    self.reader = next;
+                    self.expect = Some(end);
+                    continue;
+                }
+            };
+            let more = !self.rest.is_empty();
+            match item {
+                Ok(Item::Checkpoint(c)) if c.role == CHECKPOINT_END && more => {
+                    self.held = Some(c);
+                }
+                Ok(Item::Snapshot(s)) if s.is_final == 1 && more => {}
+                Ok(Item::Checkpoint(c)) if c.role == CHECKPOINT_START && self.expect.is_some() => {
+                    let mut end = self.expect.take().expect("checked");
+                    end.role = CHECKPOINT_START;
+                    if !same_bits(&end, &c) {
+                        let why = "its start checkpoint is not the end checkpoint of the file before it: it does not continue that file".to_string();
+                        let path = self.reader.path().to_path_buf();
+                        return self.broken(path, why);
+                    }
+                }
+                Ok(other) if self.expect.is_some() => {
+                    let _ = other;
+                    let why = "it does not start with a checkpoint, so it cannot continue the file before it".to_string();
+                    let path = self.reader.path().to_path_buf();
+                    return self.broken(path, why);
+                }
+                Err(e) => {
+                    // The link cannot be checked across damage; the damage is reported and
+                    // the replay starts again at the next snapshot.
+                    self.expect = None;
+                    return Some(Err(e));
+                }
+                other => return Some(other),
+            }
+        }
+    }
+}
+
+/// Two checkpoint records with the same bits (`==` on floats would take −0 for +0).
+fn same_bits(a: &CheckpointRecord, b: &CheckpointRecord) -> bool {
+    match (super::schema::encode(a), super::schema::encode(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
 /// The chunk offset of the last keyframe before `t`, from the file's chunk index: the last
 /// chunk that holds a snapshot and whose first message is earlier than `t` (strictly, so that
 /// a snapshot rounded to the same nanosecond as `t` but later than it is never the start).
@@ -1079,11 +1390,14 @@ fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
         .filter(|c| c.channels.contains(&snapshots))
         .map(|c| c.offset)
         .collect();
-    // The first snapshot (sample 0) is read from the file's start.
+    // The first snapshot (sample 0) is read from the file's start. (A continuation's file
+    // starts with its start checkpoint instead: its first keyframe starts a segment.)
     if with.is_empty() {
         return None;
     }
-    with.remove(0);
+    if info.continues.is_none() {
+        with.remove(0);
+    }
     Some(with)
 }
 
@@ -1296,6 +1610,23 @@ pub fn state_at(path: &Path, t: f64) -> Result<(State, f64), RecordError> {
         Err(RecordError::Inconsistent { .. }) => state_from(Source::open(path)?, path, t),
         r => r,
     }
+}
+
+/// [`state_at`] in a run recorded in several files, a recording and its continuations in
+/// order (`simulate --continue`): rebuilt from the last file that starts at or before `t`
+/// (each file is checked to continue the one before).
+pub fn state_at_run(paths: &[PathBuf], t: f64) -> Result<(State, f64), RecordError> {
+    let feed = Feed::chain(paths)?;
+    let mut pick = 0;
+    let readers = std::iter::once(&feed.reader).chain(feed.rest.iter());
+    for (k, r) in readers.enumerate().skip(1) {
+        match &r.info.continues {
+            Some(c) if c.time <= t => pick = k,
+            _ => break,
+        }
+    }
+    drop(feed);
+    state_at(&paths[pick], t)
 }
 
 fn state_from(src: Source, path: &Path, t: f64) -> Result<(State, f64), RecordError> {

@@ -116,6 +116,7 @@ enum Msg {
     Flush,
     Collisions(CollisionBatch),
     Snapshot(Box<Snapshot>),
+    Checkpoint(Box<schema::CheckpointRecord>),
     Stats {
         log_time: u64,
         json: String,
@@ -212,6 +213,54 @@ impl Recorder {
         snapshot_every: u64,
         keyframes: Keyframes,
     ) -> Result<Recorder, RecordError> {
+        Self::open(path, scene, mode, snapshot_every, keyframes, None)
+    }
+
+    /// The recorder of a continuation (`simulate --continue`): `continues` names the run it
+    /// continues, whose end checkpoint `start` is; the file's first message is `start` (as a
+    /// start checkpoint, `schemas/checkpoint.md`), and its collisions, samples and cycles are
+    /// numbered on from it. A run stopped in the middle of a cycle has that cycle's first part
+    /// in its own `/stats` record and the rest in the continuation's first.
+    pub fn create_continuing(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframes: Keyframes,
+        start: &crate::model::state::Checkpoint,
+        continues: super::Continuation,
+    ) -> Result<Recorder, RecordError> {
+        let mut r = Self::open(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            keyframes,
+            Some(continues),
+        )?;
+        r.next_index = start.next_index;
+        r.batch.first_index = start.next_index;
+        r.cycle = (start.time / r.block + 1e-9).floor() as u64;
+        let record = schema::CheckpointRecord::new(start, schema::CHECKPOINT_START);
+        if r.send(Msg::Checkpoint(Box::new(record))) == Flow::Stop {
+            return Err(r
+                .finish()
+                .err()
+                .unwrap_or_else(|| RecordError::WriterPanicked {
+                    path: path.to_path_buf(),
+                }));
+        }
+        Ok(r)
+    }
+
+    fn open(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframes: Keyframes,
+        continues: Option<super::Continuation>,
+    ) -> Result<Recorder, RecordError> {
         // Without collisions nothing between snapshots can be rebuilt: every stored
         // snapshot stands alone, and there are no keyframes.
         let snapshot_every = if mode == RecordMode::Snapshots {
@@ -225,6 +274,7 @@ impl Recorder {
         let file = open_exclusive(path)?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
+        info.continues = continues;
         if mode == RecordMode::All {
             info.keyframe_work = keyframes.work.max(1);
             info.keyframe_collisions = keyframes.collisions;
@@ -468,6 +518,20 @@ impl Sink for Recorder {
         self.snapshot(s, false)
     }
 
+    /// Writes the end checkpoint after the last collision (`schemas/checkpoint.md`).
+    fn checkpoint(
+        &mut self,
+        c: &crate::model::state::Checkpoint,
+    ) -> Result<(), crate::sink::SinkError> {
+        let _ = self.flush_batch();
+        let record = schema::CheckpointRecord::new(c, schema::CHECKPOINT_END);
+        let _ = self.send(Msg::Checkpoint(Box::new(record)));
+        match self.error() {
+            Some(e) => Err(crate::sink::SinkError::new(e)),
+            None => Ok(()),
+        }
+    }
+
     /// Writes the final snapshot and the last batch; a write that failed at any time in the
     /// run is reported here (and again by [`Recorder::finish`]).
     fn end(&mut self, s: &Sample) -> Result<(), crate::sink::SinkError> {
@@ -536,6 +600,17 @@ fn open_writer<W: Write + Seek>(w: W, info: &RunInfo) -> mcap::McapResult<Writer
         super::STATS_JSON_SCHEMA.as_bytes(),
     )?;
     let stats = writer.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
+    let checkpoint_schema = writer.add_schema(
+        "vibrobox.Checkpoint",
+        SCHEMA_ENCODING,
+        super::CHECKPOINT_SCHEMA.as_bytes(),
+    )?;
+    let checkpoints = writer.add_channel(
+        checkpoint_schema,
+        "/checkpoint",
+        MESSAGE_ENCODING,
+        &BTreeMap::new(),
+    )?;
     let json = serde_json::to_vec(info).unwrap_or_default();
     writer.write_to_known_channel(
         &mcap::records::MessageHeader {
@@ -562,7 +637,8 @@ fn open_writer<W: Write + Seek>(w: W, info: &RunInfo) -> mcap::McapResult<Writer
         collisions,
         snapshots,
         stats,
-        seq: [0; 3],
+        checkpoints,
+        seq: [0; 4],
     })
 }
 
@@ -571,7 +647,8 @@ struct Writers<W: Write + Seek> {
     collisions: u16,
     snapshots: u16,
     stats: u16,
-    seq: [u32; 3],
+    checkpoints: u16,
+    seq: [u32; 4],
 }
 
 impl<W: Write + Seek> Writers<W> {
@@ -629,6 +706,9 @@ fn writer_thread<W: Write + Seek>(
             Msg::Snapshot(s) => schema::encode(&*s)
                 .map_err(codec)
                 .and_then(|bytes| w.put(1, w.snapshots, to_ns(s.time), &bytes).map_err(mcap)),
+            Msg::Checkpoint(c) => schema::encode(&*c)
+                .map_err(codec)
+                .and_then(|bytes| w.put(3, w.checkpoints, to_ns(c.time), &bytes).map_err(mcap)),
             Msg::Stats { log_time, json } => {
                 w.put(2, w.stats, log_time, json.as_bytes()).map_err(mcap)
             }

@@ -281,11 +281,15 @@ pub fn snapshot(title: &str, shape: &BoxShape, piston_y: f64, x: &[f64], y: &[f6
     )
 }
 
-/// Write the analysis figures (SVG and PNG) of the recording at `path`, analysed as `r`, into
+/// Write the analysis figures (SVG and PNG) of the recording at `paths` (one file, or a run and its continuations), analysed as `r`, into
 /// `dir`: kinetic energy against phase (and divided by V), energy and density against height at
 /// the profile phases, hydrodynamic against thermal energy, and a snapshot of the box at the
 /// piston's lowest point (the paper's Figs. 4, 9, 10 and 11). Returns the files written.
-pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String>, String> {
+pub fn analyze(
+    paths: &[std::path::PathBuf],
+    r: &AnalysisReport,
+    dir: &Path,
+) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let scene = crate::model::scene::SceneFile::validate(&r.scene).map_err(|e| e.to_string())?;
     let drive = scene.drive().ok_or("not a vibrated box")?;
@@ -389,7 +393,7 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         amplitude: a,
         diameter: scene.diameter,
     };
-    last_lowest_snapshot(&mut figs, path, r, &drive, &shape, &tag)?;
+    last_lowest_snapshot(&mut figs, paths, r, &drive, &shape, &tag)?;
     Ok(figs
         .written
         .iter()
@@ -397,18 +401,18 @@ pub fn analyze(path: &Path, r: &AnalysisReport, dir: &Path) -> Result<Vec<String
         .collect())
 }
 
-/// The snapshot of the recording at `path` at the piston's lowest point in the last complete
+/// The snapshot of the recording at `paths` at the piston's lowest point in the last complete
 /// cycle, rebuilt from the recording.
 fn last_lowest_snapshot(
     figs: &mut FigureDir,
-    path: &Path,
+    paths: &[std::path::PathBuf],
     r: &AnalysisReport,
     drive: &crate::model::drive::Drive,
     shape: &BoxShape,
     tag: &str,
 ) -> Result<(), String> {
     let t = ((r.replay.end * drive.frequency - 1e-9).floor().max(0.0)) / drive.frequency;
-    let (state, _) = crate::record::state_at(path, t).map_err(|e| e.to_string())?;
+    let (state, _) = crate::record::state_at_run(paths, t).map_err(|e| e.to_string())?;
     let (x, y): (Vec<f64>, Vec<f64>) = (0..state.len())
         .map(|i| state.wrapped_at(i, t).0)
         .map(|p| (p.x, p.y))

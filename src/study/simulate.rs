@@ -64,6 +64,9 @@ pub enum SimulateError {
     Sink(#[from] SinkError),
     #[error("the recording's path {} is the scene file the run reads; choose another --out", .0.display())]
     OutputIsInput(PathBuf),
+    /// A recording that cannot be continued, and why.
+    #[error("{}: cannot continue this run: {why}", path.display())]
+    CannotContinue { path: PathBuf, why: String },
 }
 
 /// True when `a` and `b` name one existing file (the same device and inode on Unix; the same
@@ -173,7 +176,7 @@ pub fn simulate<M: Monitor>(
     opts: &SimulateOptions,
     monitor: &mut M,
 ) -> Result<SimulateReport, SimulateError> {
-    let mut engine = Engine::new(scene)?;
+    let engine = Engine::new(scene)?;
     let recorder = match opts.record {
         None => None,
         Some(mode) => {
@@ -196,6 +199,204 @@ pub fn simulate<M: Monitor>(
             )?)
         }
     };
+    drive(scene, engine, recorder, opts, monitor)
+}
+
+/// How much longer a continuation runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Extend {
+    /// The scene's run made this many drive cycles longer (vibrated boxes).
+    Cycles(f64),
+    /// The scene's run made this much longer (s).
+    Time(f64),
+}
+
+/// What a continuation starts from: the continued file's `/run`, its end checkpoint, and the
+/// scene with the longer run.
+#[derive(Debug, Clone)]
+pub struct Continuation {
+    pub info: record::RunInfo,
+    pub checkpoint: crate::model::state::Checkpoint,
+    pub scene: Scene,
+    /// What the continuation's `/run` says it continues.
+    pub continues: record::Continuation,
+}
+
+/// The default path of a continuation of `path`: `NAME-part2.mcap` beside it, or
+/// `NAME-partK+1.mcap` for `NAME-partK.mcap`.
+pub fn continuation_path(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let (base, part) = match stem.rsplit_once("-part") {
+        Some((b, k)) if k.parse::<u64>().is_ok() => (b.to_string(), k.parse::<u64>().unwrap_or(1)),
+        _ => (stem.clone(), 1),
+    };
+    path.with_file_name(format!("{base}-part{}.mcap", part + 1))
+}
+
+/// Read what continuing the recording at `path` needs: its end checkpoint (found from the
+/// chunk index, near the file's end) checked against its final snapshot, and its scene with
+/// the run made longer by `extend`. A run that was stopped early (Ctrl-C) first runs to its
+/// scene's end, then `extend` more; `Extend::Cycles(0.0)` only finishes it.
+pub fn prepare_continuation(path: &Path, extend: Extend) -> Result<Continuation, SimulateError> {
+    use record::reader::Item;
+    use record::schema::{self, CHECKPOINT_END};
+    let cannot = |why: String| SimulateError::CannotContinue {
+        path: path.into(),
+        why,
+    };
+    let mut reader = record::Reader::open(path)?;
+    let info = reader.info.clone();
+    let scene = info
+        .scene()
+        .map_err(|e| cannot(format!("its scene does not read back: {e}")))?;
+    // The end checkpoint is in the last chunk holding /checkpoint messages (the final
+    // snapshot follows in a chunk of its own): seek there when the index says where.
+    let at = reader.channel_id("/checkpoint").and_then(|id| {
+        let index = reader.chunk_index()?;
+        index
+            .iter()
+            .filter(|c| c.channels.contains(&id))
+            .map(|c| c.offset)
+            .next_back()
+    });
+    if let Some(at) = at {
+        reader.seek_chunk(at)?;
+    }
+    let (mut end, mut last) = (None, None);
+    while let Some(item) = reader.next_item() {
+        match item {
+            Ok(Item::Checkpoint(c)) if c.role == CHECKPOINT_END => end = Some(c),
+            Ok(Item::Snapshot(s)) if s.is_final == 1 => last = Some(s),
+            Ok(_) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    let Some(end) = end else {
+        return Err(cannot(
+            "it has no end checkpoint: the run was killed (or the file cut short) before its end, or the file was written before vibrobox recorded checkpoints (2026-12-24)".into(),
+        ));
+    };
+    let Some(last) = last else {
+        return Err(cannot(
+            "it has no final snapshot after its end checkpoint".into(),
+        ));
+    };
+    if end.time.to_bits() != last.time.to_bits()
+        || end.next_index != last.collisions_before
+        || end.len() != scene.count
+    {
+        return Err(cannot(format!(
+            "its end checkpoint (t = {} s, {} collisions, {} disks) does not match its final snapshot (t = {} s, {} collisions) and scene ({} disks)",
+            crate::model::scene::num(end.time),
+            end.next_index,
+            end.len(),
+            crate::model::scene::num(last.time),
+            last.collisions_before,
+            scene.count
+        )));
+    }
+    let set = match extend {
+        Extend::Cycles(k) => {
+            let Some(d) = scene.drive() else {
+                return Err(cannot(
+                    "--cycles counts drive cycles, and this box has no piston: give --time".into(),
+                ));
+            };
+            if !(k.is_finite() && k >= 0.0) {
+                return Err(cannot(format!("--cycles {k}: give a number of cycles ≥ 0")));
+            }
+            let cycles = scene.duration * d.frequency;
+            let cycles = if (cycles - cycles.round()).abs() < 1e-9 {
+                cycles.round()
+            } else {
+                cycles
+            };
+            format!("run.cycles={:?}", cycles + k)
+        }
+        Extend::Time(t) => {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(cannot(format!("--time {t}: give a time ≥ 0 s")));
+            }
+            format!("run.time={:?}", scene.duration + t)
+        }
+    };
+    let longer = Scene::from_toml_with(&info.scene_toml, &[set])
+        .map_err(|e| cannot(format!("the longer run is not a valid scene: {e}")))?;
+    if longer.duration <= end.time {
+        return Err(cannot(format!(
+            "it ran to its end at t = {} s; give --cycles K or --time S to run longer",
+            crate::model::scene::num(end.time)
+        )));
+    }
+    let bytes = schema::encode(&*end).map_err(|e| cannot(e.to_string()))?;
+    let continues = record::Continuation {
+        file: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        time: end.time,
+        collisions: end.next_index,
+        next_sample: end.next_sample,
+        checkpoint_fnv1a: format!("{:016x}", crate::hash::fnv1a(&bytes)),
+    };
+    Ok(Continuation {
+        checkpoint: end.checkpoint(),
+        info,
+        scene: longer,
+        continues,
+    })
+}
+
+/// Continue a recorded run (`simulate --continue`): from `c`'s checkpoint to the end of its
+/// longer scene, recorded (unless `opts.record` is `None`) with the continued file's mode,
+/// snapshot and keyframe settings into `opts.out` (default [`continuation_path`]). The events
+/// are those one run to the same end would have had, bit for bit; the report measures the
+/// continuation's part alone.
+pub fn continue_run<M: Monitor>(
+    from: &Path,
+    c: &Continuation,
+    opts: &SimulateOptions,
+    monitor: &mut M,
+) -> Result<SimulateReport, SimulateError> {
+    let scene = &c.scene;
+    let engine =
+        Engine::from_checkpoint(scene, &c.checkpoint, crate::engine::NeighbourSearch::Cells)
+            .map_err(|e| SimulateError::CannotContinue {
+                path: from.into(),
+                why: e.to_string(),
+            })?;
+    let recorder = match opts.record {
+        None => None,
+        Some(mode) => {
+            let path = opts.out.clone().unwrap_or_else(|| continuation_path(from));
+            if same_file(from, &path) {
+                return Err(SimulateError::OutputIsInput(path));
+            }
+            Some(Recorder::create_continuing(
+                &path,
+                scene,
+                mode,
+                c.info.snapshot_every,
+                c.info.keyframes(),
+                &c.checkpoint,
+                c.continues.clone(),
+            )?)
+        }
+    };
+    drive(scene, engine, recorder, opts, monitor)
+}
+
+/// Run `engine` to the end of `scene` with the live observer and `recorder`, under `monitor`.
+fn drive<M: Monitor>(
+    scene: &Scene,
+    mut engine: Engine,
+    recorder: Option<Recorder>,
+    opts: &SimulateOptions,
+    monitor: &mut M,
+) -> Result<SimulateReport, SimulateError> {
     let mut control = Control {
         inner: Fanout(Observer::new(scene), recorder),
         monitor,

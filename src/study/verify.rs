@@ -17,9 +17,10 @@
 
 use crate::engine::{Engine, EngineError, InitError};
 use crate::model::event::{Collision, Sample};
+use crate::model::scene::num;
 use crate::model::scene::SceneError;
 use crate::record::reader::{Item, Reader};
-use crate::record::schema::{CollisionBatch, Snapshot};
+use crate::record::schema::{self, CheckpointRecord, CollisionBatch, Snapshot};
 use crate::record::{RecordError, Recorder, RunInfo};
 use crate::sink::{Flow, Sink, SinkError};
 use serde::Serialize;
@@ -77,6 +78,9 @@ pub struct Verification {
     pub collisions: u64,
     pub snapshots: u64,
     pub stats: u64,
+    /// `/checkpoint` messages compared equal (0 for files before 2026-12-24, which have none:
+    /// this build's are then not compared).
+    pub checkpoints: u64,
     /// Simulated time compared up to (s): the last event compared equal.
     pub end: f64,
     /// The file ends before the scene's end (a run stopped early); it was run again to the
@@ -155,22 +159,64 @@ impl<S: Sink> Sink for StopAt<'_, S> {
 /// A snapshot's time, the collisions before it, and whether it is the end-of-run one.
 type LastSnapshot = Option<(f64, u64, bool)>;
 
-/// What a first pass over the file finds: its last snapshot and the collisions it holds (the
-/// end of its last batch).
-fn survey(mut reader: Reader) -> Result<(LastSnapshot, u64), RecordError> {
+/// What a first pass over the file finds: its last snapshot, the collisions it holds (the
+/// end of its last batch), and whether it holds a `/checkpoint` (files before 2026-12-24 do
+/// not).
+fn survey(mut reader: Reader) -> Result<(LastSnapshot, u64, bool), RecordError> {
     let mut last = None;
     let mut collisions = 0;
+    let mut checkpoints = false;
     while let Some(item) = reader.next_item() {
         match item {
             Ok(Item::Snapshot(s)) => last = Some((s.time, s.collisions_before, s.is_final != 0)),
             Ok(Item::Collisions(b)) => collisions = collisions.max(b.first_index + b.len() as u64),
             Ok(Item::Stats(..)) => {}
+            Ok(Item::Checkpoint(_)) => checkpoints = true,
             // The comparison reports damage where it meets it.
             Err(RecordError::Damaged { .. }) => continue,
             Err(e) => return Err(e),
         }
     }
-    Ok((last, collisions))
+    Ok((last, collisions, checkpoints))
+}
+
+/// The next item of `r`, passing over `/checkpoint` messages when `skip` (comparing a file
+/// written before checkpoints with this build's run, which has them).
+fn next_kept(r: &mut Reader, skip: bool) -> Option<Result<Item, RecordError>> {
+    loop {
+        match r.next_item() {
+            Some(Ok(Item::Checkpoint(_))) if skip => continue,
+            other => return other,
+        }
+    }
+}
+
+/// What differs between two checkpoints, if anything: their bytes (so −0 and +0, and every
+/// last bit, count).
+fn checkpoint_difference(p: &CheckpointRecord, q: &CheckpointRecord) -> Option<String> {
+    let (a, b) = (schema::encode(p).ok()?, schema::encode(q).ok()?);
+    (a != b).then(|| {
+        let n = p.len().min(q.len());
+        let disk = (0..n).find(|&k| {
+            let bits = |c: &CheckpointRecord| {
+                [c.x[k], c.y[k], c.vx[k], c.vy[k], c.t[k], c.ox[k], c.oy[k], c.ovx[k], c.ovy[k], c.ot[k]]
+                    .map(f64::to_bits)
+            };
+            bits(p) != bits(q) || p.synced[k] != q.synced[k]
+        });
+        match disk {
+            Some(k) => format!(
+                "the checkpoint at t = {} s: disk {k}'s state differs (public ({}, {}) m, ({}, {}) m/s at {} s in the file; ({}, {}) m, ({}, {}) m/s at {} s in this build's run)",
+                num(p.time), num(p.x[k]), num(p.y[k]), num(p.vx[k]), num(p.vy[k]), num(p.t[k]),
+                num(q.x[k]), num(q.y[k]), num(q.vx[k]), num(q.vy[k]), num(q.t[k])
+            ),
+            None => format!(
+                "the checkpoint at t = {} s in the file, t = {} s in this build's run: its counters or guard times differ",
+                num(p.time),
+                num(q.time)
+            ),
+        }
+    })
 }
 
 /// What differs between two `/run` messages, besides the program.
@@ -321,9 +367,10 @@ fn first_collision_difference(
     a: &mut Reader,
     b: &mut Reader,
     mut message: u64,
+    skip: bool,
 ) -> Result<Option<Difference>, RecordError> {
     for _ in 0..64 {
-        let (Some(x), Some(y)) = (a.next_item(), b.next_item()) else {
+        let (Some(x), Some(y)) = (next_kept(a, skip), next_kept(b, skip)) else {
             return Ok(None);
         };
         match (x?, y?) {
@@ -332,7 +379,9 @@ fn first_collision_difference(
                     return Ok(Some(d));
                 }
             }
-            (Item::Snapshot(_), Item::Snapshot(_)) | (Item::Stats(..), Item::Stats(..)) => {}
+            (Item::Snapshot(_), Item::Snapshot(_))
+            | (Item::Stats(..), Item::Stats(..))
+            | (Item::Checkpoint(_), Item::Checkpoint(_)) => {}
             _ => return Ok(None),
         }
         message += 1;
@@ -345,6 +394,7 @@ fn describe(item: &Item) -> &'static str {
         Item::Collisions(_) => "a collision batch",
         Item::Snapshot(_) => "a snapshot",
         Item::Stats(..) => "a /stats record",
+        Item::Checkpoint(_) => "a checkpoint",
     }
 }
 
@@ -358,7 +408,8 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
         source,
     })?;
     let this = RunInfo::new(&scene, info.record);
-    let (last, held) = survey(reader)?;
+    let (last, held, checkpoints) = survey(reader)?;
+    let skip = !checkpoints;
     let (end, before, is_final) = last.ok_or_else(|| VerifyError::NoSnapshot(path.into()))?;
     // A run that reached its end stops there by itself; one stopped early is stopped again at
     // the same event; a cut file is compared as far as it goes (the run again stops after the
@@ -407,6 +458,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
         collisions: 0,
         snapshots: 0,
         stats: 0,
+        checkpoints: 0,
         end: 0.0,
         stopped_early,
         cut,
@@ -419,7 +471,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
     let mut b = Reader::open(&temp.0)?;
     let mut message = 0u64;
     let difference = loop {
-        let (x, y) = (a.next_item(), b.next_item());
+        let (x, y) = (next_kept(&mut a, skip), next_kept(&mut b, skip));
         let x = match x {
             None if cut => {
                 out.notes.push(format!(
@@ -445,7 +497,9 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                 Some(Err(e)) => return Err(e.into()),
             },
             // A cut file's last chunk, cut short: lost, and nothing after it.
-            Some(Err(e @ RecordError::Damaged { .. })) if cut && a.next_item().is_none() => {
+            Some(Err(e @ RecordError::Damaged { .. }))
+                if cut && next_kept(&mut a, skip).is_none() =>
+            {
                 out.notes.push(format!(
                     "the file has no end-of-run snapshot and its last chunk is cut short \
                      ({e}): its first {} collisions were compared; the rest of the run is not \
@@ -498,6 +552,14 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     what: format!("/stats of cycle {}: {p:?} against {q:?}", p.cycle),
                 })
             }
+            (Item::Checkpoint(p), Item::Checkpoint(q)) => {
+                checkpoint_difference(p, q).map(|what| Difference {
+                    message,
+                    collision: None,
+                    time: Some(p.time),
+                    what,
+                })
+            }
             _ => Some(Difference {
                 message,
                 collision: None,
@@ -514,7 +576,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             // the file may hold in a batch written after it: the first collision that differs,
             // in the next batches, is named instead when it comes earlier.
             if d.collision.is_none() {
-                if let Some(c) = first_collision_difference(&mut a, &mut b, message + 1)? {
+                if let Some(c) = first_collision_difference(&mut a, &mut b, message + 1, skip)? {
                     if c.time < d.time {
                         out.notes
                             .push(format!("then message {}: {}", d.message, d.what));
@@ -538,6 +600,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                 out.stats += 1;
                 out.end = out.end.max(p.time);
             }
+            Item::Checkpoint(_) => out.checkpoints += 1,
         }
         message += 1;
     };
