@@ -51,7 +51,8 @@ fn parse_by(s: &str) -> Result<FitBy, String> {
 
 #[derive(Args)]
 pub(crate) struct FitArgs {
-    /// Recordings (.mcap), one per point, or sweep folders (or their results.csv or
+    /// Recordings (.mcap), one per point (a recording followed by its continuations, from
+    /// `simulate --continue`, is one point), or sweep folders (or their results.csv or
     /// results.json), whose points' measurements are used as the sweep wrote them.
     #[arg(required = true, num_args = 1..)]
     pub(crate) files: Vec<PathBuf>,
@@ -150,8 +151,14 @@ fn physics(scene: &vibrobox::model::scene::Scene, by: FitBy) -> Vec<(&'static st
 /// The inputs as points to measure: each recording, and each point of each sweep folder
 /// (`points/<name>/` with its `scene.toml` and sealed `result.json`), in order.
 enum Input {
-    Recording(PathBuf),
+    /// A recording, or a recording and its continuations (`simulate --continue`).
+    Recording(Vec<PathBuf>),
     SweepPoint(PathBuf),
+}
+
+/// The name of the file `path` continues, if it is a continuation.
+fn continues(path: &std::path::Path) -> Option<String> {
+    Reader::open(path).ok()?.info.continues.map(|c| c.file)
 }
 
 fn inputs(files: &[PathBuf]) -> Result<Vec<Input>> {
@@ -169,7 +176,15 @@ fn inputs(files: &[PathBuf]) -> Result<Vec<Input>> {
             None
         };
         let Some(folder) = folder else {
-            out.push(Input::Recording(f.clone()));
+            // A continuation of the file before it joins it: the two are one run.
+            if let (Some(Input::Recording(run)), Some(of)) = (out.last_mut(), continues(f)) {
+                let last = run.last().expect("a run has a file");
+                if last.file_name().and_then(|n| n.to_str()) == Some(of.as_str()) {
+                    run.push(f.clone());
+                    continue;
+                }
+            }
+            out.push(Input::Recording(vec![f.clone()]));
             continue;
         };
         let points = folder.join("points");
@@ -234,11 +249,13 @@ fn sweep_point(
 /// A recording's scene and its measurements, replayed (the intact part of a damaged or cut
 /// file, with a warning).
 fn recording_point(
-    path: &std::path::Path,
+    paths: &[PathBuf],
 ) -> Result<(
     vibrobox::model::scene::Scene,
     vibrobox::observe::Measurements,
 )> {
+    // A run and its continuations: the last file's scene is the whole run's.
+    let path = paths.last().expect("a run has a file").as_path();
     let reader = Reader::open(path)?;
     let scene = reader
         .info
@@ -249,7 +266,8 @@ fn recording_point(
         anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
     }
     let mut obs = Observer::new(&scene);
-    let r = record::replay(path, &mut obs)?;
+    let src = record::Source::open_chain(paths)?.whole_run();
+    let r = record::source::replay_source(src, &mut obs)?;
     if let Some(d) = &r.damage {
         eprintln!("warning: {}: {d}; using the intact part", path.display());
     } else if !r.complete {
@@ -340,9 +358,9 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     let inputs = inputs(&args.files)?;
     let point = |input: &Input| -> Result<FitPoint> {
         let (path, scene, m) = match input {
-            Input::Recording(path) => {
-                let (scene, m) = recording_point(path)?;
-                (path, scene, m)
+            Input::Recording(paths) => {
+                let (scene, m) = recording_point(paths)?;
+                (paths.last().expect("a run has a file"), scene, m)
             }
             Input::SweepPoint(dir) => {
                 let (scene, m) = sweep_point(dir)?;

@@ -43,11 +43,12 @@ pub(crate) fn verify_cmd(args: VerifyArgs) -> Result<()> {
             println!("note        {n}");
         }
         println!(
-            "compared    {} collisions in {} batches, {} snapshots, {} /stats records (t ≤ {} s)",
+            "compared    {} collisions in {} batches, {} snapshots, {} /stats records, {} checkpoints (t ≤ {} s)",
             v.collisions,
             v.collision_messages,
             v.snapshots,
             v.stats,
+            v.checkpoints,
             num(v.end)
         );
         match &v.difference {

@@ -46,6 +46,10 @@ pub enum VerifyError {
     Sink(#[from] SinkError),
     #[error("{}: holds no snapshot, so there is no run to compare with", .0.display())]
     NoSnapshot(PathBuf),
+    #[error("{}: a continuation whose first message is not its start checkpoint, so there is no state to run it again from", .0.display())]
+    NoStart(PathBuf),
+    #[error(transparent)]
+    Checkpoint(#[from] crate::engine::CheckpointError),
     #[error("interrupted")]
     Interrupted,
 }
@@ -411,6 +415,20 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
     let (last, held, checkpoints) = survey(reader)?;
     let skip = !checkpoints;
     let (end, before, is_final) = last.ok_or_else(|| VerifyError::NoSnapshot(path.into()))?;
+    // A continuation is run again from its start checkpoint (the run before it is another
+    // file's, verified on its own).
+    let start = match &info.continues {
+        None => None,
+        Some(_) => {
+            let mut r = Reader::open(path)?;
+            match r.next_item() {
+                Some(Ok(Item::Checkpoint(c))) if c.role == schema::CHECKPOINT_START => {
+                    Some(c.checkpoint())
+                }
+                _ => return Err(VerifyError::NoStart(path.into())),
+            }
+        }
+    };
     // A run that reached its end stops there by itself; one stopped early is stopped again at
     // the same event; a cut file is compared as far as it goes (the run again stops after the
     // collisions it holds).
@@ -424,19 +442,35 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             .map_or(0, |d| d.as_nanos())
     )));
     {
-        let mut engine = Engine::new(&scene)?;
-        let recorder = Recorder::create_with_keyframes(
-            &temp.0,
-            &scene,
-            info.record,
-            info.snapshot_every,
-            info.keyframes(),
-        )?;
+        let (mut engine, recorder) = match (&start, &info.continues) {
+            (Some(cp), Some(continues)) => (
+                Engine::from_checkpoint(&scene, cp, crate::engine::NeighbourSearch::Cells)?,
+                Recorder::create_continuing(
+                    &temp.0,
+                    &scene,
+                    info.record,
+                    info.snapshot_every,
+                    info.keyframes(),
+                    cp,
+                    continues.clone(),
+                )?,
+            ),
+            _ => (
+                Engine::new(&scene)?,
+                Recorder::create_with_keyframes(
+                    &temp.0,
+                    &scene,
+                    info.record,
+                    info.snapshot_every,
+                    info.keyframes(),
+                )?,
+            ),
+        };
         let mut sink = StopAt {
             inner: recorder,
             at: stopped_early.then_some((end, before)),
             limit: cut.then_some(held.max(before) + 1),
-            collisions: 0,
+            collisions: start.as_ref().map_or(0, |c| c.next_index),
             stop,
             interrupted: false,
         };
@@ -467,6 +501,14 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
         run_notes: run_notes(&info, &this),
         verified: false,
     };
+    if let Some(c) = &info.continues {
+        out.notes.push(format!(
+            "a continuation of {} from t = {} s: run again from its start checkpoint; `vibrobox verify {}` checks the run before it",
+            c.file,
+            num(c.time),
+            c.file
+        ));
+    }
     let mut a = Reader::open(path)?;
     let mut b = Reader::open(&temp.0)?;
     let mut message = 0u64;
