@@ -855,14 +855,17 @@ impl Source {
                     ));
                     self.from_checkpoint = true;
                     self.origin = c.time;
-                    // A run that ended at a sample instant (the end of its cycles) had that
-                    // sample last: every disk is at it. On its own, the continuation's stream
-                    // starts with that sample again (the analysis of this file then measures
-                    // from its start); read after the run it continues, the checkpoint is
-                    // dropped and the sample comes once.
+                    // A run that ended at its end (a whole number of cycles) had its last
+                    // sample there, or an ulp before it (k·Δt and the run's length are
+                    // rounded apart), with no collision after it: every disk is at that
+                    // sample. On its own, the continuation's stream starts with that sample
+                    // again (the analysis of this file then measures from its start); read
+                    // after the run it continues, the checkpoint is dropped and the sample
+                    // comes once.
+                    let ts = c.next_sample.saturating_sub(1) as f64 * self.dt;
                     let at_sample = c.next_sample > 0
-                        && ((c.next_sample - 1) as f64 * self.dt).to_bits() == c.time.to_bits()
-                        && c.t.iter().all(|t| t.to_bits() == c.time.to_bits());
+                        && ts <= c.time
+                        && c.t.iter().all(|t| t.to_bits() == ts.to_bits());
                     self.next_k = c.next_sample - u64::from(at_sample);
                     // Instants before the file's start are not in it.
                     while self.next_probe < self.probes.len()

@@ -265,19 +265,23 @@ pub fn prepare_continuation(path: &Path, extend: Extend) -> Result<Continuation,
     if let Some(at) = at {
         reader.seek_chunk(at)?;
     }
-    let (mut end, mut last) = (None, None);
+    let (mut end, mut last, mut damage) = (None, None, None);
     while let Some(item) = reader.next_item() {
         match item {
             Ok(Item::Checkpoint(c)) if c.role == CHECKPOINT_END => end = Some(c),
             Ok(Item::Snapshot(s)) if s.is_final == 1 => last = Some(s),
             Ok(_) => {}
-            Err(e) => return Err(e.into()),
+            Err(e) => {
+                damage = Some(e);
+                break;
+            }
         }
     }
-    let Some(end) = end else {
-        return Err(cannot(
-            "it has no end checkpoint: the run was killed (or the file cut short) before its end, or the file was written before vibrobox recorded checkpoints (2026-12-24)".into(),
-        ));
+    let (Some(end), None) = (end, &damage) else {
+        return Err(cannot(match damage {
+            Some(e) => format!("its end is damaged, so it has no end checkpoint to go on from ({e})"),
+            None => "it has no end checkpoint: the run was killed (or the file cut short) before its end, or the file was written before vibrobox recorded checkpoints (2026-12-24)".into(),
+        }));
     };
     let Some(last) = last else {
         return Err(cannot(
