@@ -285,3 +285,83 @@ fn the_command_line_continues_and_reads_runs() {
     let (ok, out, _) = run(&["verify", "a-part2.mcap"]);
     assert!(ok && out.contains("VERIFIED"), "{out}");
 }
+
+/// A run from a given configuration (`simulate --start`): the state a recording holds at a
+/// whole number of cycles, given as the CSV `state --csv` prints or as RUN.mcap@T, starts a
+/// run whose first snapshot is that state bit for bit (the CSV's numbers round-trip), the two
+/// forms give the same events, `/run` says where the state came from, and `verify` runs it
+/// again from its first snapshot. Bad configurations are refused naming the disk and the
+/// rule: a count that is not the scene's, an overlap, a disk outside the box, a bad row.
+#[test]
+fn a_run_starts_from_a_given_state() {
+    let d = dir("start");
+    let bin = env!("CARGO_BIN_EXE_vibrobox");
+    let run = |args: &[&str]| {
+        let out = Command::new(bin)
+            .args(args)
+            .current_dir(&d)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let base = ["--set", "particles.layers=2", "--skip-cycles", "1", "-q"];
+    let sim = |extra: &[&str]| run(&[&["simulate"][..], &base[..], extra].concat());
+    assert!(sim(&["--cycles", "4", "-o", "a.mcap"]).0);
+    // 3 cycles in: the piston is at its lowest point, where a run starts.
+    let (ok, csv, err) = run(&["state", "a.mcap", "--at", "0.15", "--csv"]);
+    assert!(ok, "{err}");
+    std::fs::write(d.join("s.csv"), &csv).unwrap();
+    let (ok, _, err) = sim(&["--cycles", "3", "--start", "s.csv", "-o", "b.mcap"]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = sim(&["--cycles", "3", "--start", "a.mcap@0.15", "-o", "c.mcap"]);
+    assert!(ok, "{err}");
+    assert_eq!(digest(&[d.join("b.mcap")]), digest(&[d.join("c.mcap")]));
+    let (state, _) = state_at(&d.join("a.mcap"), 0.15).unwrap();
+    let (first, _) = state_at(&d.join("b.mcap"), 0.0).unwrap();
+    assert_eq!(bits(&state, 0.15), bits(&first, 0.0));
+    let info = vibrobox::record::Reader::open(&d.join("b.mcap"))
+        .unwrap()
+        .info;
+    let start = info.start.expect("/run records the start");
+    assert_eq!(start.source, "s.csv");
+    let (ok, out, _) = run(&["verify", "c.mcap"]);
+    assert!(ok && out.contains("VERIFIED"), "{out}");
+
+    let rows: Vec<&str> = csv.lines().collect();
+    let write =
+        |name: &str, lines: &[String]| std::fs::write(d.join(name), lines.join("\n")).unwrap();
+    let mut lines: Vec<String> = rows.iter().map(|s| s.to_string()).collect();
+    let refused = |name: &str, extra: &[&str]| {
+        let (ok, _, err) = sim(&[&["--cycles", "3", "--start", name][..], extra].concat());
+        assert!(!ok, "{name} accepted");
+        err
+    };
+    let e = refused("s.csv", &["--set", "particles.count=150"]);
+    assert!(
+        e.contains("200 disks") && e.contains("particles.count=200"),
+        "{e}"
+    );
+    // Disk 1 moved onto disk 0.
+    let f0: Vec<&str> = rows[1].split(',').collect();
+    let f1: Vec<&str> = rows[2].split(',').collect();
+    lines[2] = format!("1,{},{},{},{}", f0[1], f0[2], f1[3], f1[4]);
+    write("overlap.csv", &lines);
+    let e = refused("overlap.csv", &[]);
+    assert!(e.contains("disks 0 and 1 overlap"), "{e}");
+    // Disk 1 above the lid.
+    lines[2] = format!("1,{},0.5,{},{}", f1[1], f1[3], f1[4]);
+    write("outside.csv", &lines);
+    let e = refused("outside.csv", &[]);
+    assert!(e.contains("disk 1 at y = 0.5 m is outside the box"), "{e}");
+    lines[2] = "1,0.1,0.01,0.2".into();
+    write("short.csv", &lines);
+    let e = refused("short.csv", &[]);
+    assert!(
+        e.contains("short.csv, line 3") && e.contains("5 comma-separated values"),
+        "{e}"
+    );
+}

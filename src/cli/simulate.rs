@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use vibrobox::record::{self, RecordMode};
 use vibrobox::study::simulate::{
-    continue_run, prepare_continuation, simulate as study_simulate, Extend, Monitor,
+    continue_run, prepare_continuation, simulate as study_simulate, simulate_from, Extend, Monitor,
     SimulateOptions,
 };
 use vibrobox::Flow;
@@ -73,6 +73,13 @@ pub(crate) struct SimulateArgs {
         conflicts_with_all = ["scene", "sets", "seed", "skip_cycles", "snapshot_every", "keyframe_every", "rerun"]
     )]
     pub(crate) continue_from: Option<PathBuf>,
+    /// Start from a given configuration instead of the scene's placement: a CSV file with
+    /// the columns `vibrobox state --csv` prints (id,x,y,vx,vy), or RUN.mcap@T (every disk
+    /// of that recording at T s). Checked first: as many disks as particles.count, inside
+    /// the box (the piston is at its lowest point at t = 0, so take T at a whole number of
+    /// cycles), no two overlapping. The run starts at t = 0.
+    #[arg(long, value_name = "STATE.csv|RUN.mcap@T", conflicts_with_all = ["continue_from", "rerun"])]
+    pub(crate) start: Option<String>,
 }
 
 pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
@@ -139,7 +146,13 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<()> {
             );
             continue_run(from, c, &opts, &mut monitor)
         }
-        None => study_simulate(&scene, &opts, &mut monitor),
+        None => match &args.start {
+            Some(spec) => {
+                let start = vibrobox::study::start::read_start(spec)?;
+                simulate_from(&scene, &start, &opts, &mut monitor)
+            }
+            None => study_simulate(&scene, &opts, &mut monitor),
+        },
     };
     if let Some(p) = &mut monitor.progress {
         p.draw(monitor.last.0, monitor.last.1, true);

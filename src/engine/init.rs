@@ -409,3 +409,136 @@ mod tests {
         }
     }
 }
+
+/// A given starting state (`simulate --start`) that the scene cannot run, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StateError {
+    #[error("the state holds {found} disks, the scene {expected} (particles.count): give --set particles.count={found}, or a state of {expected} disks")]
+    Count { found: usize, expected: usize },
+    #[error(
+        "disk {id}: position ({x}, {y}) m or velocity ({vx}, {vy}) m/s is not a finite number"
+    )]
+    NotFinite {
+        id: usize,
+        x: Real,
+        y: Real,
+        vx: Real,
+        vy: Real,
+    },
+    #[error("disk {id} at y = {y} m is outside the box at t = 0: a centre must lie in [{lo}, {hi}] m ({why})")]
+    Outside {
+        id: usize,
+        y: Real,
+        lo: Real,
+        hi: Real,
+        why: &'static str,
+    },
+    #[error("disks {a} and {b} overlap: their centres are {distance} m apart, less than the diameter {diameter} m")]
+    Overlap {
+        a: usize,
+        b: usize,
+        distance: Real,
+        diameter: Real,
+    },
+}
+
+/// Check a starting state for `scene` at t = 0: one disk per particle, finite numbers, every
+/// disk inside the box (x is periodic and wrapped; in a vibrated box the piston is at its
+/// lowest point, y = −A, at t = 0, and a centre must be a radius from it and from the lid;
+/// a periodic box wraps y too) and no two disks closer than a diameter. The tolerance is
+/// 10⁻⁹ d: a state rebuilt from a recording holds pairs in contact (exactly a diameter apart
+/// but for round-off) and disks touching a wall. O(N) with a grid of diameter-sized cells.
+pub fn check_state(scene: &Scene, pos: &[Vec2], vel: &[Vec2]) -> Result<(), StateError> {
+    if pos.len() != scene.count || vel.len() != scene.count {
+        return Err(StateError::Count {
+            found: pos.len(),
+            expected: scene.count,
+        });
+    }
+    let d = scene.diameter;
+    let tol = 1e-9 * d;
+    for (id, (p, v)) in pos.iter().zip(vel).enumerate() {
+        if ![p.x, p.y, v.x, v.y].iter().all(|c| c.is_finite()) {
+            return Err(StateError::NotFinite {
+                id,
+                x: p.x,
+                y: p.y,
+                vx: v.x,
+                vy: v.y,
+            });
+        }
+        if let Walls::Vibrated { lid, drive } = scene.walls {
+            let (lo, hi) = (-drive.amplitude + 0.5 * d, lid - 0.5 * d);
+            if p.y < lo - tol || p.y > hi + tol {
+                return Err(StateError::Outside {
+                    id,
+                    y: p.y,
+                    lo,
+                    hi,
+                    why: "a radius above the piston at its lowest point, y = −A, where it is at t = 0, and a radius below the lid",
+                });
+            }
+        }
+    }
+    // Wrapped positions in a grid of cells at least a diameter wide.
+    let (w, h, y0, periodic_y) = match scene.walls {
+        Walls::Vibrated { lid, drive } => {
+            (scene.width, lid + drive.amplitude, -drive.amplitude, false)
+        }
+        Walls::Periodic { height } => (scene.width, height, 0.0, true),
+    };
+    let wrapped: Vec<Vec2> = pos
+        .iter()
+        .map(|p| {
+            let x = p.x.rem_euclid(w);
+            let y = if periodic_y { p.y.rem_euclid(h) } else { p.y };
+            Vec2::new(x, y)
+        })
+        .collect();
+    let nx = ((w / d).floor() as i64).max(1);
+    let ny = ((h / d).floor() as i64).max(1);
+    let (cw, ch) = (w / nx as Real, h / ny as Real);
+    let cell = |p: &Vec2| {
+        let cx = ((p.x / cw) as i64).clamp(0, nx - 1);
+        let cy = (((p.y - y0) / ch).floor() as i64).clamp(0, ny - 1);
+        (cx, cy)
+    };
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for (i, p) in wrapped.iter().enumerate() {
+        grid.entry(cell(p)).or_default().push(i);
+    }
+    let limit = (d - tol) * (d - tol);
+    for (i, p) in wrapped.iter().enumerate() {
+        let (cx, cy) = cell(p);
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let mut y = cy + dy;
+                if periodic_y {
+                    y = y.rem_euclid(ny);
+                } else if !(0..ny).contains(&y) {
+                    continue;
+                }
+                let x = (cx + dx).rem_euclid(nx);
+                for &j in grid.get(&(x, y)).map_or(&[][..], |v| &v[..]) {
+                    if j <= i {
+                        continue;
+                    }
+                    let mut s = wrapped[j] - *p;
+                    s.x -= w * (s.x / w).round();
+                    if periodic_y {
+                        s.y -= h * (s.y / h).round();
+                    }
+                    if s.norm_squared() < limit {
+                        return Err(StateError::Overlap {
+                            a: i,
+                            b: j,
+                            distance: s.norm(),
+                            diameter: d,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}

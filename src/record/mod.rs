@@ -54,7 +54,7 @@ pub const STATS_SCHEMA_TEXT: &str = include_str!("../../schemas/stats.md");
 pub const CHECKPOINT_SCHEMA: &str = include_str!("../../schemas/checkpoint.md");
 
 /// JSON Schema of the `/run` message.
-pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"keyframe_collisions":{"type":"integer"},"time_unit":{"type":"string"},"continues":{"type":"object","description":"the run this one continues (simulate --continue)","properties":{"file":{"type":"string"},"time":{"type":"number"},"collisions":{"type":"integer"},"next_sample":{"type":"integer"},"checkpoint_fnv1a":{"type":"string"}}}}}"#;
+pub const RUN_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.Run","description":"Provenance of a vibrobox recording; see schemas/run.md","type":"object","required":["format","format_version","program_version","scene_toml","seed"],"properties":{"format":{"type":"string"},"format_version":{"type":"integer"},"program_version":{"type":"string"},"git_revision":{"type":"string"},"schemas":{"type":"object"},"record":{"type":"string","enum":["all","snapshots"]},"scene_toml":{"type":"string"},"seed":{"type":"integer"},"count":{"type":"integer"},"diameter":{"type":"number"},"mass":{"type":"number"},"width":{"type":"number"},"periodic_height":{"type":["number","null"]},"lid":{"type":["number","null"]},"amplitude":{"type":["number","null"]},"frequency":{"type":["number","null"]},"gravity":{"type":"number"},"sample_interval":{"type":"number"},"snapshot_every":{"type":"integer"},"keyframe_work":{"type":"integer"},"keyframe_collisions":{"type":"integer"},"time_unit":{"type":"string"},"continues":{"type":"object","description":"the run this one continues (simulate --continue)","properties":{"file":{"type":"string"},"time":{"type":"number"},"collisions":{"type":"integer"},"next_sample":{"type":"integer"},"checkpoint_fnv1a":{"type":"string"}}},"start":{"type":"object","description":"the configuration the run started from (simulate --start)","properties":{"source":{"type":"string"},"fnv1a":{"type":"string"}}}}}"#;
 
 /// JSON Schema of the `/stats` messages.
 pub const STATS_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"vibrobox.CycleStats","description":"Per-cycle statistics; see schemas/stats.md","type":"object","properties":{"cycle":{"type":"integer"},"time":{"type":"number","description":"s"},"pressure_lid":{"type":"number","description":"N/m"},"pressure_piston":{"type":"number","description":"N/m"},"rate_lid":{"type":"number","description":"1/s"},"rate_piston":{"type":"number","description":"1/s"},"disk_collisions":{"type":"integer"},"kinetic_energy":{"type":"number","description":"J"},"energy_injected":{"type":"number","description":"J"},"energy_dissipated":{"type":"number","description":"J"}}}"#;
@@ -201,6 +201,20 @@ pub struct RunInfo {
     /// 2026-12-24).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continues: Option<Continuation>,
+    /// A run started from a given configuration (`simulate --start`) instead of the scene's
+    /// placement: where it came from. The first snapshot holds it. Absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<StartInfo>,
+}
+
+/// Where a run's starting configuration came from (`/run`'s `start`, `schemas/run.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartInfo {
+    /// The `--start` argument: a CSV file, or `RUN.mcap@T`.
+    pub source: String,
+    /// FNV-1a (64 bits, hex) of the positions and velocities as given (x, y, vx, vy of each
+    /// disk in order, their IEEE-754 bits little-endian).
+    pub fnv1a: String,
 }
 
 /// What a continuation continues (`/run`'s `continues`, `schemas/run.md`).
@@ -289,6 +303,7 @@ impl RunInfo {
             },
             time_unit: "log_time is simulated time in nanoseconds".into(),
             continues: None,
+            start: None,
         }
     }
 
@@ -318,6 +333,9 @@ impl RunInfo {
                 "continues".into(),
                 serde_json::to_string(c).unwrap_or_default(),
             );
+        }
+        if let Some(s) = &self.start {
+            m.insert("start".into(), serde_json::to_string(s).unwrap_or_default());
         }
         m
     }

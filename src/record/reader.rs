@@ -260,6 +260,10 @@ impl Reader {
             Some(c) => Some(serde_json::from_str(c).ok()?),
             None => None,
         };
+        info.start = match meta.get("start") {
+            Some(c) => Some(serde_json::from_str(c).ok()?),
+            None => None,
+        };
         Some(info)
     }
 

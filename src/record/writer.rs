@@ -213,7 +213,28 @@ impl Recorder {
         snapshot_every: u64,
         keyframes: Keyframes,
     ) -> Result<Recorder, RecordError> {
-        Self::open(path, scene, mode, snapshot_every, keyframes, None)
+        Self::open(path, scene, mode, snapshot_every, keyframes, None, None)
+    }
+
+    /// [`Recorder::create_with_keyframes`] for a run started from a given configuration
+    /// (`simulate --start`): `/run` says where it came from.
+    pub fn create_started(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframes: Keyframes,
+        start: super::StartInfo,
+    ) -> Result<Recorder, RecordError> {
+        Self::open(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            keyframes,
+            None,
+            Some(start),
+        )
     }
 
     /// The recorder of a continuation (`simulate --continue`): `continues` names the run it
@@ -237,6 +258,7 @@ impl Recorder {
             snapshot_every,
             keyframes,
             Some(continues),
+            None,
         )?;
         r.next_index = start.next_index;
         r.batch.first_index = start.next_index;
@@ -260,6 +282,7 @@ impl Recorder {
         snapshot_every: u64,
         keyframes: Keyframes,
         continues: Option<super::Continuation>,
+        start: Option<super::StartInfo>,
     ) -> Result<Recorder, RecordError> {
         // Without collisions nothing between snapshots can be rebuilt: every stored
         // snapshot stands alone, and there are no keyframes.
@@ -275,6 +298,7 @@ impl Recorder {
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
         info.continues = continues;
+        info.start = start;
         if mode == RecordMode::All {
             info.keyframe_work = keyframes.work.max(1);
             info.keyframe_collisions = keyframes.collisions;

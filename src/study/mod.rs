@@ -10,6 +10,7 @@
 //! - [`plot`]: SVG/PNG figures with the bundled font;
 //! - [`simulate`](mod@simulate): one run of a scene, as `vibrobox simulate` and Python make it;
 //! - [`verify`]: a recording run again with this build and compared, message for message;
+//! - [`start`]: a run's starting configuration read from a CSV table or a recording;
 //! - [`par`]: the one parallel map the studies and the CLI share;
 //! - [`args`]: the scene and run arguments that `vibrobox` and `vibrobox-view` share.
 
@@ -23,5 +24,6 @@ pub mod plot;
 pub mod reproduce;
 pub mod simulate;
 pub mod slurm;
+pub mod start;
 pub mod sweep;
 pub mod verify;

@@ -64,6 +64,9 @@ pub enum SimulateError {
     Sink(#[from] SinkError),
     #[error("the recording's path {} is the scene file the run reads; choose another --out", .0.display())]
     OutputIsInput(PathBuf),
+    /// A starting configuration the scene cannot run.
+    #[error("--start: {0}")]
+    State(#[from] crate::engine::init::StateError),
     /// A recording that cannot be continued, and why.
     #[error("{}: cannot continue this run: {why}", path.display())]
     CannotContinue { path: PathBuf, why: String },
@@ -196,6 +199,51 @@ pub fn simulate<M: Monitor>(
                     || record::writer::default_keyframes(scene.count),
                     record::writer::Keyframes::by_work,
                 ),
+            )?)
+        }
+    };
+    drive(scene, engine, recorder, opts, monitor)
+}
+
+/// Run `scene` from a given starting configuration (`simulate --start`) instead of its own
+/// placement, checked first ([`crate::engine::init::check_state`]); `/run` records where it
+/// came from, and the first snapshot holds it.
+pub fn simulate_from<M: Monitor>(
+    scene: &Scene,
+    start: &crate::study::start::Start,
+    opts: &SimulateOptions,
+    monitor: &mut M,
+) -> Result<SimulateReport, SimulateError> {
+    crate::engine::init::check_state(scene, &start.pos, &start.vel)?;
+    let engine = Engine::from_state(
+        scene,
+        start.pos.clone(),
+        start.vel.clone(),
+        crate::engine::NeighbourSearch::Cells,
+    );
+    let recorder = match opts.record {
+        None => None,
+        Some(mode) => {
+            let path = opts
+                .out
+                .clone()
+                .unwrap_or_else(|| record::default_path(scene));
+            if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
+                return Err(SimulateError::OutputIsInput(input.clone()));
+            }
+            Some(Recorder::create_started(
+                &path,
+                scene,
+                mode,
+                opts.snapshot_every,
+                opts.keyframe_work.map_or_else(
+                    || record::writer::default_keyframes(scene.count),
+                    record::writer::Keyframes::by_work,
+                ),
+                record::StartInfo {
+                    source: start.source.clone(),
+                    fnv1a: start.fnv1a(),
+                },
             )?)
         }
     };

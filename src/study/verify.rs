@@ -402,6 +402,37 @@ fn describe(item: &Item) -> &'static str {
     }
 }
 
+/// The engine of a run that started from its file's first snapshot (a run from a given
+/// configuration, `simulate --start`).
+fn first_snapshot(path: &Path) -> Result<Engine, VerifyError> {
+    let info = Reader::open(path)?.info;
+    let scene = info.scene().map_err(|source| VerifyError::Scene {
+        path: path.into(),
+        source,
+    })?;
+    let mut r = Reader::open(path)?;
+    while let Some(item) = r.next_item() {
+        if let Item::Snapshot(s) = item? {
+            if s.sample != 0 {
+                break;
+            }
+            let pos = (0..s.x.len())
+                .map(|k| crate::math::Vec2::new(s.x[k], s.y[k]))
+                .collect();
+            let vel = (0..s.x.len())
+                .map(|k| crate::math::Vec2::new(s.vx[k], s.vy[k]))
+                .collect();
+            return Ok(Engine::from_state(
+                &scene,
+                pos,
+                vel,
+                crate::engine::NeighbourSearch::Cells,
+            ));
+        }
+    }
+    Err(VerifyError::NoSnapshot(path.into()))
+}
+
 /// Verify the recording at `path` (see the module's documentation). `stop` ends the run
 /// early ([`VerifyError::Interrupted`]).
 pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyError> {
@@ -453,6 +484,18 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     info.keyframes(),
                     cp,
                     continues.clone(),
+                )?,
+            ),
+            _ if info.start.is_some() => (
+                // A run from a given configuration: its first snapshot (sample 0) holds it.
+                first_snapshot(path)?,
+                Recorder::create_started(
+                    &temp.0,
+                    &scene,
+                    info.record,
+                    info.snapshot_every,
+                    info.keyframes(),
+                    info.start.clone().expect("checked"),
                 )?,
             ),
             _ => (
