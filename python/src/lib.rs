@@ -1227,7 +1227,7 @@ fn resolve_scene(
 /// Run a scene (see `vibrobox.simulate`); returns `simulate --json`'s text and the note on a
 /// shortened transient, if any.
 #[pyfunction]
-#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle, keyframe_every=None))]
+#[pyo3(signature = (path, text, sets, cycles, time, skip_cycles, seed, out, record, snapshot_every, per_cycle, keyframe_every=None, start=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate(
     py: Python<'_>,
@@ -1243,6 +1243,7 @@ fn simulate(
     snapshot_every: u64,
     per_cycle: bool,
     keyframe_every: Option<u64>,
+    start: Option<String>,
 ) -> PyResult<(String, Option<String>)> {
     if keyframe_every == Some(0) {
         return Err(PyValueError::new_err(
@@ -1280,14 +1281,49 @@ fn simulate(
             last: Instant::now(),
             error: None,
         };
-        let r = study::simulate(&scene, &opts, &mut monitor);
-        (r, monitor.error)
+        let r = match &start {
+            None => study::simulate(&scene, &opts, &mut monitor),
+            Some(spec) => match vibrobox::study::start::read_start(spec) {
+                Ok(start) => study::simulate_from(&scene, &start, &opts, &mut monitor),
+                Err(e) => return (Err(Err(e)), monitor.error),
+            },
+        };
+        (r.map_err(Ok), monitor.error)
     });
     // The file is finished either way; a Ctrl-C is raised now, after it.
     if let Some(e) = interrupt {
         return Err(e);
     }
-    let report = report.map_err(|e| match &e {
+    let report = match report {
+        Ok(r) => r,
+        Err(Ok(e)) => return Err(simulate_error(py, e)),
+        Err(Err(e)) => return Err(start_error(py, &e)),
+    };
+    Ok((serde_json::to_string(&report).map_err(json_err)?, note))
+}
+
+/// A starting configuration that could not be read: `OSError` for the file, `ValueError`
+/// (`SceneError`) for its contents.
+fn start_error(py: Python<'_>, e: &vibrobox::study::start::StartError) -> PyErr {
+    use vibrobox::study::start::StartError;
+    match e {
+        StartError::Record(r) => recording_error(py, r),
+        StartError::Read { path, source } => {
+            let err = RecordingError::new_err(vibrobox::error_chain(e));
+            let v = err.value(py);
+            let _ = v.setattr("filename", path.display().to_string());
+            let _ = v.setattr("errno", source.raw_os_error());
+            err
+        }
+        StartError::Csv { .. } | StartError::Time { .. } => {
+            SceneError::new_err(vibrobox::error_chain(e))
+        }
+    }
+}
+
+/// A run that failed, as its Python exception.
+fn simulate_error(py: Python<'_>, e: SimulateError) -> PyErr {
+    match &e {
         SimulateError::Record(r) => {
             let err = recording_error(py, r);
             let _ = err.value(py).setattr("args", (vibrobox::error_chain(&e),));
@@ -1299,17 +1335,69 @@ fn simulate(
             let _ = v.setattr("filename", p.display().to_string());
             err
         }
+        SimulateError::State(_) => SceneError::new_err(vibrobox::error_chain(&e)),
+        SimulateError::CannotContinue { path, .. } => {
+            let err = RecordingError::new_err(vibrobox::error_chain(&e));
+            let _ = err.value(py).setattr("filename", path.display().to_string());
+            err
+        }
         _ => SimulationError::new_err(vibrobox::error_chain(&e)),
-    })?;
-    Ok((serde_json::to_string(&report).map_err(json_err)?, note))
+    }
+}
+
+/// Continue a recorded run (see `vibrobox.continue_run`); returns `simulate --json`'s text.
+#[pyfunction]
+#[pyo3(signature = (path, cycles, time, out, record))]
+fn continue_run(
+    py: Python<'_>,
+    path: PathBuf,
+    cycles: Option<f64>,
+    time: Option<f64>,
+    out: Option<PathBuf>,
+    record: bool,
+) -> PyResult<String> {
+    let extend = match (cycles, time) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "give cycles or time, not both: how much longer to run",
+            ))
+        }
+        (Some(k), None) => study::Extend::Cycles(k),
+        (None, Some(t)) => study::Extend::Time(t),
+        (None, None) => {
+            return Err(PyValueError::new_err(
+                "give cycles (drive cycles) or time (seconds): how much longer to run",
+            ))
+        }
+    };
+    let (report, interrupt) = py.detach(move || {
+        let mut monitor = SignalMonitor {
+            last: Instant::now(),
+            error: None,
+        };
+        let r = study::prepare_continuation(&path, extend).and_then(|c| {
+            let opts = SimulateOptions {
+                record: record.then_some(c.info.record),
+                out,
+                ..Default::default()
+            };
+            study::continue_run(&path, &c, &opts, &mut monitor)
+        });
+        (r, monitor.error)
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let report = report.map_err(|e| simulate_error(py, e))?;
+    serde_json::to_string(&report).map_err(json_err)
 }
 
 /// `vibrobox analyze --json`'s text for a recording.
 #[pyfunction]
-#[pyo3(signature = (path, skip_cycles, phases, strip, phase_bins))]
+#[pyo3(signature = (paths, skip_cycles, phases, strip, phase_bins))]
 fn analyze(
     py: Python<'_>,
-    path: PathBuf,
+    paths: Vec<PathBuf>,
     skip_cycles: Option<f64>,
     phases: Vec<f64>,
     strip: f64,
@@ -1321,6 +1409,9 @@ fn analyze(
         strip,
         phase_bins,
     };
+    let Some(path) = paths.last().cloned() else {
+        return Err(PyValueError::new_err("analyze: no recording given"));
+    };
     let scene = py
         .detach(|| Reader::open(&path))
         .map_err(|e| recording_error(py, &e))?
@@ -1330,7 +1421,7 @@ fn analyze(
     opts.check(&scene)
         .map_err(|e| AnalysisError::new_err(e.to_string()))?;
     let r = py
-        .detach(|| profiles::analyze(&path, &opts))
+        .detach(|| profiles::analyze_run(&paths, &opts))
         .map_err(|e| recording_error(py, &e))?;
     if r.measured.measured_cycles <= 0.0 {
         return Err(AnalysisError::new_err(format!(
@@ -1373,6 +1464,7 @@ fn _vibrobox(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<CollisionIter>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(continue_run, m)?)?;
     m.add_function(wrap_pyfunction!(resolve_scene, m)?)?;
     m.add_function(wrap_pyfunction!(scene_toml_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;

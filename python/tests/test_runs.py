@@ -217,3 +217,41 @@ def test_verify_equals_verify_json_and_names_a_cut(small, tmp_path):
     assert w["verified"] is True and w["cut"] is True
     assert 0 < w["collisions"] < v["collisions"]
     assert "no end-of-run snapshot" in w["notes"][0]
+
+
+def test_continue_run_and_analyze_a_chain(tmp_path):
+    """``continue_run`` is ``simulate --continue``: 3 cycles and 3 more read as one run
+    (``analyze([a, b])``) give the analysis of one 6-cycle recording exactly (the replay's
+    message counts aside); ``start=`` is ``--start`` (the CSV ``state --csv`` prints), checked
+    with a ``ValueError`` naming the disks; a finished run without a length, and a file cut
+    short, raise ``ValueError`` and ``OSError`` with the reason."""
+    s = {"particles.layers": 2}
+    a, w = tmp_path / "a.mcap", tmp_path / "w.mcap"
+    vibrobox.simulate(set=s, cycles=3, skip_cycles=1, seed=6, out=a)
+    vibrobox.simulate(set=s, cycles=6, skip_cycles=1, seed=6, out=w)
+    part = vibrobox.continue_run(a, cycles=3)
+    b = tmp_path / "a-part2.mcap"
+    assert b.exists() and part["recording"]["collisions"] > 1000
+    chain, whole = vibrobox.analyze([a, b]), vibrobox.analyze(w)
+    for k in ("pressure_lid", "rate_lid", "temperature", "measured_cycles", "samples"):
+        assert chain[k] == whole[k], k
+    np.testing.assert_array_equal(chain["kinetic_vs_phase"], whole["kinetic_vs_phase"])
+    assert vibrobox.open(b).run["continues"]["file"] == "a.mcap"
+    assert vibrobox.open(b).verify()["verified"] is True
+    with pytest.raises(ValueError, match="cycles"):
+        vibrobox.continue_run(a)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(a.read_bytes()[: a.stat().st_size // 2])
+    with pytest.raises(OSError, match="no end checkpoint"):
+        vibrobox.continue_run(cut, cycles=1)
+
+    csv = tmp_path / "s.csv"
+    csv.write_text(cli("state", w, "--at", "0.15", "--csv").stdout)
+    r = vibrobox.simulate(set=s, cycles=2, skip_cycles=1, out=tmp_path / "st.mcap", start=csv)
+    assert r["recording"]["collisions"] > 0
+    assert vibrobox.open(tmp_path / "st.mcap").run["start"]["source"] == str(csv)
+    lines = csv.read_text().splitlines()
+    lines[2] = "1," + ",".join(lines[1].split(",")[1:3]) + ",0,0"
+    csv.write_text("\n".join(lines) + "\n")
+    with pytest.raises(vibrobox.SceneError, match="disks 0 and 1 overlap"):
+        vibrobox.simulate(set=s, cycles=2, out=tmp_path / "x.mcap", start=csv)

@@ -29,7 +29,7 @@ from ._errors import (
     VibroboxWarning,
 )
 from ._recording import KIND_DISK, KIND_LID, KIND_PISTON, WALL, Box, Frame, FrameView, Recording, open
-from ._api import analyze, scene, simulate
+from ._api import analyze, continue_run, scene, simulate
 from . import _vibrobox
 
 __version__ = _vibrobox.library_version()
@@ -41,6 +41,7 @@ __all__ = [
     "FrameView",
     "Box",
     "simulate",
+    "continue_run",
     "analyze",
     "scene",
     "VibroboxError",

@@ -79,6 +79,7 @@ def simulate(
     snapshot_every: int = 0,
     per_cycle: bool = False,
     keyframe_every: Optional[int] = None,
+    start: Optional[PathLike] = None,
 ) -> Dict[str, Any]:
     """Run a scene and return what ``vibrobox simulate --json`` prints, as a dict.
 
@@ -89,6 +90,10 @@ def simulate(
     ``recordings/<kind>-N<count>-<hash>-seed<seed>.mcap``, as the CLI's); ``keyframe_every``
     is ``--keyframe-every``: a keyframe after that many units of work (collisions plus N per
     sample) instead of the default rule (2^18 units, and 128·N collisions for N > 2048).
+    ``start`` is ``--start``: the run starts from a given configuration, a CSV file with the
+    columns ``vibrobox state --csv`` prints, or ``"RUN.mcap@T"`` (every disk of a recording at
+    T s); it is checked first, and a bad one raises :class:`vibrobox.SceneError` naming the
+    disk and the rule (a file that cannot be read, :class:`vibrobox.RecordingError`).
 
     A run shorter than the scene's transient skips half of it and says so with a
     :class:`vibrobox.VibroboxWarning`, as the CLI notes it. The GIL is released while the
@@ -113,9 +118,40 @@ def simulate(
         int(snapshot_every),
         bool(per_cycle),
         None if keyframe_every is None else int(keyframe_every),
+        None if start is None else os.fspath(start),
     )
     if note:
         warnings.warn(note, VibroboxWarning, stacklevel=2)
+    return json.loads(js)
+
+
+def continue_run(
+    recording: Union[PathLike, Recording],
+    *,
+    cycles: Optional[float] = None,
+    time: Optional[float] = None,
+    out: Optional[PathLike] = None,
+    record: bool = True,
+) -> Dict[str, Any]:
+    """Continue a recorded run from its end checkpoint: ``vibrobox simulate --continue FILE``.
+
+    ``cycles`` (or ``time``, in seconds) is how much longer than the recorded scene to run; a
+    run stopped early with Ctrl-C first finishes, and ``cycles=0`` only finishes it. The
+    continuation is recorded with the file's settings to ``out`` (default
+    ``FILE-part2.mcap`` beside it); its events are those one longer run would have had, bit
+    for bit, and ``vibrobox.analyze([FILE, out])`` reads the two as one run. Returns what
+    ``simulate --json`` prints for the continuation's part. A file that cannot be continued
+    (killed before its end, or written before checkpoints) raises
+    :class:`vibrobox.RecordingError` (an ``OSError``) with the reason.
+    """
+    path = recording.path if isinstance(recording, Recording) else os.fspath(recording)
+    js = _vibrobox.continue_run(
+        path,
+        None if cycles is None else float(cycles),
+        None if time is None else float(time),
+        None if out is None else os.fspath(out),
+        bool(record),
+    )
     return json.loads(js)
 
 
@@ -145,7 +181,7 @@ def _arrays(d: Dict[str, Any], keys: Sequence[str]) -> Dict[str, Any]:
 
 
 def analyze(
-    recording: Union[PathLike, Recording],
+    recording: Union[PathLike, Recording, Sequence[Union[PathLike, Recording]]],
     *,
     skip_cycles: Optional[float] = None,
     phases: Sequence[float] = (0.0, 0.3, 2.0 / 3.0),
@@ -160,9 +196,20 @@ def analyze(
     and ``profiles``: one dict per phase with ``y`` (strip centres, m) and ``density``,
     ``kinetic``, ``hydrodynamic``, ``thermal`` per strip with their errors. Damage in the file
     is reported with a :class:`vibrobox.VibroboxWarning` and the intact part analysed.
+
+    A list of recordings is a run and its continuations in order (:func:`continue_run`),
+    analysed as one run: the report equals that of one recording of the whole run.
     """
-    path = recording.path if isinstance(recording, Recording) else os.fspath(recording)
-    js = _vibrobox.analyze(path, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins))
+
+    def one(r: Union[PathLike, Recording]) -> str:
+        return r.path if isinstance(r, Recording) else os.fspath(r)
+
+    if isinstance(recording, (list, tuple)):
+        paths = [one(r) for r in recording]
+    else:
+        paths = [one(recording)]
+    path = paths[-1]
+    js = _vibrobox.analyze(paths, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins))
     r = json.loads(js)
     replay = r.get("replay") or {}
     damage = replay.get("damage")

@@ -60,9 +60,13 @@ def simulate(
     snapshot_every: int,
     per_cycle: bool,
     keyframe_every: Optional[int] = ...,
+    start: Optional[str] = ...,
 ) -> Tuple[str, Optional[str]]: ...
+def continue_run(
+    path: str, cycles: Optional[float], time: Optional[float], out: Optional[str], record: bool
+) -> str: ...
 def analyze(
-    path: str, skip_cycles: Optional[float], phases: List[float], strip: float, phase_bins: int
+    paths: List[str], skip_cycles: Optional[float], phases: List[float], strip: float, phase_bins: int
 ) -> str: ...
 def resolve_scene(
     path: Optional[str],
