@@ -68,6 +68,18 @@ fn digest(paths: &[PathBuf]) -> (u64, u64, u64) {
     (d.hash, d.collisions, d.samples)
 }
 
+/// The `/stats` records of the files read as one run, as JSON (exact: float round trip).
+fn stats(paths: &[PathBuf]) -> Vec<String> {
+    let mut src = Source::open_chain(paths).unwrap();
+    let mut out = Vec::new();
+    while let Some(ev) = src.next_event() {
+        if let vibrobox::record::Event::Stats(r) = ev.unwrap() {
+            out.push(serde_json::to_string(&*r).unwrap());
+        }
+    }
+    out
+}
+
 fn bits(s: &vibrobox::model::state::State, t: f64) -> Vec<u64> {
     (0..s.len())
         .flat_map(|i| {
@@ -93,6 +105,10 @@ fn a_run_continued_is_one_run_bit_for_bit() {
     let whole = digest(std::slice::from_ref(&w));
     assert!(whole.1 > 15_000, "only {} collisions", whole.1);
     assert_eq!(digest(&chain), whole);
+    // The per-cycle records too: the recorder's open cycle goes on in the continuation.
+    let (sc, sw) = (stats(&chain), stats(std::slice::from_ref(&w)));
+    assert_eq!(sw.len(), 6);
+    assert_eq!(sc, sw);
 
     let opts = AnalyzeOptions::default();
     // Everything but the replay's counts of messages (the files are cut differently).
@@ -187,7 +203,11 @@ fn a_stopped_run_finishes_as_if_never_stopped() {
     );
     extend(&a, &b, Extend::Cycles(0.0));
     record(&s, &w, &mut NoMonitor);
-    assert_eq!(digest(&[a, b.clone()]), digest(&[w]));
+    assert_eq!(
+        digest(&[a.clone(), b.clone()]),
+        digest(std::slice::from_ref(&w))
+    );
+    assert_eq!(stats(&[a, b.clone()]), stats(&[w]));
     let v = verify(&b, &AtomicBool::new(false)).unwrap();
     assert!(v.verified, "{:?}", v.difference);
 }

@@ -1338,7 +1338,9 @@ fn simulate_error(py: Python<'_>, e: SimulateError) -> PyErr {
         SimulateError::State(_) => SceneError::new_err(vibrobox::error_chain(&e)),
         SimulateError::CannotContinue { path, .. } => {
             let err = RecordingError::new_err(vibrobox::error_chain(&e));
-            let _ = err.value(py).setattr("filename", path.display().to_string());
+            let _ = err
+                .value(py)
+                .setattr("filename", path.display().to_string());
             err
         }
         _ => SimulationError::new_err(vibrobox::error_chain(&e)),

@@ -221,6 +221,20 @@ pub struct CheckpointRecord {
     pub synced: Vec<u8>,
     /// The TC collapse guard's last-collision times (empty under the other guards).
     pub last_collision: Vec<f64>,
+    /// The recorder's open `/stats` block (the cycle the run ended in, not yet written): its
+    /// number and sums, so that a continuation's first `/stats` record is the one run's
+    /// (the fields of `observe::CycleStats`).
+    pub open_cycle: u64,
+    pub open_lid_momentum: f64,
+    pub open_piston_momentum: f64,
+    pub open_lid_hits: u64,
+    pub open_piston_hits: u64,
+    pub open_disk_collisions: u64,
+    pub open_virial: f64,
+    pub open_energy_injected: f64,
+    pub open_energy_dissipated: f64,
+    pub open_kinetic_energy_sum: f64,
+    pub open_samples: u64,
 }
 
 impl CheckpointRecord {
@@ -249,6 +263,7 @@ impl CheckpointRecord {
             ot: col(&c.origin, |d| d.t),
             synced: c.synced.iter().map(|&s| s as u8).collect(),
             last_collision: c.last_collision.clone(),
+            ..Default::default()
         }
     }
 
@@ -295,12 +310,7 @@ pub fn decode_checkpoint(bytes: &[u8]) -> Result<CheckpointRecord, CodecError> {
         what: "checkpoint",
         why,
     };
-    check_lengths(
-        bytes,
-        &[2, 1, 8, 8, 8, 8, 8],
-        &[8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 8],
-        "checkpoint",
-    )?;
+    check_trailer(bytes, 11 * 8)?;
     let c: CheckpointRecord =
         wincode::config::deserialize(bytes, config()).map_err(|e| bad(e.to_string()))?;
     if c.version != CHECKPOINT_VERSION || c.role > CHECKPOINT_START {
@@ -474,6 +484,23 @@ pub fn decode_snapshot(bytes: &[u8]) -> Result<Snapshot, CodecError> {
         });
     }
     Ok(s)
+}
+
+/// [`check_lengths`] of a checkpoint followed by a fixed trailer of `trailer` bytes (the open
+/// `/stats` block): the same walk on the message without its trailer.
+fn check_trailer(bytes: &[u8], trailer: usize) -> Result<(), CodecError> {
+    let Some(head) = bytes.len().checked_sub(trailer).map(|n| &bytes[..n]) else {
+        return Err(CodecError::Decode {
+            what: "checkpoint",
+            why: "message shorter than its fields".into(),
+        });
+    };
+    check_lengths(
+        head,
+        &[2, 1, 8, 8, 8, 8, 8],
+        &[8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 8],
+        "checkpoint",
+    )
 }
 
 /// Walk the fixed header fields and the length-prefixed columns without allocating, and refuse
@@ -669,6 +696,17 @@ mod tests {
             ot: vec![0.375],
             synced: vec![1],
             last_collision: vec![0.375],
+            open_cycle: 10,
+            open_lid_momentum: 1.5,
+            open_piston_momentum: 2.5,
+            open_lid_hits: 3,
+            open_piston_hits: 4,
+            open_disk_collisions: 5,
+            open_virial: 0.125,
+            open_energy_injected: 6.0,
+            open_energy_dissipated: 7.0,
+            open_kinetic_energy_sum: 8.0,
+            open_samples: 9,
         };
         let mut want = vec![0x01, 0x00, 0x01];
         want.extend_from_slice(&0.5f64.to_le_bytes());
@@ -684,16 +722,32 @@ mod tests {
         want.push(1);
         want.extend_from_slice(&1u64.to_le_bytes());
         want.extend_from_slice(&0.375f64.to_le_bytes());
+        // The open /stats block.
+        want.extend_from_slice(&10u64.to_le_bytes());
+        for v in [1.5f64, 2.5] {
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [3u64, 4, 5] {
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [0.125f64, 6.0, 7.0, 8.0] {
+            want.extend_from_slice(&v.to_le_bytes());
+        }
+        want.extend_from_slice(&9u64.to_le_bytes());
         let got = encode(&c).unwrap();
         assert_eq!(got, want);
         assert_eq!(decode_checkpoint(&got).unwrap(), c);
         let back = c.checkpoint();
-        assert_eq!(CheckpointRecord::new(&back, CHECKPOINT_START), c);
+        let again = CheckpointRecord::new(&back, CHECKPOINT_START);
+        assert_eq!(
+            encode(&again).unwrap()[..got.len() - 88],
+            got[..got.len() - 88]
+        );
         for cut in 0..got.len() {
             assert!(decode_checkpoint(&got[..cut]).is_err(), "cut at {cut}");
         }
         let mut bad = got.clone();
-        let flag = got.len() - 8 - 8 - 1;
+        let flag = got.len() - 88 - 8 - 8 - 1;
         assert_eq!(bad[flag], 1);
         bad[flag] = 2;
         assert!(decode_checkpoint(&bad).is_err());

@@ -101,6 +101,21 @@ pub fn default_keyframes(n: usize) -> Keyframes {
     }
 }
 
+/// Store the recorder's open `/stats` block (`cycle`, sums `acc`) in a checkpoint record.
+fn open_cycle(r: &mut schema::CheckpointRecord, cycle: u64, acc: &CycleStats) {
+    r.open_cycle = cycle;
+    r.open_lid_momentum = acc.lid_momentum;
+    r.open_piston_momentum = acc.piston_momentum;
+    r.open_lid_hits = acc.lid_hits;
+    r.open_piston_hits = acc.piston_hits;
+    r.open_disk_collisions = acc.disk_collisions;
+    r.open_virial = acc.virial;
+    r.open_energy_injected = acc.energy_injected;
+    r.open_energy_dissipated = acc.energy_dissipated;
+    r.open_kinetic_energy_sum = acc.kinetic_energy_sum;
+    r.open_samples = acc.samples;
+}
+
 /// Simulated seconds to MCAP nanoseconds.
 #[inline]
 pub fn to_ns(t: f64) -> u64 {
@@ -248,7 +263,7 @@ impl Recorder {
         mode: RecordMode,
         snapshot_every: u64,
         keyframes: Keyframes,
-        start: &crate::model::state::Checkpoint,
+        start: &schema::CheckpointRecord,
         continues: super::Continuation,
     ) -> Result<Recorder, RecordError> {
         let mut r = Self::open(
@@ -262,8 +277,23 @@ impl Recorder {
         )?;
         r.next_index = start.next_index;
         r.batch.first_index = start.next_index;
-        r.cycle = (start.time / r.block + 1e-9).floor() as u64;
-        let record = schema::CheckpointRecord::new(start, schema::CHECKPOINT_START);
+        // The open /stats block goes on: the continuation's first record is the one run's.
+        r.cycle = start.open_cycle;
+        r.acc = CycleStats {
+            cycle: start.open_cycle,
+            lid_momentum: start.open_lid_momentum,
+            piston_momentum: start.open_piston_momentum,
+            lid_hits: start.open_lid_hits,
+            piston_hits: start.open_piston_hits,
+            disk_collisions: start.open_disk_collisions,
+            virial: start.open_virial,
+            energy_injected: start.open_energy_injected,
+            energy_dissipated: start.open_energy_dissipated,
+            kinetic_energy_sum: start.open_kinetic_energy_sum,
+            samples: start.open_samples,
+        };
+        let mut record = start.clone();
+        record.role = schema::CHECKPOINT_START;
         if r.send(Msg::Checkpoint(Box::new(record))) == Flow::Stop {
             return Err(r
                 .finish()
@@ -548,7 +578,8 @@ impl Sink for Recorder {
         c: &crate::model::state::Checkpoint,
     ) -> Result<(), crate::sink::SinkError> {
         let _ = self.flush_batch();
-        let record = schema::CheckpointRecord::new(c, schema::CHECKPOINT_END);
+        let mut record = schema::CheckpointRecord::new(c, schema::CHECKPOINT_END);
+        open_cycle(&mut record, self.cycle, &self.acc);
         let _ = self.send(Msg::Checkpoint(Box::new(record)));
         match self.error() {
             Some(e) => Err(crate::sink::SinkError::new(e)),

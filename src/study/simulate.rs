@@ -265,6 +265,8 @@ pub enum Extend {
 pub struct Continuation {
     pub info: record::RunInfo,
     pub checkpoint: crate::model::state::Checkpoint,
+    /// The end checkpoint as the file holds it (with the recorder's open `/stats` block).
+    pub record: record::schema::CheckpointRecord,
     pub scene: Scene,
     /// What the continuation's `/run` says it continues.
     pub continues: record::Continuation,
@@ -396,6 +398,7 @@ pub fn prepare_continuation(path: &Path, extend: Extend) -> Result<Continuation,
     };
     Ok(Continuation {
         checkpoint: end.checkpoint(),
+        record: *end,
         info,
         scene: longer,
         continues,
@@ -433,7 +436,7 @@ pub fn continue_run<M: Monitor>(
                 mode,
                 c.info.snapshot_every,
                 c.info.keyframes(),
-                &c.checkpoint,
+                &c.record,
                 c.continues.clone(),
             )?)
         }

@@ -454,7 +454,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             let mut r = Reader::open(path)?;
             match r.next_item() {
                 Some(Ok(Item::Checkpoint(c))) if c.role == schema::CHECKPOINT_START => {
-                    Some(c.checkpoint())
+                    Some((c.checkpoint(), c))
                 }
                 _ => return Err(VerifyError::NoStart(path.into())),
             }
@@ -474,7 +474,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
     )));
     {
         let (mut engine, recorder) = match (&start, &info.continues) {
-            (Some(cp), Some(continues)) => (
+            (Some((cp, record)), Some(continues)) => (
                 Engine::from_checkpoint(&scene, cp, crate::engine::NeighbourSearch::Cells)?,
                 Recorder::create_continuing(
                     &temp.0,
@@ -482,7 +482,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     info.record,
                     info.snapshot_every,
                     info.keyframes(),
-                    cp,
+                    record,
                     continues.clone(),
                 )?,
             ),
@@ -513,7 +513,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             inner: recorder,
             at: stopped_early.then_some((end, before)),
             limit: cut.then_some(held.max(before) + 1),
-            collisions: start.as_ref().map_or(0, |c| c.next_index),
+            collisions: start.as_ref().map_or(0, |(c, _)| c.next_index),
             stop,
             interrupted: false,
         };

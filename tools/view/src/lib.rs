@@ -25,7 +25,7 @@ use stream::{BoxSpec, FrameOptions, Sent, Streamer};
 use vibrobox::engine::{Engine, RunEnd};
 use vibrobox::model::scene::Scene;
 use vibrobox::observe::{Measurements, Observer};
-use vibrobox::record::{source::geometry_of, Reader, RecordMode, Recorder};
+use vibrobox::record::{source::geometry_of, Reader, RecordError, RecordMode, Recorder};
 use vibrobox::sink::Fanout;
 
 /// Where the stream goes.
@@ -285,9 +285,9 @@ fn log_measured(
 /// guard's count from its collisions, in one reading pass (no rebuild: about 0.5 s for a
 /// paper-length file); `None` for a periodic box, whose walls there are none to measure, or a
 /// file whose records cannot be read (the stream then says why).
-fn recorded_measurements(path: &Path, scene: &Scene, snapshots_only: bool) -> Option<String> {
+fn recorded_measurements(paths: &[PathBuf], scene: &Scene, snapshots_only: bool) -> Option<String> {
     scene.drive()?;
-    let m = vibrobox::observe::stats::measure_from_stats(path, None).ok()?;
+    let m = vibrobox::observe::stats::measure_run_from_stats(paths, None).ok()?;
     let guarded = (!snapshots_only).then_some(m.guarded_collisions);
     Some(layout::measured_markdown(scene, &m, guarded))
 }
@@ -300,7 +300,28 @@ pub fn view_recording(
     settings: &ViewSettings,
     stop: &AtomicBool,
 ) -> Result<Report, ViewError> {
+    view_run(&[path.to_path_buf()], target, settings, stop)
+}
+
+/// [`view_recording`] of a run recorded in several files, a recording and its continuations
+/// in order (`simulate --continue`), streamed as one run; named after the last file, whose
+/// scene is the whole run's.
+pub fn view_run(
+    paths: &[PathBuf],
+    target: &Target,
+    settings: &ViewSettings,
+    stop: &AtomicBool,
+) -> Result<Report, ViewError> {
     settings.validate()?;
+    let path = paths
+        .last()
+        .ok_or_else(|| {
+            ViewError::Record(RecordError::NotARecording {
+                path: PathBuf::new(),
+                why: "no file given".into(),
+            })
+        })?
+        .as_path();
     let reader = Reader::open(path)?;
     let info = reader.info.clone();
     let scene = info.scene().map_err(|source| ViewError::Scene {
@@ -316,10 +337,11 @@ pub fn view_recording(
     let id = replay_id(&info.scene_toml, info.seed, settings);
     let name = recording_name(path);
     let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
-    let end = replay::stream(path, reader, &mut streamer, stop)?;
+    drop(reader);
+    let end = replay::stream(paths, info.record, &mut streamer, stop)?;
     // What the recording measured, read once the frames are out (as a live run knows it
     // only at its end: the two log the same rows in the same order).
-    if let Some(m) = recorded_measurements(path, &scene, info.record != RecordMode::All) {
+    if let Some(m) = recorded_measurements(paths, &scene, info.record != RecordMode::All) {
         log_measured(&streamer, &scene, settings, &name, &m)?;
     }
     close(streamer.recording())?;
@@ -396,7 +418,7 @@ pub fn view_live(
     // one (so the panel is the replay's, digit for digit), else the run's own measurements.
     let panel = match (mcap, &recorded) {
         _ if error.is_err() => None, // the stream failed: reported below
-        (Some(p), Some(Ok(_))) => recorded_measurements(p, scene, false),
+        (Some(p), Some(Ok(_))) => recorded_measurements(&[p.to_path_buf()], scene, false),
         (Some(_), _) => None,
         (None, _) => scene.drive().map(|_| {
             layout::measured_markdown(scene, &measured, Some(measured.guarded_collisions))
@@ -462,7 +484,8 @@ mod tests {
         engine.finish(&mut sink).unwrap();
         sink.1.finish().unwrap();
         let live = sink.0.measurements();
-        let text = recorded_measurements(&path, &scene, false).expect("a vibrated box");
+        let text = recorded_measurements(std::slice::from_ref(&path), &scene, false)
+            .expect("a vibrated box");
         let m = vibrobox::observe::stats::measure_from_stats(&path, None).unwrap();
         assert!(text.contains(&format!(
             "| pressure on the lid P | {} ± {} N/m |",

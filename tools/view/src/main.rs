@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
 use vibrobox::study::args::{RunInput, SceneInput};
-use vibrobox_view::{view_live, view_recording, Report, Target, ViewSettings};
+use vibrobox_view::{view_live, view_recording, view_run, Report, Target, ViewSettings};
 
 #[derive(Parser)]
 #[command(
@@ -95,9 +95,10 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
 
 #[derive(Args)]
 struct ReplayArgs {
-    /// The recording (.mcap) made by `vibrobox simulate`.
-    #[arg(required = true)]
-    file: Option<PathBuf>,
+    /// The recording (.mcap) made by `vibrobox simulate`; or a recording and its
+    /// continuations in order (`simulate --continue`), streamed as one run.
+    #[arg(required = true, num_args = 1..)]
+    files: Vec<PathBuf>,
     /// First frame time (s).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     from: f64,
@@ -177,12 +178,12 @@ fn summary(r: &Report, target: &Target, seconds: f64) {
 }
 
 fn replay_cmd(a: ReplayArgs) -> Result<i32> {
-    let file = a.file.clone().expect("clap requires FILE");
+    let file = a.files.last().cloned().expect("clap requires FILE");
     let target = a.target.target();
     let s = settings(&a.frames, a.from, a.to);
     let stop = stop_on_signal();
     let t0 = Instant::now();
-    let r = view_recording(&file, &target, &s, &stop)?;
+    let r = view_run(&a.files, &target, &s, &stop)?;
     summary(&r, &target, t0.elapsed().as_secs_f64());
     if r.snapshots_only {
         eprintln!(

@@ -8,9 +8,9 @@
 
 use crate::error::ViewError;
 use crate::stream::Streamer;
-use std::path::Path;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use vibrobox::record::{Event, Reader, RecordError, RecordMode, Source};
+use vibrobox::record::{Event, RecordError, RecordMode, Source};
 
 /// What a replay found.
 #[derive(Debug, Clone, Default)]
@@ -32,17 +32,20 @@ pub struct ReplayEnd {
 /// Stream an open recording into `streamer`, through the core's [`Source`] in its announcing
 /// mode: before each change of the state (a collision, a sample's synchronisation) the streamer
 /// draws every frame before that instant from the state as it stands.
+/// `paths` is one recording, or a recording and its continuations in order (`simulate
+/// --continue`), streamed as one run ([`Source::open_chain`]).
 pub fn stream(
-    path: &Path,
-    reader: Reader,
+    paths: &[PathBuf],
+    record: RecordMode,
     streamer: &mut Streamer,
     stop: &AtomicBool,
 ) -> Result<ReplayEnd, ViewError> {
-    let with_collisions = reader.info.record == RecordMode::All;
+    let path = paths.last().map_or_else(PathBuf::new, |p| p.clone());
+    let with_collisions = record == RecordMode::All;
     if !with_collisions {
         streamer.snapshot_frames_only();
     }
-    let mut src = Source::from_reader(reader)?.announce();
+    let mut src = Source::open_chain(paths)?.announce();
     let mut out = ReplayEnd::default();
     while let Some(ev) = src.next_event() {
         if stop.load(Ordering::Relaxed) {
@@ -102,7 +105,7 @@ pub fn stream(
         None if out.damage.is_some() => {}
         None => {
             return Err(ViewError::Record(RecordError::Inconsistent {
-                path: path.to_path_buf(),
+                path,
                 why: "no snapshot in the recording".into(),
             }))
         }
