@@ -760,3 +760,55 @@ fn snapshot_only_recordings_show_the_snapshots() {
         .is_none());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A recording and its continuation (`simulate --continue`) streamed as one run give the
+/// `.rrd` of one recording of the whole run: `rerun rrd compare` says they match (frames,
+/// collision markers, the per-cycle plots, whose seam cycle comes from the checkpoint's open
+/// `/stats` block, and the scene panel; the single run is given the continuation's file name,
+/// which the stream carries).
+#[test]
+fn a_run_and_its_continuation_stream_as_one_run() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3");
+        return;
+    };
+    use vibrobox::study::simulate::{
+        continue_run, prepare_continuation, Extend, NoMonitor, SimulateOptions,
+    };
+    let d = dir("chain");
+    let (a, b) = (d.join("run.mcap"), d.join("run-part2.mcap"));
+    record(&a, &scene(2, &[]), RecordMode::All, 0);
+    let c = prepare_continuation(&a, Extend::Cycles(2.0)).unwrap();
+    let opts = SimulateOptions {
+        record: Some(RecordMode::All),
+        out: Some(b.clone()),
+        ..Default::default()
+    };
+    continue_run(&a, &c, &opts, &mut NoMonitor).unwrap();
+    std::fs::create_dir_all(d.join("whole")).unwrap();
+    // The continuation's scene (the first run's, 4 cycles long), run in one go.
+    let w = d.join("whole").join("run-part2.mcap");
+    record(&w, &c.scene, RecordMode::All, 0);
+    let (chain, whole) = (d.join("chain.rrd"), d.join("whole.rrd"));
+    let out = view(&[
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--save",
+        chain.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert!(
+        view(&[w.to_str().unwrap(), "--save", whole.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let cmp = run(Command::new(rerun_cli(&py))
+        .args(["rrd", "compare"])
+        .arg(&chain)
+        .arg(&whole));
+    assert!(
+        cmp.status.success(),
+        "rerun rrd compare: the chain's .rrd differs from the whole run's"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
