@@ -424,6 +424,7 @@ impl Engine {
             last_collision: Vec::new(),
         };
         Self::assemble(scene, &start, search)
+            .unwrap_or_else(|cell| panic!("the initial placement overlaps in cell {cell}"))
     }
 
     /// Go on from a checkpoint ([`Engine::checkpoint`]) of a run of `scene`: the events from
@@ -470,15 +471,45 @@ impl Engine {
                 )
             })
         };
+        // Where each disk is now must be in the box (the checkpoint of a hostile file could
+        // put it anywhere): a diameter of slack, as the reader allows a snapshot.
+        let (y0, y1) = match scene.walls {
+            Walls::Vibrated { lid, drive } => (-drive.amplitude, lid),
+            Walls::Periodic { height } => (0.0, height),
+        };
+        let d = scene.diameter;
+        let outside = fault.is_none().then(|| {
+            (0..n).find(|&i| {
+                let (p, _) = c.origin[i].at(c.time, scene.gravity);
+                let (q, _) = c.public[i].at(c.time, scene.gravity);
+                let periodic = matches!(scene.walls, Walls::Periodic { .. });
+                let fine = |y: Real| periodic || (y >= y0 - d && y <= y1 + d);
+                !(fine(p.y) && fine(q.y) && p.x.is_finite() && q.x.is_finite())
+            })
+        });
+        let fault = fault.or_else(|| {
+            outside.flatten().map(|i| {
+                format!(
+                    "disk {i} is outside the box at the checkpoint's time ({} s)",
+                    c.time
+                )
+            })
+        });
         if let Some(why) = fault {
             return Err(CheckpointError(why));
         }
-        Ok(Self::assemble(scene, c, search))
+        Self::assemble(scene, c, search).map_err(|cell| {
+            CheckpointError(format!(
+                "its disks overlap: more than a cell holds in cell {cell} at t = {} s",
+                c.time
+            ))
+        })
     }
 
     /// The engine of `scene` at checkpoint `c` (whose sizes were checked): every disk listed in
-    /// the cell of where it is now, and every event predicted.
-    fn assemble(scene: &Scene, c: &Checkpoint, search: NeighbourSearch) -> Engine {
+    /// the cell of where it is now, and every event predicted; the cell that overflowed when
+    /// the disks overlap.
+    fn assemble(scene: &Scene, c: &Checkpoint, search: NeighbourSearch) -> Result<Engine, u32> {
         let n = c.public.len();
         let periodic_height = match scene.walls {
             Walls::Periodic { height } => Some(height),
@@ -582,9 +613,7 @@ impl Engine {
             e.hot[i].cx = cx + mx as i32 * e.cells.nx;
             e.hot[i].cy = cy + my as i32 * e.cells.ny;
             let cell = e.cells.index(e.hot[i].cx, e.hot[i].cy);
-            e.cells
-                .insert(i as u32, cell)
-                .expect("a run's disks do not overlap");
+            e.cells.insert(i as u32, cell).map_err(|o| o.cell)?;
         }
         for i in 0..n {
             e.predict(i);
@@ -596,7 +625,7 @@ impl Engine {
         } else {
             0
         };
-        e
+        Ok(e)
     }
 
     /// The engine's state now, all a continuation needs ([`Engine::from_checkpoint`]): the
@@ -1314,11 +1343,29 @@ mod tests {
             err.0.contains("100 disks") && err.0.contains("101"),
             "{err}"
         );
+        let good = cp.clone();
         cp.public[7].vel.x = Real::NAN;
         let err = Engine::from_checkpoint(&scene, &cp, NeighbourSearch::Cells)
             .err()
             .expect("refused");
         assert!(err.0.contains("disk 7"), "{err}");
+        // A hostile file's checkpoint: a disk far above the lid, every disk in one place.
+        let mut cp = good.clone();
+        cp.origin[3].pos.y = 1.0;
+        let err = Engine::from_checkpoint(&scene, &cp, NeighbourSearch::Cells)
+            .err()
+            .expect("refused");
+        assert!(err.0.contains("disk 3 is outside the box"), "{err}");
+        let mut cp = good;
+        let at = cp.origin[0];
+        for (o, p) in cp.origin.iter_mut().zip(cp.public.iter_mut()) {
+            *o = at;
+            *p = at;
+        }
+        let err = Engine::from_checkpoint(&scene, &cp, NeighbourSearch::Cells)
+            .err()
+            .expect("refused");
+        assert!(err.0.contains("overlap"), "{err}");
     }
 
     /// The same scene gives the same bytes, run after run.
