@@ -49,7 +49,7 @@ Stream a recording (or, with `live`, a run as it goes) to the Rerun viewer.
 vibrobox, or name it in VIBROBOX_VIEW. Its help is then `vibrobox view --help`.
 
 Usage:
-  vibrobox view REC.mcap [--spawn | --connect [URL] | --save OUT.rrd]
+  vibrobox view REC.mcap [REC-part2.mcap ...] [--spawn | --connect [URL] | --save OUT.rrd]
                 [--from T] [--to T] [--fps F] [--no-collisions] [--ke-range LOW:HIGH]
   vibrobox view live [SCENE.toml] [--set KEY=VALUE]... [--cycles N | --time T] [--seed S]
                 [--mcap FILE.mcap] [--spawn | --connect [URL] | --save OUT.rrd]
