@@ -22,25 +22,10 @@ use crate::model::state::Geometry;
 use crate::sink::{Flow, Sink};
 use serde::{Deserialize, Serialize};
 
-use super::cycle::CycleStats;
+use crate::record::cycle::CycleStats;
 
-/// JSON has no NaN: serde_json writes NaN (an error estimate from fewer than two blocks, a
-/// quantity a snapshots-only recording cannot give) as `null`. These read `null` back as NaN,
-/// so a result written by vibrobox always reads back.
-pub mod nan {
-    use serde::{Deserialize, Deserializer};
-
-    pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
-
-    pub fn vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        Ok(Vec::<Option<f64>>::deserialize(d)?
-            .into_iter()
-            .map(|v| v.unwrap_or(f64::NAN))
-            .collect())
-    }
-}
+/// `null` read back as NaN (see [`crate::record::cycle::nan`]).
+pub use crate::record::cycle::nan;
 
 /// Mean and standard error.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]

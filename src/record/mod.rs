@@ -23,6 +23,7 @@
 //! messages are used; [`source::Source`] turns them into the engine's event stream. Format-1
 //! files are read as they are.
 
+pub mod cycle;
 pub mod reader;
 pub mod schema;
 pub mod source;

@@ -25,7 +25,7 @@ pub enum Item {
     Collisions(CollisionBatch),
     Snapshot(Box<Snapshot>),
     /// A `/stats` message (JSON, decoded) and its log time (ns).
-    Stats(crate::observe::CycleRecord, u64),
+    Stats(super::cycle::CycleRecord, u64),
     /// A `/checkpoint` message (`schemas/checkpoint.md`).
     Checkpoint(Box<schema::CheckpointRecord>),
 }
@@ -691,7 +691,7 @@ impl Reader {
     /// Why a `/stats` record cannot be this run's (`schemas/stats.md`), if it cannot: its
     /// time is its log time and the cycles count up by one; every rate, pressure and energy
     /// is finite, and those that cannot be negative are not.
-    fn stats_fault(&self, v: &crate::observe::CycleRecord, log_time: u64) -> Option<String> {
+    fn stats_fault(&self, v: &super::cycle::CycleRecord, log_time: u64) -> Option<String> {
         if super::writer::to_ns(v.time) != log_time || !v.time.is_finite() {
             return Some(format!(
                 "cycle {} ends at t = {} s, logged at {log_time} ns",
@@ -800,7 +800,7 @@ impl Reader {
                 "/checkpoint" if binary => {
                     schema::decode_checkpoint(&m.data).map(|c| Item::Checkpoint(Box::new(c)))
                 }
-                "/stats" => match serde_json::from_slice::<crate::observe::CycleRecord>(&m.data) {
+                "/stats" => match serde_json::from_slice::<super::cycle::CycleRecord>(&m.data) {
                     Ok(v) => match self.stats_fault(&v, m.log_time) {
                         None => {
                             self.last_cycle = Some(v.cycle);

@@ -223,7 +223,7 @@ pub struct CheckpointRecord {
     pub last_collision: Vec<f64>,
     /// The recorder's open `/stats` block (the cycle the run ended in, not yet written): its
     /// number and sums, so that a continuation's first `/stats` record is the one run's
-    /// (the fields of `observe::CycleStats`).
+    /// (the fields of [`super::cycle::CycleStats`]).
     pub open_cycle: u64,
     pub open_lid_momentum: f64,
     pub open_piston_momentum: f64,

@@ -364,7 +364,7 @@ pub enum Event<'a> {
     /// [`state_at`] rebuilds it.
     Before { time: f64 },
     /// A `/stats` message (one per drive cycle).
-    Stats(Box<crate::observe::CycleRecord>),
+    Stats(Box<super::cycle::CycleRecord>),
 }
 
 /// The snapshot being reached: the samples before it are emitted first.

@@ -7,12 +7,12 @@
 //! writer: the sink then asks the engine to stop, and `finish` reports the first error without
 //! writing a summary over a damaged file.
 
+use super::cycle::CycleStats;
 use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
 use super::{RecordError, RecordMode, RunInfo, CHUNK_SIZE, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use crate::model::event::{Collision, Sample};
 use crate::model::scene::{Scene, Walls};
 use crate::model::state::Geometry;
-use crate::observe::CycleStats;
 use crate::sink::{Flow, Sink};
 use serde::Serialize;
 use std::collections::BTreeMap;

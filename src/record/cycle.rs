@@ -1,11 +1,33 @@
 //! Per-cycle statistics: the accumulators of one block of time ([`CycleStats`]), shared by the
-//! observer, the recorder and the viewer's live mode, and the record of one closed cycle
+//! recorder, the observer and the viewer's live mode, and the record of one closed cycle
 //! ([`CycleRecord`]), the message of a recording's `/stats` channel (`schemas/stats.md`).
+//!
+//! They live in `record` because `/stats` is part of the file format: the recorder writes them
+//! and the reader decodes them, and `observe` (above `record`) re-exports them. (They sat in
+//! `observe` until 2026-12-24, the one arrow that ran up the layers.)
 
 use crate::math::Real;
 use crate::model::event::{Collision, CollisionKind, Sample};
 use crate::model::state::Geometry;
 use serde::{Deserialize, Serialize};
+
+/// JSON has no NaN: serde_json writes NaN (an error estimate from fewer than two blocks, a
+/// quantity a snapshots-only recording cannot give) as `null`. These read `null` back as NaN,
+/// so a result written by vibrobox always reads back.
+pub mod nan {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn scalar<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    }
+}
 
 /// Accumulators for one block of time (a drive cycle, or a sample interval in periodic boxes).
 #[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
@@ -99,31 +121,31 @@ pub struct CycleRecord {
     /// Cycle number.
     pub cycle: u64,
     /// End of the cycle (s).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub time: Real,
     /// Momentum received by the lid / (cycle time · L) (N/m).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub pressure_lid: Real,
     /// Momentum given by the piston / (cycle time · L) (N/m).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub pressure_piston: Real,
     /// Lid hits / cycle time (1/s).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub rate_lid: Real,
     /// Piston hits / cycle time (1/s).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub rate_piston: Real,
     /// Disk–disk collisions in the cycle.
     pub disk_collisions: u64,
     /// Mean over the cycle's samples of the total kinetic energy of all disks (J); 0 without
     /// samples.
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub kinetic_energy: Real,
     /// Kinetic energy given by the piston in the cycle (J).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub energy_injected: Real,
     /// Kinetic energy lost in disk–disk and lid collisions in the cycle (J).
-    #[serde(deserialize_with = "crate::observe::nan::scalar")]
+    #[serde(deserialize_with = "crate::record::cycle::nan::scalar")]
     pub energy_dissipated: Real,
 }
 
