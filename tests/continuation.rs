@@ -80,6 +80,20 @@ fn stats(paths: &[PathBuf]) -> Vec<String> {
     out
 }
 
+/// `vibrobox ARGS` run in `dir`: success, stdout, stderr.
+fn cli(dir: &Path, args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vibrobox"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 fn bits(s: &vibrobox::model::state::State, t: f64) -> Vec<u64> {
     (0..s.len())
         .flat_map(|i| {
@@ -271,19 +285,7 @@ fn continuations_refuse_what_they_cannot_continue() {
 #[test]
 fn the_command_line_continues_and_reads_runs() {
     let d = dir("cli");
-    let bin = env!("CARGO_BIN_EXE_vibrobox");
-    let run = |args: &[&str]| {
-        let out = Command::new(bin)
-            .args(args)
-            .current_dir(&d)
-            .output()
-            .unwrap();
-        (
-            out.status.success(),
-            String::from_utf8_lossy(&out.stdout).into_owned(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
+    let run = |args: &[&str]| cli(&d, args);
     let base = ["--set", "particles.layers=1", "--skip-cycles", "1", "-q"];
     let with = |extra: &[&'static str]| -> Vec<&str> { [&base[..], extra].concat() };
     assert!(run(&[&["simulate"][..], &with(&["--cycles", "3", "-o", "a.mcap"])].concat()).0);
@@ -315,19 +317,7 @@ fn the_command_line_continues_and_reads_runs() {
 #[test]
 fn a_run_starts_from_a_given_state() {
     let d = dir("start");
-    let bin = env!("CARGO_BIN_EXE_vibrobox");
-    let run = |args: &[&str]| {
-        let out = Command::new(bin)
-            .args(args)
-            .current_dir(&d)
-            .output()
-            .unwrap();
-        (
-            out.status.success(),
-            String::from_utf8_lossy(&out.stdout).into_owned(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
+    let run = |args: &[&str]| cli(&d, args);
     let base = ["--set", "particles.layers=2", "--skip-cycles", "1", "-q"];
     let sim = |extra: &[&str]| run(&[&["simulate"][..], &base[..], extra].concat());
     assert!(sim(&["--cycles", "4", "-o", "a.mcap"]).0);

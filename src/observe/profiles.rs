@@ -734,9 +734,10 @@ pub fn analyze_run(
     }
     // A continuation read without the run it continues starts at its checkpoint: nothing
     // before that instant is in it.
-    let first = match paths {
-        [_, ..] if paths.len() > 1 => Reader::open(&paths[0])?.info.continues,
-        _ => reader.info.continues.clone(),
+    let first = if paths.len() > 1 {
+        Reader::open(&paths[0])?.info.continues
+    } else {
+        reader.info.continues.clone()
     };
     let starts_at = first.map_or(0.0, |c| c.time);
     scene.skip = scene.skip.max(starts_at);

@@ -85,15 +85,15 @@ impl Rebuild {
                 t: s.time,
             })
             .collect();
-        Rebuild {
-            state: State { geometry, disks },
-            mass: geometry.mass,
+        Rebuild::with_disks(
+            geometry,
             drive,
-            lid: lid.unwrap_or(f64::NAN),
+            lid,
             law,
-            next_index: s.collisions_before,
-            time: s.time,
-        }
+            disks,
+            s.collisions_before,
+            s.time,
+        )
     }
 
     /// Start from a checkpoint's public state (`schemas/checkpoint.md`): every disk at its own
@@ -112,14 +112,27 @@ impl Rebuild {
                 t: c.t[k],
             })
             .collect();
+        Rebuild::with_disks(geometry, drive, lid, law, disks, c.next_index, c.time)
+    }
+
+    /// The rebuild of `disks` at `time`, the next collision being number `next_index`.
+    fn with_disks(
+        geometry: Geometry,
+        drive: Option<Drive>,
+        lid: Option<f64>,
+        law: Restitution,
+        disks: Vec<Disk>,
+        next_index: u64,
+        time: f64,
+    ) -> Rebuild {
         Rebuild {
             state: State { geometry, disks },
             mass: geometry.mass,
             drive,
             lid: lid.unwrap_or(f64::NAN),
             law,
-            next_index: c.next_index,
-            time: c.time,
+            next_index,
+            time,
         }
     }
 

@@ -180,29 +180,39 @@ pub fn simulate<M: Monitor>(
     monitor: &mut M,
 ) -> Result<SimulateReport, SimulateError> {
     let engine = Engine::new(scene)?;
-    let recorder = match opts.record {
-        None => None,
-        Some(mode) => {
-            let path = opts
-                .out
-                .clone()
-                .unwrap_or_else(|| record::default_path(scene));
-            if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
-                return Err(SimulateError::OutputIsInput(input.clone()));
-            }
-            Some(Recorder::create_with_keyframes(
-                &path,
-                scene,
-                mode,
-                opts.snapshot_every,
-                opts.keyframe_work.map_or_else(
-                    || record::writer::default_keyframes(scene.count),
-                    record::writer::Keyframes::by_work,
-                ),
-            )?)
-        }
-    };
+    let recorder = recorder(scene, opts, None)?;
     drive(scene, engine, recorder, opts, monitor)
+}
+
+/// The recorder `opts` ask for (`None` without one), at `opts.out` or the default path, never
+/// over an input file; `start` says where a run from a given configuration came from.
+fn recorder(
+    scene: &Scene,
+    opts: &SimulateOptions,
+    start: Option<record::StartInfo>,
+) -> Result<Option<Recorder>, SimulateError> {
+    let Some(mode) = opts.record else {
+        return Ok(None);
+    };
+    let path = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| record::default_path(scene));
+    if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
+        return Err(SimulateError::OutputIsInput(input.clone()));
+    }
+    let keyframes = opts.keyframe_work.map_or_else(
+        || record::writer::default_keyframes(scene.count),
+        record::writer::Keyframes::by_work,
+    );
+    Ok(Some(match start {
+        None => {
+            Recorder::create_with_keyframes(&path, scene, mode, opts.snapshot_every, keyframes)?
+        }
+        Some(start) => {
+            Recorder::create_started(&path, scene, mode, opts.snapshot_every, keyframes, start)?
+        }
+    }))
 }
 
 /// Run `scene` from a given starting configuration (`simulate --start`) instead of its own
@@ -221,32 +231,11 @@ pub fn simulate_from<M: Monitor>(
         start.vel.clone(),
         crate::engine::NeighbourSearch::Cells,
     );
-    let recorder = match opts.record {
-        None => None,
-        Some(mode) => {
-            let path = opts
-                .out
-                .clone()
-                .unwrap_or_else(|| record::default_path(scene));
-            if let Some(input) = opts.inputs.iter().find(|i| same_file(i, &path)) {
-                return Err(SimulateError::OutputIsInput(input.clone()));
-            }
-            Some(Recorder::create_started(
-                &path,
-                scene,
-                mode,
-                opts.snapshot_every,
-                opts.keyframe_work.map_or_else(
-                    || record::writer::default_keyframes(scene.count),
-                    record::writer::Keyframes::by_work,
-                ),
-                record::StartInfo {
-                    source: start.source.clone(),
-                    fnv1a: start.fnv1a(),
-                },
-            )?)
-        }
+    let start = record::StartInfo {
+        source: start.source.clone(),
+        fnv1a: start.fnv1a(),
     };
+    let recorder = recorder(scene, opts, Some(start))?;
     drive(scene, engine, recorder, opts, monitor)
 }
 

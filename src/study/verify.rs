@@ -18,7 +18,7 @@
 use crate::engine::{Engine, EngineError, InitError};
 use crate::model::event::{Collision, Sample};
 use crate::model::scene::num;
-use crate::model::scene::SceneError;
+use crate::model::scene::{Scene, SceneError};
 use crate::record::reader::{Item, Reader};
 use crate::record::schema::{self, CheckpointRecord, CollisionBatch, Snapshot};
 use crate::record::{RecordError, Recorder, RunInfo};
@@ -404,12 +404,7 @@ fn describe(item: &Item) -> &'static str {
 
 /// The engine of a run that started from its file's first snapshot (a run from a given
 /// configuration, `simulate --start`).
-fn first_snapshot(path: &Path) -> Result<Engine, VerifyError> {
-    let info = Reader::open(path)?.info;
-    let scene = info.scene().map_err(|source| VerifyError::Scene {
-        path: path.into(),
-        source,
-    })?;
+fn first_snapshot(path: &Path, scene: &Scene) -> Result<Engine, VerifyError> {
     let mut r = Reader::open(path)?;
     while let Some(item) = r.next_item() {
         if let Item::Snapshot(s) = item? {
@@ -423,7 +418,7 @@ fn first_snapshot(path: &Path) -> Result<Engine, VerifyError> {
                 .map(|k| crate::math::Vec2::new(s.vx[k], s.vy[k]))
                 .collect();
             return Ok(Engine::from_state(
-                &scene,
+                scene,
                 pos,
                 vel,
                 crate::engine::NeighbourSearch::Cells,
@@ -488,7 +483,7 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
             ),
             _ if info.start.is_some() => (
                 // A run from a given configuration: its first snapshot (sample 0) holds it.
-                first_snapshot(path)?,
+                first_snapshot(path, &scene)?,
                 Recorder::create_started(
                     &temp.0,
                     &scene,
