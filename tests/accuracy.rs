@@ -9,7 +9,9 @@
 //!   impact speed (δ_max = v·√(m_eff/k)), so 1e4 → 1e5 N/m must shrink it by more than 2;
 //! - constant r with no guard collapses at r = 0.5 for every n (McNamara & Young 1992: a
 //!   dense inelastic gas collapses readily at small r);
-//! - the old TC guard (t_c = 1e-5 s) biases r(v)'s P_lid by more than its error.
+//! - the old TC guard (t_c = 1e-5 s) biases r(v)'s P_lid upward, consistently with the full
+//!   protocol's +1.1 % (four standard errors of 6400-cycle runs, `docs/accuracy.md`); the
+//!   quick run's error (about 1 %) resolves that only at one to two standard errors.
 //!
 //! Without `lmp` the DEM series is skipped with a note (and under CI, `CI=true`, this fails).
 
@@ -91,8 +93,10 @@ fn quick_accuracy_report_agrees_with_known_facts() {
             "n = {n}: r = 0.5 did not stall: {r:?}"
         );
     }
-    // The old TC guard's bias on r(v): P_lid more than 2 errors above the unguarded run (the
-    // r(v) table comes after the constant-r one, whose rows start alike).
+    // The old TC guard's bias on r(v): P_lid above the unguarded run, within two errors of the
+    // full protocol's +1.1 % (docs/accuracy.md; the quick run's ±1 % cannot show the bias at
+    // more than one or two errors, so the test asks for consistency and the sign). The r(v)
+    // table comes after the constant-r one, whose rows start alike.
     let tc = cells(
         md.lines()
             .rfind(|l| l.starts_with("| TC | 1e-5 s |"))
@@ -100,8 +104,8 @@ fn quick_accuracy_report_agrees_with_known_facts() {
     );
     let (e, s) = cell(tc[4]);
     assert!(
-        e > 2.0 * s && e > 0.01,
-        "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}"
+        e > 0.0 && (e - 0.011).abs() < 2.0 * s && s < 0.02,
+        "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}, the full protocol's +0.011"
     );
     if !dem {
         assert!(md.contains("Skipped: `lmp` was not found"));

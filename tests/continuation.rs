@@ -152,6 +152,11 @@ fn a_run_continued_is_one_run_bit_for_bit() {
             .measured,
     );
     assert!((mb.measured_cycles - 3.0).abs() < 1e-12);
+    // The largest overlap is over every collision a file holds, the skipped cycles too: the
+    // continuation's is over its own collisions, a subset of the long run's.
+    assert!(mb.max_overlap <= mw.max_overlap);
+    let (mut mb, mut mw) = (mb, mw);
+    (mb.max_overlap, mw.max_overlap) = (0.0, 0.0);
     assert_eq!(
         serde_json::to_string(&mb).unwrap(),
         serde_json::to_string(&mw).unwrap()

@@ -5,6 +5,7 @@
 //! on the grid"), checked against the all-pairs reference search.
 
 use vibrobox::engine::NeighbourSearch;
+use vibrobox::model::restitution::Numerics;
 use vibrobox::model::scene::DEFAULT_SCENE_TOML;
 use vibrobox::sink::Digest;
 use vibrobox::{Engine, RunEnd, Scene};
@@ -28,7 +29,13 @@ fn default_scene(seed: u64, cycles: f64) -> Scene {
 }
 
 fn digest(scene: &Scene, search: NeighbourSearch) -> Digest {
-    let mut e = Engine::with_search(scene, search).unwrap();
+    digest_with(scene, search, Numerics::Portable)
+}
+
+fn digest_with(scene: &Scene, search: NeighbourSearch, numerics: Numerics) -> Digest {
+    let mut e = Engine::with_search(scene, search)
+        .unwrap()
+        .with_numerics(numerics);
     let mut d = Digest::default();
     assert_eq!(e.run(scene.duration, &mut d).unwrap(), RunEnd::Completed);
     e.finish(&mut d).expect("the sink reports no failure");
@@ -114,9 +121,15 @@ fn event_stream_does_not_depend_on_neighbour_search() {
 /// change only the work, never an event; these values were computed on the engine before
 /// those rounds (main at bb83352) and again after them, and are the same. A change that moves
 /// them changes physics output bit for bit: it must be deliberate, explained, and the values
-/// updated with it. Pinned for x86-64 Linux with glibc, what this project builds and runs
-/// on: the restitution law calls `powf`, whose last bit is the platform libm's (every other
-/// operation is IEEE arithmetic and square roots, the same everywhere).
+/// updated with it.
+///
+/// The restitution law is the one place where numerics chose the bits. With the portable
+/// numerics (this build's: IEEE arithmetic and square roots only) the digests are the same
+/// on every platform. With the platform's `pow` (files before 2026-12-24) they are pinned for
+/// x86-64 Linux with glibc, and must stay what they were before the portable numerics
+/// existed (the first and third values, computed at 6cb60dc): `verify` and `--continue` of
+/// an old file depend on it. The elastic scenes call no law, so their digests are the same
+/// under both.
 #[test]
 fn golden_digests() {
     let periodic = |n: usize, phi: f64, time: f64| {
@@ -137,36 +150,51 @@ fn golden_digests() {
         ],
     )
     .unwrap();
-    let cases: [(&str, Scene, (u64, u64, u64)); 4] = [
+    // (hash, collisions, samples) under the portable numerics, then the platform's pow.
+    type Pinned = (u64, u64, u64);
+    let cases: [(&str, Scene, Pinned, Pinned); 4] = [
         (
             "default scene, 5 cycles",
             default_scene(1, 5.0),
+            (0x413df47feb5cfd0d, 26158, 101),
             (0xf4b3e0a06fe2c605, 25611, 101),
         ),
         (
             "periodic N = 300",
             periodic(300, 0.45, 0.2),
             (0xc4ce9d8972685563, 57485, 21),
+            (0xc4ce9d8972685563, 57485, 21),
         ),
         (
             "default scene with gravity",
             gravity,
+            (0xec75502f6f306d98, 21299, 61),
             (0x7579882e46c92891, 21226, 61),
         ),
         (
             "periodic N = 30000 (prefetching)",
             periodic(30_000, 0.5, 0.004),
             (0x5fc81532c41e4235, 235251, 1),
+            (0x5fc81532c41e4235, 235251, 1),
         ),
     ];
     let mut got = Vec::new();
-    for (name, scene, want) in cases {
-        let d = digest(&scene, NeighbourSearch::Cells);
-        eprintln!(
-            "{name}: (0x{:016x}, {}, {})",
-            d.hash, d.collisions, d.samples
-        );
-        got.push((name, (d.hash, d.collisions, d.samples), want));
+    for (name, scene, portable, platform) in cases {
+        for (numerics, want) in [
+            (Numerics::Portable, portable),
+            (Numerics::PlatformPow, platform),
+        ] {
+            let d = digest_with(&scene, NeighbourSearch::Cells, numerics);
+            eprintln!(
+                "{name}, {numerics:?}: (0x{:016x}, {}, {})",
+                d.hash, d.collisions, d.samples
+            );
+            got.push((
+                format!("{name}, {numerics:?}"),
+                (d.hash, d.collisions, d.samples),
+                want,
+            ));
+        }
     }
     for (name, got, want) in got {
         assert_eq!(got, want, "{name}");

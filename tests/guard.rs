@@ -186,9 +186,12 @@ fn default_guard_bias_is_below_the_statistics_and_the_old_one_is_not() {
     assert!(old[0] > 3.0 && old[2] > 3.0, "{old:?}");
 }
 
-/// r(v) with the guard off stalls at the reproduction's dilute corner (n = 0.5, V = 1 m/s,
-/// seed 1, t = 12.5 s: a disk carried by the piston, its bounce speed falling to 1e-8 m/s), and
-/// the default guard runs the same scene to the end.
+/// r(v) with the guard off stalls at the reproduction's dilute corner (n = 0.5, V = 1 m/s:
+/// a disk carried by the piston, its bounce speed falling to 1e-8 m/s; with seed 17 at
+/// t = 2.821 s), and the default guard runs the same scene to the end. The event is rare and
+/// its time a matter of the trajectory: with the platform's `pow` (before 2026-12-24) seed 1
+/// stalled at t = 12.506 s and seed 17 at 158 s; over 120 seeds of 300 s the two numerics
+/// stall at the same rate within its error (docs/accuracy.md).
 #[test]
 fn r_of_v_stalls_on_the_piston_without_a_guard_and_not_with_the_default() {
     let sets = [
@@ -196,6 +199,7 @@ fn r_of_v_stalls_on_the_piston_without_a_guard_and_not_with_the_default() {
         "drive.velocity=1",
         "run.cycles=130",
         "run.skip_cycles=10",
+        "seed=17",
     ];
     let unguarded = [&sets[..], &["collapse_guard.enabled=false"]].concat();
     let s = scene(&unguarded);
@@ -203,9 +207,9 @@ fn r_of_v_stalls_on_the_piston_without_a_guard_and_not_with_the_default() {
     let mut obs = Observer::new(&s);
     match e.run(s.duration, &mut obs) {
         Err(vibrobox::EngineError::Stalled { time, .. }) => {
-            assert!((time - 12.506).abs() < 0.01, "stalled at {time}")
+            assert!((time - 2.821).abs() < 0.01, "stalled at {time}")
         }
-        other => panic!("expected the stall at t = 12.5 s, got {other:?}"),
+        other => panic!("expected the stall at t = 2.821 s, got {other:?}"),
     }
     let m = measure(&scene(&sets));
     assert!(m.guarded_collisions > 0, "the guard held the carried disk");

@@ -358,7 +358,8 @@ fn state_at_seeks_to_the_last_keyframe_and_rebuilds_the_same_bits() {
 /// a file written by the format-1 writer (`tests/data/format1-n150.mcap`, made by vibrobox at
 /// cb576a4 with `simulate --set particles.count=150 --cycles 3 --skip-cycles 1
 /// --snapshot-every 4`) replays with every snapshot rebuilt bit for bit, and gives the events
-/// and the states of the same scene run today.
+/// and the states of the same scene run today with the numerics of its day (the platform's
+/// `pow`; format 1 stored every restitution, so its replay does not depend on them).
 #[test]
 fn format_1_recordings_are_still_read_bit_for_bit() {
     use vibrobox::sink::Digest;
@@ -371,15 +372,31 @@ fn format_1_recordings_are_still_read_bit_for_bit() {
     assert!(r.mismatches.is_empty(), "{:?}", r.mismatches);
     assert_eq!(r.verified + 1, r.snapshots);
     assert!(r.snapshots >= 15 && r.collisions > 2_000, "{r:?}");
-    // The same scene today: the same events, in a format-2 file.
+    // The same scene today, with the numerics the old file was made with (the platform's
+    // pow, x86-64 glibc): the same events, in a format-2 file.
     let scene = info.scene().unwrap();
+    let numerics = vibrobox::model::restitution::Numerics::PlatformPow;
     let new = tmp("format2-of-format1.mcap");
-    record(&scene, &new, RecordMode::All);
+    {
+        let mut engine = Engine::new(&scene).unwrap().with_numerics(numerics);
+        let mut rec = Recorder::create_with_numerics(
+            &new,
+            &scene,
+            RecordMode::All,
+            0,
+            record::writer::default_keyframes(scene.count),
+            numerics,
+        )
+        .unwrap();
+        engine.run(scene.duration, &mut rec).unwrap();
+        engine.finish(&mut rec).unwrap();
+        rec.finish().unwrap();
+    }
     let mut d_new = Digest::default();
     let r2 = record::replay(&new, &mut d_new).unwrap();
     assert_eq!(r2.collisions, r.collisions);
     let mut d_live = Digest::default();
-    let mut engine = Engine::new(&scene).unwrap();
+    let mut engine = Engine::new(&scene).unwrap().with_numerics(numerics);
     engine.run(scene.duration, &mut d_live).unwrap();
     engine.finish(&mut d_live).unwrap();
     assert_eq!(
@@ -393,6 +410,77 @@ fn format_1_recordings_are_still_read_bit_for_bit() {
         let (b, _) = record::state_at(&new, t).unwrap();
         assert_eq!(bits(&a), bits(&b), "t = {t}");
     }
+}
+
+/// The restitution numerics travel with the file. A run of the paper's law made with each
+/// numerics (`Engine::with_numerics`, `Recorder::create_with_numerics`) replays with every
+/// keyframe rebuilt bit for bit and the live run's events, the reader taking the numerics
+/// from `/run`; the two runs differ (the law's last bit changes the chaotic trajectory), so a
+/// reader that ignored the field would fail one of the two. And a file written before the
+/// field existed (`tests/data/rv-platform-pow-n150.mcap`, made by vibrobox at 6cb60dc with
+/// `simulate --set particles.count=150 --cycles 6 --skip-cycles 0 --record all
+/// --keyframe-every 4096`, x86-64 glibc) is read as the platform's `pow` and verifies.
+#[test]
+fn restitution_numerics_are_read_from_the_file() {
+    use vibrobox::model::restitution::Numerics;
+    use vibrobox::sink::Digest;
+    let scene = vibrated(150, 4);
+    let mut hashes = Vec::new();
+    for numerics in [Numerics::Portable, Numerics::PlatformPow] {
+        let path = tmp(&format!("numerics-{}.mcap", numerics.name()));
+        let mut engine = Engine::new(&scene).unwrap().with_numerics(numerics);
+        let rec = Recorder::create_with_numerics(
+            &path,
+            &scene,
+            RecordMode::All,
+            0,
+            record::writer::Keyframes::by_work(2048),
+            numerics,
+        )
+        .unwrap();
+        let mut sink = Fanout(Digest::default(), rec);
+        engine.run(scene.duration, &mut sink).unwrap();
+        engine.finish(&mut sink).unwrap();
+        sink.1.finish().unwrap();
+        let info = record::Reader::open(&path).unwrap().info;
+        assert_eq!(info.restitution_numerics, numerics.name());
+        let mut replayed = Digest::default();
+        let r = record::replay(&path, &mut replayed).unwrap();
+        assert!(r.mismatches.is_empty(), "{numerics:?}: {:?}", r.mismatches);
+        assert!(r.verified >= 3, "{numerics:?}: {r:?}");
+        assert_eq!(
+            (replayed.hash, replayed.collisions),
+            (sink.0.hash, sink.0.collisions),
+            "{numerics:?}"
+        );
+        hashes.push(sink.0.hash);
+    }
+    assert_ne!(
+        hashes[0], hashes[1],
+        "the numerics should change the run's bits"
+    );
+
+    let old =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/rv-platform-pow-n150.mcap");
+    let info = record::Reader::open(&old).unwrap().info;
+    assert_eq!(
+        info.numerics(),
+        Ok(Numerics::PlatformPow),
+        "a file that names none"
+    );
+    let (r, _) = record::source::check(&old).unwrap();
+    assert!(r.mismatches.is_empty(), "{:?}", r.mismatches);
+    assert!(r.verified >= 5 && r.collisions == 4817, "{r:?}");
+    let v =
+        vibrobox::study::verify::verify(&old, &std::sync::atomic::AtomicBool::new(false)).unwrap();
+    assert!(v.difference.is_none(), "{:?}", v.difference);
+    assert!(
+        v.run_notes
+            .iter()
+            .any(|n| n.contains("restitution numerics platform-pow")),
+        "{:?}",
+        v.run_notes
+    );
 }
 
 /// Bytes after the footer (a second recording written onto the end, say) are damage that

@@ -148,6 +148,7 @@ RUN_KEYS = [
     "snapshot_every",
     "keyframe_work",
     "keyframe_collisions",
+    "restitution_numerics",
 ]
 JSON_VALUES = {"nan": float("nan"), "-1": -1, "0": 0, "huge": 1e300, "2^64": 2**64, "str": "x"}
 

@@ -53,7 +53,7 @@ use crate::math::{first_contact, Real, Vec2};
 use crate::model::drive::Drive;
 use crate::model::event::{Collision, CollisionKind, Sample, WALL};
 use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
-use crate::model::restitution::Restitution;
+use crate::model::restitution::{Law, Numerics};
 use crate::model::scene::{Guard, Scene, Walls};
 use crate::model::state::{Checkpoint, Disk, Geometry, State};
 use crate::sink::{Flow, Sink};
@@ -373,7 +373,7 @@ pub struct Engine {
     sigma2: Real,
     mass: Real,
     gravity: Real,
-    law: Restitution,
+    law: Law,
     contact_time: Option<Real>,
     /// The speed guard's threshold (m/s): impacts slower than this are elastic (0: off).
     elastic_below: Real,
@@ -425,6 +425,20 @@ impl Engine {
         };
         Self::assemble(scene, &start, search)
             .unwrap_or_else(|cell| panic!("the initial placement overlaps in cell {cell}"))
+    }
+
+    /// Evaluate the restitution law with `numerics` instead of this build's
+    /// ([`Numerics::Portable`]): to run again a recording written with other numerics
+    /// (`verify`, `simulate --continue` of a file from before 2026-12-24). Set it before the
+    /// first event; it changes the last bits of every inelastic collision after it.
+    pub fn with_numerics(mut self, numerics: Numerics) -> Engine {
+        self.law.numerics = numerics;
+        self
+    }
+
+    /// The numerics the restitution law is evaluated with.
+    pub fn numerics(&self) -> Numerics {
+        self.law.numerics
     }
 
     /// Go on from a checkpoint ([`Engine::checkpoint`]) of a run of `scene`: the events from
@@ -586,7 +600,7 @@ impl Engine {
             sigma2: scene.diameter * scene.diameter,
             mass: scene.mass,
             gravity: scene.gravity,
-            law: scene.restitution,
+            law: Law::from(scene.restitution),
             contact_time: guard,
             elastic_below,
             lid,

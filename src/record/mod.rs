@@ -197,6 +197,11 @@ pub struct RunInfo {
     #[serde(default)]
     pub keyframe_collisions: u64,
     pub time_unit: String,
+    /// How the restitution law was evaluated, which decides the last bits of every inelastic
+    /// collision: `portable-1` ([`crate::model::restitution::Numerics`]), or `platform-pow`
+    /// (the C library's `pow`; what a file before 2026-12-24, which names none, used).
+    #[serde(default = "platform_pow")]
+    pub restitution_numerics: String,
     /// A continuation (`simulate --continue`): the run it continues, whose end checkpoint is
     /// this file's start. Absent in a run made from its scene (and in files before
     /// 2026-12-24).
@@ -234,6 +239,12 @@ pub struct Continuation {
 
 fn one() -> u64 {
     1
+}
+
+fn platform_pow() -> String {
+    crate::model::restitution::Numerics::PlatformPow
+        .name()
+        .into()
 }
 
 impl RunInfo {
@@ -303,9 +314,23 @@ impl RunInfo {
                 RecordMode::Snapshots => 0,
             },
             time_unit: "log_time is simulated time in nanoseconds".into(),
+            restitution_numerics: crate::model::restitution::Numerics::default().name().into(),
             continues: None,
             start: None,
         }
+    }
+
+    /// The numerics the file's restitutions were computed with; an error names one this
+    /// build does not know (a file from a newer vibrobox).
+    pub fn numerics(&self) -> Result<crate::model::restitution::Numerics, String> {
+        crate::model::restitution::Numerics::from_name(&self.restitution_numerics).ok_or_else(
+            || {
+                format!(
+                    "its restitution numerics \"{}\" are unknown to vibrobox {} (it knows \"portable-1\" and \"platform-pow\"): read it with the vibrobox that wrote it ({})",
+                    self.restitution_numerics, env!("CARGO_PKG_VERSION"), self.program_version
+                )
+            },
+        )
     }
 
     /// The same facts as MCAP metadata (string map).
@@ -324,6 +349,10 @@ impl RunInfo {
         m.insert("scene_toml".into(), self.scene_toml.clone());
         m.insert("snapshot_every".into(), self.snapshot_every.to_string());
         m.insert("keyframe_work".into(), self.keyframe_work.to_string());
+        m.insert(
+            "restitution_numerics".into(),
+            self.restitution_numerics.clone(),
+        );
         m.insert(
             "keyframe_collisions".into(),
             self.keyframe_collisions.to_string(),

@@ -19,7 +19,7 @@ use crate::math::Vec2;
 use crate::model::drive::Drive;
 use crate::model::event::{Collision, CollisionKind, Sample, WALL};
 use crate::model::resolve::{collide_disk_disk, collide_disk_wall, Contact};
-use crate::model::restitution::Restitution;
+use crate::model::restitution::{Law, Numerics, Restitution};
 use crate::model::state::{Disk, Geometry, State};
 use crate::sink::{Flow, Sink};
 use std::path::{Path, PathBuf};
@@ -55,7 +55,7 @@ pub struct Rebuild {
     pub drive: Option<Drive>,
     pub lid: f64,
     /// The restitution law, for the collisions whose restitution format 2 recomputes.
-    pub law: Restitution,
+    pub law: Law,
     pub next_index: u64,
     /// The latest instant the rebuild has reached (a collision applied, or every disk
     /// synchronised): the next collision cannot be earlier.
@@ -75,7 +75,7 @@ impl Rebuild {
         geometry: Geometry,
         drive: Option<Drive>,
         lid: Option<f64>,
-        law: Restitution,
+        law: Law,
         s: &Snapshot,
     ) -> Rebuild {
         let disks = (0..s.x.len())
@@ -102,7 +102,7 @@ impl Rebuild {
         geometry: Geometry,
         drive: Option<Drive>,
         lid: Option<f64>,
-        law: Restitution,
+        law: Law,
         c: &CheckpointRecord,
     ) -> Rebuild {
         let disks = (0..c.len())
@@ -120,7 +120,7 @@ impl Rebuild {
         geometry: Geometry,
         drive: Option<Drive>,
         lid: Option<f64>,
-        law: Restitution,
+        law: Law,
         disks: Vec<Disk>,
         next_index: u64,
         time: f64,
@@ -397,7 +397,7 @@ pub struct Source {
     geometry: Geometry,
     drive: Option<Drive>,
     lid: Option<f64>,
-    law: Restitution,
+    law: Law,
     dt: f64,
     /// The run's end (its scene's duration): no event is later (beyond round-off).
     end: f64,
@@ -509,7 +509,7 @@ impl Source {
         let (geometry, drive) = geometry_of(&info);
         // Format 2 recomputes every restitution from the scene's law: without the scene there
         // is no rebuild (format 1 stored the restitutions, so its scene is only a description).
-        let (law, end) = match info.scene() {
+        let (restitution, end) = match info.scene() {
             Ok(s) => (s.restitution, s.duration),
             Err(_) if info.format_version < 2 => (Restitution::Elastic, f64::INFINITY),
             Err(e) => {
@@ -518,6 +518,16 @@ impl Source {
                     why: format!("the recorded scene does not read back: {e}"),
                 })
             }
+        };
+        // And with the numerics it was written with (format 1 stored every restitution).
+        let numerics = match info.numerics() {
+            Ok(n) => n,
+            Err(_) if info.format_version < 2 => Numerics::default(),
+            Err(why) => return Err(RecordError::Inconsistent { path, why }),
+        };
+        let law = Law {
+            restitution,
+            numerics,
         };
         let (mut rx, mut thread, mut inline) = (None, None, None);
         if threaded {
@@ -1211,6 +1221,16 @@ fn link_fault(a: &Reader, b: &Reader) -> Option<String> {
             "{} is not a continuation of {}: their scenes differ in more than the run's length",
             name(b),
             name(a)
+        ));
+    }
+    if a.info.restitution_numerics != b.info.restitution_numerics {
+        return Some(format!(
+            "{} is not a continuation of {}: its restitution numerics are {}, those of {} {}",
+            name(b),
+            name(a),
+            b.info.restitution_numerics,
+            name(a),
+            a.info.restitution_numerics
         ));
     }
     let end = a.info.scene().map_or(f64::INFINITY, |s| s.duration);

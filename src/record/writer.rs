@@ -11,6 +11,7 @@ use super::cycle::CycleStats;
 use super::schema::{self, CollisionBatch, Snapshot, KIND_GUARDED};
 use super::{RecordError, RecordMode, RunInfo, CHUNK_SIZE, MESSAGE_ENCODING, SCHEMA_ENCODING};
 use crate::model::event::{Collision, Sample};
+use crate::model::restitution::Numerics;
 use crate::model::scene::{Scene, Walls};
 use crate::model::state::Geometry;
 use crate::sink::{Flow, Sink};
@@ -175,6 +176,15 @@ pub struct Recorder {
     keyframes: Keyframes,
 }
 
+/// Where a run comes from, as `/run` records it: a continuation, a given configuration, and
+/// the numerics of its restitution law.
+#[derive(Default)]
+struct Origin {
+    continues: Option<super::Continuation>,
+    start: Option<super::StartInfo>,
+    numerics: Numerics,
+}
+
 impl Recorder {
     /// Create `path` (and its folder) and write the header, schemas, channels and provenance.
     pub fn create(path: &Path, scene: &Scene, mode: RecordMode) -> Result<Recorder, RecordError> {
@@ -228,18 +238,26 @@ impl Recorder {
         snapshot_every: u64,
         keyframes: Keyframes,
     ) -> Result<Recorder, RecordError> {
-        Self::open(path, scene, mode, snapshot_every, keyframes, None, None)
+        Self::create_with_numerics(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            keyframes,
+            Numerics::default(),
+        )
     }
 
-    /// [`Recorder::create_with_keyframes`] for a run started from a given configuration
-    /// (`simulate --start`): `/run` says where it came from.
-    pub fn create_started(
+    /// [`Recorder::create_with_keyframes`] for a run whose restitution law is evaluated with
+    /// `numerics` ([`crate::engine::Engine::with_numerics`]; `/run` records them): `verify`
+    /// runs a file from before 2026-12-24 again so.
+    pub fn create_with_numerics(
         path: &Path,
         scene: &Scene,
         mode: RecordMode,
         snapshot_every: u64,
         keyframes: Keyframes,
-        start: super::StartInfo,
+        numerics: Numerics,
     ) -> Result<Recorder, RecordError> {
         Self::open(
             path,
@@ -247,8 +265,35 @@ impl Recorder {
             mode,
             snapshot_every,
             keyframes,
-            None,
-            Some(start),
+            Origin {
+                numerics,
+                ..Origin::default()
+            },
+        )
+    }
+
+    /// [`Recorder::create_with_keyframes`] for a run started from a given configuration
+    /// (`simulate --start`): `/run` says where it came from (and the restitution numerics).
+    pub fn create_started(
+        path: &Path,
+        scene: &Scene,
+        mode: RecordMode,
+        snapshot_every: u64,
+        keyframes: Keyframes,
+        start: super::StartInfo,
+        numerics: Numerics,
+    ) -> Result<Recorder, RecordError> {
+        Self::open(
+            path,
+            scene,
+            mode,
+            snapshot_every,
+            keyframes,
+            Origin {
+                start: Some(start),
+                numerics,
+                ..Origin::default()
+            },
         )
     }
 
@@ -256,7 +301,9 @@ impl Recorder {
     /// continues, whose end checkpoint `start` is; the file's first message is `start` (as a
     /// start checkpoint, `schemas/checkpoint.md`), and its collisions, samples and cycles are
     /// numbered on from it. A run stopped in the middle of a cycle has that cycle's first part
-    /// in its own `/stats` record and the rest in the continuation's first.
+    /// in its own `/stats` record and the rest in the continuation's first. `numerics` are
+    /// the continued run's.
+    #[allow(clippy::too_many_arguments)]
     pub fn create_continuing(
         path: &Path,
         scene: &Scene,
@@ -265,6 +312,7 @@ impl Recorder {
         keyframes: Keyframes,
         start: &schema::CheckpointRecord,
         continues: super::Continuation,
+        numerics: Numerics,
     ) -> Result<Recorder, RecordError> {
         let mut r = Self::open(
             path,
@@ -272,8 +320,11 @@ impl Recorder {
             mode,
             snapshot_every,
             keyframes,
-            Some(continues),
-            None,
+            Origin {
+                continues: Some(continues),
+                start: None,
+                numerics,
+            },
         )?;
         r.next_index = start.next_index;
         r.batch.first_index = start.next_index;
@@ -311,8 +362,7 @@ impl Recorder {
         mode: RecordMode,
         snapshot_every: u64,
         keyframes: Keyframes,
-        continues: Option<super::Continuation>,
-        start: Option<super::StartInfo>,
+        origin: Origin,
     ) -> Result<Recorder, RecordError> {
         // Without collisions nothing between snapshots can be rebuilt: every stored
         // snapshot stands alone, and there are no keyframes.
@@ -327,8 +377,9 @@ impl Recorder {
         let file = open_exclusive(path)?;
         let mut info = RunInfo::new(scene, mode);
         info.snapshot_every = snapshot_every;
-        info.continues = continues;
-        info.start = start;
+        info.continues = origin.continues;
+        info.start = origin.start;
+        info.restitution_numerics = origin.numerics.name().into();
         if mode == RecordMode::All {
             info.keyframe_work = keyframes.work.max(1);
             info.keyframe_collisions = keyframes.collisions;

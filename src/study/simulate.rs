@@ -209,9 +209,15 @@ fn recorder(
         None => {
             Recorder::create_with_keyframes(&path, scene, mode, opts.snapshot_every, keyframes)?
         }
-        Some(start) => {
-            Recorder::create_started(&path, scene, mode, opts.snapshot_every, keyframes, start)?
-        }
+        Some(start) => Recorder::create_started(
+            &path,
+            scene,
+            mode,
+            opts.snapshot_every,
+            keyframes,
+            start,
+            crate::model::restitution::Numerics::default(),
+        )?,
     }))
 }
 
@@ -406,12 +412,16 @@ pub fn continue_run<M: Monitor>(
     monitor: &mut M,
 ) -> Result<SimulateReport, SimulateError> {
     let scene = &c.scene;
+    let cannot = |why: String| SimulateError::CannotContinue {
+        path: from.into(),
+        why,
+    };
+    // The continued run's numerics (a file from before 2026-12-24 used the platform's pow).
+    let numerics = c.info.numerics().map_err(cannot)?;
     let engine =
         Engine::from_checkpoint(scene, &c.checkpoint, crate::engine::NeighbourSearch::Cells)
-            .map_err(|e| SimulateError::CannotContinue {
-                path: from.into(),
-                why: e.to_string(),
-            })?;
+            .map_err(|e| cannot(e.to_string()))?
+            .with_numerics(numerics);
     let recorder = match opts.record {
         None => None,
         Some(mode) => {
@@ -427,6 +437,7 @@ pub fn continue_run<M: Monitor>(
                 c.info.keyframes(),
                 &c.record,
                 c.continues.clone(),
+                numerics,
             )?)
         }
     };

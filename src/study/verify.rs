@@ -50,6 +50,9 @@ pub enum VerifyError {
     NoStart(PathBuf),
     #[error(transparent)]
     Checkpoint(#[from] crate::engine::CheckpointError),
+    /// The file names restitution numerics this build does not have.
+    #[error("{}: {why}", path.display())]
+    Numerics { path: PathBuf, why: String },
     #[error("interrupted")]
     Interrupted,
 }
@@ -250,6 +253,20 @@ fn run_notes(file: &RunInfo, this: &RunInfo) -> Vec<String> {
             this.keyframe_collisions
         ));
     }
+    if file.restitution_numerics != this.restitution_numerics {
+        notes.push(format!(
+            "restitution numerics {} in the file ({} in this build; the run was made again \
+             with the file's{})",
+            file.restitution_numerics,
+            this.restitution_numerics,
+            if file.restitution_numerics == "platform-pow" {
+                ", this platform's pow: a platform whose pow differs in the last bit differs \
+                 from the first inelastic collision"
+            } else {
+                ""
+            }
+        ));
+    }
     notes
 }
 
@@ -438,6 +455,12 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
         source,
     })?;
     let this = RunInfo::new(&scene, info.record);
+    // The file's restitution numerics: a file from before 2026-12-24 is run again with the
+    // platform's pow, as it was written.
+    let numerics = info.numerics().map_err(|why| VerifyError::Numerics {
+        path: path.into(),
+        why,
+    })?;
     let (last, held, checkpoints) = survey(reader)?;
     let skip = !checkpoints;
     let (end, before, is_final) = last.ok_or_else(|| VerifyError::NoSnapshot(path.into()))?;
@@ -470,7 +493,8 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
     {
         let (mut engine, recorder) = match (&start, &info.continues) {
             (Some((cp, record)), Some(continues)) => (
-                Engine::from_checkpoint(&scene, cp, crate::engine::NeighbourSearch::Cells)?,
+                Engine::from_checkpoint(&scene, cp, crate::engine::NeighbourSearch::Cells)?
+                    .with_numerics(numerics),
                 Recorder::create_continuing(
                     &temp.0,
                     &scene,
@@ -479,11 +503,12 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     info.keyframes(),
                     record,
                     continues.clone(),
+                    numerics,
                 )?,
             ),
             _ if info.start.is_some() => (
                 // A run from a given configuration: its first snapshot (sample 0) holds it.
-                first_snapshot(path, &scene)?,
+                first_snapshot(path, &scene)?.with_numerics(numerics),
                 Recorder::create_started(
                     &temp.0,
                     &scene,
@@ -491,16 +516,18 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     info.snapshot_every,
                     info.keyframes(),
                     info.start.clone().expect("checked"),
+                    numerics,
                 )?,
             ),
             _ => (
-                Engine::new(&scene)?,
-                Recorder::create_with_keyframes(
+                Engine::new(&scene)?.with_numerics(numerics),
+                Recorder::create_with_numerics(
                     &temp.0,
                     &scene,
                     info.record,
                     info.snapshot_every,
                     info.keyframes(),
+                    numerics,
                 )?,
             ),
         };

@@ -78,18 +78,86 @@ def decode_collisions_v2(b):
     return version, first, cols
 
 
-def restitution_law(scene):
-    """r(w) from the scene's [restitution] table (schemas/collisions.md)."""
+def _split(x):
+    c = 134217729.0 * x
+    hi = c - (c - x)
+    return hi, x - hi
+
+
+def _two_product(a, b):
+    p = a * b
+    ah, al = _split(a)
+    bh, bl = _split(b)
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _root_table():
+    """The fifth root's table of schemas/collisions.md: (hi, lo) of (2^r c_b)^(1/5)."""
+    table = []
+    for r in range(5):
+        for b in range(128):
+            a = (1.0 + (b + 0.5) / 128.0) * float(1 << r)
+            y = 2.0
+            for _ in range(64):
+                y2 = y * y
+                y = (4.0 * y + a / (y2 * y2)) / 5.0
+            p, e = y, 0.0
+            for _ in range(4):
+                ph, pl = _two_product(p, y)
+                p, e = ph, pl + e * y
+            y2 = y * y
+            table.append((y, ((a - p) - e) / (5.0 * (y2 * y2))))
+    return table
+
+
+ROOT_TABLE = _root_table()
+SERIES = (0.2, -0.08, 0.048, -0.0336, 0.025536, -0.0204288)
+
+
+def fifth_root(x):
+    """x^(1/5), "portable-1" (schemas/collisions.md): IEEE arithmetic only."""
+    if x == 0.0:
+        return 0.0
+    bits = struct.unpack("<Q", struct.pack("<d", x))[0]
+    shift = 0
+    if bits >> 52 == 0:
+        bits = struct.unpack("<Q", struct.pack("<d", x * 2.0 ** 100))[0]
+        shift = -20
+    e = (bits >> 52) - 1023
+    q, r = divmod(e, 5)
+    b = (bits >> 45) & 127
+    m = struct.unpack("<d", struct.pack("<Q", (bits & ((1 << 52) - 1)) | (1023 << 52)))[0]
+    c = 1.0 + (b + 0.5) / 128.0
+    eps = (m - c) * (1.0 / c)
+    s = SERIES
+    e2 = eps * eps
+    series = eps * ((s[0] + eps * s[1]) + e2 * ((s[2] + eps * s[3]) + e2 * (s[4] + eps * s[5])))
+    hi, lo = ROOT_TABLE[r * 128 + b]
+    scale = struct.unpack("<d", struct.pack("<Q", (q + shift + 1023) << 52))[0]
+    return (hi + (lo + hi * series)) * scale
+
+
+def restitution_law(scene, numerics):
+    """r(w) from the scene's [restitution] table, evaluated with the /run's numerics
+    (schemas/collisions.md): "portable-1", or "platform-pow" (the C library's pow, files
+    before 2026-12-24, which name none)."""
     r = scene["restitution"]
     if r["law"] == "elastic":
         return lambda w: 1.0
     if r["law"] == "constant":
         return lambda w: r["r"]
     r0, v0 = r["r0"], r["v0"]
+    if numerics == "platform-pow":
+        def law(w):
+            x = w / v0
+            return 1.0 - (1.0 - r0) * math.pow(x, 0.2) if x <= 1.0 else r0 * math.pow(x, -0.25)
+        return law
+    if numerics != "portable-1":
+        raise ValueError("unknown restitution numerics %r" % numerics)
 
     def law(w):
         x = w / v0
-        return 1.0 - (1.0 - r0) * math.pow(x, 0.2) if x <= 1.0 else r0 * math.pow(x, -0.25)
+        return 1.0 - (1.0 - r0) * fifth_root(x) if x <= 1.0 else r0 / math.sqrt(math.sqrt(x))
     return law
 
 
@@ -136,7 +204,8 @@ class Rebuild:
         self.g = run["gravity"]
         self.A = run["amplitude"]
         self.f = run["frequency"]
-        self.law = restitution_law(tomllib.loads(run["scene_toml"]))
+        self.law = restitution_law(tomllib.loads(run["scene_toml"]),
+                                   run.get("restitution_numerics", "platform-pow"))
         n = len(snap["x"])
         self.x, self.y = list(snap["x"]), list(snap["y"])
         self.vx, self.vy = list(snap["vx"]), list(snap["vy"])
