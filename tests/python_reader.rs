@@ -128,4 +128,38 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         );
     }
     std::fs::remove_dir_all(&dir).ok();
+
+    // A file from before the portable numerics (no `restitution_numerics` on /run): the
+    // Python reader takes it as the platform's pow, and rebuilds the Rust reader's bits.
+    let old =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/rv-platform-pow-n150.mcap");
+    let at = 0.2917;
+    let out = Command::new(&py)
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recording.py"))
+        .arg(&old)
+        .arg(at.to_string())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (state, _) = record::state_at(&old, at).unwrap();
+    for (k, c) in ["x", "y", "vx", "vy"].into_iter().enumerate() {
+        let got: Vec<u64> = report["state"][c]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap().to_bits())
+            .collect();
+        let want: Vec<u64> = (0..state.len())
+            .map(|i| {
+                let (p, v) = state.wrapped_at(i, at);
+                [p.x, p.y, v.x, v.y][k].to_bits()
+            })
+            .collect();
+        assert_eq!(got, want, "the old file's {c}");
+    }
 }

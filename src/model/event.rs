@@ -7,10 +7,11 @@ use crate::math::{Real, Vec2};
 use crate::model::state::State;
 
 /// What a particle hit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 #[repr(u8)]
 pub enum CollisionKind {
     /// Disk–disk.
+    #[default]
     Disk = 0,
     /// Disk–lid (the fixed upper wall).
     Lid = 1,
@@ -40,8 +41,9 @@ pub const WALL: u32 = u32::MAX;
 
 /// One collision, as resolved by the engine. Positions and velocities are those right after the
 /// collision, at the contact instant; with them (and the ballistic flight law of
-/// [`State::advance`]) the state of every disk can be rebuilt without the engine.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// [`State::advance`]) the state of every disk can be rebuilt without the engine. The default
+/// is a placeholder (collision 0 between disks 0 and 0 at t = 0, all zero).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Collision {
     /// 0-based index of this collision in the run (64-bit: long runs pass 2³²).
     pub index: u64,

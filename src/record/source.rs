@@ -146,6 +146,20 @@ impl Rebuild {
     /// no later than the run's end. The contact itself is checked here.
     #[inline]
     pub fn apply(&mut self, b: &CollisionBatch, k: usize) -> Result<Collision, String> {
+        let mut c = Collision::default();
+        self.apply_into(b, k, &mut c)?;
+        Ok(c)
+    }
+
+    /// [`Rebuild::apply`] writing the event into `out` (a reader's hot loop: the event is
+    /// built in place, not moved; on an error `out` is unchanged).
+    #[inline]
+    pub fn apply_into(
+        &mut self,
+        b: &CollisionBatch,
+        k: usize,
+        out: &mut Collision,
+    ) -> Result<(), String> {
         let t = b.time[k];
         let kind_byte = b.kind[k];
         let guarded = kind_byte & KIND_GUARDED != 0;
@@ -182,7 +196,7 @@ impl Rebuild {
             guarded,
             mass: m,
         };
-        let c = match kind_byte & !KIND_GUARDED {
+        match kind_byte & !KIND_GUARDED {
             0 => {
                 let j = j as usize;
                 self.state.advance(i, t);
@@ -208,10 +222,9 @@ impl Rebuild {
                     (vi - vj).dot(&n)
                 };
                 let r = restitution(-gn);
-                let c = collide_disk_disk(contact(j as u32, r), pi, vi, pj, vj, n, gn);
-                self.state.disks[i].vel = c.vel_i;
-                self.state.disks[j].vel = c.vel_j;
-                c
+                *out = collide_disk_disk(contact(j as u32, r), pi, vi, pj, vj, n, gn);
+                self.state.disks[i].vel = out.vel_i;
+                self.state.disks[j].vel = out.vel_j;
             }
             kind @ (1 | 2) => {
                 self.state.advance(i, t);
@@ -241,15 +254,14 @@ impl Rebuild {
                     wall_v - v.y
                 };
                 let r = restitution(w);
-                let c = collide_disk_wall(contact(WALL, r), kind, p, v, w, wall_y, wall_v);
-                self.state.disks[i].vel = c.vel_i;
-                c
+                *out = collide_disk_wall(contact(WALL, r), kind, p, v, w, wall_y, wall_v);
+                self.state.disks[i].vel = out.vel_i;
             }
             other => return Err(format!("collision {index} has unknown kind {other}")),
-        };
+        }
         self.next_index = index + 1;
         self.time = t;
-        Ok(c)
+        Ok(())
     }
 
     /// Bring every disk to `t` (the engine's synchronisation at a sample).
@@ -410,8 +422,8 @@ pub struct Source {
     /// from a snapshot.
     from_checkpoint: bool,
     rebuild: Option<Rebuild>,
-    /// The collision last applied (an [`Event::Collision`] lends it).
-    last: Option<Collision>,
+    /// The collision last applied (an [`Event::Collision`] lends it; built in place).
+    last: Collision,
     batch: Option<CollisionBatch>,
     at: usize,
     pending: Option<Pending>,
@@ -561,7 +573,7 @@ impl Source {
             inline,
             from_checkpoint: false,
             rebuild: None,
-            last: None,
+            last: Collision::default(),
             batch: None,
             at: 0,
             pending: None,
@@ -739,13 +751,12 @@ impl Source {
                         .rebuild
                         .as_mut()
                         .expect("a batch is applied to a rebuild");
-                    let c = match rb.apply(b, self.at) {
-                        Ok(c) => c,
-                        Err(why) => return self.inconsistent(why),
-                    };
+                    if let Err(why) = rb.apply_into(b, self.at, &mut self.last) {
+                        return self.inconsistent(why);
+                    }
                     self.at += 1;
                     self.summary.collisions += 1;
-                    return Some(Ok(Event::Collision(self.last.insert(c))));
+                    return Some(Ok(Event::Collision(&self.last)));
                 }
                 self.batch = None;
             }
