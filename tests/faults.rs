@@ -381,9 +381,9 @@ fn a_recording_may_not_overwrite_its_scene() {
     }
 }
 
-/// Issue 32, row 4: `fit` over recordings one of which holds nothing measurable (cut at
-/// 8000 bytes: `/run` and little else) exits non-zero naming that file (before: a row of
-/// zeros and "no fit" for every quantity, exit 0).
+/// Issue 32, row 4: `fit` over recordings one of which holds nothing measurable (cut 800
+/// bytes into its second chunk: `/run`, the first keyframe and little else) exits non-zero
+/// naming that file (before: a row of zeros and "no fit" for every quantity, exit 0).
 #[test]
 fn fit_refuses_a_file_with_nothing_measured() {
     let d = dir("fit");
@@ -402,7 +402,8 @@ fn fit_refuses_a_file_with_nothing_measured() {
     }
     let cut = d.join("cut.mcap");
     let bytes = std::fs::read(&files[1]).unwrap();
-    std::fs::write(&cut, &bytes[..8000]).unwrap();
+    let second = chunk_spans(&bytes)[1].0;
+    std::fs::write(&cut, &bytes[..second + 800]).unwrap();
     let out = vibrobox()
         .args(["fit", "--by", "V"])
         .arg(&files[0])

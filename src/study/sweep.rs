@@ -473,12 +473,22 @@ pub struct PointResult {
     pub gap: f64,
     /// "velocity", "constant r", or "elastic".
     pub restitution: String,
+    /// The numerics of the restitution law (`/run`'s `restitution_numerics`): `portable-1`,
+    /// or `platform-pow` for a point made before 2026-12-24 (which names none).
+    #[serde(default = "platform_pow")]
+    pub restitution_numerics: String,
     pub measured: Measurements,
     pub phase_data: Option<PhaseData>,
     /// Wall time of the simulation and of the analysis (s).
     pub wall_seconds: f64,
     pub analysis_seconds: f64,
     pub recording: RecordingRef,
+}
+
+fn platform_pow() -> String {
+    crate::model::restitution::Numerics::PlatformPow
+        .name()
+        .into()
 }
 
 fn restitution_name(scene: &Scene) -> String {
@@ -812,6 +822,7 @@ fn run_point(
         frequency: drive.frequency,
         gap,
         restitution: restitution_name(&p.scene),
+        restitution_numerics: crate::model::restitution::Numerics::default().name().into(),
         measured,
         phase_data,
         wall_seconds: wall,
