@@ -5,7 +5,7 @@
 //! .venv/bin/pip install -r tests/python/requirements.txt`); without it the test says so and
 //! passes locally, but fails under CI (CI=true).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use vibrobox::engine::Engine;
 use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
@@ -23,6 +23,24 @@ fn python() -> Option<PathBuf> {
         panic!("CI must provide the Python venv (.venv or VIBROBOX_PYTHON)");
     }
     None
+}
+
+/// The independent reader's JSON report on `path` at `at` (s).
+fn python_report(py: &Path, path: &Path, at: f64) -> serde_json::Value {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recording.py");
+    let out = Command::new(py)
+        .arg(&script)
+        .arg(path)
+        .arg(at.to_string())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python reader failed on {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
@@ -54,20 +72,7 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
         rec.finish().unwrap();
 
         let at = 0.1733; // between snapshots (Δt = 2.5 ms), in cycle 3
-        let script =
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recording.py");
-        let out = Command::new(&py)
-            .arg(&script)
-            .arg(&path)
-            .arg(at.to_string())
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "python reader failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let report = python_report(&py, &path, at);
 
         // Counts against the Rust replay.
         let mut kinds = vibrobox::record::source::Tally::default();
@@ -134,18 +139,7 @@ fn python_mcap_reader_rebuilds_the_state_and_rerun_opens_the_file() {
     let old =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/rv-platform-pow-n150.mcap");
     let at = 0.2917;
-    let out = Command::new(&py)
-        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recording.py"))
-        .arg(&old)
-        .arg(at.to_string())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report = python_report(&py, &old, at);
     let (state, _) = record::state_at(&old, at).unwrap();
     for (k, c) in ["x", "y", "vx", "vy"].into_iter().enumerate() {
         let got: Vec<u64> = report["state"][c]

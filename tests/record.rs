@@ -379,12 +379,13 @@ fn format_1_recordings_are_still_read_bit_for_bit() {
     let new = tmp("format2-of-format1.mcap");
     {
         let mut engine = Engine::new(&scene).unwrap().with_numerics(numerics);
-        let mut rec = Recorder::create_with_numerics(
+        let mut rec = Recorder::create_as(
             &new,
             &scene,
             RecordMode::All,
             0,
             record::writer::default_keyframes(scene.count),
+            None,
             numerics,
         )
         .unwrap();
@@ -413,7 +414,7 @@ fn format_1_recordings_are_still_read_bit_for_bit() {
 }
 
 /// The restitution numerics travel with the file. A run of the paper's law made with each
-/// numerics (`Engine::with_numerics`, `Recorder::create_with_numerics`) replays with every
+/// numerics (`Engine::with_numerics`, `Recorder::create_as`) replays with every
 /// keyframe rebuilt bit for bit and the live run's events, the reader taking the numerics
 /// from `/run`; the two runs differ (the law's last bit changes the chaotic trajectory), so a
 /// reader that ignored the field would fail one of the two. And a file written before the
@@ -429,12 +430,13 @@ fn restitution_numerics_are_read_from_the_file() {
     for numerics in [Numerics::Portable, Numerics::PlatformPow] {
         let path = tmp(&format!("numerics-{}.mcap", numerics.name()));
         let mut engine = Engine::new(&scene).unwrap().with_numerics(numerics);
-        let rec = Recorder::create_with_numerics(
+        let rec = Recorder::create_as(
             &path,
             &scene,
             RecordMode::All,
             0,
             record::writer::Keyframes::by_work(2048),
+            None,
             numerics,
         )
         .unwrap();

@@ -238,25 +238,29 @@ impl Recorder {
         snapshot_every: u64,
         keyframes: Keyframes,
     ) -> Result<Recorder, RecordError> {
-        Self::create_with_numerics(
+        Self::create_as(
             path,
             scene,
             mode,
             snapshot_every,
             keyframes,
+            None,
             Numerics::default(),
         )
     }
 
-    /// [`Recorder::create_with_keyframes`] for a run whose restitution law is evaluated with
-    /// `numerics` ([`crate::engine::Engine::with_numerics`]; `/run` records them): `verify`
-    /// runs a file from before 2026-12-24 again so.
-    pub fn create_with_numerics(
+    /// [`Recorder::create_with_keyframes`] with where the run comes from, as `/run` records
+    /// it: `start`, a given configuration (`simulate --start`; `None`: the scene's own
+    /// placement), and the restitution law's `numerics`
+    /// ([`crate::engine::Engine::with_numerics`]; `verify` runs a file from before 2026-12-24
+    /// again with the platform's `pow`).
+    pub fn create_as(
         path: &Path,
         scene: &Scene,
         mode: RecordMode,
         snapshot_every: u64,
         keyframes: Keyframes,
+        start: Option<super::StartInfo>,
         numerics: Numerics,
     ) -> Result<Recorder, RecordError> {
         Self::open(
@@ -266,33 +270,9 @@ impl Recorder {
             snapshot_every,
             keyframes,
             Origin {
+                continues: None,
+                start,
                 numerics,
-                ..Origin::default()
-            },
-        )
-    }
-
-    /// [`Recorder::create_with_keyframes`] for a run started from a given configuration
-    /// (`simulate --start`): `/run` says where it came from (and the restitution numerics).
-    pub fn create_started(
-        path: &Path,
-        scene: &Scene,
-        mode: RecordMode,
-        snapshot_every: u64,
-        keyframes: Keyframes,
-        start: super::StartInfo,
-        numerics: Numerics,
-    ) -> Result<Recorder, RecordError> {
-        Self::open(
-            path,
-            scene,
-            mode,
-            snapshot_every,
-            keyframes,
-            Origin {
-                start: Some(start),
-                numerics,
-                ..Origin::default()
             },
         )
     }

@@ -205,20 +205,15 @@ fn recorder(
         || record::writer::default_keyframes(scene.count),
         record::writer::Keyframes::by_work,
     );
-    Ok(Some(match start {
-        None => {
-            Recorder::create_with_keyframes(&path, scene, mode, opts.snapshot_every, keyframes)?
-        }
-        Some(start) => Recorder::create_started(
-            &path,
-            scene,
-            mode,
-            opts.snapshot_every,
-            keyframes,
-            start,
-            crate::model::restitution::Numerics::default(),
-        )?,
-    }))
+    Ok(Some(Recorder::create_as(
+        &path,
+        scene,
+        mode,
+        opts.snapshot_every,
+        keyframes,
+        start,
+        crate::model::restitution::Numerics::default(),
+    )?))
 }
 
 /// Run `scene` from a given starting configuration (`simulate --start`) instead of its own

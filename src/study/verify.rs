@@ -506,27 +506,20 @@ pub fn verify(path: &Path, stop: &AtomicBool) -> Result<Verification, VerifyErro
                     numerics,
                 )?,
             ),
-            _ if info.start.is_some() => (
-                // A run from a given configuration: its first snapshot (sample 0) holds it.
-                first_snapshot(path, &scene)?.with_numerics(numerics),
-                Recorder::create_started(
-                    &temp.0,
-                    &scene,
-                    info.record,
-                    info.snapshot_every,
-                    info.keyframes(),
-                    info.start.clone().expect("checked"),
-                    numerics,
-                )?,
-            ),
             _ => (
-                Engine::new(&scene)?.with_numerics(numerics),
-                Recorder::create_with_numerics(
+                // A run from a given configuration: its first snapshot (sample 0) holds it.
+                match info.start {
+                    Some(_) => first_snapshot(path, &scene)?,
+                    None => Engine::new(&scene)?,
+                }
+                .with_numerics(numerics),
+                Recorder::create_as(
                     &temp.0,
                     &scene,
                     info.record,
                     info.snapshot_every,
                     info.keyframes(),
+                    info.start.clone(),
                     numerics,
                 )?,
             ),
