@@ -210,10 +210,12 @@ const SERIES: [f64; 6] = [0.2, -0.08, 0.048, -0.0336, 0.025536, -0.0204288];
 ///
 /// x = m·2^e with m ∈ [1, 2) and e = 5q + r (0 ≤ r < 5); m falls in one of 128 bins of
 /// centre c (its top 7 bits), so x^{1/5} = (2^r c)^{1/5} · (1 + ε)^{1/5} · 2^q with
-/// ε = (m − c)/c, |ε| ≤ 2⁻⁸. The first factor is tabulated ([`ROOT_TABLE`]), the second is
-/// the binomial series to ε⁶ (its remainder below 3·10⁻¹⁹), and the last exact. Within 2 ulp
-/// of the true root (tested against `pow` over 40 decades); 0 gives 0, ∞ gives ∞, NaN and
-/// negative x give NaN. `schemas/collisions.md` states the steps for other readers.
+/// ε = (m − c)/c, |ε| ≤ 2⁻⁸. The first factor is tabulated as a sum of two doubles h + l,
+/// the second is 1 + s with s the binomial series to ε⁶ (its remainder below 3·10⁻¹⁹), and
+/// the result is (h + (l + h·s))·2^q, rounded once where it matters. Exact on perfect fifth
+/// powers and within 2 ulp of the true root elsewhere (tested against `pow` over 610
+/// decades); 0 gives 0, ∞ gives ∞, NaN and negative x give NaN. `schemas/collisions.md`
+/// states the steps for other readers.
 #[inline]
 pub fn fifth_root(x: f64) -> f64 {
     if !(x > 0.0 && x < f64::INFINITY) {
