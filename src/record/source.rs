@@ -932,20 +932,9 @@ impl Source {
                 crate::model::scene::num(t)
             ));
         }
-        let (w, g) = (self.geometry.width, &self.geometry);
-        let (y0, y1) = match (g.periodic_height, self.lid, self.info.amplitude) {
-            (Some(h), _, _) => (0.0, h),
-            (None, Some(lid), Some(a)) => (-a, lid),
-            _ => (f64::NEG_INFINITY, f64::INFINITY),
-        };
-        let d = g.diameter;
         (0..c.len())
             .find(|&i| {
-                let (x, y) = (c.x[i], c.y[i]);
-                let inside = x >= -d && x <= w + d && y >= y0 - d && y <= y1 + d;
-                !(inside
-                    && c.vx[i].is_finite()
-                    && c.vy[i].is_finite()
+                !(self.in_box(c.x[i], c.y[i], c.vx[i], c.vy[i])
                     && c.t[i].is_finite()
                     && c.t[i] <= t)
             })
@@ -1090,6 +1079,22 @@ impl Source {
         }))
     }
 
+    /// A disk at (x, y) with velocity (vx, vy) can be one of this box: finite, and no more
+    /// than a diameter outside it (positions sit a little outside by round-off at a wall;
+    /// the piston's lowest point bounds a vibrated box below). Snapshots and start
+    /// checkpoints are held to it.
+    fn in_box(&self, x: f64, y: f64, vx: f64, vy: f64) -> bool {
+        let (w, g) = (self.geometry.width, &self.geometry);
+        let (y0, y1) = match (g.periodic_height, self.lid, self.info.amplitude) {
+            (Some(h), _, _) => (0.0, h),
+            (None, Some(lid), Some(a)) => (-a, lid),
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let d = g.diameter;
+        let inside = x >= -d && x <= w + d && y >= y0 - d && y <= y1 + d;
+        inside && vx.is_finite() && vy.is_finite()
+    }
+
     /// Why a snapshot cannot be this run's, if it cannot (see `next_event`).
     fn snapshot_fault(&self, s: &Snapshot) -> Option<String> {
         let (k, t, dt) = (s.sample as f64, s.time, self.dt);
@@ -1134,19 +1139,9 @@ impl Source {
                 crate::model::scene::num(s.phase)
             ));
         }
-        let (w, g) = (self.geometry.width, &self.geometry);
-        let (y0, y1) = match (g.periodic_height, self.lid, self.info.amplitude) {
-            (Some(h), _, _) => (0.0, h),
-            (None, Some(lid), Some(a)) => (-a, lid),
-            _ => (f64::NEG_INFINITY, f64::INFINITY),
-        };
-        // Positions may sit a little outside by round-off at a wall; beyond a diameter is not
-        // a disk of this box.
-        let d = g.diameter;
         for i in 0..s.x.len() {
             let (x, y, vx, vy) = (s.x[i], s.y[i], s.vx[i], s.vy[i]);
-            let inside = x >= -d && x <= w + d && y >= y0 - d && y <= y1 + d;
-            if !(inside && vx.is_finite() && vy.is_finite()) {
+            if !self.in_box(x, y, vx, vy) {
                 return Some(format!(
                     "snapshot {}: disk {i} at ({}, {}) m with velocity ({}, {}) m/s is not a disk in the box",
                     s.sample,
