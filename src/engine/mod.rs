@@ -436,11 +436,6 @@ impl Engine {
         self
     }
 
-    /// The numerics the restitution law is evaluated with.
-    pub fn numerics(&self) -> Numerics {
-        self.law.numerics
-    }
-
     /// Go on from a checkpoint ([`Engine::checkpoint`]) of a run of `scene`: the events from
     /// here are those the run would have had if it had never stopped, bit for bit (the
     /// engine's own state is rebuilt from it: cells, predictions and calendar; none of those

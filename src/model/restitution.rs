@@ -26,6 +26,9 @@ pub enum Numerics {
 }
 
 impl Numerics {
+    /// Every numerics a recording may name.
+    pub const ALL: [Numerics; 2] = [Numerics::PlatformPow, Numerics::Portable];
+
     /// The name `/run` records.
     pub fn name(self) -> &'static str {
         match self {
@@ -36,9 +39,7 @@ impl Numerics {
 
     /// The numerics a `/run` name means (`None`: unknown to this build).
     pub fn from_name(name: &str) -> Option<Numerics> {
-        [Numerics::PlatformPow, Numerics::Portable]
-            .into_iter()
-            .find(|n| n.name() == name)
+        Numerics::ALL.into_iter().find(|n| n.name() == name)
     }
 }
 

@@ -241,7 +241,9 @@ fn one() -> u64 {
     1
 }
 
-fn platform_pow() -> String {
+/// The `restitution_numerics` of a file (or a sweep's result) that names none: it was made
+/// before 2026-12-24, with the platform's `pow`.
+pub(crate) fn platform_pow() -> String {
     crate::model::restitution::Numerics::PlatformPow
         .name()
         .into()
@@ -323,14 +325,20 @@ impl RunInfo {
     /// The numerics the file's restitutions were computed with; an error names one this
     /// build does not know (a file from a newer vibrobox).
     pub fn numerics(&self) -> Result<crate::model::restitution::Numerics, String> {
-        crate::model::restitution::Numerics::from_name(&self.restitution_numerics).ok_or_else(
-            || {
-                format!(
-                    "its restitution numerics \"{}\" are unknown to vibrobox {} (it knows \"portable-1\" and \"platform-pow\"): read it with the vibrobox that wrote it ({})",
-                    self.restitution_numerics, env!("CARGO_PKG_VERSION"), self.program_version
-                )
-            },
-        )
+        use crate::model::restitution::Numerics;
+        Numerics::from_name(&self.restitution_numerics).ok_or_else(|| {
+            let known: Vec<String> = Numerics::ALL
+                .iter()
+                .map(|n| format!("\"{}\"", n.name()))
+                .collect();
+            format!(
+                "its restitution numerics \"{}\" are unknown to vibrobox {} (it knows {}): read it with the vibrobox that wrote it ({})",
+                self.restitution_numerics,
+                env!("CARGO_PKG_VERSION"),
+                known.join(" and "),
+                self.program_version
+            )
+        })
     }
 
     /// The same facts as MCAP metadata (string map).

@@ -475,7 +475,7 @@ pub struct PointResult {
     pub restitution: String,
     /// The numerics of the restitution law (`/run`'s `restitution_numerics`): `portable-1`,
     /// or `platform-pow` for a point made before 2026-12-24 (which names none).
-    #[serde(default = "platform_pow")]
+    #[serde(default = "crate::record::platform_pow")]
     pub restitution_numerics: String,
     pub measured: Measurements,
     pub phase_data: Option<PhaseData>,
@@ -483,12 +483,6 @@ pub struct PointResult {
     pub wall_seconds: f64,
     pub analysis_seconds: f64,
     pub recording: RecordingRef,
-}
-
-fn platform_pow() -> String {
-    crate::model::restitution::Numerics::PlatformPow
-        .name()
-        .into()
 }
 
 fn restitution_name(scene: &Scene) -> String {

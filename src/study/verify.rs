@@ -17,6 +17,7 @@
 
 use crate::engine::{Engine, EngineError, InitError};
 use crate::model::event::{Collision, Sample};
+use crate::model::restitution::Numerics;
 use crate::model::scene::num;
 use crate::model::scene::{Scene, SceneError};
 use crate::record::reader::{Item, Reader};
@@ -259,7 +260,7 @@ fn run_notes(file: &RunInfo, this: &RunInfo) -> Vec<String> {
              with the file's{})",
             file.restitution_numerics,
             this.restitution_numerics,
-            if file.restitution_numerics == "platform-pow" {
+            if file.restitution_numerics == Numerics::PlatformPow.name() {
                 ", this platform's pow: a platform whose pow differs in the last bit differs \
                  from the first inelastic collision"
             } else {
