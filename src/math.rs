@@ -116,6 +116,104 @@ pub fn wrap(x: Real, l: Real) -> Real {
     }
 }
 
+/// A sum of doubles kept exactly, as a list of non-overlapping partial sums (Shewchuk 1997,
+/// "Adaptive precision floating-point arithmetic and fast robust geometric predicates", the
+/// algorithm of Python's `math.fsum`): [`ExactSum::value`] is the exact sum correctly rounded
+/// (ties to even), so it does not depend on the order of the terms or on how they were split
+/// between sums later [`merged`](ExactSum::merge). That is what lets an analysis split at a
+/// recording's keyframes and run on every core give the sequential analysis' bits. Each term
+/// costs one two-sum a partial (one to three for the physical sums here). Non-finite terms
+/// are summed apart, as IEEE adds them; a finite sum that overflows reads as ±∞.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ExactSum {
+    /// Non-overlapping, in increasing magnitude; their exact sum is the sum of the terms.
+    partials: Vec<Real>,
+    /// The sum of the non-finite terms (and of overflowed partials), in IEEE arithmetic.
+    special: Real,
+}
+
+impl ExactSum {
+    /// The empty sum (0).
+    pub const fn new() -> ExactSum {
+        ExactSum {
+            partials: Vec::new(),
+            special: 0.0,
+        }
+    }
+
+    /// Add one term.
+    #[inline]
+    pub fn add(&mut self, x: Real) {
+        if !x.is_finite() {
+            self.special += x;
+            return;
+        }
+        let mut x = x;
+        let mut kept = 0;
+        for j in 0..self.partials.len() {
+            let y = self.partials[j];
+            let (a, b) = if x.abs() < y.abs() { (y, x) } else { (x, y) };
+            let hi = a + b;
+            if !hi.is_finite() {
+                // Overflow of finite terms: the exact sum is beyond the doubles.
+                self.special += hi;
+                self.partials.clear();
+                return;
+            }
+            let lo = b - (hi - a);
+            if lo != 0.0 {
+                self.partials[kept] = lo;
+                kept += 1;
+            }
+            x = hi;
+        }
+        self.partials.truncate(kept);
+        self.partials.push(x);
+    }
+
+    /// Add every term of `other` (the sum of a later part of the same series).
+    pub fn merge(&mut self, other: &ExactSum) {
+        for &p in &other.partials {
+            self.add(p);
+        }
+        self.special += other.special;
+    }
+
+    /// The sum, correctly rounded to the nearest double (ties to even).
+    pub fn value(&self) -> Real {
+        if self.special != 0.0 || self.special.is_nan() {
+            return self.special;
+        }
+        let p = &self.partials;
+        let mut n = p.len();
+        if n == 0 {
+            return 0.0;
+        }
+        n -= 1;
+        let mut hi = p[n];
+        let mut lo = 0.0;
+        while n > 0 {
+            let x = hi;
+            n -= 1;
+            let y = p[n];
+            hi = x + y;
+            lo = y - (hi - x);
+            if lo != 0.0 {
+                break;
+            }
+        }
+        // Half-way cases: the partials below decide the rounding (as `math.fsum` does).
+        if n > 0 && ((lo < 0.0 && p[n - 1] < 0.0) || (lo > 0.0 && p[n - 1] > 0.0)) {
+            let y = lo * 2.0;
+            let x = hi + y;
+            if y == x - hi {
+                hi = x;
+            }
+        }
+        hi
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,5 +256,50 @@ mod tests {
         assert_eq!(min_image(1.5, 2.0, 1.0), -0.5);
         assert_eq!(min_image(-1.5, 2.0, 1.0), 0.5);
         assert!((min_image(7.5, 2.0, 1.0) - (-0.5)).abs() < 1e-15);
+    }
+
+    /// The exact sum against integer arithmetic: terms k·2⁻⁴⁰ with |k| < 2⁶⁰ (ChaCha8 seed
+    /// 30) sum exactly in i128, whose conversion rounds to nearest, ties to even, as `value`
+    /// must. Any order and any split into merged parts give the same bits; cancellation
+    /// (1e100 + 1 − 1e100 = 1) and half-way cases (2⁵³ + 1 + 2⁻⁵⁰ rounds up) are exact.
+    #[test]
+    fn exact_sum_is_correctly_rounded_and_order_free() {
+        use rand::seq::SliceRandom;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
+        for round in 0..200 {
+            let n = rng.random_range(1..400);
+            let bits = rng.random_range(1..61);
+            let ks: Vec<i64> = (0..n)
+                .map(|_| rng.random_range(-(1i64 << bits)..(1i64 << bits)))
+                .collect();
+            let scale = (2.0f64).powi(-40);
+            let terms: Vec<f64> = ks.iter().map(|&k| k as f64 * scale).collect();
+            // (k as f64 is exact for |k| < 2⁵³; the sum is taken of the doubles.)
+            let exact: i128 = terms.iter().map(|&t| (t / scale) as i128).sum();
+            let want = exact as f64 * scale;
+            let mut order = terms.clone();
+            for _ in 0..3 {
+                order.shuffle(&mut rng);
+                let cut = rng.random_range(0..=order.len());
+                let (mut a, mut b) = (ExactSum::new(), ExactSum::new());
+                order[..cut].iter().for_each(|&x| a.add(x));
+                order[cut..].iter().for_each(|&x| b.add(x));
+                a.merge(&b);
+                assert_eq!(a.value().to_bits(), want.to_bits(), "round {round}");
+            }
+        }
+        let mut s = ExactSum::new();
+        [1e100, 1.0, -1e100].iter().for_each(|&x| s.add(x));
+        assert_eq!(s.value(), 1.0);
+        let mut h = ExactSum::new();
+        [9007199254740992.0, 1.0, (2.0f64).powi(-50)]
+            .iter()
+            .for_each(|&x| h.add(x));
+        assert_eq!(h.value(), 9007199254740994.0);
+        let mut inf = ExactSum::new();
+        [1.0, f64::INFINITY].iter().for_each(|&x| inf.add(x));
+        assert_eq!(inf.value(), f64::INFINITY);
+        assert_eq!(ExactSum::new().value(), 0.0);
     }
 }

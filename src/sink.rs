@@ -149,6 +149,53 @@ impl<A: Sink, B: Sink> Sink for Fanout<A, B> {
     }
 }
 
+/// A sink whose accumulators merge (issue 30, item 1): a run's stream cut into consecutive
+/// parts at instants the sink allows ([`Merge::cut`]), each part fed to a sink of its own and
+/// the sinks merged in order, leaves the sink that saw the whole stream, bit for bit. So an
+/// analysis can split a recording at its keyframes and run the parts on every core
+/// ([`crate::record::parts`]).
+pub trait Merge: Sink + Sized {
+    /// The earliest instant at or after `t` at which the stream may be cut (the events before
+    /// it go to one part, the rest to the next), or `None` if there is none near `t`. A sink whose
+    /// sums are exact may be cut anywhere ([`crate::math::ExactSum`]); one whose accumulators
+    /// are per block, summed in floating point event by event (the observer's cycles), only
+    /// between blocks, so that each block sees its events in the sequential order.
+    fn cut(&self, t: f64) -> Option<f64>;
+
+    /// Append `later`, the sink of the part that follows this one's.
+    fn merge(&mut self, later: Self);
+}
+
+/// The no-op sink merges trivially, at any instant.
+impl Merge for () {
+    fn cut(&self, t: f64) -> Option<f64> {
+        Some(t)
+    }
+
+    fn merge(&mut self, _later: ()) {}
+}
+
+impl<A: Merge, B: Merge> Merge for Fanout<A, B> {
+    /// The first instant at or after `t` where both may be cut.
+    fn cut(&self, t: f64) -> Option<f64> {
+        let mut at = t;
+        for _ in 0..16 {
+            let a = self.0.cut(at)?;
+            let b = self.1.cut(a)?;
+            if b == a {
+                return Some(a);
+            }
+            at = b;
+        }
+        None
+    }
+
+    fn merge(&mut self, later: Self) {
+        self.0.merge(later.0);
+        self.1.merge(later.1);
+    }
+}
+
 /// FNV-1a digest of every bit of every collision and sample: two runs are identical exactly
 /// when their digests are (up to a 2⁻⁶⁴ accident).
 #[derive(Debug, Clone)]

@@ -1396,7 +1396,7 @@ fn continue_run(
 
 /// `vibrobox analyze --json`'s text for a recording.
 #[pyfunction]
-#[pyo3(signature = (paths, skip_cycles, phases, strip, phase_bins))]
+#[pyo3(signature = (paths, skip_cycles, phases, strip, phase_bins, jobs))]
 fn analyze(
     py: Python<'_>,
     paths: Vec<PathBuf>,
@@ -1404,12 +1404,14 @@ fn analyze(
     phases: Vec<f64>,
     strip: f64,
     phase_bins: usize,
+    jobs: usize,
 ) -> PyResult<String> {
     let opts = AnalyzeOptions {
         skip_cycles,
         profile_phases: phases,
         strip,
         phase_bins,
+        jobs,
     };
     let Some(path) = paths.last().cloned() else {
         return Err(PyValueError::new_err("analyze: no recording given"));

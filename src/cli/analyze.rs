@@ -32,6 +32,10 @@ pub(crate) struct AnalyzeArgs {
     /// Write the figures (SVG and PNG) into this folder.
     #[arg(long)]
     pub(crate) plots: Option<PathBuf>,
+    /// Cores to analyse on (default: all). The recording is cut at keyframes and the parts
+    /// analysed side by side; the report is the sequential pass', bit for bit, at any J.
+    #[arg(long, short = 'j', value_name = "J")]
+    pub(crate) jobs: Option<usize>,
     /// How the figures are drawn.
     #[arg(long, value_enum, default_value = "screen")]
     pub(crate) style: super::common::FigureStyle,
@@ -61,6 +65,7 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         profile_phases: args.phases.clone(),
         strip: args.strip,
         phase_bins: args.phase_bins,
+        jobs: super::common::jobs(args.jobs),
     };
     // The options are checked against the recorded scene first, so that a bad one gets its
     // own message (the library checks them again).

@@ -246,10 +246,11 @@ fn sweep_point(
     Ok((scene, r.measured))
 }
 
-/// A recording's scene and its measurements, replayed (the intact part of a damaged or cut
-/// file, with a warning).
+/// A recording's scene and its measurements, replayed on `jobs` cores (the bits do not depend
+/// on it; [`record::parts`]) (the intact part of a damaged or cut file, with a warning).
 fn recording_point(
     paths: &[PathBuf],
+    jobs: usize,
 ) -> Result<(
     vibrobox::model::scene::Scene,
     vibrobox::observe::Measurements,
@@ -265,9 +266,7 @@ fn recording_point(
     if scene.drive().is_none() {
         anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
     }
-    let mut obs = Observer::new(&scene);
-    let src = record::Source::open_chain(paths)?.whole_run();
-    let r = record::source::replay_source(src, &mut obs)?;
+    let (r, obs) = record::parts::replay_merged(paths, &[], jobs, || Observer::new(&scene))?;
     if let Some(d) = &r.damage {
         eprintln!("warning: {}: {d}; using the intact part", path.display());
     } else if !r.complete {
@@ -356,10 +355,13 @@ fn over_seeds(points: Vec<FitPoint>) -> Result<Vec<FitPoint>> {
 
 pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
     let inputs = inputs(&args.files)?;
+    // Points run side by side; each recording's replay takes its share of the cores.
+    let cores = vibrobox::study::par::jobs(None);
+    let share = (cores / inputs.len().max(1)).max(1);
     let point = |input: &Input| -> Result<FitPoint> {
         let (path, scene, m) = match input {
             Input::Recording(paths) => {
-                let (scene, m) = recording_point(paths)?;
+                let (scene, m) = recording_point(paths, share)?;
                 (paths.last().expect("a run has a file"), scene, m)
             }
             Input::SweepPoint(dir) => {
@@ -389,8 +391,7 @@ pub(crate) fn fit_cmd(args: FitArgs) -> Result<()> {
         })
     };
     // Points in parallel across the cores, results in the files' order.
-    let results: Vec<Result<FitPoint>> =
-        vibrobox::study::par::map(&inputs, vibrobox::study::par::jobs(None), point);
+    let results: Vec<Result<FitPoint>> = vibrobox::study::par::map(&inputs, cores, point);
     let points: Vec<FitPoint> = results.into_iter().collect::<Result<_>>()?;
     // Recordings that differ in anything but the fitted parameter do not lie on one curve
     // (issue 31: n = 4 and n = 8 fitted together gave θ_T = 1.80 ± 1.34 without a word).

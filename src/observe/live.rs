@@ -452,6 +452,52 @@ impl Sink for Observer {
     }
 }
 
+impl crate::sink::Merge for Observer {
+    /// The start of the next block (cycle; sample interval in a periodic box) of
+    /// [`Observer::block_index`], or `t` if a block starts there: every block's sums are made
+    /// event by event, so a cut must fall between two blocks for each to see its events in
+    /// the sequential order. `None` where the times are too coarse to find the boundary.
+    fn cut(&self, t: Real) -> Option<Real> {
+        let k = self.block_index(t);
+        if k > 0 && self.first_time(k) == t {
+            return Some(t);
+        }
+        let c = self.first_time(k + 1);
+        (c.is_finite() && c >= t).then_some(c)
+    }
+
+    /// The blocks of `later` follow this one's (a cut falls between blocks, so no block holds
+    /// events of both); the largest overlap is the larger; the measurement starts at this
+    /// part's first instant and ends at the later part's last.
+    fn merge(&mut self, later: Observer) {
+        let mine = self.blocks.len().min(later.blocks.len());
+        debug_assert!(
+            later.blocks[..mine].iter().all(|b| *b
+                == CycleStats {
+                    cycle: b.cycle,
+                    ..Default::default()
+                }),
+            "a later part touched an earlier part's block"
+        );
+        self.blocks.extend_from_slice(&later.blocks[mine..]);
+        self.at = Block::NONE;
+        if later.max_overlap > self.max_overlap {
+            self.max_overlap = later.max_overlap;
+        }
+        self.guarded += later.guarded;
+        if self.t_start.is_none() {
+            self.t_start = later.t_start;
+            self.energy_start = later.energy_start;
+        }
+        if later.t_start.is_some() {
+            self.t_end = later.t_end;
+        }
+        if later.energy_end.is_some() {
+            self.energy_end = later.energy_end;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::{block_error, Observer};
@@ -500,6 +546,37 @@ mod tests {
                 let i = rng.random_range(0..times.len());
                 check(&mut o, times[i]);
             }
+        }
+    }
+
+    /// A cut ([`Merge::cut`]) is the first instant of a block at or after the time asked: at
+    /// every time near the boundaries of the paper's drive (f = 20 Hz, a period not exact in
+    /// binary) and at random ones, the cut is not earlier, its block is one past the block of
+    /// the time just below it, and a cut asked at a cut is itself.
+    #[test]
+    fn cuts_fall_on_block_boundaries() {
+        use crate::sink::Merge;
+        use rand::{Rng, SeedableRng};
+        let scene = Scene::from_toml("[run]\ncycles = 400\nskip_cycles = 2.5\n").unwrap();
+        let o = Observer::new(&scene);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(30);
+        let mut times: Vec<f64> = (0..400)
+            .flat_map(|k| {
+                let x = k as f64 * o.block;
+                [x.next_down().next_down(), x.next_down(), x, x.next_up()]
+            })
+            .collect();
+        times.extend((0..10_000).map(|_| rng.random::<f64>() * 20.0));
+        for t in times {
+            let c = o.cut(t).expect("a boundary near every time");
+            assert!(c >= t, "t = {t:e}: cut {c:e}");
+            assert_eq!(
+                o.block_index(c),
+                o.block_index(c.next_down()) + 1,
+                "t = {t:e}"
+            );
+            assert!(o.block_index(c) <= o.block_index(t) + 1);
+            assert_eq!(o.cut(c), Some(c));
         }
     }
 

@@ -8,9 +8,10 @@
 //! - Per strip, the split into hydrodynamic energy ½·|Σ w·m·v|² / Σ w·m (from the strip's mean
 //!   velocity) and thermal energy (the rest) (Fig. 11).
 
+use crate::math::ExactSum;
 use crate::model::event::Sample;
 use crate::observe::block_error;
-use crate::sink::Sink;
+use crate::sink::{Merge, Sink};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -33,55 +34,94 @@ pub fn fraction_between(yc: f64, r: f64, a: f64, b: f64) -> f64 {
     (area_below(yc, r, b) - area_below(yc, r, a)) / (PI * r * r)
 }
 
-/// Strip accumulators at one instant, or summed over instants.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+/// Strip accumulators summed over instants. The sums are exact ([`ExactSum`]), so they do not
+/// depend on the order the instants came in or on how they were split between parts of a
+/// recording analysed side by side ([`Merge`]); the per-instant history is kept in time order.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Strips {
     /// Lower edge of strip 0 (m) and strip height (m).
     pub y0: f64,
     pub dy: f64,
     /// Σ area fractions (disks per strip).
-    pub count: Vec<f64>,
+    count: Vec<ExactSum>,
     /// Σ w·½·m·|v|² (J).
-    pub kinetic: Vec<f64>,
+    kinetic: Vec<ExactSum>,
     /// Σ of the per-instant hydrodynamic energies ½·|Σ w m v|²/Σ w m (J).
-    pub hydrodynamic: Vec<f64>,
+    hydrodynamic: Vec<ExactSum>,
     /// Σ over instants of the strip's mass Σ w m (kg) and momentum Σ w m v (kg·m/s): the
     /// ensemble's mean velocity at this phase is their ratio.
-    pub mass: Vec<f64>,
-    pub momentum_x: Vec<f64>,
-    pub momentum_y: Vec<f64>,
+    mass: Vec<ExactSum>,
+    momentum_x: Vec<ExactSum>,
+    momentum_y: Vec<ExactSum>,
     /// Σ over the instants where the strip holds more than one disk's worth of weight
     /// (N_eff = (Σa)²/Σa² > 1, a = w m) of the corrected hydrodynamic energy
     /// h − t/(N_eff − 1), with h and t the per-instant hydrodynamic and thermal energies (J).
-    pub corrected: Vec<f64>,
+    corrected: Vec<ExactSum>,
     /// Σ of the strip's mass over the other instants (kg), where the split cannot be made from
     /// the instant alone: they take the ensemble's mean velocity.
-    pub mass_unsplit: Vec<f64>,
+    mass_unsplit: Vec<ExactSum>,
     /// Instants summed.
     pub instants: u64,
     /// Per instant (one per cycle at a fixed phase): disks, kinetic and hydrodynamic energy per
     /// strip, for block-average errors.
-    #[serde(skip)]
     pub history: Vec<[Vec<f64>; 3]>,
+}
+
+/// The rounded values of a row of exact sums.
+fn values(sums: &[ExactSum]) -> Vec<f64> {
+    sums.iter().map(ExactSum::value).collect()
+}
+
+/// Add a later part's exact sums to a row of them.
+fn merge_row(row: &mut [ExactSum], later: &[ExactSum]) {
+    for (a, b) in row.iter_mut().zip(later) {
+        a.merge(b);
+    }
 }
 
 impl Strips {
     pub fn new(y0: f64, y1: f64, dy: f64) -> Strips {
         let n = ((y1 - y0) / dy).ceil().max(1.0) as usize;
+        let row = || vec![ExactSum::new(); n];
         Strips {
             y0,
             dy,
-            count: vec![0.0; n],
-            kinetic: vec![0.0; n],
-            hydrodynamic: vec![0.0; n],
-            mass: vec![0.0; n],
-            momentum_x: vec![0.0; n],
-            momentum_y: vec![0.0; n],
-            corrected: vec![0.0; n],
-            mass_unsplit: vec![0.0; n],
+            count: row(),
+            kinetic: row(),
+            hydrodynamic: row(),
+            mass: row(),
+            momentum_x: row(),
+            momentum_y: row(),
+            corrected: row(),
+            mass_unsplit: row(),
             instants: 0,
             history: Vec::new(),
         }
+    }
+
+    /// Number of strips.
+    pub fn len(&self) -> usize {
+        self.count.len()
+    }
+
+    /// True with no strip (never: a profile has at least one).
+    pub fn is_empty(&self) -> bool {
+        self.count.is_empty()
+    }
+
+    /// Σ over instants of the disks in each strip (area fractions).
+    pub fn count(&self) -> Vec<f64> {
+        values(&self.count)
+    }
+
+    /// Σ over instants of the kinetic energy in each strip (J).
+    pub fn kinetic(&self) -> Vec<f64> {
+        values(&self.kinetic)
+    }
+
+    /// Σ over instants of the per-instant hydrodynamic energy ½·|Σ w m v|²/Σ w m (J).
+    pub fn hydrodynamic(&self) -> Vec<f64> {
+        values(&self.hydrodynamic)
     }
 
     /// Add one instant: disk centres `y`, velocities `v` (pairs), radius `r`, mass `m`.
@@ -122,24 +162,49 @@ impl Strips {
             if mass[s] > 0.0 {
                 hydro[s] = 0.5 * (px[s] * px[s] + py[s] * py[s]) / mass[s];
             }
-            self.count[s] += count[s];
-            self.kinetic[s] += kinetic[s];
-            self.hydrodynamic[s] += hydro[s];
-            self.mass[s] += mass[s];
-            self.momentum_x[s] += px[s];
-            self.momentum_y[s] += py[s];
+            self.count[s].add(count[s]);
+            self.kinetic[s].add(kinetic[s]);
+            self.hydrodynamic[s].add(hydro[s]);
+            self.mass[s].add(mass[s]);
+            self.momentum_x[s].add(px[s]);
+            self.momentum_y[s].add(py[s]);
             // E[h] = H + t·B/(A² − B) for velocities scattered about a common mean (A = Σa,
             // B = Σa²): subtract it where A² > B, i.e. more than one disk's weight.
             let (a, b) = (mass[s], mass2[s]);
             if a * a > b * (1.0 + 1e-9) {
                 let t = kinetic[s] - hydro[s];
-                self.corrected[s] += hydro[s] - t * b / (a * a - b);
+                self.corrected[s].add(hydro[s] - t * b / (a * a - b));
             } else {
-                self.mass_unsplit[s] += a;
+                self.mass_unsplit[s].add(a);
             }
         }
         self.history.push([count, kinetic, hydro]);
         self.instants += 1;
+    }
+
+    /// Append `later`, the strips of the instants that follow (same grid).
+    pub fn merge(&mut self, later: &Strips) {
+        merge_row(&mut self.count, &later.count);
+        merge_row(&mut self.kinetic, &later.kinetic);
+        merge_row(&mut self.hydrodynamic, &later.hydrodynamic);
+        merge_row(&mut self.mass, &later.mass);
+        merge_row(&mut self.momentum_x, &later.momentum_x);
+        merge_row(&mut self.momentum_y, &later.momentum_y);
+        merge_row(&mut self.corrected, &later.corrected);
+        merge_row(&mut self.mass_unsplit, &later.mass_unsplit);
+        self.instants += later.instants;
+        self.history.extend(later.history.iter().cloned());
+    }
+
+    /// The squared mean velocity |Σ w m v|²/(Σ w m)² of a strip over every instant (0 for an
+    /// empty strip).
+    fn mean_flow(&self, s: usize) -> f64 {
+        let m = self.mass[s].value();
+        if m > 0.0 {
+            (self.momentum_x[s].value().powi(2) + self.momentum_y[s].value().powi(2)) / (m * m)
+        } else {
+            0.0
+        }
     }
 
     /// Mean hydrodynamic energy per strip from the ensemble: ½·⟨Σ w m⟩·|u|² with u the strip's
@@ -148,11 +213,13 @@ impl Strips {
     /// cycle to cycle at this phase as thermal.
     pub fn hydrodynamic_ensemble(&self) -> Vec<f64> {
         let n = self.instants.max(1) as f64;
-        (0..self.mass.len())
+        (0..self.len())
             .map(|s| {
-                let m = self.mass[s];
+                let m = self.mass[s].value();
                 if m > 0.0 {
-                    0.5 * (self.momentum_x[s].powi(2) + self.momentum_y[s].powi(2)) / m / n
+                    0.5 * (self.momentum_x[s].value().powi(2) + self.momentum_y[s].value().powi(2))
+                        / m
+                        / n
                 } else {
                     0.0
                 }
@@ -166,51 +233,42 @@ impl Strips {
     /// the ensemble's mean velocity for the mass they hold.
     pub fn hydrodynamic_corrected(&self) -> Vec<f64> {
         let n = self.instants.max(1) as f64;
-        (0..self.mass.len())
+        (0..self.len())
             .map(|s| {
-                let m = self.mass[s];
-                let u2 = if m > 0.0 {
-                    (self.momentum_x[s].powi(2) + self.momentum_y[s].powi(2)) / (m * m)
-                } else {
-                    0.0
-                };
-                (self.corrected[s] + 0.5 * self.mass_unsplit[s] * u2) / n
+                let u2 = self.mean_flow(s);
+                (self.corrected[s].value() + 0.5 * self.mass_unsplit[s].value() * u2) / n
             })
             .collect()
     }
 
     /// Thermal energy per strip: kinetic − hydrodynamic.
     pub fn thermal(&self) -> Vec<f64> {
-        self.kinetic
+        self.kinetic()
             .iter()
-            .zip(&self.hydrodynamic)
+            .zip(&self.hydrodynamic())
             .map(|(k, h)| k - h)
             .collect()
     }
 }
 
-/// Kinetic energy against phase, and strip profiles at chosen phases, from probes.
-#[derive(Debug, Clone, Serialize)]
+/// Kinetic energy against phase, and strip profiles at chosen phases, from probes. Its sums
+/// are exact, so parts of a run merge ([`Merge`]) at any instant.
+#[derive(Debug, Clone)]
 pub struct PhaseProfiles {
     /// Phases at which the total kinetic energy is averaged over cycles.
     pub phases: Vec<f64>,
     /// Σ over cycles of the total kinetic energy at each phase (J), and the cycles summed.
-    pub kinetic_sum: Vec<f64>,
+    kinetic_sum: Vec<ExactSum>,
     pub cycles: Vec<u64>,
     /// Kinetic energy at each phase, cycle by cycle (for block-average errors).
-    #[serde(skip)]
     pub kinetic_history: Vec<Vec<f64>>,
     /// Phases with strip profiles, and their accumulators.
     pub profile_phases: Vec<f64>,
     pub profiles: Vec<Strips>,
-    #[serde(skip)]
     frequency: f64,
-    #[serde(skip)]
     radius: f64,
-    #[serde(skip)]
     mass: f64,
     /// `phases` is sorted (as `analyze` makes it): probes find their bin by bisection.
-    #[serde(skip)]
     phases_sorted: bool,
 }
 
@@ -236,7 +294,7 @@ impl PhaseProfiles {
         PhaseProfiles {
             phases_sorted: phases.is_sorted(),
             phases,
-            kinetic_sum: vec![0.0; n],
+            kinetic_sum: vec![ExactSum::new(); n],
             cycles: vec![0; n],
             kinetic_history: vec![Vec::new(); n],
             profile_phases,
@@ -267,8 +325,32 @@ impl PhaseProfiles {
         self.kinetic_sum
             .iter()
             .zip(&self.cycles)
-            .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+            .map(|(s, &c)| {
+                if c > 0 {
+                    s.value() / c as f64
+                } else {
+                    f64::NAN
+                }
+            })
             .collect()
+    }
+}
+
+impl Merge for PhaseProfiles {
+    /// Exact sums and histories in time order: a cut may fall anywhere.
+    fn cut(&self, t: f64) -> Option<f64> {
+        Some(t)
+    }
+
+    fn merge(&mut self, later: PhaseProfiles) {
+        merge_row(&mut self.kinetic_sum, &later.kinetic_sum);
+        for (k, (c, h)) in later.cycles.iter().zip(later.kinetic_history).enumerate() {
+            self.cycles[k] += c;
+            self.kinetic_history[k].extend(h);
+        }
+        for (a, b) in self.profiles.iter_mut().zip(&later.profiles) {
+            a.merge(b);
+        }
     }
 }
 
@@ -306,7 +388,7 @@ impl Sink for PhaseProfiles {
         let n = s.state.len();
         for k in matching_phases(&self.phases, self.phases_sorted, phase) {
             let e = s.state.kinetic_energy_at(s.time);
-            self.kinetic_sum[k] += e;
+            self.kinetic_sum[k].add(e);
             self.kinetic_history[k].push(e);
             self.cycles[k] += 1;
         }
@@ -380,9 +462,9 @@ mod tests {
                     .collect();
                 strips.add_instant(&y, &v, r, m);
             }
-            let total = strips.kinetic[0];
+            let total = strips.kinetic()[0];
             let share = |h: f64| h * instants as f64 / total;
-            let raw = strips.hydrodynamic[0] / total;
+            let raw = strips.hydrodynamic()[0] / total;
             let ens = share(strips.hydrodynamic_ensemble()[0]);
             let cor = share(strips.hydrodynamic_corrected()[0]);
             let truth = 0.5 * ux * ux / (0.5 * ux * ux + sigma * sigma);
@@ -412,8 +494,8 @@ mod tests {
         for _ in 0..instants {
             strips.add_instant(&[0.005], &[(gauss(), gauss())], r, m);
         }
-        let total = strips.kinetic[0];
-        assert!((strips.hydrodynamic[0] / total - 1.0).abs() < 1e-12);
+        let total = strips.kinetic()[0];
+        assert!((strips.hydrodynamic()[0] / total - 1.0).abs() < 1e-12);
         assert!(strips.hydrodynamic_corrected()[0] * instants as f64 / total < 0.01);
     }
 
@@ -447,15 +529,15 @@ mod tests {
         // Centre 0.3 mm above the boundary at 4 mm.
         st.add_instant(&[0.0043], &[(0.3, -0.4)], r, 3e-5);
         let ke = 0.5 * 3e-5 * 0.25;
-        let total: f64 = st.kinetic.iter().sum();
+        let total: f64 = st.kinetic().iter().sum();
         assert!((total - ke).abs() < 1e-15 * ke.max(1.0) + 1e-18);
         let below = area_below(0.0043, r, 0.004) / (PI * r * r);
         assert!(
-            (st.kinetic[1] - below * ke).abs() < 1e-18,
+            (st.kinetic()[1] - below * ke).abs() < 1e-18,
             "strip below gets the lower segment"
         );
-        assert!((st.kinetic[2] - (1.0 - below) * ke).abs() < 1e-18);
-        assert!((st.count.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        assert!((st.kinetic()[2] - (1.0 - below) * ke).abs() < 1e-18);
+        assert!((st.count().iter().sum::<f64>() - 1.0).abs() < 1e-14);
     }
 
     /// Hydrodynamic + thermal = total; hydrodynamic is zero for opposite equal velocities and
@@ -468,14 +550,16 @@ mod tests {
         opposite.add_instant(&[0.005, 0.005], &[(0.7, -0.2), (-0.7, 0.2)], r, m);
         let mut block = Strips::new(0.0, 0.01, 2e-3);
         block.add_instant(&[0.005, 0.005, 0.005], &[(0.5, 1.0); 3], r, m);
-        for s in 0..opposite.count.len() {
+        for s in 0..opposite.count().len() {
             assert!(
-                opposite.hydrodynamic[s].abs() < 1e-20,
+                opposite.hydrodynamic()[s].abs() < 1e-20,
                 "opposite velocities have no mean flow"
             );
-            assert!((block.hydrodynamic[s] - block.kinetic[s]).abs() <= 1e-15 * block.kinetic[s]);
+            assert!(
+                (block.hydrodynamic()[s] - block.kinetic()[s]).abs() <= 1e-15 * block.kinetic()[s]
+            );
             let th = opposite.thermal();
-            assert!((th[s] + opposite.hydrodynamic[s] - opposite.kinetic[s]).abs() < 1e-20);
+            assert!((th[s] + opposite.hydrodynamic()[s] - opposite.kinetic()[s]).abs() < 1e-20);
         }
     }
 }
@@ -491,6 +575,9 @@ pub struct AnalyzeOptions {
     pub strip: f64,
     /// Number of phase bins for KE(φ).
     pub phase_bins: usize,
+    /// Cores to analyse on (0: all): the recording is cut at keyframes and the parts merged,
+    /// with the bits of one sequential pass ([`crate::record::parts`]).
+    pub jobs: usize,
 }
 
 /// Most strips a height profile may have (each instant keeps three values a strip for the
@@ -565,6 +652,7 @@ impl Default for AnalyzeOptions {
             profile_phases: vec![0.0, 0.3, 2.0 / 3.0],
             strip: 2e-3,
             phase_bins: 50,
+            jobs: 0,
         }
     }
 }
@@ -806,9 +894,12 @@ pub fn analyze_run(
         (replay, measured)
     } else {
         let probes = prof.probe_times(first, last);
-        let mut sink = crate::sink::Fanout(crate::observe::Observer::new(&scene), &mut prof);
-        let src = Source::open_chain(paths)?.probes(&probes).whole_run();
-        let replay = replay_source(src, &mut sink)?;
+        let empty = prof.clone();
+        let (replay, sink) =
+            crate::record::parts::replay_merged(paths, &probes, opts.jobs, || {
+                crate::sink::Fanout(crate::observe::Observer::new(&scene), empty.clone())
+            })?;
+        prof = sink.1;
         (replay, sink.0.measurements())
     };
     let v = drive.top_speed();
@@ -821,11 +912,11 @@ pub fn analyze_run(
         .map(|(s, &phase)| {
             let n = s.instants.max(1) as f64;
             let err = |q: usize| -> Vec<f64> {
-                (0..s.count.len())
+                (0..s.len())
                     .map(|k| block_error(&s.history.iter().map(|h| h[q][k]).collect::<Vec<f64>>()))
                     .collect()
             };
-            let thermal_err = (0..s.count.len())
+            let thermal_err = (0..s.len())
                 .map(|k| {
                     block_error(
                         &s.history
@@ -841,12 +932,12 @@ pub fn analyze_run(
                 hydrodynamic_err: err(2),
                 thermal_err,
                 phase,
-                y: (0..s.count.len())
+                y: (0..s.len())
                     .map(|k| s.y0 + (k as f64 + 0.5) * s.dy)
                     .collect(),
-                density: s.count.iter().map(|c| c / n).collect(),
-                kinetic: s.kinetic.iter().map(|c| c / n).collect(),
-                hydrodynamic: s.hydrodynamic.iter().map(|c| c / n).collect(),
+                density: s.count().iter().map(|c| c / n).collect(),
+                kinetic: s.kinetic().iter().map(|c| c / n).collect(),
+                hydrodynamic: s.hydrodynamic().iter().map(|c| c / n).collect(),
                 thermal: s.thermal().iter().map(|c| c / n).collect(),
                 hydrodynamic_ensemble: s.hydrodynamic_ensemble(),
                 hydrodynamic_corrected: s.hydrodynamic_corrected(),

@@ -24,6 +24,7 @@
 //! files are read as they are.
 
 pub mod cycle;
+pub mod parts;
 pub mod reader;
 pub mod schema;
 pub mod source;

@@ -475,6 +475,19 @@ impl Source {
         Source::open_before_with(path, t, false)
     }
 
+    /// Open a recording at the keyframe opening the chunk at byte `at` (from the chunk index;
+    /// `None`: the file's start), decoding on the caller's thread (one part of a recording
+    /// replayed side by side, [`super::parts`]).
+    pub(super) fn open_at_chunk(path: &Path, at: Option<u64>) -> Result<Source, RecordError> {
+        let mut reader = Reader::open(path)?;
+        if let Some(at) = at {
+            reader.seek_chunk(at)?;
+        }
+        let mut src = Source::with_feed(reader, false)?;
+        src.seeked = at.is_some();
+        Ok(src)
+    }
+
     fn open_before_with(path: &Path, t: f64, threaded: bool) -> Result<Source, RecordError> {
         let mut reader = Reader::open(path)?;
         let at = keyframe_before(&reader, t);
@@ -506,6 +519,11 @@ impl Source {
     /// files are read). A file on its own is `open`.
     pub fn open_chain(paths: &[PathBuf]) -> Result<Source, RecordError> {
         Source::with_feed(Feed::chain(paths)?, true)
+    }
+
+    /// [`Source::open_chain`] decoding on the caller's thread (one core).
+    pub fn open_chain_inline(paths: &[PathBuf]) -> Result<Source, RecordError> {
+        Source::with_feed(Feed::chain(paths)?, false)
     }
 
     /// The items of a run recorded in several files, as [`Source::open_chain`] reads them
@@ -1420,7 +1438,7 @@ impl Sink for Tally {
 /// The segments of a format-2 recording that holds keyframes only: the byte offsets of the
 /// chunks every snapshot after the first opens (`schemas/snapshots.md`), or `None` when the
 /// file cannot be split (format 1, extra snapshots, snapshots only, or no chunk index).
-fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
+pub(super) fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
     let info = &reader.info;
     if info.format_version < 2 || info.snapshot_every != 0 || info.record != RecordMode::All {
         return None;

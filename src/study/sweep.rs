@@ -703,6 +703,7 @@ fn run_point(
     stop: &AtomicBool,
     done: &AtomicU64,
     collisions: &AtomicU64,
+    analysis_jobs: usize,
 ) -> Outcome {
     let dir = sweep.point_dir(p);
     let fail = |e: PointError| Outcome::Failed(e);
@@ -755,7 +756,13 @@ fn run_point(
     }
     let t_analysis = std::time::Instant::now();
     let (measured, phase_data, verified) = match sweep.record {
-        RecordMode::All => match analyze(&rec, &AnalyzeOptions::default()) {
+        RecordMode::All => match analyze(
+            &rec,
+            &AnalyzeOptions {
+                jobs: analysis_jobs,
+                ..AnalyzeOptions::default()
+            },
+        ) {
             Ok(a) => {
                 if !a.replay.complete
                     || a.replay.damage.is_some()
@@ -916,6 +923,8 @@ pub fn run_points(
             watch(&progress);
         });
         let go = || !opts.stop.load(Ordering::Relaxed);
+        // Points share the cores; each analysis takes its share (the bits do not depend on it).
+        let analysis_jobs = (par::jobs(None) / opts.jobs.max(1)).max(1);
         let outcomes = par::map_in_order(&mine, &order, opts.jobs, go, |k, &p| {
             match completed(sweep, p) {
                 Some(r) => {
@@ -930,6 +939,7 @@ pub fn run_points(
                         opts.stop,
                         &progress.reached[k],
                         &progress.collisions,
+                        analysis_jobs,
                     );
                     match &o {
                         Outcome::Ran(_) => {

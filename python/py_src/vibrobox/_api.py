@@ -187,6 +187,7 @@ def analyze(
     phases: Sequence[float] = (0.0, 0.3, 2.0 / 3.0),
     strip: float = 2e-3,
     phase_bins: int = 50,
+    jobs: int = 0,
 ) -> Dict[str, Any]:
     """The paper's quantities recomputed from a recording: ``vibrobox analyze --json`` as a
     dict whose profiles and phase curves are numpy arrays.
@@ -199,6 +200,10 @@ def analyze(
 
     A list of recordings is a run and its continuations in order (:func:`continue_run`),
     analysed as one run: the report equals that of one recording of the whole run.
+
+    ``jobs`` is the number of cores to analyse on (0: all). A recording is then cut at its
+    keyframes and the parts analysed side by side; the report is the one sequential pass
+    gives, bit for bit, at any ``jobs``.
     """
 
     def one(r: Union[PathLike, Recording]) -> str:
@@ -209,7 +214,7 @@ def analyze(
     else:
         paths = [one(recording)]
     path = paths[-1]
-    js = _vibrobox.analyze(paths, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins))
+    js = _vibrobox.analyze(paths, skip_cycles, [float(p) for p in phases], float(strip), int(phase_bins), int(jobs))
     r = json.loads(js)
     replay = r.get("replay") or {}
     damage = replay.get("damage")

@@ -66,7 +66,12 @@ def continue_run(
     path: str, cycles: Optional[float], time: Optional[float], out: Optional[str], record: bool
 ) -> str: ...
 def analyze(
-    paths: List[str], skip_cycles: Optional[float], phases: List[float], strip: float, phase_bins: int
+    paths: List[str],
+    skip_cycles: Optional[float],
+    phases: List[float],
+    strip: float,
+    phase_bins: int,
+    jobs: int,
 ) -> str: ...
 def resolve_scene(
     path: Optional[str],

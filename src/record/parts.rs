@@ -1,0 +1,342 @@
+//! A recording analysed in parts, side by side on every core, with the sequential analysis'
+//! bits (issue 30, item 1).
+//!
+//! A format-2 recording opens a chunk at each keyframe, and a [`Source`] can start there and
+//! rebuild every later event bit for bit. So the run is cut at a few keyframes; each part runs
+//! its own source and its own sink ([`Merge`]), and the sinks merge in order.
+//!
+//! **Why the bits stay.** Floating-point sums depend on their order, so each accumulator
+//! keeps one of two rules:
+//!
+//! - The observer's sums are per block (one drive cycle; a sample interval in a periodic box),
+//!   made collision by collision. A cut then falls between two blocks, never inside one: the
+//!   part before a keyframe goes on past it to the end of its block ([`Merge::cut`]), so every
+//!   block sees its events in the sequential order. The price is at most one block read twice a
+//!   cut. Handing a partial block on instead would make a part wait for the one before, and
+//!   exact sums of every collision cost more than the block they save (the accumulators of one
+//!   collision are the cheapest work of its rebuild).
+//! - The profiles' sums (once a cycle a strip, not once a collision) are exact
+//!   ([`crate::math::ExactSum`]): their order does not matter, so they may be cut anywhere.
+//!
+//! Block errors are taken over series kept in time order, which merging concatenates.
+//!
+//! **What falls back to one source.** A file that cannot be split (format 1, extra snapshots,
+//! snapshots only, no chunk index), a run of several files, one job, and any part that meets
+//! damage, an inconsistency or a cut it cannot place: the sequential replay then runs, so its
+//! report (the damage and where, the error) is the one a reader from the start gives.
+
+use super::source::{replay_source, segment_starts, Event, Replay, Source};
+use super::{Reader, RecordError};
+use crate::model::event::{Collision, Sample};
+use crate::sink::{Flow, Merge, Sink, SinkError};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Parts per job: enough that a slow part does not leave a core idle at the end.
+const PARTS_PER_JOB: usize = 4;
+
+/// The number of jobs `jobs` asks for: 0 means every core.
+pub fn resolve_jobs(jobs: usize) -> usize {
+    if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    }
+}
+
+/// Replay a run (a recording, or a recording and its continuations in order) into sinks made
+/// by `make`, on `jobs` cores (0: all), probes at `probes` (sorted, s): the merged sink and the
+/// replay's summary are those of one [`Source`] fed to one sink, bit for bit (see the module's
+/// documentation). The whole run is required ([`Source::whole_run`]).
+pub fn replay_merged<S, F>(
+    paths: &[PathBuf],
+    probes: &[f64],
+    jobs: usize,
+    make: F,
+) -> Result<(Replay, S), RecordError>
+where
+    S: Merge + Send,
+    F: Fn() -> S + Sync,
+{
+    let jobs = resolve_jobs(jobs);
+    if jobs > 1 && paths.len() == 1 {
+        if let Some(done) = in_parts(&paths[0], probes, jobs, &make) {
+            return Ok(done);
+        }
+    }
+    // One job is one core: the file is decoded on this thread too.
+    let mut sink = make();
+    let src = if jobs == 1 {
+        Source::open_chain_inline(paths)?
+    } else {
+        Source::open_chain(paths)?
+    }
+    .probes(probes)
+    .whole_run();
+    let replay = replay_source(src, &mut sink)?;
+    Ok((replay, sink))
+}
+
+/// How many parts [`replay_merged`] cuts the recording at `path` into on `jobs` cores (0:
+/// all) for sinks like `sink`: 1 when it reads it with one source.
+pub fn parts<S: Merge>(path: &Path, sink: &S, jobs: usize) -> usize {
+    let jobs = resolve_jobs(jobs);
+    if jobs < 2 {
+        return 1;
+    }
+    plan(path, sink, jobs * PARTS_PER_JOB).map_or(1, |(p, _)| p.len())
+}
+
+/// Where one part begins: the chunk of its keyframe (`None`: the file's start) and the instant
+/// from which its sink takes the events.
+#[derive(Debug, Clone, Copy)]
+struct PartStart {
+    chunk: Option<u64>,
+    cut: f64,
+}
+
+/// The cuts of a file into parts, about `parts` of them of equal bytes: `None` when it cannot
+/// be split (or would give one part).
+fn plan<S: Merge>(path: &Path, sink: &S, parts: usize) -> Option<(Vec<PartStart>, Vec<u64>)> {
+    let reader = Reader::open(path).ok()?;
+    let starts = segment_starts(&reader)?;
+    let index = reader.chunk_index()?;
+    let size = index.last().map_or(0, |c| c.offset + c.length);
+    let first_is_snapshot = reader.info.continues.is_none();
+    let mut out = vec![PartStart {
+        chunk: None,
+        cut: f64::NEG_INFINITY,
+    }];
+    // Snapshots read from a part's start to the next part's keyframe, that keyframe included.
+    let mut reads = Vec::new();
+    let mut from = 0usize; // position in `starts` of the current part's keyframe
+    let mut first = true;
+    for (j, &offset) in starts.iter().enumerate() {
+        let want = size / parts as u64 * out.len() as u64;
+        if offset < want {
+            continue;
+        }
+        let ns = index.iter().find(|c| c.offset == offset)?.start_ns;
+        // The keyframe is at ns·1e-9 s to the nanosecond; the cut is after it.
+        let Some(cut) = sink.cut(ns as f64 * 1e-9 + 1e-6) else {
+            continue;
+        };
+        if cut <= out.last().expect("one part").cut {
+            continue;
+        }
+        reads.push(if first {
+            (j + 1 + usize::from(first_is_snapshot)) as u64
+        } else {
+            (j - from + 1) as u64
+        });
+        first = false;
+        from = j;
+        out.push(PartStart {
+            chunk: Some(offset),
+            cut,
+        });
+        if out.len() == parts {
+            break;
+        }
+    }
+    (out.len() > 1).then_some((out, reads))
+}
+
+/// The parts run side by side, merged in order; `None` to fall back to one source.
+fn in_parts<S, F>(path: &Path, probes: &[f64], jobs: usize, make: &F) -> Option<(Replay, S)>
+where
+    S: Merge + Send,
+    F: Fn() -> S + Sync,
+{
+    let (starts, reads) = plan(path, &make(), jobs * PARTS_PER_JOB)?;
+    let n = starts.len();
+    let results: Mutex<Vec<Option<Done<S>>>> = Mutex::new((0..n).map(|_| None).collect());
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(n) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= n || failed.load(Ordering::Relaxed) {
+                    break;
+                }
+                let until = starts.get(i + 1).map_or(f64::INFINITY, |s| s.cut);
+                let done = run_part(
+                    path,
+                    probes,
+                    starts[i],
+                    until,
+                    reads.get(i).copied(),
+                    make(),
+                );
+                match done {
+                    Some(d) => results.lock().expect("no worker panics")[i] = Some(d),
+                    None => failed.store(true, Ordering::Relaxed),
+                }
+            });
+        }
+    });
+    if failed.load(Ordering::Relaxed) {
+        return None;
+    }
+    let mut done = results.into_inner().ok()?.into_iter();
+    let first = done.next()??;
+    let (mut replay, mut sink) = (first.summary, first.sink);
+    let mut end_of_last = replay.end;
+    for d in done {
+        let d = d?;
+        let r = d.summary;
+        // The part began at the keyframe the part before it reached last, and its cut is
+        // after that keyframe; after the final snapshot nothing may follow.
+        if r.start != end_of_last || d.cut <= r.start || replay.complete {
+            return None;
+        }
+        replay.collisions += r.collisions;
+        replay.collision_messages += r.collision_messages;
+        // Its opening keyframe was counted by the part before, too.
+        replay.snapshots += r.snapshots.saturating_sub(1);
+        replay.stats += r.stats;
+        replay.verified += r.verified;
+        replay.mismatches.extend(r.mismatches);
+        replay.end = r.end;
+        replay.complete |= r.complete;
+        end_of_last = r.end;
+        sink.merge(d.sink);
+    }
+    Some((replay, sink))
+}
+
+/// What one part found: its replay summary up to the next part's keyframe (or to the end),
+/// its sink, and its cut.
+struct Done<S> {
+    summary: Replay,
+    sink: S,
+    cut: f64,
+}
+
+/// The sink of one part: events at or after `from` and before `until`, the part's span.
+struct Part<S> {
+    sink: S,
+    from: f64,
+    until: f64,
+}
+
+impl<S: Sink> Part<S> {
+    /// Take the event at `t` (`Some(true)`), leave it to the part before (`Some(false)`), or
+    /// stop: it is the next part's (`None`).
+    #[inline(always)]
+    fn mine(&self, t: f64) -> Option<bool> {
+        if t >= self.until {
+            None
+        } else {
+            Some(t >= self.from)
+        }
+    }
+}
+
+impl<S: Sink> Sink for Part<S> {
+    #[inline(always)]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        match self.mine(c.time) {
+            Some(true) => self.sink.collision(c),
+            Some(false) => Flow::Continue,
+            None => Flow::Stop,
+        }
+    }
+
+    fn sample(&mut self, s: &Sample) -> Flow {
+        match self.mine(s.time) {
+            Some(true) => self.sink.sample(s),
+            Some(false) => Flow::Continue,
+            None => Flow::Stop,
+        }
+    }
+
+    fn end(&mut self, s: &Sample) -> Result<(), SinkError> {
+        match self.mine(s.time) {
+            Some(true) => self.sink.end(s),
+            _ => Ok(()),
+        }
+    }
+
+    fn probe(&mut self, s: &Sample) {
+        if self.mine(s.time) == Some(true) {
+            self.sink.probe(s);
+        }
+    }
+}
+
+/// Run one part: its source from its keyframe (inline: the parts already fill the cores),
+/// until the first event at or after `until`; `reads` snapshots in, the summary is taken
+/// (where the next part starts). `None` on damage, an error, or a part that does not reach
+/// the next one's keyframe before its cut.
+fn run_part<S: Sink>(
+    path: &Path,
+    probes: &[f64],
+    start: PartStart,
+    until: f64,
+    reads: Option<u64>,
+    sink: S,
+) -> Option<Done<S>> {
+    let mut src = Source::open_at_chunk(path, start.chunk)
+        .ok()?
+        .probes(probes)
+        .whole_run();
+    let mut part = Part {
+        sink,
+        from: start.cut,
+        until,
+    };
+    let mut taken: Option<Replay> = None;
+    while let Some(ev) = src.next_event() {
+        let flow = match ev {
+            Err(RecordError::Damaged { .. }) => {
+                // Before the first snapshot (the first chunk, holding `/run` only) damage
+                // loses nothing, as in [`replay_source`].
+                if !src.started() && start.chunk.is_none() {
+                    continue;
+                }
+                return None;
+            }
+            Err(_) => return None,
+            Ok(Event::Collision(c)) => part.collision(c),
+            Ok(Event::Before { .. } | Event::Stats(_)) => Flow::Continue,
+            Ok(Event::Probe { time }) => {
+                if let Some(s) = src.sample(u64::MAX, time) {
+                    part.probe(&s);
+                }
+                Flow::Continue
+            }
+            Ok(Event::Sample {
+                index, time, last, ..
+            }) => {
+                let s = src.sample(index, time)?;
+                if last {
+                    part.end(&s).ok()?;
+                    Flow::Continue
+                } else {
+                    part.sample(&s)
+                }
+            }
+        };
+        if taken.is_none() && reads.is_some_and(|k| src.summary().snapshots >= k) {
+            taken = Some(src.summary().clone());
+        }
+        if flow == Flow::Stop {
+            break;
+        }
+    }
+    let summary = match reads {
+        Some(_) => taken?,
+        None => src.summary().clone(),
+    };
+    if summary.damage.is_some() {
+        return None;
+    }
+    Some(Done {
+        summary,
+        sink: part.sink,
+        cut: start.cut,
+    })
+}

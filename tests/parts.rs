@@ -1,0 +1,164 @@
+//! Issue 30, item 1: a recording analysed in parts on several cores gives the sequential
+//! analysis' report, and the live run's measurements, bit for bit.
+
+use std::path::{Path, PathBuf};
+use vibrobox::engine::Engine;
+use vibrobox::model::scene::{Scene, DEFAULT_SCENE_TOML};
+use vibrobox::observe::profiles::{analyze, AnalyzeOptions};
+use vibrobox::observe::{Measurements, Observer};
+use vibrobox::record::{parts, RecordMode, Recorder};
+use vibrobox::sink::Fanout;
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vibrobox-parts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Record `scene` with keyframes every `keyframe_work` units of work (0: the default rule),
+/// a live observer attached; the live measurements.
+fn record(scene: &Scene, path: &Path, keyframe_work: u64) -> Measurements {
+    let mut engine = Engine::new(scene).unwrap();
+    let rec = if keyframe_work == 0 {
+        Recorder::create(path, scene, RecordMode::All).unwrap()
+    } else {
+        Recorder::create_keyframed(path, scene, RecordMode::All, 0, keyframe_work).unwrap()
+    };
+    let mut sink = Fanout(Observer::new(scene), rec);
+    engine.run(scene.duration, &mut sink).unwrap();
+    engine.finish(&mut sink).unwrap();
+    sink.1.finish().unwrap();
+    sink.0.measurements()
+}
+
+/// The paper's scene (r(v), the two-parabola piston), 300 disks, 14 cycles, 2.5 of them the
+/// transient (a skip that is not a whole cycle).
+fn vibrated() -> Scene {
+    Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.count=300".into(),
+            "run.cycles=14".into(),
+            "run.skip_cycles=2.5".into(),
+        ],
+    )
+    .unwrap()
+}
+
+/// The whole report (measurements, kinetic energy against phase, profiles with every
+/// estimator and error, the replay's counts) as JSON text: NaN and all, one string to compare.
+fn report(path: &Path, jobs: usize) -> String {
+    let opts = AnalyzeOptions {
+        jobs,
+        profile_phases: vec![0.0, 0.25, 0.3, 2.0 / 3.0],
+        ..AnalyzeOptions::default()
+    };
+    serde_json::to_string(&analyze(path, &opts).unwrap()).unwrap()
+}
+
+/// Keyframes at every few samples (cuts inside cycles, at cycle starts, an ulp either side of
+/// them), and at the default rule's spacing: the report at 2, 3, 4 and 7 jobs is the one-job
+/// report byte for byte, and its measurements are the live run's. The parallel path is taken
+/// (several parts), so the test fails if a merge loses a bit.
+#[test]
+fn analysis_in_parts_is_the_sequential_analysis_bit_for_bit() {
+    let scene = vibrated();
+    for (name, work) in [("dense.mcap", 1u64 << 12), ("default.mcap", 0)] {
+        let path = tmp(name);
+        let live = record(&scene, &path, work);
+        let one = report(&path, 1);
+        let r = analyze(&path, &AnalyzeOptions::default()).unwrap();
+        assert_eq!(r.measured, live, "{name}: the live run's measurements");
+        assert!(r.replay.complete && r.replay.damage.is_none());
+        for jobs in [2, 3, 4, 7] {
+            let sink = Fanout(Observer::new(&scene), ());
+            let n = parts::parts(&path, &sink, jobs);
+            if work != 0 {
+                assert!(n >= jobs.min(4), "{name}: {n} parts at {jobs} jobs");
+            }
+            assert_eq!(report(&path, jobs), one, "{name}: {jobs} jobs, {n} parts");
+        }
+    }
+}
+
+/// A periodic box (elastic disks, the observer's blocks one sample interval long, the virial
+/// pressure): measured in parts on 3 cores, the live run's measurements bit for bit.
+#[test]
+fn a_periodic_box_measured_in_parts_is_the_live_run() {
+    let scene = Scene::from_toml(
+        "seed = 4\n[particles]\ncount = 200\n[box]\nkind = \"periodic\"\narea_fraction = 0.3\n\
+         [restitution]\nlaw = \"constant\"\nr = 1.0\n[run]\ntime = 0.3\nskip_time = 0.0105\nsample_interval = 0.002\n",
+    )
+    .unwrap();
+    let path = tmp("periodic.mcap");
+    let live = record(&scene, &path, 1 << 12);
+    let n = parts::parts(&path, &Observer::new(&scene), 3);
+    assert!(n >= 3, "{n} parts");
+    for jobs in [1, 3] {
+        let (replay, obs) =
+            parts::replay_merged(&[path.clone()], &[], jobs, || Observer::new(&scene)).unwrap();
+        assert!(replay.complete);
+        assert_eq!(obs.measurements(), live, "{jobs} jobs");
+    }
+}
+
+/// A file cut in the middle: every number is read up to the damage and reported as one
+/// sequential reader reports it, at any number of jobs.
+#[test]
+fn a_damaged_file_gives_the_same_report_at_any_jobs() {
+    let scene = vibrated();
+    let path = tmp("whole.mcap");
+    record(&scene, &path, 1 << 12);
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = tmp("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).unwrap();
+    let one = analyze(
+        &cut,
+        &AnalyzeOptions {
+            jobs: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(!one.replay.complete);
+    assert!(one.measured.measured_cycles > 3.0);
+    let j1 = serde_json::to_string(&one).unwrap();
+    for jobs in [2, 3] {
+        let r = analyze(
+            &cut,
+            &AnalyzeOptions {
+                jobs,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(serde_json::to_string(&r).unwrap(), j1, "{jobs} jobs");
+    }
+    // And damage inside a chunk, with the file's end (its index) intact.
+    let mut bad = bytes.clone();
+    let at = bytes.len() / 2;
+    for b in &mut bad[at..at + 64] {
+        *b ^= 0x5a;
+    }
+    let flipped = tmp("flipped.mcap");
+    std::fs::write(&flipped, &bad).unwrap();
+    let one = analyze(
+        &flipped,
+        &AnalyzeOptions {
+            jobs: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(one.replay.damage.is_some());
+    let j1 = serde_json::to_string(&one).unwrap();
+    let r = analyze(
+        &flipped,
+        &AnalyzeOptions {
+            jobs: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(serde_json::to_string(&r).unwrap(), j1);
+}
