@@ -214,7 +214,7 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
                 .map(|(t, raw, z)| format!("{t} {z:.2} ({raw:.2} raw)"))
                 .collect();
             println!(
-                "{}: {} collisions, {} keyframes\n  file {:.2} B/collision; by channel, compressed alone (raw): {}\n  record all ×{:.3} wall ({:.3} s against {:.3} s with --record none)\n  decode {:.1} M collisions/s; rebuild and check (inspect, every core) {:.1} M/s, one source {:.1} M/s; analyze {:.3} s, {:.1}× faster than the run",
+                "{}: {} collisions, {} keyframes\n  file {:.2} B/collision; by channel, compressed alone (raw): {}\n  record all ×{:.3} wall ({:.3} s against {:.3} s with --record none)\n  decode {:.1} M collisions/s; rebuild and check (inspect, every core) {:.1} M/s, one source {:.1} M/s\n  analyze {:.3} s on {} cores, {:.1}× faster than the run; on one core {:.3} s ({:.2}× slower)",
                 r.name,
                 r.collisions,
                 r.snapshots,
@@ -227,7 +227,10 @@ fn recording_rows(quick: bool, json: bool) -> Result<Vec<vibrobox::study::bench:
                 r.rebuild_per_second / 1e6,
                 r.replay_per_second / 1e6,
                 r.wall_analyze,
-                r.analyze_speedup
+                r.analyze_jobs,
+                r.analyze_speedup,
+                r.wall_analyze_one,
+                r.analyze_jobs_speedup
             );
         }
         recs.push(r);

@@ -15,6 +15,9 @@ pub(crate) struct InspectArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub(crate) json: bool,
+    /// Cores to check on (default: all): the file is split at its keyframes.
+    #[arg(long, short = 'j', value_name = "J")]
+    pub(crate) jobs: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -46,7 +49,7 @@ pub(crate) fn inspect(args: InspectArgs) -> Result<()> {
     let info = reader.info.clone();
     let start = Instant::now();
     drop(reader);
-    let (r, kinds) = record::source::check(&args.file)?;
+    let (r, kinds) = record::source::check_on(&args.file, super::common::jobs(args.jobs))?;
     let read_seconds = start.elapsed().as_secs_f64();
     let ok = r.damage.is_none() && r.mismatches.is_empty() && r.complete;
     // A replay stops at the first damage; the survey reads on, past every damaged part.

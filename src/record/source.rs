@@ -1516,7 +1516,12 @@ fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
 /// starts from a keyframe, which the segment before checks, so the counts are those of one
 /// [`Source`]. Any other file, or one with damage, is read by one [`Source`].
 pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
-    if let Some(r) = check_parallel(path) {
+    check_on(path, 0)
+}
+
+/// [`check`] on `jobs` cores (0: all; 1: one, the segments rebuilt in turn on this thread).
+pub fn check_on(path: &Path, jobs: usize) -> Result<(Replay, Tally), RecordError> {
+    if let Some(r) = check_parallel(path, super::parts::resolve_jobs(jobs)) {
         return r;
     }
     let mut tally = Tally::default();
@@ -1525,7 +1530,7 @@ pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
     Ok((r, tally))
 }
 
-fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
+fn check_parallel(path: &Path, workers: usize) -> Option<Result<(Replay, Tally), RecordError>> {
     let reader = Reader::open(path).ok()?;
     let starts = segment_starts(&reader)?;
     drop(reader);
@@ -1535,9 +1540,7 @@ fn check_parallel(path: &Path) -> Option<Result<(Replay, Tally), RecordError>> {
     let segments: Vec<Option<u64>> = std::iter::once(None)
         .chain(starts.iter().map(|&a| Some(a)))
         .collect();
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8);
+    let workers = workers.max(1);
     std::thread::scope(|scope| {
         // Worker w rebuilds segments w, w + W, …, handing each over in order.
         let mut rxs = Vec::new();

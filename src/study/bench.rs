@@ -299,9 +299,15 @@ pub struct RecordBench {
     pub rebuild_per_second: f64,
     /// The same through one [`crate::record::Source`] (what `analyze` reads with), no sink.
     pub replay_per_second: f64,
-    /// Wall time of `analyze` (default options) on the file, and `wall_none / wall_analyze`.
+    /// Wall time of `analyze` (default options: every core) on the file, and
+    /// `wall_none / wall_analyze`.
     pub wall_analyze: f64,
     pub analyze_speedup: f64,
+    /// Cores `analyze` used, its wall time on one (`--jobs 1`), and
+    /// `wall_analyze_one / wall_analyze`; best of interleaved repeats.
+    pub analyze_jobs: usize,
+    pub wall_analyze_one: f64,
+    pub analyze_jobs_speedup: f64,
 }
 
 /// A paper-length recording (the README's figures): the paper's scene, n = 5, 6400 cycles,
@@ -464,14 +470,20 @@ pub fn bench_recording(
         crate::record::replay(&path, &mut ())?;
         replay = replay.min(start.elapsed().as_secs_f64());
     }
-    let mut wall_analyze = f64::INFINITY;
+    let (mut wall_analyze, mut wall_analyze_one) = (f64::INFINITY, f64::INFINITY);
+    let analyze_jobs = crate::record::parts::resolve_jobs(0);
     for _ in 0..3 {
-        let start = Instant::now();
-        crate::observe::profiles::analyze(
-            &path,
-            &crate::observe::profiles::AnalyzeOptions::default(),
-        )?;
-        wall_analyze = wall_analyze.min(start.elapsed().as_secs_f64());
+        for (jobs, best) in [(0, &mut wall_analyze), (1, &mut wall_analyze_one)] {
+            let start = Instant::now();
+            crate::observe::profiles::analyze(
+                &path,
+                &crate::observe::profiles::AnalyzeOptions {
+                    jobs,
+                    ..Default::default()
+                },
+            )?;
+            *best = best.min(start.elapsed().as_secs_f64());
+        }
     }
     let _ = std::fs::remove_file(&path);
     Ok(RecordBench {
@@ -490,6 +502,9 @@ pub fn bench_recording(
         replay_per_second: collisions as f64 / replay,
         wall_analyze,
         analyze_speedup: none / wall_analyze,
+        analyze_jobs,
+        wall_analyze_one,
+        analyze_jobs_speedup: wall_analyze_one / wall_analyze,
     })
 }
 
