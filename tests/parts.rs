@@ -72,11 +72,16 @@ fn analysis_in_parts_is_the_sequential_analysis_bit_for_bit() {
         assert!(r.replay.complete && r.replay.damage.is_none());
         for jobs in [2, 3, 4, 7] {
             let sink = Fanout(Observer::new(&scene), ());
-            let n = parts::parts(&path, &sink, jobs);
+            let n = parts::parts(std::slice::from_ref(&path), &sink, jobs);
             if work != 0 {
                 assert!(n >= jobs.min(4), "{name}: {n} parts at {jobs} jobs");
             }
             assert_eq!(report(&path, jobs), one, "{name}: {jobs} jobs, {n} parts");
+            let (_, _, used) = parts::replay_merged(std::slice::from_ref(&path), &[], jobs, || {
+                Fanout(Observer::new(&scene), ())
+            })
+            .unwrap();
+            assert_eq!(used, n, "{name}: read in the parts planned");
         }
     }
 }
@@ -92,12 +97,13 @@ fn a_periodic_box_measured_in_parts_is_the_live_run() {
     .unwrap();
     let path = tmp("periodic.mcap");
     let live = record(&scene, &path, 1 << 12);
-    let n = parts::parts(&path, &Observer::new(&scene), 3);
+    let n = parts::parts(std::slice::from_ref(&path), &Observer::new(&scene), 3);
     assert!(n >= 3, "{n} parts");
     for jobs in [1, 3] {
-        let (replay, obs) =
+        let (replay, obs, n) =
             parts::replay_merged(&[path.clone()], &[], jobs, || Observer::new(&scene)).unwrap();
         assert!(replay.complete);
+        assert!(n >= jobs, "{n} parts at {jobs} jobs");
         assert_eq!(obs.measurements(), live, "{jobs} jobs");
     }
 }
@@ -161,4 +167,59 @@ fn a_damaged_file_gives_the_same_report_at_any_jobs() {
     )
     .unwrap();
     assert_eq!(serde_json::to_string(&r).unwrap(), j1);
+}
+
+/// A run recorded in three files (a recording and two continuations, keyframes close
+/// together): cut into parts that start in every file and read on across the links, its
+/// analysis at 2, 3 and 5 jobs is the one-job analysis byte for byte.
+#[test]
+fn a_chain_of_files_analysed_in_parts_is_the_sequential_analysis() {
+    use vibrobox::study::simulate::{
+        continue_run, prepare_continuation, simulate, Extend, NoMonitor, SimulateOptions,
+    };
+    let scene = Scene::from_toml_with(
+        DEFAULT_SCENE_TOML,
+        &[
+            "particles.count=300".into(),
+            "run.cycles=4".into(),
+            "run.skip_cycles=1.5".into(),
+        ],
+    )
+    .unwrap();
+    let opts = |out: &Path| SimulateOptions {
+        record: Some(RecordMode::All),
+        out: Some(out.to_path_buf()),
+        keyframe_work: Some(1 << 12),
+        ..Default::default()
+    };
+    let chain: Vec<PathBuf> = ["c0.mcap", "c1.mcap", "c2.mcap"]
+        .iter()
+        .map(|n| tmp(n))
+        .collect();
+    simulate(&scene, &opts(&chain[0]), &mut NoMonitor).unwrap();
+    for k in 1..3 {
+        let c = prepare_continuation(&chain[k - 1], Extend::Cycles(4.0)).unwrap();
+        continue_run(&chain[k - 1], &c, &opts(&chain[k]), &mut NoMonitor).unwrap();
+    }
+    let report = |jobs| {
+        let o = AnalyzeOptions {
+            jobs,
+            ..AnalyzeOptions::default()
+        };
+        serde_json::to_string(&vibrobox::observe::profiles::analyze_run(&chain, &o).unwrap())
+            .unwrap()
+    };
+    let one = report(1);
+    assert!(one.contains("\"complete\":true"));
+    let n = parts::parts(&chain, &Observer::new(&scene), 3);
+    assert!(n >= 6, "{n} parts over three files");
+    for jobs in [2, 3, 5] {
+        assert_eq!(report(jobs), one, "{jobs} jobs");
+    }
+    // The parts were read as parts (not one source after a failed check): the measurements
+    // again, from the parts alone.
+    let (_, whole, _) = parts::replay_merged(&chain, &[], 1, || Observer::new(&scene)).unwrap();
+    let (_, merged, used) = parts::replay_merged(&chain, &[], 3, || Observer::new(&scene)).unwrap();
+    assert_eq!(used, n);
+    assert_eq!(merged.measurements(), whole.measurements());
 }

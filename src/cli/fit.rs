@@ -266,7 +266,7 @@ fn recording_point(
     if scene.drive().is_none() {
         anyhow::bail!("{}: fit needs vibrated-box recordings", path.display());
     }
-    let (r, obs) = record::parts::replay_merged(paths, &[], jobs, || Observer::new(&scene))?;
+    let (r, obs, _) = record::parts::replay_merged(paths, &[], jobs, || Observer::new(&scene))?;
     if let Some(d) = &r.damage {
         eprintln!("warning: {}: {d}; using the intact part", path.display());
     } else if !r.complete {

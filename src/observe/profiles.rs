@@ -895,7 +895,7 @@ pub fn analyze_run(
     } else {
         let probes = prof.probe_times(first, last);
         let empty = prof.clone();
-        let (replay, sink) =
+        let (replay, sink, _) =
             crate::record::parts::replay_merged(paths, &probes, opts.jobs, || {
                 crate::sink::Fanout(crate::observe::Observer::new(&scene), empty.clone())
             })?;

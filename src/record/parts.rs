@@ -20,16 +20,20 @@
 //!
 //! Block errors are taken over series kept in time order, which merging concatenates.
 //!
+//! **A run of several files** (a recording and its continuations, `simulate --continue`) is
+//! cut the same way: a part may start at a keyframe of any file and read on into the next
+//! files, whose links it checks as one source of the whole run would.
+//!
 //! **What falls back to one source.** A file that cannot be split (format 1, extra snapshots,
-//! snapshots only, no chunk index), a run of several files, one job, and any part that meets
-//! damage, an inconsistency or a cut it cannot place: the sequential replay then runs, so its
-//! report (the damage and where, the error) is the one a reader from the start gives.
+//! snapshots only, no chunk index), one job, and any part that meets damage, an
+//! inconsistency or a cut it cannot place: the sequential replay then runs, so its report
+//! (the damage and where, the error) is the one a reader from the start gives.
 
 use super::source::{replay_source, segment_starts, Event, Replay, Source};
 use super::{Reader, RecordError};
 use crate::model::event::{Collision, Sample};
 use crate::sink::{Flow, Merge, Sink, SinkError};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
@@ -48,21 +52,22 @@ pub fn resolve_jobs(jobs: usize) -> usize {
 /// Replay a run (a recording, or a recording and its continuations in order) into sinks made
 /// by `make`, on `jobs` cores (0: all), probes at `probes` (sorted, s): the merged sink and the
 /// replay's summary are those of one [`Source`] fed to one sink, bit for bit (see the module's
-/// documentation). The whole run is required ([`Source::whole_run`]).
+/// documentation). The whole run is required ([`Source::whole_run`]). Also returns the number
+/// of parts it was read in (1: one source).
 pub fn replay_merged<S, F>(
     paths: &[PathBuf],
     probes: &[f64],
     jobs: usize,
     make: F,
-) -> Result<(Replay, S), RecordError>
+) -> Result<(Replay, S, usize), RecordError>
 where
     S: Merge + Send,
     F: Fn() -> S + Sync,
 {
     let jobs = resolve_jobs(jobs);
-    if jobs > 1 && paths.len() == 1 {
-        if let Some(done) = in_parts(&paths[0], probes, jobs, &make) {
-            return Ok(done);
+    if jobs > 1 {
+        if let Some((replay, sink, parts)) = in_parts(paths, probes, jobs, &make) {
+            return Ok((replay, sink, parts));
         }
     }
     // One job is one core: the file is decoded on this thread too.
@@ -75,49 +80,70 @@ where
     .probes(probes)
     .whole_run();
     let replay = replay_source(src, &mut sink)?;
-    Ok((replay, sink))
+    Ok((replay, sink, 1))
 }
 
-/// How many parts [`replay_merged`] cuts the recording at `path` into on `jobs` cores (0:
-/// all) for sinks like `sink`: 1 when it reads it with one source.
-pub fn parts<S: Merge>(path: &Path, sink: &S, jobs: usize) -> usize {
+/// How many parts [`replay_merged`] cuts the run in `paths` (a recording, or a recording and
+/// its continuations in order) into on `jobs` cores (0: all) for sinks like `sink`: 1 when
+/// it reads it with one source.
+pub fn parts<S: Merge>(paths: &[PathBuf], sink: &S, jobs: usize) -> usize {
     let jobs = resolve_jobs(jobs);
     if jobs < 2 {
         return 1;
     }
-    plan(path, sink, jobs * PARTS_PER_JOB).map_or(1, |(p, _)| p.len())
+    plan(paths, sink, jobs * PARTS_PER_JOB).map_or(1, |(p, _)| p.len())
 }
 
-/// Where one part begins: the chunk of its keyframe (`None`: the file's start) and the instant
-/// from which its sink takes the events.
+/// Where one part begins: the file of the run and the chunk of its keyframe there (`None`:
+/// the run's start), and the instant from which its sink takes the events.
 #[derive(Debug, Clone, Copy)]
 struct PartStart {
+    file: usize,
     chunk: Option<u64>,
     cut: f64,
 }
 
-/// The cuts of a file into parts, about `parts` of them of equal bytes: `None` when it cannot
-/// be split (or would give one part).
-fn plan<S: Merge>(path: &Path, sink: &S, parts: usize) -> Option<(Vec<PartStart>, Vec<u64>)> {
-    let reader = Reader::open(path).ok()?;
-    let starts = segment_starts(&reader)?;
-    let index = reader.chunk_index()?;
-    let size = index.last().map_or(0, |c| c.offset + c.length);
-    let first_is_snapshot = reader.info.continues.is_none();
+/// The cuts of a run into parts, about `parts` of them of equal bytes, and for each part but
+/// the last the snapshots its source reads up to the next part's keyframe, that keyframe
+/// included: `None` when the run cannot be split (or would give one part).
+///
+/// The keyframes a part may start at are the snapshots the run's stream holds, in order: in
+/// each file every chunk that holds a snapshot opens with it, and between two files the first
+/// one's final snapshot is not part of the stream ([`super::source::Feed`]). Counting them
+/// wrong cannot change a result: each part checks that it starts at the snapshot where the
+/// part before it took its summary, and the run is read by one source otherwise.
+fn plan<S: Merge>(paths: &[PathBuf], sink: &S, parts: usize) -> Option<(Vec<PartStart>, Vec<u64>)> {
+    // (file, chunk offset, first message's time in ns, byte position in the whole run)
+    let mut keyframes: Vec<(usize, u64, u64, u64)> = Vec::new();
+    let mut before = 0u64;
+    for (f, path) in paths.iter().enumerate() {
+        let reader = Reader::open(path).ok()?;
+        // Splittable files only (format 2, keyframes only, every collision, an index).
+        segment_starts(&reader)?;
+        let snapshots = reader.channel_id("/snapshots")?;
+        let index = reader.chunk_index()?;
+        let mut mine: Vec<(usize, u64, u64, u64)> = index
+            .iter()
+            .filter(|c| c.channels.contains(&snapshots))
+            .map(|c| (f, c.offset, c.start_ns, before + c.offset))
+            .collect();
+        // Its final snapshot: between two files a run that went on has none there, and in
+        // the last file nothing follows it to make a part of.
+        mine.pop();
+        keyframes.extend(mine);
+        before += index.last().map_or(0, |c| c.offset + c.length);
+    }
     let mut out = vec![PartStart {
+        file: 0,
         chunk: None,
         cut: f64::NEG_INFINITY,
     }];
-    // Snapshots read from a part's start to the next part's keyframe, that keyframe included.
     let mut reads = Vec::new();
-    let mut from = 0usize; // position in `starts` of the current part's keyframe
-    let mut first = true;
-    for (j, &offset) in starts.iter().enumerate() {
-        let want = size / parts as u64 * out.len() as u64;
-        if offset < want {
+    let mut from = 0usize; // the current part's keyframe (0: the run's start)
+    for (j, &(file, offset, ns, at)) in keyframes.iter().enumerate().skip(1) {
+        if at < before / parts as u64 * out.len() as u64 {
             continue;
         }
-        let ns = index.iter().find(|c| c.offset == offset)?.start_ns;
         // The keyframe is at ns·1e-9 s to the nanosecond; the cut is after it.
         let Some(cut) = sink.cut(ns as f64 * 1e-9 + 1e-6) else {
             continue;
@@ -125,14 +151,10 @@ fn plan<S: Merge>(path: &Path, sink: &S, parts: usize) -> Option<(Vec<PartStart>
         if cut <= out.last().expect("one part").cut {
             continue;
         }
-        reads.push(if first {
-            (j + 1 + usize::from(first_is_snapshot)) as u64
-        } else {
-            (j - from + 1) as u64
-        });
-        first = false;
+        reads.push((j - from + 1) as u64);
         from = j;
         out.push(PartStart {
+            file,
             chunk: Some(offset),
             cut,
         });
@@ -144,12 +166,17 @@ fn plan<S: Merge>(path: &Path, sink: &S, parts: usize) -> Option<(Vec<PartStart>
 }
 
 /// The parts run side by side, merged in order; `None` to fall back to one source.
-fn in_parts<S, F>(path: &Path, probes: &[f64], jobs: usize, make: &F) -> Option<(Replay, S)>
+fn in_parts<S, F>(
+    paths: &[PathBuf],
+    probes: &[f64],
+    jobs: usize,
+    make: &F,
+) -> Option<(Replay, S, usize)>
 where
     S: Merge + Send,
     F: Fn() -> S + Sync,
 {
-    let (starts, reads) = plan(path, &make(), jobs * PARTS_PER_JOB)?;
+    let (starts, reads) = plan(paths, &make(), jobs * PARTS_PER_JOB)?;
     let n = starts.len();
     let results: Mutex<Vec<Option<Done<S>>>> = Mutex::new((0..n).map(|_| None).collect());
     let next = AtomicUsize::new(0);
@@ -163,7 +190,7 @@ where
                 }
                 let until = starts.get(i + 1).map_or(f64::INFINITY, |s| s.cut);
                 let done = run_part(
-                    path,
+                    &paths[starts[i].file..],
                     probes,
                     starts[i],
                     until,
@@ -204,7 +231,7 @@ where
         end_of_last = r.end;
         sink.merge(d.sink);
     }
-    Some((replay, sink))
+    Some((replay, sink, n))
 }
 
 /// What one part found: its replay summary up to the next part's keyframe (or to the end),
@@ -272,14 +299,14 @@ impl<S: Sink> Sink for Part<S> {
 /// (where the next part starts). `None` on damage, an error, or a part that does not reach
 /// the next one's keyframe before its cut.
 fn run_part<S: Sink>(
-    path: &Path,
+    paths: &[PathBuf],
     probes: &[f64],
     start: PartStart,
     until: f64,
     reads: Option<u64>,
     sink: S,
 ) -> Option<Done<S>> {
-    let mut src = Source::open_at_chunk(path, start.chunk)
+    let mut src = Source::open_chain_at(paths, start.chunk)
         .ok()?
         .probes(probes)
         .whole_run();

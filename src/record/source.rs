@@ -475,15 +475,16 @@ impl Source {
         Source::open_before_with(path, t, false)
     }
 
-    /// Open a recording at the keyframe opening the chunk at byte `at` (from the chunk index;
-    /// `None`: the file's start), decoding on the caller's thread (one part of a recording
-    /// replayed side by side, [`super::parts`]).
-    pub(super) fn open_at_chunk(path: &Path, at: Option<u64>) -> Result<Source, RecordError> {
-        let mut reader = Reader::open(path)?;
+    /// Open a run (a recording and its continuations, [`Source::open_chain`]) at the keyframe
+    /// opening the chunk at byte `at` of its first file (from the chunk index; `None`: the
+    /// file's start), decoding on the caller's thread (one part of a run replayed side by
+    /// side, [`super::parts`]).
+    pub(super) fn open_chain_at(paths: &[PathBuf], at: Option<u64>) -> Result<Source, RecordError> {
+        let mut feed = Feed::chain(paths)?;
         if let Some(at) = at {
-            reader.seek_chunk(at)?;
+            feed.reader.seek_chunk(at)?;
         }
-        let mut src = Source::with_feed(reader, false)?;
+        let mut src = Source::with_feed(feed, false)?;
         src.seeked = at.is_some();
         Ok(src)
     }
