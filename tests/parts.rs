@@ -100,8 +100,10 @@ fn a_periodic_box_measured_in_parts_is_the_live_run() {
     let n = parts::parts(std::slice::from_ref(&path), &Observer::new(&scene), 3);
     assert!(n >= 3, "{n} parts");
     for jobs in [1, 3] {
-        let (replay, obs, n) =
-            parts::replay_merged(&[path.clone()], &[], jobs, || Observer::new(&scene)).unwrap();
+        let (replay, obs, n) = parts::replay_merged(std::slice::from_ref(&path), &[], jobs, || {
+            Observer::new(&scene)
+        })
+        .unwrap();
         assert!(replay.complete);
         assert!(n >= jobs, "{n} parts at {jobs} jobs");
         assert_eq!(obs.measurements(), live, "{jobs} jobs");

@@ -93,6 +93,12 @@ def test_analyze_equals_analyze_json(dense):
     t2 = cli_json("analyze", dense, "--phases", "0.25", "--phase-bins", "10", "--strip", "0.004",
                   "--skip-cycles", "15", "--json")
     assert plain(m2) == t2
+    # On one core or on every core: the same report, bit for bit (issue 30, item 1).
+    m1 = vibrobox.analyze(dense, jobs=1)
+    m3 = vibrobox.analyze(dense, jobs=3)
+    assert plain(m1) == plain(m3) == theirs
+    t1 = cli_json("analyze", dense, "--jobs", "1", "--json")
+    assert t1 == theirs
 
 
 def test_bad_scenes_raise_scene_error_with_the_clis_message():

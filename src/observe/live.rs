@@ -454,7 +454,7 @@ impl Sink for Observer {
 
 impl crate::sink::Merge for Observer {
     /// The start of the next block (cycle; sample interval in a periodic box) of
-    /// [`Observer::block_index`], or `t` if a block starts there: every block's sums are made
+    /// the observer's block index, or `t` if a block starts there: every block's sums are made
     /// event by event, so a cut must fall between two blocks for each to see its events in
     /// the sequential order. `None` where the times are too coarse to find the boundary.
     fn cut(&self, t: Real) -> Option<Real> {
