@@ -225,3 +225,22 @@ fn a_chain_of_files_analysed_in_parts_is_the_sequential_analysis() {
     assert_eq!(used, n);
     assert_eq!(merged.measurements(), whole.measurements());
 }
+
+/// `inspect`'s check (every collision rebuilt, every keyframe compared) in parts: the counts
+/// by kind and the replay's summary at 2 and 3 jobs are those of one source on one core.
+#[test]
+fn the_check_in_parts_counts_what_one_source_counts() {
+    let scene = vibrated();
+    let path = tmp("check.mcap");
+    record(&scene, &path, 1 << 12);
+    let one = vibrobox::record::source::check_on(&path, 1).unwrap();
+    assert!(one.0.complete && one.0.mismatches.is_empty() && one.0.verified > 20);
+    assert!(parts::parts(std::slice::from_ref(&path), &one.1, 2) >= 4);
+    for jobs in [2, 3] {
+        assert_eq!(
+            vibrobox::record::source::check_on(&path, jobs).unwrap(),
+            one,
+            "{jobs} jobs"
+        );
+    }
+}

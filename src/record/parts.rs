@@ -165,8 +165,9 @@ fn plan<S: Merge>(paths: &[PathBuf], sink: &S, parts: usize) -> Option<(Vec<Part
     (out.len() > 1).then_some((out, reads))
 }
 
-/// The parts run side by side, merged in order; `None` to fall back to one source.
-fn in_parts<S, F>(
+/// The parts run side by side, merged in order, and their number; `None` to fall back to one
+/// source.
+pub(super) fn in_parts<S, F>(
     paths: &[PathBuf],
     probes: &[f64],
     jobs: usize,

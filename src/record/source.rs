@@ -443,9 +443,6 @@ pub struct Source {
     /// the next one.
     announce: bool,
     announced: bool,
-    /// End at the first snapshot checked against the rebuild, after its probes and before its
-    /// sample (one segment of a parallel replay).
-    segment: bool,
     /// A replay of the whole run: unless seeked, the first snapshot must be the run's first
     /// sample; if damage took that one, the stream ends there, with no events.
     whole_run: bool,
@@ -606,7 +603,6 @@ impl Source {
             seeked: false,
             announce: false,
             announced: false,
-            segment: false,
             whole_run: false,
             tolerate_mismatches: false,
             ended: false,
@@ -1056,12 +1052,6 @@ impl Source {
                 return Some(Ok(Event::Probe { time: probe }));
             }
         }
-        if self.segment && p.checked {
-            // The next segment starts from this snapshot; the run's last ends here.
-            self.summary.complete |= last;
-            self.ended = true;
-            return None;
-        }
         if last {
             self.summary.complete = true;
         } else {
@@ -1423,6 +1413,17 @@ impl Tally {
     }
 }
 
+/// Counts merge by addition, at any instant.
+impl crate::sink::Merge for Tally {
+    fn cut(&self, t: f64) -> Option<f64> {
+        Some(t)
+    }
+
+    fn merge(&mut self, later: Tally) {
+        self.add(&later);
+    }
+}
+
 impl Sink for Tally {
     #[inline]
     fn collision(&mut self, c: &Collision) -> Flow {
@@ -1462,163 +1463,33 @@ pub(super) fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
     Some(with)
 }
 
-/// What one segment's rebuild found.
-struct Segment {
-    summary: Replay,
-    tally: Tally,
-    damaged: bool,
-}
-
-/// Rebuild one segment: from the file's start (`at = None`) or from the keyframe opening the
-/// chunk at `at`, up to the next snapshot, which is checked against the rebuild (the next
-/// segment starts from it).
-fn check_segment(path: &Path, at: Option<u64>) -> Result<Segment, RecordError> {
-    let mut reader = Reader::open(path)?;
-    if let Some(at) = at {
-        reader.seek_chunk(at)?;
-    }
-    let mut src = Source::from_reader_inline(reader)?
-        .whole_run()
-        .report_mismatches();
-    src.seeked = at.is_some();
-    src.segment = true;
-    let mut tally = Tally::default();
-    let mut damaged = false;
-    while let Some(ev) = src.next_event() {
-        match ev {
-            Err(RecordError::Damaged { .. }) => {
-                if !src.started() && at.is_none() {
-                    continue;
-                }
-                damaged = true;
-                break;
-            }
-            Err(e) => return Err(e),
-            Ok(Event::Collision(c)) => {
-                tally.collision(c);
-            }
-            Ok(_) => {}
-        }
-    }
-    // Damage took the run's first snapshot: the file cannot be checked from its start.
-    if at.is_none() && !src.started() && src.summary().damage.is_some() {
-        damaged = true;
-    }
-    Ok(Segment {
-        summary: src.summary().clone(),
-        tally,
-        damaged,
-    })
-}
-
 /// Rebuild every collision and sample of a recording and check every snapshot against the
 /// rebuild, bit for bit (what `inspect` does), counting the collisions by kind. A complete
-/// format-2 file is split at its keyframes and the segments rebuilt on every core: each
-/// starts from a keyframe, which the segment before checks, so the counts are those of one
-/// [`Source`]. Any other file, or one with damage, is read by one [`Source`].
+/// format-2 file is cut at its keyframes and the parts rebuilt on every core
+/// ([`super::parts`]): each starts from a keyframe, which the part before checks, so the
+/// counts are those of one [`Source`]. Any other file, or one with damage or a snapshot that
+/// differs, is read by one [`Source`] that reports the differences and goes on.
 pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
     check_on(path, 0)
 }
 
-/// [`check`] on `jobs` cores (0: all; 1: one, the segments rebuilt in turn on this thread).
+/// [`check`] on `jobs` cores (0: all; 1: one, decoding on this thread too).
 pub fn check_on(path: &Path, jobs: usize) -> Result<(Replay, Tally), RecordError> {
-    if let Some(r) = check_parallel(path, super::parts::resolve_jobs(jobs)) {
-        return r;
+    let jobs = super::parts::resolve_jobs(jobs);
+    if jobs > 1 {
+        let paths = [path.to_path_buf()];
+        if let Some((r, tally, _)) = super::parts::in_parts(&paths, &[], jobs, &Tally::default) {
+            return Ok((r, tally));
+        }
     }
     let mut tally = Tally::default();
-    let src = Source::open(path)?.whole_run().report_mismatches();
-    let r = replay_source(src, &mut tally)?;
-    Ok((r, tally))
-}
-
-fn check_parallel(path: &Path, workers: usize) -> Option<Result<(Replay, Tally), RecordError>> {
-    let reader = Reader::open(path).ok()?;
-    let starts = segment_starts(&reader)?;
-    drop(reader);
-    if starts.is_empty() {
-        return None;
-    }
-    let segments: Vec<Option<u64>> = std::iter::once(None)
-        .chain(starts.iter().map(|&a| Some(a)))
-        .collect();
-    let workers = workers.max(1);
-    std::thread::scope(|scope| {
-        // Worker w rebuilds segments w, w + W, …, handing each over in order.
-        let mut rxs = Vec::new();
-        for w in 0..workers {
-            let (tx, rx) = sync_channel::<Result<Segment, RecordError>>(4);
-            rxs.push(rx);
-            let mine: Vec<Option<u64>> =
-                segments.iter().copied().skip(w).step_by(workers).collect();
-            scope.spawn(move || {
-                for at in mine {
-                    let seg = check_segment(path, at);
-                    let stop = seg.as_ref().map_or(true, |s| s.damaged);
-                    if tx.send(seg).is_err() || stop {
-                        break;
-                    }
-                }
-            });
-        }
-        let mut out = Replay::default();
-        let mut tally = Tally::default();
-        for k in 0..segments.len() {
-            let seg = match rxs[k % workers].recv() {
-                Ok(Ok(seg)) => seg,
-                Ok(Err(e)) => return Some(Err(e)),
-                Err(_) => return None,
-            };
-            let r = seg.summary;
-            // After the segment that reached the final snapshot, only that snapshot's own
-            // segment may follow (a keyframe marked final mid-run is not the run's end).
-            if out.complete && (r.collisions > 0 || r.end > out.end) {
-                return Some(Err(RecordError::Inconsistent {
-                    path: path.into(),
-                    why: format!(
-                        "the snapshot at t = {} s is marked final, but the run goes on after it",
-                        crate::model::scene::num(out.end)
-                    ),
-                }));
-            }
-            tally.add(&seg.tally);
-            out.collisions += r.collisions;
-            out.collision_messages += r.collision_messages;
-            // Each segment's opening keyframe was counted by the segment before, too.
-            out.snapshots += r.snapshots - u64::from(k > 0 && r.snapshots > 0);
-            out.stats += r.stats;
-            out.verified += r.verified;
-            out.mismatches.extend(r.mismatches);
-            if k == 0 {
-                out.start = r.start;
-                // Damage before the run's first snapshot (the attachment, say), read past.
-                out.damage = r.damage;
-            }
-            out.end = r.end;
-            out.complete |= r.complete;
-            if seg.damaged {
-                // One reader from the start meets the same damage first: its words are the
-                // report (a worker's reader, started mid-file, counts from its segment).
-                out.damage = Some(first_damage(path));
-                drop(rxs);
-                return Some(Ok((out, tally)));
-            }
-        }
-        Some(Ok((out, tally)))
-    })
-}
-
-/// The first damage a reader from the start of the file reports.
-fn first_damage(path: &Path) -> String {
-    let mut reader = match Reader::open(path) {
-        Ok(r) => r,
-        Err(e) => return e.to_string(),
+    let src = if jobs > 1 {
+        Source::open(path)?
+    } else {
+        Source::from_reader_inline(Reader::open(path)?)?
     };
-    while let Some(item) = reader.next_item() {
-        if let Err(e) = item {
-            return e.to_string();
-        }
-    }
-    "damaged".into()
+    let r = replay_source(src.whole_run().report_mismatches(), &mut tally)?;
+    Ok((r, tally))
 }
 
 /// Drive `sink` from a source, stopping at the first damage after the rebuild started.
