@@ -183,7 +183,7 @@ impl Strips {
     }
 
     /// Append `later`, the strips of the instants that follow (same grid).
-    pub fn merge(&mut self, later: &Strips) {
+    pub fn merge(&mut self, later: Strips) {
         merge_row(&mut self.count, &later.count);
         merge_row(&mut self.kinetic, &later.kinetic);
         merge_row(&mut self.hydrodynamic, &later.hydrodynamic);
@@ -193,7 +193,7 @@ impl Strips {
         merge_row(&mut self.corrected, &later.corrected);
         merge_row(&mut self.mass_unsplit, &later.mass_unsplit);
         self.instants += later.instants;
-        self.history.extend(later.history.iter().cloned());
+        self.history.extend(later.history);
     }
 
     /// The squared mean velocity |Σ w m v|²/(Σ w m)² of a strip over every instant (0 for an
@@ -348,7 +348,7 @@ impl Merge for PhaseProfiles {
             self.cycles[k] += c;
             self.kinetic_history[k].extend(h);
         }
-        for (a, b) in self.profiles.iter_mut().zip(&later.profiles) {
+        for (a, b) in self.profiles.iter_mut().zip(later.profiles) {
             a.merge(b);
         }
     }
