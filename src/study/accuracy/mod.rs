@@ -105,6 +105,52 @@ fn quantities(m: &Measurements) -> [(Real, Real); 4] {
     ]
 }
 
+/// A quantity extrapolated to the rigid limit k_n → ∞, with its standard error and, with three
+/// or more stiffnesses, the line's χ² and degrees of freedom.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RigidLimit {
+    value: Real,
+    error: Real,
+    chi2: Option<(Real, usize)>,
+}
+
+impl RigidLimit {
+    fn chi2_text(&self) -> String {
+        self.chi2
+            .map_or_else(String::new, |(c, nu)| format!("{c:.2}/{nu}"))
+    }
+}
+
+/// q(k) = q∞ + a·k^(−1/2) (a contact time t_c ∝ k^(−1/2), and DEM's errors first order in it),
+/// from `(q, σ_q)` at the stiffnesses `k`. Three or more points: weighted least squares
+/// through all of them ([`crate::observe::fit::weighted_line`]: the intercept's error from the
+/// weights, widened by √(χ²/ν) when the points scatter more than their errors say). Two: the
+/// line through both, its error propagated from theirs, with nothing to test the line by.
+/// What it cannot show: a curvature in t_c that the stiffnesses do not resolve (χ²/ν ≈ 1 with
+/// ν = 3 allows a lot; χ²/ν scatters by √(2/ν) ≈ 0.8 there).
+fn rigid_limit(k: &[Real], q: &[(Real, Real)]) -> RigidLimit {
+    let x: Vec<Real> = k.iter().map(|k| k.powf(-0.5)).collect();
+    if x.len() >= 3 {
+        let y: Vec<Real> = q.iter().map(|q| q.0).collect();
+        let e: Vec<Real> = q.iter().map(|q| q.1).collect();
+        if let Some(l) = crate::observe::fit::weighted_line(&x, &y, &e) {
+            return RigidLimit {
+                value: l.intercept,
+                error: l.intercept_err,
+                chi2: Some((l.chi2, l.dof)),
+            };
+        }
+    }
+    let n = x.len();
+    let (xa, xb) = (x[n - 2], x[n - 1]);
+    let (qa, qb) = (q[n - 2], q[n - 1]);
+    RigidLimit {
+        value: qb.0 - (qa.0 - qb.0) / (xa - xb) * xb,
+        error: ((qa.1 * xb / (xa - xb)).powi(2) + (qb.1 * xa / (xa - xb)).powi(2)).sqrt(),
+        chi2: None,
+    }
+}
+
 fn dem_quantities(d: &DemResult) -> [(Real, Real); 4] {
     [
         (d.pressure_lid, d.pressure_lid_err),
@@ -1189,29 +1235,40 @@ pub fn run(
                 }
             }
         }
-        // The rigid limit: q(k) = q∞ + a·k^(−1/2) through the two stiffest runs at t_c/dt = 25.
+        // The rigid limit: q(k) = q∞ + a·k^(−1/2) through every stiffness at t_c/dt = 25.
         let stiff: Vec<(&Job, &DemResult)> = dem_rows
             .iter()
             .filter(|(j, _, v)| *v == 2.0 && j.dem.is_some_and(|s| s.steps_per_contact == 25.0))
             .filter_map(|(j, o, _)| o.dem.as_ref().map(|d| (*j, d)))
             .collect();
         if stiff.len() >= 2 {
-            let (ja, a) = stiff[stiff.len() - 2];
-            let (jb, b) = stiff[stiff.len() - 1];
-            let xa = ja.param.powf(-0.5);
-            let xb = jb.param.powf(-0.5);
-            let qa = dem_quantities(a);
-            let qb = dem_quantities(b);
+            let ks: Vec<Real> = stiff.iter().map(|(j, _)| j.param).collect();
+            let mut fits = Vec::new();
             let lim: Vec<String> = (0..4)
                 .map(|k| {
-                    let inf = qb[k].0 - (qa[k].0 - qb[k].0) / (xa - xb) * xb;
-                    let err = ((qa[k].1 * xb / (xa - xb)).powi(2)
-                        + (qb[k].1 * xa / (xa - xb)).powi(2))
-                    .sqrt();
-                    pm_rel(rel((inf, err), cr_ref[k]))
+                    let q: Vec<(Real, Real)> =
+                        stiff.iter().map(|(_, d)| dem_quantities(d)[k]).collect();
+                    let fit = rigid_limit(&ks, &q);
+                    fits.push(fit);
+                    pm_rel(rel((fit.value, fit.error), cr_ref[k]))
                 })
                 .collect();
-            let _ = writeln!(md, "\n**Rigid limit.** Extrapolated linearly in k_n^(−1/2) (∝ t_c) through k_n = {:e} and {:e} N/m, against the event-driven reference: P_lid {}, C_up {}, C_low {}, T {}.\n", ja.param, jb.param, lim[0], lim[1], lim[2], lim[3]);
+            let through = ks
+                .iter()
+                .map(|k| format!("{k:e}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let quality = match fits[0].chi2 {
+                Some(_) => format!(
+                    " (weighted least squares; χ²/ν: P_lid {}, C_up {}, C_low {}, T {}; errors widened by √(χ²/ν) where it exceeds 1)",
+                    fits[0].chi2_text(),
+                    fits[1].chi2_text(),
+                    fits[2].chi2_text(),
+                    fits[3].chi2_text()
+                ),
+                None => " (two points: no test of the line)".into(),
+            };
+            let _ = writeln!(md, "\n**Rigid limit.** Extrapolated linearly in k_n^(−1/2) (∝ t_c) through k_n = {through} N/m{quality}, against the event-driven reference: P_lid {}, C_up {}, C_low {}, T {}.\n", lim[0], lim[1], lim[2], lim[3]);
         }
         // Blow-up against dt.
         let mut plot = Plot {
@@ -1349,4 +1406,47 @@ fn first_sentence(s: &str) -> String {
         .chars()
         .take(160)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rigid_limit;
+    use rand::{Rng, SeedableRng};
+
+    /// The rigid limit on synthetic data with a known answer, q = 0.02 + 3·k^(−1/2) at the full
+    /// protocol's five stiffnesses (1e4 to 1e6 N/m): exact points give 0.02 to 1e-12, with
+    /// five points or two. With Gaussian noise of σ = 0.005 (ChaCha8 seed 29, 4000 trials) the
+    /// estimate is unbiased and its error calibrated: the pulls (value − 0.02)/error have mean
+    /// 0 ± 0.05 and a standard deviation between 0.85 and 1.05 (√(χ²/ν) widening only ever
+    /// narrows the pulls).
+    #[test]
+    fn rigid_limit_recovers_a_known_intercept() {
+        let ks: [f64; 5] = [1e4, 3e4, 1e5, 3e5, 1e6];
+        let exact: Vec<(f64, f64)> = ks.iter().map(|k| (0.02 + 3.0 / k.sqrt(), 0.005)).collect();
+        let f = rigid_limit(&ks, &exact);
+        assert!(
+            (f.value - 0.02).abs() < 1e-12 && f.chi2.unwrap().0 < 1e-12,
+            "{f:?}"
+        );
+        let two = rigid_limit(&ks[3..], &exact[3..]);
+        assert!((two.value - 0.02).abs() < 1e-12 && two.chi2.is_none());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut gauss = || {
+            let (a, b): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let trials = 4000;
+        let pulls: Vec<f64> = (0..trials)
+            .map(|_| {
+                let q: Vec<(f64, f64)> = exact.iter().map(|&(q, s)| (q + s * gauss(), s)).collect();
+                let f = rigid_limit(&ks, &q);
+                (f.value - 0.02) / f.error
+            })
+            .collect();
+        let mean = pulls.iter().sum::<f64>() / trials as f64;
+        let sd =
+            (pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (trials - 1) as f64).sqrt();
+        assert!(mean.abs() < 0.05, "mean pull {mean}");
+        assert!((0.85..1.05).contains(&sd), "pull sd {sd}");
+    }
 }
