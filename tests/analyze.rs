@@ -49,6 +49,14 @@ fn analyze_equals_the_live_run_bit_for_bit() {
         let r = analyze(&path, &AnalyzeOptions::default()).unwrap();
         assert_eq!(r.measured, live, "snapshot_every = {every}");
         assert!(r.replay.mismatches.is_empty());
+        // The impact-speed histograms hold every measured collision once, by kind.
+        let h = r.impacts.as_ref().expect("a full recording has impacts");
+        let n = |c: &[u64]| c.iter().sum::<u64>();
+        let m = &r.measured.collisions;
+        assert_eq!(
+            (n(&h.lid), n(&h.piston), n(&h.disk)),
+            (m.disk_lid, m.disk_piston, m.disk_disk)
+        );
     }
 }
 

@@ -113,6 +113,18 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
             );
         }
         std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
+        if let Some(h) = &r.impacts {
+            let mut t = String::from("speed_from_mps,speed_to_mps,lid,piston,disk_disk\n");
+            for k in 0..h.lid.len() {
+                let from = if k == 0 { 0.0 } else { h.edges[k - 1] };
+                let to = h.edges.get(k).copied().unwrap_or(f64::INFINITY);
+                t += &format!(
+                    "{from:e},{to:e},{},{},{}\n",
+                    h.lid[k], h.piston[k], h.disk[k]
+                );
+            }
+            std::fs::write(dir.join("impact_speeds.csv"), t)?;
+        }
         for p in &r.profiles {
             let mut t = String::from(
                 "y_above_piston_top_m,disks,disks_err,kinetic_J,kinetic_err_J,hydrodynamic_J,hydrodynamic_err_J,thermal_J,thermal_err_J,hydrodynamic_corrected_J,hydrodynamic_ensemble_J\n",
@@ -174,6 +186,31 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         kmin,
         kmax / kmin
     );
+    if let Some(h) = &r.impacts {
+        // The share of lid impacts faster than the law's v0 (r(v)), or than V/10.
+        use vibrobox::model::restitution::Restitution;
+        let v = match scene.restitution {
+            Restitution::Velocity { v0, .. } => v0,
+            _ => 0.1 * r.velocity,
+        };
+        let all: u64 = h.lid.iter().sum();
+        let (above, edge) =
+            vibrobox::observe::impacts::ImpactSpeeds::at_or_above(&h.lid, &h.edges, v);
+        let median = {
+            let mut acc = 0;
+            let k = h.lid.iter().position(|&c| {
+                acc += c;
+                2 * acc >= all
+            });
+            k.map_or(f64::NAN, |k| if k == 0 { 0.0 } else { h.edges[k - 1] })
+        };
+        println!(
+            "  lid impacts: {all}, median speed in the bin from {:.3} m/s; {:.1}% at or above {:.3} m/s (impact_speeds.csv with --csv)",
+            median,
+            100.0 * above as f64 / all.max(1) as f64,
+            edge
+        );
+    }
     for p in &r.profiles {
         let (k, kv) = p
             .kinetic

@@ -7,10 +7,12 @@
 //!   ([`CycleRecord`], the `/stats` message of a recording);
 //! - [`profiles`]: kinetic energy against phase and height, and its hydrodynamic/thermal split,
 //!   from the exact state at chosen instants of a recording;
-//! - [`fit`]: power laws across recordings (the paper's exponents).
+//! - [`fit`]: power laws across recordings (the paper's exponents);
+//! - [`impacts`]: histograms of the impact speeds on the lid, the piston and between disks.
 
 pub use crate::record::cycle;
 pub mod fit;
+pub mod impacts;
 pub mod live;
 pub mod profiles;
 pub mod stats;

@@ -730,6 +730,10 @@ pub struct AnalysisReport {
     pub kinetic_vs_phase_err: Vec<f64>,
     pub kinetic_vs_phase_over_v: Vec<f64>,
     pub profiles: Vec<Profile>,
+    /// Impact speeds after the transient, by kind (a full recording; `None` from a
+    /// snapshots-only one, which holds no collision).
+    #[serde(default)]
+    pub impacts: Option<crate::observe::impacts::ImpactSpeeds>,
     pub replay: crate::record::Replay,
     pub scene: crate::model::scene::SceneFile,
     pub seed: u64,
@@ -850,6 +854,7 @@ pub fn analyze_run(
     );
     drop(reader);
     let mut notes = Vec::new();
+    let mut impacts = None;
     let (replay, measured) = if snapshots_only {
         let measured = crate::observe::stats::measure_run_from_stats(paths, Some(scene.skip))
             .map_err(|e| bad(format!("/stats: {e}")))?;
@@ -897,9 +902,16 @@ pub fn analyze_run(
         let empty = prof.clone();
         let (replay, sink, _) =
             crate::record::parts::replay_merged(paths, &probes, opts.jobs, || {
-                crate::sink::Fanout(crate::observe::Observer::new(&scene), empty.clone())
+                crate::sink::Fanout(
+                    crate::observe::Observer::new(&scene),
+                    crate::sink::Fanout(
+                        empty.clone(),
+                        crate::observe::impacts::ImpactSpeeds::new(scene.skip),
+                    ),
+                )
             })?;
-        prof = sink.1;
+        prof = sink.1 .0;
+        impacts = Some(sink.1 .1);
         (replay, sink.0.measurements())
     };
     let v = drive.top_speed();
@@ -963,6 +975,7 @@ pub fn analyze_run(
         kinetic_vs_phase: pick(&ke),
         phase: pick(&phases),
         profiles,
+        impacts,
         replay,
         scene: scene.to_file(),
         seed: scene.seed,

@@ -195,7 +195,10 @@ def analyze(
     Keys include the wall measurements (``pressure_lid``, ``rate_lid``, ... with their
     ``*_err``), ``phase`` with ``kinetic_vs_phase`` (J, averaged over cycles) and its error,
     and ``profiles``: one dict per phase with ``y`` (strip centres, m) and ``density``,
-    ``kinetic``, ``hydrodynamic``, ``thermal`` per strip with their errors. Damage in the file
+    ``kinetic``, ``hydrodynamic``, ``thermal`` per strip with their errors; ``impacts``: the
+    impact-speed histograms after the transient (``edges`` in m/s, ten bins a decade, and the
+    counts ``lid``, ``piston``, ``disk``, one bin below the first edge and one above the
+    last; ``None`` for a snapshots-only file). Damage in the file
     is reported with a :class:`vibrobox.VibroboxWarning` and the intact part analysed.
 
     A list of recordings is a run and its continuations in order (:func:`continue_run`),
@@ -228,6 +231,11 @@ def analyze(
             stacklevel=2,
         )
     _arrays(r, _REPORT_ARRAYS)
+    impacts = r.get("impacts")
+    if impacts:
+        impacts["edges"] = np.array(impacts["edges"], dtype=np.float64)
+        for k in ("lid", "piston", "disk"):
+            impacts[k] = np.array(impacts[k], dtype=np.int64)
     for p in r.get("profiles", []):
         _arrays(p, _PROFILE_ARRAYS)
     return r

@@ -1,0 +1,180 @@
+//! Impact speeds: how fast disks hit the lid, the piston and each other after the transient, as
+//! histograms of the normal impact speed (issue 29, item 2: whether C_up's offset comes from
+//! slow impacts, the lid's impact-speed distribution and the rate of impacts above a speed).
+//!
+//! Bins are logarithmic, ten a decade from 10⁻⁵ to 10² m/s, with one bin below (guarded and
+//! grazing impacts, speed 0 included) and one above. The edges are the doubles nearest
+//! 10^(k/10), built from decimal literals by IEEE multiplications alone, and a speed finds its
+//! bin by comparison, so the counts are the same on every platform. Counts are integers: the
+//! histogram merges exactly between the parts of a recording analysed side by side.
+
+use crate::model::event::{Collision, CollisionKind};
+use crate::sink::{Flow, Merge, Sink};
+use serde::{Deserialize, Serialize};
+
+/// Bins a decade.
+pub const PER_DECADE: usize = 10;
+/// The lowest and highest edges' decades: 10⁻⁵ and 10² m/s.
+const FIRST_DECADE: i32 = -5;
+const DECADES: usize = 7;
+
+/// 10^(i/10) for i = 0…9, to 17 significant digits.
+const MANTISSAS: [f64; PER_DECADE] = [
+    1.0,
+    1.258_925_411_794_167_2,
+    1.584_893_192_461_113_5,
+    1.995_262_314_968_879_5,
+    2.511_886_431_509_580_1,
+    3.162_277_660_168_379_4,
+    3.981_071_705_534_972_5,
+    5.011_872_336_272_722_5,
+    6.309_573_444_801_932_6,
+    7.943_282_347_242_815_1,
+];
+
+/// The bin edges (m/s): 10^(k/10) for k = −50…20, increasing.
+pub fn edges() -> Vec<f64> {
+    let mut out = Vec::with_capacity(DECADES * PER_DECADE + 1);
+    for d in 0..=DECADES as i32 {
+        let decade: f64 = format!("1e{}", FIRST_DECADE + d)
+            .parse()
+            .expect("a decimal power of ten");
+        for (i, m) in MANTISSAS.iter().enumerate() {
+            if d == DECADES as i32 && i > 0 {
+                break;
+            }
+            out.push(m * decade);
+        }
+    }
+    out
+}
+
+/// Impact-speed histograms by kind, after the transient.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ImpactSpeeds {
+    /// Bin edges (m/s): bin 0 is below `edges[0]`, bin k (1 ≤ k < edges.len()) is
+    /// [edges[k − 1], edges[k]), the last bin at or above the last edge.
+    pub edges: Vec<f64>,
+    /// Counts per bin of the lid, piston and disk–disk impacts.
+    pub lid: Vec<u64>,
+    pub piston: Vec<u64>,
+    pub disk: Vec<u64>,
+    /// The transient left out (s).
+    #[serde(skip)]
+    skip: f64,
+}
+
+impl ImpactSpeeds {
+    /// Empty histograms for impacts at or after `skip` (s).
+    pub fn new(skip: f64) -> ImpactSpeeds {
+        let edges = edges();
+        let n = edges.len() + 1;
+        ImpactSpeeds {
+            edges,
+            lid: vec![0; n],
+            piston: vec![0; n],
+            disk: vec![0; n],
+            skip,
+        }
+    }
+
+    /// The bin of an impact speed.
+    pub fn bin(&self, u: f64) -> usize {
+        self.edges.partition_point(|&e| e <= u)
+    }
+
+    /// Impacts of one kind at or above the edge nearest `u` (m/s), and that edge (beyond the
+    /// histogram's range, its end edge; NaN without edges).
+    pub fn at_or_above(counts: &[u64], edges: &[f64], u: f64) -> (u64, f64) {
+        let k = edges.partition_point(|&e| e < u);
+        let k = match (k.checked_sub(1), edges.get(k)) {
+            (Some(lo), Some(&hi)) if (u - edges[lo]) < (hi - u) => lo,
+            (_, Some(_)) => k,
+            (Some(lo), None) => lo,
+            (None, None) => return (0, f64::NAN),
+        };
+        (counts[k + 1..].iter().sum(), edges[k])
+    }
+}
+
+impl Sink for ImpactSpeeds {
+    #[inline]
+    fn collision(&mut self, c: &Collision) -> Flow {
+        if c.time >= self.skip {
+            let b = self.bin(c.impact_speed);
+            match c.kind {
+                CollisionKind::Lid => self.lid[b] += 1,
+                CollisionKind::Piston => self.piston[b] += 1,
+                CollisionKind::Disk => self.disk[b] += 1,
+            }
+        }
+        Flow::Continue
+    }
+}
+
+impl Merge for ImpactSpeeds {
+    /// Counts: a cut may fall anywhere.
+    fn cut(&self, t: f64) -> Option<f64> {
+        Some(t)
+    }
+
+    fn merge(&mut self, later: ImpactSpeeds) {
+        for (a, b) in [
+            (&mut self.lid, later.lid),
+            (&mut self.piston, later.piston),
+            (&mut self.disk, later.disk),
+        ] {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The edges are 10^(k/10) to within a few ulps (against `powf`), increase strictly, and
+    /// hold exact decades (1e-5 … 1e2 as parsed). Speeds on an edge fall in the bin it opens;
+    /// 0 and huge speeds fall in the end bins.
+    #[test]
+    fn edges_are_decimal_tenths_of_a_decade() {
+        let e = edges();
+        assert_eq!(e.len(), DECADES * PER_DECADE + 1);
+        for (k, &x) in e.iter().enumerate() {
+            // 10^(i/10) by powf (an exponent below 1: its rounding moves the result by at
+            // most 2.3e-16) times the decade.
+            let (d, i) = ((k / PER_DECADE) as i32 - 5, (k % PER_DECADE) as f64);
+            let want = 10f64.powf(i / 10.0) * 10f64.powi(d);
+            assert!(
+                (x / want - 1.0).abs() < 1e-15,
+                "edge {k}: {x} against {want}"
+            );
+        }
+        assert!(e.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(e[0], 1e-5);
+        assert_eq!(e[10], 1e-4);
+        assert_eq!(e[70], 1e2);
+        let h = ImpactSpeeds::new(0.0);
+        assert_eq!(h.bin(0.0), 0);
+        assert_eq!(h.bin(1e-5), 1);
+        assert_eq!(h.bin(1e-5f64.next_down()), 0);
+        assert_eq!(h.bin(0.3), 45); // [10^-0.6, 10^-0.5) = [0.251, 0.316): edges 44 and 45
+        assert_eq!(h.bin(1e3), e.len());
+        assert_eq!(h.lid.len(), e.len() + 1);
+    }
+
+    /// Counts above a speed: known histograms give the sums of the bins from the nearest edge
+    /// on.
+    #[test]
+    fn impacts_at_or_above_a_speed() {
+        let e = [1.0, 2.0, 4.0];
+        let counts = [5, 1, 2, 3]; // below 1, [1, 2), [2, 4), ≥ 4
+        assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 2.0), (5, 2.0));
+        assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 1.1), (6, 1.0));
+        assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 3.5), (3, 4.0));
+        assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 0.1), (6, 1.0));
+        assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 100.0), (3, 4.0));
+    }
+}
