@@ -29,7 +29,7 @@
 //! inconsistency or a cut it cannot place: the sequential replay then runs, so its report
 //! (the damage and where, the error) is the one a reader from the start gives.
 
-use super::source::{replay_source, segment_starts, Event, Replay, Source};
+use super::source::{replay_source, segment_starts, Replay, Source};
 use super::{Reader, RecordError};
 use crate::model::event::{Collision, Sample};
 use crate::sink::{Flow, Merge, Sink, SinkError};
@@ -317,8 +317,8 @@ fn run_part<S: Sink>(
         until,
     };
     let mut taken: Option<Replay> = None;
-    while let Some(ev) = src.next_event() {
-        let flow = match ev {
+    while let Some(step) = src.feed(&mut part) {
+        let flow = match step {
             Err(RecordError::Damaged { .. }) => {
                 // Before the first snapshot (the first chunk, holding `/run` only) damage
                 // loses nothing, as in [`replay_source`].
@@ -328,25 +328,7 @@ fn run_part<S: Sink>(
                 return None;
             }
             Err(_) => return None,
-            Ok(Event::Collision(c)) => part.collision(c),
-            Ok(Event::Before { .. } | Event::Stats(_)) => Flow::Continue,
-            Ok(Event::Probe { time }) => {
-                if let Some(s) = src.sample(u64::MAX, time) {
-                    part.probe(&s);
-                }
-                Flow::Continue
-            }
-            Ok(Event::Sample {
-                index, time, last, ..
-            }) => {
-                let s = src.sample(index, time)?;
-                if last {
-                    part.end(&s).ok()?;
-                    Flow::Continue
-                } else {
-                    part.sample(&s)
-                }
-            }
+            Ok(flow) => flow,
         };
         if taken.is_none() && reads.is_some_and(|k| src.summary().snapshots >= k) {
             taken = Some(src.summary().clone());

@@ -1492,10 +1492,45 @@ pub fn check_on(path: &Path, jobs: usize) -> Result<(Replay, Tally), RecordError
     Ok((r, tally))
 }
 
+impl Source {
+    /// The next event handed to `sink` (a collision, a sample, the run's end, a probe; the
+    /// other events are the source's own), and whether the sink asks to go on; `None` at the
+    /// end. The errors are [`Source::next_event`]'s, and the sink's failure at the end.
+    pub fn feed<S: Sink>(&mut self, sink: &mut S) -> Option<Result<Flow, RecordError>> {
+        let ev = match self.next_event()? {
+            Ok(ev) => ev,
+            Err(e) => return Some(Err(e)),
+        };
+        Some(Ok(match ev {
+            Event::Collision(c) => sink.collision(c),
+            Event::Before { .. } | Event::Stats(_) => Flow::Continue,
+            Event::Probe { time } => {
+                if let Some(s) = self.sample(u64::MAX, time) {
+                    sink.probe(&s);
+                }
+                Flow::Continue
+            }
+            Event::Sample {
+                index, time, last, ..
+            } => {
+                let s = self.sample(index, time).expect("a sample has a state");
+                if last {
+                    if let Err(e) = sink.end(&s) {
+                        return Some(Err(e.into()));
+                    }
+                    Flow::Continue
+                } else {
+                    sink.sample(&s)
+                }
+            }
+        }))
+    }
+}
+
 /// Drive `sink` from a source, stopping at the first damage after the rebuild started.
 pub fn replay_source<S: Sink>(mut src: Source, sink: &mut S) -> Result<Replay, RecordError> {
-    while let Some(ev) = src.next_event() {
-        let flow = match ev {
+    while let Some(step) = src.feed(sink) {
+        let flow = match step {
             // Before the first snapshot the rebuild has not started, so damage there (the
             // first chunk, holding `/run` only) loses nothing: reported, read past.
             Err(RecordError::Damaged { .. }) => {
@@ -1505,25 +1540,7 @@ pub fn replay_source<S: Sink>(mut src: Source, sink: &mut S) -> Result<Replay, R
                 break;
             }
             Err(e) => return Err(e),
-            Ok(Event::Collision(c)) => sink.collision(c),
-            Ok(Event::Before { .. } | Event::Stats(_)) => Flow::Continue,
-            Ok(Event::Probe { time }) => {
-                if let Some(s) = src.sample(u64::MAX, time) {
-                    sink.probe(&s);
-                }
-                Flow::Continue
-            }
-            Ok(Event::Sample {
-                index, time, last, ..
-            }) => {
-                let s = src.sample(index, time).expect("a sample has a state");
-                if last {
-                    sink.end(&s)?;
-                    Flow::Continue
-                } else {
-                    sink.sample(&s)
-                }
-            }
+            Ok(flow) => flow,
         };
         if flow == Flow::Stop {
             let mut out = src.summary().clone();
