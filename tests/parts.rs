@@ -118,57 +118,34 @@ fn a_damaged_file_gives_the_same_report_at_any_jobs() {
     let path = tmp("whole.mcap");
     record(&scene, &path, 1 << 12);
     let bytes = std::fs::read(&path).unwrap();
+    // The report at `jobs`, as JSON text.
+    let at = |path: &Path, jobs| {
+        let opts = AnalyzeOptions {
+            jobs,
+            ..Default::default()
+        };
+        let r = analyze(path, &opts).unwrap();
+        (serde_json::to_string(&r).unwrap(), r)
+    };
     let cut = tmp("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).unwrap();
-    let one = analyze(
-        &cut,
-        &AnalyzeOptions {
-            jobs: 1,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (j1, one) = at(&cut, 1);
     assert!(!one.replay.complete);
     assert!(one.measured.measured_cycles > 3.0);
-    let j1 = serde_json::to_string(&one).unwrap();
     for jobs in [2, 3] {
-        let r = analyze(
-            &cut,
-            &AnalyzeOptions {
-                jobs,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        assert_eq!(serde_json::to_string(&r).unwrap(), j1, "{jobs} jobs");
+        assert_eq!(at(&cut, jobs).0, j1, "{jobs} jobs");
     }
     // And damage inside a chunk, with the file's end (its index) intact.
     let mut bad = bytes.clone();
-    let at = bytes.len() / 2;
-    for b in &mut bad[at..at + 64] {
+    let middle = bytes.len() / 2;
+    for b in &mut bad[middle..middle + 64] {
         *b ^= 0x5a;
     }
     let flipped = tmp("flipped.mcap");
     std::fs::write(&flipped, &bad).unwrap();
-    let one = analyze(
-        &flipped,
-        &AnalyzeOptions {
-            jobs: 1,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (j1, one) = at(&flipped, 1);
     assert!(one.replay.damage.is_some());
-    let j1 = serde_json::to_string(&one).unwrap();
-    let r = analyze(
-        &flipped,
-        &AnalyzeOptions {
-            jobs: 2,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(serde_json::to_string(&r).unwrap(), j1);
+    assert_eq!(at(&flipped, 2).0, j1);
 }
 
 /// A run recorded in three files (a recording and two continuations, keyframes close
