@@ -18,18 +18,18 @@ pub const PER_DECADE: usize = 10;
 const FIRST_DECADE: i32 = -5;
 const DECADES: usize = 7;
 
-/// 10^(i/10) for i = 0…9, to 17 significant digits.
+/// 10^(i/10) for i = 0…9: the shortest decimals of the nearest doubles.
 const MANTISSAS: [f64; PER_DECADE] = [
     1.0,
-    1.258_925_411_794_167_2,
-    1.584_893_192_461_113_5,
+    1.258_925_411_794_167_3,
+    1.584_893_192_461_113_6,
     1.995_262_314_968_879_5,
-    2.511_886_431_509_580_1,
-    3.162_277_660_168_379_4,
-    3.981_071_705_534_972_5,
-    5.011_872_336_272_722_5,
-    6.309_573_444_801_932_6,
-    7.943_282_347_242_815_1,
+    2.511_886_431_509_58,
+    3.162_277_660_168_379_5,
+    3.981_071_705_534_972_7,
+    5.011_872_336_272_723,
+    6.309_573_444_801_932_5,
+    7.943_282_347_242_815,
 ];
 
 /// The bin edges (m/s): 10^(k/10) for k = −50…20, increasing.
@@ -52,8 +52,9 @@ pub fn edges() -> Vec<f64> {
 /// Impact-speed histograms by kind, after the transient.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ImpactSpeeds {
-    /// Bin edges (m/s): bin 0 is below `edges[0]`, bin k (1 ≤ k < edges.len()) is
-    /// [edges[k − 1], edges[k]), the last bin at or above the last edge.
+    /// Bin edges (m/s): bin 0 is below `edges[0]`, bin k (1 ≤ k < edges.len()) runs from
+    /// `edges[k − 1]` (included) to `edges[k]` (excluded), the last bin at or above the last
+    /// edge.
     pub edges: Vec<f64>,
     /// Counts per bin of the lid, piston and disk–disk impacts.
     pub lid: Vec<u64>,
