@@ -196,15 +196,10 @@ impl Strips {
         self.history.extend(later.history);
     }
 
-    /// The squared mean velocity |Σ w m v|²/(Σ w m)² of a strip over every instant (0 for an
-    /// empty strip).
-    fn mean_flow(&self, s: usize) -> f64 {
-        let m = self.mass[s].value();
-        if m > 0.0 {
-            (self.momentum_x[s].value().powi(2) + self.momentum_y[s].value().powi(2)) / (m * m)
-        } else {
-            0.0
-        }
+    /// A strip's mass Σ w m and squared momentum |Σ w m v|², summed over every instant.
+    fn flow(&self, s: usize) -> (f64, f64) {
+        let p2 = self.momentum_x[s].value().powi(2) + self.momentum_y[s].value().powi(2);
+        (self.mass[s].value(), p2)
     }
 
     /// Mean hydrodynamic energy per strip from the ensemble: ½·⟨Σ w m⟩·|u|² with u the strip's
@@ -214,15 +209,9 @@ impl Strips {
     pub fn hydrodynamic_ensemble(&self) -> Vec<f64> {
         let n = self.instants.max(1) as f64;
         (0..self.len())
-            .map(|s| {
-                let m = self.mass[s].value();
-                if m > 0.0 {
-                    0.5 * (self.momentum_x[s].value().powi(2) + self.momentum_y[s].value().powi(2))
-                        / m
-                        / n
-                } else {
-                    0.0
-                }
+            .map(|s| match self.flow(s) {
+                (m, p2) if m > 0.0 => 0.5 * p2 / m / n,
+                _ => 0.0,
             })
             .collect()
     }
@@ -235,7 +224,10 @@ impl Strips {
         let n = self.instants.max(1) as f64;
         (0..self.len())
             .map(|s| {
-                let u2 = self.mean_flow(s);
+                let u2 = match self.flow(s) {
+                    (m, p2) if m > 0.0 => p2 / (m * m),
+                    _ => 0.0,
+                };
                 (self.corrected[s].value() + 0.5 * self.mass_unsplit[s].value() * u2) / n
             })
             .collect()

@@ -29,8 +29,9 @@
 //! inconsistency or a cut it cannot place: the sequential replay then runs, so its report
 //! (the damage and where, the error) is the one a reader from the start gives.
 
-use super::source::{replay_source, segment_starts, Replay, Source};
-use super::{Reader, RecordError};
+use super::reader::ChunkEntry;
+use super::source::{replay_source, Replay, Source};
+use super::{Reader, RecordError, RecordMode};
 use crate::model::event::{Collision, Sample};
 use crate::sink::{Flow, Merge, Sink, SinkError};
 use std::path::PathBuf;
@@ -70,17 +71,20 @@ where
             return Ok((replay, sink, parts));
         }
     }
-    // One job is one core: the file is decoded on this thread too.
     let mut sink = make();
-    let src = if jobs == 1 {
-        Source::open_chain_inline(paths)?
-    } else {
-        Source::open_chain(paths)?
-    }
-    .probes(probes)
-    .whole_run();
+    let src = one_source(paths, jobs)?.probes(probes).whole_run();
     let replay = replay_source(src, &mut sink)?;
     Ok((replay, sink, 1))
+}
+
+/// The run read by one source on `jobs` cores (resolved): the files decoded on a second
+/// thread, or, for one job (one core), on this one too.
+pub(super) fn one_source(paths: &[PathBuf], jobs: usize) -> Result<Source, RecordError> {
+    if jobs == 1 {
+        Source::open_chain_inline(paths)
+    } else {
+        Source::open_chain(paths)
+    }
 }
 
 /// How many parts [`replay_merged`] cuts the run in `paths` (a recording, or a recording and
@@ -103,6 +107,23 @@ struct PartStart {
     cut: f64,
 }
 
+/// The chunks of a recording that hold a snapshot, in file order: each opens with its keyframe
+/// (`schemas/snapshots.md`). `None` when the file cannot be cut there: format 1, extra
+/// snapshots, snapshots only, no chunk index, or no snapshot.
+fn keyframe_chunks(reader: &Reader) -> Option<Vec<&ChunkEntry>> {
+    let info = &reader.info;
+    if info.format_version < 2 || info.snapshot_every != 0 || info.record != RecordMode::All {
+        return None;
+    }
+    let snapshots = reader.channel_id("/snapshots")?;
+    let with: Vec<&ChunkEntry> = reader
+        .chunk_index()?
+        .iter()
+        .filter(|c| c.channels.contains(&snapshots))
+        .collect();
+    (!with.is_empty()).then_some(with)
+}
+
 /// The cuts of a run into parts, about `parts` of them of equal bytes, and for each part but
 /// the last the snapshots its source reads up to the next part's keyframe, that keyframe
 /// included: `None` when the run cannot be split (or would give one part).
@@ -118,19 +139,15 @@ fn plan<S: Merge>(paths: &[PathBuf], sink: &S, parts: usize) -> Option<(Vec<Part
     let mut before = 0u64;
     for (f, path) in paths.iter().enumerate() {
         let reader = Reader::open(path).ok()?;
-        // Splittable files only (format 2, keyframes only, every collision, an index).
-        segment_starts(&reader)?;
-        let snapshots = reader.channel_id("/snapshots")?;
-        let index = reader.chunk_index()?;
-        let mut mine: Vec<(usize, u64, u64, u64)> = index
+        let mut mine: Vec<(usize, u64, u64, u64)> = keyframe_chunks(&reader)?
             .iter()
-            .filter(|c| c.channels.contains(&snapshots))
             .map(|c| (f, c.offset, c.start_ns, before + c.offset))
             .collect();
         // Its final snapshot: between two files a run that went on has none there, and in
         // the last file nothing follows it to make a part of.
         mine.pop();
         keyframes.extend(mine);
+        let index = reader.chunk_index()?;
         before += index.last().map_or(0, |c| c.offset + c.length);
     }
     let mut out = vec![PartStart {

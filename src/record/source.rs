@@ -1437,32 +1437,6 @@ impl Sink for Tally {
     }
 }
 
-/// The segments of a format-2 recording that holds keyframes only: the byte offsets of the
-/// chunks every snapshot after the first opens (`schemas/snapshots.md`), or `None` when the
-/// file cannot be split (format 1, extra snapshots, snapshots only, or no chunk index).
-pub(super) fn segment_starts(reader: &Reader) -> Option<Vec<u64>> {
-    let info = &reader.info;
-    if info.format_version < 2 || info.snapshot_every != 0 || info.record != RecordMode::All {
-        return None;
-    }
-    let snapshots = reader.channel_id("/snapshots")?;
-    let index = reader.chunk_index()?;
-    let mut with: Vec<u64> = index
-        .iter()
-        .filter(|c| c.channels.contains(&snapshots))
-        .map(|c| c.offset)
-        .collect();
-    // The first snapshot (sample 0) is read from the file's start. (A continuation's file
-    // starts with its start checkpoint instead: its first keyframe starts a segment.)
-    if with.is_empty() {
-        return None;
-    }
-    if info.continues.is_none() {
-        with.remove(0);
-    }
-    Some(with)
-}
-
 /// Rebuild every collision and sample of a recording and check every snapshot against the
 /// rebuild, bit for bit (what `inspect` does), counting the collisions by kind. A complete
 /// format-2 file is cut at its keyframes and the parts rebuilt on every core
@@ -1476,18 +1450,14 @@ pub fn check(path: &Path) -> Result<(Replay, Tally), RecordError> {
 /// [`check`] on `jobs` cores (0: all; 1: one, decoding on this thread too).
 pub fn check_on(path: &Path, jobs: usize) -> Result<(Replay, Tally), RecordError> {
     let jobs = super::parts::resolve_jobs(jobs);
+    let paths = [path.to_path_buf()];
     if jobs > 1 {
-        let paths = [path.to_path_buf()];
         if let Some((r, tally, _)) = super::parts::in_parts(&paths, &[], jobs, &Tally::default) {
             return Ok((r, tally));
         }
     }
     let mut tally = Tally::default();
-    let src = if jobs > 1 {
-        Source::open(path)?
-    } else {
-        Source::from_reader_inline(Reader::open(path)?)?
-    };
+    let src = super::parts::one_source(&paths, jobs)?;
     let r = replay_source(src.whole_run().report_mismatches(), &mut tally)?;
     Ok((r, tally))
 }
