@@ -107,6 +107,112 @@ struct PartStart {
     cut: f64,
 }
 
+/// A keyframe of a run at which a part may begin: a snapshot that opens a chunk, from which
+/// a [`Source`] rebuilds every later event bit for bit ([`Keyframe::open`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Keyframe {
+    /// The file of the run that holds it (an index into the run's paths).
+    pub file: usize,
+    /// The offset of its chunk in that file.
+    chunk: u64,
+    /// Its instant (s), to the nanosecond of the chunk index.
+    pub time: f64,
+    /// Where its chunk begins in the run's bytes (the files one after the other).
+    pub at: u64,
+}
+
+impl Keyframe {
+    /// A source of the run in `paths` (all its files, as given to [`keyframes`]) from this
+    /// keyframe on, decoding on the caller's thread (the parts already fill the cores).
+    pub fn open(&self, paths: &[PathBuf]) -> Result<Source, RecordError> {
+        Source::open_chain_at(&paths[self.file..], Some(self.chunk))
+    }
+}
+
+/// The keyframes a run (a recording, or a recording and its continuations in order) may be
+/// cut at, in order, and the run's bytes in all: `None` when it cannot be cut (format 1,
+/// extra snapshots, snapshots only, no chunk index, no snapshot).
+///
+/// They are the snapshots the run's stream holds: in each file every chunk that holds a
+/// snapshot opens with it, and between two files the first one's final snapshot is not part
+/// of the stream ([`super::source::Feed`]); the last file's final snapshot is left out too,
+/// as nothing follows it to make a part of. The first is the run's start.
+pub fn keyframes(paths: &[PathBuf]) -> Option<(Vec<Keyframe>, u64)> {
+    let mut list = Vec::new();
+    let mut before = 0u64;
+    for (file, path) in paths.iter().enumerate() {
+        let reader = Reader::open(path).ok()?;
+        let mut mine: Vec<Keyframe> = keyframe_chunks(&reader)?
+            .iter()
+            .map(|c| Keyframe {
+                file,
+                chunk: c.offset,
+                time: c.start_ns as f64 * 1e-9,
+                at: before + c.offset,
+            })
+            .collect();
+        mine.pop();
+        list.extend(mine);
+        let index = reader.chunk_index()?;
+        before += index.last().map_or(0, |c| c.offset + c.length);
+    }
+    Some((list, before))
+}
+
+/// One part of a run cut by [`cuts`].
+#[derive(Debug, Clone, Copy)]
+pub struct Cut {
+    /// The keyframe its source starts at (`None`: the run's start).
+    pub start: Option<Keyframe>,
+    /// The instant from which the part takes the events (−∞ for the first): later than its
+    /// keyframe, and than the cut before it.
+    pub cut: f64,
+    /// For each part but the last: the snapshots its source reads up to the next part's
+    /// keyframe, that keyframe included.
+    pub reads: Option<u64>,
+}
+
+/// The cuts of a run into about `parts` parts of equal bytes: at each chosen keyframe (time
+/// t), the part after it begins at `cut(t + 1 µs)`, the first instant at or after that at
+/// which the caller's accumulators allow a cut (`None`: none does; the keyframe is passed
+/// over). `None` when the run cannot be cut, or would give one part.
+///
+/// Counting the keyframes wrong cannot change a result: each part checks that it starts at
+/// the snapshot where the part before it took its summary, and the run is read by one source
+/// otherwise.
+pub fn cuts(paths: &[PathBuf], parts: usize, cut: impl Fn(f64) -> Option<f64>) -> Option<Vec<Cut>> {
+    let (keyframes, bytes) = keyframes(paths)?;
+    let mut out = vec![Cut {
+        start: None,
+        cut: f64::NEG_INFINITY,
+        reads: None,
+    }];
+    let mut from = 0usize; // the current part's keyframe (0: the run's start)
+    for (j, k) in keyframes.iter().enumerate().skip(1) {
+        if k.at < bytes / parts as u64 * out.len() as u64 {
+            continue;
+        }
+        // The keyframe is at its time to the nanosecond; the cut is after it.
+        let Some(c) = cut(k.time + 1e-6) else {
+            continue;
+        };
+        if c <= out.last().expect("one part").cut {
+            continue;
+        }
+        out.last_mut().expect("one part").reads = Some((j - from + 1) as u64);
+        from = j;
+        out.push(Cut {
+            start: Some(*k),
+            cut: c,
+            reads: None,
+        });
+        if out.len() == parts {
+            break;
+        }
+    }
+    (out.len() > 1).then_some(out)
+}
+
 /// The chunks of a recording that hold a snapshot, in file order: each opens with its keyframe
 /// (`schemas/snapshots.md`). `None` when the file cannot be cut there: format 1, extra
 /// snapshots, snapshots only, no chunk index, or no snapshot.
@@ -124,62 +230,20 @@ fn keyframe_chunks(reader: &Reader) -> Option<Vec<&ChunkEntry>> {
     (!with.is_empty()).then_some(with)
 }
 
-/// The cuts of a run into parts, about `parts` of them of equal bytes, and for each part but
-/// the last the snapshots its source reads up to the next part's keyframe, that keyframe
-/// included: `None` when the run cannot be split (or would give one part).
-///
-/// The keyframes a part may start at are the snapshots the run's stream holds, in order: in
-/// each file every chunk that holds a snapshot opens with it, and between two files the first
-/// one's final snapshot is not part of the stream ([`super::source::Feed`]). Counting them
-/// wrong cannot change a result: each part checks that it starts at the snapshot where the
-/// part before it took its summary, and the run is read by one source otherwise.
+/// The cuts of a run into parts for sinks like `sink` ([`cuts`] at [`Merge::cut`]), and for
+/// each part but the last the snapshots its source reads up to the next part's keyframe.
 fn plan<S: Merge>(paths: &[PathBuf], sink: &S, parts: usize) -> Option<(Vec<PartStart>, Vec<u64>)> {
-    // (file, chunk offset, first message's time in ns, byte position in the whole run)
-    let mut keyframes: Vec<(usize, u64, u64, u64)> = Vec::new();
-    let mut before = 0u64;
-    for (f, path) in paths.iter().enumerate() {
-        let reader = Reader::open(path).ok()?;
-        let mut mine: Vec<(usize, u64, u64, u64)> = keyframe_chunks(&reader)?
-            .iter()
-            .map(|c| (f, c.offset, c.start_ns, before + c.offset))
-            .collect();
-        // Its final snapshot: between two files a run that went on has none there, and in
-        // the last file nothing follows it to make a part of.
-        mine.pop();
-        keyframes.extend(mine);
-        let index = reader.chunk_index()?;
-        before += index.last().map_or(0, |c| c.offset + c.length);
-    }
-    let mut out = vec![PartStart {
-        file: 0,
-        chunk: None,
-        cut: f64::NEG_INFINITY,
-    }];
-    let mut reads = Vec::new();
-    let mut from = 0usize; // the current part's keyframe (0: the run's start)
-    for (j, &(file, offset, ns, at)) in keyframes.iter().enumerate().skip(1) {
-        if at < before / parts as u64 * out.len() as u64 {
-            continue;
-        }
-        // The keyframe is at ns·1e-9 s to the nanosecond; the cut is after it.
-        let Some(cut) = sink.cut(ns as f64 * 1e-9 + 1e-6) else {
-            continue;
-        };
-        if cut <= out.last().expect("one part").cut {
-            continue;
-        }
-        reads.push((j - from + 1) as u64);
-        from = j;
-        out.push(PartStart {
-            file,
-            chunk: Some(offset),
-            cut,
-        });
-        if out.len() == parts {
-            break;
-        }
-    }
-    (out.len() > 1).then_some((out, reads))
+    let cuts = cuts(paths, parts, |t| sink.cut(t))?;
+    let reads = cuts.iter().filter_map(|c| c.reads).collect();
+    let starts = cuts
+        .iter()
+        .map(|c| PartStart {
+            file: c.start.map_or(0, |k| k.file),
+            chunk: c.start.map(|k| k.chunk),
+            cut: c.cut,
+        })
+        .collect();
+    Some((starts, reads))
 }
 
 /// The parts run side by side, merged in order, and their number; `None` to fall back to one

@@ -12,6 +12,7 @@ pub mod colour;
 pub mod error;
 pub mod layout;
 pub mod live;
+pub mod parts;
 pub mod replay;
 pub mod stream;
 
@@ -48,6 +49,8 @@ pub struct ViewSettings {
     pub collisions: bool,
     /// Kinetic-energy colour range (J); `None` for the scene's default.
     pub energy_range: Option<(f64, f64)>,
+    /// Cores a replay is streamed on, in parts side by side (0: all; the same frames).
+    pub jobs: usize,
 }
 
 impl Default for ViewSettings {
@@ -58,6 +61,7 @@ impl Default for ViewSettings {
             to: f64::INFINITY,
             collisions: true,
             energy_range: None,
+            jobs: 0,
         }
     }
 }
@@ -119,6 +123,8 @@ pub struct Report {
     /// Live runs: what the run measured after its transient, as `vibrobox simulate` prints it
     /// (the core's [`Observer`], on the same event stream).
     pub measured: Option<Measurements>,
+    /// Replays: the parts the run was streamed in, side by side (1: one source; 0: live).
+    pub parts: usize,
 }
 
 /// FNV-1a ([`vibrobox::hash`]) of the parts, each closed by a 0xff byte (which no UTF-8 text
@@ -338,7 +344,7 @@ pub fn view_run(
     let name = recording_name(path);
     let mut streamer = start(target, &id, &name, &scene, spec, settings, false)?;
     drop(reader);
-    let end = replay::stream(paths, info.record, &mut streamer, stop)?;
+    let end = replay::stream(paths, info.record, &mut streamer, stop, settings.jobs)?;
     // What the recording measured, read once the frames are out (as a live run knows it
     // only at its end: the two log the same rows in the same order).
     if let Some(m) = recorded_measurements(paths, &scene, info.record != RecordMode::All) {
@@ -346,7 +352,7 @@ pub fn view_run(
     }
     close(streamer.recording())?;
     Ok(Report {
-        sent: streamer.sent,
+        sent: streamer.sent(),
         collisions: end.collisions,
         end: end.end,
         damage: end.damage,
@@ -354,6 +360,7 @@ pub fn view_run(
         interrupted: end.interrupted,
         snapshots_only: info.record != RecordMode::All,
         measured: None,
+        parts: end.parts,
     })
 }
 
@@ -442,7 +449,7 @@ pub fn view_live(
         });
     }
     Ok(Report {
-        sent: streamer.sent,
+        sent: streamer.sent(),
         collisions,
         end: t_end,
         damage: None,
@@ -450,6 +457,7 @@ pub fn view_live(
         interrupted: stop.load(std::sync::atomic::Ordering::Relaxed),
         snapshots_only: false,
         measured: Some(measured),
+        parts: 0,
     })
 }
 

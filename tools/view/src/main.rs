@@ -105,6 +105,10 @@ struct ReplayArgs {
     /// Last frame time (s); default: the end of the recording.
     #[arg(long, allow_negative_numbers = true)]
     to: Option<f64>,
+    /// Cores to stream on, the run in parts side by side (0: all; the same frames and
+    /// chunks on any number).
+    #[arg(long, short = 'j', default_value_t = 0)]
+    jobs: usize,
     #[command(flatten)]
     frames: FrameArgs,
     #[command(flatten)]
@@ -152,6 +156,7 @@ fn settings(f: &FrameArgs, from: f64, to: Option<f64>) -> ViewSettings {
         to: to.unwrap_or(f64::INFINITY),
         collisions: !f.no_collisions,
         energy_range: f.ke_range,
+        jobs: 0,
     }
 }
 
@@ -164,9 +169,13 @@ fn describe(target: &Target) -> String {
 }
 
 fn summary(r: &Report, target: &Target, seconds: f64) {
+    let parts = match r.parts {
+        0 | 1 => String::new(),
+        n => format!(" ({n} parts side by side)"),
+    };
     eprintln!(
         "{} frames, {} collision markers, {} cycles of statistics (t ≤ {:.6} s, {} collisions read) \
-         to {} in {:.2} s",
+         to {} in {:.2} s{parts}",
         r.sent.frames,
         r.sent.markers,
         r.sent.cycles,
@@ -180,7 +189,10 @@ fn summary(r: &Report, target: &Target, seconds: f64) {
 fn replay_cmd(a: ReplayArgs) -> Result<i32> {
     let file = a.files.last().cloned().expect("clap requires FILE");
     let target = a.target.target();
-    let s = settings(&a.frames, a.from, a.to);
+    let s = ViewSettings {
+        jobs: a.jobs,
+        ..settings(&a.frames, a.from, a.to)
+    };
     let stop = stop_on_signal();
     let t0 = Instant::now();
     let r = view_run(&a.files, &target, &s, &stop)?;

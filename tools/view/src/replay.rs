@@ -27,26 +27,46 @@ pub struct ReplayEnd {
     pub stopped_early: bool,
     /// The user stopped the replay (Ctrl-C).
     pub interrupted: bool,
+    /// The parts it was streamed in (1: one source).
+    pub parts: usize,
 }
 
 /// Stream an open recording into `streamer`, through the core's [`Source`] in its announcing
 /// mode: before each change of the state (a collision, a sample's synchronisation) the streamer
 /// draws every frame before that instant from the state as it stands.
 /// `paths` is one recording, or a recording and its continuations in order (`simulate
-/// --continue`), streamed as one run ([`Source::open_chain`]).
+/// --continue`), streamed as one run ([`Source::open_chain`]). On `jobs` cores (0: all) the
+/// run is streamed in parts side by side ([`crate::parts`]), with the same frames and chunks.
 pub fn stream(
     paths: &[PathBuf],
     record: RecordMode,
     streamer: &mut Streamer,
     stop: &AtomicBool,
+    jobs: usize,
 ) -> Result<ReplayEnd, ViewError> {
-    let path = paths.last().map_or_else(PathBuf::new, |p| p.clone());
     let with_collisions = record == RecordMode::All;
     if !with_collisions {
         streamer.snapshot_frames_only();
     }
+    if let Some(r) = crate::parts::stream(paths, streamer, stop, jobs) {
+        return r.map(|(end, parts)| ReplayEnd { parts, ..end });
+    }
+    stream_one(paths, with_collisions, streamer, stop)
+}
+
+/// [`stream`] with one source.
+fn stream_one(
+    paths: &[PathBuf],
+    with_collisions: bool,
+    streamer: &mut Streamer,
+    stop: &AtomicBool,
+) -> Result<ReplayEnd, ViewError> {
+    let path = paths.last().map_or_else(PathBuf::new, |p| p.clone());
     let mut src = Source::open_chain(paths)?.announce();
-    let mut out = ReplayEnd::default();
+    let mut out = ReplayEnd {
+        parts: 1,
+        ..ReplayEnd::default()
+    };
     while let Some(ev) = src.next_event() {
         if stop.load(Ordering::Relaxed) {
             out.interrupted = true;
@@ -102,7 +122,8 @@ pub fn stream(
     }
     match src.state() {
         Some(state) => streamer.finish(out.end, state)?,
-        None if out.damage.is_some() => {}
+        // Damage ends the rebuild (it cannot cross lost messages): what was drawn is sent.
+        None if out.damage.is_some() => streamer.flush()?,
         None => {
             return Err(ViewError::Record(RecordError::Inconsistent {
                 path,

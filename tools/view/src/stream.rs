@@ -76,33 +76,6 @@ pub struct FrameOptions {
     pub series_rate: f64,
 }
 
-#[derive(Default)]
-struct FrameBatch {
-    times: Vec<f64>,
-    positions: Vec<[f32; 2]>,
-    colours: Vec<rerun::Color>,
-    piston: Vec<[[f32; 2]; 2]>,
-    /// The frame's clock, drawn above the box: its time, and for a vibrated box its cycle,
-    /// drive phase and piston height.
-    clock: Vec<String>,
-    /// Per disk: velocity components (m/s) and kinetic energy (J), shown on hover.
-    vx: Vec<f32>,
-    vy: Vec<f32>,
-    energy: Vec<f32>,
-    ids: Vec<u32>,
-    markers: [Vec<[f32; 2]>; 3],
-    marker_counts: [Vec<usize>; 3],
-}
-
-/// Time-series samples on their own grid (finer than the frames).
-#[derive(Default)]
-struct SeriesBatch {
-    times: Vec<f64>,
-    kinetic: Vec<f64>,
-    phase: Vec<f64>,
-    height: Vec<f64>,
-}
-
 /// The clock of the frame at `t`, as drawn above the box: `t` to the frame grid's resolution
 /// and, for a vibrated box, the cycle ⌊f·t⌋, the drive phase φ = f·t mod 1 and the piston's
 /// height y (mm, 0 at its top).
@@ -119,27 +92,6 @@ pub fn clock(spec: &BoxSpec, t: f64, fps: f64) -> String {
     }
 }
 
-impl FrameBatch {
-    fn len(&self) -> usize {
-        self.times.len()
-    }
-    fn clear(&mut self) {
-        self.times.clear();
-        self.positions.clear();
-        self.colours.clear();
-        self.piston.clear();
-        self.clock.clear();
-        self.vx.clear();
-        self.vy.clear();
-        self.energy.clear();
-        self.ids.clear();
-        for k in 0..3 {
-            self.markers[k].clear();
-            self.marker_counts[k].clear();
-        }
-    }
-}
-
 /// Counts of what was sent.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Sent {
@@ -148,37 +100,6 @@ pub struct Sent {
     pub cycles: u64,
     /// Time-series samples (kinetic energy, phase, piston height).
     pub series: u64,
-}
-
-/// Frames and per-cycle rows, out to one Rerun recording stream.
-pub struct Streamer {
-    rec: RecordingStream,
-    spec: BoxSpec,
-    opts: FrameOptions,
-    /// Next frame to emit, and the last frame wanted.
-    next_k: i64,
-    last_k: i64,
-    /// Next and last time-series sample (on the grid k / `series_rate`).
-    next_s: i64,
-    last_s: i64,
-    scratch: State,
-    /// Disks N (for T = E/N per cycle).
-    count: usize,
-    batch: FrameBatch,
-    series: SeriesBatch,
-    /// Disk–disk collisions of the open frame: the pairs, placed when the frame is drawn.
-    open_pairs: Vec<(usize, usize)>,
-    /// Markers of the open frame (the next one), by kind, are at the end of `batch.markers`;
-    /// this is where they start.
-    open_from: [usize; 3],
-    cycles: Vec<CycleRecord>,
-    /// Frames per `send_columns` call for this N.
-    batch_frames: usize,
-    /// False for snapshot-only recordings: frames only at the snapshot instants.
-    grid: bool,
-    /// The end-of-run snapshot repeats the last sample's instant: one frame for both.
-    last_snapshot_frame: Option<f64>,
-    pub sent: Sent,
 }
 
 /// Frame indices stay below this (2⁵⁰), far from i64 overflow; times beyond are unbounded.
@@ -216,49 +137,151 @@ pub fn last_frame(t: f64, fps: f64) -> i64 {
     k
 }
 
-impl Streamer {
-    pub fn new(rec: RecordingStream, spec: BoxSpec, opts: FrameOptions, count: usize) -> Streamer {
-        Streamer {
-            rec,
+/// One frame, drawn: the exact state at its time, with the collisions since the frame before.
+#[derive(Debug, Clone, Default)]
+pub struct Frame {
+    pub time: f64,
+    pub positions: Vec<[f32; 2]>,
+    pub colours: Vec<rerun::Color>,
+    /// Per disk: velocity components (m/s) and kinetic energy (J), shown on hover.
+    pub vx: Vec<f32>,
+    pub vy: Vec<f32>,
+    pub energy: Vec<f32>,
+    /// Collision markers by kind ([`CollisionKind`] order): the collisions since the frame
+    /// before, a disk–disk one between the pair where this frame shows them.
+    pub markers: [Vec<[f32; 2]>; 3],
+    /// The frame's clock, drawn above the box.
+    pub clock: String,
+    /// The piston line (vibrated boxes).
+    pub piston: Option<[[f32; 2]; 2]>,
+}
+
+/// One time-series sample: the total kinetic energy (J) and, in a vibrated box, the drive
+/// phase and the piston's height (m).
+#[derive(Debug, Clone, Copy)]
+pub struct SeriesSample {
+    pub time: f64,
+    pub kinetic: f64,
+    pub phase: Option<f64>,
+    pub height: Option<f64>,
+}
+
+/// What the renderer hands on, in stream order: the batcher makes the Rerun chunks of it.
+#[derive(Debug, Clone)]
+pub enum Drawn {
+    Frame(Box<Frame>),
+    Sample(SeriesSample),
+    /// One cycle's statistics, as on the recording's `/stats` channel.
+    Row(CycleRecord),
+}
+
+/// Where the renderer's output goes: the batcher (one stream), or a part's channel to it.
+pub trait Out {
+    fn put(&mut self, drawn: Drawn) -> Result<(), ViewError>;
+}
+
+/// Turns the event stream into frames, time-series samples and per-cycle rows ([`Drawn`]),
+/// in stream order: the expensive half of the viewer (every disk brought to every frame's
+/// time), which runs in parts side by side ([`crate::parts`]).
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    spec: BoxSpec,
+    opts: FrameOptions,
+    /// Next frame to emit, and the last frame wanted.
+    next_k: i64,
+    last_k: i64,
+    /// Next and last time-series sample (on the grid k / `series_rate`).
+    next_s: i64,
+    last_s: i64,
+    scratch: State,
+    /// Disk–disk collisions of the open frame (the next one): the pairs, placed when the
+    /// frame is drawn.
+    open_pairs: Vec<(usize, usize)>,
+    /// Wall markers of the open frame, by kind.
+    open_walls: [Vec<[f32; 2]>; 3],
+    /// False for snapshot-only recordings: frames only at the snapshot instants.
+    grid: bool,
+    /// The end-of-run snapshot repeats the last sample's instant: one frame for both.
+    last_snapshot_frame: Option<f64>,
+}
+
+impl Renderer {
+    pub fn new(spec: BoxSpec, opts: FrameOptions, count: usize) -> Renderer {
+        Renderer {
             spec,
             opts,
             next_k: first_frame(opts.from, opts.fps),
             last_k: last_frame(opts.to, opts.fps),
             next_s: first_frame(opts.from, opts.series_rate),
             last_s: last_frame(opts.to, opts.series_rate),
-            count,
             scratch: State {
                 geometry: spec.geometry,
                 disks: Vec::with_capacity(count),
             },
-            batch: FrameBatch::default(),
-            series: SeriesBatch::default(),
             open_pairs: Vec::new(),
-            open_from: [0; 3],
-            cycles: Vec::new(),
-            batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
+            open_walls: Default::default(),
             grid: true,
             last_snapshot_frame: None,
-            sent: Sent::default(),
         }
-    }
-
-    pub fn recording(&self) -> &RecordingStream {
-        &self.rec
     }
 
     pub fn spec(&self) -> &BoxSpec {
         &self.spec
     }
 
+    pub fn options(&self) -> &FrameOptions {
+        &self.opts
+    }
+
     fn time_of(&self, k: i64) -> f64 {
         k as f64 / self.opts.fps
+    }
+
+    fn series_time(&self, k: i64) -> f64 {
+        k as f64 / self.opts.series_rate
     }
 
     /// Snapshot-only recordings cannot be rebuilt between snapshots: show the snapshots alone.
     pub fn snapshot_frames_only(&mut self) {
         self.grid = false;
         self.opts.collisions = false;
+    }
+
+    /// Keep only the frames and time-series samples later than `after` and not later than
+    /// `through` (one part of a run, [`crate::parts`]).
+    pub fn limit(&mut self, after: f64, through: f64) {
+        let above = |t: f64, rate: f64| {
+            let k = first_frame(t, rate);
+            if k != i64::MAX && k as f64 / rate <= t {
+                k + 1
+            } else {
+                k
+            }
+        };
+        if after > f64::NEG_INFINITY {
+            self.next_k = self.next_k.max(above(after, self.opts.fps));
+            self.next_s = self.next_s.max(above(after, self.opts.series_rate));
+        }
+        if through < f64::INFINITY {
+            self.last_k = self.last_k.min(last_frame(through, self.opts.fps));
+            self.last_s = self.last_s.min(last_frame(through, self.opts.series_rate));
+        }
+    }
+
+    /// The first frame time later than `t` at which the frames may be cut (a part's frames
+    /// then start after it, with every collision since it), if one lies before the last
+    /// frame and the last time-series sample: what [`crate::parts`] cuts a run at.
+    pub fn cut_after(&self, t: f64) -> Option<f64> {
+        if !self.grid {
+            return None;
+        }
+        let k = first_frame(t, self.opts.fps).max(self.next_k);
+        if k == i64::MAX || k >= self.last_k {
+            return None;
+        }
+        let c = self.time_of(k);
+        let series_end = self.series_time(self.last_s);
+        (c > t && (self.last_s == i64::MAX || c < series_end)).then_some(c)
     }
 
     /// True when no frame is left to emit at or after `t`: a replay may stop reading.
@@ -273,13 +296,15 @@ impl Streamer {
         frames && series
     }
 
-    fn series_time(&self, k: i64) -> f64 {
-        k as f64 / self.opts.series_rate
-    }
-
     /// Emit, in time order, every frame and time-series sample before `t` (through `t` when
     /// `inclusive`), from `state`.
-    fn emit_until(&mut self, t: f64, inclusive: bool, state: &State) -> Result<(), ViewError> {
+    pub fn emit_until(
+        &mut self,
+        t: f64,
+        inclusive: bool,
+        state: &State,
+        out: &mut impl Out,
+    ) -> Result<(), ViewError> {
         let wanted = |x: f64| if inclusive { x <= t } else { x < t };
         while self.grid {
             let frame = (self.next_k <= self.last_k)
@@ -291,11 +316,13 @@ impl Streamer {
             match (frame, sample) {
                 (None, None) => break,
                 (Some(tf), ts) if ts.is_none_or(|ts| tf <= ts) => {
-                    self.emit(tf, state)?;
+                    let f = self.frame(tf, state);
+                    out.put(Drawn::Frame(Box::new(f)))?;
                     self.next_k += 1;
                 }
                 (_, Some(ts)) => {
-                    self.emit_series(ts, state)?;
+                    let s = self.sample(ts, state);
+                    out.put(Drawn::Sample(s))?;
                     self.next_s += 1;
                 }
                 (Some(_), None) => unreachable!("the first arm takes a frame without a sample"),
@@ -304,29 +331,21 @@ impl Streamer {
         Ok(())
     }
 
-    /// An event at time `t` is about to change `state`: emit every frame earlier than `t`.
-    pub fn before(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
-        self.emit_until(t, false, state)
-    }
-
     /// A frame at a snapshot instant (snapshot-only recordings).
-    pub fn snapshot_frame(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+    pub fn snapshot_frame(
+        &mut self,
+        t: f64,
+        state: &State,
+        out: &mut impl Out,
+    ) -> Result<(), ViewError> {
         let later = self.last_snapshot_frame.is_none_or(|last| t > last);
         if !self.grid && later && t >= self.opts.from && t <= self.opts.to {
-            self.emit(t, state)?;
-            self.emit_series(t, state)?;
+            let f = self.frame(t, state);
+            out.put(Drawn::Frame(Box::new(f)))?;
+            let s = self.sample(t, state);
+            out.put(Drawn::Sample(s))?;
             self.last_snapshot_frame = Some(t);
         }
-        Ok(())
-    }
-
-    /// The stream ends at `t` with `state`: emit the frames up to and including `t`, then send
-    /// everything buffered.
-    pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
-        self.emit_until(t, true, state)?;
-        self.flush_frames()?;
-        self.flush_series()?;
-        self.flush_cycles()?;
         Ok(())
     }
 
@@ -352,60 +371,186 @@ impl Streamer {
         if let (CollisionKind::Piston, Some(d)) = (c.kind, self.spec.drive) {
             p.1 = d.state(self.time_of(self.next_k)).0;
         }
-        self.batch.markers[c.kind as usize].push([p.0 as f32, p.1 as f32]);
+        self.open_walls[c.kind as usize].push([p.0 as f32, p.1 as f32]);
     }
 
     /// One cycle's statistics, as on the recording's `/stats` channel (kept when its end lies
     /// in the frame window; vibrated boxes).
-    pub fn cycle(&mut self, row: CycleRecord) -> Result<(), ViewError> {
+    pub fn cycle(&mut self, row: CycleRecord, out: &mut impl Out) -> Result<(), ViewError> {
         // Periodic boxes have no walls: their per-interval rows hold no pressure or rate.
         if self.spec.drive.is_none() || row.time < self.opts.from || row.time > self.opts.to {
             return Ok(());
         }
-        self.cycles.push(row);
-        if self.cycles.len() >= BATCH_CYCLES {
-            self.flush_cycles()?;
-        }
-        Ok(())
+        out.put(Drawn::Row(row))
     }
 
-    fn emit(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+    fn frame(&mut self, t: f64, state: &State) -> Frame {
         // Exactly `state_at`: bring every disk to t with the canonical update, then read it.
         self.scratch.disks.clone_from(&state.disks);
         for i in 0..self.scratch.len() {
             self.scratch.advance(i, t);
         }
         let m = self.spec.geometry.mass;
-        let b = &mut self.batch;
-        for i in 0..self.scratch.len() {
+        let n = self.scratch.len();
+        let mut f = Frame {
+            time: t,
+            positions: Vec::with_capacity(n),
+            colours: Vec::with_capacity(n),
+            vx: Vec::with_capacity(n),
+            vy: Vec::with_capacity(n),
+            energy: Vec::with_capacity(n),
+            ..Frame::default()
+        };
+        for i in 0..n {
             let (p, v) = self.scratch.wrapped_at(i, t);
-            b.positions.push([p.x as f32, p.y as f32]);
+            f.positions.push([p.x as f32, p.y as f32]);
             let e = 0.5 * m * v.norm_squared();
-            b.colours
+            f.colours
                 .push(rerun::Color::from_u32(self.opts.scale.colour(e)));
-            b.vx.push(v.x as f32);
-            b.vy.push(v.y as f32);
-            b.energy.push(e as f32);
-            b.ids.push(i as u32);
+            f.vx.push(v.x as f32);
+            f.vy.push(v.y as f32);
+            f.energy.push(e as f32);
         }
         let g = self.spec.geometry;
+        let mut disks = Vec::with_capacity(self.open_pairs.len());
         for (i, j) in self.open_pairs.drain(..) {
             let (pi, _) = self.scratch.wrapped_at(i, t);
             let (pj, _) = self.scratch.wrapped_at(j, t);
             let m = midpoint(&g, pi, pj);
-            b.markers[CollisionKind::Disk as usize].push([m.0 as f32, m.1 as f32]);
+            disks.push([m.0 as f32, m.1 as f32]);
         }
-        b.times.push(t);
-        b.clock.push(clock(&self.spec, t, self.opts.fps));
+        f.markers = std::mem::take(&mut self.open_walls);
+        f.markers[CollisionKind::Disk as usize] = disks;
+        f.clock = clock(&self.spec, t, self.opts.fps);
         if let Some(d) = self.spec.drive {
             let y = d.state(t).0 as f32;
-            b.piston
-                .push([[0.0, y], [self.spec.geometry.width as f32, y]]);
+            f.piston = Some([[0.0, y], [self.spec.geometry.width as f32, y]]);
         }
-        for kind in 0..3 {
-            let n = b.markers[kind].len() - self.open_from[kind];
-            b.marker_counts[kind].push(n);
-            self.open_from[kind] = b.markers[kind].len();
+        f
+    }
+
+    /// One time-series sample at `t`: the total kinetic energy (the state brought to `t`
+    /// exactly as for a frame), the drive phase and the piston's height.
+    fn sample(&mut self, t: f64, state: &State) -> SeriesSample {
+        self.scratch.disks.clone_from(&state.disks);
+        for i in 0..self.scratch.len() {
+            self.scratch.advance(i, t);
+        }
+        SeriesSample {
+            time: t,
+            kinetic: self.scratch.kinetic_energy_at(t),
+            phase: self.spec.drive.map(|d| d.phase(t)),
+            height: self.spec.drive.map(|d| d.state(t).0),
+        }
+    }
+}
+
+#[derive(Default)]
+struct FrameBatch {
+    times: Vec<f64>,
+    positions: Vec<[f32; 2]>,
+    colours: Vec<rerun::Color>,
+    piston: Vec<[[f32; 2]; 2]>,
+    clock: Vec<String>,
+    vx: Vec<f32>,
+    vy: Vec<f32>,
+    energy: Vec<f32>,
+    ids: Vec<u32>,
+    markers: [Vec<[f32; 2]>; 3],
+    marker_counts: [Vec<usize>; 3],
+}
+
+impl FrameBatch {
+    fn len(&self) -> usize {
+        self.times.len()
+    }
+}
+
+/// Time-series samples on their own grid (finer than the frames).
+#[derive(Default)]
+struct SeriesBatch {
+    times: Vec<f64>,
+    kinetic: Vec<f64>,
+    phase: Vec<f64>,
+    height: Vec<f64>,
+}
+
+/// Gathers what the renderer drew into Rerun chunks and sends them: [`BATCH_FRAMES`] frames
+/// (fewer for large N), [`BATCH_SERIES`] samples, [`BATCH_CYCLES`] rows a chunk, each batch
+/// counted in the order the drawn things arrive. So the chunks depend on that order alone,
+/// which is the stream's whether one renderer drew it or parts did.
+pub struct Batcher {
+    rec: RecordingStream,
+    spec: BoxSpec,
+    collisions: bool,
+    /// Disks N (for T = E/N per cycle).
+    count: usize,
+    batch: FrameBatch,
+    series: SeriesBatch,
+    cycles: Vec<CycleRecord>,
+    /// Frames per `send_columns` call for this N.
+    batch_frames: usize,
+    pub sent: Sent,
+}
+
+impl Out for Batcher {
+    fn put(&mut self, drawn: Drawn) -> Result<(), ViewError> {
+        match drawn {
+            Drawn::Frame(f) => self.frame(*f),
+            Drawn::Sample(s) => self.sample(s),
+            Drawn::Row(r) => {
+                self.cycles.push(r);
+                if self.cycles.len() >= BATCH_CYCLES {
+                    self.flush_cycles()?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl Batcher {
+    pub fn new(rec: RecordingStream, spec: BoxSpec, collisions: bool, count: usize) -> Batcher {
+        Batcher {
+            rec,
+            spec,
+            collisions,
+            count,
+            batch: FrameBatch::default(),
+            series: SeriesBatch::default(),
+            cycles: Vec::new(),
+            batch_frames: (BATCH_POINTS / count.max(1)).clamp(1, BATCH_FRAMES),
+            sent: Sent::default(),
+        }
+    }
+
+    pub fn recording(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    /// Send everything buffered.
+    pub fn flush(&mut self) -> Result<(), ViewError> {
+        self.flush_frames()?;
+        self.flush_series()?;
+        self.flush_cycles()
+    }
+
+    fn frame(&mut self, f: Frame) -> Result<(), ViewError> {
+        let b = &mut self.batch;
+        b.ids.extend(0..f.positions.len() as u32);
+        b.positions.extend_from_slice(&f.positions);
+        b.colours.extend_from_slice(&f.colours);
+        b.vx.extend_from_slice(&f.vx);
+        b.vy.extend_from_slice(&f.vy);
+        b.energy.extend_from_slice(&f.energy);
+        for (k, m) in f.markers.into_iter().enumerate() {
+            b.marker_counts[k].push(m.len());
+            b.markers[k].extend(m);
+        }
+        b.times.push(f.time);
+        b.clock.push(f.clock);
+        if let Some(p) = f.piston {
+            b.piston.push(p);
         }
         self.sent.frames += 1;
         if self.batch.len() >= self.batch_frames {
@@ -414,20 +559,13 @@ impl Streamer {
         Ok(())
     }
 
-    /// One time-series sample at `t`: the total kinetic energy (the state brought to `t`
-    /// exactly as for a frame), the drive phase and the piston's height.
-    fn emit_series(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
-        self.scratch.disks.clone_from(&state.disks);
-        for i in 0..self.scratch.len() {
-            self.scratch.advance(i, t);
-        }
-        let ke = self.scratch.kinetic_energy_at(t);
-        let s = &mut self.series;
-        s.times.push(t);
-        s.kinetic.push(ke);
-        if let Some(d) = self.spec.drive {
-            s.phase.push(d.phase(t));
-            s.height.push(d.state(t).0);
+    fn sample(&mut self, s: SeriesSample) -> Result<(), ViewError> {
+        let b = &mut self.series;
+        b.times.push(s.time);
+        b.kinetic.push(s.kinetic);
+        if let (Some(phase), Some(height)) = (s.phase, s.height) {
+            b.phase.push(phase);
+            b.height.push(height);
         }
         self.sent.series += 1;
         if self.series.times.len() >= BATCH_SERIES {
@@ -482,29 +620,25 @@ impl Streamer {
     }
 
     fn flush_frames(&mut self) -> Result<(), ViewError> {
-        let b = &mut self.batch;
-        let frames = b.len();
+        let frames = self.batch.len();
         if frames == 0 {
             return Ok(());
         }
+        let b = std::mem::take(&mut self.batch);
         let n = b.positions.len() / frames;
-        let times = std::mem::take(&mut b.times);
-        let index_cols = self.index(&times);
-        let b = &mut self.batch;
-        b.times = times;
+        let index_cols = self.index(&b.times);
         let index = || index_cols.clone();
         let lengths = || std::iter::repeat_n(n, frames);
-        let f32s = |v: &[f32]| -> ArrayRef { Arc::new(Float32Array::from(v.to_vec())) };
+        let f32s = |v: Vec<f32>| -> ArrayRef { Arc::new(Float32Array::from(v)) };
         let fields = DynamicArchetype::new(DISK_FIELDS)
-            .with_component_from_data("disk", Arc::new(UInt32Array::from(b.ids.clone())))
-            .with_component_from_data("vx_m_per_s", f32s(&b.vx))
-            .with_component_from_data("vy_m_per_s", f32s(&b.vy))
-            .with_component_from_data("kinetic_energy_J", f32s(&b.energy));
-        let mut columns: Vec<SerializedComponentColumn> =
-            Points2D::new(b.positions.iter().copied())
-                .with_colors(b.colours.iter().copied())
-                .columns(lengths())?
-                .collect();
+            .with_component_from_data("disk", Arc::new(UInt32Array::from(b.ids)))
+            .with_component_from_data("vx_m_per_s", f32s(b.vx))
+            .with_component_from_data("vy_m_per_s", f32s(b.vy))
+            .with_component_from_data("kinetic_energy_J", f32s(b.energy));
+        let mut columns: Vec<SerializedComponentColumn> = Points2D::new(b.positions)
+            .with_colors(b.colours)
+            .columns(lengths())?
+            .collect();
         for batch in fields.as_serialized_batches() {
             columns.push(batch.partitioned(lengths())?);
         }
@@ -513,7 +647,7 @@ impl Streamer {
             self.rec.send_columns(
                 paths::PISTON,
                 index(),
-                LineStrips2D::new(b.piston.iter().copied()).columns_of_unit_batches()?,
+                LineStrips2D::new(b.piston).columns_of_unit_batches()?,
             )?;
         }
         let at = layout::clock_position(&self.spec);
@@ -521,29 +655,22 @@ impl Streamer {
             paths::CLOCK,
             index(),
             Points2D::new(std::iter::repeat_n(at, frames))
-                .with_labels(b.clock.iter().cloned())
+                .with_labels(b.clock)
                 .columns_of_unit_batches()?,
         )?;
-        if self.opts.collisions {
-            for kind in CollisionKind::ALL {
-                let k = kind as usize;
-                // Markers of the open frame stay for the next batch.
-                let closed = self.open_from[k];
-                let open: Vec<[f32; 2]> = b.markers[k].drain(closed..).collect();
-                self.sent.markers += closed as u64;
+        if self.collisions {
+            for (kind, (markers, counts)) in CollisionKind::ALL
+                .into_iter()
+                .zip(b.markers.into_iter().zip(b.marker_counts))
+            {
+                self.sent.markers += markers.len() as u64;
                 self.rec.send_columns(
                     layout::marker_path(kind),
                     index(),
-                    Points2D::new(b.markers[k].iter().copied())
-                        .columns(b.marker_counts[k].iter().copied())?,
+                    Points2D::new(markers).columns(counts)?,
                 )?;
-                b.markers[k] = open;
-                self.open_from[k] = 0;
             }
         }
-        let open = std::mem::take(&mut b.markers);
-        b.clear();
-        b.markers = open;
         Ok(())
     }
 
@@ -583,6 +710,79 @@ impl Streamer {
         )?;
         self.sent.cycles += rows.len() as u64;
         Ok(())
+    }
+}
+
+/// Frames and per-cycle rows, out to one Rerun recording stream: a [`Renderer`] and the
+/// [`Batcher`] it draws into (a live run, a replay on one core).
+pub struct Streamer {
+    pub renderer: Renderer,
+    pub batcher: Batcher,
+}
+
+impl Streamer {
+    pub fn new(rec: RecordingStream, spec: BoxSpec, opts: FrameOptions, count: usize) -> Streamer {
+        Streamer {
+            renderer: Renderer::new(spec, opts, count),
+            batcher: Batcher::new(rec, spec, opts.collisions, count),
+        }
+    }
+
+    pub fn recording(&self) -> &RecordingStream {
+        self.batcher.recording()
+    }
+
+    pub fn spec(&self) -> &BoxSpec {
+        self.renderer.spec()
+    }
+
+    pub fn sent(&self) -> Sent {
+        self.batcher.sent
+    }
+
+    /// Snapshot-only recordings cannot be rebuilt between snapshots: show the snapshots alone.
+    pub fn snapshot_frames_only(&mut self) {
+        self.renderer.snapshot_frames_only();
+        self.batcher.collisions = false;
+    }
+
+    /// True when no frame is left to emit at or after `t`: a replay may stop reading.
+    pub fn done_before(&self, t: f64) -> bool {
+        self.renderer.done_before(t)
+    }
+
+    /// An event at time `t` is about to change `state`: emit every frame earlier than `t`.
+    pub fn before(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        self.renderer.emit_until(t, false, state, &mut self.batcher)
+    }
+
+    /// A frame at a snapshot instant (snapshot-only recordings).
+    pub fn snapshot_frame(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        self.renderer.snapshot_frame(t, state, &mut self.batcher)
+    }
+
+    /// The stream ends at `t` with `state`: emit the frames up to and including `t`, then send
+    /// everything buffered.
+    pub fn finish(&mut self, t: f64, state: &State) -> Result<(), ViewError> {
+        self.renderer
+            .emit_until(t, true, state, &mut self.batcher)?;
+        self.batcher.flush()
+    }
+
+    /// Send everything buffered (a stream that ends without a state to finish from: the
+    /// rebuild stops at damage).
+    pub fn flush(&mut self) -> Result<(), ViewError> {
+        self.batcher.flush()
+    }
+
+    /// A collision that was just applied ([`Renderer::collision`]).
+    pub fn collision(&mut self, c: &Collision) {
+        self.renderer.collision(c);
+    }
+
+    /// One cycle's statistics ([`Renderer::cycle`]).
+    pub fn cycle(&mut self, row: CycleRecord) -> Result<(), ViewError> {
+        self.renderer.cycle(row, &mut self.batcher)
     }
 }
 

@@ -812,3 +812,82 @@ fn a_run_and_its_continuation_stream_as_one_run() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Issue 30: a replay streamed in parts side by side gives the `.rrd` of one source. Keyframes
+/// every 2¹² units of work (cuts inside cycles); 2, 3 and 5 jobs; the whole run and a frame
+/// window that opens and closes inside it; and a file with 64 bytes flipped inside a late
+/// chunk (its index intact, so it is still cut), where the stream ends at the damage. Each
+/// time `rerun rrd compare` (in order: the same chunks in the same order) says the two match,
+/// the summaries (counts, damage message) are the same, and the run was cut into parts.
+#[test]
+fn a_replay_in_parts_gives_the_rrd_of_one_source() {
+    let Some(py) = python() else {
+        eprintln!("skipped: no Python venv with rerun-sdk==0.36.3");
+        return;
+    };
+    let d = dir("parts");
+    let mcap = d.join("run.mcap");
+    let sc = scene(8, &["particles.count=300"]);
+    let mut engine = Engine::new(&sc).unwrap();
+    let mut rec = Recorder::create_keyframed(&mcap, &sc, RecordMode::All, 0, 1 << 12).unwrap();
+    engine.run(sc.duration, &mut rec).unwrap();
+    engine.finish(&mut rec).unwrap();
+    rec.finish().unwrap();
+    let bytes = std::fs::read(&mcap).unwrap();
+    let mut bad = bytes.clone();
+    let at = bytes.len() * 7 / 10;
+    for b in &mut bad[at..at + 64] {
+        *b ^= 0x5a;
+    }
+    let flipped = d.join("flipped.mcap");
+    std::fs::write(&flipped, &bad).unwrap();
+    // The summary without its timing, and whether the run was cut.
+    let stream = |file: &Path, rrd: &Path, jobs: &str, extra: &[&str]| -> (String, bool) {
+        let mut args = vec![
+            file.to_str().unwrap(),
+            "--save",
+            rrd.to_str().unwrap(),
+            "--jobs",
+            jobs,
+        ];
+        args.extend_from_slice(extra);
+        let out = view(&args);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        let cut = err.contains("parts side by side");
+        let text: Vec<String> = err
+            .lines()
+            .map(|l| match l.find(" collision markers, ") {
+                // The counts line, up to the target's name and the timing.
+                Some(_) => l.split(" to /").next().unwrap_or(l).to_string(),
+                None => l.to_string(),
+            })
+            .collect();
+        (text.join("\n"), cut)
+    };
+    let window: &[&str] = &["--from", "0.061", "--to", "0.2835"];
+    for (name, file, extra) in [
+        ("whole", &mcap, &[][..]),
+        ("window", &mcap, window),
+        ("damaged", &flipped, &[][..]),
+    ] {
+        let one = d.join(format!("{name}-1.rrd"));
+        let (summary, cut) = stream(file, &one, "1", extra);
+        assert!(!cut, "{name}: one job reads with one source");
+        assert_eq!(summary.contains("DAMAGED"), name == "damaged", "{summary}");
+        for jobs in ["2", "3", "5"] {
+            let many = d.join(format!("{name}-{jobs}.rrd"));
+            let (s, cut) = stream(file, &many, jobs, extra);
+            assert!(cut, "{name}, {jobs} jobs: the run was not cut");
+            assert_eq!(s, summary, "{name}, {jobs} jobs");
+            let cmp = run(Command::new(rerun_cli(&py))
+                .args(["rrd", "compare"])
+                .arg(&one)
+                .arg(&many));
+            assert!(
+                cmp.status.success(),
+                "{name}, {jobs} jobs: rerun rrd compare says the .rrd differs from one source's"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
