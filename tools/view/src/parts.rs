@@ -39,7 +39,7 @@ const PARTS_PER_JOB: usize = 4;
 
 /// Bytes of drawn frames and samples the parts may hold ready, all together, for the
 /// batcher: a part that would pass it waits, unless the batcher is reading it.
-pub const BUDGET: usize = 256 << 20;
+pub const BUDGET: usize = 64 << 20;
 
 /// Drawn items a part hands over at once: one message per handful of about this many bytes
 /// keeps the threads' wake-ups rare.
