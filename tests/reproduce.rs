@@ -36,7 +36,8 @@ fn the_full_protocol_is_the_papers() {
             "gap",
             "profiles",
             "box-width",
-            "guard-check"
+            "guard-check",
+            "seeds"
         ]
     );
     let profiles = &sweeps[3].1;
@@ -57,6 +58,23 @@ fn the_full_protocol_is_the_papers() {
         assert!(p.velocities.iter().any(|x| (x - v).abs() < 1e-12), "{v}");
     }
     assert_eq!(sweeps[5].1.set, ["collapse_guard.speed_fraction=1e-5"]);
+    // Issue 29, item 3: exponent errors from at least four seeds at n = 0.25, 10 and 12 (the
+    // seed sweep's seeds and the scene's own seed 1, which velocity-law's points share), r(v)
+    // at the fit velocities.
+    assert_eq!(p.seed_layers, [0.25, 10.0, 12.0]);
+    assert!(
+        p.seeds.len() + 1 >= 4 && !p.seeds.contains(&1),
+        "{:?}",
+        p.seeds
+    );
+    let seeds = &sweeps[6].1;
+    assert!(seeds.set.is_empty(), "r(v), the default law");
+    let keys: Vec<&str> = seeds.grid.iter().map(|a| a.key.as_str()).collect();
+    assert_eq!(keys, ["particles.layers", "drive.velocity", "seed"]);
+    assert_eq!(seeds.grid[1].values.len(), p.fit_velocities.len());
+    for n in &p.seed_layers {
+        assert!(p.layers.contains(n), "{n}");
+    }
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -139,6 +157,7 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         "profiles",
         "box-width",
         "guard-check",
+        "seeds",
     ] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));
         let out = vibrobox()

@@ -2,7 +2,7 @@
 //! measured from the sweeps with the criterion it is judged by; the phase-resolved claims
 //! (Figs. 9–11) are in [`phase_claims`](super::phase_claims).
 
-use super::points::{close, fit, num, Points, Q};
+use super::points::{close, fit, num, Exponent, Points, Q};
 use crate::observe::fit::PowerLaw;
 use crate::study::sweep::PointResult;
 
@@ -22,6 +22,11 @@ pub(super) fn pm(f: &Option<PowerLaw>) -> String {
         Some(f) => format!("{:.3} ± {:.3}", f.exponent, f.exponent_err),
         None => "—".into(),
     }
+}
+
+/// An exponent by the one rule ([`super::points::RULE`]), as text.
+pub(super) fn ex(e: &Option<Exponent>) -> String {
+    e.as_ref().map_or("—".into(), Exponent::text)
 }
 
 pub(super) fn within(f: &Option<PowerLaw>, target: f64, tol: f64) -> Option<bool> {
@@ -87,13 +92,6 @@ impl<'a> Points<'a> {
     fn dense(rows: &'a [PointResult], v: f64, q: Q) -> Option<PowerLaw> {
         let pts = Self::at(rows, |r| close(r.velocity, v) && r.layers >= 3.0 - 1e-9);
         fit(&pts, |r| r.layers, q)
-    }
-
-    /// The points at n = `n` with V in the fit range.
-    fn at_n(&self, rows: &'a [PointResult], n: Option<f64>) -> Vec<&'a PointResult> {
-        Self::at(rows, |r| {
-            n.is_some_and(|n| close(r.layers, n)) && self.in_fit_range(r.velocity)
-        })
     }
 
     /// θ_n of a quantity over n ≥ 3 at each gap.
@@ -170,13 +168,13 @@ impl<'a> Points<'a> {
             holds: all_of(pn.iter().map(|(_, f)| within(f, 0.0, 0.1))),
         });
         let n10 = Self::nearest(self.velocity_law, 10.0);
-        let p_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::P);
+        let p_v = n10.and_then(|n| self.exponent(n, Q::P));
         out.push(Claim {
             figure: "5a inset",
             paper: "For n > 3 the pressure is proportional to the piston velocity (inset: P against V at n = 10).",
-            measured: format!("P ∝ V^θ at n = {}: θ = {}", num(n10.unwrap_or(f64::NAN)), pm(&p_v)),
+            measured: format!("P ∝ V^θ at n = {}: θ = {}", num(n10.unwrap_or(f64::NAN)), ex(&p_v)),
             criterion: "|θ − 1| ≤ 0.1",
-            holds: within(&p_v, 1.0, 0.1),
+            holds: p_v.map(|e| e.within(1.0, 0.1)),
         });
     }
 
@@ -242,27 +240,33 @@ impl<'a> Points<'a> {
         });
         let ev = self.exponents(self.velocity_law);
         if let (Some(small), Some(large)) = (ev.first(), ev.last()) {
+            let by_rule = |n: f64| [Q::T, Q::Cup, Q::P].map(|q| self.exponent(n, q));
+            let (s, l) = (by_rule(small.0), by_rule(large.0));
+            let text = |e: &[Option<Exponent>; 3]| {
+                ["T", "Cup", "P"]
+                    .iter()
+                    .zip(e)
+                    .map(|(q, e)| format!("θ_{q} = {}", ex(e)))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
             out.push(Claim {
                 figure: "6b",
                 paper: "With r(v), when n is small the exponents approach those of constant r (2, 1, 2).",
-                measured: format!(
-                    "θ_T, θ_Cup, θ_P at n = {}: {}",
-                    num(small.0),
-                    small.1.iter().map(pm).collect::<Vec<_>>().join(", ")
-                ),
+                measured: format!("at n = {}: {}", num(small.0), text(&s)),
                 criterion: "each within 0.25 of 2, 1, 2",
-                holds: all_of(small.1.iter().zip(targets).map(|(f, t)| within(f, t, 0.25))),
+                holds: all_of(
+                    s.iter()
+                        .zip(targets)
+                        .map(|(e, t)| e.as_ref().map(|e| e.within(t, 0.25))),
+                ),
             });
             out.push(Claim {
                 figure: "6b",
                 paper: "With r(v), when the number of particles becomes large, all exponents approach unity.",
-                measured: format!(
-                    "θ_T, θ_Cup, θ_P at n = {}: {}",
-                    num(large.0),
-                    large.1.iter().map(pm).collect::<Vec<_>>().join(", ")
-                ),
+                measured: format!("at n = {}: {}", num(large.0), text(&l)),
                 criterion: "each within 0.15 of 1",
-                holds: all_of(large.1.iter().map(|f| within(f, 1.0, 0.15))),
+                holds: all_of(l.iter().map(|e| e.as_ref().map(|e| e.within(1.0, 0.15)))),
             });
         }
         let resid = ev
@@ -302,17 +306,17 @@ impl<'a> Points<'a> {
             criterion: "|θ| ≤ 0.15 for every V",
             holds: all_of(cn.iter().map(|(_, f)| within(f, 0.0, 0.15))),
         });
-        let clow_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::Clow);
+        let clow_v = n10.and_then(|n| self.exponent(n, Q::Clow));
         out.push(Claim {
             figure: "7a inset",
             paper: "C_low does not significantly depend on V (n = 10).",
             measured: format!(
                 "C_low ∝ V^θ at n = {}: θ = {}",
                 num(n10.unwrap_or(f64::NAN)),
-                pm(&clow_v)
+                ex(&clow_v)
             ),
             criterion: "|θ| ≤ 0.15",
-            holds: within(&clow_v, 0.0, 0.15),
+            holds: clow_v.map(|e| e.within(0.0, 0.15)),
         });
         let clow_gap = fit(&at_gn, |r| r.gap, Q::Clow);
         out.push(Claim {
@@ -349,17 +353,17 @@ impl<'a> Points<'a> {
             criterion: "|θ − 1| ≤ 0.1",
             holds: within(&cup_n, 1.0, 0.1),
         });
-        let cup_v = fit(&self.at_n(self.velocity_law, n10), |r| r.velocity, Q::Cup);
+        let cup_v = n10.and_then(|n| self.exponent(n, Q::Cup));
         out.push(Claim {
             figure: "8 inset",
             paper: "C_up is proportional to V (n = 10).",
             measured: format!(
                 "C_up ∝ V^θ at n = {}: θ = {}",
                 num(n10.unwrap_or(f64::NAN)),
-                pm(&cup_v)
+                ex(&cup_v)
             ),
             criterion: "|θ − 1| ≤ 0.1",
-            holds: within(&cup_v, 1.0, 0.1),
+            holds: cup_v.map(|e| e.within(1.0, 0.1)),
         });
         let dilute = Self::at(self.velocity_law, |r| v2(r) && r.layers <= 2.0 + 1e-9);
         let cup_dilute = fit(&dilute, |r| r.layers, Q::Cup);

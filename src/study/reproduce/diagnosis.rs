@@ -407,28 +407,13 @@ impl<'a> Points<'a> {
     fn large_n_exponents(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
         let layers = Self::layers(self.velocity_law);
         let nmax = layers.last().copied().unwrap_or(f64::NAN);
-        let at = self.at_fit_range(nmax);
-        let fits = [Q::T, Q::Cup, Q::P].map(|q| fit(&at, |r| r.velocity, q));
         let mut ev = vec![self.statistics_line(false)];
-        let mut beyond: f64 = f64::NEG_INFINITY;
-        for (q, f) in [Q::T, Q::Cup, Q::P].iter().zip(&fits) {
-            if let Some(f) = f {
-                let o = outside(f, 1.0, 0.15);
-                beyond = beyond.max(o);
-                ev.push(format!(
-                    "θ_{} at n = {}: {:.3} ± {:.3} ({})",
-                    q.name(),
-                    num(nmax),
-                    f.exponent,
-                    f.exponent_err,
-                    if o > 0.0 {
-                        format!("{o:.1} standard errors outside 1 ± 0.15")
-                    } else {
-                        "within 1 ± 0.15".into()
-                    }
-                ));
-            }
-        }
+        let beyond = self.rule_lines(
+            nmax,
+            &[(Q::T, 1.0), (Q::Cup, 1.0), (Q::P, 1.0)],
+            0.15,
+            &mut ev,
+        );
         ev.push(format!(
             "θ_T, θ_Cup, θ_P against n from 3 up: {}",
             self.exponent_trend(3.0, nmax)
@@ -447,27 +432,13 @@ impl<'a> Points<'a> {
     fn small_n_exponents(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
         let layers = Self::layers(self.velocity_law);
         let nmin = layers.first().copied().unwrap_or(f64::NAN);
-        let at = self.at_fit_range(nmin);
         let mut ev = vec![self.statistics_line(false)];
-        let mut beyond: f64 = f64::NEG_INFINITY;
-        for (q, target) in [(Q::T, 2.0), (Q::Cup, 1.0), (Q::P, 2.0)] {
-            if let Some(f) = fit(&at, |r| r.velocity, q) {
-                let o = outside(&f, target, 0.25);
-                beyond = beyond.max(o);
-                ev.push(format!(
-                    "θ_{} at n = {}: {:.3} ± {:.3} ({})",
-                    q.name(),
-                    num(nmin),
-                    f.exponent,
-                    f.exponent_err,
-                    if o > 0.0 {
-                        format!("{o:.1} standard errors outside {} ± 0.25", num(target))
-                    } else {
-                        format!("within {} ± 0.25", num(target))
-                    }
-                ));
-            }
-        }
+        let beyond = self.rule_lines(
+            nmin,
+            &[(Q::T, 2.0), (Q::Cup, 1.0), (Q::P, 2.0)],
+            0.25,
+            &mut ev,
+        );
         ev.push(format!(
             "against n up to 2: {}",
             self.exponent_trend(0.0, 2.0)
@@ -488,13 +459,7 @@ impl<'a> Points<'a> {
         let at = self.at_fit_range(n10);
         let f = fit(&at, |r| r.velocity, Q::Cup);
         let mut ev = vec![self.statistics_line(false)];
-        let beyond = f.map_or(f64::NAN, |f| outside(&f, 1.0, 0.1));
-        ev.push(format!(
-            "C_up ∝ V^θ at n = {}: θ = {}, {:.1} standard errors outside 1 ± 0.1",
-            num(n10),
-            pm(&f),
-            beyond
-        ));
+        let beyond = self.rule_lines(n10, &[(Q::Cup, 1.0)], 0.1, &mut ev);
         let others: Vec<String> = Self::layers(self.velocity_law)
             .into_iter()
             .filter(|n| *n >= 3.0 - 1e-9)
@@ -560,14 +525,14 @@ impl<'a> Points<'a> {
     /// checked); whether the box-width claim holds.
     fn verdict(
         &self,
-        beyond: f64,
+        (beyond, threshold): (f64, f64),
         guard_moves: Option<bool>,
         width_ok: Option<bool>,
         what: &str,
     ) -> String {
         let long = self.protocol.cycles >= PAPER_CYCLES;
-        if !(beyond > 3.0) {
-            format!("Statistics or the criterion: {what}, but by {beyond:.1} standard errors only; a longer run could move it inside.")
+        if !(beyond > threshold) {
+            format!("Statistics or the criterion: {what}, but by {beyond:.1} errors only, and the rule asks for more than {threshold:.1} here; longer runs or more seeds could move it inside.")
         } else if guard_moves != Some(false) {
             format!(
                 "Not resolved: {what}, but the guard check {}; the guard is not excluded.",
@@ -587,6 +552,39 @@ impl<'a> Points<'a> {
             };
             format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors){width}.")
         }
+    }
+
+    /// The exponents of `qs` (each with its target) against V at n by the one rule
+    /// ([`super::points::RULE`]) as evidence lines; returns the largest distance outside
+    /// `target ± tol` in errors, with the number of errors the rule asks of it.
+    fn rule_lines(&self, n: f64, qs: &[(Q, f64)], tol: f64, ev: &mut Vec<String>) -> (f64, f64) {
+        let mut worst = (f64::NEG_INFINITY, 3.0);
+        for &(q, target) in qs {
+            let Some(e) = self.exponent(n, q) else {
+                continue;
+            };
+            let o = e.outside(target, tol);
+            if o - e.threshold() > worst.0 - worst.1 {
+                worst = (o, e.threshold());
+            }
+            ev.push(format!(
+                "θ_{} at n = {}: {} ({})",
+                q.name(),
+                num(n),
+                e.text(),
+                if o > 0.0 {
+                    format!(
+                        "{o:.1} errors outside {} ± {}; the rule asks for more than {:.1}",
+                        num(target),
+                        num(tol),
+                        e.threshold()
+                    )
+                } else {
+                    format!("within {} ± {}", num(target), num(tol))
+                }
+            ));
+        }
+        worst
     }
 
     /// The points at n with V in the fit range.

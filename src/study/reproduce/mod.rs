@@ -132,6 +132,7 @@ pub fn run(
         profiles: get("profiles"),
         box_width: get("box-width"),
         guard_check: get("guard-check"),
+        seeds: get("seeds"),
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);

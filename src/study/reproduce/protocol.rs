@@ -1,4 +1,4 @@
-//! The protocol: the paper's grids (or a reduced version of them) as six sweep files.
+//! The protocol: the paper's grids (or a reduced version of them) as seven sweep files.
 
 use crate::study::sweep::{self, SweepFile};
 
@@ -33,6 +33,12 @@ pub struct Protocol {
     /// fits, V = 1 and 3 m/s) or the pressure peak (V = 0.8 m/s, n = 2 and 3).
     pub guard_layers: Vec<f64>,
     pub guard_velocities: Vec<f64>,
+    /// Layers of the seed check, and its seeds besides the scene's own (seed 1, every other
+    /// sweep's): r(v) at the fit velocities, so that the exponents of Figs. 5a, 6b, 7a and 8
+    /// at these n have errors from independent runs, not only from one run's fit (issue 29,
+    /// item 3).
+    pub seed_layers: Vec<f64>,
+    pub seeds: Vec<u64>,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -62,6 +68,8 @@ impl Protocol {
             width_layers: vec![1.0, 5.0, 10.0],
             guard_layers: vec![0.25, 2.0, 3.0, 10.0, 12.0],
             guard_velocities: vec![0.8, 1.0, 3.0],
+            seed_layers: vec![0.25, 10.0, 12.0],
+            seeds: vec![2, 3, 4],
         }
     }
 
@@ -81,10 +89,12 @@ impl Protocol {
             width_layers: vec![5.0],
             guard_layers: vec![0.5, 10.0],
             guard_velocities: vec![1.0, 3.0],
+            seed_layers: vec![0.5, 10.0],
+            seeds: vec![2, 3],
         }
     }
 
-    /// The six sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The seven sweep files. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -167,6 +177,24 @@ impl Protocol {
                         axis("drive.velocity", &self.guard_velocities),
                     ],
                     ..base("guard-check", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "seeds",
+                SweepFile {
+                    grid: vec![
+                        axis("particles.layers", &self.seed_layers),
+                        axis("drive.velocity", &self.fit_velocities),
+                        sweep::Axis {
+                            key: "seed".into(),
+                            values: self
+                                .seeds
+                                .iter()
+                                .map(|&s| toml::Value::Integer(s as i64))
+                                .collect(),
+                        },
+                    ],
+                    ..base("seeds", "snapshots", self.cycles)
                 },
             ),
         ]

@@ -40,6 +40,7 @@ pub(super) fn markdown(
         option_env!("VIBROBOX_GIT_REV").unwrap_or("unknown"),
     );
     protocol(&mut s, opts, totals);
+    let _ = writeln!(s, "{}\n", super::points::RULE);
     claims_table(&mut s, claims);
     diagnosis_section(&mut s, diagnoses);
     let _ = writeln!(s, "{}", DEFINITIONS);
@@ -103,6 +104,23 @@ fn protocol(s: &mut String, opts: &Options, totals: &Totals) {
         nums(&p.gap_layers, 1.0)
     );
     let _ = writeln!(s, "| phase-resolved runs | n = 5, V = 1, 2, 3 m/s, {} cycles, every collision recorded | 100 cycles |", num(p.profile_cycles));
+    let _ = writeln!(
+        s,
+        "| seeds | 1 (every sweep){} | one run a point |",
+        if p.seeds.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; also {} at n = {}, the exponent fits' V",
+                p.seeds
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                nums(&p.seed_layers, 1.0)
+            )
+        }
+    );
     let _ = writeln!(
         s,
         "\n{points} runs, {:.3e} collisions simulated; the points' simulations took {:.0} s of worker time (each point's wall time, summed), and this invocation {:.0} s of wall time on {} worker(s) ({}), running {ran_now} of the {points} points (the others were complete from an earlier invocation and were reused, not rerun).\n",
