@@ -43,6 +43,16 @@ fn the_full_protocol_is_the_papers() {
     let profiles = &sweeps[3].1;
     assert_eq!(profiles.record.as_deref(), Some("all"));
     assert_eq!(profiles.set, vec!["particles.layers=5".to_string()]);
+    // Issue 29, item 4: Fig. 10 read over the phases the text allows, 0.25 to 0.4 by 0.01,
+    // beside the paper's panels (0, 0.3, 2/3) and the cycle by 0.02.
+    let phases = profiles.profile_phases.as_ref().unwrap();
+    for want in [0.0, 0.25, 0.26, 0.3, 0.33, 0.4, 0.5, 2.0 / 3.0, 0.98] {
+        assert!(phases.iter().any(|p| (p - want).abs() < 1e-12), "{want}");
+    }
+    assert!(
+        phases.windows(2).all(|w| w[0] < w[1]) && phases.len() == 59,
+        "{phases:?}"
+    );
     assert_eq!(p.widths, [0.1, 0.4]);
     // The 20 cm points of the width check are velocity-law's own: each width layer and
     // V = 2 m/s are on its grid.

@@ -368,6 +368,16 @@ fn bad_sweep_files_are_refused_before_anything_runs() {
             "cycles = 5\n[[grid]]\nkey = \"particles.count\"\nvalues = [100]\n[[grid]]\nkey = \"particles.layers\"\nvalues = [1, 2]\n",
             "two forms of one parameter",
         ),
+        (
+            "phases.toml",
+            "profile_phases = [0.3, 1.5]\n[[grid]]\nkey = \"seed\"\nvalues = [1]\n",
+            "`profile_phases`: expected phases in [0, 1), found 1.5",
+        ),
+        (
+            "nophases.toml",
+            "profile_phases = []\n[[grid]]\nkey = \"seed\"\nvalues = [1]\n",
+            "`profile_phases`: expected 1 to 200 phases, found 0",
+        ),
     ];
     // Issue 32, row 10: at most 20 000 points (10⁶ took 60 s and 0.5 GB to validate).
     let many = format!(
@@ -586,7 +596,7 @@ fn slurm_arguments_are_checked_and_a_dry_run_writes_nothing() {
     assert!(err.contains("`--task 3`"), "{err}");
 }
 
-/// The paper's full protocol (370 points) packs evenly: into 16 tasks the longest holds at
+/// The paper's full protocol (469 points) packs evenly: into 16 tasks the longest holds at
 /// most 1% more than an even share of the estimated collisions; into 256 the longest is the
 /// single most expensive point (no packing can do better); every point is in exactly one task,
 /// and the packing is the same every time.
@@ -598,7 +608,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
     let sw = sweeps(&Protocol::full(), &d, false).unwrap();
     assert!(!d.join("sweeps").exists(), "sweeps(…, false) wrote files");
     let all: usize = sw.iter().map(|s| s.points.len()).sum();
-    assert_eq!(all, 370);
+    assert_eq!(all, 469);
     let heaviest = sw
         .iter()
         .flat_map(|s| &s.points)
@@ -622,7 +632,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
         .collect();
     seen.sort();
     seen.dedup();
-    assert_eq!(seen.len(), 370);
+    assert_eq!(seen.len(), 469);
     assert_eq!(
         Plan::new(&sw, 16, 1).unwrap(),
         p16,

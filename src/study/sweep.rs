@@ -12,6 +12,8 @@
 //! record = "all"               # "all" (every collision) or "snapshots" (snapshots and /stats)
 //! snapshot_every = 20          # also store every K-th sample as a snapshot (default: 0, keyframes
 //!                               # only, with record = "all"; 20 with record = "snapshots")
+//! profile_phases = [0, 0.3]    # record = "all": the phases of the height profiles (default:
+//!                               # 0, 0.3 and 2/3, as `analyze`)
 //!
 //! [[grid]]                     # axes of a Cartesian product, first axis slowest
 //! key = "particles.layers"
@@ -140,6 +142,9 @@ pub struct SweepFile {
     pub record: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub snapshot_every: Option<u64>,
+    /// Phases of the height profiles of a point recorded with every collision.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile_phases: Option<Vec<f64>>,
     #[serde(default)]
     pub grid: Vec<Axis>,
 }
@@ -172,6 +177,8 @@ pub struct Sweep {
     pub out: PathBuf,
     pub record: RecordMode,
     pub snapshot_every: u64,
+    /// Phases of the height profiles (points recorded with every collision).
+    pub profile_phases: Vec<f64>,
     pub keys: Vec<String>,
     pub points: Vec<Point>,
 }
@@ -221,6 +228,8 @@ fn label(key: &str, v: &toml::Value) -> String {
 /// a second (issue 32, row 10: 10⁶ points took 60 s and 0.5 GB); the paper's full protocol
 /// is 370 points.
 pub const MAX_POINTS: usize = 20_000;
+/// Height profiles a point may ask for (`profile_phases`).
+pub const MAX_PROFILE_PHASES: usize = 200;
 
 impl Sweep {
     /// Read and validate a sweep file: every point's scene is resolved and checked before
@@ -324,6 +333,23 @@ impl Sweep {
                 )));
             }
         }
+        let profile_phases = match &file.profile_phases {
+            None => AnalyzeOptions::default().profile_phases,
+            Some(v) => {
+                if v.is_empty() || v.len() > MAX_PROFILE_PHASES {
+                    return Err(bad(format!(
+                        "`profile_phases`: expected 1 to {MAX_PROFILE_PHASES} phases, found {}",
+                        v.len()
+                    )));
+                }
+                if let Some(p) = v.iter().find(|p| !(0.0..1.0).contains(*p)) {
+                    return Err(bad(format!(
+                        "`profile_phases`: expected phases in [0, 1), found {p}"
+                    )));
+                }
+                v.clone()
+            }
+        };
         // A full recording keeps its keyframes only unless told; snapshots alone, one in 20.
         let snapshot_every = file.snapshot_every.unwrap_or(match file.record.as_deref() {
             Some("snapshots") => 20,
@@ -404,6 +430,7 @@ impl Sweep {
             out,
             record,
             snapshot_every,
+            profile_phases,
             keys,
             points,
         })
@@ -504,6 +531,13 @@ pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
     let r: PointResult = serde_json::from_str(&text).ok()?;
     if r.format != RESULT_FORMAT || r.scene_hash != p.scene_hash || r.index != p.index {
         return None;
+    }
+    // Profiles at other phases than the sweep asks for: the point runs again.
+    if let Some(pd) = &r.phase_data {
+        let phases: Vec<f64> = pd.profiles.iter().map(|p| p.phase).collect();
+        if sweep.record == RecordMode::All && phases != sweep.profile_phases {
+            return None;
+        }
     }
     let rec = dir.join(&r.recording.file);
     let bytes = std::fs::metadata(&rec).ok()?.len();
@@ -760,6 +794,7 @@ fn run_point(
             &rec,
             &AnalyzeOptions {
                 jobs: analysis_jobs,
+                profile_phases: sweep.profile_phases.clone(),
                 ..AnalyzeOptions::default()
             },
         ) {

@@ -8,7 +8,7 @@
 //! advance.
 
 use super::claims::{pm, Claim};
-use super::phase_claims::{cluster_energy, near_piston, piston_y};
+use super::phase_claims::{cluster_energy, near_piston, on_panel, piston_y};
 use super::points::{close, fit, num, Points, Q};
 use crate::observe::fit::PowerLaw;
 use crate::study::sweep::PointResult;
@@ -599,9 +599,15 @@ impl<'a> Points<'a> {
     fn peak_ratio(&self) -> (Vec<String>, String) {
         let mut ev = vec![self.statistics_line(true)];
         let (mut least, mut most) = (f64::INFINITY, 0.0f64);
+        let window = super::protocol::window_phases();
+        let in_window = |ph: f64| window.iter().any(|w| (w - ph).abs() < 1e-9);
+        let mut phases = 0usize;
         for r in self.phase_resolved() {
             let Some(pd) = &r.phase_data else { continue };
-            for p in pd.profiles.iter().filter(|p| (p.phase - 0.3).abs() < 0.05) {
+            // Every phase of the window counts; the lines show φ = 0.3.
+            for p in pd.profiles.iter().filter(|p| in_window(p.phase)) {
+                phases += 1;
+                let shown = (p.phase - 0.3).abs() < 1e-9;
                 let mut cells = Vec::new();
                 for w in 1..=3usize {
                     let k: Vec<f64> = p.kinetic.windows(w).map(|x| x.iter().sum()).collect();
@@ -622,20 +628,27 @@ impl<'a> Points<'a> {
                         num(peak / densest)
                     ));
                 }
-                ev.push(format!(
-                    "V = {} m/s, peak / cluster energy: {}",
-                    num(r.velocity),
-                    cells.join("; ")
-                ));
+                if shown {
+                    ev.push(format!(
+                        "V = {} m/s, φ = 0.3, peak / cluster energy: {}",
+                        num(r.velocity),
+                        cells.join("; ")
+                    ));
+                }
             }
         }
+        ev.push(format!(
+            "over every definition above and the {phases} profiles of 0.25 ≤ φ ≤ 0.4 (all V): the ratio ranges from {} to {}",
+            num(least),
+            num(most)
+        ));
         let (g, gs) = self.guard_line(
             &self.profiles.iter().collect::<Vec<_>>(),
             "the phase-resolved runs",
         );
         ev.push(g);
         let conclusion = if least > 20.0 && gs < 1e-4 {
-            format!("A disagreement with the paper's number, not of the definition: with the cluster taken as the strips of at least half the largest density or as the densest strip alone, and with strips 2, 4 or 6 mm high (wider strips flatten the peak), the ratio stays above {} against the text's \"ten times\". The statistics (more cycles than the paper's) and the guard are excluded. The text's number may be read off its Fig. 10 at a different phase or on a linear scale; the peak's place and the injection it shows hold (rows above).", num(least))
+            format!("A disagreement with the paper's number, not of the definition: with the cluster taken as the strips of at least half the largest density or as the densest strip alone, with strips 2, 4 or 6 mm high (wider strips flatten the peak), and at every phase of 0.25 ≤ φ ≤ 0.4, the ratio stays above {} against the text's \"ten times\". The statistics (more cycles than the paper's) and the guard are excluded. The text's number may be read off its Fig. 10 on a linear scale; the peak's place and the injection it shows hold (rows above).", num(least))
         } else if least <= 20.0 {
             format!("The criterion, in part: with the definition of the cluster and the strip height the ratio ranges from {} to {}, and one reading reaches the criterion's band (5–20), so the claim's verdict depends on how the cluster's energy is read. No reading gives the text's \"ten times\": the peak stands at least {} times above the cluster. The statistics (more cycles than the paper's) and the guard (the share above) are excluded.", num(least), num(most), num(least))
         } else {
@@ -654,7 +667,7 @@ impl<'a> Points<'a> {
             };
             for hold in [0.05, 0.01] {
                 let mut cells = Vec::new();
-                for p in &pd.profiles {
+                for p in pd.profiles.iter().filter(|p| on_panel(p)) {
                     let (share, held) = near_piston(p, piston_y(r, p.phase), hold, 1);
                     cells.push(format!(
                         "φ = {}: {} ({} disks)",
@@ -673,7 +686,7 @@ impl<'a> Points<'a> {
             // The first strip alone, and how many disks it holds, by the unbiased estimator
             // and by the per-instant one (which reads a one-disk strip as all hydrodynamic).
             let mut cells = Vec::new();
-            for p in &pd.profiles {
+            for p in pd.profiles.iter().filter(|p| on_panel(p)) {
                 let py = piston_y(r, p.phase);
                 // At least half a disk on average: a strip visited by a disk now and then is
                 // a mean over a few disk-instants, whatever the estimator.

@@ -340,17 +340,22 @@ impl<'a> Points<'a> {
             "fig09_inset_kinetic_over_v",
             "Fig. 9 inset: the same curves divided by V.".into(),
         )?;
-        let phases = prof[0].phase_data.as_ref().unwrap().profiles.len();
-        for j in 0..phases {
+        // The paper's three panels (the claims read the other phases too).
+        for (j, &panel) in super::protocol::PANEL_PHASES.iter().enumerate() {
             let curves: Vec<HeightCurve> = prof
                 .iter()
                 .enumerate()
-                .map(|(k, r)| HeightCurve {
-                    label: by_v(r.velocity),
-                    profile: &r.phase_data.as_ref().unwrap().profiles[j],
-                    color: k,
+                .filter_map(|(k, r)| {
+                    Some(HeightCurve {
+                        label: by_v(r.velocity),
+                        profile: super::phase_claims::profile_at(r, panel)?,
+                        color: k,
+                    })
                 })
                 .collect();
+            if curves.is_empty() {
+                continue;
+            }
             let phase = curves.last().map_or(0.0, |c| c.profile.phase);
             figs.put(
                 height_profiles(
@@ -369,13 +374,22 @@ impl<'a> Points<'a> {
             )?;
         }
         let top = prof.last().unwrap();
+        let panels: Vec<_> = top
+            .phase_data
+            .as_ref()
+            .unwrap()
+            .profiles
+            .iter()
+            .filter(|p| super::phase_claims::on_panel(p))
+            .cloned()
+            .collect();
         figs.put(
             hydro_thermal(
                 format!(
                     "Hydrodynamic (solid) and thermal (dashed) energy, V = {} m/s, n = 5",
                     num(top.velocity)
                 ),
-                &top.phase_data.as_ref().unwrap().profiles,
+                &panels,
                 &|p| format!("φ = {}", num(p)),
                 None,
                 Some((0.025, 0.025)),

@@ -153,6 +153,7 @@ impl<'a> Points<'a> {
         let shares: Vec<(f64, f64)> = pd
             .profiles
             .iter()
+            .filter(|p| on_panel(p))
             .map(|p| (p.phase, near_piston(p, piston_y(r, p.phase), 0.05, 2).0))
             .collect();
         Some(Claim {
@@ -186,6 +187,14 @@ impl<'a> Points<'a> {
     }
 }
 
+/// A profile at one of the paper's panel phases ([`super::protocol::PANEL_PHASES`]): Fig. 11's
+/// rows are judged there, as the paper draws them.
+pub(super) fn on_panel(p: &Profile) -> bool {
+    super::protocol::PANEL_PHASES
+        .iter()
+        .any(|x| (p.phase - x).abs() < 1e-9)
+}
+
 /// "unit = a: b; …".
 fn list(v: &[(f64, f64)], unit: &str) -> String {
     v.iter()
@@ -214,46 +223,164 @@ fn cold_profile_claim(prof: &[&PointResult]) -> Claim {
     }
 }
 
-/// Fig. 10 at φ ≈ 0.3: the peak's height y (above the piston's highest position, the one
-/// origin of every output; the paper's 22 mm is from the piston's lowest position, A = 25 mm
-/// lower: y = −3 mm), and its energy against the cluster's.
-fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
-    let paper_y = 22.0 - 25.0;
-    let mut peaks = Vec::new();
-    for r in prof {
-        for p in &r.phase_data.as_ref().unwrap().profiles {
-            if (p.phase - 0.3).abs() < 0.05 {
-                let (k, &e) = p
-                    .kinetic
-                    .iter()
-                    .enumerate()
-                    .max_by(|x, y| x.1.total_cmp(y.1))
-                    .unwrap_or((0, &0.0));
-                let cluster = cluster_energy(&p.kinetic, &p.density);
-                peaks.push((r.velocity, 1e3 * p.y[k], e / cluster));
+/// The profile of `r` at `phase` (to 1e-9), if it was taken.
+pub(super) fn profile_at(r: &PointResult, phase: f64) -> Option<&Profile> {
+    r.phase_data
+        .as_ref()?
+        .profiles
+        .iter()
+        .find(|p| (p.phase - phase).abs() < 1e-9)
+}
+
+/// A profile's peak: the height (mm) of its largest strip energy, and that energy over the
+/// cluster's ([`cluster_energy`]).
+fn peak_of(p: &Profile) -> (f64, f64) {
+    let (k, &e) = p
+        .kinetic
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.total_cmp(y.1))
+        .unwrap_or((0, &0.0));
+    (1e3 * p.y[k], e / cluster_energy(&p.kinetic, &p.density))
+}
+
+/// The phases of `p`'s window where `ok` holds, as ranges: "0.25–0.31, 0.38".
+fn phase_ranges(hits: &[(f64, bool)]) -> String {
+    let mut out: Vec<String> = Vec::new();
+    let mut run: Option<(f64, f64)> = None;
+    for &(ph, ok) in hits {
+        match (ok, run) {
+            (true, None) => run = Some((ph, ph)),
+            (true, Some((a, _))) => run = Some((a, ph)),
+            (false, Some((a, b))) => {
+                out.push(if a == b {
+                    num(a)
+                } else {
+                    format!("{}–{}", num(a), num(b))
+                });
+                run = None;
             }
+            (false, None) => {}
         }
     }
+    if let Some((a, b)) = run {
+        out.push(if a == b {
+            num(a)
+        } else {
+            format!("{}–{}", num(a), num(b))
+        });
+    }
+    if out.is_empty() {
+        "none".into()
+    } else {
+        out.join(", ")
+    }
+}
+
+/// Fig. 10 just past the piston's top speed: the peak's height y (above the piston's highest
+/// position, the one origin of every output; the paper's 22 mm is from the piston's lowest
+/// position, A = 25 mm lower: y = −3 mm), and its energy against the cluster's, judged over
+/// the phases the text's words allow (0.25 ≤ φ ≤ 0.4, by 0.01: issue 29, item 4) and given at
+/// φ = 0.3, the one phase earlier reports read; with the phase of the cluster's largest energy.
+fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
+    use super::protocol::window_phases;
+    let paper_y = 22.0 - 25.0;
+    let near = |y: f64| (y - paper_y).abs() <= 4.0;
+    let band = |x: f64| (5.0..=20.0).contains(&x);
+    // Per V: the peak at 0.3, the window's (phase, y, ratio), the cluster's top phase.
+    let mut rows = Vec::new();
+    for r in prof {
+        let window: Vec<(f64, f64, f64)> = window_phases()
+            .into_iter()
+            .filter_map(|ph| profile_at(r, ph).map(|p| (ph, peak_of(p).0, peak_of(p).1)))
+            .collect();
+        let at03 = profile_at(r, 0.3).map(peak_of);
+        let cluster_top = r.phase_data.as_ref().and_then(|pd| {
+            pd.profiles
+                .iter()
+                .map(|p| (p.phase, cluster_energy(&p.kinetic, &p.density)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|t| t.0)
+        });
+        rows.push((r.velocity, at03, window, cluster_top));
+    }
+    let fine = rows.iter().all(|r| r.2.len() > 1);
+    let y_text = rows
+        .iter()
+        .map(|(v, at03, w, _)| {
+            let lo = w.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+            let hi = w.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
+            format!(
+                "V = {}: {} mm at φ = 0.3; over the window {} to {} mm, within 4 mm of −3 mm at φ = {}",
+                num(*v),
+                at03.map_or("—".into(), |p| num(p.0)),
+                num(lo),
+                num(hi),
+                phase_ranges(&w.iter().map(|x| (x.0, near(x.1))).collect::<Vec<_>>())
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    let ratio_text = rows
+        .iter()
+        .map(|(v, at03, w, top)| {
+            let lo = w.iter().map(|x| x.2).fold(f64::INFINITY, f64::min);
+            let hi = w.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
+            format!(
+                "V = {}: {} at φ = 0.3; over the window {} to {}, within 5–20 at φ = {}; the cluster's energy is largest at φ = {}",
+                num(*v),
+                at03.map_or("—".into(), |p| num(p.1)),
+                num(lo),
+                num(hi),
+                phase_ranges(&w.iter().map(|x| (x.0, band(x.2))).collect::<Vec<_>>()),
+                top.map_or("—".into(), num)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    // The reading: one phase of the window at which the claim holds for every V (Fig. 10
+    // draws every V at one phase), where the profiles were taken finely; at φ = 0.3 alone
+    // otherwise (a sweep made before the window, or with other phases).
+    let common = |ok: &dyn Fn(&(f64, f64, f64)) -> bool| -> Vec<(f64, bool)> {
+        window_phases()
+            .into_iter()
+            .map(|ph| {
+                let all = rows
+                    .iter()
+                    .all(|(_, _, w, _)| w.iter().any(|x| (x.0 - ph).abs() < 1e-9 && ok(x)));
+                (ph, all)
+            })
+            .collect()
+    };
+    let holds = |ok: &dyn Fn(&(f64, f64, f64)) -> bool, at: &dyn Fn((f64, f64)) -> bool| {
+        (!rows.is_empty()).then(|| {
+            if fine {
+                common(ok).iter().any(|c| c.1)
+            } else {
+                rows.iter().all(|(_, at03, _, _)| at03.is_some_and(at))
+            }
+        })
+    };
+    let y_common = phase_ranges(&common(&|x| near(x.1)));
+    let ratio_common = phase_ranges(&common(&|x| band(x.2)));
     [
         Claim {
             figure: "10",
             paper: "Just past the piston's top speed (φ ≈ 0.3) there is a peak near y ≈ 22 mm, due to the energy just injected by the piston.",
             measured: format!(
-                "height y of the largest strip energy at φ = 0.3, above the piston's highest position: {} mm",
-                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.1))).collect::<Vec<_>>().join("; ")
+                "height y of the largest strip energy above the piston's highest position, 0.25 ≤ φ ≤ 0.4 by 0.01: {y_text}; within 4 mm of −3 mm for every V at once at φ = {y_common}"
             ),
-            criterion: "within 4 mm (two strips) of y = −3 mm (the paper's 22 mm above the piston's lowest position) for every V",
-            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (p.1 - paper_y).abs() <= 4.0)),
+            criterion: "within 4 mm (two strips) of y = −3 mm (the paper's 22 mm above the piston's lowest position) for every V at one phase of 0.25 ≤ φ ≤ 0.4, the same for every V as Fig. 10 draws them (the reading of \"just past the piston's top speed\", which the two-parabola piston reaches at φ = 1/4; φ = 0.3 alone, as earlier reports read it, is given too)",
+            holds: holds(&|x| near(x.1), &|p| near(p.0)),
         },
         Claim {
             figure: "10",
             paper: "This kinetic energy is ten times larger than the kinetic energy found in the cluster, in spite of the small density.",
             measured: format!(
-                "peak strip energy / mean strip energy in the cluster (strips with at least half the largest density), φ = 0.3: {}",
-                peaks.iter().map(|p| format!("V = {}: {}", num(p.0), num(p.2))).collect::<Vec<_>>().join("; ")
+                "peak strip energy / mean strip energy in the cluster (strips with at least half the largest density), 0.25 ≤ φ ≤ 0.4 by 0.01: {ratio_text}; within 5–20 for every V at once at φ = {ratio_common}"
             ),
-            criterion: "between 5 and 20 for every V",
-            holds: (!peaks.is_empty()).then(|| peaks.iter().all(|p| (5.0..=20.0).contains(&p.2))),
+            criterion: "between 5 and 20 for every V at one phase of 0.25 ≤ φ ≤ 0.4 (the reading of the row above)",
+            holds: holds(&|x| band(x.2), &|p| band(p.1)),
         },
     ]
 }
@@ -293,7 +420,14 @@ fn injection_window_claim(prof: &[&PointResult]) -> Claim {
 fn lid_claim(prof: &[&PointResult]) -> Claim {
     let mut lid_shares = Vec::new();
     if let Some(r) = prof.last() {
-        for p in &r.phase_data.as_ref().unwrap().profiles {
+        for p in r
+            .phase_data
+            .as_ref()
+            .unwrap()
+            .profiles
+            .iter()
+            .filter(|p| on_panel(p))
+        {
             let (hydro, _, _) = p.split();
             let total: f64 = p.density.iter().sum();
             let (mut h, mut k, mut held) = (0.0, 0.0, 0.0);

@@ -7,6 +7,28 @@ use crate::study::sweep::{self, SweepFile};
 /// `accuracy/ACCURACY.md`).
 pub const GUARD_CHECK_FRACTION: f64 = 1e-5;
 
+/// The phases of the paper's panels of Figs. 10 and 11: 0, 0.3 (the text's "just past its
+/// maximum velocity", the reading of earlier reports) and 2/3 (Fig. 11: "even when the
+/// piston is descending (φ = 2/3)").
+pub const PANEL_PHASES: [f64; 3] = [0.0, 0.3, 2.0 / 3.0];
+
+/// The phases the text's "just past the piston's top speed (φ ≈ 0.3)" allows, finely: 0.25
+/// (the two-parabola piston's top speed) to 0.4 by 0.01.
+pub fn window_phases() -> Vec<f64> {
+    steps(0.25, 0.4, 0.01)
+}
+
+/// Every profile phase of the phase-resolved runs, in increasing order: the panels, the
+/// window, and the whole cycle by 0.02 (where the cluster's energy is largest).
+pub fn profile_phases() -> Vec<f64> {
+    let mut v: Vec<f64> = steps(0.0, 0.98, 0.02);
+    v.extend(window_phases());
+    v.extend(PANEL_PHASES);
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    v
+}
+
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct Protocol {
@@ -152,6 +174,7 @@ impl Protocol {
                 SweepFile {
                     set: vec!["particles.layers=5".into()],
                     grid: vec![axis("drive.velocity", &[1.0, 2.0, 3.0])],
+                    profile_phases: Some(profile_phases()),
                     ..base("profiles", "all", self.profile_cycles)
                 },
             ),
