@@ -109,14 +109,24 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
     };
     let first = run();
     let report = std::fs::read_to_string(dir.join("REPRODUCTION.md")).unwrap();
-    // 28 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
+    // 33 claims and 21 figures (3 snapshots, 4 of Fig. 5, 2 of Fig. 6, 4 of Fig. 7, 2 of Fig. 8,
     // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2,
-    // §2 (box width), 9 ×3, 10 ×3, 9–10, 11 ×2.
+    // §2 (box width), 9 ×3, 10 ×3, 9–10, 11 ×2; and since issue 29 (finding 4): §4.2 ×2
+    // (P_piston = P_lid, ⟨v_low⟩ ∝ V), §2 r(v) (collapse), 9–10 (the cluster reached at
+    // φ ≈ 0.5), 10 (energy ∝ V at fixed φ and y).
     let rows = report
         .lines()
         .filter(|l| l.ends_with("| **yes** |") || l.ends_with("| **no** |"))
         .count();
-    assert_eq!(rows, 28, "{report}");
+    assert_eq!(rows, 33, "{report}");
+    for row in [
+        "| §4.2 | Since momentum is conserved",
+        "| §2 r(v) | Using the restitution coefficient r(v) prevents inelastic collapse",
+        "| 9–10 | The particles injected by the piston collide with the cluster",
+        "| 10 | In all panels, the kinetic energy at any point is roughly proportional to V",
+    ] {
+        assert!(report.contains(row), "no row {row}: {report}");
+    }
     assert!(
         report.lines().any(|l| l.starts_with("| §2 | ")
             && l.contains("L = 10 cm")

@@ -84,6 +84,7 @@ impl<'a> Points<'a> {
         if let Some(c) = self.width_claim() {
             out.push(c);
         }
+        self.momentum_claims(out);
         // Phase-resolved claims.
         self.phase_claims(out);
     }
@@ -384,6 +385,79 @@ impl<'a> Points<'a> {
             measured: format!("ΔI_up ∝ n^θ over n ≥ 3 at V = 2 m/s: θ = {}", pm(&imp)),
             criterion: "|θ + 1| ≤ 0.15",
             holds: within(&imp, -1.0, 0.15),
+        });
+    }
+
+    /// Claims of the text that earlier reports had no row for (issue 29, finding 4): the two
+    /// pressures equal (momentum conservation), ⟨v_low⟩ ∝ V, and r(v) preventing collapse.
+    fn momentum_claims(&self, out: &mut Vec<Claim>) {
+        // P_piston = P_lid at every r(v) point, in combined standard errors.
+        let (mut zmax, mut rel, mut count) = (0.0f64, 0.0f64, 0usize);
+        for r in self.velocity_law {
+            let m = &r.measured;
+            let e = m.pressure_lid_err.hypot(m.pressure_piston_err);
+            if !(e > 0.0) {
+                continue;
+            }
+            count += 1;
+            zmax = zmax.max((m.pressure_piston - m.pressure_lid).abs() / e);
+            rel = rel.max((m.pressure_piston / m.pressure_lid - 1.0).abs());
+        }
+        // Both pressures come from the same run's impulses: their block errors are correlated,
+        // and momentum conservation makes them equal up to the gas's momentum change over the
+        // run, far below those errors. So the test is the relative difference.
+        out.push(Claim {
+            figure: "§4.2",
+            paper: "Since momentum is conserved, the flux of momentum entering the system at the piston must have the same value as the one leaving it through the stationary wall: the pressure on both sides is equal.",
+            measured: format!(
+                "P_piston against P_lid at the {count} r(v) points of velocity-law: largest |difference| {:.2}%, {:.1} combined standard errors",
+                100.0 * rel,
+                zmax
+            ),
+            criterion: "|P_piston/P_lid − 1| ≤ 1% at every point (the errors, from the same impulses, are correlated: the combined error is given, not tested)",
+            holds: (count > 0).then_some(rel <= 0.01),
+        });
+        // ⟨v_low⟩ = P/C_low ∝ V at n ≈ 10, by the one rule.
+        let n10 = Self::nearest(self.velocity_law, 10.0);
+        let low = n10.and_then(|n| self.exponent(n, Q::ImpulseLow));
+        out.push(Claim {
+            figure: "§4.2",
+            paper: "P_low ∝ C_low ⟨v_low⟩ with C_low ∝ N⁰V⁰ and P ∝ N⁰V: the mean velocity of the particles at the piston, ⟨v_low⟩, grows as V.",
+            measured: format!(
+                "ΔI_low = P/C_low ∝ V^θ at n = {}: θ = {}",
+                num(n10.unwrap_or(f64::NAN)),
+                ex(&low)
+            ),
+            criterion: "|θ − 1| ≤ 0.15",
+            holds: low.map(|e| e.within(1.0, 0.15)),
+        });
+        // r(v) prevents inelastic collapse: then the guard never acts.
+        let rows: Vec<&PointResult> = self
+            .velocity_law
+            .iter()
+            .chain(self.gap)
+            .chain(self.profiles)
+            .chain(self.box_width)
+            .chain(self.seeds)
+            .collect();
+        let acted = rows
+            .iter()
+            .filter(|r| r.measured.guarded_collisions > 0)
+            .count();
+        let top = rows
+            .iter()
+            .map(|r| r.measured.guarded_share())
+            .fold(0.0, f64::max);
+        out.push(Claim {
+            figure: "§2 r(v)",
+            paper: "Using the restitution coefficient r(v) prevents inelastic collapse (Goldman et al. 1998).",
+            measured: format!(
+                "the collapse guard (impacts slower than 1e-4 V made elastic) acted at {acted} of {} r(v) points, on up to {:.1e} of their impacts; the engine's collapse without it is a disk carried by the accelerating piston, whose bounces w' = r(w)·w with 1 − r ∝ w^(1/5) fall as w_k ∝ k^(−5), a finite total time",
+                rows.len(),
+                top
+            ),
+            criterion: "the guard makes no impact elastic at any r(v) point (a law that prevents collapse leaves it nothing to do)",
+            holds: (!rows.is_empty()).then_some(acted == 0),
         });
     }
 

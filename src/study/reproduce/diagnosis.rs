@@ -78,6 +78,7 @@ impl<'a> Points<'a> {
                     ("8 inset", _) => self.lid_rate_velocity(width_ok),
                     ("10", p) if p.starts_with("This kinetic energy") => self.peak_ratio(),
                     ("11", p) if p.starts_with("Near the piston") => self.piston_share(),
+                    ("§2 r(v)", _) => self.collapse(),
                     _ => self.generic(c),
                 };
                 Diagnosis {
@@ -654,6 +655,33 @@ impl<'a> Points<'a> {
         } else {
             "Not resolved: the guard altered a share of impacts large enough to matter.".into()
         };
+        (ev, conclusion)
+    }
+
+    /// Sec. 2: r(v) does not prevent every collapse: the guard's counts, the unguarded runs'
+    /// stalls, and the mechanism.
+    fn collapse(&self) -> (Vec<String>, String) {
+        let mut ev = vec![self.statistics_line(false)];
+        let rows: Vec<&PointResult> = self.velocity_law.iter().chain(self.seeds).collect();
+        let mut at: Vec<(f64, f64, u64)> = rows
+            .iter()
+            .filter(|r| r.measured.guarded_collisions > 0)
+            .map(|r| (r.layers, r.velocity, r.measured.guarded_collisions))
+            .collect();
+        at.sort_by_key(|a| std::cmp::Reverse(a.2));
+        ev.push(format!(
+            "Model, the collapse guard: it made impacts elastic at {} of the {} points of velocity-law and seeds; the most at {}",
+            at.len(),
+            rows.len(),
+            at.iter()
+                .take(5)
+                .map(|a| format!("n = {}, V = {} m/s ({} impacts)", num(a.0), num(a.1), a.2))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        ev.push("Model, without the guard: three of the 144 unguarded r(v) points of an earlier full protocol stalled (all at n = 0.5), and at n = 0.5, V = 1 m/s 120 seeds stalled 27 times in 32 452 s of simulated time, about once in 10⁴ cycles, each time a disk carried by the piston (`docs/accuracy.md`, the collapse guard; `tests/guard.rs`).".into());
+        ev.push("The mechanism: a disk resting on the accelerating piston (acceleration a) returns at w' = r(w)·w after 2w/a; with 1 − r = (1 − r0)(w/v0)^(1/5) the speeds fall as w_k ∝ k^(−5), whose sum, the time of all the bounces, is finite: infinitely many collisions in finite time, which r(v) → 1 as w → 0 does not prevent (it does prevent the collapse of free clusters, Goldman et al. 1998).".into());
+        let conclusion = "A disagreement with the paper's statement, with the model's evidence: r(v) prevents the collapse of free clusters, not that of a disk carried by the accelerating piston, which the engine meets at n = 0.5 without a guard (the stalls above) and which the mechanism shows for any law with 1 − r ∝ w^(1/5). The paper's own guard (energy-conserving collisions in tight three-particle clusters) would not act on one disk at a wall; whether its runs met this event is not known from its text.".into();
         (ev, conclusion)
     }
 

@@ -183,6 +183,8 @@ impl<'a> Points<'a> {
         out.push(cold_profile_claim(&prof));
         out.extend(injected_peak_claims(&prof));
         out.push(injection_window_claim(&prof));
+        out.push(cluster_arrival_claim(&prof));
+        out.push(linear_in_v_claim(&prof));
         out.push(lid_claim(&prof));
     }
 }
@@ -412,6 +414,104 @@ fn injection_window_claim(prof: &[&PointResult]) -> Claim {
         measured: format!("share of the cycle's rise of E(φ) inside 0.2 ≤ φ ≤ 0.4: {}", list(&windows, "V")),
         criterion: "≥ 0.7 for every V",
         holds: (!windows.is_empty()).then(|| windows.iter().all(|(_, w)| *w >= 0.7)),
+    }
+}
+
+/// Sec. 4.3: the particles the piston injected reach the cluster at φ ≈ 0.5: the phase at
+/// which the cluster's energy per strip ([`cluster_energy`]) is largest, over every profile
+/// phase (by 0.02 over the cycle in the reproduction's sweep).
+fn cluster_arrival_claim(prof: &[&PointResult]) -> Claim {
+    let mut tops = Vec::new();
+    for r in prof {
+        let pd = r.phase_data.as_ref().unwrap();
+        if let Some(t) = pd
+            .profiles
+            .iter()
+            .map(|p| (p.phase, cluster_energy(&p.kinetic, &p.density)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            tops.push((r.velocity, t.0, pd.profiles.len()));
+        }
+    }
+    let fine = tops.iter().all(|t| t.2 >= 10);
+    Claim {
+        figure: "9–10",
+        paper: "The particles injected by the piston collide with the cluster at φ ≈ 0.5, exciting this cluster.",
+        measured: format!(
+            "phase of the largest energy per strip in the cluster (strips with at least half the largest density), over {} profile phases: {}",
+            tops.first().map_or(0, |t| t.2),
+            tops.iter()
+                .map(|t| format!("V = {}: φ = {}", num(t.0), num(t.1)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+        criterion: "0.4 ≤ φ ≤ 0.6 for every V (needs profiles across the cycle: none with three phases)",
+        holds: (!tops.is_empty() && fine).then(|| tops.iter().all(|t| (0.4..=0.6).contains(&t.1))),
+    }
+}
+
+/// Sec. 4.3: the kinetic energy at fixed (φ, y) is roughly proportional to V: at each of the
+/// paper's panel phases, the exponent θ of each strip's energy against V (a power law through
+/// the phase-resolved runs' V), averaged over the strips weighted by their energy, and the
+/// range over the strips that hold 90% of it.
+fn linear_in_v_claim(prof: &[&PointResult]) -> Claim {
+    let mut cells = Vec::new();
+    let mut ok = Vec::new();
+    for &panel in &super::protocol::PANEL_PHASES {
+        let profiles: Vec<(f64, &Profile)> = prof
+            .iter()
+            .filter_map(|r| Some((r.velocity, profile_at(r, panel)?)))
+            .collect();
+        if profiles.len() < 3 {
+            continue;
+        }
+        let strips = profiles
+            .iter()
+            .map(|p| p.1.kinetic.len())
+            .min()
+            .unwrap_or(0);
+        // (θ, the strip's energy summed over V)
+        let mut th: Vec<(f64, f64)> = Vec::new();
+        for j in 0..strips {
+            let v: Vec<f64> = profiles.iter().map(|p| p.0).collect();
+            let e: Vec<f64> = profiles.iter().map(|p| p.1.kinetic[j]).collect();
+            if let Some(f) = crate::observe::fit::power_law(&v, &e) {
+                th.push((f.exponent, e.iter().sum()));
+            }
+        }
+        let total: f64 = th.iter().map(|t| t.1).sum();
+        if !(total > 0.0) {
+            continue;
+        }
+        let mean = th.iter().map(|t| t.0 * t.1).sum::<f64>() / total;
+        // The strips holding 90% of the energy, largest first.
+        let mut by_e = th.clone();
+        by_e.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let (mut held, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for t in by_e {
+            if held >= 0.9 * total {
+                break;
+            }
+            held += t.1;
+            lo = lo.min(t.0);
+            hi = hi.max(t.0);
+        }
+        ok.push((mean - 1.0).abs() <= 0.2);
+        cells.push(format!(
+            "φ = {}: θ = {} (energy-weighted mean over {} strips; {} to {} over those holding 90% of the energy)",
+            num(panel),
+            num(mean),
+            th.len(),
+            num(lo),
+            num(hi)
+        ));
+    }
+    Claim {
+        figure: "10",
+        paper: "In all panels, the kinetic energy at any point is roughly proportional to V: at fixed φ and y it depends linearly on V.",
+        measured: format!("strip energy ∝ V^θ at fixed y: {}", cells.join("; ")),
+        criterion: "the energy-weighted mean θ within 1 ± 0.2 at each of the paper's panel phases (\"roughly\")",
+        holds: (!ok.is_empty()).then(|| ok.iter().all(|&b| b)),
     }
 }
 

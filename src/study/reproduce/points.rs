@@ -32,6 +32,8 @@ pub(super) enum Q {
     Clow,
     P,
     Impulse,
+    /// The mean impulse per piston hit, P_piston / C_low (⟨v_low⟩ up to m).
+    ImpulseLow,
 }
 
 impl Q {
@@ -43,6 +45,7 @@ impl Q {
             Q::Clow => m.rate_piston,
             Q::P => m.pressure_lid,
             Q::Impulse => m.mean_impulse_lid,
+            Q::ImpulseLow => m.pressure_piston / m.rate_piston,
         }
     }
     /// Its standard error (ΔI_up has none: 0).
@@ -53,7 +56,7 @@ impl Q {
             Q::Cup => m.rate_lid_err,
             Q::Clow => m.rate_piston_err,
             Q::P => m.pressure_lid_err,
-            Q::Impulse => 0.0,
+            Q::Impulse | Q::ImpulseLow => 0.0,
         }
     }
     pub(super) fn name(self) -> &'static str {
@@ -63,6 +66,7 @@ impl Q {
             Q::Clow => "C_low",
             Q::P => "P",
             Q::Impulse => "ΔI_up",
+            Q::ImpulseLow => "ΔI_low",
         }
     }
 }
