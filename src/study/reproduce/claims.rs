@@ -97,10 +97,15 @@ impl<'a> Points<'a> {
 
     /// θ_n of a quantity over n ≥ 3 at each gap.
     fn by_gap(&self, q: Q) -> Vec<(f64, Option<PowerLaw>)> {
+        self.by_gap_from(q, 3.0)
+    }
+
+    /// θ_n of a quantity over n ≥ `from` at each gap.
+    pub(super) fn by_gap_from(&self, q: Q, from: f64) -> Vec<(f64, Option<PowerLaw>)> {
         let gaps = Self::values(self.gap, |r| r.gap);
         gaps.iter()
             .map(|&g| {
-                let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
+                let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= from - 1e-9);
                 (g, fit(&pts, |r| r.layers, q))
             })
             .collect()
@@ -181,13 +186,26 @@ impl<'a> Points<'a> {
 
     /// Fig. 5b: P independent of n at every gap but the smallest, P ∝ (h − h0)^−1.
     fn gap_pressure_claims(&self, out: &mut Vec<Claim>) {
-        let per_gap = self.by_gap(Q::P);
+        // The plateau from n = 5, off the shoulder of the pressure peak (n ≈ 1–3), where a fit
+        // from n = 3 measures the shoulder's slope as a misfit (issue 29, item 4); and the
+        // text's exception tested: at the smallest gap P does depend on n.
+        let per_gap = self.by_gap_from(Q::P, 5.0);
+        let smallest = per_gap
+            .iter()
+            .find(|(g, _)| close(*g, 0.005))
+            .and_then(|(_, f)| *f);
+        let plateau = all_of(
+            per_gap
+                .iter()
+                .filter(|(g, _)| *g >= 0.01 - 1e-9)
+                .map(|(_, f)| within(f, 0.0, 0.1)),
+        );
         out.push(Claim {
             figure: "5b",
             paper: "The independence of the pressure on n holds for all values of h − h0 except the smallest (0.5 cm).",
-            measured: gap_text(&per_gap),
-            criterion: "|θ_n| ≤ 0.1 over n ≥ 3 for every h − h0 ≥ 1 cm",
-            holds: all_of(per_gap.iter().filter(|(g, _)| *g >= 0.01 - 1e-9).map(|(_, f)| within(f, 0.0, 0.1))),
+            measured: format!("over n ≥ 5: {}", gap_text(&per_gap)),
+            criterion: "|θ_n| ≤ 0.1 over n ≥ 5 (the plateau, past the peak's shoulder) for every h − h0 ≥ 1 cm, and |θ_n| > 0.1 at 0.5 cm (the exception)",
+            holds: plateau.map(|ok| ok && smallest.is_some_and(|f| f.exponent.abs() > 0.1)),
         });
         let (gn10, at_gn) = self.gap_at_n10();
         let p_gap = fit(&at_gn, |r| r.gap, Q::P);
@@ -262,12 +280,56 @@ impl<'a> Points<'a> {
                         .map(|(e, t)| e.as_ref().map(|e| e.within(t, 0.25))),
                 ),
             });
+            // "Approach": a trend in n. For each exponent, its distance from 1 at each n ≥ 3 (one
+            // seed's fit below the largest n, by the one rule there).
+            let dense: Vec<f64> = ev
+                .iter()
+                .map(|e| e.0)
+                .filter(|n| *n >= 3.0 - 1e-9)
+                .collect();
+            let mut trend = Vec::new();
+            let mut closer = Vec::new();
+            for (k, q) in [Q::T, Q::Cup, Q::P].into_iter().enumerate() {
+                let d: Vec<(f64, f64, f64)> = dense
+                    .iter()
+                    .filter_map(|&n| {
+                        let e = self.exponent(n, q)?;
+                        Some((n, (e.value - 1.0).abs(), e.err))
+                    })
+                    .collect();
+                let Some(&(_, last, err)) = d.last() else {
+                    continue;
+                };
+                let before = d[..d.len() - 1]
+                    .iter()
+                    .map(|x| x.1)
+                    .fold(f64::INFINITY, f64::min);
+                closer.push(Some(last <= before + 2.0 * err));
+                trend.push(format!(
+                    "|θ_{} − 1|: {}",
+                    ["T", "Cup", "P"][k],
+                    d.iter()
+                        .map(|x| format!("n = {}: {:.3}", num(x.0), x.1))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+            let band = all_of(l.iter().map(|e| e.as_ref().map(|e| e.within(1.0, 0.15))));
+            let trend_ok = all_of(closer);
             out.push(Claim {
                 figure: "6b",
                 paper: "With r(v), when the number of particles becomes large, all exponents approach unity.",
-                measured: format!("at n = {}: {}", num(large.0), text(&l)),
-                criterion: "each within 0.15 of 1",
-                holds: all_of(l.iter().map(|e| e.as_ref().map(|e| e.within(1.0, 0.15)))),
+                measured: format!(
+                    "at n = {}: {}; against n: {}",
+                    num(large.0),
+                    text(&l),
+                    trend.join("; ")
+                ),
+                criterion: "a trend: for each exponent |θ − 1| at the largest n is the smallest over n ≥ 3, within two errors; and each within 0.15 of 1 there",
+                holds: match (band, trend_ok) {
+                    (Some(a), Some(b)) => Some(a && b),
+                    _ => None,
+                },
             });
         }
         let resid = ev

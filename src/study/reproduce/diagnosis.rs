@@ -370,7 +370,7 @@ impl<'a> Points<'a> {
             if g < 0.01 - 1e-9 {
                 continue;
             }
-            let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= 3.0 - 1e-9);
+            let pts = Self::at(self.gap, |r| close(r.gap, g) && r.layers >= 5.0 - 1e-9);
             if let Some(f) = fit(&pts, |r| r.layers, Q::P) {
                 let o = outside(&f, 0.0, 0.1);
                 worst = worst.max(o);
