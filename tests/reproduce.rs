@@ -37,7 +37,8 @@ fn the_full_protocol_is_the_papers() {
             "profiles",
             "box-width",
             "guard-check",
-            "seeds"
+            "seeds",
+            "v0-scan"
         ]
     );
     let profiles = &sweeps[3].1;
@@ -85,6 +86,13 @@ fn the_full_protocol_is_the_papers() {
     for n in &p.seed_layers {
         assert!(p.layers.contains(n), "{n}");
     }
+    // Issue 29, items 2 and 4: the v0 scan at n = 10 (0.15 and 0.6 m/s beside the paper's
+    // 0.3), and n = 1.5 and 2.5 on the grid to place the pressure peak.
+    assert_eq!(p.v0_scan, [0.15, 0.6]);
+    let v0 = &sweeps[7].1;
+    assert_eq!(v0.set, ["particles.layers=10"]);
+    assert_eq!(v0.grid[0].key, "restitution.v0");
+    assert!(p.layers.contains(&1.5) && p.layers.contains(&2.5));
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -178,6 +186,7 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         "box-width",
         "guard-check",
         "seeds",
+        "v0-scan",
     ] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));
         let out = vibrobox()

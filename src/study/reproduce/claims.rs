@@ -137,7 +137,7 @@ impl<'a> Points<'a> {
             figure: "5a",
             paper: "The dominant feature is the pressure peak observed near n ≈ 1.",
             measured: format!(
-                "P(n) is largest at n = {} (V from {} to {} m/s); peak / P(largest n) = {}–{}",
+                "P(n) is largest at n = {} (V from {} to {} m/s); peak / P(largest n) = {}–{}; by V (n of the peak, peak / P(largest n)): {}",
                 {
                     let mut n: Vec<String> = peaks.iter().map(|p| num(p.1)).collect();
                     n.dedup();
@@ -147,6 +147,11 @@ impl<'a> Points<'a> {
                 num(vs.last().copied().unwrap_or(f64::NAN)),
                 num(peaks.iter().map(|p| p.2).fold(f64::INFINITY, f64::min)),
                 num(peaks.iter().map(|p| p.2).fold(0.0, f64::max)),
+                peaks
+                    .iter()
+                    .map(|p| format!("V = {}: n = {}, {}", num(p.0), num(p.1), num(p.2)))
+                    .collect::<Vec<_>>()
+                    .join("; "),
             ),
             criterion: "the maximum over n lies at 0.5 ≤ n ≤ 2 for every V, and exceeds P at the largest n",
             holds: (!peaks.is_empty())

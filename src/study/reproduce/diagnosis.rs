@@ -497,6 +497,7 @@ impl<'a> Points<'a> {
                 offset = Some((l, p));
             }
         }
+        ev.extend(self.v0_line(&at));
         let guard = self.guard_evidence(n10, &mut ev);
         ev.extend(self.width_line());
         let conclusion = match offset {
@@ -519,6 +520,60 @@ impl<'a> Points<'a> {
             ),
         };
         (ev, conclusion)
+    }
+
+    /// The v0 scan (issue 29, item 2): C_up against V at n = 10 for each v0 of the r(v) law
+    /// (`paper`: the points at the paper's 0.3 m/s), its straight line's offset and its power
+    /// law's exponent, and how the offset scales with v0. `None` without the scan.
+    fn v0_line(&self, paper: &[&PointResult]) -> Option<String> {
+        let v0_of = |r: &PointResult| {
+            r.params
+                .iter()
+                .find(|(k, _)| k == "restitution.v0")
+                .and_then(|(_, v)| v.parse::<f64>().ok())
+        };
+        let mut sets: Vec<(f64, Vec<&PointResult>)> = vec![(0.3, paper.to_vec())];
+        for v0 in Self::values(self.v0_scan, |r| v0_of(r).unwrap_or(f64::NAN)) {
+            let rows = Self::at(self.v0_scan, |r| {
+                v0_of(r).is_some_and(|x| close(x, v0)) && self.in_fit_range(r.velocity)
+            });
+            sets.push((v0, rows));
+        }
+        if sets.len() < 2 {
+            return None;
+        }
+        sets.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut cells = Vec::new();
+        let mut offsets = Vec::new();
+        for (v0, rows) in &sets {
+            let v: Vec<f64> = rows.iter().map(|r| r.velocity).collect();
+            let c: Vec<f64> = rows.iter().map(|r| Q::Cup.of(r)).collect();
+            let e: Vec<f64> = rows.iter().map(|r| Q::Cup.err(r)).collect();
+            let line = crate::observe::fit::weighted_line(&v, &c, &e);
+            let power = fit(rows, |r| r.velocity, Q::Cup);
+            if let Some(l) = line {
+                offsets.push((*v0, l.intercept));
+                cells.push(format!(
+                    "v0 = {} m/s: a = {} ± {} 1/s, b = {} ± {} 1/m (χ²/ν = {}), θ = {}",
+                    num(*v0),
+                    num(l.intercept),
+                    num(l.intercept_err),
+                    num(l.slope),
+                    num(l.slope_err),
+                    num(l.chi2 / l.dof.max(1) as f64),
+                    pm(&power)
+                ));
+            }
+        }
+        let (x, y): (Vec<f64>, Vec<f64>) = offsets.iter().copied().unzip();
+        let scaling = crate::observe::fit::power_law(&x, &y).map_or(
+            "the offsets are not all positive: no power of v0".to_string(),
+            |f| format!("a ∝ v0^β with β = {}", pm(&Some(f))),
+        );
+        Some(format!(
+            "Model, the law's velocity scale: C_up = a + b·V at n = 10 for each v0 of r(v) (the v0-scan sweep): {}; {scaling}",
+            cells.join("; ")
+        ))
     }
 
     /// The conclusion of an exponent claim from its evidence: resolved beyond the criterion

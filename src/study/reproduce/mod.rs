@@ -133,6 +133,7 @@ pub fn run(
         box_width: get("box-width"),
         guard_check: get("guard-check"),
         seeds: get("seeds"),
+        v0_scan: get("v0-scan"),
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);

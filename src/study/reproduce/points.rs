@@ -1,4 +1,4 @@
-//! The measured points of the seven sweeps, and how the claims and figures select and fit them.
+//! The measured points of the eight sweeps, and how the claims and figures select and fit them.
 
 use super::Protocol;
 use crate::observe::fit::{power_law, PowerLaw};
@@ -207,7 +207,7 @@ pub(super) fn over_seeds(points: &[(u64, f64, f64)]) -> Option<Exponent> {
     }
 }
 
-/// The results of the seven sweeps of a [`Protocol`].
+/// The results of the eight sweeps of a [`Protocol`].
 pub(super) struct Points<'a> {
     /// `velocity-law`: r(v), layers × V.
     pub(super) velocity_law: &'a [PointResult],
@@ -223,6 +223,8 @@ pub(super) struct Points<'a> {
     pub(super) guard_check: &'a [PointResult],
     /// `seeds`: r(v), a few layers × the fit velocities × seeds other than the scene's.
     pub(super) seeds: &'a [PointResult],
+    /// `v0-scan`: r(v) with other v0, n = 10 × the fit velocities.
+    pub(super) v0_scan: &'a [PointResult],
     pub(super) protocol: &'a Protocol,
 }
 

@@ -1,4 +1,4 @@
-//! The protocol: the paper's grids (or a reduced version of them) as seven sweep files.
+//! The protocol: the paper's grids (or a reduced version of them) as eight sweep files.
 
 use crate::study::sweep::{self, SweepFile};
 
@@ -61,6 +61,9 @@ pub struct Protocol {
     /// item 3).
     pub seed_layers: Vec<f64>,
     pub seeds: Vec<u64>,
+    /// The r(v) law's velocity scale v0 (m/s) besides the paper's 0.3, at n = 10 and the fit
+    /// velocities: whether C_up(V)'s offset scales with v0 (issue 29, item 2).
+    pub v0_scan: Vec<f64>,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -78,8 +81,9 @@ impl Protocol {
             name: "full",
             cycles: 6400.0,
             skip_cycles: 100.0,
+            // 1.5 and 2.5 resolve the pressure peak's place (Fig. 5a; 2.5 since issue 29).
             layers: vec![
-                0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0,
+                0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0,
             ],
             velocities: steps(0.8, 3.0, 0.2),
             fit_velocities: steps(1.0, 3.0, 0.2),
@@ -92,6 +96,7 @@ impl Protocol {
             guard_velocities: vec![0.8, 1.0, 3.0],
             seed_layers: vec![0.25, 10.0, 12.0],
             seeds: vec![2, 3, 4],
+            v0_scan: vec![0.15, 0.6],
         }
     }
 
@@ -113,10 +118,11 @@ impl Protocol {
             guard_velocities: vec![1.0, 3.0],
             seed_layers: vec![0.5, 10.0],
             seeds: vec![2, 3],
+            v0_scan: vec![0.15, 0.6],
         }
     }
 
-    /// The seven sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The eight sweep files. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -218,6 +224,17 @@ impl Protocol {
                         },
                     ],
                     ..base("seeds", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "v0-scan",
+                SweepFile {
+                    set: vec!["particles.layers=10".into()],
+                    grid: vec![
+                        axis("restitution.v0", &self.v0_scan),
+                        axis("drive.velocity", &self.fit_velocities),
+                    ],
+                    ..base("v0-scan", "snapshots", self.cycles)
                 },
             ),
         ]
