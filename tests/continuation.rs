@@ -47,15 +47,17 @@ fn record(scene: &Scene, out: &Path, monitor: &mut impl Monitor) {
     simulate(scene, &opts, monitor).unwrap();
 }
 
-/// Continue `from` by `extend` into `out`.
-fn extend(from: &Path, out: &Path, extend: Extend) {
+/// Continue `from` by `extend` into `out`; the run's own report of what it measured.
+fn extend(from: &Path, out: &Path, extend: Extend) -> vibrobox::observe::Measurements {
     let c = prepare_continuation(from, extend).unwrap();
     let opts = SimulateOptions {
         record: Some(RecordMode::All),
         out: Some(out.to_path_buf()),
         ..Default::default()
     };
-    continue_run(from, &c, &opts, &mut NoMonitor).unwrap();
+    continue_run(from, &c, &opts, &mut NoMonitor)
+        .unwrap()
+        .measured
 }
 
 /// The digest of every collision and sample of the files read as one run, with the number of
@@ -113,7 +115,7 @@ fn a_run_continued_is_one_run_bit_for_bit() {
     let d = dir("one-run");
     let (a, b, w) = (d.join("a.mcap"), d.join("a-part2.mcap"), d.join("w.mcap"));
     record(&scene(3), &a, &mut NoMonitor);
-    extend(&a, &b, Extend::Cycles(3.0));
+    let live = extend(&a, &b, Extend::Cycles(3.0));
     record(&scene(6), &w, &mut NoMonitor);
     let chain = vec![a.clone(), b.clone()];
     let whole = digest(std::slice::from_ref(&w));
@@ -152,6 +154,14 @@ fn a_run_continued_is_one_run_bit_for_bit() {
             .measured,
     );
     assert!((mb.measured_cycles - 3.0).abs() < 1e-12);
+    // The continuation's own report is its file's analysis, bit for bit: it measures from
+    // the checkpoint (before, it began at the first sample after it: 2.95 of 3 cycles, and
+    // an energy balance open by the collisions in between).
+    assert_eq!(
+        serde_json::to_string(&live).unwrap(),
+        serde_json::to_string(&mb).unwrap()
+    );
+    assert!(live.energy_balance_error.abs() < 1e-9 * live.energy_injected);
     // The largest overlap is over every collision a file holds, the skipped cycles too: the
     // continuation's is over its own collisions, a subset of the long run's.
     assert!(mb.max_overlap <= mw.max_overlap);

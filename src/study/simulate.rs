@@ -436,11 +436,44 @@ pub fn continue_run<M: Monitor>(
             )?)
         }
     };
-    drive(scene, engine, recorder, opts, monitor)
+    // The engine samples from the next instant on: the observer gets the checkpoint's own
+    // sample first, as a reader of the file does (the run to the checkpoint had it as its end),
+    // so that the report measures the continuation from its start (before: 9.95 of 10 cycles,
+    // and an energy balance open by the collisions before the first sample).
+    // Nothing before the checkpoint is in this run: the transient ends there at the latest,
+    // as `analyze` reads a continuation on its own.
+    let mut measured = scene.clone();
+    measured.skip = measured.skip.max(engine.now());
+    let mut observer = Observer::new(&measured);
+    let dt = engine.sample_interval();
+    // The sample's instant as the engine and the reader name it, k·Δt.
+    let k = (engine.now() / dt).round() as u64;
+    let t0 = k as f64 * dt;
+    let drive_state = scene.drive();
+    observer.sample(&Sample {
+        index: k,
+        time: t0,
+        state: engine.state(),
+        piston: drive_state.map(|d| d.state(t0)),
+        phase: drive_state.map(|d| d.phase(t0)),
+    });
+    drive_with(observer, scene, engine, recorder, opts, monitor)
 }
 
 /// Run `engine` to the end of `scene` with the live observer and `recorder`, under `monitor`.
 fn drive<M: Monitor>(
+    scene: &Scene,
+    engine: Engine,
+    recorder: Option<Recorder>,
+    opts: &SimulateOptions,
+    monitor: &mut M,
+) -> Result<SimulateReport, SimulateError> {
+    drive_with(Observer::new(scene), scene, engine, recorder, opts, monitor)
+}
+
+/// [`drive`] with an observer that may have seen the run's start already.
+fn drive_with<M: Monitor>(
+    observer: Observer,
     scene: &Scene,
     mut engine: Engine,
     recorder: Option<Recorder>,
@@ -448,7 +481,7 @@ fn drive<M: Monitor>(
     monitor: &mut M,
 ) -> Result<SimulateReport, SimulateError> {
     let mut control = Control {
-        inner: Fanout(Observer::new(scene), recorder),
+        inner: Fanout(observer, recorder),
         monitor,
         collisions: 0,
     };
