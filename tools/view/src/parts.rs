@@ -3,8 +3,9 @@
 //!
 //! The run is cut at a few keyframes ([`vibrobox::record::parts::cuts`]). Each part runs its
 //! own [`Source`] from its keyframe and its own [`Renderer`] (the expensive half: every disk
-//! brought to every frame's and sample's time); what it draws goes, in order, through a
-//! bounded channel to the one [`Batcher`] on this thread, which makes and sends the Rerun
+//! brought to every frame's and sample's time) through `replay::run_span`, the loop one source
+//! runs too; what it draws goes, in order, through its channel to the one [`Batcher`] on
+//! this thread, which makes and sends the Rerun
 //! chunks. The batcher counts its batches in the order things arrive, and the parts hand
 //! them over in the sequential order, so the `.rrd` holds the same chunks in the same order
 //! as one source gives (`rerun rrd compare`, tested).
@@ -25,14 +26,14 @@
 //! from the start gives (the file is read again, without a rebuild, to count its messages).
 
 use crate::error::ViewError;
-use crate::replay::ReplayEnd;
+use crate::replay::{run_span, Found, ReplayEnd, Span};
 use crate::stream::{Batcher, Drawn, Out, Renderer, Streamer};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::{Condvar, Mutex};
 use vibrobox::record::parts::{cuts, resolve_jobs, Cut};
-use vibrobox::record::{Event, RecordError, Source};
+use vibrobox::record::{RecordError, Source};
 
 /// Parts per job: enough that a slow part does not leave a core idle at the end.
 const PARTS_PER_JOB: usize = 4;
@@ -131,12 +132,6 @@ impl Out for Channel<'_> {
     }
 }
 
-/// How many parts [`stream`] cuts the run in `paths` into on `jobs` cores (0: all) for
-/// `renderer`'s frames: 1 when it streams it with one source.
-pub fn parts(paths: &[PathBuf], renderer: &Renderer, jobs: usize) -> usize {
-    plan(paths, renderer, jobs).map_or(1, |c| c.len())
-}
-
 fn plan(paths: &[PathBuf], renderer: &Renderer, jobs: usize) -> Option<Vec<Cut>> {
     let jobs = resolve_jobs(jobs);
     if jobs < 2 {
@@ -187,15 +182,21 @@ pub fn stream(
                     handful: Vec::new(),
                     bytes: 0,
                 };
-                let end = run_part(
-                    paths,
-                    renderer,
-                    &cuts[i],
+                let span = Span {
+                    after: cuts[i].cut,
                     through,
-                    i + 1 == n,
-                    stop,
-                    &mut out,
-                );
+                    first: cuts[i].start.is_none(),
+                    last: i + 1 == n,
+                };
+                // Decoding inline: the parts already fill the cores.
+                let src = match cuts[i].start {
+                    None => Source::open_chain_inline(paths),
+                    Some(k) => k.open(paths),
+                };
+                let end = src
+                    .map_err(ViewError::from)
+                    .and_then(|src| run_span(paths, src, renderer, span, stop, &mut out))
+                    .and_then(|f| out.send().map(|()| f));
                 // The batcher may be gone (it failed): nothing to tell it then.
                 let _ = tx.send(Msg::End(end));
             });
@@ -233,13 +234,14 @@ fn gather(
                 Err(_) => return Err(ViewError::Rerun("a part of the replay stopped".into())),
             }
         };
+        let Found { end: part, met } = part;
         out.collisions += part.collisions;
         out.snapshots += part.snapshots;
         out.end = part.end;
         out.complete |= part.complete;
         out.stopped_early = part.stopped_early;
         out.interrupted = part.interrupted;
-        if let Some(d) = part.damage {
+        if let Some(d) = met {
             out.damage = Some(sequential_damage(paths, d));
         }
         if out.damage.is_some() || out.interrupted || out.stopped_early {
@@ -272,128 +274,4 @@ fn sequential_damage(paths: &[PathBuf], met: RecordError) -> String {
         }
     }
     met.to_string()
-}
-
-/// What a part found, as [`crate::replay::stream`] counts it (`damage` still as met).
-pub(crate) struct Found {
-    collisions: u64,
-    snapshots: u64,
-    end: f64,
-    complete: bool,
-    stopped_early: bool,
-    interrupted: bool,
-    damage: Option<RecordError>,
-}
-
-/// One part: its source from its keyframe, its renderer limited to the frames after its cut
-/// and through the next one (`through`); the events it counts are those from the first
-/// change of the state after its cut to the first after `through`.
-fn run_part(
-    paths: &[PathBuf],
-    renderer: &Renderer,
-    cut: &Cut,
-    through: f64,
-    last: bool,
-    stop: &AtomicBool,
-    out: &mut Channel,
-) -> Result<Found, ViewError> {
-    let mut src = match cut.start {
-        None => Source::open_chain_inline(paths)?,
-        Some(k) => k.open(paths)?,
-    }
-    .announce();
-    let mut r = renderer.clone();
-    r.limit(cut.cut, through);
-    let first = cut.start.is_none();
-    let mut active = first;
-    let mut f = Found {
-        collisions: 0,
-        snapshots: 0,
-        end: 0.0,
-        complete: false,
-        stopped_early: false,
-        interrupted: false,
-        damage: None,
-    };
-    let mut reached = false;
-    while let Some(ev) = src.next_event() {
-        if stop.load(Ordering::Relaxed) {
-            f.interrupted = true;
-            break;
-        }
-        match ev {
-            Err(e @ RecordError::Damaged { .. }) => {
-                if first && !src.started() {
-                    f.damage.get_or_insert(e);
-                    continue;
-                }
-                f.damage = Some(e);
-                break;
-            }
-            Err(e) => return Err(e.into()),
-            Ok(Event::Before { time }) => {
-                active |= time > cut.cut;
-                if let Some(state) = src.state() {
-                    r.emit_until(time, false, state, out)?;
-                }
-                if !last && time > through {
-                    reached = true;
-                    break; // the next part's
-                }
-                if r.done_before(time) {
-                    f.stopped_early = true;
-                    break;
-                }
-            }
-            Ok(Event::Collision(c)) => {
-                f.end = c.time;
-                if active {
-                    r.collision(c);
-                    f.collisions += 1;
-                }
-            }
-            Ok(Event::Sample {
-                time,
-                snapshot: true,
-                last: is_last,
-                ..
-            }) => {
-                if r.done_before(time) {
-                    f.stopped_early = true;
-                    break;
-                }
-                f.end = f.end.max(time);
-                if active {
-                    f.snapshots += 1;
-                    f.complete |= is_last;
-                }
-            }
-            Ok(Event::Sample { .. } | Event::Probe { .. }) => {}
-            Ok(Event::Stats(row)) => {
-                if active {
-                    r.cycle(*row, out)?;
-                }
-            }
-        }
-    }
-    if !last && !reached && !f.interrupted && f.damage.is_none() {
-        return Err(ViewError::Record(RecordError::Inconsistent {
-            path: paths.last().cloned().unwrap_or_default(),
-            why: "a part of the run ended before the next part's cut".into(),
-        }));
-    }
-    if last || f.damage.is_some() {
-        match src.state() {
-            Some(state) => r.emit_until(f.end, true, state, out)?,
-            None if f.damage.is_some() => {}
-            None => {
-                return Err(ViewError::Record(RecordError::Inconsistent {
-                    path: paths.last().cloned().unwrap_or_default(),
-                    why: "no snapshot in the recording".into(),
-                }))
-            }
-        }
-    }
-    out.send()?;
-    Ok(f)
 }

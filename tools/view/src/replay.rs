@@ -7,7 +7,7 @@
 //! collisions after it up to t, then ballistic flight to t.
 
 use crate::error::ViewError;
-use crate::stream::Streamer;
+use crate::stream::{Out, Renderer, Streamer};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use vibrobox::record::{Event, RecordError, RecordMode, Source};
@@ -51,50 +51,111 @@ pub fn stream(
     if let Some(r) = crate::parts::stream(paths, streamer, stop, jobs) {
         return r.map(|(end, parts)| ReplayEnd { parts, ..end });
     }
-    stream_one(paths, with_collisions, streamer, stop)
+    stream_one(paths, streamer, stop)
 }
 
-/// [`stream`] with one source.
+/// [`stream`] with one source (decoding on a second thread): the whole run as one span.
 fn stream_one(
     paths: &[PathBuf],
-    with_collisions: bool,
     streamer: &mut Streamer,
     stop: &AtomicBool,
 ) -> Result<ReplayEnd, ViewError> {
-    let path = paths.last().map_or_else(PathBuf::new, |p| p.clone());
-    let mut src = Source::open_chain(paths)?.announce();
-    let mut out = ReplayEnd {
-        parts: 1,
-        ..ReplayEnd::default()
+    let whole = Span {
+        after: f64::NEG_INFINITY,
+        through: f64::INFINITY,
+        first: true,
+        last: true,
     };
+    let src = Source::open_chain(paths)?;
+    let found = run_span(
+        paths,
+        src,
+        &streamer.renderer,
+        whole,
+        stop,
+        &mut streamer.batcher,
+    )?;
+    streamer.flush()?;
+    Ok(ReplayEnd {
+        parts: 1,
+        damage: found.met.map(|e| e.to_string()),
+        ..found.end
+    })
+}
+
+/// Which part of a run a span is: its frames and samples lie after `after` and through
+/// `through`, and it counts the events from the first change of the state after `after`
+/// (`first`: the run's start, where damage before the first snapshot loses nothing); all but
+/// the `last` span stop at the first change after `through`, which is the next span's.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Span {
+    pub after: f64,
+    pub through: f64,
+    pub first: bool,
+    pub last: bool,
+}
+
+/// What a span found: its counts, and the damage it met (its message counted from where its
+/// source began reading).
+pub(crate) struct Found {
+    pub end: ReplayEnd,
+    pub met: Option<RecordError>,
+}
+
+/// Stream one span of the run from `src` into `out` with a copy of `renderer`: before each
+/// change of the state the renderer draws every frame before that instant from the state as
+/// it stands. The last span (or one that meets damage) draws through its final instant; the
+/// caller sends what `out` holds.
+pub(crate) fn run_span(
+    paths: &[PathBuf],
+    src: Source,
+    renderer: &Renderer,
+    span: Span,
+    stop: &AtomicBool,
+    out: &mut impl Out,
+) -> Result<Found, ViewError> {
+    let mut src = src.announce();
+    let mut r = renderer.clone();
+    r.limit(span.after, span.through);
+    let mut active = span.first;
+    let mut f = ReplayEnd::default();
+    let mut met: Option<RecordError> = None;
+    let mut reached = false;
     while let Some(ev) = src.next_event() {
         if stop.load(Ordering::Relaxed) {
-            out.interrupted = true;
+            f.interrupted = true;
             break;
         }
         match ev {
             Err(e @ RecordError::Damaged { .. }) => {
-                if !src.started() {
-                    out.damage.get_or_insert(e.to_string());
+                if span.first && !src.started() {
+                    met.get_or_insert(e);
                     continue;
                 }
-                out.damage = Some(e.to_string());
+                met = Some(e);
                 break;
             }
             Err(e) => return Err(e.into()),
             Ok(Event::Before { time }) => {
+                active |= time > span.after;
                 if let Some(state) = src.state() {
-                    streamer.before(time, state)?;
+                    r.emit_until(time, false, state, out)?;
                 }
-                if streamer.done_before(time) {
-                    out.stopped_early = true;
+                if !span.last && time > span.through {
+                    reached = true;
+                    break; // the next span's
+                }
+                if r.done_before(time) {
+                    f.stopped_early = true;
                     break;
                 }
             }
             Ok(Event::Collision(c)) => {
-                streamer.collision(c);
-                out.collisions += 1;
-                out.end = c.time;
+                f.end = c.time;
+                if active {
+                    r.collision(c);
+                    f.collisions += 1;
+                }
             }
             Ok(Event::Sample {
                 time,
@@ -102,34 +163,47 @@ fn stream_one(
                 last,
                 ..
             }) => {
-                if streamer.done_before(time) {
-                    out.stopped_early = true;
+                if r.done_before(time) {
+                    f.stopped_early = true;
                     break;
                 }
                 // Without collisions, only the snapshot instants can be shown exactly.
-                if !with_collisions {
-                    if let Some(state) = src.state() {
-                        streamer.snapshot_frame(time, state)?;
-                    }
+                if let Some(state) = src.state() {
+                    r.snapshot_frame(time, state, out)?;
                 }
-                out.snapshots += 1;
-                out.end = out.end.max(time);
-                out.complete |= last;
+                f.end = f.end.max(time);
+                if active {
+                    f.snapshots += 1;
+                    f.complete |= last;
+                }
             }
             Ok(Event::Sample { .. } | Event::Probe { .. }) => {}
-            Ok(Event::Stats(r)) => streamer.cycle(*r)?,
+            Ok(Event::Stats(row)) => {
+                if active {
+                    r.cycle(*row, out)?;
+                }
+            }
         }
     }
-    match src.state() {
-        Some(state) => streamer.finish(out.end, state)?,
-        // Damage ends the rebuild (it cannot cross lost messages): what was drawn is sent.
-        None if out.damage.is_some() => streamer.flush()?,
-        None => {
-            return Err(ViewError::Record(RecordError::Inconsistent {
-                path,
-                why: "no snapshot in the recording".into(),
-            }))
+    let path = || paths.last().cloned().unwrap_or_default();
+    if !span.last && !reached && !f.interrupted && met.is_none() {
+        return Err(ViewError::Record(RecordError::Inconsistent {
+            path: path(),
+            why: "a part of the run ended before the next part's cut".into(),
+        }));
+    }
+    if span.last || met.is_some() {
+        match src.state() {
+            Some(state) => r.emit_until(f.end, true, state, out)?,
+            // Damage ends the rebuild (it cannot cross lost messages): what was drawn is sent.
+            None if met.is_some() => {}
+            None => {
+                return Err(ViewError::Record(RecordError::Inconsistent {
+                    path: path(),
+                    why: "no snapshot in the recording".into(),
+                }))
+            }
         }
     }
-    Ok(out)
+    Ok(Found { end: f, met })
 }
