@@ -95,6 +95,30 @@ impl<'a> Points<'a> {
         fit(&pts, |r| r.layers, q)
     }
 
+    /// A claim "X ∝ V^θ at n = 10" judged by the one rule ([`super::points::RULE`]): the
+    /// quantity and its name in the row, and the target, band and criterion text.
+    fn against_v_at_10(
+        &self,
+        figure: &'static str,
+        paper: &'static str,
+        (q, name): (Q, &str),
+        (target, tol, criterion): (f64, f64, &'static str),
+    ) -> Claim {
+        let n10 = Self::nearest(self.velocity_law, 10.0);
+        let e = n10.and_then(|n| self.exponent(n, q));
+        Claim {
+            figure,
+            paper,
+            measured: format!(
+                "{name} ∝ V^θ at n = {}: θ = {}",
+                num(n10.unwrap_or(f64::NAN)),
+                ex(&e)
+            ),
+            criterion,
+            holds: e.map(|e| e.within(target, tol)),
+        }
+    }
+
     /// θ_n of a quantity over n ≥ 3 at each gap.
     fn by_gap(&self, q: Q) -> Vec<(f64, Option<PowerLaw>)> {
         self.by_gap_from(q, 3.0)
@@ -178,15 +202,12 @@ impl<'a> Points<'a> {
             criterion: "|θ| ≤ 0.1 for every V",
             holds: all_of(pn.iter().map(|(_, f)| within(f, 0.0, 0.1))),
         });
-        let n10 = Self::nearest(self.velocity_law, 10.0);
-        let p_v = n10.and_then(|n| self.exponent(n, Q::P));
-        out.push(Claim {
-            figure: "5a inset",
-            paper: "For n > 3 the pressure is proportional to the piston velocity (inset: P against V at n = 10).",
-            measured: format!("P ∝ V^θ at n = {}: θ = {}", num(n10.unwrap_or(f64::NAN)), ex(&p_v)),
-            criterion: "|θ − 1| ≤ 0.1",
-            holds: p_v.map(|e| e.within(1.0, 0.1)),
-        });
+        out.push(self.against_v_at_10(
+            "5a inset",
+            "For n > 3 the pressure is proportional to the piston velocity (inset: P against V at n = 10).",
+            (Q::P, "P"),
+            (1.0, 0.1, "|θ − 1| ≤ 0.1"),
+        ));
     }
 
     /// Fig. 5b: P independent of n at every gap but the smallest, P ∝ (h − h0)^−1.
@@ -354,7 +375,6 @@ impl<'a> Points<'a> {
     /// Fig. 7: the piston collision rate C_low, independent of n and V, ∝ (h − h0)^−1.
     fn piston_rate_claims(&self, out: &mut Vec<Claim>) {
         let vs = Self::values(self.velocity_law, |r| r.velocity);
-        let n10 = Self::nearest(self.velocity_law, 10.0);
         let (gn10, at_gn) = self.gap_at_n10();
         let cn: Vec<(f64, Option<PowerLaw>)> = vs
             .iter()
@@ -374,18 +394,12 @@ impl<'a> Points<'a> {
             criterion: "|θ| ≤ 0.15 for every V",
             holds: all_of(cn.iter().map(|(_, f)| within(f, 0.0, 0.15))),
         });
-        let clow_v = n10.and_then(|n| self.exponent(n, Q::Clow));
-        out.push(Claim {
-            figure: "7a inset",
-            paper: "C_low does not significantly depend on V (n = 10).",
-            measured: format!(
-                "C_low ∝ V^θ at n = {}: θ = {}",
-                num(n10.unwrap_or(f64::NAN)),
-                ex(&clow_v)
-            ),
-            criterion: "|θ| ≤ 0.15",
-            holds: clow_v.map(|e| e.within(0.0, 0.15)),
-        });
+        out.push(self.against_v_at_10(
+            "7a inset",
+            "C_low does not significantly depend on V (n = 10).",
+            (Q::Clow, "C_low"),
+            (0.0, 0.15, "|θ| ≤ 0.15"),
+        ));
         let clow_gap = fit(&at_gn, |r| r.gap, Q::Clow);
         out.push(Claim {
             figure: "7b inset",
@@ -412,7 +426,6 @@ impl<'a> Points<'a> {
     /// per lid hit ∝ 1/n.
     fn lid_rate_claims(&self, out: &mut Vec<Claim>) {
         let v2 = |r: &PointResult| close(r.velocity, 2.0);
-        let n10 = Self::nearest(self.velocity_law, 10.0);
         let cup_n = Self::dense(self.velocity_law, 2.0, Q::Cup);
         out.push(Claim {
             figure: "8",
@@ -421,18 +434,12 @@ impl<'a> Points<'a> {
             criterion: "|θ − 1| ≤ 0.1",
             holds: within(&cup_n, 1.0, 0.1),
         });
-        let cup_v = n10.and_then(|n| self.exponent(n, Q::Cup));
-        out.push(Claim {
-            figure: "8 inset",
-            paper: "C_up is proportional to V (n = 10).",
-            measured: format!(
-                "C_up ∝ V^θ at n = {}: θ = {}",
-                num(n10.unwrap_or(f64::NAN)),
-                ex(&cup_v)
-            ),
-            criterion: "|θ − 1| ≤ 0.1",
-            holds: cup_v.map(|e| e.within(1.0, 0.1)),
-        });
+        out.push(self.against_v_at_10(
+            "8 inset",
+            "C_up is proportional to V (n = 10).",
+            (Q::Cup, "C_up"),
+            (1.0, 0.1, "|θ − 1| ≤ 0.1"),
+        ));
         let dilute = Self::at(self.velocity_law, |r| v2(r) && r.layers <= 2.0 + 1e-9);
         let cup_dilute = fit(&dilute, |r| r.layers, Q::Cup);
         out.push(Claim {
@@ -485,19 +492,12 @@ impl<'a> Points<'a> {
             holds: (count > 0).then_some(rel <= 0.01),
         });
         // ⟨v_low⟩ = P/C_low ∝ V at n ≈ 10, by the one rule.
-        let n10 = Self::nearest(self.velocity_law, 10.0);
-        let low = n10.and_then(|n| self.exponent(n, Q::ImpulseLow));
-        out.push(Claim {
-            figure: "§4.2",
-            paper: "P_low ∝ C_low ⟨v_low⟩ with C_low ∝ N⁰V⁰ and P ∝ N⁰V: the mean velocity of the particles at the piston, ⟨v_low⟩, grows as V.",
-            measured: format!(
-                "ΔI_low = P/C_low ∝ V^θ at n = {}: θ = {}",
-                num(n10.unwrap_or(f64::NAN)),
-                ex(&low)
-            ),
-            criterion: "|θ − 1| ≤ 0.15",
-            holds: low.map(|e| e.within(1.0, 0.15)),
-        });
+        out.push(self.against_v_at_10(
+            "§4.2",
+            "P_low ∝ C_low ⟨v_low⟩ with C_low ∝ N⁰V⁰ and P ∝ N⁰V: the mean velocity of the particles at the piston, ⟨v_low⟩, grows as V.",
+            (Q::ImpulseLow, "ΔI_low = P/C_low"),
+            (1.0, 0.15, "|θ − 1| ≤ 0.15"),
+        ));
         // r(v) prevents inelastic collapse: then the guard never acts.
         let rows: Vec<&PointResult> = self
             .velocity_law
