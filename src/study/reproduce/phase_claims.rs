@@ -294,7 +294,10 @@ fn injected_peak_claims(prof: &[&PointResult]) -> [Claim; 2] {
     for r in prof {
         let window: Vec<(f64, f64, f64)> = window_phases()
             .into_iter()
-            .filter_map(|ph| profile_at(r, ph).map(|p| (ph, peak_of(p).0, peak_of(p).1)))
+            .filter_map(|ph| {
+                let (y, ratio) = peak_of(profile_at(r, ph)?);
+                Some((ph, y, ratio))
+            })
             .collect();
         let at03 = profile_at(r, 0.3).map(peak_of);
         let cluster_top = r.phase_data.as_ref().and_then(|pd| {
