@@ -54,8 +54,8 @@ fn analyze_equals_the_live_run_bit_for_bit() {
         let n = |c: &[u64]| c.iter().sum::<u64>();
         let m = &r.measured.collisions;
         assert_eq!(
-            (n(&h.lid), n(&h.piston), n(&h.disk)),
-            (m.disk_lid, m.disk_piston, m.disk_disk)
+            (n(&h.lid), n(&h.piston), n(&h.disk), n(&h.arrival)),
+            (m.disk_lid, m.disk_piston, m.disk_disk, m.disk_piston)
         );
     }
 }

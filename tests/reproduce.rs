@@ -38,7 +38,9 @@ fn the_full_protocol_is_the_papers() {
             "box-width",
             "guard-check",
             "seeds",
-            "v0-scan"
+            "v0-scan",
+            "tc-guard",
+            "other-r"
         ]
     );
     let profiles = &sweeps[3].1;
@@ -93,6 +95,33 @@ fn the_full_protocol_is_the_papers() {
     assert_eq!(v0.set, ["particles.layers=10"]);
     assert_eq!(v0.grid[0].key, "restitution.v0");
     assert!(p.layers.contains(&1.5) && p.layers.contains(&2.5));
+    // Issue 29, item 2: the TC guard at t_c = 1e-5 and 1e-4 s in place of the speed rule, at
+    // n = 10 over V on velocity-law's grid (its exponents are compared with velocity-law's at
+    // the same V); finding 4: constant r other than 0.95, at n on constant-r's grid and the
+    // same V, for "P ∝ T ∝ V² no matter the constant value of r".
+    assert_eq!(p.tc_times, [1e-5, 1e-4]);
+    let tc = &sweeps[8].1;
+    assert_eq!(
+        tc.set,
+        [
+            "particles.layers=10",
+            "collapse_guard.enabled=true",
+            "collapse_guard.rule=tc"
+        ]
+    );
+    assert_eq!(tc.grid[0].key, "collapse_guard.contact_time");
+    assert!(p.tc_velocities.len() >= 5);
+    for v in &p.tc_velocities {
+        assert!(
+            p.fit_velocities.iter().any(|x| (x - v).abs() < 1e-12),
+            "{v}"
+        );
+    }
+    assert_eq!(p.other_r, [0.8, 0.9]);
+    for n in &p.other_r_layers {
+        assert!(p.layers.contains(n), "{n}");
+    }
+    assert_eq!(sweeps[9].1.set, ["restitution.law=constant"]);
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -121,13 +150,17 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
     // 2 of Fig. 9, 3 of Fig. 10, 1 of Fig. 11). Claims: Figs. 4, 5a ×3, 5b ×2, 6a, 6b ×2, 6, 7a ×2, 7b ×2, 8 ×3, §4.2,
     // §2 (box width), 9 ×3, 10 ×3, 9–10, 11 ×2; and since issue 29 (finding 4): §4.2 ×2
     // (P_piston = P_lid, ⟨v_low⟩ ∝ V), §2 r(v) (collapse), 9–10 (the cluster reached at
-    // φ ≈ 0.5), 10 (energy ∝ V at fixed φ and y).
+    // φ ≈ 0.5), 10 (energy ∝ V at fixed φ and y), 4 (the cluster thickens), §5 (V² at any
+    // constant r), §4.2 (the evaporated disks' speed).
     let rows = report
         .lines()
         .filter(|l| l.ends_with("| **yes** |") || l.ends_with("| **no** |"))
         .count();
-    assert_eq!(rows, 33, "{report}");
+    assert_eq!(rows, 36, "{report}");
     for row in [
+        "| 4 | A dense cluster forms against the stationary wall, and becomes thicker",
+        "| §5 | With a constant restitution coefficient one obtains P ∝ T ∝ V²",
+        "| §4.2 | The evaporated particles from the cluster",
         "| §4.2 | Since momentum is conserved",
         "| §2 r(v) | Using the restitution coefficient r(v) prevents inelastic collapse",
         "| 9–10 | The particles injected by the piston collide with the cluster",
@@ -187,6 +220,8 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         "guard-check",
         "seeds",
         "v0-scan",
+        "tc-guard",
+        "other-r",
     ] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));
         let out = vibrobox()
@@ -200,7 +235,47 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
             "{name}: {text}"
         );
     }
+    // The results stand without their recordings (a repository keeps results, not
+    // recordings): with every recording deleted, the second run reruns only the three points
+    // whose snapshots Fig. 4 reads, and reports the same.
+    let mut recordings = Vec::new();
+    let mut stack = vec![dir.join("sweeps")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|n| n == "recording.mcap") {
+                recordings.push(p);
+            }
+        }
+    }
+    assert!(recordings.len() > 100, "{}", recordings.len());
+    for r in &recordings {
+        std::fs::remove_file(r).unwrap();
+    }
     let second = run();
+    let mut back: Vec<String> = recordings
+        .iter()
+        .filter(|r| r.exists())
+        .map(|r| {
+            r.parent()
+                .unwrap()
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    back.sort();
+    assert_eq!(
+        back,
+        [
+            "p007-layers1.0-velocity2.0",
+            "p022-layers5.0-velocity2.0",
+            "p027-layers10.0-velocity2.0"
+        ]
+    );
     // Same claims, same measured values (the wall time in the first line differs).
     let claims = |s: &str| s.lines().skip(1).map(String::from).collect::<Vec<_>>();
     assert_eq!(claims(&first), claims(&second));

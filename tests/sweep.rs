@@ -325,6 +325,48 @@ values = [1.0, 1.5, 2.0, 2.5]
     );
     let c = std::fs::read_to_string(d.join("resumed/results.csv")).unwrap();
     assert_eq!(physics(&a), physics(&c));
+
+    // The live run's impact-speed histograms (result format 3) count exactly the measured
+    // collisions of each kind after the transient, and the piston's arrivals as many as its
+    // impacts.
+    for p in &sw.points {
+        let r = sweep::completed(&sw, p).unwrap();
+        let h = r
+            .impacts
+            .as_ref()
+            .expect("format 3 results hold the histograms");
+        let sum = |v: &[u64]| v.iter().sum::<u64>();
+        let m = &r.measured.collisions;
+        assert_eq!(
+            (sum(&h.lid), sum(&h.piston), sum(&h.disk), sum(&h.arrival)),
+            (m.disk_lid, m.disk_piston, m.disk_disk, m.disk_piston),
+            "{}",
+            p.name
+        );
+        assert!(m.disk_lid > 0 && m.disk_piston > 0);
+    }
+
+    // A deleted recording leaves its sealed result standing (results are kept, recordings
+    // need not be), unless a consumer reads it (`recordings_needed`).
+    let gone = sw.point_dir(&sw.points[1]).join("recording.mcap");
+    std::fs::remove_file(&gone).unwrap();
+    assert!(sweep::completed(&sw, &sw.points[1]).is_some());
+    let out = vibrobox()
+        .args(["sweep", "-q"])
+        .arg(&sweep_file)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text_out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text_out.starts_with("0 points run, 4 already complete"),
+        "{text_out}"
+    );
+    assert!(!gone.exists());
+    let mut needs = sw.clone();
+    needs.recordings_needed = vec![sw.points[1].index];
+    assert!(sweep::completed(&needs, &sw.points[1]).is_none());
+    assert!(sweep::completed(&needs, &sw.points[0]).is_some());
     std::fs::remove_dir_all(&d).ok();
 }
 
@@ -485,6 +527,9 @@ fn snapshot_sweeps_measure_from_stats_like_full_ones() {
         );
         assert!(close(m.pressure_lid_err, s.pressure_lid_err));
         assert_eq!(m.collisions, s.collisions);
+        // The live run's impact-speed histograms do not depend on what was recorded.
+        assert_eq!(x.impacts, y.impacts);
+        assert!(x.impacts.is_some());
         assert!(y.phase_data.is_none() && x.phase_data.is_some());
         // Format 2 made the full recording small (8 bytes a collision and keyframes), so a
         // snapshots-only one (a snapshot a cycle) is only somewhat smaller.
@@ -596,7 +641,7 @@ fn slurm_arguments_are_checked_and_a_dry_run_writes_nothing() {
     assert!(err.contains("`--task 3`"), "{err}");
 }
 
-/// The paper's full protocol (514 points) packs evenly: into 16 tasks the longest holds at
+/// The paper's full protocol (550 points) packs evenly: into 16 tasks the longest holds at
 /// most 1% more than an even share of the estimated collisions; into 256 the longest is the
 /// single most expensive point (no packing can do better); every point is in exactly one task,
 /// and the packing is the same every time.
@@ -608,7 +653,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
     let sw = sweeps(&Protocol::full(), &d, false).unwrap();
     assert!(!d.join("sweeps").exists(), "sweeps(…, false) wrote files");
     let all: usize = sw.iter().map(|s| s.points.len()).sum();
-    assert_eq!(all, 514);
+    assert_eq!(all, 550);
     let heaviest = sw
         .iter()
         .flat_map(|s| &s.points)
@@ -632,7 +677,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
         .collect();
     seen.sort();
     seen.dedup();
-    assert_eq!(seen.len(), 514);
+    assert_eq!(seen.len(), 550);
     assert_eq!(
         Plan::new(&sw, 16, 1).unwrap(),
         p16,

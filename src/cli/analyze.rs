@@ -114,13 +114,17 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         }
         std::fs::write(dir.join("kinetic_vs_phase.csv"), t)?;
         if let Some(h) = &r.impacts {
-            let mut t = String::from("speed_from_mps,speed_to_mps,lid,piston,disk_disk\n");
+            let mut t =
+                String::from("speed_from_mps,speed_to_mps,lid,piston,disk_disk,piston_arrival\n");
             for k in 0..h.lid.len() {
                 let from = if k == 0 { 0.0 } else { h.edges[k - 1] };
                 let to = h.edges.get(k).copied().unwrap_or(f64::INFINITY);
                 t += &format!(
-                    "{from:e},{to:e},{},{},{}\n",
-                    h.lid[k], h.piston[k], h.disk[k]
+                    "{from:e},{to:e},{},{},{},{}\n",
+                    h.lid[k],
+                    h.piston[k],
+                    h.disk[k],
+                    h.arrival.get(k).copied().unwrap_or(0)
                 );
             }
             std::fs::write(dir.join("impact_speeds.csv"), t)?;

@@ -7,6 +7,10 @@
 //! 10^(k/10), built from decimal literals by IEEE multiplications alone, and a speed finds its
 //! bin by comparison, so the counts are the same on every platform. Counts are integers: the
 //! histogram merges exactly between the parts of a recording analysed side by side.
+//!
+//! Beside the normal impact speeds, the disks' own speeds as they arrive at the piston (Sec. 4.2
+//! of the paper: the disks that evaporate from the cluster and reach the piston move at about
+//! v0, whatever V). The piston moves, so an impact speed there is mostly the piston's.
 
 use crate::model::event::{Collision, CollisionKind};
 use crate::sink::{Flow, Merge, Sink};
@@ -60,6 +64,11 @@ pub struct ImpactSpeeds {
     pub lid: Vec<u64>,
     pub piston: Vec<u64>,
     pub disk: Vec<u64>,
+    /// Counts per bin of the speed |v| of each disk arriving at the piston, before the impact:
+    /// v_x as after it (smooth disks) and v_y = V_piston − u, u the impact speed. Empty in a
+    /// histogram written before 2026-12-24.
+    #[serde(default)]
+    pub arrival: Vec<u64>,
     /// The transient left out (s).
     #[serde(skip)]
     skip: f64,
@@ -75,6 +84,7 @@ impl ImpactSpeeds {
             lid: vec![0; n],
             piston: vec![0; n],
             disk: vec![0; n],
+            arrival: vec![0; n],
             skip,
         }
     }
@@ -96,6 +106,32 @@ impl ImpactSpeeds {
         };
         (counts[k + 1..].iter().sum(), edges[k])
     }
+
+    /// The median of a histogram (m/s), interpolated in log speed within its bin, or `None`
+    /// when it falls in an end bin (below the first edge or at or above the last) or there
+    /// are no counts. Its bias: the density is taken as flat in log speed across the bin, so
+    /// the median is exact to within the bin, a factor 10^0.1 = 1.26, and for a smooth
+    /// density much closer (tested on a log-normal sample, below).
+    pub fn median(counts: &[u64], edges: &[f64]) -> Option<f64> {
+        let total: u64 = counts.iter().sum();
+        if total == 0 || counts.len() != edges.len() + 1 {
+            return None;
+        }
+        let half = total as f64 / 2.0;
+        let mut below = 0u64;
+        for (b, &c) in counts.iter().enumerate() {
+            if (below + c) as f64 >= half && c > 0 {
+                if b == 0 || b == edges.len() {
+                    return None;
+                }
+                let (lo, hi) = (edges[b - 1], edges[b]);
+                let f = (half - below as f64) / c as f64;
+                return Some(lo * (hi / lo).powf(f));
+            }
+            below += c;
+        }
+        None
+    }
 }
 
 impl Sink for ImpactSpeeds {
@@ -105,7 +141,14 @@ impl Sink for ImpactSpeeds {
             let b = self.bin(c.impact_speed);
             match c.kind {
                 CollisionKind::Lid => self.lid[b] += 1,
-                CollisionKind::Piston => self.piston[b] += 1,
+                CollisionKind::Piston => {
+                    self.piston[b] += 1;
+                    let vy = c.vel_j.y - c.impact_speed;
+                    let a = self.bin(c.vel_i.x.hypot(vy));
+                    if let Some(x) = self.arrival.get_mut(a) {
+                        *x += 1;
+                    }
+                }
                 CollisionKind::Disk => self.disk[b] += 1,
             }
         }
@@ -124,6 +167,7 @@ impl Merge for ImpactSpeeds {
             (&mut self.lid, later.lid),
             (&mut self.piston, later.piston),
             (&mut self.disk, later.disk),
+            (&mut self.arrival, later.arrival),
         ] {
             for (x, y) in a.iter_mut().zip(b) {
                 *x += y;
@@ -177,5 +221,71 @@ mod tests {
         assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 3.5), (3, 4.0));
         assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 0.1), (6, 1.0));
         assert_eq!(ImpactSpeeds::at_or_above(&counts, &e, 100.0), (3, 4.0));
+    }
+
+    /// A disk arriving at the piston: its speed before the impact, from what the collision
+    /// records after it. Piston moving up at 1 m/s, the disk at (0.3, −0.5) m/s: u = 1.5 m/s,
+    /// and it arrives at |(0.3, −0.5)| = 0.583 m/s, whatever the restitution.
+    #[test]
+    fn a_disk_arrives_at_the_piston_at_its_own_speed() {
+        use crate::math::Vec2;
+        let (vp, v) = (1.0, Vec2::new(0.3, -0.5));
+        let mut h = ImpactSpeeds::new(0.0);
+        for r in [1.0, 0.5] {
+            let w = vp - v.y;
+            let c = Collision {
+                index: 0,
+                time: 1.0,
+                kind: CollisionKind::Piston,
+                i: 0,
+                j: crate::model::event::WALL,
+                impact_speed: w,
+                restitution: r,
+                guarded: false,
+                pos_i: Vec2::new(0.0, 0.0),
+                vel_i: Vec2::new(v.x, vp + r * w),
+                pos_j: Vec2::new(0.0, 0.0),
+                vel_j: Vec2::new(0.0, vp),
+                delta_ke: 0.0,
+                impulse: Vec2::new(0.0, 0.0),
+            };
+            h.collision(&c);
+        }
+        let want = h.bin(0.3f64.hypot(0.5));
+        assert_eq!(h.arrival[want], 2);
+        assert_eq!(h.arrival.iter().sum::<u64>(), 2);
+        assert_eq!(h.piston[h.bin(1.5)], 2);
+    }
+
+    /// The median from a histogram of 200 000 log-normal speeds (median 0.3 m/s, σ = 0.5 in
+    /// ln, seeded SplitMix64 and Box–Muller) is within 1% of 0.3: the log-flat interpolation's
+    /// bias across one bin (26% wide) is far smaller than the bin for a smooth density. A
+    /// median in an end bin is `None`.
+    #[test]
+    fn a_median_from_the_bins() {
+        let mut h = ImpactSpeeds::new(0.0);
+        let mut s = 0x5eed_u64;
+        let mut next = || {
+            s = s.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let (a, b) = (next().max(1e-300), next());
+            let g = (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos();
+            let b = h.bin(0.3 * (0.5 * g).exp());
+            h.lid[b] += 1;
+        }
+        let m = ImpactSpeeds::median(&h.lid, &h.edges).unwrap();
+        assert!((m / 0.3 - 1.0).abs() < 0.01, "median {m}");
+        let mut low = vec![0u64; h.edges.len() + 1];
+        low[0] = 3;
+        assert_eq!(ImpactSpeeds::median(&low, &h.edges), None);
+        assert_eq!(
+            ImpactSpeeds::median(&vec![0; h.edges.len() + 1], &h.edges),
+            None
+        );
     }
 }

@@ -40,6 +40,7 @@
 use super::par;
 use crate::engine::{Engine, RunEnd};
 use crate::model::scene::{Scene, Walls, DEFAULT_SCENE_TOML};
+use crate::observe::impacts::ImpactSpeeds;
 use crate::observe::profiles::{analyze, AnalyzeOptions, Profile};
 use crate::observe::Measurements;
 use crate::record::{RecordMode, Recorder};
@@ -49,8 +50,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-/// Version of `result.json`; a different version is not reused.
-pub const RESULT_FORMAT: u32 = 2;
+/// Version of `result.json`; a different version is not reused (3: the impact-speed
+/// histograms, 2026-12-24).
+pub const RESULT_FORMAT: u32 = 3;
 
 /// How a `result.json` names its own checksum (format 2): the FNV-1a 64 of the file's text
 /// with this value empty, as `fnv1a64:` and 16 hex digits. A result whose text was changed
@@ -181,6 +183,11 @@ pub struct Sweep {
     pub profile_phases: Vec<f64>,
     pub keys: Vec<String>,
     pub points: Vec<Point>,
+    /// Indices of the points whose recordings a consumer reads (Fig. 4 of `reproduce` reads
+    /// its snapshots): these count as complete only with their recording. Every other point's
+    /// sealed result stands without it, so a folder's recordings can be deleted, or never
+    /// copied, once the results are made (empty for a sweep read from its file).
+    pub recordings_needed: Vec<usize>,
 }
 
 /// FNV-1a (64-bit) of a file's bytes, as 16 hex digits.
@@ -433,6 +440,7 @@ impl Sweep {
             profile_phases,
             keys,
             points,
+            recordings_needed: Vec::new(),
         })
     }
 
@@ -506,6 +514,10 @@ pub struct PointResult {
     pub restitution_numerics: String,
     pub measured: Measurements,
     pub phase_data: Option<PhaseData>,
+    /// Histograms of the normal impact speeds on the lid, the piston and between disks after
+    /// the transient, from the live run (format 3 on; `None` in older results).
+    #[serde(default)]
+    pub impacts: Option<ImpactSpeeds>,
     /// Wall time of the simulation and of the analysis (s).
     pub wall_seconds: f64,
     pub analysis_seconds: f64,
@@ -521,7 +533,9 @@ fn restitution_name(scene: &Scene) -> String {
     }
 }
 
-/// Reads a complete point's result, or `None` when the point must be (re)run.
+/// Reads a complete point's result, or `None` when the point must be (re)run: a sealed
+/// result of this format naming the same scene, and its recording unchanged or absent
+/// ([`Sweep::recordings_needed`]).
 pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
     let dir = sweep.point_dir(p);
     let text = std::fs::read_to_string(dir.join("result.json")).ok()?;
@@ -539,10 +553,23 @@ pub fn completed(sweep: &Sweep, p: &Point) -> Option<PointResult> {
             return None;
         }
     }
+    // A recording that is there must be the one the result was made from (a damaged or
+    // replaced one: the point runs again). One that is gone leaves the result standing (the
+    // results of a long sweep are kept, the recordings need not be), unless a consumer
+    // reads it.
     let rec = dir.join(&r.recording.file);
-    let bytes = std::fs::metadata(&rec).ok()?.len();
-    if bytes != r.recording.bytes || file_checksum(&rec).ok()? != r.recording.checksum {
-        return None;
+    match std::fs::metadata(&rec) {
+        Ok(m) => {
+            if m.len() != r.recording.bytes || file_checksum(&rec).ok()? != r.recording.checksum {
+                return None;
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if sweep.recordings_needed.contains(&p.index) {
+                return None;
+            }
+        }
+        Err(_) => return None,
     }
     // The columns that are functions of the scene alone come from the scene, as the code
     // computes them now, not as an older version wrote them (`layers` was once N·d/L, which
@@ -568,6 +595,9 @@ struct Watch<'a, S> {
     /// snapshots-only recording does not carry (its `/stats` records have no guard column).
     guarded: u64,
     skip: f64,
+    /// The impact speeds of the live run after the transient: what a snapshots-only recording
+    /// cannot give back (it holds no collision).
+    impacts: ImpactSpeeds,
 }
 
 impl<S: Sink> Sink for Watch<'_, S> {
@@ -575,6 +605,7 @@ impl<S: Sink> Sink for Watch<'_, S> {
     fn collision(&mut self, c: &Collision) -> Flow {
         self.pending += 1;
         self.guarded += (c.guarded && c.time >= self.skip) as u64;
+        self.impacts.collision(c);
         // The engine has applied the collision: every sink sees it before a stop, or the
         // recording would lack it and its final snapshot disagree with the rebuild.
         let flow = self.inner.collision(c);
@@ -770,6 +801,7 @@ fn run_point(
         pending: 0,
         guarded: 0,
         skip: p.scene.skip,
+        impacts: ImpactSpeeds::new(p.scene.skip),
     };
     let end = engine.run(p.scene.duration, &mut watch);
     // A recorder failure is reported by its `finish` below, with the file named.
@@ -861,6 +893,7 @@ fn run_point(
         restitution_numerics: crate::model::restitution::Numerics::default().name().into(),
         measured,
         phase_data,
+        impacts: Some(watch.impacts),
         wall_seconds: wall,
         analysis_seconds,
         recording: RecordingRef {

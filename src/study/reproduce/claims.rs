@@ -73,12 +73,35 @@ pub(super) fn snapshot_claim(fractions: &[(f64, f64)]) -> Claim {
     }
 }
 
+/// Fig. 4's second claim: the cluster thickens as particles are added, measured as the
+/// thickness of the layer against the lid whose area fraction stays at 0.4 or above (strips
+/// one diameter high, mean over the snapshots at phase 0 after the transient): `(n, m)`.
+/// What it cannot show: a strip is one diameter, so a thickness is known to 2 mm.
+pub(super) fn thickness_claim(thick: &[(f64, f64)]) -> Claim {
+    let dense: Vec<&(f64, f64)> = thick.iter().filter(|(n, _)| *n >= 3.0).collect();
+    Claim {
+        figure: "4",
+        paper: "A dense cluster forms against the stationary wall, and becomes thicker as particles are added.",
+        measured: format!(
+            "thickness of the layer at area fraction ≥ 0.4 against the lid, phase 0, V = 2 m/s: {}",
+            thick
+                .iter()
+                .map(|(n, t)| format!("n = {}: {} mm", num(*n), num(1e3 * t)))
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+        criterion: "thicker at each larger n ≥ 3, by at least one strip (2 mm)",
+        holds: (dense.len() >= 2).then(|| dense.windows(2).all(|w| w[1].1 >= w[0].1 + 2e-3 - 1e-12)),
+    }
+}
+
 impl<'a> Points<'a> {
     /// Every claim but Fig. 4's (which the snapshots add first), in the report's order.
     pub(super) fn claims(&self, out: &mut Vec<Claim>) {
         self.pressure_claims(out);
         self.gap_pressure_claims(out);
         self.exponent_claims(out);
+        out.extend(self.other_r_claim());
         self.piston_rate_claims(out);
         self.lid_rate_claims(out);
         if let Some(c) = self.width_claim() {
@@ -498,6 +521,7 @@ impl<'a> Points<'a> {
             (Q::ImpulseLow, "ΔI_low = P/C_low"),
             (1.0, 0.15, "|θ − 1| ≤ 0.15"),
         ));
+        out.extend(self.arrival_claim());
         // r(v) prevents inelastic collapse: then the guard never acts.
         let rows: Vec<&PointResult> = self
             .velocity_law
@@ -526,6 +550,127 @@ impl<'a> Points<'a> {
             criterion: "the guard makes no impact elastic at any r(v) point (a law that prevents collapse leaves it nothing to do)",
             holds: (!rows.is_empty()).then_some(acted == 0),
         });
+    }
+
+    /// The conclusion: with a constant r, P ∝ T ∝ V² without gravity "no matter the constant
+    /// value of the restitution coefficient". Judged at every r of `other-r` and at the
+    /// paper's 0.95 (`constant-r`), at each n they share, over the V of `other-r`, as Fig. 6a
+    /// is: within 0.1 of 2, and within four standard errors of one seed's fit. (Dimensional
+    /// analysis makes it exact once the transient is forgotten: with a constant r, no gravity
+    /// and a guard that scales with V, the run at V is the run at V' with time stretched by
+    /// V/V'.) `None` without the sweep.
+    fn other_r_claim(&self) -> Option<Claim> {
+        if self.other_r.is_empty() {
+            return None;
+        }
+        let r_of = |r: &PointResult| {
+            r.params
+                .iter()
+                .find(|(k, _)| k == "restitution.r")
+                .and_then(|(_, v)| v.parse::<f64>().ok())
+                .or_else(|| r.restitution.strip_prefix("constant ")?.parse().ok())
+        };
+        let vs = &self.protocol.tc_velocities;
+        let on_v = |r: &PointResult| vs.iter().any(|&v| close(v, r.velocity));
+        let all: Vec<&PointResult> = self
+            .other_r
+            .iter()
+            .chain(self.constant_r.iter())
+            .filter(|r| on_v(r))
+            .collect();
+        let mut rs: Vec<f64> = all.iter().filter_map(|r| r_of(r)).collect();
+        rs.sort_by(f64::total_cmp);
+        rs.dedup();
+        let ns = Self::layers(self.other_r);
+        let (mut cells, mut ok, mut zmax) = (Vec::new(), Some(true), 0.0f64);
+        for &rr in &rs {
+            for &n in &ns {
+                let pts: Vec<&PointResult> = all
+                    .iter()
+                    .copied()
+                    .filter(|r| r_of(r) == Some(rr) && close(r.layers, n))
+                    .collect();
+                let (t, p) = (
+                    fit(&pts, |r| r.velocity, Q::T),
+                    fit(&pts, |r| r.velocity, Q::P),
+                );
+                for f in [t, p] {
+                    match f {
+                        Some(f) => {
+                            zmax = zmax.max((f.exponent - 2.0).abs() / f.exponent_err.max(1e-12));
+                            ok = ok.map(|o| o && (f.exponent - 2.0).abs() <= 0.1);
+                        }
+                        None => ok = None,
+                    }
+                }
+                cells.push(format!(
+                    "r = {}, n = {}: θ_T = {}, θ_P = {}",
+                    num(rr),
+                    num(n),
+                    pm(&t),
+                    pm(&p)
+                ));
+            }
+        }
+        Some(Claim {
+            figure: "§5",
+            paper: "With a constant restitution coefficient one obtains P ∝ T ∝ V² without gravity, no matter the constant value of the restitution coefficient.",
+            measured: format!(
+                "over V = {} … {} m/s: {}; {:.1} standard errors of its fit at most",
+                num(vs.first().copied().unwrap_or(f64::NAN)),
+                num(vs.last().copied().unwrap_or(f64::NAN)),
+                cells.join("; "),
+                zmax
+            ),
+            criterion: "θ_T and θ_P within 0.1 of 2 at every r and n, and within four standard errors of their fits (as Fig. 6a)",
+            holds: ok.map(|o| o && zmax <= 4.0),
+        })
+    }
+
+    /// Sec. 4.2: the disks that evaporate from the cluster and reach the piston move at about
+    /// v0, whatever V. Measured as the median speed of the disks arriving at the piston (the
+    /// live runs' histograms, [`crate::observe::impacts::ImpactSpeeds::arrival`]) at n ≈ 10
+    /// over the fits' V. The criterion reads "about v0" as within a factor 2 of the paper's
+    /// v0 = 0.3 m/s at every V, and "whatever V" as |θ| ≤ 0.2 for the median against V (one
+    /// seed's fit, its error from the scatter). What it cannot separate: every disk the piston
+    /// meets counts, the ones it has just struck and catches again included. `None` without
+    /// histograms (results made before 2026-12-24).
+    fn arrival_claim(&self) -> Option<Claim> {
+        use crate::observe::impacts::ImpactSpeeds;
+        const V0: f64 = 0.3;
+        let n10 = Self::nearest(self.velocity_law, 10.0)?;
+        let mut pts: Vec<(f64, f64)> = Vec::new();
+        for r in Self::at(self.velocity_law, |r| {
+            close(r.layers, n10) && self.in_fit_range(r.velocity)
+        }) {
+            let h = r.impacts.as_ref()?;
+            pts.push((r.velocity, ImpactSpeeds::median(&h.arrival, &h.edges)?));
+        }
+        if pts.len() < 3 {
+            return None;
+        }
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (v, m): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+        let f = crate::observe::fit::power_law(&v, &m);
+        let (lo, hi) = m
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        Some(Claim {
+            figure: "§4.2",
+            paper: "The evaporated particles from the cluster have the typical velocity of the particles within the cluster, that is v0, and thus do not depend on the piston velocity.",
+            measured: format!(
+                "median speed of the disks arriving at the piston at n = {}: {} m/s at V = {} … {} m/s (range {}–{} m/s); against V, θ = {}",
+                num(n10),
+                m.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", "),
+                num(v[0]),
+                num(v[v.len() - 1]),
+                num(lo),
+                num(hi),
+                pm(&f)
+            ),
+            criterion: "the median within a factor 2 of v0 = 0.3 m/s (0.15–0.6 m/s) at every V, and |θ| ≤ 0.2 against V",
+            holds: Some(lo >= V0 / 2.0 && hi <= 2.0 * V0 && within(&f, 0.0, 0.2) == Some(true)),
+        })
     }
 
     /// Sec. 2: no result depends significantly on the box width L. At V = 2 m/s and each n of

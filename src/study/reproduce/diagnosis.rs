@@ -7,7 +7,7 @@
 //! follows from those numbers by rules stated in the text, not from a verdict written in
 //! advance.
 
-use super::claims::{pm, Claim};
+use super::claims::{pm, within, Claim};
 use super::phase_claims::{cluster_energy, near_piston, on_panel, piston_y};
 use super::points::{close, fit, num, Points, Q};
 use crate::observe::fit::PowerLaw;
@@ -48,6 +48,11 @@ fn end_to_end(a: &PointResult, b: &PointResult, q: Q) -> (f64, f64) {
 fn outside(f: &PowerLaw, target: f64, tol: f64) -> f64 {
     ((f.exponent - target).abs() - tol) / f.exponent_err.max(1e-12)
 }
+
+/// C_up above a speed cut: the cut (m/s, an edge of the bins), the power law of the rate above
+/// it against V, and the least share of the lid impacts above it over V (0 when a point has
+/// none).
+type SpeedCut = (f64, Option<PowerLaw>, f64);
 
 /// A share as text: "none" for zero.
 fn share(g: f64) -> String {
@@ -157,7 +162,7 @@ impl<'a> Points<'a> {
     /// The guard check at `n` as evidence lines, and whether it shows the guard moving the
     /// result (more than three standard errors); `None` when it did not run there.
     fn guard_evidence(&self, n: f64, ev: &mut Vec<String>) -> Option<bool> {
-        match self.guard_check(n) {
+        let speed = match self.guard_check(n) {
             Some((line, z)) => {
                 ev.push(line);
                 Some(z > 3.0)
@@ -169,7 +174,96 @@ impl<'a> Points<'a> {
                 ));
                 None
             }
+        };
+        // The TC rule is another model of the same correction, not a smaller dose of ours: at
+        // t_c = 1e-4 s it makes a sixth of a dense cluster's impacts elastic. So its Δθ is
+        // evidence listed beside the exponents it gives, and the verdict's "the guard" is the
+        // speed rule's check.
+        if let Some((line, _)) = self.tc_check(n) {
+            ev.push(line);
         }
+        speed
+    }
+
+    /// The TC guard at `n` (issue 29, item 2): for each t_c of the `tc-guard` sweep, the
+    /// exponents of T, C_up and P against V with the TC rule in place of the speed rule,
+    /// against the speed rule's (`velocity-law`) over the same V, Δθ with the two fits'
+    /// errors combined (the runs are independent after the first few collisions), and the share
+    /// of impacts it made elastic. Returns the evidence line and the largest |Δθ| in errors,
+    /// or `None` without TC points at `n`.
+    fn tc_check(&self, n: f64) -> Option<(String, f64)> {
+        let tc_of = |r: &PointResult| {
+            r.params
+                .iter()
+                .find(|(k, _)| k == "collapse_guard.contact_time")
+                .and_then(|(_, v)| v.parse::<f64>().ok())
+        };
+        let here: Vec<&PointResult> = self
+            .tc_guard
+            .iter()
+            .filter(|r| close(r.layers, n))
+            .collect();
+        if here.is_empty() {
+            return None;
+        }
+        let mut times: Vec<f64> = here.iter().filter_map(|r| tc_of(r)).collect();
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        let mut zmax: f64 = 0.0;
+        let mut cells = Vec::new();
+        for t in times {
+            let rows: Vec<&PointResult> = here
+                .iter()
+                .copied()
+                .filter(|r| tc_of(r) == Some(t))
+                .collect();
+            let base: Vec<&PointResult> = rows
+                .iter()
+                .filter_map(|r| {
+                    self.velocity_law
+                        .iter()
+                        .find(|d| close(d.layers, n) && close(d.velocity, r.velocity))
+                })
+                .collect();
+            if base.len() != rows.len() {
+                continue;
+            }
+            let mut parts = Vec::new();
+            for q in [Q::T, Q::Cup, Q::P] {
+                let (Some(a), Some(b)) =
+                    (fit(&rows, |r| r.velocity, q), fit(&base, |r| r.velocity, q))
+                else {
+                    continue;
+                };
+                let e = a.exponent_err.hypot(b.exponent_err);
+                zmax = zmax.max((a.exponent - b.exponent).abs() / e.max(1e-300));
+                parts.push(format!(
+                    "θ_{} = {} (Δθ = {:+.4} ± {:.4})",
+                    q.name(),
+                    pm(&Some(a)),
+                    a.exponent - b.exponent,
+                    e
+                ));
+            }
+            cells.push(format!(
+                "t_c = {:e} s: {} (it made {} of the impacts elastic)",
+                t,
+                parts.join(", "),
+                share(guarded_share(&rows))
+            ));
+        }
+        (!cells.is_empty()).then(|| {
+            (
+                format!(
+                    "Model, the TC guard (Luding & McNamara 1998: elastic when a disk collided less than t_c before) in place of the speed rule, at n = {}, V = {} … {} m/s: {}.",
+                    num(n),
+                    num(self.protocol.tc_velocities.first().copied().unwrap_or(f64::NAN)),
+                    num(self.protocol.tc_velocities.last().copied().unwrap_or(f64::NAN)),
+                    cells.join("; ")
+                ),
+                zmax,
+            )
+        })
     }
 
     fn guard_line(&self, rows: &[&PointResult], what: &str) -> (String, f64) {
@@ -498,6 +592,15 @@ impl<'a> Points<'a> {
             }
         }
         ev.extend(self.v0_line(&at));
+        let cuts = Self::speed_cut_line(&at);
+        // The cut (m/s) above which the lid impacts grow as V within the band, with at least a
+        // tenth of the impacts above it at every V.
+        let fast = cuts.as_ref().and_then(|(_, c)| {
+            c.iter()
+                .find(|(_, f, above)| *above >= 0.1 && within(f, 1.0, 0.1) == Some(true))
+                .map(|(edge, f, _)| (*edge, *f))
+        });
+        ev.extend(cuts.map(|c| c.0));
         let guard = self.guard_evidence(n10, &mut ev);
         ev.extend(self.width_line());
         let conclusion = match offset {
@@ -518,7 +621,13 @@ impl<'a> Points<'a> {
                 width_ok,
                 "C_up grows more slowly than V in the dense regime",
             ),
-        };
+        } + &fast.map_or(String::new(), |(edge, g)| {
+            format!(
+                " The lid impacts at or above {} m/s grow as V^θ with θ = {}, within the band: the slower impacts carry the difference.",
+                num(edge),
+                pm(&g)
+            )
+        });
         (ev, conclusion)
     }
 
@@ -576,6 +685,79 @@ impl<'a> Points<'a> {
         ))
     }
 
+    /// C_up from the lid impacts above a speed (issue 29, item 2): if C_up's offset were slow
+    /// impacts (a cluster resting on the lid, chattering), the rate above a cut would grow
+    /// closer to V than C_up. For each cut (an edge of the impact-speed bins), the power law
+    /// of C_up·(share of lid impacts at or above it) against V, each point weighted by C_up's
+    /// error scaled alike (the binomial noise of the share, at most 1/√k of a count k, 10⁻³ at
+    /// 10⁶ impacts, is left out: it understates the error of a high cut's few impacts), and
+    /// the share below the cut at the smallest and
+    /// largest V; and the median lid impact speed at those V. `None` when the results hold no
+    /// impact histograms (results made before 2026-12-24).
+    fn speed_cut_line(at: &[&PointResult]) -> Option<(String, Vec<SpeedCut>)> {
+        use crate::observe::impacts::ImpactSpeeds;
+        let mut rows: Vec<(&PointResult, &ImpactSpeeds)> = at
+            .iter()
+            .filter_map(|r| r.impacts.as_ref().map(|h| (*r, h)))
+            .collect();
+        if rows.len() < 3 || rows.len() != at.len() {
+            return None;
+        }
+        rows.sort_by(|a, b| a.0.velocity.total_cmp(&b.0.velocity));
+        let (first, last) = (rows[0], rows[rows.len() - 1]);
+        let (mut cells, mut fits) = (Vec::new(), Vec::new());
+        for cut in [0.01, 0.1, 0.3] {
+            let (mut v, mut c, mut e, mut below) = (vec![], vec![], vec![], vec![]);
+            let mut edge = f64::NAN;
+            for (r, h) in &rows {
+                let total: u64 = h.lid.iter().sum();
+                let (above, at_edge) = ImpactSpeeds::at_or_above(&h.lid, &h.edges, cut);
+                edge = at_edge;
+                if total == 0 || above == 0 {
+                    continue;
+                }
+                let share = above as f64 / total as f64;
+                v.push(r.velocity);
+                c.push(Q::Cup.of(r) * share);
+                e.push(Q::Cup.err(r) * share);
+                below.push(1.0 - share);
+            }
+            let f = crate::observe::fit::weighted_power_law(&v, &c, &e);
+            let least_above = below.iter().map(|b| 1.0 - b).fold(f64::INFINITY, f64::min);
+            fits.push((
+                edge,
+                f,
+                if below.len() == rows.len() {
+                    least_above
+                } else {
+                    0.0
+                },
+            ));
+            cells.push(format!(
+                "above {} m/s: θ = {} ({}% of the lid impacts below the cut at V = {}, {}% at V = {} m/s)",
+                num(edge),
+                pm(&f),
+                num(100.0 * below.first().copied().unwrap_or(f64::NAN)),
+                num(first.0.velocity),
+                num(100.0 * below.last().copied().unwrap_or(f64::NAN)),
+                num(last.0.velocity),
+            ));
+        }
+        let median = |h: &ImpactSpeeds| {
+            ImpactSpeeds::median(&h.lid, &h.edges).map_or("out of range".into(), num)
+        };
+        let line = format!(
+            "Model, slow impacts: C_up from the lid impacts at or above a speed, against V at n = {} (the live runs' impact-speed histograms, ten bins a decade): {}; the median lid impact speed is {} m/s at V = {} and {} m/s at V = {} m/s (to within its bin, a factor 1.26)",
+            num(first.0.layers),
+            cells.join("; "),
+            median(first.1),
+            num(first.0.velocity),
+            median(last.1),
+            num(last.0.velocity),
+        );
+        Some((line, fits))
+    }
+
     /// The conclusion of an exponent claim from its evidence: resolved beyond the criterion
     /// (`beyond` standard errors); whether the guard check moved the exponents (`None`: not
     /// checked); whether the box-width claim holds.
@@ -599,14 +781,14 @@ impl<'a> Points<'a> {
                 }
             )
         } else if !long {
-            format!("Not statistics ({beyond:.1} standard errors) nor the guard (a threshold ten times lower leaves the exponents within three standard errors): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.")
+            format!("Not statistics ({beyond:.1} standard errors) nor the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC rule's, where it ran, are listed above): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.")
         } else {
             let width = match width_ok {
                 Some(true) => "; nor the box width (the §2 row holds)",
                 Some(false) => "; the box width is not excluded (the §2 row fails)",
                 None => "; the box width was not varied",
             };
-            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors){width}.")
+            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC rule's, where it ran, are listed above){width}.")
         }
     }
 

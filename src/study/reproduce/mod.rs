@@ -134,6 +134,8 @@ pub fn run(
         guard_check: get("guard-check"),
         seeds: get("seeds"),
         v0_scan: get("v0-scan"),
+        tc_guard: get("tc-guard"),
+        other_r: get("other-r"),
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);
@@ -232,8 +234,14 @@ fn sweep_file(
     write: bool,
 ) -> Result<Sweep, ReproduceError> {
     let path = out.join("sweeps").join(format!("{name}.toml"));
+    let needs = |mut sw: Sweep| {
+        if name == "velocity-law" {
+            sw.recordings_needed = snapshots::needed(&sw);
+        }
+        sw
+    };
     if !write {
-        return Ok(Sweep::from_file(&path, file)?);
+        return Ok(needs(Sweep::from_file(&path, file)?));
     }
     let text = format!(
         "# Written by `vibrobox reproduce` ({} protocol); rerun with `vibrobox sweep {}`.\n{}",
@@ -242,7 +250,7 @@ fn sweep_file(
         toml::to_string(file).map_err(|e| ReproduceError::Data(e.to_string()))?
     );
     write_file(&path, text.as_bytes())?;
-    Ok(Sweep::load(&path)?)
+    Ok(needs(Sweep::load(&path)?))
 }
 
 /// The protocol's sweeps, in the order `run` runs them, for running elsewhere (`reproduce

@@ -207,7 +207,7 @@ pub(super) fn over_seeds(points: &[(u64, f64, f64)]) -> Option<Exponent> {
     }
 }
 
-/// The results of the eight sweeps of a [`Protocol`].
+/// The results of the ten sweeps of a [`Protocol`].
 pub(super) struct Points<'a> {
     /// `velocity-law`: r(v), layers × V.
     pub(super) velocity_law: &'a [PointResult],
@@ -225,6 +225,10 @@ pub(super) struct Points<'a> {
     pub(super) seeds: &'a [PointResult],
     /// `v0-scan`: r(v) with other v0, n = 10 × the fit velocities.
     pub(super) v0_scan: &'a [PointResult],
+    /// `tc-guard`: r(v) with the TC guard, n = 10 × t_c × V.
+    pub(super) tc_guard: &'a [PointResult],
+    /// `other-r`: constant r other than 0.95 × layers × V.
+    pub(super) other_r: &'a [PointResult],
     pub(super) protocol: &'a Protocol,
 }
 

@@ -1,4 +1,4 @@
-//! The protocol: the paper's grids (or a reduced version of them) as eight sweep files.
+//! The protocol: the paper's grids (or a reduced version of them) as ten sweep files.
 
 use crate::study::sweep::{self, SweepFile};
 
@@ -64,6 +64,15 @@ pub struct Protocol {
     /// The r(v) law's velocity scale v0 (m/s) besides the paper's 0.3, at n = 10 and the fit
     /// velocities: whether C_up(V)'s offset scales with v0 (issue 29, item 2).
     pub v0_scan: Vec<f64>,
+    /// The TC guard (elastic when a participant collided less than t_c ago, Luding &
+    /// McNamara 1998) in place of the speed rule: its contact times t_c (s), and the V it runs
+    /// at, n = 10 (issue 29, item 2: the guard where it acts, Δθ for T, C_up and P).
+    pub tc_times: Vec<f64>,
+    pub tc_velocities: Vec<f64>,
+    /// Constant r besides the paper's 0.95, and their layers, at the V of `tc_velocities`:
+    /// the conclusion's "P ∝ T ∝ V² no matter the constant value of r" (issue 29, finding 4).
+    pub other_r: Vec<f64>,
+    pub other_r_layers: Vec<f64>,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -97,6 +106,10 @@ impl Protocol {
             seed_layers: vec![0.25, 10.0, 12.0],
             seeds: vec![2, 3, 4],
             v0_scan: vec![0.15, 0.6],
+            tc_times: vec![1e-5, 1e-4],
+            tc_velocities: steps(1.0, 3.0, 0.4),
+            other_r: vec![0.8, 0.9],
+            other_r_layers: vec![1.0, 5.0],
         }
     }
 
@@ -119,10 +132,14 @@ impl Protocol {
             seed_layers: vec![0.5, 10.0],
             seeds: vec![2, 3],
             v0_scan: vec![0.15, 0.6],
+            tc_times: vec![1e-5, 1e-4],
+            tc_velocities: vec![1.0, 2.0, 3.0],
+            other_r: vec![0.9],
+            other_r_layers: vec![1.0],
         }
     }
 
-    /// The eight sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The ten sweep files. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -235,6 +252,33 @@ impl Protocol {
                         axis("drive.velocity", &self.fit_velocities),
                     ],
                     ..base("v0-scan", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "tc-guard",
+                SweepFile {
+                    set: vec![
+                        "particles.layers=10".into(),
+                        "collapse_guard.enabled=true".into(),
+                        "collapse_guard.rule=tc".into(),
+                    ],
+                    grid: vec![
+                        axis("collapse_guard.contact_time", &self.tc_times),
+                        axis("drive.velocity", &self.tc_velocities),
+                    ],
+                    ..base("tc-guard", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "other-r",
+                SweepFile {
+                    set: vec!["restitution.law=constant".into()],
+                    grid: vec![
+                        axis("restitution.r", &self.other_r),
+                        axis("particles.layers", &self.other_r_layers),
+                        axis("drive.velocity", &self.tc_velocities),
+                    ],
+                    ..base("other-r", "snapshots", self.cycles)
                 },
             ),
         ]

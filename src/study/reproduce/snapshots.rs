@@ -3,13 +3,45 @@
 //! fraction of disks whose centres lie within 4 mm of the lid, averaged over the recorded
 //! snapshots after the transient (all at phase 0).
 
-use super::claims::{snapshot_claim, Claim};
+use super::claims::{snapshot_claim, thickness_claim, Claim};
 use super::figures::snapshot_figure;
 use super::points::{close, Points};
 use crate::record::schema::Snapshot;
 use crate::record::{Item, Reader};
 use crate::study::figures::{BoxShape, FigureDir};
 use crate::study::sweep::{PointResult, Sweep};
+
+/// The layer counts Fig. 4 shows (the nearest of the sweep's), at V = 2 m/s.
+const LAYERS: [f64; 3] = [1.0, 5.0, 10.0];
+const VELOCITY: f64 = 2.0;
+
+/// The points of the `velocity-law` sweep `sw` whose recordings Fig. 4 reads (every other
+/// point's result stands without its recording, [`Sweep::recordings_needed`]).
+pub(super) fn needed(sw: &Sweep) -> Vec<usize> {
+    let layers: Vec<f64> = sw.points.iter().map(|p| p.scene.layers()).collect();
+    let mut out = Vec::new();
+    for target in LAYERS {
+        let Some(n) = layers
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+        else {
+            continue;
+        };
+        out.extend(
+            sw.points
+                .iter()
+                .filter(|p| {
+                    close(p.scene.layers(), n)
+                        && p.scene
+                            .drive()
+                            .is_some_and(|d| close(d.top_speed(), VELOCITY))
+                })
+                .map(|p| p.index),
+        );
+    }
+    out
+}
 
 /// What the snapshots of one point show.
 struct NearLid {
@@ -19,9 +51,18 @@ struct NearLid {
     /// there).
     fraction: f64,
     shape: BoxShape,
+    /// Thickness of the dense layer against the lid (m): the distance from the lid to the
+    /// first strip, one diameter high, whose mean area fraction falls below 0.4 (NaN without
+    /// snapshots after the transient).
+    thickness: f64,
     /// The last snapshot recorded.
     last: Box<Snapshot>,
 }
+
+/// The area fraction a dense layer keeps (a hard-disk fluid at 0.4 is dense: Henderson's
+/// Z = 2.8, collisions dominate transport), and how much of the gap the strips cover.
+const DENSE: f64 = 0.4;
+const STRIPS: usize = 60;
 
 /// Draw Fig. 4 for n ≈ 1, 5, 10 at V = 2 m/s of the `velocity-law` sweep `sw` (results
 /// `rows`), and put its claim first.
@@ -32,15 +73,18 @@ pub(super) fn snapshot_figures(
     claims: &mut Vec<Claim>,
 ) -> Result<(), String> {
     let mut fractions = Vec::new();
-    for target in [1.0, 5.0, 10.0] {
+    for target in LAYERS {
         let Some(m) = near_lid(sw, rows, target)? else {
             continue;
         };
         snapshot_figure(figs, m.n, &m.shape, &m.last)?;
-        fractions.push((m.n, m.fraction));
+        fractions.push((m.n, m.fraction, m.thickness));
     }
     if !fractions.is_empty() {
-        claims.insert(0, snapshot_claim(&fractions));
+        let near: Vec<(f64, f64)> = fractions.iter().map(|f| (f.0, f.1)).collect();
+        let thick: Vec<(f64, f64)> = fractions.iter().map(|f| (f.0, f.2)).collect();
+        claims.insert(0, thickness_claim(&thick));
+        claims.insert(0, snapshot_claim(&near));
     }
     Ok(())
 }
@@ -53,7 +97,7 @@ fn near_lid(sw: &Sweep, rows: &[PointResult], target: f64) -> Result<Option<Near
     };
     let Some(r) = rows
         .iter()
-        .find(|r| close(r.layers, n) && close(r.velocity, 2.0))
+        .find(|r| close(r.layers, n) && close(r.velocity, VELOCITY))
     else {
         return Ok(None);
     };
@@ -69,17 +113,36 @@ fn near_lid(sw: &Sweep, rows: &[PointResult], target: f64) -> Result<Option<Near
     let d = p.scene.diameter;
     let mut last = None;
     let (mut sum, mut count) = (0.0, 0u64);
+    let disk = std::f64::consts::PI * d * d / 4.0;
+    let mut strips = [0u64; STRIPS];
     while let Some(item) = reader.next_item() {
         if let Ok(Item::Snapshot(s)) = item {
             if s.time >= skip {
                 let near = s.y.iter().filter(|&&y| y > lid - 4e-3).count();
-                sum += near as f64 * std::f64::consts::PI * d * d / 4.0 / (p.scene.width * 4e-3);
+                sum += near as f64 * disk / (p.scene.width * 4e-3);
                 count += 1;
+                // Centres in strips one diameter high from the lid down (a disk counted
+                // whole in its centre's strip).
+                for &y in &s.y {
+                    let k = ((lid - y) / d).floor();
+                    if k >= 0.0 && (k as usize) < STRIPS {
+                        strips[k as usize] += 1;
+                    }
+                }
             }
             last = Some(s);
         }
     }
     let Some(last) = last else { return Ok(None) };
+    let strip_area = p.scene.width * d * count as f64;
+    let thickness = if count == 0 {
+        f64::NAN
+    } else {
+        strips
+            .iter()
+            .position(|&c| (c as f64 * disk / strip_area) < DENSE)
+            .map_or(STRIPS as f64 * d, |k| k as f64 * d)
+    };
     Ok(Some(NearLid {
         n,
         fraction: if count > 0 {
@@ -93,6 +156,7 @@ fn near_lid(sw: &Sweep, rows: &[PointResult], target: f64) -> Result<Option<Near
             amplitude: 0.025,
             diameter: d,
         },
+        thickness,
         last,
     }))
 }
