@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import time
 
 import numpy as np
 import pytest
@@ -209,14 +210,25 @@ def test_frames_on_several_threads_are_those_of_one_replay(spans):
         it = iter(many)
         got = [next(it)]
         # The workers are running (one a thread, `vbx-frames-<rank>`: Linux keeps 15 bytes).
-        names = set()
-        for t in os.listdir("/proc/self/task"):
-            with open(f"/proc/self/task/{t}/comm") as comm:
-                names.add(comm.read().strip())
+        # A thread names itself when it first runs, so a worker not yet scheduled still reads
+        # as its parent's name: the names are read again for up to 10 s (a worker that has
+        # run ahead waits for the reader, so it is still there).
         # (Every core: as many as Rust's available_parallelism, which a CPU quota may make
         # fewer than os.cpu_count(); one at least.)
         want = {f"vbx-frames-{w}" for w in range(jobs or 1)}
-        assert want <= names or len(got) == 2401, (want, names)
+        deadline = time.monotonic() + 10.0
+        while True:
+            names = set()
+            for t in os.listdir("/proc/self/task"):
+                try:
+                    with open(f"/proc/self/task/{t}/comm") as comm:
+                        names.add(comm.read().strip())
+                except FileNotFoundError:  # a thread that ended meanwhile
+                    pass
+            if want <= names or time.monotonic() > deadline:
+                break
+            time.sleep(0.01)
+        assert want <= names, (want, names)
         got += list(it)
         assert [f.sample for f in got] == list(range(2401)), jobs
         for f, g in zip(ref, got):
