@@ -181,6 +181,105 @@ fn export_lammps_writes_a_runnable_input_or_refuses_with_the_field() {
     assert!(Path::new(&dir).join("cycles.txt").exists());
 }
 
+/// The Hertzian export (issue 29, item 2: an independent model of r(v)'s slow impacts): the
+/// damping it writes gives, in LAMMPS itself, a head-on disk pair and a disk on the lid the
+/// restitution r0 = 0.95 at v0 = 0.3 m/s, and at 0.03 and 1 m/s the restitution of the
+/// contact's equation of motion as vibrobox integrates it ([`lammps::hertz_impact`]), to
+/// 5·10⁻⁴ (LAMMPS's velocity Verlet at 100 or more steps a contact). A Hertzian export of a
+/// constant-r scene is refused with the law to use.
+#[test]
+fn the_hertzian_export_gives_r0_at_v0_in_lammps() {
+    use vibrobox::study::accuracy::lammps;
+    let dir = tempdir("export-hertz");
+    let out = vibrobox()
+        .args([
+            "export",
+            "lammps",
+            "--contact",
+            "hertz",
+            "--set",
+            "restitution.law=constant",
+            "--set",
+            "restitution.r=0.9",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("restitution.law = \"velocity\""), "{err}");
+    let scene = vibrobox::Scene::default();
+    let s = lammps::DemSettings {
+        contact: lammps::Contact::Hertz,
+        stiffness: 1e9,
+        steps_per_contact: 25.0,
+    };
+    let ex = lammps::export(&scene, s).unwrap();
+    if !have_lmp() {
+        return;
+    }
+    let (d, m) = (scene.diameter, scene.mass);
+    for (wall, eta, r_eff, m_eff) in [
+        (false, ex.gamma_disk, 0.25 * d, 0.5 * m),
+        (true, ex.gamma_wall, 0.5 * d, m),
+    ] {
+        for v in [0.03, 0.3, 1.0] {
+            let want = lammps::hertz_impact(1e9, r_eff, m_eff, eta, v).0;
+            if v == 0.3 {
+                assert!((want - 0.95).abs() < 1e-9, "{want}");
+            }
+            let (t_c, dt) = (lammps::hertz_impact(1e9, r_eff, m_eff, eta, v).1, 2e-7);
+            assert!(t_c / dt > 100.0);
+            let steps = ((2e-4 / v + 3.0 * t_c) / dt).ceil() as u64;
+            let model =
+                format!("hertz 1e9 {eta:e} tangential linear_nohistory 0 0 damping viscoelastic");
+            // Disks 0.1 mm apart (or 0.1 mm from the lid), closing at v.
+            let setup = if wall {
+                format!(
+                    "create_atoms 1 single 0.01 0.0089 0\nset type 1 diameter {d:e}\nset type 1 mass {m:e}\nvelocity all set 0 {v:e} 0\npair_style granular\npair_coeff * * {model}\nregion lid plane 0 0.01 0 0 -1 0 side in\nfix lid all wall/gran/region granular {model} region lid\nvariable out equal -vy[1]/{v:e}\n"
+                )
+            } else {
+                format!(
+                    "create_atoms 1 single 0.008 0.01 0\ncreate_atoms 1 single {:e} 0.01 0\nset type 1 diameter {d:e}\nset type 1 mass {m:e}\nvelocity all set 0 0 0\ngroup a id 1\ngroup b id 2\nvelocity a set {:e} 0 0\nvelocity b set {:e} 0 0\npair_style granular\npair_coeff * * {model}\nvariable out equal (vx[2]-vx[1])/{v:e}\n",
+                    0.008 + d + 1e-4,
+                    0.5 * v,
+                    -0.5 * v
+                )
+            };
+            let input = format!(
+                "units si\ndimension 2\natom_style sphere\natom_modify map array\nboundary p f p\ncomm_modify vel yes\nregion box block 0 0.02 0 0.02 -0.002 0.002\ncreate_box 1 box\n{setup}neighbor 5e-4 bin\ntimestep {dt:e}\nfix integrate all nve/sphere disc\nfix flat all enforce2d\nthermo_style custom step v_out\nthermo_modify format float %.12f\nthermo {steps}\nrun {steps}\n"
+            );
+            let file = dir.join(format!("in.{wall}.{v}"));
+            std::fs::write(&file, input).unwrap();
+            let log = dir.join(format!("log.{wall}.{v}"));
+            let status = Command::new("lmp")
+                .arg("-in")
+                .arg(&file)
+                .arg("-log")
+                .arg(&log)
+                .args(["-screen", "none"])
+                .env("OMP_NUM_THREADS", "1")
+                .status()
+                .unwrap();
+            assert!(status.success());
+            let text = std::fs::read_to_string(&log).unwrap();
+            let got: f64 = text
+                .lines()
+                .skip_while(|l| !l.trim_start().starts_with("Step"))
+                .nth(2)
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|x| x.parse().ok())
+                .unwrap_or_else(|| panic!("no rebound in {text}"));
+            assert!(
+                (got - want).abs() < 5e-4,
+                "wall {wall}, v = {v}: LAMMPS e = {got}, the contact's equation {want}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 fn tempdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("vibrobox-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

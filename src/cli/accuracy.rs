@@ -74,11 +74,22 @@ pub struct ExportArgs {
     pub what: ExportWhat,
 }
 
+/// `--contact`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ContactArg {
+    /// Hookean spring-dashpot: a constant restitution.
+    Hooke,
+    /// Hertzian contact with viscoelastic damping: 1 − e ∝ v^(1/5), e(v0) = r0.
+    Hertz,
+}
+
 #[derive(Subcommand)]
 pub enum ExportWhat {
     /// The scene as a LAMMPS input (in.lammps, scene.data): soft frictionless disks with the
-    /// Hookean spring-dashpot of the same constant restitution, the two-parabola piston, the
-    /// run's initial state; run it with `lmp -in in.lammps -log log.lammps`
+    /// Hookean spring-dashpot of the same constant restitution (`--contact hooke`), or for
+    /// r(v) a Hertzian contact with viscoelastic damping calibrated to e(v0) = r0
+    /// (`--contact hertz`), the two-parabola piston, the run's initial state; run it with
+    /// `lmp -in in.lammps -log log.lammps`
     Lammps(ExportLammpsArgs),
     /// A recording's samples as extended XYZ or a LAMMPS text dump (both read by OVITO), for
     /// users without Python: `export frames RUN.mcap --every 20 --format xyz`
@@ -91,9 +102,12 @@ pub struct ExportLammpsArgs {
     pub input: SceneInput,
     #[command(flatten)]
     pub run: RunInput,
-    /// Normal stiffness k_n (N/m).
-    #[arg(long, default_value_t = 1e5)]
-    pub stiffness: f64,
+    /// The contact law: `hooke` (constant r) or `hertz` (r(v): viscoelastic, 1 − e ∝ v^(1/5)).
+    #[arg(long, value_enum, default_value = "hooke")]
+    pub contact: ContactArg,
+    /// Normal stiffness k_n: N/m for hooke (default 1e5), Pa for hertz (default 1e9).
+    #[arg(long)]
+    pub stiffness: Option<f64>,
     /// Time steps per disk-disk contact (t_c/dt).
     #[arg(long, default_value_t = 25.0)]
     pub steps_per_contact: f64,
@@ -114,19 +128,38 @@ pub fn export_cmd(args: ExportArgs) -> Result<()> {
     if let Some(n) = note {
         eprintln!("{n}");
     }
+    let contact = match a.contact {
+        ContactArg::Hooke => lammps::Contact::Hooke,
+        ContactArg::Hertz => lammps::Contact::Hertz,
+    };
     let settings = lammps::DemSettings {
-        stiffness: a.stiffness,
+        contact,
+        stiffness: a
+            .stiffness
+            .unwrap_or_else(|| lammps::default_stiffness(contact)),
         steps_per_contact: a.steps_per_contact,
     };
     let ex = lammps::export(&scene, settings)?;
     ex.write(&a.out)?;
     println!(
-        "{}: in.lammps, scene.data ({} disks; k_n = {:e} N/m, t_c = {:.3e} s disk-disk and {:.3e} s wall, dt = {:.3e} s, {} steps a cycle, {} + {} cycles)",
+        "{}: in.lammps, scene.data ({} disks; {}, k_n = {:e} {}, t_c = {:.3e} s disk-disk and {:.3e} s wall{}, dt = {:.3e} s, {} steps a cycle, {} + {} cycles)",
         a.out.display(),
         scene.count,
-        a.stiffness,
+        match contact {
+            lammps::Contact::Hooke => "Hookean",
+            lammps::Contact::Hertz => "Hertzian viscoelastic",
+        },
+        settings.stiffness,
+        match contact {
+            lammps::Contact::Hooke => "N/m",
+            lammps::Contact::Hertz => "Pa",
+        },
         ex.contact_disk,
         ex.contact_wall,
+        match contact {
+            lammps::Contact::Hooke => "",
+            lammps::Contact::Hertz => " at 2V",
+        },
         ex.dt,
         ex.steps_per_cycle,
         ex.skip_cycles,

@@ -1,13 +1,18 @@
 //! Soft-sphere DEM of the same scene in LAMMPS, the engine a DEM user would pick: the input
 //! (`vibrobox export lammps`), running `lmp`, and reading its output back as measurements.
 //!
-//! The model is LAMMPS's Hookean spring–dashpot (`pair gran/hooke`, `fix wall/gran/region
-//! hooke`) with no tangential force, so disks stay frictionless and do not spin, as in the
-//! event-driven model. Its restitution does not depend on the impact speed: for a contact of
-//! effective mass m_eff, ω₀² = k_n/m_eff, ω = √(ω₀² − γ_n²/4), the contact lasts
-//! t_c = π/ω and r = exp(−γ_n t_c/2). Given r, γ_n = −2ω ln r/π with
-//! ω = ω₀/√(1 + (ln r/π)²). Disk pairs have m_eff = m/2 and walls m_eff = m, so each has its
-//! own γ_n and contact time. So only a constant-r scene has a DEM counterpart.
+//! Two contact laws ([`Contact`]), both with no tangential force, so disks stay frictionless
+//! and do not spin, as in the event-driven model:
+//! - LAMMPS's Hookean spring–dashpot (`pair gran/hooke`, `fix wall/gran/region hooke`), for
+//!   constant-r scenes. Its restitution does not depend on the impact speed: for a contact of
+//!   effective mass m_eff, ω₀² = k_n/m_eff, ω = √(ω₀² − γ_n²/4), the contact lasts
+//!   t_c = π/ω and r = exp(−γ_n t_c/2). Given r, γ_n = −2ω ln r/π with
+//!   ω = ω₀/√(1 + (ln r/π)²). Disk pairs have m_eff = m/2 and walls m_eff = m, so each has
+//!   its own γ_n and contact time.
+//! - A Hertzian contact with viscoelastic damping (`pair_style granular`, `hertz`, `damping
+//!   viscoelastic`), for r(v) scenes: 1 − e ∝ v^(1/5) at low speed (Brilliantov et al. 1996;
+//!   Schwager & Pöschel 2008), with η0 calibrated on the contact's own equation of motion
+//!   ([`hertz_impact`]) so that e(v0) = r0 for disk pairs and for walls.
 //!
 //! The piston is a plane region moved by an equal-style variable, the two parabolas of
 //! [`crate::model::drive::Drive`] written out (lowest, −A, at phase 0; highest, 0, at 1/2).
@@ -55,13 +60,109 @@ pub enum DemError {
     Output { path: PathBuf, why: String },
 }
 
-/// The DEM parameters: the normal stiffness and the time step as a fraction of a contact.
+/// The contact law of the DEM input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Contact {
+    /// Hookean spring–dashpot (`pair gran/hooke`): a restitution that does not depend on the
+    /// impact speed, so constant-r scenes.
+    #[default]
+    Hooke,
+    /// Hertzian contact with viscoelastic damping (`pair_style granular`, `hertz`, `damping
+    /// viscoelastic`; Brilliantov et al. 1996): 1 − e ∝ v^(1/5) at low speed, the law of the
+    /// paper's r(v) below v0, calibrated so that e(v0) = r0 for disk pairs and walls alike.
+    /// Above v0 it does not follow r(v)'s plastic branch (e stays near 1 − (1 − r0)(v/v0)^(1/5)
+    /// instead of falling as v^(−1/4)). For r(v) scenes (issue 29, item 2: an independent
+    /// model of the slow impacts, with no collapse guard).
+    Hertz,
+}
+
+/// The DEM parameters: the contact law, its normal stiffness, and the time step as a fraction
+/// of a contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DemSettings {
-    /// k_n (N/m), the same for disk pairs and walls.
+    pub contact: Contact,
+    /// k_n, the same for disk pairs and walls: N/m for Hooke (F = k_n δ), Pa for Hertz
+    /// (F = k_n √R_eff δ^(3/2), LAMMPS's `hertz`; 4/3 of the effective Young modulus).
     pub stiffness: Real,
-    /// Time steps per disk–disk contact (t_c / dt); LAMMPS's guidance is at least 20–50.
+    /// Time steps per disk–disk contact (t_c / dt); LAMMPS's guidance is at least 20–50. For
+    /// Hertz, the contact of the fastest impact expected, at 2V (its duration falls as
+    /// v^(−1/5)).
     pub steps_per_contact: Real,
+}
+
+/// The default stiffness of a contact law: 1e5 N/m (Hooke; t_c = 3.8e-5 s for a disk pair),
+/// 1e9 Pa (Hertz; t_c = 4.0e-5 s for a disk pair at 1 m/s, 5.5e-5 s at v0 = 0.3 m/s). Both
+/// far softer than steel (E ≈ 200 GPa), so that a cycle takes a few thousand steps.
+pub fn default_stiffness(contact: Contact) -> Real {
+    match contact {
+        Contact::Hooke => 1e5,
+        Contact::Hertz => 1e9,
+    }
+}
+
+/// 2 ∫₀¹ du/√(1 − u^(5/2)) = 2√π Γ(7/5)/Γ(9/10): a Hertzian contact's duration over x_max/v
+/// (Landau & Lifshitz, Theory of Elasticity, §9).
+pub const HERTZ_DURATION: Real = 2.943_30;
+
+/// One head-on Hertzian contact with viscoelastic damping, as LAMMPS's `pair_style granular`
+/// `hertz … damping viscoelastic` computes it: m_eff ẍ = −k √R x^(3/2) − η0 m_eff √(R x) ẋ
+/// (η_n = η0·a·m_eff with the contact radius a = √(R x)), from overlap 0 at approach speed `v`
+/// until the overlap is 0 again, by RK4 in 20 000 steps of the elastic contact's duration.
+/// Returns the restitution (exit over entry speed; 0 if the disks have not separated after
+/// ten such durations) and the contact's duration (s). Both are exact to about 10⁻⁷ (tested
+/// against the elastic duration and against halved steps).
+pub fn hertz_impact(k: Real, r_eff: Real, m_eff: Real, eta0: Real, v: Real) -> (Real, Real) {
+    let kappa = k * r_eff.sqrt() / m_eff;
+    let c = eta0 * r_eff.sqrt();
+    let x_max = (1.25 * v * v / kappa).powf(0.4);
+    let t_elastic = HERTZ_DURATION * x_max / v;
+    let steps = 20_000usize;
+    let h = t_elastic / steps as Real;
+    let acc = |x: Real, u: Real| {
+        let s = x.max(0.0).sqrt();
+        -kappa * s * s * s - c * s * u
+    };
+    let (mut x, mut u, mut t) = (0.0, v, 0.0);
+    for _ in 0..10 * steps {
+        let (k1x, k1u) = (u, acc(x, u));
+        let (k2x, k2u) = (u + 0.5 * h * k1u, acc(x + 0.5 * h * k1x, u + 0.5 * h * k1u));
+        let (k3x, k3u) = (u + 0.5 * h * k2u, acc(x + 0.5 * h * k2x, u + 0.5 * h * k2u));
+        let (k4x, k4u) = (u + h * k3u, acc(x + h * k3x, u + h * k3u));
+        let x2 = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        let u2 = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
+        if x2 <= 0.0 && t > 0.0 {
+            // The overlap crosses 0 within this step: linear interpolation.
+            let f = x / (x - x2);
+            return (-(u + f * (u2 - u)) / v, t + f * h);
+        }
+        (x, u, t) = (x2, u2, t + h);
+    }
+    (0.0, t)
+}
+
+/// The η0 (1/(s·m)) of LAMMPS's viscoelastic damping that gives restitution `r` to a head-on
+/// Hertzian impact at speed `v`: bisection in log η0 over [`hertz_impact`], to 10⁻¹² of η0.
+pub fn hertz_damping(k: Real, r_eff: Real, m_eff: Real, r: Real, v: Real) -> Real {
+    let e = |eta: Real| hertz_impact(k, r_eff, m_eff, eta, v).0;
+    let (mut lo, mut hi) = (1.0, 1.0);
+    while e(hi) > r {
+        hi *= 10.0;
+    }
+    while e(lo) < r {
+        lo /= 10.0;
+    }
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if e(mid) > r {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi / lo - 1.0 < 1e-12 {
+            break;
+        }
+    }
+    (lo * hi).sqrt()
 }
 
 /// The contact of one Hookean pair: damping γ_n (1/s) and duration t_c (s) for restitution r.
@@ -71,6 +172,13 @@ pub fn hooke(stiffness: Real, m_eff: Real, r: Real) -> (Real, Real) {
     let w = w0 / (1.0 + lr * lr).sqrt();
     let gamma = -2.0 * w * r.ln() / std::f64::consts::PI;
     (gamma, std::f64::consts::PI / w)
+}
+
+/// The restitution a DEM contact is made to give.
+#[derive(Debug, Clone, Copy)]
+enum Law {
+    Constant(Real),
+    Viscoelastic { r0: Real, v0: Real },
 }
 
 /// A LAMMPS input for a scene: the files and the numbers they were made from.
@@ -85,7 +193,8 @@ pub struct Export {
     pub skip_cycles: u64,
     pub cycles: u64,
     pub thermo_every: u64,
-    /// Disk–disk and disk–wall contact durations (s) and damping rates (1/s).
+    /// Disk–disk and disk–wall contact durations (s; for Hertz, at 2V, the shortest), and
+    /// the damping: γ_n (1/s) for Hooke, η0 (1/(s·m)) for Hertz.
     pub contact_disk: Real,
     pub contact_wall: Real,
     pub gamma_disk: Real,
@@ -101,13 +210,23 @@ pub fn export(scene: &Scene, s: DemSettings) -> Result<Export, DemError> {
             "only vibrated boxes have a DEM counterpart here (box.kind = \"vibrated\")".into(),
         ));
     };
-    let r = match scene.restitution {
-        Restitution::Constant(r) => r,
-        Restitution::Elastic => 1.0,
-        Restitution::Velocity { .. } => {
+    let law = match (s.contact, scene.restitution) {
+        (Contact::Hooke, Restitution::Constant(r)) => Law::Constant(r),
+        (Contact::Hooke, Restitution::Elastic) => Law::Constant(1.0),
+        (Contact::Hooke, Restitution::Velocity { .. }) => {
             return Err(DemError::Unsupported(
                 "the Hookean contact's restitution does not depend on the impact speed, so \
-                 r(v) has no LAMMPS counterpart: use restitution.law = \"constant\""
+                 r(v) has no Hookean counterpart: use restitution.law = \"constant\", or the \
+                 Hertzian contact (--contact hertz)"
+                    .into(),
+            ))
+        }
+        (Contact::Hertz, Restitution::Velocity { r0, v0 }) => Law::Viscoelastic { r0, v0 },
+        (Contact::Hertz, _) => {
+            return Err(DemError::Unsupported(
+                "the Hertzian viscoelastic contact's restitution falls with the impact speed \
+                 (1 − e ∝ v^(1/5)), so only r(v) has a Hertzian counterpart: use \
+                 restitution.law = \"velocity\", or the Hookean contact (--contact hooke)"
                     .into(),
             ))
         }
@@ -131,8 +250,50 @@ pub fn export(scene: &Scene, s: DemSettings) -> Result<Export, DemError> {
     }
     let m = scene.mass;
     let d = scene.diameter;
-    let (gamma_disk, contact_disk) = hooke(s.stiffness, 0.5 * m, r);
-    let (gamma_wall, contact_wall) = hooke(s.stiffness, m, r);
+    let k = s.stiffness;
+    // Disk pairs: m_eff = m/2, R_eff = d/4; a disk on a wall: m, d/2.
+    let (gamma_disk, contact_disk, gamma_wall, contact_wall, model, pair, wall) = match law {
+        Law::Constant(r) => {
+            let (gd, cd) = hooke(k, 0.5 * m, r);
+            let (gw, cw) = hooke(k, m, r);
+            (
+                gd,
+                cd,
+                gw,
+                cw,
+                format!(
+                    "Hookean spring-dashpot, constant restitution r = {r}.
+# k_n = {k:e} N/m; disk pairs: t_c = {cd:e} s, gamma_n = {gd:e} 1/s;
+# walls: t_c = {cw:e} s, gamma_n = {gw:e} 1/s."
+                ),
+                format!("pair_style gran/hooke {k:e} 0 {gd:e} 0 0 0\npair_coeff * *"),
+                format!("hooke {k:e} 0 {gw:e} 0 0 0"),
+            )
+        }
+        Law::Viscoelastic { r0, v0 } => {
+            let fast = (2.0 * drive.top_speed()).max(v0);
+            let gd = hertz_damping(k, 0.25 * d, 0.5 * m, r0, v0);
+            let gw = hertz_damping(k, 0.5 * d, m, r0, v0);
+            let cd = hertz_impact(k, 0.25 * d, 0.5 * m, gd, fast).1;
+            let cw = hertz_impact(k, 0.5 * d, m, gw, fast).1;
+            let tail = "tangential linear_nohistory 0 0 damping viscoelastic";
+            (
+                gd,
+                cd,
+                gw,
+                cw,
+                format!(
+                    "Hertzian contact with viscoelastic damping (Brilliantov et al. 1996),
+# 1 - e ~ v^(1/5), calibrated to e(v0) = r0 = {r0} at v0 = {v0} m/s (the paper's r(v) below v0;
+# above it e does not fall as r(v)'s v^(-1/4)).
+# k_n = {k:e} Pa (F = k_n sqrt(R_eff) delta^(3/2)); eta_n0 = {gd:e} 1/(s m) for disk pairs,
+# {gw:e} 1/(s m) for walls; contacts at 2V = {fast} m/s last {cd:e} s (pairs), {cw:e} s (walls)."
+                ),
+                format!("pair_style granular\npair_coeff * * hertz {k:e} {gd:e} {tail}"),
+                format!("granular hertz {k:e} {gw:e} {tail}"),
+            )
+        }
+    };
     let period = drive.period();
     let steps_per_cycle = (period / (contact_disk / s.steps_per_contact)).ceil() as u64;
     let dt = period / steps_per_cycle as Real;
@@ -163,14 +324,11 @@ pub fn export(scene: &Scene, s: DemSettings) -> Result<Export, DemError> {
     for (k, v) in vel.iter().enumerate() {
         let _ = writeln!(data, "{} {:.17e} {:.17e} 0 0 0 0", k + 1, v.x, v.y);
     }
-    let k = s.stiffness;
     let mut input = String::new();
     let _ = write!(
         input,
         "# Written by `vibrobox export lammps` (vibrobox {}, {}): the scene's disks as soft frictionless
-# disks, Hookean spring-dashpot, constant restitution r = {r}.
-# k_n = {k:e} N/m; disk pairs: t_c = {contact_disk:e} s, gamma_n = {gamma_disk:e} 1/s;
-# walls: t_c = {contact_wall:e} s, gamma_n = {gamma_wall:e} 1/s.
+# disks, {model}
 # dt = {dt:e} s = t_c/{spc:.2}, {steps_per_cycle} steps a drive cycle (f = {f} Hz, A = {a} m).
 # Run: lmp -in in.lammps -log log.lammps   (writes cycles.txt, one line a cycle)
 units si
@@ -181,8 +339,7 @@ boundary p f p
 comm_modify vel yes
 read_data scene.data
 set group all mass {m:e}
-pair_style gran/hooke {k:e} 0 {gamma_disk:e} 0 0 0
-pair_coeff * *
+{pair}
 neighbor {skin:e} bin
 neigh_modify delay 0 every 1 check yes
 timestep {dt:.17e}
@@ -193,8 +350,8 @@ variable phase equal time*{f:e}-floor(time*{f:e})
 variable yp equal \"(v_phase<0.25||v_phase>=0.75)*(-{a:e}+8*{a:e}*(v_phase-round(v_phase))^2)-(v_phase>=0.25&&v_phase<0.75)*8*{a:e}*(v_phase-0.5)^2\"
 region piston plane 0 0 0 0 1 0 side in move NULL v_yp NULL
 region lid plane 0 {lid:.17e} 0 0 -1 0 side in
-fix piston all wall/gran/region hooke {k:e} 0 {gamma_wall:e} 0 0 0 region piston contacts
-fix lid all wall/gran/region hooke {k:e} 0 {gamma_wall:e} 0 0 0 region lid contacts
+fix piston all wall/gran/region {wall} region piston contacts
+fix lid all wall/gran/region {wall} region lid contacts
 # Overlaps: with the walls (per disk), and between disks (closest pair).
 variable rad equal {rad:e}
 variable opist atom v_rad-(y-v_yp)
@@ -462,15 +619,27 @@ mod tests {
     #[test]
     fn export_refuses_what_has_no_counterpart() {
         let s = DemSettings {
+            contact: Contact::Hooke,
             stiffness: 1e5,
             steps_per_contact: 25.0,
         };
         let e = export(&Scene::default(), s).unwrap_err();
         assert!(
-            e.to_string().contains("r(v) has no LAMMPS counterpart"),
+            e.to_string().contains("r(v) has no Hookean counterpart"),
             "{e}"
         );
         let c = Scene::from_toml("[restitution]\nlaw = \"constant\"\nr = 0.95\n").unwrap();
+        let hertz = DemSettings {
+            contact: Contact::Hertz,
+            stiffness: 1e9,
+            ..s
+        };
+        let e = export(&c, hertz).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("only r(v) has a Hertzian counterpart"),
+            "{e}"
+        );
         let x = export(&c, s).unwrap();
         assert_eq!(
             x.data.lines().filter(|l| l.ends_with(" 0 0 0 0")).count(),
@@ -487,5 +656,73 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("stiffness"));
+    }
+
+    /// An elastic Hertzian contact (η0 = 0) returns at the speed it came in (to 10⁻⁹) and lasts
+    /// 2.9433·x_max/v with x_max = (5 m_eff v²/(4 k √R))^(2/5) (Landau & Lifshitz, Theory of
+    /// Elasticity §9; the integral 2√π Γ(7/5)/Γ(9/10)), to 10⁻⁵.
+    #[test]
+    fn an_elastic_hertz_contact_lasts_as_landau_and_lifshitz_say() {
+        for (k, r, m, v) in [(1e9, 5e-4, 1.5e-5, 0.3), (1e8, 1e-3, 3e-5, 2.0)] {
+            let (e, t) = hertz_impact(k, r, m, 0.0, v);
+            assert!((e - 1.0).abs() < 1e-9, "{e}");
+            let x_max = (1.25 * m * v * v / (k * Real::sqrt(r))).powf(0.4);
+            let want = 2.943_30 * x_max / v;
+            assert!((t / want - 1.0).abs() < 1e-5, "{t} against {want}");
+        }
+    }
+
+    /// Weak viscoelastic damping: with the force written as ρ ξ^(3/2) + (3/2) A ρ ξ^(1/2) ξ̇,
+    /// e = 1 + Σ h_k (β^(1/2) v^(1/10))^k with β = (3/2) A (ρ/m_eff)^(2/5), h1 = h3 = 0,
+    /// h2 = −C1 = −1.15344, h4 = C2 = 0.79826 (Schwager & Pöschel 2008, Phys. Rev. E 78,
+    /// 051304; Ramírez et al. 1999): 1 − e = C1 q − C2 q² with q = β v^(1/5). LAMMPS's η0 is
+    /// (3/2) A ρ/(m_eff √R) with ρ = k √R, so β = η0 m_eff √R/ρ · (ρ/m_eff)^(2/5). The
+    /// integrated contact agrees to 0.3% of 1 − e at 1 − e ≈ 2·10⁻⁴ and 6·10⁻³.
+    #[test]
+    fn weak_viscoelastic_damping_gives_the_schwager_poschel_series() {
+        let (k, r, m) = (1e9, 5e-4, 1.5e-5);
+        let rho = k * Real::sqrt(r);
+        for (eta, v) in [(2e5, 0.3), (2e6, 0.1)] {
+            let beta = eta * m * Real::sqrt(r) / rho * (rho / m).powf(0.4);
+            let q = beta * Real::powf(v, 0.2);
+            let want = 1.153_44 * q - 0.798_26 * q * q;
+            let (e, _) = hertz_impact(k, r, m, eta, v);
+            assert!(
+                ((1.0 - e) / want - 1.0).abs() < 3e-3,
+                "1 - e = {} against {want}",
+                1.0 - e
+            );
+        }
+    }
+
+    /// The calibration: e(v0) = r0 for disk pairs and for walls, and below v0 the contact
+    /// follows 1 − e ∝ v^(1/5), the paper's r(v) below v0, within 4% of 1 − e at v0/100
+    /// (the series' next term). Halving the integration step moves e by less than 10⁻⁹.
+    #[test]
+    fn hertz_damping_is_calibrated_to_r0_at_v0() {
+        let (k, d, m, r0, v0) = (1e9, 2e-3, 3e-5, 0.95, 0.3);
+        for (r_eff, m_eff) in [(0.25 * d, 0.5 * m), (0.5 * d, m)] {
+            let eta = hertz_damping(k, r_eff, m_eff, r0, v0);
+            let (e, _) = hertz_impact(k, r_eff, m_eff, eta, v0);
+            assert!((e - r0).abs() < 1e-9, "{e}");
+            let v = v0 / 100.0;
+            let (e, _) = hertz_impact(k, r_eff, m_eff, eta, v);
+            let paper = (1.0 - r0) * Real::powf(v / v0, 0.2);
+            assert!(
+                ((1.0 - e) / paper - 1.0).abs() < 0.04,
+                "{} against {paper}",
+                1.0 - e
+            );
+        }
+        let s = DemSettings {
+            contact: Contact::Hertz,
+            stiffness: 1e9,
+            steps_per_contact: 25.0,
+        };
+        let x = export(&Scene::default(), s).unwrap();
+        assert!(x.input.contains("pair_style granular"), "{}", x.input);
+        assert!(x.input.contains("damping viscoelastic"));
+        assert!(x.input.contains("wall/gran/region granular hertz"));
+        assert!(x.contact_disk / x.dt >= 25.0 && x.contact_disk / x.dt < 25.1);
     }
 }

@@ -470,6 +470,7 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
                 label: format!("DEM, V = {v} m/s, k_n = {k:e} N/m, t_c/dt = {steps}"),
                 scene: Some(dem_scene(v)?),
                 dem: Some(DemSettings {
+                    contact: lammps::Contact::Hooke,
                     stiffness: k,
                     steps_per_contact: steps,
                 }),
