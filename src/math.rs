@@ -214,6 +214,24 @@ impl ExactSum {
     }
 }
 
+/// Seeded standard normal deviates for unit tests: Box–Muller on a SplitMix64 stream (Steele,
+/// Lea & Flood 2014), integer arithmetic and IEEE operations only, so a test's draws are the
+/// same on every platform.
+#[cfg(test)]
+pub(crate) fn test_gauss(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        let mut u = || {
+            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (a, b) = (u().max(1e-300), u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -312,17 +312,7 @@ values = [1.0, 1.5, 2.0, 2.5]
     f.set_len(len / 2).unwrap();
     drop(f);
     assert!(sweep::completed(&sw, &sw.points[2]).is_none());
-    let out = vibrobox()
-        .args(["sweep", "-q"])
-        .arg(&sweep_file)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text_out = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        text_out.starts_with("1 points run, 3 already complete"),
-        "{text_out}"
-    );
+    rerun_says(&sweep_file, "1 points run, 3 already complete");
     let c = std::fs::read_to_string(d.join("resumed/results.csv")).unwrap();
     assert_eq!(physics(&a), physics(&c));
 
@@ -351,23 +341,25 @@ values = [1.0, 1.5, 2.0, 2.5]
     let gone = sw.point_dir(&sw.points[1]).join("recording.mcap");
     std::fs::remove_file(&gone).unwrap();
     assert!(sweep::completed(&sw, &sw.points[1]).is_some());
-    let out = vibrobox()
-        .args(["sweep", "-q"])
-        .arg(&sweep_file)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text_out = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        text_out.starts_with("0 points run, 4 already complete"),
-        "{text_out}"
-    );
+    rerun_says(&sweep_file, "0 points run, 4 already complete");
     assert!(!gone.exists());
     let mut needs = sw.clone();
     needs.recordings_needed = vec![sw.points[1].index];
     assert!(sweep::completed(&needs, &sw.points[1]).is_none());
     assert!(sweep::completed(&needs, &sw.points[0]).is_some());
     std::fs::remove_dir_all(&d).ok();
+}
+
+/// Run the sweep again (`sweep -q`); it succeeds and its summary starts with `summary`.
+fn rerun_says(sweep_file: &Path, summary: &str) {
+    let out = vibrobox()
+        .args(["sweep", "-q"])
+        .arg(sweep_file)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text_out = String::from_utf8_lossy(&out.stdout);
+    assert!(text_out.starts_with(summary), "{text_out}");
 }
 
 /// Bad sweep files are refused with an error naming the field (and for a bad value, the point

@@ -261,19 +261,7 @@ mod tests {
     #[test]
     fn a_line_with_an_offset_is_told_from_a_power_law() {
         let v: Vec<f64> = (0..10).map(|k| 1.2 + 0.2 * k as f64).collect();
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut gauss = || {
-            // Box–Muller on a SplitMix64 stream.
-            let mut u = || {
-                seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-                let mut z = seed;
-                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-                ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-            };
-            let (a, b) = (u().max(1e-300), u());
-            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-        };
+        let mut gauss = crate::math::test_gauss(0x9e37_79b9_7f4a_7c15);
         let mut mean_chi2 = 0.0;
         let draws = 400;
         for d in 0..draws {

@@ -264,18 +264,9 @@ mod tests {
     #[test]
     fn a_median_from_the_bins() {
         let mut h = ImpactSpeeds::new(0.0);
-        let mut s = 0x5eed_u64;
-        let mut next = || {
-            s = s.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut gauss = crate::math::test_gauss(0x5eed);
         for _ in 0..200_000 {
-            let (a, b) = (next().max(1e-300), next());
-            let g = (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos();
-            let b = h.bin(0.3 * (0.5 * g).exp());
+            let b = h.bin(0.3 * (0.5 * gauss()).exp());
             h.lid[b] += 1;
         }
         let m = ImpactSpeeds::median(&h.lid, &h.edges).unwrap();
