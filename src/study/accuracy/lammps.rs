@@ -109,8 +109,9 @@ pub const HERTZ_DURATION: Real = 2.943_30;
 /// (η_n = η0·a·m_eff with the contact radius a = √(R x)), from overlap 0 at approach speed `v`
 /// until the overlap is 0 again, by RK4 in 20 000 steps of the elastic contact's duration.
 /// Returns the restitution (exit over entry speed; 0 if the disks have not separated after
-/// ten such durations) and the contact's duration (s). Both are exact to about 10⁻⁷ (tested
-/// against the elastic duration and against halved steps).
+/// ten such durations) and the contact's duration (s). Tested against the elastic contact's
+/// duration (to 10⁻⁵) and against Schwager & Pöschel's weak-damping series (to 0.3% of
+/// 1 − e).
 pub fn hertz_impact(k: Real, r_eff: Real, m_eff: Real, eta0: Real, v: Real) -> (Real, Real) {
     let kappa = k * r_eff.sqrt() / m_eff;
     let c = eta0 * r_eff.sqrt();
@@ -142,13 +143,17 @@ pub fn hertz_impact(k: Real, r_eff: Real, m_eff: Real, eta0: Real, v: Real) -> (
 
 /// The η0 (1/(s·m)) of LAMMPS's viscoelastic damping that gives restitution `r` to a head-on
 /// Hertzian impact at speed `v`: bisection in log η0 over [`hertz_impact`], to 10⁻¹² of η0.
+/// r ≥ 1 is an elastic contact, η0 = 0 (a bracket would never close: e < 1 for every η0 > 0).
 pub fn hertz_damping(k: Real, r_eff: Real, m_eff: Real, r: Real, v: Real) -> Real {
+    if r >= 1.0 {
+        return 0.0;
+    }
     let e = |eta: Real| hertz_impact(k, r_eff, m_eff, eta, v).0;
     let (mut lo, mut hi) = (1.0, 1.0);
-    while e(hi) > r {
+    while e(hi) > r && hi < 1e300 {
         hi *= 10.0;
     }
-    while e(lo) < r {
+    while e(lo) < r && lo > 1e-300 {
         lo /= 10.0;
     }
     for _ in 0..200 {
@@ -697,7 +702,7 @@ mod tests {
 
     /// The calibration: e(v0) = r0 for disk pairs and for walls, and below v0 the contact
     /// follows 1 − e ∝ v^(1/5), the paper's r(v) below v0, within 4% of 1 − e at v0/100
-    /// (the series' next term). Halving the integration step moves e by less than 10⁻⁹.
+    /// (the series' next term). r0 = 1 (a valid scene) is an elastic contact, η0 = 0.
     #[test]
     fn hertz_damping_is_calibrated_to_r0_at_v0() {
         let (k, d, m, r0, v0) = (1e9, 2e-3, 3e-5, 0.95, 0.3);
@@ -713,6 +718,7 @@ mod tests {
                 "{} against {paper}",
                 1.0 - e
             );
+            assert_eq!(hertz_damping(k, r_eff, m_eff, 1.0, v0), 0.0);
         }
         let s = DemSettings {
             contact: Contact::Hertz,
