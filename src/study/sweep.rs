@@ -1121,6 +1121,15 @@ fn restitution_columns(scene: &Scene) -> (&'static str, [Option<f64>; 3]) {
 }
 
 impl PointResult {
+    /// The value of grid key `key` at this point (`params`), as a number; `None` when the key
+    /// is not on the grid or its value is not a number.
+    pub fn param(&self, key: &str) -> Option<f64> {
+        self.params
+            .iter()
+            .find(|(k, _)| k == key)
+            .and_then(|(_, v)| v.parse::<f64>().ok())
+    }
+
     /// The point's row: its grid values, then [`COLUMNS`] but those a grid key already gives.
     fn row(&self, scene: &Scene, keys: &[String]) -> Vec<serde_json::Value> {
         use serde_json::Value as V;

@@ -564,10 +564,7 @@ impl<'a> Points<'a> {
             return None;
         }
         let r_of = |r: &PointResult| {
-            r.params
-                .iter()
-                .find(|(k, _)| k == "restitution.r")
-                .and_then(|(_, v)| v.parse::<f64>().ok())
+            r.param("restitution.r")
                 .or_else(|| r.restitution.strip_prefix("constant ")?.parse().ok())
         };
         let vs = &self.protocol.tc_velocities;
@@ -678,12 +675,7 @@ impl<'a> Points<'a> {
     /// `velocity-law` (the rates per disk: at fixed n, N ∝ L, so this is the rate per unit
     /// length). `None` without a width sweep.
     fn width_claim(&self) -> Option<Claim> {
-        let width = |r: &PointResult| {
-            r.params
-                .iter()
-                .find(|(k, _)| k == "box.width")
-                .and_then(|(_, v)| v.parse::<f64>().ok())
-        };
+        let width = |r: &PointResult| r.param("box.width");
         // (X, its standard error) per quantity: P, C_up/N, C_low/N, T.
         let quantities = |r: &PointResult| {
             let m = &r.measured;

@@ -179,9 +179,7 @@ impl<'a> Points<'a> {
         // t_c = 1e-4 s it makes a sixth of a dense cluster's impacts elastic. So its Δθ is
         // evidence listed beside the exponents it gives, and the verdict's "the guard" is the
         // speed rule's check.
-        if let Some((line, _)) = self.tc_check(n) {
-            ev.push(line);
-        }
+        ev.extend(self.tc_check(n));
         speed
     }
 
@@ -189,15 +187,10 @@ impl<'a> Points<'a> {
     /// exponents of T, C_up and P against V with the TC rule in place of the speed rule,
     /// against the speed rule's (`velocity-law`) over the same V, Δθ with the two fits'
     /// errors combined (the runs are independent after the first few collisions), and the share
-    /// of impacts it made elastic. Returns the evidence line and the largest |Δθ| in errors,
-    /// or `None` without TC points at `n`.
-    fn tc_check(&self, n: f64) -> Option<(String, f64)> {
-        let tc_of = |r: &PointResult| {
-            r.params
-                .iter()
-                .find(|(k, _)| k == "collapse_guard.contact_time")
-                .and_then(|(_, v)| v.parse::<f64>().ok())
-        };
+    /// of impacts it made elastic. Returns the evidence line, or `None` without TC points at
+    /// `n`.
+    fn tc_check(&self, n: f64) -> Option<String> {
+        let tc_of = |r: &PointResult| r.param("collapse_guard.contact_time");
         let here: Vec<&PointResult> = self
             .tc_guard
             .iter()
@@ -209,7 +202,6 @@ impl<'a> Points<'a> {
         let mut times: Vec<f64> = here.iter().filter_map(|r| tc_of(r)).collect();
         times.sort_by(f64::total_cmp);
         times.dedup();
-        let mut zmax: f64 = 0.0;
         let mut cells = Vec::new();
         for t in times {
             let rows: Vec<&PointResult> = here
@@ -236,7 +228,6 @@ impl<'a> Points<'a> {
                     continue;
                 };
                 let e = a.exponent_err.hypot(b.exponent_err);
-                zmax = zmax.max((a.exponent - b.exponent).abs() / e.max(1e-300));
                 parts.push(format!(
                     "θ_{} = {} (Δθ = {:+.4} ± {:.4})",
                     q.name(),
@@ -253,15 +244,12 @@ impl<'a> Points<'a> {
             ));
         }
         (!cells.is_empty()).then(|| {
-            (
-                format!(
-                    "Model, the TC guard (Luding & McNamara 1998: elastic when a disk collided less than t_c before) in place of the speed rule, at n = {}, V = {} … {} m/s: {}.",
-                    num(n),
-                    num(self.protocol.tc_velocities.first().copied().unwrap_or(f64::NAN)),
-                    num(self.protocol.tc_velocities.last().copied().unwrap_or(f64::NAN)),
-                    cells.join("; ")
-                ),
-                zmax,
+            format!(
+                "Model, the TC guard (Luding & McNamara 1998: elastic when a disk collided less than t_c before) in place of the speed rule, at n = {}, V = {} … {} m/s: {}.",
+                num(n),
+                num(self.protocol.tc_velocities.first().copied().unwrap_or(f64::NAN)),
+                num(self.protocol.tc_velocities.last().copied().unwrap_or(f64::NAN)),
+                cells.join("; ")
             )
         })
     }
@@ -635,12 +623,7 @@ impl<'a> Points<'a> {
     /// (`paper`: the points at the paper's 0.3 m/s), its straight line's offset and its power
     /// law's exponent, and how the offset scales with v0. `None` without the scan.
     fn v0_line(&self, paper: &[&PointResult]) -> Option<String> {
-        let v0_of = |r: &PointResult| {
-            r.params
-                .iter()
-                .find(|(k, _)| k == "restitution.v0")
-                .and_then(|(_, v)| v.parse::<f64>().ok())
-        };
+        let v0_of = |r: &PointResult| r.param("restitution.v0");
         let mut sets: Vec<(f64, Vec<&PointResult>)> = vec![(0.3, paper.to_vec())];
         for v0 in Self::values(self.v0_scan, |r| v0_of(r).unwrap_or(f64::NAN)) {
             let rows = Self::at(self.v0_scan, |r| {
