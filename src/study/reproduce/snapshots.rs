@@ -5,42 +5,40 @@
 
 use super::claims::{snapshot_claim, thickness_claim, Claim};
 use super::figures::snapshot_figure;
-use super::points::{close, Points};
+use super::points::close;
 use crate::record::schema::Snapshot;
 use crate::record::{Item, Reader};
 use crate::study::figures::{BoxShape, FigureDir};
-use crate::study::sweep::{PointResult, Sweep};
+use crate::study::sweep::{Point, PointResult, Sweep};
 
 /// The layer counts Fig. 4 shows (the nearest of the sweep's), at V = 2 m/s.
 const LAYERS: [f64; 3] = [1.0, 5.0, 10.0];
 const VELOCITY: f64 = 2.0;
 
+/// The points of the `velocity-law` sweep `sw` that Fig. 4 shows for `target` layers: those
+/// at V = 2 m/s with the sweep's layer count nearest `target`.
+fn shown(sw: &Sweep, target: f64) -> impl Iterator<Item = &Point> {
+    let n = sw
+        .points
+        .iter()
+        .map(|p| p.scene.layers())
+        .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()));
+    sw.points.iter().filter(move |p| {
+        n.is_some_and(|n| close(p.scene.layers(), n))
+            && p.scene
+                .drive()
+                .is_some_and(|d| close(d.top_speed(), VELOCITY))
+    })
+}
+
 /// The points of the `velocity-law` sweep `sw` whose recordings Fig. 4 reads (every other
 /// point's result stands without its recording, [`Sweep::recordings_needed`]).
 pub(super) fn needed(sw: &Sweep) -> Vec<usize> {
-    let layers: Vec<f64> = sw.points.iter().map(|p| p.scene.layers()).collect();
-    let mut out = Vec::new();
-    for target in LAYERS {
-        let Some(n) = layers
-            .iter()
-            .copied()
-            .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
-        else {
-            continue;
-        };
-        out.extend(
-            sw.points
-                .iter()
-                .filter(|p| {
-                    close(p.scene.layers(), n)
-                        && p.scene
-                            .drive()
-                            .is_some_and(|d| close(d.top_speed(), VELOCITY))
-                })
-                .map(|p| p.index),
-        );
-    }
-    out
+    LAYERS
+        .iter()
+        .flat_map(|&t| shown(sw, t))
+        .map(|p| p.index)
+        .collect()
 }
 
 /// What the snapshots of one point show.
@@ -92,18 +90,13 @@ pub(super) fn snapshot_figures(
 /// Read the recording of the point at V = 2 m/s with the layer count nearest `target`; `None`
 /// when there is no such point, it is not a vibrated box, or it holds no snapshot.
 fn near_lid(sw: &Sweep, rows: &[PointResult], target: f64) -> Result<Option<NearLid>, String> {
-    let Some(n) = Points::nearest(rows, target) else {
+    let Some(p) = shown(sw, target).next() else {
         return Ok(None);
     };
-    let Some(r) = rows
-        .iter()
-        .find(|r| close(r.layers, n) && close(r.velocity, VELOCITY))
-    else {
+    let Some(r) = rows.iter().find(|r| r.index == p.index) else {
         return Ok(None);
     };
-    let Some(p) = sw.points.iter().find(|p| p.index == r.index) else {
-        return Ok(None);
-    };
+    let n = r.layers;
     let path = sw.point_dir(p).join(&r.recording.file);
     let mut reader = Reader::open(&path).map_err(|e| e.to_string())?;
     let (lid, skip) = match p.scene.walls {
