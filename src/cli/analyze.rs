@@ -200,13 +200,9 @@ pub(crate) fn analyze_cmd(args: AnalyzeArgs) -> Result<()> {
         let all: u64 = h.lid.iter().sum();
         let (above, edge) =
             vibrobox::observe::impacts::ImpactSpeeds::at_or_above(&h.lid, &h.edges, v);
-        let median = {
-            let mut acc = 0;
-            let k = h.lid.iter().position(|&c| {
-                acc += c;
-                2 * acc >= all
-            });
-            k.map_or(f64::NAN, |k| if k == 0 { 0.0 } else { h.edges[k - 1] })
+        let median = match vibrobox::observe::impacts::ImpactSpeeds::median_bin(&h.lid) {
+            Some((k, _)) if k > 0 => h.edges[k - 1],
+            _ => 0.0,
         };
         println!(
             "  lid impacts: {all}, median speed in the bin from {:.3} m/s; {:.1}% at or above {:.3} m/s (impact_speeds.csv with --csv)",

@@ -113,20 +113,28 @@ impl ImpactSpeeds {
     /// the median is exact to within the bin, a factor 10^0.1 = 1.26, and for a smooth
     /// density much closer (tested on a log-normal sample, below).
     pub fn median(counts: &[u64], edges: &[f64]) -> Option<f64> {
-        let total: u64 = counts.iter().sum();
-        if total == 0 || counts.len() != edges.len() + 1 {
+        if counts.len() != edges.len() + 1 {
             return None;
         }
-        let half = total as f64 / 2.0;
+        let (b, f) = Self::median_bin(counts)?;
+        if b == 0 || b == edges.len() {
+            return None;
+        }
+        let (lo, hi) = (edges[b - 1], edges[b]);
+        Some(lo * (hi / lo).powf(f))
+    }
+
+    /// The bin that holds a histogram's median, the first whose running count reaches half
+    /// the total, and how far into its count the half falls (0 to 1); `None` without counts.
+    pub fn median_bin(counts: &[u64]) -> Option<(usize, f64)> {
+        let total: u64 = counts.iter().sum();
+        if total == 0 {
+            return None;
+        }
         let mut below = 0u64;
         for (b, &c) in counts.iter().enumerate() {
-            if (below + c) as f64 >= half && c > 0 {
-                if b == 0 || b == edges.len() {
-                    return None;
-                }
-                let (lo, hi) = (edges[b - 1], edges[b]);
-                let f = (half - below as f64) / c as f64;
-                return Some(lo * (hi / lo).powf(f));
+            if 2 * (below + c) >= total {
+                return Some((b, (0.5 * total as f64 - below as f64) / c as f64));
             }
             below += c;
         }
