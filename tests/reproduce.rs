@@ -40,6 +40,7 @@ fn the_full_protocol_is_the_papers() {
             "seeds",
             "v0-scan",
             "tc-guard",
+            "cluster-guard",
             "other-r"
         ]
     );
@@ -117,11 +118,20 @@ fn the_full_protocol_is_the_papers() {
             "{v}"
         );
     }
+    // The cluster guard (the paper's own kind), at gaps of 1e-5 and 1e-3 d, on the same grid.
+    assert_eq!(p.cluster_gaps, [1e-5, 1e-3]);
+    let cluster = &sweeps[9].1;
+    assert_eq!(cluster.set[2], "collapse_guard.rule=cluster");
+    assert_eq!(cluster.grid[0].key, "collapse_guard.cluster_gap");
+    assert_eq!(cluster.grid[1], tc.grid[1]);
+    // The independent model: LAMMPS at n = 10, V = 1, 2, 3 m/s, 100 cycles (not in --quick).
+    assert_eq!(p.dem_velocities, [1.0, 2.0, 3.0]);
+    assert!(Protocol::quick().dem_velocities.is_empty());
     assert_eq!(p.other_r, [0.8, 0.9]);
     for n in &p.other_r_layers {
         assert!(p.layers.contains(n), "{n}");
     }
-    assert_eq!(sweeps[9].1.set, ["restitution.law=constant"]);
+    assert_eq!(sweeps[10].1.set, ["restitution.law=constant"]);
 }
 
 /// A very short quick reproduction: every claim row and every figure of the report exists,
@@ -221,6 +231,7 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         "seeds",
         "v0-scan",
         "tc-guard",
+        "cluster-guard",
         "other-r",
     ] {
         let file = dir.join("sweeps").join(format!("{name}.toml"));

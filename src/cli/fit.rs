@@ -102,6 +102,11 @@ fn guard_in_units(scene: &vibrobox::model::scene::Scene) -> String {
             "TC rule at {contact_time:.9e} s | TC rule at {:.9e} periods",
             contact_time / scene.time_unit()
         ),
+        Guard::Cluster { gap, threshold } => format!(
+            "cluster rule at {gap:.9e} m, below {threshold:.9e} m/s | cluster rule at {:.9e} d, below {:.9e} V",
+            gap / scene.diameter,
+            threshold / scene.speed_unit()
+        ),
     }
 }
 

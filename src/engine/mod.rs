@@ -100,6 +100,10 @@ fn stall_advice(guard: Guard) -> String {
             "The collapse guard (TC rule, contact_time = {} s) did not prevent it: use rule = \"speed\" (docs/accuracy.md), raise collapse_guard.contact_time or the restitution coefficient",
             crate::model::scene::num(contact_time)
         ),
+        Guard::Cluster { gap, threshold } => format!(
+            "The collapse guard (cluster rule, gap = {gap:e} m, speed floor {} m/s) did not prevent it: raise collapse_guard.cluster_gap or speed_fraction, or the restitution coefficient",
+            crate::model::scene::num(threshold)
+        ),
         Guard::Speed { threshold } => format!(
             "The collapse guard (speed rule, threshold = {} m/s) did not prevent it: raise collapse_guard.speed_fraction or the restitution coefficient",
             crate::model::scene::num(threshold)
@@ -377,6 +381,9 @@ pub struct Engine {
     contact_time: Option<Real>,
     /// The speed guard's threshold (m/s): impacts slower than this are elastic (0: off).
     elastic_below: Real,
+    /// The cluster guard's gap (m): an impact is elastic when a third body (a disk, or a
+    /// wall for a disk pair) is within this gap of a participant (0: off).
+    cluster_gap: Real,
     lid: Option<Real>,
     drive: Option<Drive>,
     // Stall (collapse) detection.
@@ -546,10 +553,11 @@ impl Engine {
             disks: huge::collected(n, c.public.iter().copied()),
         };
         let time_unit = scene.time_unit();
-        let (guard, elastic_below) = match scene.guard {
-            Guard::Off => (None, 0.0),
-            Guard::Tc { contact_time } => (Some(contact_time), 0.0),
-            Guard::Speed { threshold } => (None, threshold),
+        let (guard, elastic_below, cluster_gap) = match scene.guard {
+            Guard::Off => (None, 0.0, 0.0),
+            Guard::Tc { contact_time } => (Some(contact_time), 0.0, 0.0),
+            Guard::Speed { threshold } => (None, threshold, 0.0),
+            Guard::Cluster { gap, threshold } => (None, threshold, gap),
         };
         // One more record after the disks: the gathered scans' padding partner.
         let origin = huge::collected(
@@ -598,6 +606,7 @@ impl Engine {
             law: Law::from(scene.restitution),
             contact_time: guard,
             elastic_below,
+            cluster_gap,
             lid,
             drive,
             stall_anchor: c.stall_anchor,
@@ -892,10 +901,18 @@ impl Engine {
     }
 
     /// Restitution for an impact of speed `v`, with the collapse guard: the speed rule
-    /// (elastic below a threshold), or the TC rule (disks by external id).
+    /// (elastic below a threshold), the TC rule (disks by external id), or the cluster rule
+    /// (`tight`: [`Engine::tight`] found a third body).
     #[inline]
-    fn restitution(&self, v: Real, t: Real, i: usize, j: Option<usize>) -> (Real, bool) {
-        if v < self.elastic_below {
+    fn restitution(
+        &self,
+        v: Real,
+        t: Real,
+        i: usize,
+        j: Option<usize>,
+        tight: bool,
+    ) -> (Real, bool) {
+        if v < self.elastic_below || tight {
             return (1.0, !self.law.is_elastic());
         }
         if let Some(tc) = self.contact_time {
@@ -906,6 +923,67 @@ impl Engine {
             }
         }
         (self.law.coefficient(v), false)
+    }
+
+    /// The cluster rule's test (the paper's "very tight clusters of three particles"): at `t`,
+    /// a disk other than `a` and `b` lies within `cluster_gap` of one of them (gap: centre
+    /// distance − σ), or, for a pair, one of them lies within it of the lid or the piston.
+    /// `pa`, `pb`: their positions at `t` (internal numbers). The 3×3 block of cells around
+    /// each holds every disk within σ + gap while that fits a cell (cells are at least
+    /// d(1 + 10⁻⁶) wide); a wider gap (up to d/2, the scene's limit) searches 5×5.
+    fn tight(&self, a: usize, pa: Vec2, b: Option<(usize, Vec2)>, t: Real) -> bool {
+        let g = self.cluster_gap;
+        let reach = self.sigma + g;
+        let reach2 = reach * reach;
+        let near = |p: Vec2, k: usize| -> bool {
+            if k == a || b.is_some_and(|(b, _)| b == k) {
+                return false;
+            }
+            let (pk, _) = self.flight_at(k, t);
+            self.state.geometry.separation(p, pk).norm_squared() < reach2
+        };
+        let mut members = [(a, pa), (a, pa)];
+        let mut count = 1;
+        if let Some(bb) = b {
+            members[1] = bb;
+            count = 2;
+            let half = 0.5 * self.sigma;
+            let piston = self.drive.map(|d| d.state(t).0);
+            for &(_, p) in &members[..2] {
+                if self.lid.is_some_and(|lid| lid - half - p.y < g)
+                    || piston.is_some_and(|y| p.y - half - y < g)
+                {
+                    return true;
+                }
+            }
+        }
+        for &(m, p) in &members[..count] {
+            if self.search == NeighbourSearch::AllPairs {
+                if (0..self.hot.len()).any(|k| near(p, k)) {
+                    return true;
+                }
+                continue;
+            }
+            let r: i32 = if reach < self.cells.cw.min(self.cells.ch) * (1.0 - 1e-9) {
+                1
+            } else {
+                2
+            };
+            let (cx, cy) = (self.hot[m].cx, self.hot[m].cy);
+            for dy in -r..=r {
+                let y = cy + dy;
+                if !self.cells.periodic_y && (y < 0 || y >= self.cells.ny) {
+                    continue;
+                }
+                for dx in -r..=r {
+                    let c = self.cells.index(cx + dx, y);
+                    if self.cells.members(c).iter().any(|&k| near(p, k as usize)) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// Collide disks `i` and `j` (internal numbers; `i` has the lower external id), whose
@@ -932,7 +1010,8 @@ impl Engine {
         let d = self.state.geometry.separation(pi, pj);
         let n = d / d.norm();
         let gn = (vi - vj).dot(&n);
-        let (r, guarded) = self.restitution(-gn, t, ei, Some(ej));
+        let tight = self.cluster_gap > 0.0 && self.tight(i, pi, Some((j, pj)), t);
+        let (r, guarded) = self.restitution(-gn, t, ei, Some(ej), tight);
         let index = self.next_index;
         self.next_index += 1;
         let contact = Contact {
@@ -973,7 +1052,8 @@ impl Engine {
         let mut d = self.placed(i, t, p, v)?;
         let e = self.ext[i] as usize;
         let Disk { pos: p, vel: v, .. } = d;
-        let (r, guarded) = self.restitution(w, t, e, None);
+        let tight = self.cluster_gap > 0.0 && self.tight(i, p, None, t);
+        let (r, guarded) = self.restitution(w, t, e, None, tight);
         let index = self.next_index;
         self.next_index += 1;
         let contact = Contact {
@@ -1251,6 +1331,69 @@ mod tests {
                             "disk {i} at y = {y} outside cell row {iy}"
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// The collisions of a run.
+    #[derive(Default)]
+    struct Hits(Vec<Collision>);
+
+    impl Sink for Hits {
+        fn collision(&mut self, c: &Collision) -> Flow {
+            self.0.push(*c);
+            Flow::Continue
+        }
+    }
+
+    /// The cluster guard (the paper's "very tight clusters of three particles"), on an exact
+    /// three-disk line in a periodic box (r = 0.5): disk 0 moves at 1 m/s onto disk 1, at
+    /// rest, with disk 2 resting beside disk 1 at a gap of 0.5·10⁻³ d. With a gap of 10⁻³ d
+    /// the impact is elastic and flagged (disk 0 stops, disk 1 leaves at 1 m/s, exactly, the
+    /// equal-mass exchange); with 2·10⁻⁴ d disk 2 is outside it and r = 0.5 acts (0.25 and
+    /// 0.75 m/s). Then disk 1 strikes disk 2 with disk 0 trailing it by 5·10⁻⁴ d (elastic
+    /// first impact: guarded again) or 3.3·10⁻⁴ d (inelastic: outside 2·10⁻⁴ d, not guarded).
+    /// The same in the all-pairs search, and with the gap wide enough (0.3 d) for the 5×5
+    /// cell block.
+    #[test]
+    fn the_cluster_guard_makes_an_impact_elastic_beside_a_third_disk_within_its_gap() {
+        for (gap, elastic) in [(1e-3, true), (2e-4, false), (0.3, true)] {
+            for search in [NeighbourSearch::Cells, NeighbourSearch::AllPairs] {
+                let scene = Scene::from_toml(&format!(
+                    "[particles]\ncount = 3\n[box]\nkind = \"periodic\"\nwidth = 0.05\nheight = 0.05\n\
+                     [restitution]\nlaw = \"constant\"\nr = 0.5\n[collapse_guard]\nenabled = true\n\
+                     rule = \"cluster\"\ncluster_gap = {gap}\n[run]\ntime = 0.0025\nsample_interval = 0.001\n"
+                ))
+                .unwrap();
+                assert!(
+                    matches!(scene.guard, Guard::Cluster { gap: g, threshold } if g == gap * 0.002 && threshold < 1e-3),
+                    "{:?}",
+                    scene.guard
+                );
+                let d = scene.diameter;
+                let (x, y) = (0.01, 0.025);
+                let pos = vec![
+                    Vec2::new(x, y),
+                    Vec2::new(x + 1.1 * d, y),
+                    Vec2::new(x + 2.1 * d + 0.5e-3 * d, y),
+                ];
+                let vel = vec![Vec2::new(1.0, 0.0), Vec2::zeros(), Vec2::zeros()];
+                let mut e = Engine::from_state(&scene, pos, vel, search);
+                let mut hits = Hits::default();
+                e.run(scene.duration, &mut hits).unwrap();
+                let first = hits.0[0];
+                assert_eq!((first.i, first.j), (0, 1));
+                assert!((first.time - 0.1 * d).abs() < 1e-15, "{}", first.time);
+                assert_eq!(first.guarded, elastic, "gap {gap}: {first:?}");
+                let want = if elastic { (0.0, 1.0) } else { (0.25, 0.75) };
+                assert!((first.vel_i.x - want.0).abs() < 1e-12, "{first:?}");
+                assert!((first.vel_j.x - want.1).abs() < 1e-12, "{first:?}");
+                let second = hits.0[1];
+                assert_eq!((second.i, second.j), (1, 2));
+                assert_eq!(second.guarded, elastic, "gap {gap}: {second:?}");
+                if !elastic {
+                    assert!((second.restitution - 0.5).abs() < 1e-15, "{second:?}");
                 }
             }
         }

@@ -61,6 +61,10 @@ enabled = "auto"
 # t_c = `contact_fraction` (default 1e-6) × the drive period (d / init_speed in periodic
 # boxes), or give `contact_time` (s). Both scale with the scene, so constant-r runs keep
 # their exact scaling with V.
+# "cluster" (the paper's "very tight clusters of three particles"): elastic when a third body
+# (another disk; for a disk pair, also a wall) is within `cluster_gap` × d (default 1e-4, at
+# most 0.5) of a participant, and below the speed rule's threshold (a lone disk on the piston is
+# no cluster).
 rule = "speed"
 speed_fraction = 1e-4
 
@@ -77,6 +81,8 @@ samples_per_cycle = 20  # state samples per cycle (temperature, kinetic energy)
 /// The TC rule's t_c in units of the scene's time unit when neither `contact_time` nor
 /// `contact_fraction` is given (the speed rule is the default; its value is in the text).
 pub(super) const TC_CONTACT_FRACTION: Real = 1e-6;
+/// The cluster rule's gap in diameters when `cluster_gap` is not given (the paper gives none).
+pub(super) const CLUSTER_GAP_FRACTION: Real = 1e-4;
 /// Periodic boxes run for this many time units d / init_speed unless `run.time` is given.
 pub(super) const PERIODIC_TIME_UNITS: Real = 1000.0;
 /// Periodic boxes take this many samples over the run unless `run.sample_interval` is given.

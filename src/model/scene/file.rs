@@ -102,6 +102,9 @@ pub struct GuardFile {
     pub contact_time: Option<Real>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_fraction: Option<Real>,
+    /// The cluster rule's gap, as a fraction of the diameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cluster_gap: Option<Real>,
 }
 
 /// `collapse_guard.rule`.
@@ -112,6 +115,9 @@ pub enum GuardRule {
     Speed,
     /// Elastic when a participant collided less than t_c before (Luding & McNamara 1998).
     Tc,
+    /// Elastic when a third body is within a small gap of a participant: the paper's "very
+    /// tight clusters of three particles".
+    Cluster,
 }
 
 /// `collapse_guard.enabled`: `true`, `false` or `"auto"` (on only where the restitution law

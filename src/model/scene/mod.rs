@@ -154,6 +154,15 @@ pub enum Guard {
     Speed {
         threshold: Real,
     },
+    /// Cluster rule: elastic when a third body (another disk; for a disk pair, also a wall)
+    /// lies within `gap` (m) of a participant, as the paper's guard on "very tight clusters
+    /// of three particles" (McNamara & Falcon, Sec. 2.2; the paper gives no gap), on top of
+    /// the speed rule's `threshold` (m/s), which keeps a lone disk on the piston (two bodies,
+    /// no cluster) from stalling.
+    Cluster {
+        gap: Real,
+        threshold: Real,
+    },
 }
 
 /// The form a scene was written in: the TOML table it was read from, `--set`s applied, kept
@@ -325,6 +334,14 @@ impl Scene {
                 num(threshold),
                 num(threshold / self.speed_unit()),
             ),
+            Guard::Cluster { gap, threshold } => format!(
+                "cluster rule, impacts with a third body within {} m ({} d) are elastic, and \
+                 impacts below {} m/s ({} {speed}){why}",
+                num(gap),
+                num(gap / self.diameter),
+                num(threshold),
+                num(threshold / self.speed_unit()),
+            ),
         }
     }
 
@@ -344,10 +361,21 @@ impl Scene {
             Restitution::Constant(r) => (Law::Constant, None, None, Some(r)),
             Restitution::Velocity { r0, v0 } => (Law::Velocity, Some(r0), Some(v0), None),
         };
-        let (enabled, rule, tc, threshold) = match self.guard {
-            Guard::Off => (false, None, None, None),
-            Guard::Tc { contact_time } => (true, Some(GuardRule::Tc), Some(contact_time), None),
-            Guard::Speed { threshold } => (true, Some(GuardRule::Speed), None, Some(threshold)),
+        let (enabled, rule, tc, threshold, cluster_gap) = match self.guard {
+            Guard::Off => (false, None, None, None, None),
+            Guard::Tc { contact_time } => {
+                (true, Some(GuardRule::Tc), Some(contact_time), None, None)
+            }
+            Guard::Speed { threshold } => {
+                (true, Some(GuardRule::Speed), None, Some(threshold), None)
+            }
+            Guard::Cluster { gap, threshold } => (
+                true,
+                Some(GuardRule::Cluster),
+                None,
+                Some(threshold),
+                Some(gap / self.diameter),
+            ),
         };
         let (box_, drive, run) = match self.walls {
             Walls::Vibrated { lid, drive } => (
@@ -410,6 +438,7 @@ impl Scene {
                 contact_fraction: None,
                 threshold,
                 speed_fraction: None,
+                cluster_gap,
             },
             gravity: GravityFile {
                 g: Some(self.gravity),
@@ -624,6 +653,7 @@ mod tests {
              [run]\ntime = 2\nskip_time = 0.2\nsample_interval = 0.001\n",
             "[collapse_guard]\nrule = \"tc\"\ncontact_fraction = 2e-6\n",
             "[collapse_guard]\nrule = \"tc\"\n",
+            "[collapse_guard]\nrule = \"cluster\"\ncluster_gap = 1e-3\n",
             "[collapse_guard]\nthreshold = 1e-4\n[gravity]\ng = 9.81\n",
             "[restitution]\nlaw = \"elastic\"\n[collapse_guard]\nenabled = false\n",
             "[run]\ncycles = 7\nskip_cycles = 2\nsamples_per_cycle = 40\n",
@@ -682,6 +712,48 @@ mod tests {
         assert!(
             resolved.contains("particles.count = 800") && resolved.contains("drive.frequency = 25")
         );
+    }
+
+    /// The cluster rule: inferred from its key, its gap a fraction of d in (0, 0.5] (an error
+    /// names the field and the range), its default 1e-4 d, the speed rule's floor beneath it
+    /// (its default, or as given), and neither the TC keys beside it nor it beside another.
+    #[test]
+    fn the_cluster_rule_reads_its_gap_in_diameters() {
+        let s = Scene::from_toml("[collapse_guard]\ncluster_gap = 0.01\n").unwrap();
+        let floor = 1e-4 * s.speed_unit();
+        assert_eq!(
+            s.guard,
+            Guard::Cluster {
+                gap: 0.01 * s.diameter,
+                threshold: floor
+            }
+        );
+        let s =
+            Scene::from_toml("[collapse_guard]\nrule = \"cluster\"\nthreshold = 1e-3\n").unwrap();
+        assert_eq!(
+            s.guard,
+            Guard::Cluster {
+                gap: 1e-4 * s.diameter,
+                threshold: 1e-3
+            }
+        );
+        for bad in ["0", "0.6", "-1e-3"] {
+            let e = Scene::from_toml(&format!("[collapse_guard]\ncluster_gap = {bad}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("collapse_guard.cluster_gap") && e.contains("(0, 0.5]"),
+                "{e}"
+            );
+        }
+        let e = Scene::from_toml("[collapse_guard]\nrule = \"cluster\"\ncontact_time = 1e-5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("collapse_guard.contact_time"), "{e}");
+        let e = Scene::from_toml("[collapse_guard]\nrule = \"speed\"\ncluster_gap = 1e-3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("collapse_guard.cluster_gap"), "{e}");
     }
 
     #[test]

@@ -3,8 +3,8 @@
 //! that the first fault in a scene is the one reported.
 
 use super::default::{
-    defaults, given_or, PERIODIC_SAMPLES, PERIODIC_SKIP_TIME, PERIODIC_TIME_UNITS,
-    TC_CONTACT_FRACTION,
+    defaults, given_or, CLUSTER_GAP_FRACTION, PERIODIC_SAMPLES, PERIODIC_SKIP_TIME,
+    PERIODIC_TIME_UNITS, TC_CONTACT_FRACTION,
 };
 use super::file::{
     BoxFile, BoxKind, DriveFile, GravityFile, GuardFile, GuardRule, Law, ParticlesFile,
@@ -119,7 +119,7 @@ impl SceneFile {
         let speed_unit = drive.map_or(particles.init_speed, |d| d.top_speed());
         let guard = self
             .collapse_guard
-            .validate(&restitution, time_unit, speed_unit)?;
+            .validate(&restitution, time_unit, speed_unit, diameter)?;
         let run = self.run.validate(drive, diameter / particles.init_speed)?;
         let scene = Scene {
             seed: given_or(&self.seed, &defaults().seed, "seed"),
@@ -537,6 +537,7 @@ impl GuardFile {
         law: &Restitution,
         time_unit: Real,
         speed_unit: Real,
+        diameter: Real,
     ) -> Result<Guard, SceneError> {
         let d = &defaults().collapse_guard;
         let on = match given_or(&self.enabled, &d.enabled, "collapse_guard.enabled") {
@@ -563,16 +564,21 @@ impl GuardFile {
         )?;
         let tc_keys = self.contact_time.is_some() || self.contact_fraction.is_some();
         let speed_keys = self.threshold.is_some() || self.speed_fraction.is_some();
+        let cluster_keys = self.cluster_gap.is_some();
         // The rule: as given, else the one whose keys are given, else the default.
         let rule = match &self.rule {
             Some(r) => r.get("collapse_guard.rule")?,
-            None if tc_keys && !speed_keys => GuardRule::Tc,
-            None if speed_keys && !tc_keys => GuardRule::Speed,
+            None if tc_keys && !speed_keys && !cluster_keys => GuardRule::Tc,
+            None if speed_keys && !tc_keys && !cluster_keys => GuardRule::Speed,
+            None if cluster_keys && !tc_keys => GuardRule::Cluster,
             None => given_or(&None, &d.rule, "collapse_guard.rule").get("collapse_guard.rule")?,
         };
         let (wrong, key) = match rule {
+            GuardRule::Tc if cluster_keys => (true, "collapse_guard.cluster_gap"),
             GuardRule::Tc => (speed_keys, "collapse_guard.threshold or speed_fraction"),
+            GuardRule::Speed if cluster_keys => (true, "collapse_guard.cluster_gap"),
             GuardRule::Speed => (tc_keys, "collapse_guard.contact_time or contact_fraction"),
+            GuardRule::Cluster => (tc_keys, "collapse_guard.contact_time or contact_fraction"),
         };
         if wrong {
             return Err(invalid(
@@ -593,6 +599,15 @@ impl GuardFile {
         ] {
             if let Some(v) = v {
                 positive(key, v)?;
+            }
+        }
+        if let Some(g) = self.cluster_gap {
+            if !(g > 0.0 && g <= 0.5) {
+                return Err(invalid(
+                    "collapse_guard.cluster_gap",
+                    "a fraction of the diameter in (0, 0.5]",
+                    num(g),
+                ));
             }
         }
         if !on {
@@ -632,6 +647,17 @@ impl GuardFile {
                     &d.contact_fraction.or(Some(TC_CONTACT_FRACTION)),
                     "collapse_guard.contact_fraction",
                     time_unit,
+                )?,
+            },
+            GuardRule::Cluster => Guard::Cluster {
+                gap: self.cluster_gap.unwrap_or(CLUSTER_GAP_FRACTION) * diameter,
+                threshold: scaled(
+                    self.threshold,
+                    "collapse_guard.threshold",
+                    self.speed_fraction,
+                    &d.speed_fraction,
+                    "collapse_guard.speed_fraction",
+                    speed_unit,
                 )?,
             },
             GuardRule::Speed => Guard::Speed {

@@ -424,7 +424,7 @@ impl Export {
 }
 
 /// What a DEM run measured: the event-driven run's quantities, per cycle and averaged.
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct DemResult {
     pub pressure_lid: Real,
     pub pressure_lid_err: Real,

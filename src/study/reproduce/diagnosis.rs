@@ -175,39 +175,66 @@ impl<'a> Points<'a> {
                 None
             }
         };
-        // The TC rule is another model of the same correction, not a smaller dose of ours: at
-        // t_c = 1e-4 s it makes a sixth of a dense cluster's impacts elastic. So its Δθ is
-        // evidence listed beside the exponents it gives, and the verdict's "the guard" is the
-        // speed rule's check.
+        // The TC and cluster rules are other models of the same correction, not a smaller dose
+        // of ours: at t_c = 1e-4 s the TC rule makes a sixth of a dense cluster's impacts
+        // elastic. So their Δθ are evidence listed beside the exponents they give, and the
+        // verdict's "the guard" is the speed rule's check.
         ev.extend(self.tc_check(n));
+        ev.extend(self.cluster_check(n));
         speed
     }
 
-    /// The TC guard at `n` (issue 29, item 2): for each t_c of the `tc-guard` sweep, the
-    /// exponents of T, C_up and P against V with the TC rule in place of the speed rule,
-    /// against the speed rule's (`velocity-law`) over the same V, Δθ with the two fits'
-    /// errors combined (the runs are independent after the first few collisions), and the share
-    /// of impacts it made elastic. Returns the evidence line, or `None` without TC points at
-    /// `n`.
+    /// The TC guard at `n` (issue 29, item 2), as [`Points::rule_check`] gives it.
     fn tc_check(&self, n: f64) -> Option<String> {
-        let tc_of = |r: &PointResult| r.param("collapse_guard.contact_time");
-        let here: Vec<&PointResult> = self
-            .tc_guard
-            .iter()
-            .filter(|r| close(r.layers, n))
-            .collect();
+        self.rule_check(
+            n,
+            self.tc_guard,
+            "collapse_guard.contact_time",
+            |t| format!("t_c = {t:e} s"),
+            "the TC guard (Luding & McNamara 1998: elastic when a disk collided less than t_c before) in place of the speed rule",
+        )
+    }
+
+    /// The cluster guard at `n` (issue 29, item 2: "a guard on tight three-disk clusters like
+    /// the paper's"), as [`Points::rule_check`] gives it.
+    fn cluster_check(&self, n: f64) -> Option<String> {
+        self.rule_check(
+            n,
+            self.cluster_guard,
+            "collapse_guard.cluster_gap",
+            |g| format!("gap = {g:e} d"),
+            "the cluster guard (the paper's \"very tight clusters of three particles\": elastic when a third body, a disk or for a pair a wall, lies within the gap of a participant) on top of the speed rule",
+        )
+    }
+
+    /// Another guard rule at `n`: for each value of its `key` in `rows` (the `tc-guard` or
+    /// `cluster-guard` sweep), the exponents of T, C_up and P against V with that rule (`what`
+    /// says how it stands to the speed rule), against the speed rule's (`velocity-law`) over the same V, Δθ with
+    /// the two fits' errors combined (the runs are independent after the first few
+    /// collisions), and the share of impacts it made elastic. Returns the evidence line, or
+    /// `None` without points at `n`.
+    fn rule_check(
+        &self,
+        n: f64,
+        rows: &[PointResult],
+        key: &str,
+        label: impl Fn(f64) -> String,
+        what: &str,
+    ) -> Option<String> {
+        let value_of = |r: &PointResult| r.param(key);
+        let here: Vec<&PointResult> = rows.iter().filter(|r| close(r.layers, n)).collect();
         if here.is_empty() {
             return None;
         }
-        let mut times: Vec<f64> = here.iter().filter_map(|r| tc_of(r)).collect();
-        times.sort_by(f64::total_cmp);
-        times.dedup();
+        let mut values: Vec<f64> = here.iter().filter_map(|r| value_of(r)).collect();
+        values.sort_by(f64::total_cmp);
+        values.dedup();
         let mut cells = Vec::new();
-        for t in times {
+        for x in values {
             let rows: Vec<&PointResult> = here
                 .iter()
                 .copied()
-                .filter(|r| tc_of(r) == Some(t))
+                .filter(|r| value_of(r) == Some(x))
                 .collect();
             let base: Vec<&PointResult> = rows
                 .iter()
@@ -237,18 +264,28 @@ impl<'a> Points<'a> {
                 ));
             }
             cells.push(format!(
-                "t_c = {:e} s: {} (it made {} of the impacts elastic)",
-                t,
+                "{}: {} (it made {} of the impacts elastic)",
+                label(x),
                 parts.join(", "),
                 share(guarded_share(&rows))
             ));
         }
         (!cells.is_empty()).then(|| {
             format!(
-                "Model, the TC guard (Luding & McNamara 1998: elastic when a disk collided less than t_c before) in place of the speed rule, at n = {}, V = {} … {} m/s: {}.",
+                "Model, {what}, at n = {}, V = {} … {} m/s: {}.",
                 num(n),
-                num(self.protocol.tc_velocities.first().copied().unwrap_or(f64::NAN)),
-                num(self.protocol.tc_velocities.last().copied().unwrap_or(f64::NAN)),
+                num(self
+                    .protocol
+                    .tc_velocities
+                    .first()
+                    .copied()
+                    .unwrap_or(f64::NAN)),
+                num(self
+                    .protocol
+                    .tc_velocities
+                    .last()
+                    .copied()
+                    .unwrap_or(f64::NAN)),
                 cells.join("; ")
             )
         })
@@ -580,6 +617,8 @@ impl<'a> Points<'a> {
             }
         }
         ev.extend(self.v0_line(&at));
+        let dem = self.dem_line();
+        ev.extend(dem.as_ref().map(|d| d.0.clone()));
         let cuts = Self::speed_cut_line(&at);
         // The cut (m/s) above which the lid impacts grow as V within the band, with at least a
         // tenth of the impacts above it at every V.
@@ -609,7 +648,17 @@ impl<'a> Points<'a> {
                 width_ok,
                 "C_up grows more slowly than V in the dense regime",
             ),
-        } + &fast.map_or(String::new(), |(edge, g)| {
+        } + &dem.and_then(|d| d.1).map_or(String::new(), |g| {
+            format!(
+                " The independent model (LAMMPS, Hertzian viscoelastic contact) gives θ = {}: {}.",
+                pm(&Some(g)),
+                if within(&Some(g), 1.0, 0.1) == Some(true) {
+                    "within the band, so the event-driven model's difference is not the soft contact's"
+                } else {
+                    "outside the band too: a model with neither instantaneous binary collisions nor a collapse guard finds the same kind of exponent"
+                }
+            )
+        }) + &fast.map_or(String::new(), |(edge, g)| {
             format!(
                 " The lid impacts at or above {} m/s grow as V^θ with θ = {}, within the band: the slower impacts carry the difference.",
                 num(edge),
@@ -617,6 +666,76 @@ impl<'a> Points<'a> {
             )
         });
         (ev, conclusion)
+    }
+
+    /// The independent model (issue 29, item 2; [`super::dem`]): LAMMPS with a Hertzian
+    /// viscoelastic contact at n = 10, its C_up and lid pressure at each V, their exponents
+    /// (the rows' unweighted log fit, over three points: an error from one degree of freedom,
+    /// which says little), and the event-driven r(v)'s over the same V; with the DEM's θ_Cup.
+    /// `None` when the protocol has no such runs.
+    pub(super) fn dem_line(&self) -> Option<(String, Option<PowerLaw>)> {
+        let runs = self.dem;
+        if runs.points.is_empty() && runs.missing.is_empty() {
+            return None;
+        }
+        let head = "Independent model, LAMMPS with a Hertzian contact and viscoelastic damping (`export lammps --contact hertz`: 1 − e ∝ v^(1/5), e(v0) = r0, the paper's r(v) below v0; above it e stays near 0.92 where r(v) falls to 0.53 at 3 m/s)";
+        let missing = if runs.missing.is_empty() {
+            String::new()
+        } else {
+            format!("; missing: {}", runs.missing.join("; "))
+        };
+        let mut pts: Vec<&super::dem::DemPoint> = runs.points.iter().collect();
+        pts.sort_by(|a, b| a.velocity.total_cmp(&b.velocity));
+        if pts.is_empty() {
+            return Some((format!("{head}: no run{missing}"), None));
+        }
+        let v: Vec<f64> = pts.iter().map(|p| p.velocity).collect();
+        let cup: Vec<f64> = pts.iter().map(|p| p.result.rate_lid).collect();
+        let pl: Vec<f64> = pts.iter().map(|p| p.result.pressure_lid).collect();
+        let g_cup = crate::observe::fit::power_law(&v, &cup);
+        let g_p = crate::observe::fit::power_law(&v, &pl);
+        let cells: Vec<String> = pts
+            .iter()
+            .map(|p| {
+                format!(
+                    "V = {} m/s: C_up = {} ± {} 1/s, P = {} ± {} N/m (largest overlap {} µm)",
+                    num(p.velocity),
+                    num(p.result.rate_lid),
+                    num(p.result.rate_lid_err),
+                    num(p.result.pressure_lid),
+                    num(p.result.pressure_lid_err),
+                    num(1e6 * p.result.max_disk_overlap.max(p.result.max_wall_overlap))
+                )
+            })
+            .collect();
+        let ed = Self::at(self.velocity_law, |r| {
+            close(r.layers, pts[0].layers) && v.iter().any(|x| close(r.velocity, *x))
+        });
+        let same = if ed.len() == v.len() {
+            format!(
+                "; the event-driven r(v) at the same n and V: θ_Cup = {}, θ_P = {}",
+                pm(&fit(&ed, |r| r.velocity, Q::Cup)),
+                pm(&fit(&ed, |r| r.velocity, Q::P))
+            )
+        } else {
+            String::new()
+        };
+        let p0 = pts[0];
+        Some((
+            format!(
+                "{head}, k_n = {} Pa, dt = {} s ({} steps a contact at 2V), n = {}, {} cycles after {}: {}; θ_Cup = {}, θ_P = {}{same}{missing}",
+                num(p0.stiffness),
+                num(p0.dt),
+                num(p0.steps_per_contact),
+                num(p0.layers),
+                p0.cycles,
+                p0.skip_cycles,
+                cells.join("; "),
+                pm(&g_cup),
+                pm(&g_p)
+            ),
+            g_cup,
+        ))
     }
 
     /// The v0 scan (issue 29, item 2): C_up against V at n = 10 for each v0 of the r(v) law

@@ -26,6 +26,7 @@
 //! `analyze --plots` draws them); `report` (the Markdown). This file runs them in order.
 
 mod claims;
+pub mod dem;
 mod diagnosis;
 mod figures;
 mod phase_claims;
@@ -118,6 +119,13 @@ pub fn run(
             .unwrap_or(&[])
     };
     let sweep_of = |n: &str| tables.iter().find(|t| t.0 == n).map(|t| &t.1);
+    let dem = match sweep_of("velocity-law") {
+        Some(sw) => dem::run(&opts.protocol, sw, &opts.out, opts.jobs, opts.stop),
+        None => dem::DemRuns::default(),
+    };
+    if opts.stop.load(std::sync::atomic::Ordering::SeqCst) {
+        return Err(ReproduceError::Interrupted);
+    }
     let figs = opts.out.join("figures");
     std::fs::create_dir_all(&figs).map_err(|e| ReproduceError::Write {
         path: figs.clone(),
@@ -135,7 +143,9 @@ pub fn run(
         seeds: get("seeds"),
         v0_scan: get("v0-scan"),
         tc_guard: get("tc-guard"),
+        cluster_guard: get("cluster-guard"),
         other_r: get("other-r"),
+        dem: &dem,
         protocol: &opts.protocol,
     };
     measured.claims(&mut claims);

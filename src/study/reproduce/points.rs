@@ -207,7 +207,7 @@ pub(super) fn over_seeds(points: &[(u64, f64, f64)]) -> Option<Exponent> {
     }
 }
 
-/// The results of the ten sweeps of a [`Protocol`].
+/// The results of the eleven sweeps of a [`Protocol`].
 pub(super) struct Points<'a> {
     /// `velocity-law`: r(v), layers × V.
     pub(super) velocity_law: &'a [PointResult],
@@ -227,8 +227,12 @@ pub(super) struct Points<'a> {
     pub(super) v0_scan: &'a [PointResult],
     /// `tc-guard`: r(v) with the TC guard, n = 10 × t_c × V.
     pub(super) tc_guard: &'a [PointResult],
+    /// `cluster-guard`: r(v) with the cluster guard, n = 10 × gap × V.
+    pub(super) cluster_guard: &'a [PointResult],
     /// `other-r`: constant r other than 0.95 × layers × V.
     pub(super) other_r: &'a [PointResult],
+    /// The independent model's runs (LAMMPS, Hertzian contact), and why any are missing.
+    pub(super) dem: &'a super::dem::DemRuns,
     pub(super) protocol: &'a Protocol,
 }
 

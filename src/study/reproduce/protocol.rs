@@ -69,10 +69,21 @@ pub struct Protocol {
     /// at, n = 10 (issue 29, item 2: the guard where it acts, Δθ for T, C_up and P).
     pub tc_times: Vec<f64>,
     pub tc_velocities: Vec<f64>,
+    /// The cluster guard (elastic when a third body is within a gap of a participant: the
+    /// paper's "very tight clusters of three particles") in place of the speed rule: its gaps
+    /// in diameters, at n = 10 and the V of `tc_velocities` (issue 29, item 2).
+    pub cluster_gaps: Vec<f64>,
     /// Constant r besides the paper's 0.95, and their layers, at the V of `tc_velocities`:
     /// the conclusion's "P ∝ T ∝ V² no matter the constant value of r" (issue 29, finding 4).
     pub other_r: Vec<f64>,
     pub other_r_layers: Vec<f64>,
+    /// The independent model ([`super::dem`]): LAMMPS with a Hertzian viscoelastic contact at
+    /// `dem_layers` and each of `dem_velocities` (none: the stage is not run), for
+    /// `dem_cycles` cycles of which the first `dem_skip_cycles` are left out.
+    pub dem_layers: f64,
+    pub dem_velocities: Vec<f64>,
+    pub dem_cycles: f64,
+    pub dem_skip_cycles: f64,
 }
 
 fn steps(a: f64, b: f64, d: f64) -> Vec<f64> {
@@ -108,8 +119,13 @@ impl Protocol {
             v0_scan: vec![0.15, 0.6],
             tc_times: vec![1e-5, 1e-4],
             tc_velocities: steps(1.0, 3.0, 0.4),
+            cluster_gaps: vec![1e-5, 1e-3],
             other_r: vec![0.8, 0.9],
             other_r_layers: vec![1.0, 5.0],
+            dem_layers: 10.0,
+            dem_velocities: vec![1.0, 2.0, 3.0],
+            dem_cycles: 100.0,
+            dem_skip_cycles: 20.0,
         }
     }
 
@@ -134,12 +150,19 @@ impl Protocol {
             v0_scan: vec![0.15, 0.6],
             tc_times: vec![1e-5, 1e-4],
             tc_velocities: vec![1.0, 2.0, 3.0],
+            cluster_gaps: vec![1e-5, 1e-3],
             other_r: vec![0.9],
             other_r_layers: vec![1.0],
+            // LAMMPS's three runs take about half a core-hour: not in CI; the stage's reading of
+            // its results is tested by itself.
+            dem_layers: 10.0,
+            dem_velocities: vec![],
+            dem_cycles: 100.0,
+            dem_skip_cycles: 20.0,
         }
     }
 
-    /// The ten sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The eleven sweep files. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -267,6 +290,21 @@ impl Protocol {
                         axis("drive.velocity", &self.tc_velocities),
                     ],
                     ..base("tc-guard", "snapshots", self.cycles)
+                },
+            ),
+            (
+                "cluster-guard",
+                SweepFile {
+                    set: vec![
+                        "particles.layers=10".into(),
+                        "collapse_guard.enabled=true".into(),
+                        "collapse_guard.rule=cluster".into(),
+                    ],
+                    grid: vec![
+                        axis("collapse_guard.cluster_gap", &self.cluster_gaps),
+                        axis("drive.velocity", &self.tc_velocities),
+                    ],
+                    ..base("cluster-guard", "snapshots", self.cycles)
                 },
             ),
             (
