@@ -41,7 +41,8 @@ fn the_full_protocol_is_the_papers() {
             "v0-scan",
             "tc-guard",
             "cluster-guard",
-            "other-r"
+            "other-r",
+            "dem-twin"
         ]
     );
     let profiles = &sweeps[3].1;
@@ -118,15 +119,29 @@ fn the_full_protocol_is_the_papers() {
             "{v}"
         );
     }
-    // The cluster guard (the paper's own kind), at gaps of 1e-5 and 1e-3 d, on the same grid.
-    assert_eq!(p.cluster_gaps, [1e-5, 1e-3]);
+    // The cluster guard (the paper's own kind), at gaps of 1e-5, 1e-3 and 1e-2 d, on the
+    // same grid.
+    assert_eq!(p.cluster_gaps, [1e-5, 1e-3, 1e-2]);
     let cluster = &sweeps[9].1;
     assert_eq!(cluster.set[2], "collapse_guard.rule=cluster");
     assert_eq!(cluster.grid[0].key, "collapse_guard.cluster_gap");
     assert_eq!(cluster.grid[1], tc.grid[1]);
     // The independent model: LAMMPS at n = 10, V = 1, 2, 3 m/s, 100 cycles (not in --quick).
+    // Its event-driven twin runs the DEM's law, r(v)'s viscoelastic branch at every speed:
+    // v0 = 100 m/s and r0 = 1 − 0.05·(100/0.3)^(1/5) = 0.840215 (to 10⁻⁶).
     assert_eq!(p.dem_velocities, [1.0, 2.0, 3.0]);
     assert!(Protocol::quick().dem_velocities.is_empty());
+    assert!(Protocol::quick().sweeps().iter().all(|s| s.0 != "dem-twin"));
+    let twin = &sweeps[11].1;
+    assert_eq!(twin.cycles, Some(p.dem_cycles));
+    assert_eq!(twin.skip_cycles, Some(p.dem_skip_cycles));
+    assert_eq!(twin.set[1], "restitution.v0=100");
+    let r0: f64 = twin.set[2]
+        .strip_prefix("restitution.r0=")
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((r0 - 0.840215).abs() < 1e-6, "{r0}");
     assert_eq!(p.other_r, [0.8, 0.9]);
     for n in &p.other_r_layers {
         assert!(p.layers.contains(n), "{n}");

@@ -209,6 +209,7 @@ mod tests {
             tc_guard: &[],
             cluster_guard: &[],
             other_r: &[],
+            dem_twin: &[],
             dem,
             protocol,
         }
@@ -223,9 +224,12 @@ mod tests {
             points: vec![synthetic(3.0), synthetic(1.0), synthetic(2.0)],
             missing: vec![],
         };
-        let (line, g) = points(&protocol, &dem).dem_line().unwrap();
-        let g = g.unwrap();
-        assert!((g.exponent - 0.8).abs() < 1e-12, "{g:?}");
+        let (line, sentence) = points(&protocol, &dem).dem_line().unwrap();
+        let sentence = sentence.unwrap();
+        assert!(
+            sentence.contains("θ_Cup = 0.800, θ_P = 1.000; without the event-driven run"),
+            "{sentence}"
+        );
         assert!(
             line.contains("θ_Cup = 0.800 ± 0.000, θ_P = 1.000 ± 0.000"),
             "{line}"
@@ -236,13 +240,33 @@ mod tests {
             points: vec![],
             missing: vec!["n = 10, V = 2 m/s: not run, `lmp` not found".into()],
         };
-        let (line, g) = points(&protocol, &none).dem_line().unwrap();
-        assert!(g.is_none());
+        let (line, sentence) = points(&protocol, &none).dem_line().unwrap();
+        assert!(sentence.is_none());
         assert!(
             line.contains("no run; missing: n = 10, V = 2 m/s: not run"),
             "{line}"
         );
         assert!(points(&protocol, &DemRuns::default()).dem_line().is_none());
+    }
+
+    /// The conclusion's sentence: the methods agree on one law within 0.05 or not, and when
+    /// they agree and r(v)'s exponents differ, the law is named as the difference (the full
+    /// protocol's numbers: the DEM 0.978 and 1.680).
+    #[test]
+    fn the_dem_sentence_separates_the_method_from_the_law() {
+        use super::super::diagnosis::dem_sentence;
+        let dem = (0.978, 1.680);
+        let agree = dem_sentence(dem, Some((0.96, 1.70)), Some((0.838, 0.915)));
+        assert!(
+            agree.contains("agrees with LAMMPS's soft contacts within 0.05"),
+            "{agree}"
+        );
+        assert!(agree.contains("against r(v)'s 0.838 and 0.915"), "{agree}");
+        let same_law = dem_sentence(dem, Some((0.96, 1.70)), Some((0.97, 1.69)));
+        assert!(!same_law.contains("r(v)'s"), "{same_law}");
+        let apart = dem_sentence(dem, Some((0.90, 1.70)), Some((0.838, 0.915)));
+        assert!(apart.contains("differ by more than 0.05"), "{apart}");
+        assert!(dem_sentence(dem, None, None).contains("cannot tell the method from the law"));
     }
 
     /// A kept result is reused while the LAMMPS input it names is the one the scene exports

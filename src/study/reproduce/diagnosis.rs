@@ -648,17 +648,8 @@ impl<'a> Points<'a> {
                 width_ok,
                 "C_up grows more slowly than V in the dense regime",
             ),
-        } + &dem.and_then(|d| d.1).map_or(String::new(), |g| {
-            format!(
-                " The independent model (LAMMPS, Hertzian viscoelastic contact) gives θ = {}: {}.",
-                pm(&Some(g)),
-                if within(&Some(g), 1.0, 0.1) == Some(true) {
-                    "within the band, so the event-driven model's difference is not the soft contact's"
-                } else {
-                    "outside the band too: a model with neither instantaneous binary collisions nor a collapse guard finds the same kind of exponent"
-                }
-            )
-        }) + &fast.map_or(String::new(), |(edge, g)| {
+        } + &dem.and_then(|d| d.1).unwrap_or_default()
+            + &fast.map_or(String::new(), |(edge, g)| {
             format!(
                 " The lid impacts at or above {} m/s grow as V^θ with θ = {}, within the band: the slower impacts carry the difference.",
                 num(edge),
@@ -673,7 +664,7 @@ impl<'a> Points<'a> {
     /// (the rows' unweighted log fit, over three points: an error from one degree of freedom,
     /// which says little), and the event-driven r(v)'s over the same V; with the DEM's θ_Cup.
     /// `None` when the protocol has no such runs.
-    pub(super) fn dem_line(&self) -> Option<(String, Option<PowerLaw>)> {
+    pub(super) fn dem_line(&self) -> Option<(String, Option<String>)> {
         let runs = self.dem;
         if runs.points.is_empty() && runs.missing.is_empty() {
             return None;
@@ -708,17 +699,42 @@ impl<'a> Points<'a> {
                 )
             })
             .collect();
-        let ed = Self::at(self.velocity_law, |r| {
+        let exponents = |rows: &[&PointResult]| {
+            (rows.len() == v.len())
+                .then(|| {
+                    Some((
+                        fit(rows, |r| r.velocity, Q::Cup)?,
+                        fit(rows, |r| r.velocity, Q::P)?,
+                    ))
+                })
+                .flatten()
+        };
+        let ed = exponents(&Self::at(self.velocity_law, |r| {
             close(r.layers, pts[0].layers) && v.iter().any(|x| close(r.velocity, *x))
-        });
-        let same = if ed.len() == v.len() {
+        }));
+        let twin = exponents(&Self::at(self.dem_twin, |r| {
+            v.iter().any(|x| close(r.velocity, *x))
+        }));
+        let same = ed.map_or(String::new(), |(c, p)| {
             format!(
                 "; the event-driven r(v) at the same n and V: θ_Cup = {}, θ_P = {}",
-                pm(&fit(&ed, |r| r.velocity, Q::Cup)),
-                pm(&fit(&ed, |r| r.velocity, Q::P))
+                pm(&Some(c)),
+                pm(&Some(p))
             )
-        } else {
-            String::new()
+        }) + &twin.map_or(String::new(), |(c, p)| {
+            format!(
+                "; the event-driven run of the DEM's own law (r(v)'s viscoelastic branch at every speed, the `dem-twin` sweep: the same scenes and cycles): θ_Cup = {}, θ_P = {}",
+                pm(&Some(c)),
+                pm(&Some(p))
+            )
+        });
+        let sentence = match (&g_cup, &g_p) {
+            (Some(c), Some(p)) => Some(dem_sentence(
+                (c.exponent, p.exponent),
+                twin.map(|(c, p)| (c.exponent, p.exponent)),
+                ed.map(|(c, p)| (c.exponent, p.exponent)),
+            )),
+            _ => None,
         };
         let p0 = pts[0];
         Some((
@@ -734,7 +750,7 @@ impl<'a> Points<'a> {
                 pm(&g_cup),
                 pm(&g_p)
             ),
-            g_cup,
+            sentence,
         ))
     }
 
@@ -883,14 +899,14 @@ impl<'a> Points<'a> {
                 }
             )
         } else if !long {
-            format!("Not statistics ({beyond:.1} standard errors) nor the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC rule's, where it ran, are listed above): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.")
+            format!("Not statistics ({beyond:.1} standard errors) nor the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC and cluster rules', where they ran, are listed above): {what}. These runs are shorter than the paper's, which leaves a slow transient as a possible cause.")
         } else {
             let width = match width_ok {
                 Some(true) => "; nor the box width (the §2 row holds)",
                 Some(false) => "; the box width is not excluded (the §2 row fails)",
                 None => "; the box width was not varied",
             };
-            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC rule's, where it ran, are listed above){width}.")
+            format!("A disagreement with the paper: {what}, by {beyond:.1} standard errors at the paper's own run length. Not the guard (a threshold ten times lower leaves the exponents within three standard errors; the TC and cluster rules', where they ran, are listed above){width}.")
         }
     }
 
@@ -1088,4 +1104,47 @@ impl<'a> Points<'a> {
         };
         (ev, conclusion)
     }
+}
+
+/// How far apart two exponents may be and still count as the same in the independent model's
+/// comparison: 0.05, the half-width of the tightest band the report judges an r(v) exponent
+/// by, and about five times the three-point fits' errors here (one degree of freedom each,
+/// which is why a band and not a count of errors decides).
+pub(super) const DEM_SAME: f64 = 0.05;
+
+/// The conclusion's sentence on the independent model, from the exponents (θ_Cup, θ_P) of
+/// the DEM, of the event-driven run of the DEM's own law (`twin`) and of the event-driven r(v)
+/// (`ed`) over the same V: whether the two methods agree on one law (within [`DEM_SAME`]),
+/// and if they do, whether the law's difference above v0 is what moves θ_Cup.
+pub(super) fn dem_sentence(
+    dem: (f64, f64),
+    twin: Option<(f64, f64)>,
+    ed: Option<(f64, f64)>,
+) -> String {
+    let close = |a: (f64, f64), b: (f64, f64)| {
+        (a.0 - b.0).abs() <= DEM_SAME && (a.1 - b.1).abs() <= DEM_SAME
+    };
+    let Some(t) = twin else {
+        return format!(
+            " The independent model (LAMMPS, Hertzian viscoelastic contact) gives θ_Cup = {:.3}, θ_P = {:.3}; without the event-driven run of its own law it cannot tell the method from the law.",
+            dem.0, dem.1
+        );
+    };
+    if !close(dem, t) {
+        return format!(
+            " On one law (the DEM's) the event-driven method and LAMMPS's soft contacts differ by more than {DEM_SAME} (θ_Cup {:.3} against {:.3}, θ_P {:.3} against {:.3}): the method may carry part of the exponents.",
+            t.0, dem.0, t.1, dem.1
+        );
+    }
+    let mut s = format!(
+        " On one law (the DEM's) the event-driven method agrees with LAMMPS's soft contacts within {DEM_SAME} (θ_Cup {:.3} against {:.3}, θ_P {:.3} against {:.3}): instantaneous binary collisions and the collapse guard are not what set the exponents.",
+        t.0, dem.0, t.1, dem.1
+    );
+    if let Some(e) = ed.filter(|e| !close(*e, t)) {
+        s += &format!(
+            " That law lacks r(v)'s plastic fall above v0, and with it θ_Cup = {:.3} and θ_P = {:.3} against r(v)'s {:.3} and {:.3}: the exponents belong to r(v)'s law, and its fall above v0 changes them.",
+            t.0, t.1, e.0, e.1
+        );
+    }
+    s
 }

@@ -3,7 +3,9 @@
 //! every claim of the paper's text measured from the recordings, with its uncertainty and a
 //! plain verdict, in `REPRODUCTION.md` with its figures.
 //!
-//! Six sweeps, written to `DIR/sweeps/*.toml`:
+//! Eleven sweeps, written to `DIR/sweeps/*.toml` (the first six below; since issue 29 also
+//! `seeds`, `v0-scan`, `tc-guard`, `cluster-guard` and `other-r`, [`Protocol`]), and in the full
+//! protocol an independent model run in LAMMPS ([`dem`]):
 //! - `velocity-law`: r(v), layers × V (Figs. 5a, 6b, 7a, 8; Fig. 4 snapshots);
 //! - `constant-r`: r = 0.95, layers × V from 1 to 3 m/s (Fig. 6a);
 //! - `gap`: r(v), V = 2 m/s, layers × h − h0 (Figs. 5b, 7b);
@@ -145,6 +147,7 @@ pub fn run(
         tc_guard: get("tc-guard"),
         cluster_guard: get("cluster-guard"),
         other_r: get("other-r"),
+        dem_twin: get("dem-twin"),
         dem: &dem,
         protocol: &opts.protocol,
     };
@@ -182,6 +185,8 @@ pub fn run(
             collisions,
             simulation_seconds,
             wall_seconds,
+            dem_runs: dem.points.len(),
+            dem_seconds: dem.points.iter().map(|p| p.result.cpu_seconds).sum(),
         },
     );
     write_file(&report, md.as_bytes())?;

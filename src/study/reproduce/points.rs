@@ -231,6 +231,8 @@ pub(super) struct Points<'a> {
     pub(super) cluster_guard: &'a [PointResult],
     /// `other-r`: constant r other than 0.95 × layers × V.
     pub(super) other_r: &'a [PointResult],
+    /// `dem-twin`: the DEM runs' scenes event-driven with the DEM's law (full protocol only).
+    pub(super) dem_twin: &'a [PointResult],
     /// The independent model's runs (LAMMPS, Hertzian contact), and why any are missing.
     pub(super) dem: &'a super::dem::DemRuns,
     pub(super) protocol: &'a Protocol,

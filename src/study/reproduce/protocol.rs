@@ -119,7 +119,9 @@ impl Protocol {
             v0_scan: vec![0.15, 0.6],
             tc_times: vec![1e-5, 1e-4],
             tc_velocities: steps(1.0, 3.0, 0.4),
-            cluster_gaps: vec![1e-5, 1e-3],
+            // At n = 10, V = 2 m/s (100 cycles) 1e-5 d makes 0.04% of the impacts elastic and
+            // 1e-3 d 3.7%; 1e-2 d reaches the TC rule's sixth.
+            cluster_gaps: vec![1e-5, 1e-3, 1e-2],
             other_r: vec![0.8, 0.9],
             other_r_layers: vec![1.0, 5.0],
             dem_layers: 10.0,
@@ -162,7 +164,26 @@ impl Protocol {
         }
     }
 
-    /// The eleven sweep files. The 20 cm points of `box-width` are those of `velocity-law`
+    /// The r(v) law's viscoelastic branch alone, 1 − (1 − r0)(v/v0)^(1/5) at every speed, as
+    /// the same law with its velocity scale moved to 100 m/s (above every impact here):
+    /// r0' = 1 − (1 − r0)(100/v0)^(1/5), for the scene's r0 = 0.95 and v0 = 0.3 m/s. The law
+    /// the DEM's Hertzian viscoelastic contact follows (its 1 − e ∝ v^(1/5), to 0.2% of e up
+    /// to 6 m/s by Schwager & Pöschel's next term), for the event-driven twin of the DEM runs.
+    pub fn viscoelastic_branch() -> [String; 2] {
+        let (r0, v0, far) = (0.95f64, 0.3f64, 100.0f64);
+        [
+            format!("restitution.v0={far}"),
+            format!(
+                "restitution.r0={:.17}",
+                1.0 - (1.0 - r0) * (far / v0).powf(0.2)
+            ),
+        ]
+    }
+
+    /// The eleven sweep files, and in the full protocol a twelfth, `dem-twin`: the DEM runs'
+    /// scenes ([`super::dem`]) run event-driven with the DEM's own law
+    /// ([`Protocol::viscoelastic_branch`]), the same cycles, so that the two methods are
+    /// compared on one law. The 20 cm points of `box-width` are those of `velocity-law`
     /// (same scene, same bytes), so the width sweep runs only the other widths.
     pub fn sweeps(&self) -> Vec<(&'static str, SweepFile)> {
         let axis = |key: &str, v: &[f64]| sweep::Axis {
@@ -320,5 +341,20 @@ impl Protocol {
                 },
             ),
         ]
+        .into_iter()
+        .chain((!self.dem_velocities.is_empty()).then(|| {
+            let mut set = vec![format!("particles.layers={}", self.dem_layers)];
+            set.extend(Self::viscoelastic_branch());
+            (
+                "dem-twin",
+                SweepFile {
+                    set,
+                    grid: vec![axis("drive.velocity", &self.dem_velocities)],
+                    skip_cycles: Some(self.dem_skip_cycles),
+                    ..base("dem-twin", "snapshots", self.dem_cycles)
+                },
+            )
+        }))
+        .collect()
     }
 }

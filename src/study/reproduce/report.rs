@@ -15,6 +15,9 @@ pub(super) struct Totals {
     /// The points' simulation wall times summed, and this invocation's wall time (s).
     pub(super) simulation_seconds: f64,
     pub(super) wall_seconds: f64,
+    /// The independent model's runs present, and LAMMPS's loop time over them (s).
+    pub(super) dem_runs: usize,
+    pub(super) dem_seconds: f64,
 }
 
 /// The report, in Markdown; `figures` are (stem, caption) of each figure in `figures/`.
@@ -72,6 +75,8 @@ fn protocol(s: &mut String, opts: &Options, totals: &Totals) {
         collisions,
         simulation_seconds,
         wall_seconds,
+        dem_runs,
+        dem_seconds,
     } = *totals;
     let p = &opts.protocol;
     let _ = writeln!(s, "## Protocol\n");
@@ -121,6 +126,18 @@ fn protocol(s: &mut String, opts: &Options, totals: &Totals) {
             )
         }
     );
+    if !p.dem_velocities.is_empty() {
+        let _ = writeln!(
+            s,
+            "| independent model | LAMMPS, Hertzian contact with viscoelastic damping (`export lammps --contact hertz`), n = {}, V = {} m/s, {} cycles (first {} skipped): {dem_runs} of {} runs, {:.0} s of LAMMPS's loop time (one core each) | — |",
+            num(p.dem_layers),
+            nums(&p.dem_velocities, 1.0),
+            num(p.dem_cycles),
+            num(p.dem_skip_cycles),
+            p.dem_velocities.len(),
+            dem_seconds
+        );
+    }
     let _ = writeln!(
         s,
         "\n{points} runs, {:.3e} collisions simulated; the points' simulations took {:.0} s of worker time (each point's wall time, summed), and this invocation {:.0} s of wall time on {} worker(s) ({}), running {ran_now} of the {points} points (the others were complete from an earlier invocation and were reused, not rerun).\n",
