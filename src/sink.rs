@@ -67,6 +67,14 @@ pub trait Sink {
 
 impl Sink for () {}
 
+/// Every collision of a run, kept in order (for tests and short runs: 80 bytes a collision).
+impl Sink for Vec<Collision> {
+    fn collision(&mut self, c: &Collision) -> Flow {
+        self.push(*c);
+        Flow::Continue
+    }
+}
+
 impl<S: Sink + ?Sized> Sink for &mut S {
     #[inline]
     fn collision(&mut self, c: &Collision) -> Flow {

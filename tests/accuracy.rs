@@ -107,6 +107,24 @@ fn quick_accuracy_report_agrees_with_known_facts() {
         e > 0.0 && (e - 0.011).abs() < 2.0 * s && s < 0.02,
         "P_lid bias of t_c = 1e-5 s with r(v): {e} ± {s}, the full protocol's +0.011"
     );
+    // Issue 29, item 5: the speed rule's series where it acts (n = 0.5, V = 1 m/s in --quick).
+    // Episodes are runs of bounces, so fewer than the bounces, and at least one longer than
+    // one bounce (a disk carried by the piston); a guard that altered no impact (λ = 1e-4,
+    // seed 1, 100 cycles: none) leaves the run the reference's bit for bit.
+    let dilute = md
+        .split("## The speed rule where it acts")
+        .nth(1)
+        .expect("the dilute series' section");
+    let r = row(dilute, "| 1 | 1e-4 |");
+    let (bounces, episodes): (f64, f64) = (r[7].parse().unwrap(), cell(r[8]).0);
+    let longest: u64 = r[9].parse().unwrap();
+    assert!(
+        episodes > 0.0 && episodes < bounces && longest >= 2,
+        "{r:?}"
+    );
+    if r[2] == "0.0e0" {
+        assert!(r[3..7].iter().all(|c| c.starts_with("+0.00e0")), "{r:?}");
+    }
     if !dem {
         assert!(md.contains("Skipped: `lmp` was not found"));
         return;

@@ -4,16 +4,6 @@ use vibrobox::engine::{Engine, NeighbourSearch};
 use vibrobox::math::Vec2;
 use vibrobox::model::event::{Collision, CollisionKind};
 use vibrobox::model::scene::Scene;
-use vibrobox::sink::{Flow, Sink};
-
-#[derive(Default)]
-struct Hits(Vec<Collision>);
-impl Sink for Hits {
-    fn collision(&mut self, c: &Collision) -> Flow {
-        self.0.push(*c);
-        Flow::Continue
-    }
-}
 
 fn periodic(count: usize, side: f64) -> Scene {
     Scene::from_toml(&format!(
@@ -35,10 +25,9 @@ fn long_flight_meets_the_partner_not_its_periodic_image() {
         let pos = vec![Vec2::new(0.001, 0.01), Vec2::new(0.015, 0.01)];
         let vel = vec![Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)];
         let mut e = Engine::from_state(&scene, pos, vel, search);
-        let mut hits = Hits::default();
+        let mut hits: Vec<Collision> = Vec::new();
         e.run(0.015, &mut hits).unwrap();
         let first = hits
-            .0
             .first()
             .unwrap_or_else(|| panic!("{search:?}: the disks never met"));
         assert_eq!(first.kind, CollisionKind::Disk);

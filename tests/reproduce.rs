@@ -226,6 +226,20 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         failing.len(),
         "{report}"
     );
+    // The evaporated disks' row, when it fails, has its own diagnosis: the arrival speed for
+    // each v0 of the scan, and a conclusion that names what the measurement cannot separate.
+    if failing
+        .iter()
+        .any(|f| f.contains("The evaporated particles"))
+    {
+        assert!(
+            report.contains(
+                "the median arrival speed at the piston at n = 10 from V = 1 to 3 m/s for each v0"
+            ) && report
+                .contains("Not established as a disagreement. The arrival speed grows with V"),
+            "{report}"
+        );
+    }
     let figures: Vec<&str> = report
         .lines()
         .filter_map(|l| l.strip_prefix("![").and_then(|l| l.split("](").nth(1)))

@@ -1336,17 +1336,6 @@ mod tests {
         }
     }
 
-    /// The collisions of a run.
-    #[derive(Default)]
-    struct Hits(Vec<Collision>);
-
-    impl Sink for Hits {
-        fn collision(&mut self, c: &Collision) -> Flow {
-            self.0.push(*c);
-            Flow::Continue
-        }
-    }
-
     /// The cluster guard (the paper's "very tight clusters of three particles"), on an exact
     /// three-disk line in a periodic box (r = 0.5): disk 0 moves at 1 m/s onto disk 1, at
     /// rest, with disk 2 resting beside disk 1 at a gap of 0.5·10⁻³ d. With a gap of 10⁻³ d
@@ -1380,16 +1369,16 @@ mod tests {
                 ];
                 let vel = vec![Vec2::new(1.0, 0.0), Vec2::zeros(), Vec2::zeros()];
                 let mut e = Engine::from_state(&scene, pos, vel, search);
-                let mut hits = Hits::default();
+                let mut hits: Vec<Collision> = Vec::new();
                 e.run(scene.duration, &mut hits).unwrap();
-                let first = hits.0[0];
+                let first = hits[0];
                 assert_eq!((first.i, first.j), (0, 1));
                 assert!((first.time - 0.1 * d).abs() < 1e-15, "{}", first.time);
                 assert_eq!(first.guarded, elastic, "gap {gap}: {first:?}");
                 let want = if elastic { (0.0, 1.0) } else { (0.25, 0.75) };
                 assert!((first.vel_i.x - want.0).abs() < 1e-12, "{first:?}");
                 assert!((first.vel_j.x - want.1).abs() < 1e-12, "{first:?}");
-                let second = hits.0[1];
+                let second = hits[1];
                 assert_eq!((second.i, second.j), (1, 2));
                 assert_eq!(second.guarded, elastic, "gap {gap}: {second:?}");
                 if !elastic {

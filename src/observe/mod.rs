@@ -11,6 +11,7 @@
 //! - [`impacts`]: histograms of the impact speeds on the lid, the piston and between disks.
 
 pub use crate::record::cycle;
+pub mod episodes;
 pub mod fit;
 pub mod impacts;
 pub mod live;

@@ -638,6 +638,16 @@ impl GuardFile {
             }
             Ok(v)
         };
+        let threshold = || {
+            scaled(
+                self.threshold,
+                "collapse_guard.threshold",
+                self.speed_fraction,
+                &d.speed_fraction,
+                "collapse_guard.speed_fraction",
+                speed_unit,
+            )
+        };
         let guard = match rule {
             GuardRule::Tc => Guard::Tc {
                 contact_time: scaled(
@@ -651,24 +661,10 @@ impl GuardFile {
             },
             GuardRule::Cluster => Guard::Cluster {
                 gap: self.cluster_gap.unwrap_or(CLUSTER_GAP_FRACTION) * diameter,
-                threshold: scaled(
-                    self.threshold,
-                    "collapse_guard.threshold",
-                    self.speed_fraction,
-                    &d.speed_fraction,
-                    "collapse_guard.speed_fraction",
-                    speed_unit,
-                )?,
+                threshold: threshold()?,
             },
             GuardRule::Speed => Guard::Speed {
-                threshold: scaled(
-                    self.threshold,
-                    "collapse_guard.threshold",
-                    self.speed_fraction,
-                    &d.speed_fraction,
-                    "collapse_guard.speed_fraction",
-                    speed_unit,
-                )?,
+                threshold: threshold()?,
             },
         };
         Ok(guard)

@@ -9,7 +9,9 @@
 //!   constant r with the speed guard a decade below the default; their per-cycle values give
 //!   the statistical error of a run of any length (block averages, the live estimator);
 //! - **guards**: each rule over its parameter: the speed rule's threshold λ·V and the TC
-//!   rule's t_c in seconds (constant r), and the old fixed TC guard with r(v);
+//!   rule's t_c in seconds (constant r), and the old fixed TC guard with r(v); the speed rule
+//!   with r(v) where it acts, n = 0.5 and V = 0.8–1.2 m/s, with the piston's contact episodes
+//!   ([`PistonEpisodes`]) beside its bounces;
 //! - **DEM in LAMMPS** ([`lammps`]): constant r, over the stiffness k_n and the time step,
 //!   extrapolated to the rigid limit in t_c ∝ k_n^{−1/2}; at V = 3 m/s, overlaps against k_n;
 //! - **failure**: time to collapse with no guard against r and n; the default guard at the
@@ -19,7 +21,9 @@ pub mod lammps;
 
 use crate::math::Real;
 use crate::model::scene::{Scene, DEFAULT_SCENE_TOML};
+use crate::observe::episodes::PistonEpisodes;
 use crate::observe::{block_error, CycleStats, Measurements, Observer};
+use crate::sink::Fanout;
 use crate::study::figures::FigureDir;
 use crate::study::plot::{Plot, Series, PALETTE};
 use crate::{Engine, EngineError, RunEnd};
@@ -171,6 +175,11 @@ enum Kind {
     /// r(v) with the TC rule at t_c (s), and with the speed rule at λ.
     VelocityTc,
     VelocitySpeed,
+    /// r(v) with the speed rule at λ at the dilute corner, n = 0.5 and V (issue 29, item 5:
+    /// where the guard acts, a disk carried by the piston).
+    DiluteSpeed {
+        v: Real,
+    },
     /// r(v) at (n, V) of the reproduction's grid, with the default guard or none.
     VelocityCheck {
         n: Real,
@@ -211,6 +220,9 @@ struct Outcome {
     /// Per-cycle values of the four quantities (event-driven runs).
     per_cycle: Vec<[Real; 4]>,
     dem: Option<DemResult>,
+    /// Piston bounces and contact episodes after the transient ([`PistonEpisodes`]), and
+    /// the longest episode in bounces (event-driven runs).
+    episodes: Option<(u64, u64, u64)>,
     /// Why the run stopped early: a stall (with its time) or a DEM failure.
     failure: Option<String>,
     stall_time: Option<Real>,
@@ -367,6 +379,34 @@ fn plan(z: &Sizes, lammps: bool) -> Result<Vec<Job>, AccuracyError> {
                 .concat(),
             ),
         )?;
+    }
+    // The speed rule's series where it acts: r(v) at n = 0.5, V = 0.8 to 1.2 m/s, where a
+    // disk carried by the piston stalls an unguarded run (issue 29, item 5).
+    let (dilute_v, dilute_l): (&[Real], &[Real]) = if z.guard_cycles < 1000.0 {
+        (&[1.0], &[1e-2, 1e-4, 1e-6])
+    } else {
+        (&[0.8, 1.0, 1.2], &[1e-2, 1e-3, 1e-4, 1e-5, 1e-6])
+    };
+    for &v in dilute_v {
+        for &lam in dilute_l {
+            ed(
+                Kind::DiluteSpeed { v },
+                lam,
+                format!("r(v), n = 0.5, V = {v} m/s, speed rule λ = {lam:e}"),
+                sets(
+                    &[],
+                    &[
+                        cyc(z.guard_cycles),
+                        vec![
+                            "particles.layers=0.5".into(),
+                            format!("drive.velocity={v}"),
+                            format!("collapse_guard.speed_fraction={lam:e}"),
+                        ],
+                    ]
+                    .concat(),
+                ),
+            )?;
+        }
     }
     // The reproduction's r(v) grid at its dilute corner (where unguarded runs stall: a disk
     // carried by the piston) and its dense one.
@@ -580,7 +620,8 @@ fn run_job(job: &Job, dir: &Path) -> Outcome {
         }
     };
     let mut obs = Observer::new(scene);
-    let end = engine.run(scene.duration, &mut obs);
+    let mut ep = PistonEpisodes::new(scene.count, scene.skip);
+    let end = engine.run(scene.duration, &mut Fanout(&mut obs, &mut ep));
     let cpu = thread_cpu() - t0;
     let cycles = engine.now() * scene.drive().map_or(1.0, |d| d.frequency);
     match end {
@@ -589,6 +630,7 @@ fn run_job(job: &Job, dir: &Path) -> Outcome {
             let complete = obs.cycles().len().saturating_sub(1);
             Outcome {
                 measured: Some(obs.measurements()),
+                episodes: Some((ep.bounces, ep.episodes, ep.longest)),
                 per_cycle: obs.cycles()[..complete]
                     .iter()
                     .map(|c| cycle_values(c, scene))
@@ -1155,6 +1197,56 @@ pub fn run(
                         "| {n} | {v} | {g:.1e} | | | | | stalled at t = {:.2} s |",
                         b.stall_time.unwrap_or(Real::NAN)
                     );
+                }
+            }
+        }
+    }
+
+    // The speed rule where it acts (issue 29, item 5).
+    let dilute: Vec<(Real, Real, &Job, &Outcome)> = jobs
+        .iter()
+        .zip(&out)
+        .filter_map(|(j, o)| match j.kind {
+            Kind::DiluteSpeed { v } => Some((v, j.param, j, o)),
+            _ => None,
+        })
+        .collect();
+    if !dilute.is_empty() {
+        let _ = writeln!(md, "\n## The speed rule where it acts: r(v) at n = 0.5\n");
+        let _ = writeln!(md, "At n = 0.5 and V = 0.8 to 1.2 m/s an unguarded r(v) run can stall on a disk carried by the piston (the table above; about once in 10⁴ cycles at V = 1 m/s, docs/accuracy.md), so this is where the guard can act. The speed rule over λ, {} cycles each, against the same V at the smallest λ (relative ± one standard error). C_low counts bounces; the piston's **contact episodes** (a maximal run of one disk's consecutive piston impacts with no other collision of that disk between them, `observe::episodes`) count what a soft contact (DEM) counts once: their rate is episodes over the measured time, its error Poisson's √k (episodes are nearly independent), and the longest episode is in bounces. What it cannot show: an episode the piston catches again in free flight is one episode, whatever its gap.\n", z.guard_cycles);
+        let _ = writeln!(md, "| V (m/s) | λ | guarded | P_lid | C_up | C_low (bounces) | T | C_low (bounces, 1/s) | episodes (1/s) | longest episode |\n|---|---|---|---|---|---|---|---|---|---|");
+        let mut speeds: Vec<Real> = dilute.iter().map(|d| d.0).collect();
+        speeds.dedup();
+        for v in speeds {
+            let rows: Vec<_> = dilute.iter().filter(|d| d.0 == v).collect();
+            let reference = rows
+                .iter()
+                .filter(|d| d.3.measured.is_some())
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .and_then(|d| d.3.values());
+            for (_, lam, j, o) in rows {
+                let scene = j.scene.as_ref().expect("every job has a scene");
+                let time = scene.duration - scene.skip;
+                match (&o.measured, o.episodes, reference) {
+                    (Some(m), Some((bounces, episodes, longest)), Some(r)) => {
+                        let q = quantities(m);
+                        let _ = writeln!(
+                            md,
+                            "| {v} | {lam:e} | {:.1e} | {} | {:.1} | {:.2} ± {:.2} | {longest} |",
+                            m.guarded_share(),
+                            rel_cells(&q, &r),
+                            bounces as Real / time,
+                            episodes as Real / time,
+                            (episodes as Real).sqrt() / time
+                        );
+                    }
+                    _ => {
+                        let _ = writeln!(
+                            md,
+                            "| {v} | {lam:e} | | {} | | | | | | |",
+                            o.failure.as_deref().map(first_sentence).unwrap_or_default()
+                        );
+                    }
                 }
             }
         }

@@ -84,6 +84,7 @@ impl<'a> Points<'a> {
                     ("10", p) if p.starts_with("This kinetic energy") => self.peak_ratio(),
                     ("11", p) if p.starts_with("Near the piston") => self.piston_share(),
                     ("§2 r(v)", _) => self.collapse(),
+                    ("§4.2", p) if p.starts_with("The evaporated") => self.evaporated(),
                     _ => self.generic(c),
                 };
                 Diagnosis {
@@ -540,6 +541,7 @@ impl<'a> Points<'a> {
         ));
         let guard = self.guard_evidence(nmax, &mut ev);
         ev.extend(self.width_line());
+        ev.push("θ_Cup's other checks, at n = 10 where they ran (its shape, the v0 scan, the slow lid impacts, the TC and cluster guards, LAMMPS and its event-driven twin): the Fig. 8 inset's diagnosis.".into());
         let conclusion = self.verdict(
             beyond,
             guard,
@@ -656,6 +658,103 @@ impl<'a> Points<'a> {
                 pm(&g)
             )
         });
+        (ev, conclusion)
+    }
+
+    /// §4.2, the evaporated disks move at about v0 whatever V: the median arrival speed at the
+    /// piston against V for each v0 of the law (`velocity-law` and the v0 scan, n = 10) and for
+    /// the DEM's law without a velocity scale (`dem-twin`, r(v)'s viscoelastic branch at every
+    /// speed): if the speeds were set by the law's v0 they would scale with v0 at fixed V and
+    /// lose their level without it. The median is exact to its bin (a factor 1.26).
+    fn evaporated(&self) -> (Vec<String>, String) {
+        use crate::observe::impacts::ImpactSpeeds;
+        let median = |r: &PointResult| {
+            r.impacts
+                .as_ref()
+                .and_then(|h| ImpactSpeeds::median(&h.arrival, &h.edges))
+        };
+        let curve = |rows: Vec<&PointResult>| -> Option<(Vec<(f64, f64)>, Option<PowerLaw>)> {
+            let mut pts: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|r| Some((r.velocity, median(r)?)))
+                .collect::<Option<_>>()?;
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (v, m): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+            Some((pts, crate::observe::fit::power_law(&v, &m)))
+        };
+        let mut ev = vec![self.statistics_line(false)];
+        let n10 = Self::nearest(self.velocity_law, 10.0).unwrap_or(f64::NAN);
+        let mut at_2 = Vec::new();
+        let mut cells = Vec::new();
+        let mut sets: Vec<(f64, Vec<&PointResult>)> = vec![(0.3, self.at_fit_range(n10))];
+        for v0 in Self::values(self.v0_scan, |r| {
+            r.param("restitution.v0").unwrap_or(f64::NAN)
+        }) {
+            sets.push((
+                v0,
+                Self::at(self.v0_scan, |r| {
+                    r.param("restitution.v0").is_some_and(|x| close(x, v0))
+                        && self.in_fit_range(r.velocity)
+                }),
+            ));
+        }
+        sets.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (v0, rows) in sets {
+            if let Some((pts, f)) = curve(rows) {
+                if let Some(m) = pts.iter().find(|p| close(p.0, 2.0)) {
+                    at_2.push((v0, m.1));
+                }
+                cells.push(format!(
+                    "v0 = {} m/s: {} to {} m/s, θ = {}",
+                    num(v0),
+                    num(pts[0].1),
+                    num(pts[pts.len() - 1].1),
+                    pm(&f)
+                ));
+            }
+        }
+        let beta = (at_2.len() >= 2)
+            .then(|| {
+                let (x, y): (Vec<f64>, Vec<f64>) = at_2.iter().copied().unzip();
+                crate::observe::fit::power_law(&x, &y)
+            })
+            .flatten();
+        if !cells.is_empty() {
+            ev.push(format!(
+                "Model, the law's velocity scale: the median arrival speed at the piston at n = {} from V = 1 to 3 m/s for each v0 (the v0-scan sweep): {}{}",
+                num(n10),
+                cells.join("; "),
+                beta.map_or(String::new(), |b| format!(
+                    "; at V = 2 m/s it scales as v0^β with β = {}",
+                    pm(&Some(b))
+                ))
+            ));
+        }
+        let twin = curve(self.dem_twin.iter().collect());
+        if let Some((pts, f)) = &twin {
+            ev.push(format!(
+                "Model, no velocity scale: with r(v)'s viscoelastic branch at every speed (the `dem-twin` sweep, 100 cycles): {} m/s at V = {} m/s, θ = {}",
+                pts.iter().map(|p| num(p.1)).collect::<Vec<_>>().join(", "),
+                pts.iter().map(|p| num(p.0)).collect::<Vec<_>>().join(", "),
+                pm(f)
+            ));
+        }
+        ev.push(
+            self.guard_line(&self.at_fit_range(n10), "velocity-law at that n")
+                .0,
+        );
+        ev.push("What the measurement cannot separate: every disk the piston meets counts, the disks it struck and catches again among them, so the median is of all arrivals, not of the evaporated disks alone.".into());
+        let conclusion = format!(
+            "Not established as a disagreement. The arrival speed grows with V{}{}; but the measured speed is that of every disk arriving at the piston, not of the evaporated disks alone, which the paper's statement is about.",
+            beta.map_or(String::new(), |b| format!(
+                ", and at fixed V it scales with the law's v0 as v0^{:.2}, so v0 sets part of its level",
+                b.exponent
+            )),
+            twin.and_then(|t| t.1).map_or(String::new(), |t| format!(
+                " (without a velocity scale, θ = {:.2})",
+                t.exponent
+            ))
+        );
         (ev, conclusion)
     }
 
