@@ -57,6 +57,9 @@ impl Books {
             Guard::Tc { contact_time } => (Some(contact_time), 0.0),
             Guard::Speed { threshold } => (None, threshold),
             Guard::Off => (None, 0.0),
+            // Its test needs every disk's position at each impact; the engine's unit test
+            // checks it on an exact three-disk line.
+            Guard::Cluster { .. } => panic!("the books do not model the cluster rule"),
         };
         let law = match scene.restitution {
             vibrobox::model::restitution::Restitution::Velocity { r0, v0 } => Some((r0, v0)),

@@ -128,7 +128,7 @@ fn the_full_protocol_is_the_papers() {
     assert_eq!(cluster.grid[1], tc.grid[1]);
     // The independent model: LAMMPS at n = 10, V = 1, 2, 3 m/s, 100 cycles (not in --quick).
     // Its event-driven twin runs the DEM's law, r(v)'s viscoelastic branch at every speed:
-    // v0 = 100 m/s and r0 = 1 − 0.05·(100/0.3)^(1/5) = 0.840215 (to 10⁻⁶).
+    // v0 = 100 m/s and r0 = 1 − 0.05·(100/0.3)^(1/5) = 0.840211 (to 10⁻⁶).
     assert_eq!(p.dem_velocities, [1.0, 2.0, 3.0]);
     assert!(Protocol::quick().dem_velocities.is_empty());
     assert!(Protocol::quick().sweeps().iter().all(|s| s.0 != "dem-twin"));
@@ -141,7 +141,7 @@ fn the_full_protocol_is_the_papers() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!((r0 - 0.840215).abs() < 1e-6, "{r0}");
+    assert!((r0 - 0.840211).abs() < 1e-6, "{r0}");
     assert_eq!(p.other_r, [0.8, 0.9]);
     for n in &p.other_r_layers {
         assert!(p.layers.contains(n), "{n}");

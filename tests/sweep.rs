@@ -633,7 +633,7 @@ fn slurm_arguments_are_checked_and_a_dry_run_writes_nothing() {
     assert!(err.contains("`--task 3`"), "{err}");
 }
 
-/// The paper's full protocol (550 points) packs evenly: into 16 tasks the longest holds at
+/// The paper's full protocol (571 points) packs evenly: into 16 tasks the longest holds at
 /// most 1% more than an even share of the estimated collisions; into 256 the longest is the
 /// single most expensive point (no packing can do better); every point is in exactly one task,
 /// and the packing is the same every time.
@@ -645,7 +645,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
     let sw = sweeps(&Protocol::full(), &d, false).unwrap();
     assert!(!d.join("sweeps").exists(), "sweeps(…, false) wrote files");
     let all: usize = sw.iter().map(|s| s.points.len()).sum();
-    assert_eq!(all, 550);
+    assert_eq!(all, 571);
     let heaviest = sw
         .iter()
         .flat_map(|s| &s.points)
@@ -669,7 +669,7 @@ fn the_full_protocol_packs_into_balanced_tasks() {
         .collect();
     seen.sort();
     seen.dedup();
-    assert_eq!(seen.len(), 550);
+    assert_eq!(seen.len(), 571);
     assert_eq!(
         Plan::new(&sw, 16, 1).unwrap(),
         p16,

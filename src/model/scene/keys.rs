@@ -213,7 +213,7 @@ mod tests {
                 ("restitution", "law, r0, v0, r"),
                 (
                     "collapse_guard",
-                    "enabled, rule, threshold, speed_fraction, contact_time, contact_fraction"
+                    "enabled, rule, threshold, speed_fraction, contact_time, contact_fraction, cluster_gap"
                 ),
                 ("gravity", "g"),
                 (
