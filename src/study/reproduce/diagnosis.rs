@@ -673,7 +673,9 @@ impl<'a> Points<'a> {
                 .as_ref()
                 .and_then(|h| ImpactSpeeds::median(&h.arrival, &h.edges))
         };
-        let curve = |rows: Vec<&PointResult>| -> Option<(Vec<(f64, f64)>, Option<PowerLaw>)> {
+        // (V, median) in order of V, and the power law of the median against V.
+        type Curve = (Vec<(f64, f64)>, Option<PowerLaw>);
+        let curve = |rows: Vec<&PointResult>| -> Option<Curve> {
             let mut pts: Vec<(f64, f64)> = rows
                 .iter()
                 .map(|r| Some((r.velocity, median(r)?)))
