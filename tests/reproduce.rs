@@ -226,6 +226,10 @@ fn a_short_reproduction_writes_every_claim_and_figure_and_resumes() {
         failing.len(),
         "{report}"
     );
+    // ⟨v_low⟩'s row, when it fails, is judged at n = 10 by the rule, with the guards there.
+    if failing.iter().any(|f| f.contains("P_low ∝ C_low")) {
+        assert!(report.contains("- θ_ΔI_low at n = 10: "), "{report}");
+    }
     // The evaporated disks' row, when it fails, has its own diagnosis: the arrival speed for
     // each v0 of the scan, and a conclusion that names what the measurement cannot separate.
     if failing

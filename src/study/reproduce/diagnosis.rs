@@ -85,6 +85,7 @@ impl<'a> Points<'a> {
                     ("11", p) if p.starts_with("Near the piston") => self.piston_share(),
                     ("§2 r(v)", _) => self.collapse(),
                     ("§4.2", p) if p.starts_with("The evaporated") => self.evaporated(),
+                    ("§4.2", p) if p.starts_with("P_low ∝") => self.impulse_low(width_ok),
                     _ => self.generic(c),
                 };
                 Diagnosis {
@@ -658,6 +659,63 @@ impl<'a> Points<'a> {
                 pm(&g)
             )
         });
+        (ev, conclusion)
+    }
+
+    /// §4.2, ⟨v_low⟩ = P/C_low ∝ V at n = 10: the rule's lines and the guards at that n, and
+    /// the same ratio's exponent over the DEM's V in LAMMPS (P_piston over the contacts begun
+    /// with the piston) and in the event-driven run of the DEM's law (`dem-twin`), so that the
+    /// method and r(v)'s fall above v0 can be told apart as for C_up.
+    fn impulse_low(&self, width_ok: Option<bool>) -> (Vec<String>, String) {
+        let n10 = Self::nearest(self.velocity_law, 10.0).unwrap_or(f64::NAN);
+        let mut ev = vec![self.statistics_line(false)];
+        let beyond = self.rule_lines(n10, &[(Q::ImpulseLow, 1.0)], 0.15, &mut ev);
+        let guard = self.guard_evidence(n10, &mut ev);
+        let mut pts: Vec<&super::dem::DemPoint> = self.dem.points.iter().collect();
+        pts.sort_by(|a, b| a.velocity.total_cmp(&b.velocity));
+        let v: Vec<f64> = pts.iter().map(|p| p.velocity).collect();
+        let x: Vec<f64> = pts
+            .iter()
+            .map(|p| p.result.pressure_piston / p.result.rate_piston)
+            .collect();
+        let dem = crate::observe::fit::power_law(&v, &x);
+        let twin_rows: Vec<&PointResult> = self.dem_twin.iter().collect();
+        let twin = fit(&twin_rows, |r| r.velocity, Q::ImpulseLow);
+        let ed = fit(
+            &Self::at(self.velocity_law, |r| {
+                close(r.layers, n10) && v.iter().any(|x| close(r.velocity, *x))
+            }),
+            |r| r.velocity,
+            Q::ImpulseLow,
+        );
+        if dem.is_some() || twin.is_some() {
+            ev.push(format!(
+                "Independent model: ΔI_low = P_piston/C_low against V at n = {} over V = {} m/s: LAMMPS (Hertzian viscoelastic contact; C_low its contacts begun with the piston) θ = {}; the event-driven run of the same law (`dem-twin`, C_low its bounces) θ = {}; the event-driven r(v) over the same V θ = {}",
+                num(n10),
+                v.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", "),
+                pm(&dem),
+                pm(&twin),
+                pm(&ed)
+            ));
+        }
+        let conclusion = self.verdict(
+            beyond,
+            guard,
+            width_ok,
+            "⟨v_low⟩ = P/C_low grows more slowly than V in the dense regime",
+        ) + &match (dem, twin) {
+            (Some(d), Some(t)) if (d.exponent - t.exponent).abs() <= DEM_SAME => format!(
+                " On the DEM's law the two methods agree within {DEM_SAME} (θ = {:.3} event-driven, {:.3} in LAMMPS), and r(v) gives {}: the method does not set it.",
+                t.exponent,
+                d.exponent,
+                pm(&ed)
+            ),
+            (Some(d), Some(t)) => format!(
+                " On the DEM's law the two methods differ by more than {DEM_SAME} (θ = {:.3} event-driven, {:.3} in LAMMPS, which counts a contact where the event-driven run counts each bounce).",
+                t.exponent, d.exponent
+            ),
+            _ => String::new(),
+        };
         (ev, conclusion)
     }
 
