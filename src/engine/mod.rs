@@ -942,33 +942,30 @@ impl Engine {
             let (pk, _) = self.flight_at(k, t);
             self.state.geometry.separation(p, pk).norm_squared() < reach2
         };
-        let mut members = [(a, pa), (a, pa)];
-        let mut count = 1;
-        if let Some(bb) = b {
-            members[1] = bb;
-            count = 2;
+        let pair = [(a, pa), b.unwrap_or((a, pa))];
+        let members = &pair[..1 + usize::from(b.is_some())];
+        if b.is_some() {
             let half = 0.5 * self.sigma;
             let piston = self.drive.map(|d| d.state(t).0);
-            for &(_, p) in &members[..2] {
-                if self.lid.is_some_and(|lid| lid - half - p.y < g)
+            let at_wall = |&(_, p): &(usize, Vec2)| {
+                self.lid.is_some_and(|lid| lid - half - p.y < g)
                     || piston.is_some_and(|y| p.y - half - y < g)
-                {
-                    return true;
-                }
+            };
+            if members.iter().any(at_wall) {
+                return true;
             }
         }
-        for &(m, p) in &members[..count] {
-            if self.search == NeighbourSearch::AllPairs {
-                if (0..self.hot.len()).any(|k| near(p, k)) {
-                    return true;
-                }
-                continue;
-            }
-            let r: i32 = if reach < self.cells.cw.min(self.cells.ch) * (1.0 - 1e-9) {
-                1
-            } else {
-                2
-            };
+        if self.search == NeighbourSearch::AllPairs {
+            return members
+                .iter()
+                .any(|&(_, p)| (0..self.hot.len()).any(|k| near(p, k)));
+        }
+        let r: i32 = if reach < self.cells.cw.min(self.cells.ch) * (1.0 - 1e-9) {
+            1
+        } else {
+            2
+        };
+        for &(m, p) in members {
             let (cx, cy) = (self.hot[m].cx, self.hot[m].cy);
             for dy in -r..=r {
                 let y = cy + dy;

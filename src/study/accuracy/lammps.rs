@@ -475,7 +475,12 @@ fn loop_seconds(log: &str) -> Real {
 /// Export `scene` into `dir`, run LAMMPS there (one process, one core) and read its output.
 /// A run that loses atoms or ends in an error is [`DemError::Failed`] with LAMMPS's message.
 pub fn run(scene: &Scene, s: DemSettings, dir: &Path) -> Result<DemResult, DemError> {
-    let ex = export(scene, s)?;
+    run_export(scene, &export(scene, s)?, dir)
+}
+
+/// [`run`] with the input `ex` already exported from `scene` (a caller that read the input,
+/// e.g. to fingerprint it, need not export it again).
+pub fn run_export(scene: &Scene, ex: &Export, dir: &Path) -> Result<DemResult, DemError> {
     ex.write(dir)?;
     let program = lmp_program();
     let out = Command::new(&program)

@@ -1,8 +1,10 @@
 //! The independent model of issue 29, item 2: LAMMPS with a Hertzian contact and viscoelastic
 //! damping (`vibrobox export lammps --contact hertz`: 1 − e ∝ v^(1/5), calibrated to
-//! e(v0) = r0, the paper's r(v) below v0), run at the dense layer count and a few V. If its
-//! C_up(V) also grows more slowly than V, the exponent is not an artefact of the event-driven
-//! method (instantaneous binary collisions, the collapse guard); if it grows as V, it may be.
+//! e(v0) = r0, the paper's r(v) below v0), run at the dense layer count and a few V. Its law
+//! is not r(v) above v0, so it is compared with the event-driven run of its own law (the
+//! `dem-twin` sweep, [`Protocol::viscoelastic_branch`]): if the two agree, the event-driven
+//! method (instantaneous binary collisions, the collapse guard) does not set the exponents,
+//! and what separates them from r(v)'s is the law ([`super::diagnosis::dem_sentence`]).
 //!
 //! Each run is the `velocity-law` point's scene (same disks, same initial state) for
 //! [`Protocol::dem_cycles`] cycles, the first [`Protocol::dem_skip_cycles`] left out: the
@@ -18,7 +20,9 @@
 //! about 3·10⁻⁵ s (k_n = 10⁹ Pa, softer than steel's 10¹¹) and a disk can touch several others
 //! at once.
 
+use super::points::close;
 use super::Protocol;
+use crate::model::scene::Scene;
 use crate::study::accuracy::lammps::{self, Contact, DemResult, DemSettings};
 use crate::study::sweep::Sweep;
 use std::path::Path;
@@ -85,6 +89,22 @@ pub fn run(
     runs
 }
 
+/// The `velocity-law` point's scene at `n` layers and `v`, run for the stage's cycles.
+fn scene(protocol: &Protocol, velocity_law: &Sweep, n: f64, v: f64) -> Result<Scene, String> {
+    let point = velocity_law
+        .points
+        .iter()
+        .find(|p| {
+            close(p.scene.layers(), n) && p.scene.drive().is_some_and(|d| close(d.top_speed(), v))
+        })
+        .ok_or("no velocity-law point there")?;
+    let mut scene = point.scene.clone();
+    let f = scene.drive().ok_or("not a vibrated box")?.frequency;
+    scene.duration = protocol.dem_cycles / f;
+    scene.skip = protocol.dem_skip_cycles / f;
+    Ok(scene)
+}
+
 /// The run at `n` layers and `v`: kept, or run now.
 fn one(
     n: f64,
@@ -95,27 +115,7 @@ fn one(
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<DemPoint, String> {
     let s = settings();
-    let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
-    let param = |p: &crate::study::sweep::Point, key: &str| {
-        p.params
-            .iter()
-            .find(|(k, _)| k == key)
-            .and_then(|(_, x)| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
-    };
-    let point = velocity_law
-        .points
-        .iter()
-        .find(|p| {
-            param(p, "particles.layers").is_some_and(|x| close(x, n))
-                && param(p, "drive.velocity").is_some_and(|x| close(x, v))
-        })
-        .ok_or("no velocity-law point there")?;
-    let mut scene = point.scene.clone();
-    let crate::model::scene::Walls::Vibrated { drive, .. } = scene.walls else {
-        return Err("not a vibrated box".into());
-    };
-    scene.duration = protocol.dem_cycles / drive.frequency;
-    scene.skip = protocol.dem_skip_cycles / drive.frequency;
+    let scene = scene(protocol, velocity_law, n, v)?;
     let dir = out.join("dem").join(format!("hertz-n{n}-V{v}"));
     let ex = lammps::export(&scene, s).map_err(|e| e.to_string())?;
     let fnv = format!("{:016x}", crate::hash::fnv1a(ex.input.as_bytes()));
@@ -141,7 +141,7 @@ fn one(
         ex.skip_cycles + ex.cycles,
         ex.steps_per_cycle
     );
-    let result = lammps::run(&scene, s, &dir).map_err(|e| e.to_string())?;
+    let result = lammps::run_export(&scene, &ex, &dir).map_err(|e| e.to_string())?;
     for big in ["log.lammps", "scene.data"] {
         let _ = std::fs::remove_file(dir.join(big));
     }
@@ -284,17 +284,8 @@ mod tests {
             .find(|s| s.0 == "velocity-law")
             .unwrap();
         let sw = super::super::sweep_file(&protocol, &out, name, &file, true).unwrap();
-        let point = sw
-            .points
-            .iter()
-            .find(|p| p.name.contains("layers10.0-velocity2.0"))
-            .unwrap();
-        let mut scene = point.scene.clone();
-        let crate::model::scene::Walls::Vibrated { drive, .. } = scene.walls else {
-            unreachable!()
-        };
-        scene.duration = protocol.dem_cycles / drive.frequency;
-        scene.skip = protocol.dem_skip_cycles / drive.frequency;
+        let scene = scene(&protocol, &sw, 10.0, 2.0).unwrap();
+        assert!((scene.duration * scene.drive().unwrap().frequency - 100.0).abs() < 1e-9);
         let ex = lammps::export(&scene, settings()).unwrap();
         let dir = out.join("dem").join("hertz-n10-V2");
         std::fs::create_dir_all(&dir).unwrap();
