@@ -4,7 +4,7 @@
 //! is not r(v) above v0, so it is compared with the event-driven run of its own law (the
 //! `dem-twin` sweep, [`Protocol::viscoelastic_branch`]): if the two agree, the event-driven
 //! method (instantaneous binary collisions, the collapse guard) does not set the exponents,
-//! and what separates them from r(v)'s is the law ([`super::diagnosis::dem_sentence`]).
+//! and what separates them from r(v)'s is the law (the diagnosis's `dem_sentence`).
 //!
 //! Each run is the `velocity-law` point's scene (same disks, same initial state) for
 //! [`Protocol::dem_cycles`] cycles, the first [`Protocol::dem_skip_cycles`] left out: the
